@@ -1,0 +1,297 @@
+//! The typed schema of a graph file. Units are in the key names; every table rejects unknown keys.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A whole graph: which processes run, the model, the controller, the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphConfig {
+    /// Name and scenario.
+    pub graph: GraphSection,
+    /// iceoryx2 isolation: instance prefix and root directory.
+    pub ipc: IpcSection,
+    /// The controller's nominal model of the wheelchair (seed 000 eq. 1, Table 1).
+    pub model: WheelchairModel,
+    /// The simulated plant: true parameters, chair geometry, watchdog.
+    pub plant: PlantSection,
+    /// Obstacles.
+    #[serde(default)]
+    pub world: WorldSection,
+    /// Reference generation: path following and the half-oval evasion.
+    pub reference: ReferenceSection,
+    /// The MPC: controller choice, horizon, weights, limits.
+    pub mpc: MpcSection,
+    /// The DA converter: output rate, spline orders, safe stop.
+    pub dac: DacSection,
+    /// The BMI command source.
+    pub bmi: BmiSection,
+    /// Supervisor settings of the launcher.
+    #[serde(default)]
+    pub launcher: LauncherSection,
+    /// The processes of the graph, by name.
+    pub processes: BTreeMap<String, ProcessSpec>,
+}
+
+/// `[graph]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphSection {
+    /// Human-readable name.
+    pub name: String,
+    /// Which physical scenario the graph runs.
+    pub scenario: Scenario,
+    /// Default run length of `stack launch` in s (absent: until Ctrl-C).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+}
+
+/// The scenario families of the seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scenario {
+    /// Seed 000: the torque-driven BMI wheelchair.
+    Wheelchair,
+}
+
+/// `[ipc]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IpcSection {
+    /// Graph instance prefix of every service and shared-memory file (`[a-z0-9_]`, <= 24 chars).
+    pub instance: String,
+    /// iceoryx2 root directory for this graph's static files (absolute).
+    pub root: String,
+}
+
+/// `[model]`: the wheelchair of seed 000 eq. (1) with Table 1's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelchairModel {
+    /// M: mass, kg.
+    pub mass_kg: f64,
+    /// I_w: wheel inertia, N m s^2/rad.
+    pub wheel_inertia: f64,
+    /// I_v: inertia about the rotation centre, N m s^2/rad.
+    pub yaw_inertia: f64,
+    /// r: wheel radius, m.
+    pub wheel_radius_m: f64,
+    /// l: distance between wheel and rotation centre, m (nominal).
+    pub half_track_m: f64,
+    /// c: viscous friction coefficient (nominal).
+    pub friction: f64,
+}
+
+/// `[plant]`: the simulated plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    /// Integration and publication rate, Hz (RK4 step = 1 / rate).
+    pub rate_hz: f64,
+    /// The plant's true l, m (may differ from `model.half_track_m`).
+    pub true_half_track_m: f64,
+    /// The plant's true c (may differ from `model.friction`).
+    pub true_friction: f64,
+    /// The chair as a disc of this radius, m (collision geometry).
+    pub chair_radius_m: f64,
+    /// Initial pose [x m, y m, theta rad].
+    pub initial_pose: [f64; 3],
+    /// Actuator watchdog: no command for longer than this -> brake, ms.
+    pub watchdog_ms: f64,
+    /// Braking torque magnitude per wheel while the watchdog brakes, N m.
+    pub brake_torque_nm: f64,
+    /// Torque saturation of the motors, N m per wheel.
+    pub torque_limit_nm: f64,
+}
+
+/// `[world]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSection {
+    /// Circular obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// One circular obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Centre x, m.
+    pub x_m: f64,
+    /// Centre y, m.
+    pub y_m: f64,
+    /// Radius, m.
+    pub radius_m: f64,
+    /// Scenario time at which it appears, s (before, it does not exist).
+    #[serde(default)]
+    pub appear_at_s: f64,
+}
+
+/// `[reference]`: path following and the seed's half-oval evasion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    /// Cruise speed along the path, m/s.
+    pub cruise_speed_mps: f64,
+    /// Pure-pursuit look-ahead distance, m.
+    pub lookahead_m: f64,
+    /// Along-track length of the half-oval evasion, m.
+    pub evasion_length_m: f64,
+    /// Lateral radius of the half-oval for a signal value of 0, m.
+    pub evasion_radius_min_m: f64,
+    /// Lateral radius of the half-oval for a signal value of 1, m.
+    pub evasion_radius_max_m: f64,
+    /// Largest reference yaw rate, rad/s.
+    pub max_yaw_rate_radps: f64,
+}
+
+/// Controller choice of the mpc process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Controller {
+    /// Nominal MPC: a QP on the nominal linear model.
+    Nominal,
+}
+
+/// `[mpc]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MpcSection {
+    /// Which controller.
+    pub controller: Controller,
+    /// Control rate, Hz (the plan period is 1 / rate).
+    pub rate_hz: f64,
+    /// Horizon N.
+    pub horizon: usize,
+    /// Q: weight on the (v, omega) tracking error, 2x2 symmetric positive definite.
+    pub q: Vec<Vec<f64>>,
+    /// R: weight on the inputs (u_r, u_l), 2x2 symmetric positive definite.
+    pub r: Vec<Vec<f64>>,
+    /// Input bound |u_i| <= u_max, N m.
+    pub u_max_nm: f64,
+    /// A solve that takes longer than this is late, ms (default: the period).
+    #[serde(default)]
+    pub deadline_ms: Option<f64>,
+    /// State older than this is stale -> stop plan, ms.
+    pub state_stale_ms: f64,
+    /// BMI command older than this is stale -> no evasion, stop plan, ms.
+    pub bmi_stale_ms: f64,
+}
+
+/// `[dac]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DacSection {
+    /// Output rate, Hz.
+    pub rate_hz: f64,
+    /// Spline orders the adaptive DAC may choose from (seed 000 §5): subset of {0, 1, 2}.
+    pub orders: Vec<u8>,
+    /// Sections d per interval (seed 000 eq. 29).
+    pub sections: usize,
+    /// State older than this is stale -> safe stop, ms.
+    pub state_stale_ms: f64,
+    /// Safe stop: commanded deceleration of v, m/s^2.
+    pub safe_stop_decel_mps2: f64,
+    /// Safe stop: commanded deceleration of omega, rad/s^2.
+    pub safe_stop_yaw_decel_radps2: f64,
+}
+
+/// BMI command sources.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BmiSource {
+    /// Commands at scripted times (seed 000 §6's experiments are scripted).
+    Scripted,
+}
+
+/// `[bmi]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BmiSection {
+    /// Where commands come from.
+    pub source: BmiSource,
+    /// Publication rate, Hz (seed: every 100 ms).
+    pub rate_hz: f64,
+    /// Scripted commands.
+    #[serde(default)]
+    pub script: Vec<ScriptedCommand>,
+}
+
+/// One scripted BMI command.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptedCommand {
+    /// Scenario time at which it starts, s.
+    pub at_s: f64,
+    /// Class: 0 none, 1 left, -1 right.
+    pub class: i8,
+    /// Value in [0, 1] (sets the evasion radius).
+    pub value: f64,
+    /// How long it is held, s.
+    pub hold_s: f64,
+}
+
+/// `[launcher]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LauncherSection {
+    /// After SIGTERM, children get this long before SIGKILL, ms.
+    pub stop_timeout_ms: f64,
+    /// Status line interval, ms.
+    pub status_interval_ms: f64,
+}
+
+impl Default for LauncherSection {
+    fn default() -> Self {
+        Self { stop_timeout_ms: 2000.0, status_interval_ms: 1000.0 }
+    }
+}
+
+/// Restart policy of one process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// A death stops the whole graph.
+    Never,
+    /// A non-zero exit or a signal restarts it, up to `max_restarts`, after `backoff_ms`.
+    OnFailure,
+}
+
+/// `[processes.NAME]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessSpec {
+    /// Executable: a bare name is looked up beside `stack`, then on PATH.
+    pub binary: String,
+    /// Extra arguments.
+    #[serde(default)]
+    pub args: Vec<String>,
+    /// Restart policy.
+    pub restart: RestartPolicy,
+    /// Most restarts before the graph stops.
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    /// Delay before a restart, ms (doubles with each restart).
+    #[serde(default = "default_backoff_ms")]
+    pub backoff_ms: f64,
+}
+
+fn default_max_restarts() -> u32 {
+    3
+}
+fn default_backoff_ms() -> f64 {
+    200.0
+}
+
+impl GraphConfig {
+    /// The plan period of the MPC, s.
+    pub fn mpc_period_s(&self) -> f64 {
+        1.0 / self.mpc.rate_hz
+    }
+
+    /// The MPC deadline, s.
+    pub fn mpc_deadline_s(&self) -> f64 {
+        self.mpc.deadline_ms.map(|ms| ms * 1e-3).unwrap_or_else(|| self.mpc_period_s())
+    }
+}

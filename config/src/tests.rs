@@ -1,0 +1,76 @@
+use super::*;
+
+fn with(edit: impl Fn(&str) -> String) -> Result<GraphConfig, ConfigError> {
+    parse(&edit(DEFAULT_WHEELCHAIR), "test.toml")
+}
+
+#[test]
+fn shipped_default_is_valid() {
+    let c = parse(DEFAULT_WHEELCHAIR, "wheelchair.toml").unwrap();
+    assert_eq!(c.mpc.horizon, 10);
+    assert_eq!(c.processes.len(), 4);
+    assert_eq!(c.mpc.q, vec![vec![125.0, 0.0], vec![0.0, 15.0]]);
+}
+
+#[test]
+fn unknown_key_names_file_line_and_key() {
+    let e = with(|s| s.replace("horizon = 10", "horizon = 10\nhorizn = 3")).unwrap_err();
+    let msg = e.to_string();
+    assert_eq!(e.key(), "mpc.horizn", "{msg}");
+    assert!(msg.starts_with("test.toml:"), "{msg}");
+    assert!(!msg.contains('\n'), "one line: {msg}");
+}
+
+#[test]
+fn wrong_type_names_key() {
+    let e = with(|s| s.replace("horizon = 10", "horizon = \"ten\"")).unwrap_err();
+    assert_eq!(e.key(), "mpc.horizon", "{e}");
+    let ConfigError::Parse { line, .. } = &e else { panic!("{e}") };
+    let expected_line = DEFAULT_WHEELCHAIR.lines().position(|l| l.starts_with("horizon")).unwrap() + 1;
+    assert_eq!(*line, expected_line, "{e}");
+}
+
+#[test]
+fn non_positive_rate_is_rejected() {
+    let e = with(|s| s.replace("rate_hz = 1000.0\ntrue", "rate_hz = 0.0\ntrue")).unwrap_err();
+    assert_eq!(e.key(), "plant.rate_hz", "{e}");
+    assert!(e.to_string().contains("expected a finite number > 0, found 0"), "{e}");
+}
+
+#[test]
+fn indefinite_weight_is_rejected() {
+    let e = with(|s| s.replace("q = [[125.0, 0.0], [0.0, 15.0]]", "q = [[125.0, 200.0], [200.0, 15.0]]")).unwrap_err();
+    assert_eq!(e.key(), "mpc.q", "{e}");
+    let e = with(|s| s.replace("q = [[125.0, 0.0], [0.0, 15.0]]", "q = [[125.0, 0.0, 1.0], [0.0, 15.0, 1.0]]")).unwrap_err();
+    assert!(e.to_string().contains("expected a 2x2 matrix, found 2x3"), "{e}");
+}
+
+#[test]
+fn bad_orders_and_script_are_rejected() {
+    let e = with(|s| s.replace("orders = [0]", "orders = [0, 3]")).unwrap_err();
+    assert_eq!(e.key(), "dac.orders");
+    let e = with(|s| s.replace("class = 1\n", "class = 2\n")).unwrap_err();
+    assert_eq!(e.key(), "bmi.script[0].class");
+    let e = with(|s| s.replace("value = 0.7", "value = 1.7")).unwrap_err();
+    assert_eq!(e.key(), "bmi.script[0].value");
+}
+
+#[test]
+fn bad_enum_value_names_key() {
+    let e = with(|s| s.replace("controller = \"nominal\"", "controller = \"magic\"")).unwrap_err();
+    assert_eq!(e.key(), "mpc.controller", "{e}");
+    let e = with(|s| s.replace("restart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 100.0\n\n[processes.dac]", "restart = \"sometimes\"\n\n[processes.dac]")).unwrap_err();
+    assert_eq!(e.key(), "processes.plant.restart", "{e}");
+}
+
+#[test]
+fn bad_instance_is_rejected() {
+    let e = with(|s| s.replace("instance = \"wheelchair\"", "instance = \"Has Space\"")).unwrap_err();
+    assert_eq!(e.key(), "ipc.instance");
+}
+
+#[test]
+fn missing_file_is_an_io_error_naming_it() {
+    let e = load(std::path::Path::new("/nonexistent/graph.toml")).unwrap_err();
+    assert!(e.to_string().starts_with("/nonexistent/graph.toml: cannot read"), "{e}");
+}

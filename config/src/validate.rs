@@ -1,0 +1,186 @@
+//! Checks that types cannot express: signs, ranges, dimensions, definiteness, consistency.
+
+use crate::{ConfigError, GraphConfig};
+
+struct Checker<'a> {
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, "a finite number > 0", v))
+        }
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, "a finite number >= 0", v))
+        }
+    }
+
+    fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(self.file, key, "a finite number", v)) }
+    }
+
+    fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, format!("a number in [{lo}, {hi}]"), v))
+        }
+    }
+
+    /// A symmetric positive definite n x n matrix (Cholesky succeeds).
+    fn spd(&self, key: &str, m: &[Vec<f64>], n: usize) -> Result<(), ConfigError> {
+        if m.len() != n || m.iter().any(|row| row.len() != n) {
+            let shape = format!("{}x{}", m.len(), m.first().map(|r| r.len()).unwrap_or(0));
+            return Err(ConfigError::invalid(self.file, key, format!("a {n}x{n} matrix"), shape));
+        }
+        for (i, row) in m.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                self.finite(&format!("{key}[{i}][{j}]"), v)?;
+                if (v - m[j][i]).abs() > 1e-12 * (1.0 + v.abs()) {
+                    return Err(ConfigError::invalid(self.file, key, "a symmetric matrix", format!("[{i}][{j}] = {v} but [{j}][{i}] = {}", m[j][i])));
+                }
+            }
+        }
+        let mut l = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for j in 0..=i {
+                let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+                if i == j {
+                    let d = m[i][i] - s;
+                    if d <= 0.0 {
+                        return Err(ConfigError::invalid(self.file, key, "a positive definite matrix", format!("{m:?}")));
+                    }
+                    l[i][j] = d.sqrt();
+                } else {
+                    l[i][j] = (m[i][j] - s) / l[j][j];
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl GraphConfig {
+    /// Checks everything serde cannot; `file` names the config in errors.
+    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        let c = Checker { file };
+        if let Some(d) = self.graph.duration_s {
+            c.positive("graph.duration_s", d)?;
+        }
+        let inst = &self.ipc.instance;
+        if inst.is_empty() || inst.len() > 24 || !inst.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_') {
+            return Err(ConfigError::invalid(file, "ipc.instance", "1..=24 characters of [a-z0-9_]", format!("{inst:?}")));
+        }
+        if !self.ipc.root.starts_with('/') || self.ipc.root.contains(' ') {
+            return Err(ConfigError::invalid(file, "ipc.root", "an absolute directory path without spaces", format!("{:?}", self.ipc.root)));
+        }
+
+        let m = &self.model;
+        c.positive("model.mass_kg", m.mass_kg)?;
+        c.positive("model.wheel_inertia", m.wheel_inertia)?;
+        c.positive("model.yaw_inertia", m.yaw_inertia)?;
+        c.positive("model.wheel_radius_m", m.wheel_radius_m)?;
+        c.positive("model.half_track_m", m.half_track_m)?;
+        c.non_negative("model.friction", m.friction)?;
+
+        let p = &self.plant;
+        c.positive("plant.rate_hz", p.rate_hz)?;
+        c.positive("plant.true_half_track_m", p.true_half_track_m)?;
+        c.non_negative("plant.true_friction", p.true_friction)?;
+        c.positive("plant.chair_radius_m", p.chair_radius_m)?;
+        for (i, v) in p.initial_pose.iter().enumerate() {
+            c.finite(&format!("plant.initial_pose[{i}]"), *v)?;
+        }
+        c.positive("plant.watchdog_ms", p.watchdog_ms)?;
+        c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
+        c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
+        if p.brake_torque_nm > p.torque_limit_nm {
+            return Err(ConfigError::invalid(file, "plant.brake_torque_nm", format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm), p.brake_torque_nm));
+        }
+
+        for (i, o) in self.world.obstacles.iter().enumerate() {
+            c.finite(&format!("world.obstacles[{i}].x_m"), o.x_m)?;
+            c.finite(&format!("world.obstacles[{i}].y_m"), o.y_m)?;
+            c.positive(&format!("world.obstacles[{i}].radius_m"), o.radius_m)?;
+            c.non_negative(&format!("world.obstacles[{i}].appear_at_s"), o.appear_at_s)?;
+        }
+
+        let r = &self.reference;
+        c.positive("reference.cruise_speed_mps", r.cruise_speed_mps)?;
+        c.positive("reference.lookahead_m", r.lookahead_m)?;
+        c.positive("reference.evasion_length_m", r.evasion_length_m)?;
+        c.positive("reference.evasion_radius_min_m", r.evasion_radius_min_m)?;
+        c.positive("reference.evasion_radius_max_m", r.evasion_radius_max_m)?;
+        if r.evasion_radius_max_m < r.evasion_radius_min_m {
+            return Err(ConfigError::invalid(file, "reference.evasion_radius_max_m", format!(">= reference.evasion_radius_min_m ({})", r.evasion_radius_min_m), r.evasion_radius_max_m));
+        }
+        c.positive("reference.max_yaw_rate_radps", r.max_yaw_rate_radps)?;
+
+        let mpc = &self.mpc;
+        c.positive("mpc.rate_hz", mpc.rate_hz)?;
+        if mpc.horizon == 0 || mpc.horizon > 64 {
+            return Err(ConfigError::invalid(file, "mpc.horizon", "an integer in 1..=64", mpc.horizon));
+        }
+        c.spd("mpc.q", &mpc.q, 2)?;
+        c.spd("mpc.r", &mpc.r, 2)?;
+        c.positive("mpc.u_max_nm", mpc.u_max_nm)?;
+        if mpc.u_max_nm > p.torque_limit_nm {
+            return Err(ConfigError::invalid(file, "mpc.u_max_nm", format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm), mpc.u_max_nm));
+        }
+        if let Some(d) = mpc.deadline_ms {
+            c.positive("mpc.deadline_ms", d)?;
+        }
+        c.positive("mpc.state_stale_ms", mpc.state_stale_ms)?;
+        c.positive("mpc.bmi_stale_ms", mpc.bmi_stale_ms)?;
+
+        let dac = &self.dac;
+        c.positive("dac.rate_hz", dac.rate_hz)?;
+        if dac.rate_hz < mpc.rate_hz {
+            return Err(ConfigError::invalid(file, "dac.rate_hz", format!(">= mpc.rate_hz ({})", mpc.rate_hz), dac.rate_hz));
+        }
+        if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
+            return Err(ConfigError::invalid(file, "dac.orders", "a non-empty subset of [0, 1, 2]", format!("{:?}", dac.orders)));
+        }
+        if dac.sections == 0 || dac.sections > 100 {
+            return Err(ConfigError::invalid(file, "dac.sections", "an integer in 1..=100", dac.sections));
+        }
+        c.positive("dac.state_stale_ms", dac.state_stale_ms)?;
+        c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
+        c.positive("dac.safe_stop_yaw_decel_radps2", dac.safe_stop_yaw_decel_radps2)?;
+
+        c.positive("bmi.rate_hz", self.bmi.rate_hz)?;
+        for (i, s) in self.bmi.script.iter().enumerate() {
+            c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
+            if !matches!(s.class, -1..=1) {
+                return Err(ConfigError::invalid(file, format!("bmi.script[{i}].class"), "-1, 0 or 1", s.class));
+            }
+            c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
+            c.positive(&format!("bmi.script[{i}].hold_s"), s.hold_s)?;
+        }
+
+        c.positive("launcher.stop_timeout_ms", self.launcher.stop_timeout_ms)?;
+        c.positive("launcher.status_interval_ms", self.launcher.status_interval_ms)?;
+
+        if self.processes.is_empty() {
+            return Err(ConfigError::invalid(file, "processes", "at least one process", "none"));
+        }
+        for (name, spec) in &self.processes {
+            if name.is_empty() || name.len() > 32 || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+                return Err(ConfigError::invalid(file, format!("processes.{name}"), "a name of 1..=32 characters [A-Za-z0-9_-]", format!("{name:?}")));
+            }
+            if spec.binary.trim().is_empty() {
+                return Err(ConfigError::invalid(file, format!("processes.{name}.binary"), "a non-empty executable name or path", "\"\""));
+            }
+            c.non_negative(&format!("processes.{name}.backoff_ms"), spec.backoff_ms)?;
+        }
+        Ok(())
+    }
+}

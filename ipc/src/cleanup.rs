@@ -1,0 +1,75 @@
+//! Removal of the iceoryx2 resources that a dead process left behind.
+//!
+//! A process killed with SIGKILL cannot release its node, ports and shared memory. iceoryx2 marks
+//! such a node *dead* (its owner process is gone); the launcher calls [`remove_dead_nodes`] at
+//! start-up and after every child's death, before it restarts anything, so stale resources from
+//! a crash never break a new run.
+
+use crate::names::GraphId;
+use iceoryx2::prelude::*;
+
+/// What a cleanup pass found.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Nodes still alive.
+    pub alive: usize,
+    /// Dead nodes whose resources were removed.
+    pub removed: usize,
+    /// Dead nodes whose removal failed (another process cleaning, or permissions).
+    pub failed: usize,
+}
+
+/// Removes the stale resources of every dead node of `graph`.
+pub fn remove_dead_nodes(graph: &GraphId) -> CleanupReport {
+    let config = graph.iceoryx_config();
+    let mut report = CleanupReport::default();
+    let mut dead = Vec::new();
+    let listed = Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => report.alive += 1,
+            NodeState::Dead(view) => dead.push(view),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => report.failed += 1,
+        }
+        CallbackProgression::Continue
+    });
+    if listed.is_err() {
+        // No node directory yet: nothing to clean.
+        return report;
+    }
+    for view in dead {
+        match view.try_remove_stale_resources() {
+            Ok(()) => report.removed += 1,
+            Err(_) => report.failed += 1,
+        }
+    }
+    report
+}
+
+/// Files that belong to `graph`: shared memory in `/dev/shm` with its prefix and any file under its
+/// root directory. Empty after a clean stop; tests assert that.
+pub fn leftover_files(graph: &GraphId) -> Vec<String> {
+    let mut found = Vec::new();
+    let prefix = graph.file_prefix();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with(&prefix) {
+                found.push(format!("/dev/shm/{name}"));
+            }
+        }
+    }
+    collect_files(std::path::Path::new(&graph.root), &prefix, &mut found);
+    found
+}
+
+fn collect_files(dir: &std::path::Path, prefix: &str, found: &mut Vec<String>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let path = e.path();
+        if path.is_dir() {
+            collect_files(&path, prefix, found);
+        } else if e.file_name().to_string_lossy().starts_with(prefix) {
+            found.push(path.display().to_string());
+        }
+    }
+}

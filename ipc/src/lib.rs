@@ -1,0 +1,22 @@
+//! The wire contract of the control stack.
+//!
+//! Every process of the graph talks to the others only through the fixed-size, `#[repr(C)]`
+//! sample types of [`samples`], published on iceoryx2 publish-subscribe services whose names are
+//! built by [`names`] from a graph instance prefix, so two graphs (or two tests) on one machine
+//! never see each other. [`ports`] holds the typed port helpers (latest-value semantics, safe
+//! overflow, small buffers), [`clock`] the CLOCK_MONOTONIC time base shared by all stamps, and
+//! [`cleanup`] the removal of stale resources left by a process that died.
+//!
+//! A real driver (plant hardware, EEG amplifier) is just another binary that serves the same
+//! topics with the same types: nothing else in the graph needs to know.
+
+pub mod cleanup;
+pub mod clock;
+pub mod names;
+pub mod ports;
+pub mod samples;
+pub mod signals;
+
+pub use names::GraphId;
+pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
+pub use samples::*;

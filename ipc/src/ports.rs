@@ -1,0 +1,214 @@
+//! Typed ports over iceoryx2 publish-subscribe.
+//!
+//! Each sample type is bound to one topic by [`Topic`], together with its quality of service.
+//! Plans, states and commands use *latest-value* semantics: a subscriber keeps a small buffer with
+//! safe overflow (the oldest sample is dropped, the publisher never blocks) and
+//! [`Subscriber::latest`] drains it and returns the newest sample. A history of one sample lets a
+//! process that (re)starts get the last value at once.
+
+use crate::names::{GraphId, topic};
+use crate::samples::*;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::prelude::*;
+use std::fmt::Debug;
+
+/// A sample type bound to its topic and quality of service.
+pub trait Topic: ZeroCopySend + Copy + Debug + Default + Stamped + 'static {
+    /// Topic name without the instance prefix.
+    const NAME: &'static str;
+    /// Subscriber buffer: small, latest value wins.
+    const BUFFER: usize = 2;
+    /// Samples delivered to a late-joining subscriber.
+    const HISTORY: usize = 1;
+    /// Publishers allowed at once (restarts may briefly overlap a dead one before cleanup).
+    const MAX_PUBLISHERS: usize = 4;
+}
+
+impl Topic for PlantState {
+    const NAME: &'static str = topic::PLANT_STATE;
+}
+impl Topic for ActuatorCommand {
+    const NAME: &'static str = topic::PLANT_ACTUATOR;
+}
+impl Topic for MpcPlan {
+    const NAME: &'static str = topic::MPC_PLAN;
+}
+impl Topic for BmiCommand {
+    const NAME: &'static str = topic::BMI_COMMAND;
+}
+impl Topic for CollisionEvent {
+    const NAME: &'static str = topic::PLANT_COLLISION;
+    // Events are not latest-value: keep a few so none is lost between two polls.
+    const BUFFER: usize = 16;
+    const HISTORY: usize = 0;
+}
+impl Topic for ProcessStats {
+    const NAME: &'static str = topic::STATS;
+    // Every process publishes here; the launcher must see each one's last sample.
+    const BUFFER: usize = 64;
+    const HISTORY: usize = 0;
+    const MAX_PUBLISHERS: usize = 16;
+}
+
+const MAX_SUBSCRIBERS: usize = 16;
+const MAX_NODES: usize = 32;
+
+/// An IPC failure, with the service it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// Creating the node failed.
+    #[error("iceoryx2 node `{node}`: {reason}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// Opening or creating a service or port failed.
+    #[error("service `{service}`: {reason}")]
+    Service {
+        /// Full service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// Sending or receiving failed.
+    #[error("service `{service}`: {reason}")]
+    Transfer {
+        /// Full service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+/// One process's iceoryx2 node in a graph instance.
+pub struct GraphNode {
+    node: Node<ipc::Service>,
+    graph: GraphId,
+}
+
+impl GraphNode {
+    /// Creates the node `name` in graph `graph`. iceoryx2's own signal handling is disabled; see
+    /// [`crate::signals`].
+    pub fn new(graph: &GraphId, name: &str) -> Result<Self, IpcError> {
+        let err = |reason: String| IpcError::Node { node: name.to_string(), reason };
+        let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+        let config = graph.iceoryx_config();
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok(Self { node, graph: graph.clone() })
+    }
+
+    /// The graph this node belongs to.
+    pub fn graph(&self) -> &GraphId {
+        &self.graph
+    }
+
+    fn service<T: Topic>(
+        &self,
+    ) -> Result<(String, iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>), IpcError>
+    {
+        let full = self.graph.service(T::NAME);
+        let err = |reason: String| IpcError::Service { service: full.clone(), reason };
+        let name = ServiceName::new(&full).map_err(|e| err(format!("{e:?}")))?;
+        let factory = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(T::BUFFER)
+            .history_size(T::HISTORY)
+            .max_publishers(T::MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok((full, factory))
+    }
+
+    /// A publisher of `T` on its topic.
+    pub fn publisher<T: Topic>(&self) -> Result<Publisher<T>, IpcError> {
+        let (service, factory) = self.service::<T>()?;
+        let port = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::Service { service: service.clone(), reason: format!("{e:?}") })?;
+        Ok(Publisher { port, _factory: factory, service, seq: 0 })
+    }
+
+    /// A subscriber of `T` on its topic.
+    pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        let (service, factory) = self.service::<T>()?;
+        let port = factory
+            .subscriber_builder()
+            .buffer_size(T::BUFFER)
+            .create()
+            .map_err(|e| IpcError::Service { service: service.clone(), reason: format!("{e:?}") })?;
+        Ok(Subscriber { port, _factory: factory, service })
+    }
+}
+
+/// A typed publisher that numbers its samples.
+pub struct Publisher<T: Topic> {
+    port: IoxPublisher<ipc::Service, T, ()>,
+    _factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    service: String,
+    seq: u64,
+}
+
+impl<T: Topic> Publisher<T> {
+    /// Publishes `value`, filling its header's sequence number; the stamp is the caller's (the
+    /// instant the content is valid). Returns the sequence number used.
+    pub fn publish(&mut self, mut value: T) -> Result<u64, IpcError> {
+        self.seq += 1;
+        value.header_mut().seq = self.seq;
+        let err = |reason: String| IpcError::Transfer { service: self.service.clone(), reason };
+        let sample = self.port.loan_uninit().map_err(|e| err(format!("{e:?}")))?;
+        let sample = sample.write_payload(value);
+        sample.send().map_err(|e| err(format!("{e:?}")))?;
+        Ok(self.seq)
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// A typed subscriber.
+pub struct Subscriber<T: Topic> {
+    port: IoxSubscriber<ipc::Service, T, ()>,
+    _factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    service: String,
+}
+
+impl<T: Topic> Subscriber<T> {
+    /// Drains the buffer and returns the newest sample, if any arrived since the last call.
+    pub fn latest(&self) -> Result<Option<T>, IpcError> {
+        let mut last = None;
+        while let Some(sample) = self.receive()? {
+            last = Some(sample);
+        }
+        Ok(last)
+    }
+
+    /// The next buffered sample (oldest first), copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>, IpcError> {
+        match self.port.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(IpcError::Transfer { service: self.service.clone(), reason: format!("{e:?}") }),
+        }
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
