@@ -216,10 +216,8 @@ pub enum SolveStatus {
     Solved = 0,
     /// Solved to a reduced tolerance (Clarabel's AlmostSolved).
     AlmostSolved = 1,
-    /// The solver failed; the plan is the previous one (never published as new).
+    /// The solver failed; such a plan is never published (the DAC keeps the previous plan's tail).
     Failed = 2,
-    /// No state or no BMI signal: a stop plan computed without the optimiser.
-    StopPlan = 3,
 }
 
 impl TryFrom<u8> for SolveStatus {
@@ -229,7 +227,6 @@ impl TryFrom<u8> for SolveStatus {
             0 => Ok(Self::Solved),
             1 => Ok(Self::AlmostSolved),
             2 => Ok(Self::Failed),
-            3 => Ok(Self::StopPlan),
             other => Err(other),
         }
     }

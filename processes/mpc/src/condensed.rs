@@ -1,0 +1,71 @@
+//! Condensed prediction of a linear model over the horizon: X = Phi x0 + Gamma U with
+//! X = [x(k+1|k); ..; x(k+N|k)], U = [u(k|k); ..; u(k+N-1|k)] (seed 000 §4, the recursion of
+//! eqs. 5-7 without disturbances).
+
+use nalgebra::DMatrix;
+use stack_plant::linear::DiscreteModel;
+
+/// Phi (nN x n) and Gamma (nN x mN, block lower triangular with blocks A^(i-j) B).
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    /// Phi.
+    pub phi: DMatrix<f64>,
+    /// Gamma.
+    pub gamma: DMatrix<f64>,
+    /// Horizon N.
+    pub horizon: usize,
+}
+
+impl Prediction {
+    /// Builds Phi and Gamma of `model` over `horizon` steps.
+    pub fn new(model: &DiscreteModel, horizon: usize) -> Self {
+        let (n, m) = (model.a.nrows(), model.b.ncols());
+        let mut phi = DMatrix::zeros(n * horizon, n);
+        let mut gamma = DMatrix::zeros(n * horizon, m * horizon);
+        let mut a_pow = DMatrix::identity(n, n);
+        // powers[i] = A^i B
+        let mut powers = Vec::with_capacity(horizon);
+        for i in 0..horizon {
+            powers.push(&a_pow * &model.b);
+            a_pow = &model.a * &a_pow;
+            phi.view_mut((i * n, 0), (n, n)).copy_from(&a_pow);
+        }
+        for i in 0..horizon {
+            for j in 0..=i {
+                gamma.view_mut((i * n, j * m), (n, m)).copy_from(&powers[i - j]);
+            }
+        }
+        Self { phi, gamma, horizon }
+    }
+}
+
+/// Block-diagonal repetition of `w` (N blocks).
+pub fn block_diag(w: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+    let k = w.nrows();
+    let mut out = DMatrix::zeros(k * n, k * n);
+    for i in 0..n {
+        out.view_mut((i * k, i * k), (k, k)).copy_from(w);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn condensed_prediction_equals_recursion() {
+        let a = DMatrix::from_row_slice(2, 2, &[0.9, 0.1, -0.2, 0.8]);
+        let b = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.05, 0.2]);
+        let model = DiscreteModel { a: a.clone(), b: b.clone(), dt: 0.1 };
+        let p = Prediction::new(&model, 4);
+        let x0 = nalgebra::DVector::from_vec(vec![1.0, -0.5]);
+        let u = nalgebra::DVector::from_vec(vec![0.3, -0.1, 0.2, 0.4, -0.3, 0.0, 0.1, 0.1]);
+        let stacked = &p.phi * &x0 + &p.gamma * &u;
+        let mut x = x0.clone();
+        for j in 0..4 {
+            x = &a * &x + &b * u.rows(2 * j, 2);
+            assert!((stacked.rows(2 * j, 2) - &x).amax() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,116 @@
+//! One tick of the simulated plant: actuator watchdog, torque saturation, RK4 integration with the
+//! plant's *true* parameters, world update.
+
+use crate::wheelchair::{self, Coefficients, Params, State};
+use crate::world::{Contact, World};
+use stack_config::GraphConfig;
+
+/// Time constant of the watchdog's braking law, s.
+const BRAKE_TIME_CONSTANT_S: f64 = 0.3;
+
+/// The simulated wheelchair.
+#[derive(Debug, Clone)]
+pub struct PlantSim {
+    coeffs: Coefficients,
+    /// Current state `[v, omega, x, y, theta]`.
+    pub state: State,
+    /// The world and its collision bookkeeping.
+    pub world: World,
+    torque_limit: f64,
+    brake_torque: f64,
+    watchdog_s: f64,
+    /// True while the watchdog brakes.
+    pub braking: bool,
+    /// Ticks spent braking by the watchdog.
+    pub watchdog_ticks: u64,
+}
+
+/// What one tick produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    /// Torques actually applied, N m.
+    pub applied: [f64; 2],
+    /// Clearance to the nearest visible obstacle, m.
+    pub clearance: f64,
+    /// Contacts that began in this tick.
+    pub contacts: Vec<Contact>,
+}
+
+impl PlantSim {
+    /// The plant of `cfg`: nominal model with the true (l, c) of `[plant]`.
+    pub fn from_config(cfg: &GraphConfig) -> Self {
+        let p = Params::from(&cfg.model).with_perturbation(cfg.plant.true_half_track_m, cfg.plant.true_friction);
+        let pose = cfg.plant.initial_pose;
+        Self::new(p, [0.0, 0.0, pose[0], pose[1], pose[2]], World::new(cfg.world.obstacles.clone(), cfg.plant.chair_radius_m), cfg)
+    }
+
+    /// A plant with explicit true parameters and initial state.
+    pub fn new(true_params: Params, initial: State, world: World, cfg: &GraphConfig) -> Self {
+        Self {
+            coeffs: true_params.coefficients(),
+            state: initial,
+            world,
+            torque_limit: cfg.plant.torque_limit_nm,
+            brake_torque: cfg.plant.brake_torque_nm,
+            watchdog_s: cfg.plant.watchdog_ms * 1e-3,
+            braking: false,
+            watchdog_ticks: 0,
+        }
+    }
+
+    /// Advances by `dt` at scenario time `t` (the start of the step). `command` is the latest
+    /// actuator command and its age in s (`None` if none ever arrived): older than the watchdog
+    /// limit means braking to standstill.
+    pub fn tick(&mut self, t: f64, dt: f64, command: Option<(&[f64; 2], f64)>) -> TickOutput {
+        let fresh = command.filter(|(_, age)| *age <= self.watchdog_s);
+        let applied = match fresh {
+            Some((u, _)) => {
+                self.braking = false;
+                [u[0].clamp(-self.torque_limit, self.torque_limit), u[1].clamp(-self.torque_limit, self.torque_limit)]
+            }
+            None => {
+                self.braking = true;
+                self.watchdog_ticks += 1;
+                let s = &self.state;
+                wheelchair::braking_torques(&self.coeffs, s[0], s[1], f64::INFINITY, f64::INFINITY, self.brake_torque, BRAKE_TIME_CONSTANT_S)
+            }
+        };
+        self.state = wheelchair::rk4_step(&self.coeffs, &self.state, &applied, dt);
+        let (clearance, contacts) = self.world.update(t + dt, self.state[wheelchair::X], self.state[wheelchair::Y]);
+        TickOutput { applied, clearance, contacts }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn watchdog_brakes_to_standstill_without_commands() {
+        let cfg = stack_config::default_wheelchair();
+        let mut p = PlantSim::from_config(&cfg);
+        p.state[0] = 1.0;
+        p.state[1] = 0.3;
+        // Fresh command: no braking.
+        p.tick(0.0, 1e-3, Some((&[1.0, 1.0], 0.0)));
+        assert!(!p.braking);
+        // Stale command: brake.
+        for i in 0..5000 {
+            p.tick(i as f64 * 1e-3, 1e-3, Some((&[30.0, 30.0], 1.0)));
+        }
+        assert!(p.braking);
+        assert!(p.state[0].abs() < 1e-3 && p.state[1].abs() < 1e-3, "{:?}", p.state);
+        // Never any command: also braking.
+        let mut q = PlantSim::from_config(&cfg);
+        q.tick(0.0, 1e-3, None);
+        assert!(q.braking);
+    }
+
+    #[test]
+    fn torques_are_saturated() {
+        let cfg = stack_config::default_wheelchair();
+        let mut p = PlantSim::from_config(&cfg);
+        let out = p.tick(0.0, 1e-3, Some((&[100.0, -100.0], 0.0)));
+        assert_eq!(out.applied, [30.0, -30.0]);
+    }
+}
