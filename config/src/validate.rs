@@ -149,6 +149,10 @@ impl GraphConfig {
         if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
             return Err(ConfigError::invalid(file, "dac.orders", "a non-empty subset of [0, 1, 2]", format!("{:?}", dac.orders)));
         }
+        // The adaptive orders m = 1, 2 (seed 000 §5) are not built yet: refuse rather than ignore.
+        if dac.orders.iter().any(|&o| o != 0) {
+            return Err(ConfigError::invalid(file, "dac.orders", "[0] (spline orders 1 and 2 are not implemented yet)", format!("{:?}", dac.orders)));
+        }
         if dac.sections == 0 || dac.sections > 100 {
             return Err(ConfigError::invalid(file, "dac.sections", "an integer in 1..=100", dac.sections));
         }

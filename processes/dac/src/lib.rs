@@ -1,1 +1,11 @@
-//! placeholder
+//! The DA converter (seed 000 §5): turns the MPC's plan into a fast actuator signal.
+//!
+//! The pure core is [`converter::Dac`]: each output tick it picks the plan interval that `now`
+//! falls in and evaluates the interpolant of order m ([`sampling`]); with no fresh plan it follows
+//! the plan's tail (the predicted future inputs), and when the plan is exhausted or the state is
+//! stale it switches to a bounded safe-stop law ([`safe_stop`]). Every output carries the mode and
+//! the order. The `stack-dac` binary is the thin shell (1 kHz loop on absolute deadlines).
+
+pub mod converter;
+pub mod safe_stop;
+pub mod sampling;

@@ -1,1 +1,174 @@
-//! placeholder
+//! One MPC step as a pure function of its inputs: references from the path and the BMI command,
+//! then the controller. The process splits it across threads (references on the main thread, the
+//! solve on the worker); the scenario runner calls [`Planner::step`] directly.
+
+use crate::nominal::NominalMpc;
+use crate::reference::{Pose, ReferenceGenerator};
+use crate::{MpcError, Solution};
+use nalgebra::DMatrix;
+use stack_config::{Controller, GraphConfig};
+use stack_plant::linear::wheelchair_zoh;
+use stack_plant::wheelchair::{self, Params};
+
+/// The BMI input of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BmiInput {
+    /// Class 0 / 1 / -1.
+    pub class: i8,
+    /// Value in [0, 1].
+    pub value: f64,
+    /// The stream behind it is stale.
+    pub no_signal: bool,
+    /// Age of the command, s.
+    pub age_s: f64,
+    /// A new command (not one seen at an earlier step).
+    pub fresh: bool,
+}
+
+/// The reference side of the MPC: the generator plus the stop logic.
+#[derive(Debug, Clone)]
+pub struct ReferenceStage {
+    /// The path and evasion state.
+    pub generator: ReferenceGenerator,
+    horizon: usize,
+    period_s: f64,
+    bmi_stale_s: f64,
+    /// Steps planned as a stop because the BMI command was stale or flagged "no signal".
+    pub stop_steps: u64,
+}
+
+/// References of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReferences {
+    /// x0 = (v, omega).
+    pub x0: Vec<f64>,
+    /// r_1 .. r_N.
+    pub refs: Vec<Vec<f64>>,
+    /// Planned as a stop (no usable BMI signal).
+    pub stop: bool,
+    /// An evasion started at this step.
+    pub evasion_started: bool,
+}
+
+impl ReferenceStage {
+    /// The reference stage of `cfg`.
+    pub fn from_config(cfg: &GraphConfig) -> Self {
+        let p = cfg.plant.initial_pose;
+        Self {
+            generator: ReferenceGenerator::new(cfg.reference, p),
+            horizon: cfg.mpc.horizon,
+            period_s: cfg.mpc_period_s(),
+            bmi_stale_s: cfg.mpc.bmi_stale_ms * 1e-3,
+            stop_steps: 0,
+        }
+    }
+
+    /// References for the plant state `state = [v, omega, x, y, theta]` and the BMI input.
+    pub fn step(&mut self, state: &[f64; wheelchair::STATE_DIM], bmi: Option<BmiInput>) -> StepReferences {
+        let pose: Pose = [state[wheelchair::X], state[wheelchair::Y], state[wheelchair::THETA]];
+        self.generator.update(&pose);
+        let usable = bmi.filter(|b| !b.no_signal && b.age_s <= self.bmi_stale_s);
+        let mut evasion_started = false;
+        if let Some(b) = usable.filter(|b| b.fresh) {
+            evasion_started = self.generator.on_bmi(b.class, b.value, &pose);
+        }
+        let stop = usable.is_none();
+        if stop {
+            self.stop_steps += 1;
+        }
+        let refs = self.generator.horizon(&pose, self.horizon, self.period_s, stop).into_iter().map(|r| r.to_vec()).collect();
+        StepReferences { x0: vec![state[wheelchair::V], state[wheelchair::OMEGA]], refs, stop, evasion_started }
+    }
+}
+
+/// The controller selected in the graph config.
+pub enum ControllerImpl {
+    /// Nominal QP.
+    Nominal(NominalMpc),
+}
+
+impl ControllerImpl {
+    /// Builds the controller of `cfg` on the nominal model (`[model]`), ZOH at the MPC period.
+    pub fn from_config(cfg: &GraphConfig) -> Result<Self, MpcError> {
+        let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s());
+        let q = matrix(&cfg.mpc.q);
+        let r = matrix(&cfg.mpc.r);
+        match cfg.mpc.controller {
+            Controller::Nominal => Ok(Self::Nominal(NominalMpc::new(&model, &q, &r, cfg.mpc.horizon, cfg.mpc.u_max_nm, cfg.mpc_deadline_s())?)),
+        }
+    }
+
+    /// Solves one step.
+    pub fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+        match self {
+            Self::Nominal(m) => m.solve(x0, refs),
+        }
+    }
+}
+
+fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), rows.first().map(|r| r.len()).unwrap_or(0), |i, j| rows[i][j])
+}
+
+/// References and controller in one place, for single-threaded use (scenario runner, CLI).
+pub struct Planner {
+    /// Reference side.
+    pub references: ReferenceStage,
+    /// Controller.
+    pub controller: ControllerImpl,
+}
+
+impl Planner {
+    /// The planner of `cfg`.
+    pub fn from_config(cfg: &GraphConfig) -> Result<Self, MpcError> {
+        Ok(Self { references: ReferenceStage::from_config(cfg), controller: ControllerImpl::from_config(cfg)? })
+    }
+
+    /// One MPC step.
+    pub fn step(&mut self, state: &[f64; wheelchair::STATE_DIM], bmi: Option<BmiInput>) -> (StepReferences, Result<Solution, MpcError>) {
+        let r = self.references.step(state, bmi);
+        let s = self.controller.solve(&r.x0, &r.refs);
+        (r, s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bmi(class: i8, fresh: bool) -> Option<BmiInput> {
+        Some(BmiInput { class, value: 0.5, no_signal: false, age_s: 0.0, fresh })
+    }
+
+    #[test]
+    fn stale_or_missing_bmi_plans_a_stop() {
+        let cfg = stack_config::default_wheelchair();
+        let mut p = Planner::from_config(&cfg).unwrap();
+        let state = [1.0, 0.0, 0.0, 0.0, 0.0];
+        let (r, s) = p.step(&state, None);
+        assert!(r.stop && r.refs.iter().all(|x| x == &vec![0.0, 0.0]));
+        // Braking plan: the first input decelerates (negative torque sum).
+        let s = s.unwrap();
+        assert!(s.u[0][0] + s.u[0][1] < 0.0);
+        let stale = Some(BmiInput { class: 0, value: 0.0, no_signal: false, age_s: 10.0, fresh: false });
+        assert!(p.step(&state, stale).0.stop);
+        let flagged = Some(BmiInput { class: 1, value: 1.0, no_signal: true, age_s: 0.0, fresh: true });
+        let (r, _) = p.step(&state, flagged);
+        assert!(r.stop && !r.evasion_started, "no-signal never starts an evasion");
+    }
+
+    #[test]
+    fn command_starts_evasion_once() {
+        let cfg = stack_config::default_wheelchair();
+        let mut p = Planner::from_config(&cfg).unwrap();
+        let state = [1.0, 0.0, 2.0, 0.0, 0.0];
+        assert!(!p.step(&state, bmi(0, true)).0.evasion_started);
+        let (r, s) = p.step(&state, bmi(1, true));
+        assert!(r.evasion_started && !r.stop);
+        // Turning left: omega reference positive and the plan's torque difference u_r - u_l > 0.
+        assert!(r.refs[0][1] > 0.0);
+        let s = s.unwrap();
+        assert!(s.u[0][0] > s.u[0][1]);
+        assert!(!p.step(&state, bmi(1, false)).0.evasion_started);
+    }
+}

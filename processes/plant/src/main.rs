@@ -33,12 +33,7 @@ fn main() {
             match actuator.receive() {
                 Ok(Some(c)) => match c.check(INPUT_DIM) {
                     Ok(()) => last_cmd = Some(([c.u[0], c.u[1]], now)),
-                    Err(e) => {
-                        stats.stats.rejected_samples += 1;
-                        if stats.stats.rejected_samples <= 3 {
-                            eprintln!("{BIN}: rejected: {e}");
-                        }
-                    }
+                    Err(e) => stats.reject(BIN, &e),
                 },
                 Ok(None) => break,
                 Err(e) => {

@@ -122,6 +122,14 @@ impl StatsReporter {
         }
     }
 
+    /// Counts a rejected input sample and reports the first few on stderr.
+    pub fn reject(&mut self, binary: &str, e: &dyn std::fmt::Display) {
+        self.stats.rejected_samples += 1;
+        if self.stats.rejected_samples <= 3 {
+            eprintln!("{binary}: rejected: {e}");
+        }
+    }
+
     /// The last sample before exit.
     pub fn publish_final(&mut self) {
         self.stats.exiting = 1;

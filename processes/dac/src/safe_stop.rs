@@ -1,0 +1,44 @@
+//! The safe-stop law: bounded braking of (v, omega) to standstill on the nominal model, with the
+//! DAC's own estimate of the state when the measured state is stale.
+
+use stack_config::GraphConfig;
+use stack_plant::wheelchair::{Coefficients, Params, braking_torques};
+
+/// Time constant of the braking law, s.
+const TIME_CONSTANT_S: f64 = 0.3;
+
+/// Braking law and the internal (v, omega) estimate it brakes.
+#[derive(Debug, Clone)]
+pub struct SafeStop {
+    coeffs: Coefficients,
+    max_decel: f64,
+    max_yaw_decel: f64,
+    torque_limit: f64,
+    /// Estimated (v, omega): the last measured state, propagated with the DAC's own outputs.
+    pub estimate: [f64; 2],
+}
+
+impl SafeStop {
+    /// The law of `cfg` (nominal model, `[dac]` deceleration limits, `mpc.u_max_nm`).
+    pub fn from_config(cfg: &GraphConfig) -> Self {
+        Self {
+            coeffs: Params::from(&cfg.model).coefficients(),
+            max_decel: cfg.dac.safe_stop_decel_mps2,
+            max_yaw_decel: cfg.dac.safe_stop_yaw_decel_radps2,
+            torque_limit: cfg.mpc.u_max_nm,
+            estimate: [0.0, 0.0],
+        }
+    }
+
+    /// Braking torques for the current estimate.
+    pub fn torques(&self) -> [f64; 2] {
+        braking_torques(&self.coeffs, self.estimate[0], self.estimate[1], self.max_decel, self.max_yaw_decel, self.torque_limit, TIME_CONSTANT_S)
+    }
+
+    /// Propagates the estimate by `dt` under input `u` (eq. 1, explicit Euler; dt is 1 ms).
+    pub fn propagate(&mut self, u: &[f64; 2], dt: f64) {
+        let k = &self.coeffs;
+        let [v, w] = self.estimate;
+        self.estimate = [v + dt * (k.a1 * v + k.b1 * (u[0] + u[1])), w + dt * (k.a2 * w + k.b2 * (u[0] - u[1]))];
+    }
+}
