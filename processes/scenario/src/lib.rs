@@ -1,1 +1,154 @@
-//! placeholder
+//! The in-process scenario runner: the same cores as the process graph (plant, reference + MPC,
+//! DAC, scripted BMI), wired without IPC on a simulated clock. A 20 s manoeuvre runs far faster
+//! than real time and is deterministic, so tests, parameter sweeps and figures use it; the
+//! multi-process graph is for deployment and fault tests. Same code, two wirings.
+
+use serde::Serialize;
+use stack_classifier::script::Script;
+use stack_config::GraphConfig;
+use stack_dac::converter::{Dac, Plan};
+use stack_mpc::MpcError;
+use stack_mpc::planner::{BmiInput, Planner};
+use stack_plant::sim::PlantSim;
+use stack_plant::wheelchair::{OMEGA, V, X, Y};
+
+const NS: u64 = 1_000_000_000;
+
+/// One sample of the trajectory (every MPC period).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TraceSample {
+    /// Scenario time, s.
+    pub t: f64,
+    /// Plant state `[v, omega, x, y, theta]`.
+    pub state: [f64; 5],
+    /// Applied torques.
+    pub u: [f64; 2],
+    /// (v, omega) reference r_1 of this step.
+    pub reference: [f64; 2],
+}
+
+/// The outcome of one simulated run; the keys it shares with `stack launch --summary-json` have
+/// the same names and meaning.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScenarioReport {
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// Collisions counted.
+    pub collisions: u32,
+    /// Smallest clearance to a visible obstacle, m (None if none became visible).
+    pub min_clearance_m: Option<f64>,
+    /// Evasions started.
+    pub evasions: u32,
+    /// Largest / smallest y reached, m.
+    pub max_y_m: f64,
+    /// Smallest y reached, m.
+    pub min_y_m: f64,
+    /// Final state `[v, omega, x, y, theta]`.
+    pub final_state: [f64; 5],
+    /// Tracking cost sum_k |x(k) - r(k)|_Q^2 over the MPC steps (seed 000 eq. 8's output term).
+    pub tracking_cost: f64,
+    /// Input cost sum_k |u(k)|_R^2 over the MPC steps.
+    pub input_cost: f64,
+    /// Largest |u_i| applied, N m.
+    pub max_abs_input_nm: f64,
+    /// MPC solves that failed.
+    pub solve_failures: u32,
+    /// DAC ticks per mode: normal, plan tail, safe stop.
+    pub dac_mode_ticks: [u64; 3],
+    /// Trajectory, one sample per MPC period (empty unless requested).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<TraceSample>,
+}
+
+/// Runs the graph of `cfg` for `duration_s` of simulated time.
+pub fn run(cfg: &GraphConfig, duration_s: f64, keep_trace: bool) -> Result<ScenarioReport, MpcError> {
+    let mut plant = PlantSim::from_config(cfg);
+    let mut planner = Planner::from_config(cfg)?;
+    let mut dac = Dac::from_config(cfg);
+    let script = Script::new(cfg.bmi.script.clone());
+    let plant_ns = (NS as f64 / cfg.plant.rate_hz) as u64;
+    let dac_ns = (NS as f64 / cfg.dac.rate_hz) as u64;
+    let mpc_ns = (NS as f64 / cfg.mpc.rate_hz) as u64;
+    let bmi_ns = (NS as f64 / cfg.bmi.rate_hz) as u64;
+    let end_ns = (duration_s * NS as f64) as u64;
+    let q = &cfg.mpc.q;
+    let r = &cfg.mpc.r;
+
+    let mut report = ScenarioReport {
+        duration_s,
+        collisions: 0,
+        min_clearance_m: None,
+        evasions: 0,
+        max_y_m: plant.state[Y],
+        min_y_m: plant.state[Y],
+        final_state: plant.state,
+        tracking_cost: 0.0,
+        input_cost: 0.0,
+        max_abs_input_nm: 0.0,
+        solve_failures: 0,
+        dac_mode_ticks: [0; 3],
+        trace: Vec::new(),
+    };
+    let mut u = [0.0; 2];
+    let mut last_cmd_ns: Option<u64> = None;
+    let mut bmi: Option<(i8, f64, u64, bool)> = None; // class, value, stamp, fresh
+    let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
+    let mut now = 0u64;
+    while now < end_ns {
+        if now >= next_bmi {
+            let (class, value) = script.at(now as f64 / NS as f64);
+            // An evasion command stays pending until the MPC has seen it.
+            let pending = bmi.is_some_and(|(c, _, _, fresh)| fresh && c != 0);
+            if !(pending && class == 0) {
+                bmi = Some((class, value, now, true));
+            }
+            next_bmi += bmi_ns;
+        }
+        if now >= next_mpc {
+            let input = bmi.map(|(class, value, at, fresh)| BmiInput { class, value, no_signal: false, age_s: (now - at) as f64 / NS as f64, fresh });
+            if let Some(b) = bmi.as_mut() {
+                b.3 = false;
+            }
+            let (refs, sol) = planner.step(&plant.state, input);
+            report.evasions += refs.evasion_started as u32;
+            let e = [plant.state[V] - refs.refs[0][0], plant.state[OMEGA] - refs.refs[0][1]];
+            report.tracking_cost += quad(q, &e);
+            report.input_cost += quad(r, &u);
+            match sol {
+                Ok(s) => {
+                    dac.offer_plan(Plan { seq: now / mpc_ns + 1, start_ns: now, period_ns: mpc_ns, inputs: s.u.iter().map(|x| [x[0], x[1]]).collect() });
+                }
+                Err(_) => report.solve_failures += 1,
+            }
+            if keep_trace {
+                report.trace.push(TraceSample { t: now as f64 / NS as f64, state: plant.state, u, reference: [refs.refs[0][0], refs.refs[0][1]] });
+            }
+            next_mpc += mpc_ns;
+        }
+        if now >= next_dac {
+            let o = dac.tick(now, Some(([plant.state[V], plant.state[OMEGA]], now)), dac_ns as f64 / NS as f64);
+            u = o.u;
+            last_cmd_ns = Some(now);
+            report.dac_mode_ticks[o.mode as usize] += 1;
+            next_dac += dac_ns;
+        }
+        let age = last_cmd_ns.map(|at| (now - at) as f64 / NS as f64);
+        let out = plant.tick(now as f64 / NS as f64, plant_ns as f64 / NS as f64, age.map(|a| (&u, a)));
+        report.max_abs_input_nm = report.max_abs_input_nm.max(out.applied[0].abs()).max(out.applied[1].abs());
+        now += plant_ns;
+        report.max_y_m = report.max_y_m.max(plant.state[Y]);
+        report.min_y_m = report.min_y_m.min(plant.state[Y]);
+    }
+    report.collisions = plant.world.collisions;
+    report.min_clearance_m = plant.world.min_clearance.is_finite().then_some(plant.world.min_clearance);
+    report.final_state = plant.state;
+    let _ = X;
+    Ok(report)
+}
+
+fn quad(w: &[Vec<f64>], e: &[f64; 2]) -> f64 {
+    (0..2).map(|i| (0..2).map(|j| e[i] * w[i][j] * e[j]).sum::<f64>()).sum()
+}
+
+#[cfg(test)]
+mod tests;
