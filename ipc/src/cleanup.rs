@@ -73,3 +73,17 @@ fn collect_files(dir: &std::path::Path, prefix: &str, found: &mut Vec<String>) {
         }
     }
 }
+
+/// Removes the graph's persistent global management segment (iceoryx2's node counter, which
+/// outlives its nodes by design) once no node of the graph is alive, so a stopped graph leaves no
+/// shared memory behind. Returns false if live nodes remain (then nothing is removed).
+pub fn remove_global_segment_if_idle(graph: &GraphId) -> bool {
+    let report = remove_dead_nodes(graph);
+    if report.alive > 0 {
+        return false;
+    }
+    let config = graph.iceoryx_config();
+    // SAFETY: no node of this graph instance (its own prefix and root) is alive, checked above.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+    true
+}

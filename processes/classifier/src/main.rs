@@ -27,9 +27,10 @@ fn main() {
         }
         stats.stats.counters[0] += 1;
         stats.stats.counters[1] += (class != 0) as u64;
-        stats.stats.loops = ticker.ticks;
-        stats.stats.deadline_misses = ticker.deadline_misses;
-        stats.maybe_publish(now);
+        if stats.due(now) {
+            stats.record_ticker(&ticker);
+            stats.publish(now);
+        }
     }
     stats.publish_final();
 }

@@ -54,13 +54,14 @@ fn main() {
             eprintln!("{BIN}: {e}");
         }
         let st = &mut stats.stats;
-        st.loops = ticker.ticks;
-        st.deadline_misses = ticker.deadline_misses;
-        st.lateness_ns = [ticker.lateness_quantile(0.5), ticker.lateness_quantile(0.99), ticker.max_late_ns];
         st.counters[..3].copy_from_slice(&dac.mode_ticks);
         st.counters[3] = dac.plans_adopted;
         st.counters[4] = order0;
-        stats.maybe_publish(now);
+        if stats.due(now) {
+            stats.record_ticker(&ticker);
+            stats.publish(now);
+        }
     }
+    stats.record_ticker(&ticker);
     stats.publish_final();
 }

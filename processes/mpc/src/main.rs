@@ -154,7 +154,6 @@ fn main() {
             }
         }
         stats.stats.loops = ticker.ticks;
-        stats.stats.lateness_ns = [ticker.lateness_quantile(0.5), ticker.lateness_quantile(0.99), ticker.max_late_ns];
         stats.maybe_publish(clock::monotonic_ns());
     }
     stats.publish_final();

@@ -66,12 +66,13 @@ fn main() {
             eprintln!("{BIN}: {e}");
         }
         let st = &mut stats.stats;
-        st.loops = ticker.ticks;
-        st.deadline_misses = ticker.deadline_misses;
-        st.lateness_ns = [ticker.lateness_quantile(0.5), ticker.lateness_quantile(0.99), ticker.max_late_ns];
         st.counters[0] = plant.world.collisions as u64;
         st.counters[1] = plant.watchdog_ticks;
-        stats.maybe_publish(now);
+        if stats.due(now) {
+            stats.record_ticker(&ticker);
+            stats.publish(now);
+        }
     }
+    stats.record_ticker(&ticker);
     stats.publish_final();
 }

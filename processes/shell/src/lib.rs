@@ -106,11 +106,24 @@ impl StatsReporter {
         Self { stats: ProcessStats::for_process(&joined.name), publisher, interval_ns: 200_000_000, last_ns: 0 }
     }
 
+    /// True when the next periodic sample is due (compute costly fields only then).
+    pub fn due(&self, now_ns: u64) -> bool {
+        now_ns.saturating_sub(self.last_ns) >= self.interval_ns
+    }
+
     /// Publishes if the interval has passed.
     pub fn maybe_publish(&mut self, now_ns: u64) {
-        if now_ns.saturating_sub(self.last_ns) >= self.interval_ns {
+        if self.due(now_ns) {
             self.publish(now_ns);
         }
+    }
+
+    /// Copies a ticker's counts and lateness quantiles (p50, p99, max) into the stats.
+    pub fn record_ticker(&mut self, ticker: &stack_ipc::clock::Ticker) {
+        let st = &mut self.stats;
+        st.loops = ticker.ticks;
+        st.deadline_misses = ticker.deadline_misses;
+        st.lateness_ns = [ticker.lateness_quantile(0.5), ticker.lateness_quantile(0.99), ticker.max_late_ns];
     }
 
     /// Publishes now.

@@ -1,0 +1,97 @@
+//! `stack`: the one entry point. `stack launch` starts the process graph of a config file and
+//! supervises it; `stack simulate` runs the same scenario in-process on a simulated clock;
+//! `stack check` validates a config.
+
+mod binaries;
+mod monitor;
+mod summary;
+mod supervisor;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "stack", version, about = "BMI wheelchair / flexible robot control stack")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Start every process of the graph, supervise it, stop it cleanly and print a summary.
+    Launch {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Stop after this many seconds (default: graph.duration_s, else until Ctrl-C).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Also write the summary as JSON to this file.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+        /// Override ipc.instance (graph instance prefix).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root (iceoryx2 root directory).
+        #[arg(long)]
+        ipc_root: Option<String>,
+    },
+    /// Run the scenario in-process on a simulated clock (no IPC) and print its report as JSON.
+    Simulate {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Include the trajectory (one sample per MPC period).
+        #[arg(long)]
+        trace: bool,
+    },
+    /// Validate a graph config (and that every process binary can be found).
+    Check {
+        /// Graph config.
+        config: PathBuf,
+    },
+}
+
+fn load(config: &Option<PathBuf>) -> Result<(stack_config::GraphConfig, String), String> {
+    match config {
+        Some(p) => stack_config::load(p).map(|c| (c, p.display().to_string())).map_err(|e| e.to_string()),
+        None => Ok((stack_config::default_wheelchair(), stack_config::DEFAULT_NAME.to_string())),
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Launch { config, duration, summary_json, instance, ipc_root } => load(&config).and_then(|(cfg, file)| {
+            let opts = supervisor::Options { config_path: config, file, duration_s: duration.or(cfg.graph.duration_s), summary_json, instance, ipc_root };
+            supervisor::launch(cfg, opts)
+        }),
+        Command::Simulate { config, duration, trace } => load(&config).and_then(|(cfg, _)| {
+            let d = duration.or(cfg.graph.duration_s).unwrap_or(20.0);
+            if !(d.is_finite() && d > 0.0) {
+                return Err(format!("--duration: expected a number > 0, found {d}"));
+            }
+            let started = std::time::Instant::now();
+            let report = stack_scenario::run(&cfg, d, trace).map_err(|e| e.to_string())?;
+            eprintln!("stack: simulated {d} s in {:.3} s of wall time", started.elapsed().as_secs_f64());
+            println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+            Ok(0)
+        }),
+        Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
+            for (name, spec) in &cfg.processes {
+                binaries::resolve(&file, name, spec)?;
+            }
+            println!("{}: ok ({} processes)", config.display(), cfg.processes.len());
+            Ok(0)
+        }),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(msg) => {
+            eprintln!("stack: error: {msg}");
+            std::process::exit(2);
+        }
+    }
+}

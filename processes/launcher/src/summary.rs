@@ -1,0 +1,81 @@
+//! The run summary: printed at the end of `stack launch`, and written as JSON with
+//! `--summary-json` so scripts can check a run.
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// DAC ticks per mode.
+#[derive(Debug, Default, Serialize)]
+pub struct ModeTicks {
+    /// Following a fresh plan.
+    pub normal: u64,
+    /// Following a plan's tail.
+    pub plan_tail: u64,
+    /// Safe stop.
+    pub safe_stop: u64,
+}
+
+/// Everything a run reports.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    /// Graph instance prefix.
+    pub instance: String,
+    /// Wall-clock duration of the run, s.
+    pub duration_s: f64,
+    /// Why the run ended.
+    pub exit_reason: String,
+    /// Collisions (simulated plant).
+    pub collisions: u32,
+    /// Smallest clearance to a visible obstacle, m (null if none became visible).
+    pub min_clearance_m: Option<f64>,
+    /// Restarts per process.
+    pub restarts: BTreeMap<String, u32>,
+    /// Deadline misses per process (late ticks; late, failed or skipped solves for the mpc).
+    pub deadline_misses: BTreeMap<String, u64>,
+    /// Samples rejected by checks, per process.
+    pub rejected_samples: BTreeMap<String, u64>,
+    /// Plans the mpc published.
+    pub plans_published: u64,
+    /// Actuator commands the DAC published.
+    pub actuator_samples: u64,
+    /// actuator_samples / duration_s.
+    pub actuator_rate_hz: f64,
+    /// Evasions the mpc started.
+    pub evasions: u64,
+    /// DAC ticks per mode.
+    pub dac_mode_ticks: ModeTicks,
+    /// Last plant state `[v, omega, x, y, theta]`.
+    pub final_state: Option<Vec<f64>>,
+    /// Largest y reached, m.
+    pub max_y_m: Option<f64>,
+    /// Smallest y reached, m.
+    pub min_y_m: Option<f64>,
+    /// How each process instance ended, per process (e.g. "exit 0", "signal 9").
+    pub exits: BTreeMap<String, Vec<String>>,
+}
+
+impl Summary {
+    /// The human-readable block printed at the end of a run.
+    pub fn print(&self) {
+        let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
+        println!("== stack summary ({}) ==", self.instance);
+        println!("duration        {:.2} s ({})", self.duration_s, self.exit_reason);
+        println!("collisions      {}", self.collisions);
+        println!("min clearance   {} m", f(self.min_clearance_m));
+        println!("evasions        {}", self.evasions);
+        println!("plans           {}", self.plans_published);
+        println!("actuator        {} samples, {:.0} Hz", self.actuator_samples, self.actuator_rate_hz);
+        println!("dac modes       normal {} / plan-tail {} / safe-stop {}", self.dac_mode_ticks.normal, self.dac_mode_ticks.plan_tail, self.dac_mode_ticks.safe_stop);
+        if let Some(s) = &self.final_state {
+            println!("final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad", s[0], s[1], s[2], s[3], s[4]);
+        }
+        for (name, r) in &self.restarts {
+            println!(
+                "process {name:<11} restarts {r}, deadline misses {}, rejected {}, exits [{}]",
+                self.deadline_misses.get(name).copied().unwrap_or(0),
+                self.rejected_samples.get(name).copied().unwrap_or(0),
+                self.exits.get(name).map(|e| e.join(", ")).unwrap_or_default()
+            );
+        }
+    }
+}
