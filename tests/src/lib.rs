@@ -1,1 +1,179 @@
-//! placeholder
+//! Test harness for the process graph: builds the binaries once, gives every test its own
+//! iceoryx2 instance prefix and root directory, runs `stack` with a watchdog timeout and always
+//! reaps what it spawned.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+
+static BUILD: Once = Once::new();
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+}
+
+/// Directory of the built binaries (beside this test's executable), building them once.
+pub fn bin_dir() -> PathBuf {
+    BUILD.call_once(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo).args(["build", "--workspace", "--bins"]).current_dir(workspace()).status().expect("run cargo build");
+        assert!(status.success(), "cargo build --workspace --bins failed");
+    });
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test> -> target/<profile>
+    exe.parent().and_then(Path::parent).expect("target dir").to_path_buf()
+}
+
+/// The `stack` binary.
+pub fn stack() -> PathBuf {
+    bin_dir().join("stack")
+}
+
+/// One test's isolated graph instance.
+pub struct TestGraph {
+    /// Instance prefix.
+    pub instance: String,
+    /// iceoryx2 root and scratch directory.
+    pub root: PathBuf,
+}
+
+impl TestGraph {
+    /// A fresh instance named after `tag` and this process.
+    pub fn new(tag: &str) -> Self {
+        let instance = format!("t{}_{}", tag, std::process::id() % 100_000);
+        assert!(instance.len() <= 24, "instance {instance} too long");
+        let root = std::env::temp_dir().join("stack-tests").join(&instance);
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).expect("test root");
+        Self { instance, root }
+    }
+
+    /// The graph id.
+    pub fn id(&self) -> stack_ipc::GraphId {
+        stack_ipc::GraphId::new(&self.instance, &self.root.display().to_string()).expect("valid id")
+    }
+
+    /// `--instance I --ipc-root R`.
+    pub fn ipc_args(&self) -> Vec<String> {
+        vec!["--instance".into(), self.instance.clone(), "--ipc-root".into(), format!("{}/", self.root.display())]
+    }
+
+    /// Writes a config file derived from the default scenario by `edit`.
+    pub fn config(&self, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
+        let p = self.root.join(name);
+        std::fs::write(&p, edit(stack_config::DEFAULT_WHEELCHAIR)).expect("write config");
+        p
+    }
+
+    /// Files of this instance left in /dev/shm or under its root.
+    pub fn leftovers(&self) -> Vec<String> {
+        stack_ipc::cleanup::leftover_files(&self.id())
+    }
+
+    /// PIDs of processes whose command line has `--instance <this>` (children of the graph).
+    pub fn pids_of(&self, binary: &str) -> Vec<i32> {
+        let mut out = Vec::new();
+        let Ok(entries) = std::fs::read_dir("/proc") else { return out };
+        for e in entries.flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
+            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else { continue };
+            let args: Vec<String> = cmd.split(|&b| b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+            let is_bin = args.first().is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
+            let mine = args.windows(2).any(|w| w[0] == "--instance" && w[1] == self.instance);
+            if is_bin && mine {
+                out.push(pid);
+            }
+        }
+        out
+    }
+}
+
+impl Drop for TestGraph {
+    fn drop(&mut self) {
+        for b in ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier", "stack"] {
+            for pid in self.pids_of(b) {
+                // SAFETY: signalling a leftover process of this test.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+            }
+        }
+        let _ = stack_ipc::cleanup::remove_dead_nodes(&self.id());
+        for f in self.leftovers() {
+            let _ = std::fs::remove_file(f);
+        }
+        let _ = std::fs::remove_dir_all(&self.root);
+    }
+}
+
+/// A running `stack` child with a watchdog.
+pub struct Running {
+    child: Option<Child>,
+    started: Instant,
+}
+
+impl Running {
+    /// Starts `stack args...` with captured output.
+    pub fn start(args: &[String]) -> Self {
+        let child = Command::new(stack()).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn stack");
+        Self { child: Some(child), started: Instant::now() }
+    }
+
+    /// PID of the launcher.
+    pub fn pid(&self) -> i32 {
+        self.child.as_ref().map(|c| c.id() as i32).unwrap_or(0)
+    }
+
+    /// Waits for exit; kills it after `timeout` (and fails the test).
+    pub fn wait(mut self, timeout: Duration) -> Output {
+        let mut child = self.child.take().expect("running");
+        loop {
+            if let Ok(Some(_)) = child.try_wait() {
+                return child.wait_with_output().expect("collect output");
+            }
+            if self.started.elapsed() > timeout {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("collect output");
+                panic!("stack did not finish within {timeout:?}\nstdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Runs `stack args...` to completion with a watchdog.
+pub fn run_stack(args: &[String], timeout: Duration) -> Output {
+    Running::start(args).wait(timeout)
+}
+
+/// Polls `cond` every 20 ms until it holds or `timeout` passes.
+pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// Reads a summary JSON file.
+pub fn summary(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("summary {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("summary is JSON")
+}
+
+/// Output as text, for assertion messages.
+pub fn text(out: &Output) -> String {
+    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", out.status, String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+}
