@@ -39,8 +39,18 @@ pub enum ConfigError {
 
 impl ConfigError {
     /// An invalid value at `key`.
-    pub fn invalid(file: &str, key: impl Into<String>, expected: impl Into<String>, found: impl std::fmt::Display) -> Self {
-        Self::Invalid { file: file.to_string(), key: key.into(), expected: expected.into(), found: found.to_string() }
+    pub fn invalid(
+        file: &str,
+        key: impl Into<String>,
+        expected: impl Into<String>,
+        found: impl std::fmt::Display,
+    ) -> Self {
+        Self::Invalid {
+            file: file.to_string(),
+            key: key.into(),
+            expected: expected.into(),
+            found: found.to_string(),
+        }
     }
 
     /// The dotted key the error is about (empty for I/O errors).
@@ -51,17 +61,42 @@ impl ConfigError {
         }
     }
 
-    pub(crate) fn from_parse(file: &str, text: &str, e: serde_path_to_error::Error<toml::de::Error>) -> Self {
+    pub(crate) fn from_parse(
+        file: &str,
+        text: &str,
+        e: serde_path_to_error::Error<toml::de::Error>,
+    ) -> Self {
         let key = e.path().to_string();
         let inner = e.inner();
         let line = inner
             .span()
-            .map(|s| text.as_bytes()[..s.start.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1)
+            .map(|s| {
+                text.as_bytes()[..s.start.min(text.len())]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count()
+                    + 1
+            })
             .unwrap_or(0);
         // toml's message may span lines (snippet); keep the first meaningful one.
-        let message = inner.message().lines().next().unwrap_or("invalid").trim().to_string();
+        let message = inner
+            .message()
+            .lines()
+            .next()
+            .unwrap_or("invalid")
+            .trim()
+            .to_string();
         // serde_path_to_error's path already ends with an unknown key's own name.
-        let key = if key.is_empty() || key == "." { "<root>".to_string() } else { key };
-        Self::Parse { file: file.to_string(), line, key, message }
+        let key = if key.is_empty() || key == "." {
+            "<root>".to_string()
+        } else {
+            key
+        };
+        Self::Parse {
+            file: file.to_string(),
+            line,
+            key,
+            message,
+        }
     }
 }

@@ -21,14 +21,18 @@ pub const DEFAULT_NAME: &str = "<built-in config/wheelchair.toml>";
 /// Reads, parses and validates the graph config at `path`.
 pub fn load(path: &std::path::Path) -> Result<GraphConfig, ConfigError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io { file: file.clone(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        file: file.clone(),
+        reason: e.to_string(),
+    })?;
     parse(&text, &file)
 }
 
 /// Parses and validates `text`; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<GraphConfig, ConfigError> {
     let de = toml::Deserializer::new(text);
-    let cfg: GraphConfig = serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))?;
+    let cfg: GraphConfig =
+        serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))?;
     cfg.validate(file)?;
     Ok(cfg)
 }

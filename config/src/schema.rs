@@ -244,7 +244,10 @@ pub struct LauncherSection {
 
 impl Default for LauncherSection {
     fn default() -> Self {
-        Self { stop_timeout_ms: 2000.0, status_interval_ms: 1000.0 }
+        Self {
+            stop_timeout_ms: 2000.0,
+            status_interval_ms: 1000.0,
+        }
     }
 }
 
@@ -292,6 +295,9 @@ impl GraphConfig {
 
     /// The MPC deadline, s.
     pub fn mpc_deadline_s(&self) -> f64 {
-        self.mpc.deadline_ms.map(|ms| ms * 1e-3).unwrap_or_else(|| self.mpc_period_s())
+        self.mpc
+            .deadline_ms
+            .map(|ms| ms * 1e-3)
+            .unwrap_or_else(|| self.mpc_period_s())
     }
 }

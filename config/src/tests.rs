@@ -25,8 +25,14 @@ fn unknown_key_names_file_line_and_key() {
 fn wrong_type_names_key() {
     let e = with(|s| s.replace("horizon = 10", "horizon = \"ten\"")).unwrap_err();
     assert_eq!(e.key(), "mpc.horizon", "{e}");
-    let ConfigError::Parse { line, .. } = &e else { panic!("{e}") };
-    let expected_line = DEFAULT_WHEELCHAIR.lines().position(|l| l.starts_with("horizon")).unwrap() + 1;
+    let ConfigError::Parse { line, .. } = &e else {
+        panic!("{e}")
+    };
+    let expected_line = DEFAULT_WHEELCHAIR
+        .lines()
+        .position(|l| l.starts_with("horizon"))
+        .unwrap()
+        + 1;
     assert_eq!(*line, expected_line, "{e}");
 }
 
@@ -34,15 +40,34 @@ fn wrong_type_names_key() {
 fn non_positive_rate_is_rejected() {
     let e = with(|s| s.replace("rate_hz = 1000.0\ntrue", "rate_hz = 0.0\ntrue")).unwrap_err();
     assert_eq!(e.key(), "plant.rate_hz", "{e}");
-    assert!(e.to_string().contains("expected a finite number > 0, found 0"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("expected a finite number > 0, found 0"),
+        "{e}"
+    );
 }
 
 #[test]
 fn indefinite_weight_is_rejected() {
-    let e = with(|s| s.replace("q = [[125.0, 0.0], [0.0, 15.0]]", "q = [[125.0, 200.0], [200.0, 15.0]]")).unwrap_err();
+    let e = with(|s| {
+        s.replace(
+            "q = [[125.0, 0.0], [0.0, 15.0]]",
+            "q = [[125.0, 200.0], [200.0, 15.0]]",
+        )
+    })
+    .unwrap_err();
     assert_eq!(e.key(), "mpc.q", "{e}");
-    let e = with(|s| s.replace("q = [[125.0, 0.0], [0.0, 15.0]]", "q = [[125.0, 0.0, 1.0], [0.0, 15.0, 1.0]]")).unwrap_err();
-    assert!(e.to_string().contains("expected a 2x2 matrix, found 2x3"), "{e}");
+    let e = with(|s| {
+        s.replace(
+            "q = [[125.0, 0.0], [0.0, 15.0]]",
+            "q = [[125.0, 0.0, 1.0], [0.0, 15.0, 1.0]]",
+        )
+    })
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("expected a 2x2 matrix, found 2x3"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -61,18 +86,29 @@ fn bad_orders_and_script_are_rejected() {
 fn bad_enum_value_names_key() {
     let e = with(|s| s.replace("controller = \"nominal\"", "controller = \"magic\"")).unwrap_err();
     assert_eq!(e.key(), "mpc.controller", "{e}");
-    let e = with(|s| s.replace("restart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 100.0\n\n[processes.dac]", "restart = \"sometimes\"\n\n[processes.dac]")).unwrap_err();
+    let e = with(|s| {
+        s.replace(
+            "restart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 100.0\n\n[processes.dac]",
+            "restart = \"sometimes\"\n\n[processes.dac]",
+        )
+    })
+    .unwrap_err();
     assert_eq!(e.key(), "processes.plant.restart", "{e}");
 }
 
 #[test]
 fn bad_instance_is_rejected() {
-    let e = with(|s| s.replace("instance = \"wheelchair\"", "instance = \"Has Space\"")).unwrap_err();
+    let e =
+        with(|s| s.replace("instance = \"wheelchair\"", "instance = \"Has Space\"")).unwrap_err();
     assert_eq!(e.key(), "ipc.instance");
 }
 
 #[test]
 fn missing_file_is_an_io_error_naming_it() {
     let e = load(std::path::Path::new("/nonexistent/graph.toml")).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/graph.toml: cannot read"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/graph.toml: cannot read"),
+        "{e}"
+    );
 }

@@ -11,7 +11,12 @@ impl Checker<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(ConfigError::invalid(self.file, key, "a finite number > 0", v))
+            Err(ConfigError::invalid(
+                self.file,
+                key,
+                "a finite number > 0",
+                v,
+            ))
         }
     }
 
@@ -19,19 +24,33 @@ impl Checker<'_> {
         if v.is_finite() && v >= 0.0 {
             Ok(())
         } else {
-            Err(ConfigError::invalid(self.file, key, "a finite number >= 0", v))
+            Err(ConfigError::invalid(
+                self.file,
+                key,
+                "a finite number >= 0",
+                v,
+            ))
         }
     }
 
     fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(self.file, key, "a finite number", v)) }
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, "a finite number", v))
+        }
     }
 
     fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
         } else {
-            Err(ConfigError::invalid(self.file, key, format!("a number in [{lo}, {hi}]"), v))
+            Err(ConfigError::invalid(
+                self.file,
+                key,
+                format!("a number in [{lo}, {hi}]"),
+                v,
+            ))
         }
     }
 
@@ -39,13 +58,23 @@ impl Checker<'_> {
     fn spd(&self, key: &str, m: &[Vec<f64>], n: usize) -> Result<(), ConfigError> {
         if m.len() != n || m.iter().any(|row| row.len() != n) {
             let shape = format!("{}x{}", m.len(), m.first().map(|r| r.len()).unwrap_or(0));
-            return Err(ConfigError::invalid(self.file, key, format!("a {n}x{n} matrix"), shape));
+            return Err(ConfigError::invalid(
+                self.file,
+                key,
+                format!("a {n}x{n} matrix"),
+                shape,
+            ));
         }
         for (i, row) in m.iter().enumerate() {
             for (j, &v) in row.iter().enumerate() {
                 self.finite(&format!("{key}[{i}][{j}]"), v)?;
                 if (v - m[j][i]).abs() > 1e-12 * (1.0 + v.abs()) {
-                    return Err(ConfigError::invalid(self.file, key, "a symmetric matrix", format!("[{i}][{j}] = {v} but [{j}][{i}] = {}", m[j][i])));
+                    return Err(ConfigError::invalid(
+                        self.file,
+                        key,
+                        "a symmetric matrix",
+                        format!("[{i}][{j}] = {v} but [{j}][{i}] = {}", m[j][i]),
+                    ));
                 }
             }
         }
@@ -56,7 +85,12 @@ impl Checker<'_> {
                 if i == j {
                     let d = m[i][i] - s;
                     if d <= 0.0 {
-                        return Err(ConfigError::invalid(self.file, key, "a positive definite matrix", format!("{m:?}")));
+                        return Err(ConfigError::invalid(
+                            self.file,
+                            key,
+                            "a positive definite matrix",
+                            format!("{m:?}"),
+                        ));
                     }
                     l[i][j] = d.sqrt();
                 } else {
@@ -76,11 +110,26 @@ impl GraphConfig {
             c.positive("graph.duration_s", d)?;
         }
         let inst = &self.ipc.instance;
-        if inst.is_empty() || inst.len() > 24 || !inst.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_') {
-            return Err(ConfigError::invalid(file, "ipc.instance", "1..=24 characters of [a-z0-9_]", format!("{inst:?}")));
+        if inst.is_empty()
+            || inst.len() > 24
+            || !inst
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
+        {
+            return Err(ConfigError::invalid(
+                file,
+                "ipc.instance",
+                "1..=24 characters of [a-z0-9_]",
+                format!("{inst:?}"),
+            ));
         }
         if !self.ipc.root.starts_with('/') || self.ipc.root.contains(' ') {
-            return Err(ConfigError::invalid(file, "ipc.root", "an absolute directory path without spaces", format!("{:?}", self.ipc.root)));
+            return Err(ConfigError::invalid(
+                file,
+                "ipc.root",
+                "an absolute directory path without spaces",
+                format!("{:?}", self.ipc.root),
+            ));
         }
 
         let m = &self.model;
@@ -103,7 +152,12 @@ impl GraphConfig {
         c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
         c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
         if p.brake_torque_nm > p.torque_limit_nm {
-            return Err(ConfigError::invalid(file, "plant.brake_torque_nm", format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm), p.brake_torque_nm));
+            return Err(ConfigError::invalid(
+                file,
+                "plant.brake_torque_nm",
+                format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
+                p.brake_torque_nm,
+            ));
         }
 
         for (i, o) in self.world.obstacles.iter().enumerate() {
@@ -120,20 +174,38 @@ impl GraphConfig {
         c.positive("reference.evasion_radius_min_m", r.evasion_radius_min_m)?;
         c.positive("reference.evasion_radius_max_m", r.evasion_radius_max_m)?;
         if r.evasion_radius_max_m < r.evasion_radius_min_m {
-            return Err(ConfigError::invalid(file, "reference.evasion_radius_max_m", format!(">= reference.evasion_radius_min_m ({})", r.evasion_radius_min_m), r.evasion_radius_max_m));
+            return Err(ConfigError::invalid(
+                file,
+                "reference.evasion_radius_max_m",
+                format!(
+                    ">= reference.evasion_radius_min_m ({})",
+                    r.evasion_radius_min_m
+                ),
+                r.evasion_radius_max_m,
+            ));
         }
         c.positive("reference.max_yaw_rate_radps", r.max_yaw_rate_radps)?;
 
         let mpc = &self.mpc;
         c.positive("mpc.rate_hz", mpc.rate_hz)?;
         if mpc.horizon == 0 || mpc.horizon > 64 {
-            return Err(ConfigError::invalid(file, "mpc.horizon", "an integer in 1..=64", mpc.horizon));
+            return Err(ConfigError::invalid(
+                file,
+                "mpc.horizon",
+                "an integer in 1..=64",
+                mpc.horizon,
+            ));
         }
         c.spd("mpc.q", &mpc.q, 2)?;
         c.spd("mpc.r", &mpc.r, 2)?;
         c.positive("mpc.u_max_nm", mpc.u_max_nm)?;
         if mpc.u_max_nm > p.torque_limit_nm {
-            return Err(ConfigError::invalid(file, "mpc.u_max_nm", format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm), mpc.u_max_nm));
+            return Err(ConfigError::invalid(
+                file,
+                "mpc.u_max_nm",
+                format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
+                mpc.u_max_nm,
+            ));
         }
         if let Some(d) = mpc.deadline_ms {
             c.positive("mpc.deadline_ms", d)?;
@@ -144,44 +216,95 @@ impl GraphConfig {
         let dac = &self.dac;
         c.positive("dac.rate_hz", dac.rate_hz)?;
         if dac.rate_hz < mpc.rate_hz {
-            return Err(ConfigError::invalid(file, "dac.rate_hz", format!(">= mpc.rate_hz ({})", mpc.rate_hz), dac.rate_hz));
+            return Err(ConfigError::invalid(
+                file,
+                "dac.rate_hz",
+                format!(">= mpc.rate_hz ({})", mpc.rate_hz),
+                dac.rate_hz,
+            ));
         }
         if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
-            return Err(ConfigError::invalid(file, "dac.orders", "a non-empty subset of [0, 1, 2]", format!("{:?}", dac.orders)));
+            return Err(ConfigError::invalid(
+                file,
+                "dac.orders",
+                "a non-empty subset of [0, 1, 2]",
+                format!("{:?}", dac.orders),
+            ));
         }
         // The adaptive orders m = 1, 2 (seed 000 §5) are not built yet: refuse rather than ignore.
         if dac.orders.iter().any(|&o| o != 0) {
-            return Err(ConfigError::invalid(file, "dac.orders", "[0] (spline orders 1 and 2 are not implemented yet)", format!("{:?}", dac.orders)));
+            return Err(ConfigError::invalid(
+                file,
+                "dac.orders",
+                "[0] (spline orders 1 and 2 are not implemented yet)",
+                format!("{:?}", dac.orders),
+            ));
         }
         if dac.sections == 0 || dac.sections > 100 {
-            return Err(ConfigError::invalid(file, "dac.sections", "an integer in 1..=100", dac.sections));
+            return Err(ConfigError::invalid(
+                file,
+                "dac.sections",
+                "an integer in 1..=100",
+                dac.sections,
+            ));
         }
         c.positive("dac.state_stale_ms", dac.state_stale_ms)?;
         c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
-        c.positive("dac.safe_stop_yaw_decel_radps2", dac.safe_stop_yaw_decel_radps2)?;
+        c.positive(
+            "dac.safe_stop_yaw_decel_radps2",
+            dac.safe_stop_yaw_decel_radps2,
+        )?;
 
         c.positive("bmi.rate_hz", self.bmi.rate_hz)?;
         for (i, s) in self.bmi.script.iter().enumerate() {
             c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
             if !matches!(s.class, -1..=1) {
-                return Err(ConfigError::invalid(file, format!("bmi.script[{i}].class"), "-1, 0 or 1", s.class));
+                return Err(ConfigError::invalid(
+                    file,
+                    format!("bmi.script[{i}].class"),
+                    "-1, 0 or 1",
+                    s.class,
+                ));
             }
             c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
             c.positive(&format!("bmi.script[{i}].hold_s"), s.hold_s)?;
         }
 
         c.positive("launcher.stop_timeout_ms", self.launcher.stop_timeout_ms)?;
-        c.positive("launcher.status_interval_ms", self.launcher.status_interval_ms)?;
+        c.positive(
+            "launcher.status_interval_ms",
+            self.launcher.status_interval_ms,
+        )?;
 
         if self.processes.is_empty() {
-            return Err(ConfigError::invalid(file, "processes", "at least one process", "none"));
+            return Err(ConfigError::invalid(
+                file,
+                "processes",
+                "at least one process",
+                "none",
+            ));
         }
         for (name, spec) in &self.processes {
-            if name.is_empty() || name.len() > 32 || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
-                return Err(ConfigError::invalid(file, format!("processes.{name}"), "a name of 1..=32 characters [A-Za-z0-9_-]", format!("{name:?}")));
+            if name.is_empty()
+                || name.len() > 32
+                || !name
+                    .bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+            {
+                return Err(ConfigError::invalid(
+                    file,
+                    format!("processes.{name}"),
+                    "a name of 1..=32 characters [A-Za-z0-9_-]",
+                    format!("{name:?}"),
+                ));
             }
             if spec.binary.trim().is_empty() {
-                return Err(ConfigError::invalid(file, format!("processes.{name}.binary"), "a non-empty executable name or path", "\"\""));
+                return Err(ConfigError::invalid(
+                    file,
+                    format!("processes.{name}.binary"),
+                    "a non-empty executable name or path",
+                    "\"\"",
+                ));
             }
             c.non_negative(&format!("processes.{name}.backoff_ms"), spec.backoff_ms)?;
         }

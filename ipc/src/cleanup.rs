@@ -63,7 +63,9 @@ pub fn leftover_files(graph: &GraphId) -> Vec<String> {
 }
 
 fn collect_files(dir: &std::path::Path, prefix: &str, found: &mut Vec<String>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in entries.flatten() {
         let path = e.path();
         if path.is_dir() {

@@ -44,7 +44,10 @@ impl GraphId {
         if !root.ends_with('/') {
             root.push('/');
         }
-        Ok(Self { instance: instance.to_string(), root })
+        Ok(Self {
+            instance: instance.to_string(),
+            root,
+        })
     }
 
     /// The iceoryx2 configuration of this graph: its own file prefix and root path.

@@ -93,7 +93,10 @@ impl GraphNode {
     /// Creates the node `name` in graph `graph`. iceoryx2's own signal handling is disabled; see
     /// [`crate::signals`].
     pub fn new(graph: &GraphId, name: &str) -> Result<Self, IpcError> {
-        let err = |reason: String| IpcError::Node { node: name.to_string(), reason };
+        let err = |reason: String| IpcError::Node {
+            node: name.to_string(),
+            reason,
+        };
         let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
         let config = graph.iceoryx_config();
         let node = NodeBuilder::new()
@@ -102,7 +105,10 @@ impl GraphNode {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| err(format!("{e:?}")))?;
-        Ok(Self { node, graph: graph.clone() })
+        Ok(Self {
+            node,
+            graph: graph.clone(),
+        })
     }
 
     /// The graph this node belongs to.
@@ -112,10 +118,18 @@ impl GraphNode {
 
     fn service<T: Topic>(
         &self,
-    ) -> Result<(String, iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>), IpcError>
-    {
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        ),
+        IpcError,
+    > {
         let full = self.graph.service(T::NAME);
-        let err = |reason: String| IpcError::Service { service: full.clone(), reason };
+        let err = |reason: String| IpcError::Service {
+            service: full.clone(),
+            reason,
+        };
         let name = ServiceName::new(&full).map_err(|e| err(format!("{e:?}")))?;
         let factory = self
             .node
@@ -138,8 +152,16 @@ impl GraphNode {
         let port = factory
             .publisher_builder()
             .create()
-            .map_err(|e| IpcError::Service { service: service.clone(), reason: format!("{e:?}") })?;
-        Ok(Publisher { port, _factory: factory, service, seq: 0 })
+            .map_err(|e| IpcError::Service {
+                service: service.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Publisher {
+            port,
+            _factory: factory,
+            service,
+            seq: 0,
+        })
     }
 
     /// A subscriber of `T` on its topic.
@@ -149,8 +171,15 @@ impl GraphNode {
             .subscriber_builder()
             .buffer_size(T::BUFFER)
             .create()
-            .map_err(|e| IpcError::Service { service: service.clone(), reason: format!("{e:?}") })?;
-        Ok(Subscriber { port, _factory: factory, service })
+            .map_err(|e| IpcError::Service {
+                service: service.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Subscriber {
+            port,
+            _factory: factory,
+            service,
+        })
     }
 }
 
@@ -168,7 +197,10 @@ impl<T: Topic> Publisher<T> {
     pub fn publish(&mut self, mut value: T) -> Result<u64, IpcError> {
         self.seq += 1;
         value.header_mut().seq = self.seq;
-        let err = |reason: String| IpcError::Transfer { service: self.service.clone(), reason };
+        let err = |reason: String| IpcError::Transfer {
+            service: self.service.clone(),
+            reason,
+        };
         let sample = self.port.loan_uninit().map_err(|e| err(format!("{e:?}")))?;
         let sample = sample.write_payload(value);
         sample.send().map_err(|e| err(format!("{e:?}")))?;
@@ -203,7 +235,10 @@ impl<T: Topic> Subscriber<T> {
         match self.port.receive() {
             Ok(Some(sample)) => Ok(Some(*sample)),
             Ok(None) => Ok(None),
-            Err(e) => Err(IpcError::Transfer { service: self.service.clone(), reason: format!("{e:?}") }),
+            Err(e) => Err(IpcError::Transfer {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            }),
         }
     }
 

@@ -55,8 +55,18 @@ pub struct SampleError {
     pub problem: String,
 }
 
-fn bad(kind: &'static str, seq: u64, field: &'static str, problem: impl Into<String>) -> SampleError {
-    SampleError { kind, seq, field, problem: problem.into() }
+fn bad(
+    kind: &'static str,
+    seq: u64,
+    field: &'static str,
+    problem: impl Into<String>,
+) -> SampleError {
+    SampleError {
+        kind,
+        seq,
+        field,
+        problem: problem.into(),
+    }
 }
 
 fn check_finite(
@@ -125,7 +135,12 @@ impl PlantState {
     pub fn check(&self, expected_dim: usize) -> Result<(), SampleError> {
         let seq = self.header.seq;
         if self.dim as usize != expected_dim {
-            return Err(bad("PlantState", seq, "dim", format!("expected {expected_dim}, found {}", self.dim)));
+            return Err(bad(
+                "PlantState",
+                seq,
+                "dim",
+                format!("expected {expected_dim}, found {}", self.dim),
+            ));
         }
         check_finite("PlantState", seq, "x", self.state())
     }
@@ -178,7 +193,15 @@ stamped!(ActuatorCommand);
 
 impl Default for ActuatorCommand {
     fn default() -> Self {
-        Self { header: Header::default(), plan_seq: 0, dim: 0, mode: 2, order: 0, _pad: [0; 2], u: [0.0; MAX_INPUT] }
+        Self {
+            header: Header::default(),
+            plan_seq: 0,
+            dim: 0,
+            mode: 2,
+            order: 0,
+            _pad: [0; 2],
+            u: [0.0; MAX_INPUT],
+        }
     }
 }
 
@@ -190,19 +213,35 @@ impl ActuatorCommand {
 
     /// Decoded mode.
     pub fn dac_mode(&self) -> Result<DacMode, SampleError> {
-        DacMode::try_from(self.mode)
-            .map_err(|m| bad("ActuatorCommand", self.header.seq, "mode", format!("unknown mode {m}")))
+        DacMode::try_from(self.mode).map_err(|m| {
+            bad(
+                "ActuatorCommand",
+                self.header.seq,
+                "mode",
+                format!("unknown mode {m}"),
+            )
+        })
     }
 
     /// Checks dimensions, mode and finiteness.
     pub fn check(&self, expected_dim: usize) -> Result<(), SampleError> {
         let seq = self.header.seq;
         if self.dim as usize != expected_dim {
-            return Err(bad("ActuatorCommand", seq, "dim", format!("expected {expected_dim}, found {}", self.dim)));
+            return Err(bad(
+                "ActuatorCommand",
+                seq,
+                "dim",
+                format!("expected {expected_dim}, found {}", self.dim),
+            ));
         }
         self.dac_mode()?;
         if self.order > 2 {
-            return Err(bad("ActuatorCommand", seq, "order", format!("expected 0..=2, found {}", self.order)));
+            return Err(bad(
+                "ActuatorCommand",
+                seq,
+                "order",
+                format!("expected 0..=2, found {}", self.order),
+            ));
         }
         check_finite("ActuatorCommand", seq, "u", self.inputs())
     }
@@ -310,21 +349,42 @@ impl MpcPlan {
 
     /// Decoded status.
     pub fn solve_status(&self) -> Result<SolveStatus, SampleError> {
-        SolveStatus::try_from(self.status)
-            .map_err(|s| bad("MpcPlan", self.header.seq, "status", format!("unknown status {s}")))
+        SolveStatus::try_from(self.status).map_err(|s| {
+            bad(
+                "MpcPlan",
+                self.header.seq,
+                "status",
+                format!("unknown status {s}"),
+            )
+        })
     }
 
     /// Checks dimensions, status, period and finiteness of the valid part.
     pub fn check(&self, expected_nu: usize) -> Result<(), SampleError> {
         let seq = self.header.seq;
         if self.nu as usize != expected_nu {
-            return Err(bad("MpcPlan", seq, "nu", format!("expected {expected_nu}, found {}", self.nu)));
+            return Err(bad(
+                "MpcPlan",
+                seq,
+                "nu",
+                format!("expected {expected_nu}, found {}", self.nu),
+            ));
         }
         if self.horizon == 0 || self.horizon as usize > MAX_HORIZON {
-            return Err(bad("MpcPlan", seq, "horizon", format!("expected 1..={MAX_HORIZON}, found {}", self.horizon)));
+            return Err(bad(
+                "MpcPlan",
+                seq,
+                "horizon",
+                format!("expected 1..={MAX_HORIZON}, found {}", self.horizon),
+            ));
         }
         if self.nx as usize > MAX_STATE {
-            return Err(bad("MpcPlan", seq, "nx", format!("expected <= {MAX_STATE}, found {}", self.nx)));
+            return Err(bad(
+                "MpcPlan",
+                seq,
+                "nx",
+                format!("expected <= {MAX_STATE}, found {}", self.nx),
+            ));
         }
         if self.period_ns == 0 {
             return Err(bad("MpcPlan", seq, "period_ns", "expected > 0"));
@@ -375,7 +435,14 @@ stamped!(BmiCommand);
 
 impl Default for BmiCommand {
     fn default() -> Self {
-        Self { header: Header::default(), class: 0, flags: 0, _pad: [0; 6], value: 0.0, probabilities: [1.0, 0.0, 0.0] }
+        Self {
+            header: Header::default(),
+            class: 0,
+            flags: 0,
+            _pad: [0; 6],
+            value: 0.0,
+            probabilities: [1.0, 0.0, 0.0],
+        }
     }
 }
 
@@ -384,10 +451,20 @@ impl BmiCommand {
     pub fn check(&self) -> Result<(), SampleError> {
         let seq = self.header.seq;
         if !matches!(self.class, -1..=1) {
-            return Err(bad("BmiCommand", seq, "class", format!("expected -1, 0 or 1, found {}", self.class)));
+            return Err(bad(
+                "BmiCommand",
+                seq,
+                "class",
+                format!("expected -1, 0 or 1, found {}", self.class),
+            ));
         }
         if !(0.0..=1.0).contains(&self.value) {
-            return Err(bad("BmiCommand", seq, "value", format!("expected [0, 1], found {}", self.value)));
+            return Err(bad(
+                "BmiCommand",
+                seq,
+                "value",
+                format!("expected [0, 1], found {}", self.value),
+            ));
         }
         check_finite("BmiCommand", seq, "probabilities", &self.probabilities)
     }
@@ -465,7 +542,10 @@ impl Default for ProcessStats {
 impl ProcessStats {
     /// Stats for process `name` (truncated to [`NAME_LEN`] bytes) of this pid.
     pub fn for_process(name: &str) -> Self {
-        let mut s = Self { pid: std::process::id(), ..Self::default() };
+        let mut s = Self {
+            pid: std::process::id(),
+            ..Self::default()
+        };
         let bytes = name.as_bytes();
         let n = bytes.len().min(NAME_LEN);
         s.name[..n].copy_from_slice(&bytes[..n]);
@@ -485,7 +565,14 @@ mod tests {
 
     #[test]
     fn plan_indexing_respects_horizon_and_dims() {
-        let mut p = MpcPlan { horizon: 3, nu: 2, nx: 5, period_ns: 1, status: 0, ..MpcPlan::default() };
+        let mut p = MpcPlan {
+            horizon: 3,
+            nu: 2,
+            nx: 5,
+            period_ns: 1,
+            status: 0,
+            ..MpcPlan::default()
+        };
         p.u[..6].copy_from_slice(&[1., 2., 3., 4., 5., 6.]);
         assert_eq!(p.input(1), Some(&[3., 4.][..]));
         assert_eq!(p.input(3), None);
@@ -501,19 +588,38 @@ mod tests {
 
     #[test]
     fn corrupted_enums_are_errors_not_panics() {
-        let c = ActuatorCommand { mode: 7, dim: 2, ..ActuatorCommand::default() };
+        let c = ActuatorCommand {
+            mode: 7,
+            dim: 2,
+            ..ActuatorCommand::default()
+        };
         assert_eq!(c.check(2).unwrap_err().field, "mode");
-        let p = MpcPlan { status: 99, horizon: 1, nu: 2, period_ns: 1, ..MpcPlan::default() };
+        let p = MpcPlan {
+            status: 99,
+            horizon: 1,
+            nu: 2,
+            period_ns: 1,
+            ..MpcPlan::default()
+        };
         assert_eq!(p.check(2).unwrap_err().field, "status");
-        let b = BmiCommand { class: 5, ..BmiCommand::default() };
+        let b = BmiCommand {
+            class: 5,
+            ..BmiCommand::default()
+        };
         assert_eq!(b.check().unwrap_err().field, "class");
-        let b = BmiCommand { value: 1.5, ..BmiCommand::default() };
+        let b = BmiCommand {
+            value: 1.5,
+            ..BmiCommand::default()
+        };
         assert_eq!(b.check().unwrap_err().field, "value");
     }
 
     #[test]
     fn plant_state_dim_is_checked() {
-        let s = PlantState { dim: 40, ..PlantState::default() };
+        let s = PlantState {
+            dim: 40,
+            ..PlantState::default()
+        };
         assert!(s.state().len() <= MAX_STATE);
         assert!(s.check(5).is_err());
     }

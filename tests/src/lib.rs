@@ -11,19 +11,29 @@ static BUILD: Once = Once::new();
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
 }
 
 /// Directory of the built binaries (beside this test's executable), building them once.
 pub fn bin_dir() -> PathBuf {
     BUILD.call_once(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo).args(["build", "--workspace", "--bins"]).current_dir(workspace()).status().expect("run cargo build");
+        let status = Command::new(cargo)
+            .args(["build", "--workspace", "--bins"])
+            .current_dir(workspace())
+            .status()
+            .expect("run cargo build");
         assert!(status.success(), "cargo build --workspace --bins failed");
     });
     let exe = std::env::current_exe().expect("test executable path");
     // target/<profile>/deps/<test> -> target/<profile>
-    exe.parent().and_then(Path::parent).expect("target dir").to_path_buf()
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target dir")
+        .to_path_buf()
 }
 
 /// The `stack` binary.
@@ -57,7 +67,12 @@ impl TestGraph {
 
     /// `--instance I --ipc-root R`.
     pub fn ipc_args(&self) -> Vec<String> {
-        vec!["--instance".into(), self.instance.clone(), "--ipc-root".into(), format!("{}/", self.root.display())]
+        vec![
+            "--instance".into(),
+            self.instance.clone(),
+            "--ipc-root".into(),
+            format!("{}/", self.root.display()),
+        ]
     }
 
     /// Writes a config file derived from the default scenario by `edit`.
@@ -75,13 +90,26 @@ impl TestGraph {
     /// PIDs of processes whose command line has `--instance <this>` (children of the graph).
     pub fn pids_of(&self, binary: &str) -> Vec<i32> {
         let mut out = Vec::new();
-        let Ok(entries) = std::fs::read_dir("/proc") else { return out };
+        let Ok(entries) = std::fs::read_dir("/proc") else {
+            return out;
+        };
         for e in entries.flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
-            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else { continue };
-            let args: Vec<String> = cmd.split(|&b| b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
-            let is_bin = args.first().is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
-            let mine = args.windows(2).any(|w| w[0] == "--instance" && w[1] == self.instance);
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+                continue;
+            };
+            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+                continue;
+            };
+            let args: Vec<String> = cmd
+                .split(|&b| b == 0)
+                .map(|a| String::from_utf8_lossy(a).into_owned())
+                .collect();
+            let is_bin = args
+                .first()
+                .is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
+            let mine = args
+                .windows(2)
+                .any(|w| w[0] == "--instance" && w[1] == self.instance);
             if is_bin && mine {
                 out.push(pid);
             }
@@ -92,7 +120,13 @@ impl TestGraph {
 
 impl Drop for TestGraph {
     fn drop(&mut self) {
-        for b in ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier", "stack"] {
+        for b in [
+            "stack-plant",
+            "stack-dac",
+            "stack-mpc",
+            "stack-classifier",
+            "stack",
+        ] {
             for pid in self.pids_of(b) {
                 // SAFETY: signalling a leftover process of this test.
                 unsafe { libc::kill(pid, libc::SIGKILL) };
@@ -115,8 +149,16 @@ pub struct Running {
 impl Running {
     /// Starts `stack args...` with captured output.
     pub fn start(args: &[String]) -> Self {
-        let child = Command::new(stack()).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn stack");
-        Self { child: Some(child), started: Instant::now() }
+        let child = Command::new(stack())
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn stack");
+        Self {
+            child: Some(child),
+            started: Instant::now(),
+        }
     }
 
     /// PID of the launcher.
@@ -134,7 +176,11 @@ impl Running {
             if self.started.elapsed() > timeout {
                 let _ = child.kill();
                 let out = child.wait_with_output().expect("collect output");
-                panic!("stack did not finish within {timeout:?}\nstdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+                panic!(
+                    "stack did not finish within {timeout:?}\nstdout:\n{}\nstderr:\n{}",
+                    String::from_utf8_lossy(&out.stdout),
+                    String::from_utf8_lossy(&out.stderr)
+                );
             }
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -169,11 +215,17 @@ pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
 
 /// Reads a summary JSON file.
 pub fn summary(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("summary {}: {e}", path.display()));
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("summary {}: {e}", path.display()));
     serde_json::from_str(&text).expect("summary is JSON")
 }
 
 /// Output as text, for assertion messages.
 pub fn text(out: &Output) -> String {
-    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", out.status, String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
 }

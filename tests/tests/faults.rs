@@ -12,44 +12,99 @@ fn kill9(pid: i32) {
 fn killed_mpc_is_restarted_and_the_dac_bridges_the_gap() {
     let g = TestGraph::new("kmpc");
     let json = g.root.join("summary.json");
-    let mut args = vec!["launch".to_string(), "--duration".into(), "9".into(), "--summary-json".into(), json.display().to_string()];
+    let mut args = vec![
+        "launch".to_string(),
+        "--duration".into(),
+        "9".into(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
     args.extend(g.ipc_args());
     let run = Running::start(&args);
-    assert!(wait_for(Duration::from_secs(30), || g.pids_of("stack-mpc").len() == 1), "mpc did not start");
+    assert!(
+        wait_for(Duration::from_secs(30), || g.pids_of("stack-mpc").len()
+            == 1),
+        "mpc did not start"
+    );
     std::thread::sleep(Duration::from_secs(3));
     let victim = g.pids_of("stack-mpc")[0];
     kill9(victim);
     // A new mpc (other pid) comes up.
-    assert!(wait_for(Duration::from_secs(20), || g.pids_of("stack-mpc").iter().any(|&p| p != victim)), "mpc not restarted");
+    assert!(
+        wait_for(Duration::from_secs(20), || g
+            .pids_of("stack-mpc")
+            .iter()
+            .any(|&p| p != victim)),
+        "mpc not restarted"
+    );
     let out = run.wait(Duration::from_secs(60));
     let t = text(&out);
     assert!(out.status.success(), "{t}");
     let s = summary(&json);
     assert_eq!(s["restarts"]["mpc"].as_u64(), Some(1), "{t}");
-    assert!(s["exits"]["mpc"].as_array().unwrap().iter().any(|e| e == "signal 9"), "{t}");
+    assert!(
+        s["exits"]["mpc"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e == "signal 9"),
+        "{t}"
+    );
     // While no plan came, the DAC followed the plan tail (and did not stop the chair at once).
-    assert!(s["dac_mode_ticks"]["plan_tail"].as_u64().unwrap() > 50, "{t}");
-    assert!(s["plans_published"].as_u64().unwrap() > 40, "plans resumed: {t}");
+    assert!(
+        s["dac_mode_ticks"]["plan_tail"].as_u64().unwrap() > 50,
+        "{t}"
+    );
+    assert!(
+        s["plans_published"].as_u64().unwrap() > 40,
+        "plans resumed: {t}"
+    );
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
 #[test]
 fn killed_plant_with_policy_never_stops_the_graph() {
     let g = TestGraph::new("kplant");
-    let cfg = g.config("never.toml", |s| s.replacen("binary = \"stack-plant\"\nrestart = \"on-failure\"", "binary = \"stack-plant\"\nrestart = \"never\"", 1));
+    let cfg = g.config("never.toml", |s| {
+        s.replacen(
+            "binary = \"stack-plant\"\nrestart = \"on-failure\"",
+            "binary = \"stack-plant\"\nrestart = \"never\"",
+            1,
+        )
+    });
     let json = g.root.join("summary.json");
-    let mut args = vec!["launch".to_string(), cfg.display().to_string(), "--duration".into(), "30".into(), "--summary-json".into(), json.display().to_string()];
+    let mut args = vec![
+        "launch".to_string(),
+        cfg.display().to_string(),
+        "--duration".into(),
+        "30".into(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
     args.extend(g.ipc_args());
     let run = Running::start(&args);
-    assert!(wait_for(Duration::from_secs(30), || g.pids_of("stack-plant").len() == 1), "plant did not start");
+    assert!(
+        wait_for(Duration::from_secs(30), || g.pids_of("stack-plant").len()
+            == 1),
+        "plant did not start"
+    );
     std::thread::sleep(Duration::from_secs(1));
     kill9(g.pids_of("stack-plant")[0]);
     let out = run.wait(Duration::from_secs(30));
     let t = text(&out);
     assert_eq!(out.status.code(), Some(1), "the graph failed: {t}");
     let s = summary(&json);
-    assert!(s["exit_reason"].as_str().unwrap().contains("process plant ended (signal 9)"), "{t}");
-    assert!(s["duration_s"].as_f64().unwrap() < 25.0, "stopped at once, not at the duration: {t}");
+    assert!(
+        s["exit_reason"]
+            .as_str()
+            .unwrap()
+            .contains("process plant ended (signal 9)"),
+        "{t}"
+    );
+    assert!(
+        s["duration_s"].as_f64().unwrap() < 25.0,
+        "stopped at once, not at the duration: {t}"
+    );
     for b in ["stack-dac", "stack-mpc", "stack-classifier"] {
         assert!(g.pids_of(b).is_empty(), "{b} reaped");
     }
@@ -62,7 +117,17 @@ fn a_new_launch_right_after_a_crash_works() {
     let mut args = vec!["launch".to_string(), "--duration".into(), "30".into()];
     args.extend(g.ipc_args());
     let run = Running::start(&args);
-    assert!(wait_for(Duration::from_secs(30), || ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier"].iter().all(|b| g.pids_of(b).len() == 1)), "graph did not start");
+    assert!(
+        wait_for(Duration::from_secs(30), || [
+            "stack-plant",
+            "stack-dac",
+            "stack-mpc",
+            "stack-classifier"
+        ]
+        .iter()
+        .all(|b| g.pids_of(b).len() == 1)),
+        "graph did not start"
+    );
     std::thread::sleep(Duration::from_secs(1));
     // Crash the whole graph: every child and the launcher, with SIGKILL, nobody cleans up.
     for b in ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier"] {
@@ -72,10 +137,19 @@ fn a_new_launch_right_after_a_crash_works() {
     }
     kill9(run.pid());
     let _ = run.wait(Duration::from_secs(10));
-    assert!(!g.leftovers().is_empty(), "the crash left stale resources (precondition)");
+    assert!(
+        !g.leftovers().is_empty(),
+        "the crash left stale resources (precondition)"
+    );
     // The next launch of the same instance cleans them and runs.
     let json = g.root.join("summary.json");
-    let mut args = vec!["launch".to_string(), "--duration".into(), "4".into(), "--summary-json".into(), json.display().to_string()];
+    let mut args = vec![
+        "launch".to_string(),
+        "--duration".into(),
+        "4".into(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
     args.extend(g.ipc_args());
     let out = run_stack(&args, Duration::from_secs(60));
     let t = text(&out);

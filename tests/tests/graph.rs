@@ -7,19 +7,34 @@ use std::time::Duration;
 fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
     let g = TestGraph::new("e2e");
     let json = g.root.join("summary.json");
-    let mut args = vec!["launch".to_string(), "--duration".into(), "8".into(), "--summary-json".into(), json.display().to_string()];
+    let mut args = vec![
+        "launch".to_string(),
+        "--duration".into(),
+        "8".into(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
     args.extend(g.ipc_args());
     let out = run_stack(&args, Duration::from_secs(60));
     let t = text(&out);
     assert!(out.status.success(), "{t}");
-    assert!(String::from_utf8_lossy(&out.stdout).contains("== stack summary"), "{t}");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("stack: ["), "progress lines: {t}");
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("== stack summary"),
+        "{t}"
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("stack: ["),
+        "progress lines: {t}"
+    );
     let s = summary(&json);
     // Plans at ~10 Hz, actuator commands at ~1 kHz (generous bounds for a loaded 2-core machine).
     let plans = s["plans_published"].as_u64().unwrap();
     assert!((40..=90).contains(&plans), "plans {plans}\n{t}");
     let rate = s["actuator_rate_hz"].as_f64().unwrap();
-    assert!((600.0..=1100.0).contains(&rate), "actuator rate {rate}\n{t}");
+    assert!(
+        (600.0..=1100.0).contains(&rate),
+        "actuator rate {rate}\n{t}"
+    );
     // The chair follows the path and the scripted evasion (left, at 3 s) happens.
     assert_eq!(s["evasions"].as_u64(), Some(1), "{t}");
     let fin = s["final_state"].as_array().unwrap();
@@ -27,23 +42,37 @@ fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
     assert!(s["max_y_m"].as_f64().unwrap() > 0.5, "evaded left: {t}");
     assert_eq!(s["collisions"].as_u64(), Some(0), "{t}");
     assert!(s["min_clearance_m"].as_f64().unwrap() > 0.0, "{t}");
-    assert!(s["dac_mode_ticks"]["normal"].as_u64().unwrap() > 4000, "{t}");
+    assert!(
+        s["dac_mode_ticks"]["normal"].as_u64().unwrap() > 4000,
+        "{t}"
+    );
     for p in ["plant", "dac", "mpc", "classifier"] {
         assert_eq!(s["restarts"][p].as_u64(), Some(0), "{p}: {t}");
         assert!(s["deadline_misses"][p].is_u64(), "{p}: {t}");
     }
     let left = g.leftovers();
-    assert!(left.is_empty(), "iceoryx2 resources left after stop: {left:?}");
+    assert!(
+        left.is_empty(),
+        "iceoryx2 resources left after stop: {left:?}"
+    );
 }
 
 #[test]
 fn sigterm_stops_the_graph_cleanly() {
     let g = TestGraph::new("term");
     let json = g.root.join("summary.json");
-    let mut args = vec!["launch".to_string(), "--summary-json".into(), json.display().to_string()];
+    let mut args = vec![
+        "launch".to_string(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
     args.extend(g.ipc_args());
     let run = Running::start(&args);
-    assert!(wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len() == 1), "graph did not start");
+    assert!(
+        wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()
+            == 1),
+        "graph did not start"
+    );
     std::thread::sleep(Duration::from_millis(1500));
     // SAFETY: signalling the launcher we started.
     unsafe { libc::kill(run.pid(), libc::SIGTERM) };
@@ -51,6 +80,28 @@ fn sigterm_stops_the_graph_cleanly() {
     assert!(out.status.success(), "{}", text(&out));
     let s = summary(&json);
     assert_eq!(s["exit_reason"].as_str(), Some("stopped by signal"));
-    assert!(g.pids_of("stack-dac").is_empty() && g.pids_of("stack-plant").is_empty(), "children reaped");
+    assert!(
+        g.pids_of("stack-dac").is_empty() && g.pids_of("stack-plant").is_empty(),
+        "children reaped"
+    );
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
+}
+
+#[test]
+fn simulate_reports_the_same_manoeuvre_as_json() {
+    let out = run_stack(
+        &["simulate".into(), "--duration".into(), "12".into()],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+    assert_eq!(r["evasions"].as_u64(), Some(1));
+    assert_eq!(r["collisions"].as_u64(), Some(0));
+    assert!(r["min_clearance_m"].as_f64().unwrap() > 0.2);
+    assert!(r["max_y_m"].as_f64().unwrap() > 1.0);
+    let bad = run_stack(
+        &["simulate".into(), "--duration".into(), "0".into()],
+        Duration::from_secs(30),
+    );
+    assert_eq!(bad.status.code(), Some(2));
 }

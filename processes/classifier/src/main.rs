@@ -21,7 +21,17 @@ fn main() {
     while !signals::stop_requested() {
         let (_, now) = ticker.wait();
         let (class, value) = script.at(j.scenario_time(now));
-        let cmd = BmiCommand { header: Header { seq: 0, stamp_ns: now }, class, flags: bmi_flags::SCRIPTED, value, probabilities: probabilities(class), ..BmiCommand::default() };
+        let cmd = BmiCommand {
+            header: Header {
+                seq: 0,
+                stamp_ns: now,
+            },
+            class,
+            flags: bmi_flags::SCRIPTED,
+            value,
+            probabilities: probabilities(class),
+            ..BmiCommand::default()
+        };
         if let Err(e) = out.publish(cmd) {
             eprintln!("{BIN}: {e}");
         }

@@ -43,8 +43,18 @@ mod tests {
     #[test]
     fn commands_are_held_for_their_duration() {
         let s = Script::new(vec![
-            ScriptedCommand { at_s: 5.0, class: -1, value: 0.2, hold_s: 1.0 },
-            ScriptedCommand { at_s: 3.0, class: 1, value: 0.7, hold_s: 0.5 },
+            ScriptedCommand {
+                at_s: 5.0,
+                class: -1,
+                value: 0.2,
+                hold_s: 1.0,
+            },
+            ScriptedCommand {
+                at_s: 3.0,
+                class: 1,
+                value: 0.7,
+                hold_s: 0.5,
+            },
         ]);
         assert_eq!(s.at(2.9), (0, 0.0));
         assert_eq!(s.at(3.0), (1, 0.7));

@@ -21,8 +21,15 @@ pub struct Plan {
 impl Plan {
     /// Copies a checked two-input plan out of its sample.
     pub fn from_sample(p: &MpcPlan) -> Option<Self> {
-        let inputs = (0..p.horizon as usize).map(|j| p.input(j).map(|u| [u[0], u[1]])).collect::<Option<Vec<_>>>()?;
-        (p.nu == 2 && !inputs.is_empty()).then(|| Self { seq: p.header.seq, start_ns: p.start_ns, period_ns: p.period_ns, inputs })
+        let inputs = (0..p.horizon as usize)
+            .map(|j| p.input(j).map(|u| [u[0], u[1]]))
+            .collect::<Option<Vec<_>>>()?;
+        (p.nu == 2 && !inputs.is_empty()).then(|| Self {
+            seq: p.header.seq,
+            start_ns: p.start_ns,
+            period_ns: p.period_ns,
+            inputs,
+        })
     }
 }
 
@@ -70,7 +77,10 @@ impl Dac {
     /// Offers a plan; it replaces the current one if it is newer (later start). Returns whether
     /// it was adopted.
     pub fn offer_plan(&mut self, plan: Plan) -> bool {
-        let newer = self.plan.as_ref().is_none_or(|p| plan.start_ns > p.start_ns);
+        let newer = self
+            .plan
+            .as_ref()
+            .is_none_or(|p| plan.start_ns > p.start_ns);
         if newer {
             self.plan = Some(plan);
             self.plans_adopted += 1;
@@ -118,9 +128,24 @@ impl Dac {
         };
         let k_i = k as isize;
         let window = [at(k_i - 1), at(k_i), at(k_i + 1), at(k_i + 2)];
-        let u = [0, 1].map(|i| interpolate(self.order, &[window[0][i], window[1][i], window[2][i], window[3][i]], a));
-        let mode = if k == 0 { DacMode::Normal } else { DacMode::PlanTail };
-        Some(DacOutput { u, mode, order: self.order, plan_seq: plan.seq })
+        let u = [0, 1].map(|i| {
+            interpolate(
+                self.order,
+                &[window[0][i], window[1][i], window[2][i], window[3][i]],
+                a,
+            )
+        });
+        let mode = if k == 0 {
+            DacMode::Normal
+        } else {
+            DacMode::PlanTail
+        };
+        Some(DacOutput {
+            u,
+            mode,
+            order: self.order,
+            plan_seq: plan.seq,
+        })
     }
 }
 
@@ -131,7 +156,12 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn plan(start_ns: u64, n: usize) -> Plan {
-        Plan { seq: 1, start_ns, period_ns: 100 * MS, inputs: (0..n).map(|j| [j as f64, -(j as f64)]).collect() }
+        Plan {
+            seq: 1,
+            start_ns,
+            period_ns: 100 * MS,
+            inputs: (0..n).map(|j| [j as f64, -(j as f64)]).collect(),
+        }
     }
 
     #[test]
@@ -175,7 +205,11 @@ mod tests {
             last = d.tick(now, Some(([1.0, 0.0], MS)), 1e-3);
         }
         assert_eq!(last.mode, DacMode::SafeStop);
-        assert!(last.u.iter().all(|u| u.abs() < 1e-2), "estimate braked to standstill: {:?}", last.u);
+        assert!(
+            last.u.iter().all(|u| u.abs() < 1e-2),
+            "estimate braked to standstill: {:?}",
+            last.u
+        );
         assert!(d.mode_ticks[2] > 5000);
     }
 
@@ -184,12 +218,20 @@ mod tests {
         let cfg = stack_config::default_wheelchair();
         let mut d = Dac::from_config(&cfg);
         let o = d.tick(0, None, 1e-3);
-        assert_eq!((o.mode, o.u, o.plan_seq), (DacMode::SafeStop, [0.0, 0.0], 0));
+        assert_eq!(
+            (o.mode, o.u, o.plan_seq),
+            (DacMode::SafeStop, [0.0, 0.0], 0)
+        );
     }
 
     #[test]
     fn malformed_plan_samples_are_refused() {
-        let mut p = MpcPlan { horizon: 2, nu: 3, period_ns: 1, ..MpcPlan::default() };
+        let mut p = MpcPlan {
+            horizon: 2,
+            nu: 3,
+            period_ns: 1,
+            ..MpcPlan::default()
+        };
         assert!(Plan::from_sample(&p).is_none());
         p.nu = 2;
         p.horizon = 200;

@@ -13,7 +13,13 @@ const BIN: &str = "stack-dac";
 fn main() {
     let j = join(BIN);
     let cfg = &j.config;
-    let ports = (|| Ok::<_, stack_ipc::IpcError>((j.node.subscriber::<MpcPlan>()?, j.node.subscriber::<PlantState>()?, j.node.publisher::<ActuatorCommand>()?)))();
+    let ports = (|| {
+        Ok::<_, stack_ipc::IpcError>((
+            j.node.subscriber::<MpcPlan>()?,
+            j.node.subscriber::<PlantState>()?,
+            j.node.publisher::<ActuatorCommand>()?,
+        ))
+    })();
     let (plans, states, mut out) = match ports {
         Ok(p) => p,
         Err(e) => fail(BIN, &e.to_string()),
@@ -48,7 +54,17 @@ fn main() {
         }
         let o = dac.tick(deadline, state, dt);
         order0 += (o.order == 0) as u64;
-        let mut cmd = ActuatorCommand { header: Header { seq: 0, stamp_ns: deadline }, plan_seq: o.plan_seq, dim: INPUT_DIM as u32, mode: o.mode as u8, order: o.order, ..ActuatorCommand::default() };
+        let mut cmd = ActuatorCommand {
+            header: Header {
+                seq: 0,
+                stamp_ns: deadline,
+            },
+            plan_seq: o.plan_seq,
+            dim: INPUT_DIM as u32,
+            mode: o.mode as u8,
+            order: o.order,
+            ..ActuatorCommand::default()
+        };
         cmd.u[..2].copy_from_slice(&o.u);
         if let Err(e) = out.publish(cmd) {
             eprintln!("{BIN}: {e}");

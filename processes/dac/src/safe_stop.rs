@@ -32,13 +32,24 @@ impl SafeStop {
 
     /// Braking torques for the current estimate.
     pub fn torques(&self) -> [f64; 2] {
-        braking_torques(&self.coeffs, self.estimate[0], self.estimate[1], self.max_decel, self.max_yaw_decel, self.torque_limit, TIME_CONSTANT_S)
+        braking_torques(
+            &self.coeffs,
+            self.estimate[0],
+            self.estimate[1],
+            self.max_decel,
+            self.max_yaw_decel,
+            self.torque_limit,
+            TIME_CONSTANT_S,
+        )
     }
 
     /// Propagates the estimate by `dt` under input `u` (eq. 1, explicit Euler; dt is 1 ms).
     pub fn propagate(&mut self, u: &[f64; 2], dt: f64) {
         let k = &self.coeffs;
         let [v, w] = self.estimate;
-        self.estimate = [v + dt * (k.a1 * v + k.b1 * (u[0] + u[1])), w + dt * (k.a2 * w + k.b2 * (u[0] - u[1]))];
+        self.estimate = [
+            v + dt * (k.a1 * v + k.b1 * (u[0] + u[1])),
+            w + dt * (k.a2 * w + k.b2 * (u[0] - u[1])),
+        ];
     }
 }

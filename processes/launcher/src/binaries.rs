@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 fn is_executable(p: &Path) -> bool {
     use std::os::unix::fs::PermissionsExt;
-    p.metadata().map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0).unwrap_or(false)
+    p.metadata()
+        .map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        .unwrap_or(false)
 }
 
 /// The executable of process `name`, or an error naming the file and key.
@@ -21,7 +23,10 @@ pub fn resolve(file: &str, name: &str, spec: &ProcessSpec) -> Result<PathBuf, St
         }
         tried.push(p.display().to_string());
     } else {
-        if let Some(dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+        if let Some(dir) = std::env::current_exe()
+            .ok()
+            .and_then(|e| e.parent().map(Path::to_path_buf))
+        {
             let p = dir.join(b);
             if is_executable(&p) {
                 return Ok(p);
@@ -38,5 +43,11 @@ pub fn resolve(file: &str, name: &str, spec: &ProcessSpec) -> Result<PathBuf, St
             tried.push("PATH".into());
         }
     }
-    Err(ConfigError::invalid(file, key, format!("an executable (looked in {})", tried.join(", ")), format!("{b:?}")).to_string())
+    Err(ConfigError::invalid(
+        file,
+        key,
+        format!("an executable (looked in {})", tried.join(", ")),
+        format!("{b:?}"),
+    )
+    .to_string())
 }

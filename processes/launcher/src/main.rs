@@ -11,7 +11,11 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "stack", version, about = "BMI wheelchair / flexible robot control stack")]
+#[command(
+    name = "stack",
+    version,
+    about = "BMI wheelchair / flexible robot control stack"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -56,34 +60,66 @@ enum Command {
 
 fn load(config: &Option<PathBuf>) -> Result<(stack_config::GraphConfig, String), String> {
     match config {
-        Some(p) => stack_config::load(p).map(|c| (c, p.display().to_string())).map_err(|e| e.to_string()),
-        None => Ok((stack_config::default_wheelchair(), stack_config::DEFAULT_NAME.to_string())),
+        Some(p) => stack_config::load(p)
+            .map(|c| (c, p.display().to_string()))
+            .map_err(|e| e.to_string()),
+        None => Ok((
+            stack_config::default_wheelchair(),
+            stack_config::DEFAULT_NAME.to_string(),
+        )),
     }
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Launch { config, duration, summary_json, instance, ipc_root } => load(&config).and_then(|(cfg, file)| {
-            let opts = supervisor::Options { config_path: config, file, duration_s: duration.or(cfg.graph.duration_s), summary_json, instance, ipc_root };
+        Command::Launch {
+            config,
+            duration,
+            summary_json,
+            instance,
+            ipc_root,
+        } => load(&config).and_then(|(cfg, file)| {
+            let opts = supervisor::Options {
+                config_path: config,
+                file,
+                duration_s: duration.or(cfg.graph.duration_s),
+                summary_json,
+                instance,
+                ipc_root,
+            };
             supervisor::launch(cfg, opts)
         }),
-        Command::Simulate { config, duration, trace } => load(&config).and_then(|(cfg, _)| {
+        Command::Simulate {
+            config,
+            duration,
+            trace,
+        } => load(&config).and_then(|(cfg, _)| {
             let d = duration.or(cfg.graph.duration_s).unwrap_or(20.0);
             if !(d.is_finite() && d > 0.0) {
                 return Err(format!("--duration: expected a number > 0, found {d}"));
             }
             let started = std::time::Instant::now();
             let report = stack_scenario::run(&cfg, d, trace).map_err(|e| e.to_string())?;
-            eprintln!("stack: simulated {d} s in {:.3} s of wall time", started.elapsed().as_secs_f64());
-            println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+            eprintln!(
+                "stack: simulated {d} s in {:.3} s of wall time",
+                started.elapsed().as_secs_f64()
+            );
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+            );
             Ok(0)
         }),
         Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
             for (name, spec) in &cfg.processes {
                 binaries::resolve(&file, name, spec)?;
             }
-            println!("{}: ok ({} processes)", config.display(), cfg.processes.len());
+            println!(
+                "{}: ok ({} processes)",
+                config.display(),
+                cfg.processes.len()
+            );
             Ok(0)
         }),
     };

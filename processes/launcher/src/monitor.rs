@@ -1,7 +1,10 @@
 //! The launcher's view of the running graph: it subscribes to the plant state, collisions, plans,
 //! actuator commands and every process's stats, and accumulates what the summary reports.
 
-use stack_ipc::{ActuatorCommand, CollisionEvent, GraphNode, IpcError, MpcPlan, PlantState, ProcessStats, Subscriber};
+use stack_ipc::{
+    ActuatorCommand, CollisionEvent, GraphNode, IpcError, MpcPlan, PlantState, ProcessStats,
+    Subscriber,
+};
 use std::collections::BTreeMap;
 
 /// Counts samples across publisher restarts from their sequence numbers.
@@ -95,6 +98,10 @@ impl Monitor {
 
     /// Sum over all runs (pids) of process `name` of `f(stats)`.
     pub fn sum(&self, name: &str, f: impl Fn(&ProcessStats) -> u64) -> u64 {
-        self.stats.iter().filter(|((n, _), _)| n == name).map(|(_, s)| f(s)).sum()
+        self.stats
+            .iter()
+            .filter(|((n, _), _)| n == name)
+            .map(|(_, s)| f(s))
+            .sum()
     }
 }

@@ -59,22 +59,39 @@ impl Summary {
     pub fn print(&self) {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
         println!("== stack summary ({}) ==", self.instance);
-        println!("duration        {:.2} s ({})", self.duration_s, self.exit_reason);
+        println!(
+            "duration        {:.2} s ({})",
+            self.duration_s, self.exit_reason
+        );
         println!("collisions      {}", self.collisions);
         println!("min clearance   {} m", f(self.min_clearance_m));
         println!("evasions        {}", self.evasions);
         println!("plans           {}", self.plans_published);
-        println!("actuator        {} samples, {:.0} Hz", self.actuator_samples, self.actuator_rate_hz);
-        println!("dac modes       normal {} / plan-tail {} / safe-stop {}", self.dac_mode_ticks.normal, self.dac_mode_ticks.plan_tail, self.dac_mode_ticks.safe_stop);
+        println!(
+            "actuator        {} samples, {:.0} Hz",
+            self.actuator_samples, self.actuator_rate_hz
+        );
+        println!(
+            "dac modes       normal {} / plan-tail {} / safe-stop {}",
+            self.dac_mode_ticks.normal,
+            self.dac_mode_ticks.plan_tail,
+            self.dac_mode_ticks.safe_stop
+        );
         if let Some(s) = &self.final_state {
-            println!("final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad", s[0], s[1], s[2], s[3], s[4]);
+            println!(
+                "final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad",
+                s[0], s[1], s[2], s[3], s[4]
+            );
         }
         for (name, r) in &self.restarts {
             println!(
                 "process {name:<11} restarts {r}, deadline misses {}, rejected {}, exits [{}]",
                 self.deadline_misses.get(name).copied().unwrap_or(0),
                 self.rejected_samples.get(name).copied().unwrap_or(0),
-                self.exits.get(name).map(|e| e.join(", ")).unwrap_or_default()
+                self.exits
+                    .get(name)
+                    .map(|e| e.join(", "))
+                    .unwrap_or_default()
             );
         }
     }

@@ -51,8 +51,14 @@ fn describe(status: &ExitStatus) -> String {
 /// gives up. Returns the process exit code (0: clean run, 1: the graph failed).
 pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
     signals::install();
-    let instance = opts.instance.clone().unwrap_or_else(|| cfg.ipc.instance.clone());
-    let root = opts.ipc_root.clone().unwrap_or_else(|| cfg.ipc.root.clone());
+    let instance = opts
+        .instance
+        .clone()
+        .unwrap_or_else(|| cfg.ipc.instance.clone());
+    let root = opts
+        .ipc_root
+        .clone()
+        .unwrap_or_else(|| cfg.ipc.root.clone());
     let graph = GraphId::new(&instance, &root).map_err(|e| format!("{}: {e}", opts.file))?;
     if let Some(d) = opts.duration_s {
         if !(d.is_finite() && d > 0.0) {
@@ -62,22 +68,42 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
     let mut procs = Vec::new();
     for (name, spec) in &cfg.processes {
         let path = binaries::resolve(&opts.file, name, spec)?;
-        procs.push(Proc { name: name.clone(), spec: spec.clone(), path, child: None, restarts: 0, restart_at: None, exits: Vec::new() });
+        procs.push(Proc {
+            name: name.clone(),
+            spec: spec.clone(),
+            path,
+            child: None,
+            restarts: 0,
+            restart_at: None,
+            exits: Vec::new(),
+        });
     }
     std::fs::create_dir_all(&graph.root).map_err(|e| format!("ipc root {}: {e}", graph.root))?;
     // Stale resources of a crashed earlier run of this instance must not break this one.
     let stale = cleanup::remove_dead_nodes(&graph);
     if stale.removed > 0 {
-        eprintln!("stack: removed stale resources of {} dead node(s) from an earlier run", stale.removed);
+        eprintln!(
+            "stack: removed stale resources of {} dead node(s) from an earlier run",
+            stale.removed
+        );
     }
     if stale.alive > 0 {
-        return Err(format!("graph instance `{}` is already running ({} live nodes); stop it or pass --instance", graph.instance, stale.alive));
+        return Err(format!(
+            "graph instance `{}` is already running ({} live nodes); stop it or pass --instance",
+            graph.instance, stale.alive
+        ));
     }
-    let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance)).map_err(|e| e.to_string())?;
+    let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
+        .map_err(|e| e.to_string())?;
     let mut monitor = Monitor::new(&node).map_err(|e| e.to_string())?;
     let epoch_ns = clock::monotonic_ns();
     let started = Instant::now();
-    eprintln!("stack: launching `{}` ({} processes, instance `{}`)", cfg.graph.name, procs.len(), graph.instance);
+    eprintln!(
+        "stack: launching `{}` ({} processes, instance `{}`)",
+        cfg.graph.name,
+        procs.len(),
+        graph.instance
+    );
     for p in &mut procs {
         spawn(p, &opts, &graph, epoch_ns)?;
     }
@@ -93,7 +119,10 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
             exit_reason = "stopped by signal".into();
             break;
         }
-        if opts.duration_s.is_some_and(|d| started.elapsed().as_secs_f64() >= d) {
+        if opts
+            .duration_s
+            .is_some_and(|d| started.elapsed().as_secs_f64() >= d)
+        {
             exit_reason = "duration reached".into();
             break;
         }
@@ -111,7 +140,9 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
                 }
                 continue;
             }
-            let Some(child) = p.child.as_mut() else { continue };
+            let Some(child) = p.child.as_mut() else {
+                continue;
+            };
             let status = match child.try_wait() {
                 Ok(Some(s)) => s,
                 Ok(None) => continue,
@@ -127,18 +158,33 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
             let t = started.elapsed().as_secs_f64();
             // Its resources (a SIGKILL leaves them) go before anything else starts.
             let removed = cleanup::remove_dead_nodes(&graph).removed;
-            eprintln!("stack: [{t:6.1}s] process {} died ({what}); cleaned {removed} dead node(s)", p.name);
+            eprintln!(
+                "stack: [{t:6.1}s] process {} died ({what}); cleaned {removed} dead node(s)",
+                p.name
+            );
             let wants_restart = p.spec.restart == RestartPolicy::OnFailure && !status.success();
             if wants_restart && p.restarts < p.spec.max_restarts {
                 let backoff = p.spec.backoff_ms * 1e-3 * 2f64.powi(p.restarts as i32);
                 p.restarts += 1;
                 p.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
-                eprintln!("stack: [{t:6.1}s] restarting {} in {:.0} ms (restart {}/{})", p.name, backoff * 1e3, p.restarts, p.spec.max_restarts);
+                eprintln!(
+                    "stack: [{t:6.1}s] restarting {} in {:.0} ms (restart {}/{})",
+                    p.name,
+                    backoff * 1e3,
+                    p.restarts,
+                    p.spec.max_restarts
+                );
             } else {
                 exit_reason = if wants_restart {
-                    format!("process {} failed ({what}) after {} restarts", p.name, p.restarts)
+                    format!(
+                        "process {} failed ({what}) after {} restarts",
+                        p.name, p.restarts
+                    )
                 } else {
-                    format!("process {} ended ({what}); restart policy {:?}", p.name, p.spec.restart)
+                    format!(
+                        "process {} ended ({what}); restart policy {:?}",
+                        p.name, p.spec.restart
+                    )
                 };
                 failed = true;
                 break 'run;
@@ -150,30 +196,58 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
         }
     }
     eprintln!("stack: stopping ({exit_reason})");
-    stop_all(&mut procs, Duration::from_secs_f64(cfg.launcher.stop_timeout_ms * 1e-3), &mut monitor);
+    stop_all(
+        &mut procs,
+        Duration::from_secs_f64(cfg.launcher.stop_timeout_ms * 1e-3),
+        &mut monitor,
+    );
     monitor.poll();
-    let summary = summarize(&graph, &procs, &monitor, started.elapsed().as_secs_f64(), exit_reason);
+    let summary = summarize(
+        &graph,
+        &procs,
+        &monitor,
+        started.elapsed().as_secs_f64(),
+        exit_reason,
+    );
     drop(monitor);
     drop(node);
     if !cleanup::remove_global_segment_if_idle(&graph) {
-        eprintln!("stack: warning: nodes of instance `{}` are still alive; shared memory left in place", graph.instance);
+        eprintln!(
+            "stack: warning: nodes of instance `{}` are still alive; shared memory left in place",
+            graph.instance
+        );
     }
     summary.print();
     if let Some(path) = &opts.summary_json {
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        std::fs::write(path, json).map_err(|e| format!("--summary-json {}: {e}", path.display()))?;
+        std::fs::write(path, json)
+            .map_err(|e| format!("--summary-json {}: {e}", path.display()))?;
     }
     Ok(if failed { 1 } else { 0 })
 }
 
 fn spawn(p: &mut Proc, opts: &Options, graph: &GraphId, epoch_ns: u64) -> Result<(), String> {
     let mut cmd = Command::new(&p.path);
-    cmd.arg("--name").arg(&p.name).arg("--instance").arg(&graph.instance).arg("--ipc-root").arg(&graph.root).arg("--epoch-ns").arg(epoch_ns.to_string());
+    cmd.arg("--name")
+        .arg(&p.name)
+        .arg("--instance")
+        .arg(&graph.instance)
+        .arg("--ipc-root")
+        .arg(&graph.root)
+        .arg("--epoch-ns")
+        .arg(epoch_ns.to_string());
     if let Some(c) = &opts.config_path {
         cmd.arg("--config").arg(c);
     }
     cmd.args(&p.spec.args);
-    let child = cmd.spawn().map_err(|e| format!("{}: key `processes.{}.binary`: cannot start {}: {e}", opts.file, p.name, p.path.display()))?;
+    let child = cmd.spawn().map_err(|e| {
+        format!(
+            "{}: key `processes.{}.binary`: cannot start {}: {e}",
+            opts.file,
+            p.name,
+            p.path.display()
+        )
+    })?;
     p.child = Some(child);
     Ok(())
 }
@@ -222,14 +296,39 @@ fn stop_all(procs: &mut [Proc], timeout: Duration, monitor: &mut Monitor) {
 
 fn status_line(m: &Monitor, started: Instant) {
     let t = started.elapsed().as_secs_f64();
-    let state = m.last_state.map(|s| format!("x {:6.2} y {:5.2} v {:4.2}", s.x[2], s.x[3], s.x[0])).unwrap_or_else(|| "no state yet".into());
-    let mode = m.last_command.and_then(|c| c.dac_mode().ok()).map(|m| format!("{m:?}")).unwrap_or_else(|| "-".into());
-    let clearance = if m.min_clearance.is_finite() { format!("{:.2} m", m.min_clearance) } else { "-".into() };
-    eprintln!("stack: [{t:6.1}s] {state} | plans {} | dac {mode} | collisions {} | min clearance {clearance}", m.plans.total, m.collisions);
+    let state = m
+        .last_state
+        .map(|s| format!("x {:6.2} y {:5.2} v {:4.2}", s.x[2], s.x[3], s.x[0]))
+        .unwrap_or_else(|| "no state yet".into());
+    let mode = m
+        .last_command
+        .and_then(|c| c.dac_mode().ok())
+        .map(|m| format!("{m:?}"))
+        .unwrap_or_else(|| "-".into());
+    let clearance = if m.min_clearance.is_finite() {
+        format!("{:.2} m", m.min_clearance)
+    } else {
+        "-".into()
+    };
+    eprintln!(
+        "stack: [{t:6.1}s] {state} | plans {} | dac {mode} | collisions {} | min clearance {clearance}",
+        m.plans.total, m.collisions
+    );
 }
 
-fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, duration_s: f64, exit_reason: String) -> Summary {
-    let per = |f: &dyn Fn(&stack_ipc::ProcessStats) -> u64| -> BTreeMap<String, u64> { procs.iter().map(|p| (p.name.clone(), m.sum(&p.name, f))).collect() };
+fn summarize(
+    graph: &GraphId,
+    procs: &[Proc],
+    m: &Monitor,
+    duration_s: f64,
+    exit_reason: String,
+) -> Summary {
+    let per = |f: &dyn Fn(&stack_ipc::ProcessStats) -> u64| -> BTreeMap<String, u64> {
+        procs
+            .iter()
+            .map(|p| (p.name.clone(), m.sum(&p.name, f)))
+            .collect()
+    };
     let dac = |i: usize| m.sum("dac", |s| s.counters[i]);
     Summary {
         instance: graph.instance.clone(),
@@ -244,10 +343,17 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, duration_s: f64, exit
         actuator_samples: m.actuator.total,
         actuator_rate_hz: m.actuator.total as f64 / duration_s.max(1e-9),
         evasions: m.sum("mpc", |s| s.counters[3]),
-        dac_mode_ticks: ModeTicks { normal: dac(0), plan_tail: dac(1), safe_stop: dac(2) },
+        dac_mode_ticks: ModeTicks {
+            normal: dac(0),
+            plan_tail: dac(1),
+            safe_stop: dac(2),
+        },
         final_state: m.last_state.map(|s| s.state().to_vec()),
         max_y_m: m.last_state.map(|_| m.y_range.1),
         min_y_m: m.last_state.map(|_| m.y_range.0),
-        exits: procs.iter().map(|p| (p.name.clone(), p.exits.clone())).collect(),
+        exits: procs
+            .iter()
+            .map(|p| (p.name.clone(), p.exits.clone()))
+            .collect(),
     }
 }

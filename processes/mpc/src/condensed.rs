@@ -32,10 +32,16 @@ impl Prediction {
         }
         for i in 0..horizon {
             for j in 0..=i {
-                gamma.view_mut((i * n, j * m), (n, m)).copy_from(&powers[i - j]);
+                gamma
+                    .view_mut((i * n, j * m), (n, m))
+                    .copy_from(&powers[i - j]);
             }
         }
-        Self { phi, gamma, horizon }
+        Self {
+            phi,
+            gamma,
+            horizon,
+        }
     }
 }
 
@@ -57,7 +63,11 @@ mod tests {
     fn condensed_prediction_equals_recursion() {
         let a = DMatrix::from_row_slice(2, 2, &[0.9, 0.1, -0.2, 0.8]);
         let b = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.05, 0.2]);
-        let model = DiscreteModel { a: a.clone(), b: b.clone(), dt: 0.1 };
+        let model = DiscreteModel {
+            a: a.clone(),
+            b: b.clone(),
+            dt: 0.1,
+        };
         let p = Prediction::new(&model, 4);
         let x0 = nalgebra::DVector::from_vec(vec![1.0, -0.5]);
         let u = nalgebra::DVector::from_vec(vec![0.3, -0.1, 0.2, 0.4, -0.3, 0.0, 0.1, 0.1]);

@@ -52,20 +52,35 @@ fn spawn_worker(cfg: stack_config::GraphConfig) -> Result<(Sender<Job>, Receiver
                 let t0 = clock::monotonic_ns();
                 let result = controller.solve(&job.x0, &job.refs);
                 let elapsed_ns = clock::monotonic_ns() - t0;
-                if done_tx.send(Done { start_ns: job.start_ns, result, elapsed_ns }).is_err() {
+                if done_tx
+                    .send(Done {
+                        start_ns: job.start_ns,
+                        result,
+                        elapsed_ns,
+                    })
+                    .is_err()
+                {
                     return;
                 }
             }
         })
         .map_err(|e| format!("cannot start the solver thread: {e}"))?;
-    ready_rx.recv().map_err(|_| "solver thread died during setup".to_string())??;
+    ready_rx
+        .recv()
+        .map_err(|_| "solver thread died during setup".to_string())??;
     Ok((job_tx, done_rx))
 }
 
 fn main() {
     let j = join(BIN);
     let cfg = j.config.clone();
-    let ports = (|| Ok::<_, stack_ipc::IpcError>((j.node.subscriber::<PlantState>()?, j.node.subscriber::<BmiCommand>()?, j.node.publisher::<MpcPlan>()?)))();
+    let ports = (|| {
+        Ok::<_, stack_ipc::IpcError>((
+            j.node.subscriber::<PlantState>()?,
+            j.node.subscriber::<BmiCommand>()?,
+            j.node.publisher::<MpcPlan>()?,
+        ))
+    })();
     let (states, bmis, mut plans) = match ports {
         Ok(p) => p,
         Err(e) => fail(BIN, &e.to_string()),
@@ -100,7 +115,8 @@ fn main() {
                 Ok(Some(b)) => match b.check() {
                     Ok(()) => {
                         // Keep an evasion command even if a later "none" arrived in the same period.
-                        let keep_evasion = bmi_fresh && bmi.is_some_and(|(old, _)| old.class != 0) && b.class == 0;
+                        let keep_evasion =
+                            bmi_fresh && bmi.is_some_and(|(old, _)| old.class != 0) && b.class == 0;
                         if !keep_evasion {
                             bmi = Some((b, now));
                         }
@@ -125,16 +141,32 @@ fn main() {
             stats.stats.counters[6] += 1;
             stats.stats.deadline_misses += 1;
         } else {
-            let input = bmi.map(|(b, at)| BmiInput { class: b.class, value: b.value, no_signal: b.no_signal(), age_s: now.saturating_sub(at) as f64 * 1e-9, fresh: bmi_fresh });
+            let input = bmi.map(|(b, at)| BmiInput {
+                class: b.class,
+                value: b.value,
+                no_signal: b.no_signal(),
+                age_s: now.saturating_sub(at) as f64 * 1e-9,
+                fresh: bmi_fresh,
+            });
             bmi_fresh = false;
             let x: [f64; STATE_DIM] = std::array::from_fn(|i| s.x[i]);
             let r = refs.step(&x, input);
             stats.stats.counters[3] += r.evasion_started as u64;
             if r.evasion_started {
-                eprintln!("{BIN}: evasion started at t = {:.2} s", j.scenario_time(now));
+                eprintln!(
+                    "{BIN}: evasion started at t = {:.2} s",
+                    j.scenario_time(now)
+                );
             }
             stats.stats.counters[5] = refs.stop_steps;
-            if jobs.send(Job { x0: r.x0, refs: r.refs, start_ns: tick_ns }).is_err() {
+            if jobs
+                .send(Job {
+                    x0: r.x0,
+                    refs: r.refs,
+                    start_ns: tick_ns,
+                })
+                .is_err()
+            {
                 fail(BIN, "solver thread died");
             }
             in_flight = true;
@@ -150,7 +182,9 @@ fn main() {
                 }
                 Err(crossbeam_channel::RecvTimeoutError::Timeout) if left > 5_000_000 => continue,
                 Err(crossbeam_channel::RecvTimeoutError::Timeout) => break,
-                Err(crossbeam_channel::RecvTimeoutError::Disconnected) => fail(BIN, "solver thread died"),
+                Err(crossbeam_channel::RecvTimeoutError::Disconnected) => {
+                    fail(BIN, "solver thread died")
+                }
             }
         }
         stats.stats.loops = ticker.ticks;
@@ -159,7 +193,14 @@ fn main() {
     stats.publish_final();
 }
 
-fn publish(j: &stack_shell::Joined, plans: &mut stack_ipc::Publisher<MpcPlan>, stats: &mut StatsReporter, d: Done, period_ns: u64, deadline_ns: u64) {
+fn publish(
+    j: &stack_shell::Joined,
+    plans: &mut stack_ipc::Publisher<MpcPlan>,
+    stats: &mut StatsReporter,
+    d: Done,
+    period_ns: u64,
+    deadline_ns: u64,
+) {
     let st = &mut stats.stats;
     st.counters[7] = d.elapsed_ns;
     let sol = match d.result {
@@ -167,7 +208,10 @@ fn publish(j: &stack_shell::Joined, plans: &mut stack_ipc::Publisher<MpcPlan>, s
         Err(e) => {
             st.counters[1] += 1;
             st.deadline_misses += 1;
-            eprintln!("{BIN}: solve failed at t = {:.2} s: {e}", j.scenario_time(d.start_ns));
+            eprintln!(
+                "{BIN}: solve failed at t = {:.2} s: {e}",
+                j.scenario_time(d.start_ns)
+            );
             return;
         }
     };
@@ -177,7 +221,10 @@ fn publish(j: &stack_shell::Joined, plans: &mut stack_ipc::Publisher<MpcPlan>, s
         return;
     }
     let mut p = MpcPlan {
-        header: Header { seq: 0, stamp_ns: clock::monotonic_ns() },
+        header: Header {
+            seq: 0,
+            stamp_ns: clock::monotonic_ns(),
+        },
         start_ns: d.start_ns,
         period_ns,
         solve_time_ns: d.elapsed_ns,

@@ -11,7 +11,9 @@ use crate::condensed::{Prediction, block_diag};
 use crate::sparse::dense_to_csc;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
 use stack_plant::linear::DiscreteModel;
@@ -47,7 +49,14 @@ pub fn settings(time_limit_s: f64) -> DefaultSettings<f64> {
 
 impl NominalMpc {
     /// Builds the QP for `model`, weights `q` (on x) and `r` (on u), horizon and input bound.
-    pub fn new(model: &DiscreteModel, q: &DMatrix<f64>, r: &DMatrix<f64>, horizon: usize, u_max: f64, time_limit_s: f64) -> Result<Self, MpcError> {
+    pub fn new(
+        model: &DiscreteModel,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        horizon: usize,
+        u_max: f64,
+        time_limit_s: f64,
+    ) -> Result<Self, MpcError> {
         let (nx, nu) = (model.a.nrows(), model.b.ncols());
         let prediction = Prediction::new(model, horizon);
         let q_bar = block_diag(q, horizon);
@@ -67,9 +76,26 @@ impl NominalMpc {
         let p_upper = dense_to_csc(&p, true);
         let a_csc = dense_to_csc(&a_box, false);
         let cones = [SupportedConeT::NonnegativeConeT(2 * nvar)];
-        let solver = DefaultSolver::new(&p_upper, &vec![0.0; nvar], &a_csc, &b_box, &cones, settings(time_limit_s))
-            .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
-        Ok(Self { prediction, a: model.a.clone(), b: model.b.clone(), q_bar, lin, nu, nx, solver, p_upper })
+        let solver = DefaultSolver::new(
+            &p_upper,
+            &vec![0.0; nvar],
+            &a_csc,
+            &b_box,
+            &cones,
+            settings(time_limit_s),
+        )
+        .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
+        Ok(Self {
+            prediction,
+            a: model.a.clone(),
+            b: model.b.clone(),
+            q_bar,
+            lin,
+            nu,
+            nx,
+            solver,
+            p_upper,
+        })
     }
 
     /// The horizon N.
@@ -81,9 +107,19 @@ impl NominalMpc {
     pub fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
         let n = self.prediction.horizon;
         if x0.len() != self.nx || refs.len() != n || refs.iter().any(|r| r.len() != self.nx) {
-            return Err(MpcError::Dimension(format!("x0 {} (want {}), {} references (want {n} of {})", x0.len(), self.nx, refs.len(), self.nx)));
+            return Err(MpcError::Dimension(format!(
+                "x0 {} (want {}), {} references (want {n} of {})",
+                x0.len(),
+                self.nx,
+                refs.len(),
+                self.nx
+            )));
         }
-        if x0.iter().chain(refs.iter().flatten()).any(|v| !v.is_finite()) {
+        if x0
+            .iter()
+            .chain(refs.iter().flatten())
+            .any(|v| !v.is_finite())
+        {
             return Err(MpcError::Dimension("non-finite state or reference".into()));
         }
         let x0v = DVector::from_column_slice(x0);
@@ -91,7 +127,9 @@ impl NominalMpc {
         let free = &self.prediction.phi * &x0v - &rf;
         let q = &self.lin * &free;
         let constant = (free.transpose() * &self.q_bar * &free)[(0, 0)];
-        self.solver.update_q(&q.as_slice().to_vec()).map_err(|e| MpcError::Setup(format!("{e:?}")))?;
+        self.solver
+            .update_q(&q.as_slice().to_vec())
+            .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
         self.solver.solve();
         let sol = &self.solver.solution;
         let status = match sol.status {
@@ -103,7 +141,15 @@ impl NominalMpc {
         let uv = DVector::from_column_slice(&sol.x);
         let xs = &self.prediction.phi * &x0v + &self.prediction.gamma * &uv;
         let x: Vec<Vec<f64>> = xs.as_slice().chunks(self.nx).map(|c| c.to_vec()).collect();
-        Ok(Solution { u, x, cost: sol.obj_val + constant, gamma: f64::NAN, status, iterations: sol.iterations, solve_time_s: sol.solve_time })
+        Ok(Solution {
+            u,
+            x,
+            cost: sol.obj_val + constant,
+            gamma: f64::NAN,
+            status,
+            iterations: sol.iterations,
+            solve_time_s: sol.solve_time,
+        })
     }
 
     /// The model (A, B) the controller predicts with.
@@ -151,19 +197,38 @@ mod tests {
     /// solve): tests/golden/nominal_mpc_qp.json from tools/reference/make_golden.py.
     #[test]
     fn matches_independent_qp_solutions() {
-        let golden: Golden = serde_json::from_str(include_str!("../../../tests/golden/nominal_mpc_qp.json")).unwrap();
+        let golden: Golden =
+            serde_json::from_str(include_str!("../../../tests/golden/nominal_mpc_qp.json"))
+                .unwrap();
         let mut active = 0;
         for c in &golden.cases {
-            let model = DiscreteModel { a: mat(&c.A), b: mat(&c.B), dt: 0.1 };
-            let mut mpc = NominalMpc::new(&model, &mat(&c.Q), &mat(&c.R), c.N, c.umax, 1.0).unwrap();
+            let model = DiscreteModel {
+                a: mat(&c.A),
+                b: mat(&c.B),
+                dt: 0.1,
+            };
+            let mut mpc =
+                NominalMpc::new(&model, &mat(&c.Q), &mat(&c.R), c.N, c.umax, 1.0).unwrap();
             let s = mpc.solve(&c.x0, &c.r).unwrap();
             let scale = c.U.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
             for (j, (got, want)) in s.u.iter().zip(&c.U).enumerate() {
                 for i in 0..2 {
-                    assert!((got[i] - want[i]).abs() < 1e-6 * scale, "{} u[{j}][{i}]: {} vs {}", c.label, got[i], want[i]);
+                    assert!(
+                        (got[i] - want[i]).abs() < 1e-6 * scale,
+                        "{} u[{j}][{i}]: {} vs {}",
+                        c.label,
+                        got[i],
+                        want[i]
+                    );
                 }
             }
-            assert!((s.cost - c.cost).abs() < 1e-6 * c.cost.abs().max(1.0), "{}: cost {} vs {}", c.label, s.cost, c.cost);
+            assert!(
+                (s.cost - c.cost).abs() < 1e-6 * c.cost.abs().max(1.0),
+                "{}: cost {} vs {}",
+                c.label,
+                s.cost,
+                c.cost
+            );
             active += c.any_active as usize;
         }
         assert!(active >= 5, "the golden set exercises active bounds");
@@ -195,9 +260,24 @@ mod tests {
 
     #[test]
     fn bad_dimensions_are_errors() {
-        let model = DiscreteModel { a: DMatrix::identity(2, 2), b: DMatrix::identity(2, 2), dt: 0.1 };
-        let mut mpc = NominalMpc::new(&model, &DMatrix::identity(2, 2), &DMatrix::identity(2, 2), 3, 1.0, 1.0).unwrap();
+        let model = DiscreteModel {
+            a: DMatrix::identity(2, 2),
+            b: DMatrix::identity(2, 2),
+            dt: 0.1,
+        };
+        let mut mpc = NominalMpc::new(
+            &model,
+            &DMatrix::identity(2, 2),
+            &DMatrix::identity(2, 2),
+            3,
+            1.0,
+            1.0,
+        )
+        .unwrap();
         assert!(mpc.solve(&[0.0], &vec![vec![0.0, 0.0]; 3]).is_err());
-        assert!(mpc.solve(&[0.0, f64::NAN], &vec![vec![0.0, 0.0]; 3]).is_err());
+        assert!(
+            mpc.solve(&[0.0, f64::NAN], &vec![vec![0.0, 0.0]; 3])
+                .is_err()
+        );
     }
 }

@@ -64,8 +64,16 @@ impl ReferenceStage {
     }
 
     /// References for the plant state `state = [v, omega, x, y, theta]` and the BMI input.
-    pub fn step(&mut self, state: &[f64; wheelchair::STATE_DIM], bmi: Option<BmiInput>) -> StepReferences {
-        let pose: Pose = [state[wheelchair::X], state[wheelchair::Y], state[wheelchair::THETA]];
+    pub fn step(
+        &mut self,
+        state: &[f64; wheelchair::STATE_DIM],
+        bmi: Option<BmiInput>,
+    ) -> StepReferences {
+        let pose: Pose = [
+            state[wheelchair::X],
+            state[wheelchair::Y],
+            state[wheelchair::THETA],
+        ];
         self.generator.update(&pose);
         let usable = bmi.filter(|b| !b.no_signal && b.age_s <= self.bmi_stale_s);
         let mut evasion_started = false;
@@ -76,8 +84,18 @@ impl ReferenceStage {
         if stop {
             self.stop_steps += 1;
         }
-        let refs = self.generator.horizon(&pose, self.horizon, self.period_s, stop).into_iter().map(|r| r.to_vec()).collect();
-        StepReferences { x0: vec![state[wheelchair::V], state[wheelchair::OMEGA]], refs, stop, evasion_started }
+        let refs = self
+            .generator
+            .horizon(&pose, self.horizon, self.period_s, stop)
+            .into_iter()
+            .map(|r| r.to_vec())
+            .collect();
+        StepReferences {
+            x0: vec![state[wheelchair::V], state[wheelchair::OMEGA]],
+            refs,
+            stop,
+            evasion_started,
+        }
     }
 }
 
@@ -94,7 +112,14 @@ impl ControllerImpl {
         let q = matrix(&cfg.mpc.q);
         let r = matrix(&cfg.mpc.r);
         match cfg.mpc.controller {
-            Controller::Nominal => Ok(Self::Nominal(NominalMpc::new(&model, &q, &r, cfg.mpc.horizon, cfg.mpc.u_max_nm, cfg.mpc_deadline_s())?)),
+            Controller::Nominal => Ok(Self::Nominal(NominalMpc::new(
+                &model,
+                &q,
+                &r,
+                cfg.mpc.horizon,
+                cfg.mpc.u_max_nm,
+                cfg.mpc_deadline_s(),
+            )?)),
         }
     }
 
@@ -107,7 +132,11 @@ impl ControllerImpl {
 }
 
 fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows.len(), rows.first().map(|r| r.len()).unwrap_or(0), |i, j| rows[i][j])
+    DMatrix::from_fn(
+        rows.len(),
+        rows.first().map(|r| r.len()).unwrap_or(0),
+        |i, j| rows[i][j],
+    )
 }
 
 /// References and controller in one place, for single-threaded use (scenario runner, CLI).
@@ -121,11 +150,18 @@ pub struct Planner {
 impl Planner {
     /// The planner of `cfg`.
     pub fn from_config(cfg: &GraphConfig) -> Result<Self, MpcError> {
-        Ok(Self { references: ReferenceStage::from_config(cfg), controller: ControllerImpl::from_config(cfg)? })
+        Ok(Self {
+            references: ReferenceStage::from_config(cfg),
+            controller: ControllerImpl::from_config(cfg)?,
+        })
     }
 
     /// One MPC step.
-    pub fn step(&mut self, state: &[f64; wheelchair::STATE_DIM], bmi: Option<BmiInput>) -> (StepReferences, Result<Solution, MpcError>) {
+    pub fn step(
+        &mut self,
+        state: &[f64; wheelchair::STATE_DIM],
+        bmi: Option<BmiInput>,
+    ) -> (StepReferences, Result<Solution, MpcError>) {
         let r = self.references.step(state, bmi);
         let s = self.controller.solve(&r.x0, &r.refs);
         (r, s)
@@ -137,7 +173,13 @@ mod tests {
     use super::*;
 
     fn bmi(class: i8, fresh: bool) -> Option<BmiInput> {
-        Some(BmiInput { class, value: 0.5, no_signal: false, age_s: 0.0, fresh })
+        Some(BmiInput {
+            class,
+            value: 0.5,
+            no_signal: false,
+            age_s: 0.0,
+            fresh,
+        })
     }
 
     #[test]
@@ -150,11 +192,26 @@ mod tests {
         // Braking plan: the first input decelerates (negative torque sum).
         let s = s.unwrap();
         assert!(s.u[0][0] + s.u[0][1] < 0.0);
-        let stale = Some(BmiInput { class: 0, value: 0.0, no_signal: false, age_s: 10.0, fresh: false });
+        let stale = Some(BmiInput {
+            class: 0,
+            value: 0.0,
+            no_signal: false,
+            age_s: 10.0,
+            fresh: false,
+        });
         assert!(p.step(&state, stale).0.stop);
-        let flagged = Some(BmiInput { class: 1, value: 1.0, no_signal: true, age_s: 0.0, fresh: true });
+        let flagged = Some(BmiInput {
+            class: 1,
+            value: 1.0,
+            no_signal: true,
+            age_s: 0.0,
+            fresh: true,
+        });
         let (r, _) = p.step(&state, flagged);
-        assert!(r.stop && !r.evasion_started, "no-signal never starts an evasion");
+        assert!(
+            r.stop && !r.evasion_started,
+            "no-signal never starts an evasion"
+        );
     }
 
     #[test]

@@ -26,7 +26,11 @@ impl Evasion {
     /// Lateral offset of the evasion path at along-track position `s`.
     pub fn offset(&self, s: f64) -> f64 {
         let u = (s - self.s_start - self.half_length) / self.half_length;
-        if u.abs() >= 1.0 { 0.0 } else { self.side * self.radius * (1.0 - u * u).sqrt() }
+        if u.abs() >= 1.0 {
+            0.0
+        } else {
+            self.side * self.radius * (1.0 - u * u).sqrt()
+        }
     }
 
     /// Along-track end, m.
@@ -50,7 +54,13 @@ pub struct ReferenceGenerator {
 impl ReferenceGenerator {
     /// A generator for the straight path through `start` (its position and heading).
     pub fn new(cfg: ReferenceSection, start: Pose) -> Self {
-        Self { cfg, origin: [start[0], start[1]], heading: start[2], evasion: None, evasions_started: 0 }
+        Self {
+            cfg,
+            origin: [start[0], start[1]],
+            heading: start[2],
+            evasion: None,
+            evasions_started: 0,
+        }
     }
 
     /// Path coordinates (along-track s, lateral e; left positive) of a world position.
@@ -63,7 +73,10 @@ impl ReferenceGenerator {
     /// World position of path coordinates (s, e).
     pub fn to_world(&self, s: f64, e: f64) -> [f64; 2] {
         let (c, sn) = (self.heading.cos(), self.heading.sin());
-        [self.origin[0] + s * c - e * sn, self.origin[1] + s * sn + e * c]
+        [
+            self.origin[0] + s * c - e * sn,
+            self.origin[1] + s * sn + e * c,
+        ]
     }
 
     /// Lateral offset of the reference path at along-track `s`.
@@ -79,8 +92,14 @@ impl ReferenceGenerator {
         }
         let (s, _) = self.to_path(pose[0], pose[1]);
         let v = value.clamp(0.0, 1.0);
-        let radius = self.cfg.evasion_radius_min_m + v * (self.cfg.evasion_radius_max_m - self.cfg.evasion_radius_min_m);
-        self.evasion = Some(Evasion { s_start: s, half_length: 0.5 * self.cfg.evasion_length_m, radius, side: class as f64 });
+        let radius = self.cfg.evasion_radius_min_m
+            + v * (self.cfg.evasion_radius_max_m - self.cfg.evasion_radius_min_m);
+        self.evasion = Some(Evasion {
+            s_start: s,
+            half_length: 0.5 * self.cfg.evasion_length_m,
+            radius,
+            side: class as f64,
+        });
         self.evasions_started += 1;
         true
     }
@@ -109,7 +128,8 @@ impl ReferenceGenerator {
         let alpha = wrap_angle(dy.atan2(dx) - pose[2]);
         // Slow down while the target is far off the heading (sharp turns), never below 30 %.
         let v = self.cfg.cruise_speed_mps * alpha.cos().max(0.3);
-        let omega = (v * 2.0 * alpha.sin() / dist).clamp(-self.cfg.max_yaw_rate_radps, self.cfg.max_yaw_rate_radps);
+        let omega = (v * 2.0 * alpha.sin() / dist)
+            .clamp(-self.cfg.max_yaw_rate_radps, self.cfg.max_yaw_rate_radps);
         [v, omega]
     }
 
@@ -121,7 +141,11 @@ impl ReferenceGenerator {
         for _ in 0..n {
             let r = self.pursuit(&p, stop);
             out.push(r);
-            p = [p[0] + dt * r[0] * p[2].cos(), p[1] + dt * r[0] * p[2].sin(), p[2] + dt * r[1]];
+            p = [
+                p[0] + dt * r[0] * p[2].cos(),
+                p[1] + dt * r[0] * p[2].sin(),
+                p[2] + dt * r[1],
+            ];
         }
         out
     }
@@ -144,7 +168,10 @@ mod tests {
     use super::*;
 
     fn generator() -> ReferenceGenerator {
-        ReferenceGenerator::new(stack_config::default_wheelchair().reference, [0.0, 0.0, 0.0])
+        ReferenceGenerator::new(
+            stack_config::default_wheelchair().reference,
+            [0.0, 0.0, 0.0],
+        )
     }
 
     #[test]
@@ -164,11 +191,18 @@ mod tests {
         let mut g = generator();
         assert!(!g.on_bmi(0, 1.0, &[2.0, 0.0, 0.0]));
         assert!(g.on_bmi(1, 0.5, &[2.0, 0.0, 0.0]));
-        assert!(!g.on_bmi(-1, 0.5, &[2.5, 0.0, 0.0]), "one evasion at a time");
+        assert!(
+            !g.on_bmi(-1, 0.5, &[2.5, 0.0, 0.0]),
+            "one evasion at a time"
+        );
         let e = g.evasion.unwrap();
-        let b = cfg.evasion_radius_min_m + 0.5 * (cfg.evasion_radius_max_m - cfg.evasion_radius_min_m);
+        let b =
+            cfg.evasion_radius_min_m + 0.5 * (cfg.evasion_radius_max_m - cfg.evasion_radius_min_m);
         let mid = 2.0 + 0.5 * cfg.evasion_length_m;
-        assert!((e.offset(mid) - b).abs() < 1e-12, "peak at the middle, to the left");
+        assert!(
+            (e.offset(mid) - b).abs() < 1e-12,
+            "peak at the middle, to the left"
+        );
         assert_eq!(e.offset(2.0 + cfg.evasion_length_m + 0.1), 0.0);
         // An ellipse: (s - mid)^2 / a^2 + e^2 / b^2 = 1.
         let s = mid + 0.3 * cfg.evasion_length_m / 2.0;

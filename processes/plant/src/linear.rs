@@ -30,7 +30,11 @@ pub fn zoh(ac: &DMatrix<f64>, bc: &DMatrix<f64>, dt: f64) -> DiscreteModel {
     aug.view_mut((0, 0), (n, n)).copy_from(&(ac * dt));
     aug.view_mut((0, n), (n, m)).copy_from(&(bc * dt));
     let e = aug.exp();
-    DiscreteModel { a: e.view((0, 0), (n, n)).into_owned(), b: e.view((0, n), (n, m)).into_owned(), dt }
+    DiscreteModel {
+        a: e.view((0, 0), (n, n)).into_owned(),
+        b: e.view((0, n), (n, m)).into_owned(),
+        dt,
+    }
 }
 
 /// The wheelchair's (v, omega) model discretised at `dt` with ZOH.
@@ -88,7 +92,14 @@ mod tests {
         for c in &golden.cases {
             let (ac, bc) = match &c.params {
                 Some(p) => {
-                    let params = Params { mass: p.M, wheel_inertia: p.Iw, yaw_inertia: p.Iv, wheel_radius: p.r, half_track: p.l, friction: p.c };
+                    let params = Params {
+                        mass: p.M,
+                        wheel_inertia: p.Iw,
+                        yaw_inertia: p.Iv,
+                        wheel_radius: p.r,
+                        half_track: p.l,
+                        friction: p.c,
+                    };
                     let (ac, bc) = continuous(&params);
                     assert!(rel_err(&ac, &mat(&c.Ac)) < 1e-13, "{}: Ac", c.label);
                     assert!(rel_err(&bc, &mat(&c.Bc)) < 1e-13, "{}: Bc", c.label);
@@ -97,8 +108,20 @@ mod tests {
                 None => (mat(&c.Ac), mat(&c.Bc)),
             };
             let d = zoh(&ac, &bc, c.dt);
-            assert!(rel_err(&d.a, &mat(&c.Ad)) < 1e-12, "{}: Ad {} vs {:?}", c.label, d.a, c.Ad);
-            assert!(rel_err(&d.b, &mat(&c.Bd)) < 1e-12, "{}: Bd {} vs {:?}", c.label, d.b, c.Bd);
+            assert!(
+                rel_err(&d.a, &mat(&c.Ad)) < 1e-12,
+                "{}: Ad {} vs {:?}",
+                c.label,
+                d.a,
+                c.Ad
+            );
+            assert!(
+                rel_err(&d.b, &mat(&c.Bd)) < 1e-12,
+                "{}: Bd {} vs {:?}",
+                c.label,
+                d.b,
+                c.Bd
+            );
         }
     }
 }

@@ -12,7 +12,13 @@ const BIN: &str = "stack-plant";
 fn main() {
     let j = join(BIN);
     let cfg = &j.config;
-    let ports = (|| Ok::<_, stack_ipc::IpcError>((j.node.subscriber::<ActuatorCommand>()?, j.node.publisher::<PlantState>()?, j.node.publisher::<CollisionEvent>()?)))();
+    let ports = (|| {
+        Ok::<_, stack_ipc::IpcError>((
+            j.node.subscriber::<ActuatorCommand>()?,
+            j.node.publisher::<PlantState>()?,
+            j.node.publisher::<CollisionEvent>()?,
+        ))
+    })();
     let (actuator, mut state_out, mut collision_out) = match ports {
         Ok(p) => p,
         Err(e) => fail(BIN, &e.to_string()),
@@ -51,12 +57,34 @@ fn main() {
             clearance = out.clearance;
             for c in out.contacts {
                 let s = plant.state;
-                let ev = CollisionEvent { header: Header { seq: 0, stamp_ns: sim_ns }, obstacle: c.obstacle as u32, count: plant.world.collisions, position: [s[2], s[3]], penetration_m: c.penetration };
-                eprintln!("{BIN}: collision #{} with obstacle {} at t = {:.2} s", plant.world.collisions, c.obstacle, j.scenario_time(sim_ns));
+                let ev = CollisionEvent {
+                    header: Header {
+                        seq: 0,
+                        stamp_ns: sim_ns,
+                    },
+                    obstacle: c.obstacle as u32,
+                    count: plant.world.collisions,
+                    position: [s[2], s[3]],
+                    penetration_m: c.penetration,
+                };
+                eprintln!(
+                    "{BIN}: collision #{} with obstacle {} at t = {:.2} s",
+                    plant.world.collisions,
+                    c.obstacle,
+                    j.scenario_time(sim_ns)
+                );
                 let _ = collision_out.publish(ev);
             }
         }
-        let mut s = PlantState { header: Header { seq: 0, stamp_ns: now }, dim: STATE_DIM as u32, collisions: plant.world.collisions, ..PlantState::default() };
+        let mut s = PlantState {
+            header: Header {
+                seq: 0,
+                stamp_ns: now,
+            },
+            dim: STATE_DIM as u32,
+            collisions: plant.world.collisions,
+            ..PlantState::default()
+        };
         s.x[..STATE_DIM].copy_from_slice(&plant.state);
         s.min_clearance_m = plant.world.min_clearance;
         s.clearance_m = clearance;

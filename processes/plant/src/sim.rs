@@ -39,9 +39,15 @@ pub struct TickOutput {
 impl PlantSim {
     /// The plant of `cfg`: nominal model with the true (l, c) of `[plant]`.
     pub fn from_config(cfg: &GraphConfig) -> Self {
-        let p = Params::from(&cfg.model).with_perturbation(cfg.plant.true_half_track_m, cfg.plant.true_friction);
+        let p = Params::from(&cfg.model)
+            .with_perturbation(cfg.plant.true_half_track_m, cfg.plant.true_friction);
         let pose = cfg.plant.initial_pose;
-        Self::new(p, [0.0, 0.0, pose[0], pose[1], pose[2]], World::new(cfg.world.obstacles.clone(), cfg.plant.chair_radius_m), cfg)
+        Self::new(
+            p,
+            [0.0, 0.0, pose[0], pose[1], pose[2]],
+            World::new(cfg.world.obstacles.clone(), cfg.plant.chair_radius_m),
+            cfg,
+        )
     }
 
     /// A plant with explicit true parameters and initial state.
@@ -66,18 +72,35 @@ impl PlantSim {
         let applied = match fresh {
             Some((u, _)) => {
                 self.braking = false;
-                [u[0].clamp(-self.torque_limit, self.torque_limit), u[1].clamp(-self.torque_limit, self.torque_limit)]
+                [
+                    u[0].clamp(-self.torque_limit, self.torque_limit),
+                    u[1].clamp(-self.torque_limit, self.torque_limit),
+                ]
             }
             None => {
                 self.braking = true;
                 self.watchdog_ticks += 1;
                 let s = &self.state;
-                wheelchair::braking_torques(&self.coeffs, s[0], s[1], f64::INFINITY, f64::INFINITY, self.brake_torque, BRAKE_TIME_CONSTANT_S)
+                wheelchair::braking_torques(
+                    &self.coeffs,
+                    s[0],
+                    s[1],
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    self.brake_torque,
+                    BRAKE_TIME_CONSTANT_S,
+                )
             }
         };
         self.state = wheelchair::rk4_step(&self.coeffs, &self.state, &applied, dt);
-        let (clearance, contacts) = self.world.update(t + dt, self.state[wheelchair::X], self.state[wheelchair::Y]);
-        TickOutput { applied, clearance, contacts }
+        let (clearance, contacts) =
+            self.world
+                .update(t + dt, self.state[wheelchair::X], self.state[wheelchair::Y]);
+        TickOutput {
+            applied,
+            clearance,
+            contacts,
+        }
     }
 }
 
@@ -99,7 +122,11 @@ mod tests {
             p.tick(i as f64 * 1e-3, 1e-3, Some((&[30.0, 30.0], 1.0)));
         }
         assert!(p.braking);
-        assert!(p.state[0].abs() < 1e-3 && p.state[1].abs() < 1e-3, "{:?}", p.state);
+        assert!(
+            p.state[0].abs() < 1e-3 && p.state[1].abs() < 1e-3,
+            "{:?}",
+            p.state
+        );
         // Never any command: also braking.
         let mut q = PlantSim::from_config(&cfg);
         q.tick(0.0, 1e-3, None);

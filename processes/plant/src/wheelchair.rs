@@ -48,16 +48,31 @@ pub struct Coefficients {
 impl Params {
     /// The same chair with other (l, c), as in the seed's perturbation study (§6).
     pub fn with_perturbation(self, half_track: f64, friction: f64) -> Self {
-        Self { half_track, friction, ..self }
+        Self {
+            half_track,
+            friction,
+            ..self
+        }
     }
 
     /// Eq. (1)'s coefficients.
     pub fn coefficients(&self) -> Coefficients {
-        let (m, iw, iv, r, l, c) =
-            (self.mass, self.wheel_inertia, self.yaw_inertia, self.wheel_radius, self.half_track, self.friction);
+        let (m, iw, iv, r, l, c) = (
+            self.mass,
+            self.wheel_inertia,
+            self.yaw_inertia,
+            self.wheel_radius,
+            self.half_track,
+            self.friction,
+        );
         let dv = m * r * r + 2.0 * iw;
         let dw = iv * r * r + 2.0 * iw * l * l;
-        Coefficients { a1: -2.0 * c / dv, a2: -2.0 * c * l * l / dw, b1: r / dv, b2: r * l / dw }
+        Coefficients {
+            a1: -2.0 * c / dv,
+            a2: -2.0 * c * l * l / dw,
+            b1: r / dv,
+            b2: r * l / dw,
+        }
     }
 }
 
@@ -122,7 +137,11 @@ pub fn braking_torques(
     let ul = 0.5 * (sum - diff);
     // Scale both together so the direction of the braking effort is kept.
     let peak = ur.abs().max(ul.abs());
-    let s = if peak > torque_limit { torque_limit / peak } else { 1.0 };
+    let s = if peak > torque_limit {
+        torque_limit / peak
+    } else {
+        1.0
+    };
     [ur * s, ul * s]
 }
 
@@ -131,7 +150,14 @@ mod tests {
     use super::*;
 
     fn nominal() -> Params {
-        Params { mass: 100.0, wheel_inertia: 0.05, yaw_inertia: 10.0, wheel_radius: 0.2, half_track: 0.1, friction: 0.05 }
+        Params {
+            mass: 100.0,
+            wheel_inertia: 0.05,
+            yaw_inertia: 10.0,
+            wheel_radius: 0.2,
+            half_track: 0.1,
+            friction: 0.05,
+        }
     }
 
     #[test]
@@ -193,9 +219,16 @@ mod tests {
         let d = derivative(&k, &[1.0, 0.5, 0.0, 0.0, 0.0], &u);
         assert!(d[V] < 0.0 && d[OMEGA] < 0.0);
         assert!(u.iter().all(|x| x.abs() <= 20.0 + 1e-12));
-        assert!(d[V] >= -1.0 + k.a1 * 1.0 - 1e-9, "decel bound plus friction: {}", d[V]);
+        assert!(
+            d[V] >= -1.0 + k.a1 * 1.0 - 1e-9,
+            "decel bound plus friction: {}",
+            d[V]
+        );
         let tight = braking_torques(&k, 1.0, 0.5, 10.0, 10.0, 1.0, 0.01);
         assert!(tight.iter().all(|x| x.abs() <= 1.0 + 1e-12));
-        assert_eq!(braking_torques(&k, 0.0, 0.0, 1.0, 1.0, 20.0, 0.3), [0.0, 0.0]);
+        assert_eq!(
+            braking_torques(&k, 0.0, 0.0, 1.0, 1.0, 20.0, 0.3),
+            [0.0, 0.0]
+        );
     }
 }

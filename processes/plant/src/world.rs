@@ -28,7 +28,13 @@ impl World {
     /// A world with `obstacles` and a chair disc of `chair_radius`.
     pub fn new(obstacles: Vec<Obstacle>, chair_radius: f64) -> Self {
         let n = obstacles.len();
-        Self { obstacles, chair_radius, in_contact: vec![false; n], collisions: 0, min_clearance: f64::INFINITY }
+        Self {
+            obstacles,
+            chair_radius,
+            in_contact: vec![false; n],
+            collisions: 0,
+            min_clearance: f64::INFINITY,
+        }
     }
 
     /// Clearance of the chair at (x, y) to obstacle `o`: centre distance minus both radii.
@@ -50,7 +56,10 @@ impl World {
             let touching = c < 0.0;
             if touching && !self.in_contact[i] {
                 self.collisions += 1;
-                began.push(Contact { obstacle: i, penetration: -c });
+                began.push(Contact {
+                    obstacle: i,
+                    penetration: -c,
+                });
             }
             self.in_contact[i] = touching;
         }
@@ -75,7 +84,12 @@ mod tests {
 
     #[test]
     fn collision_counted_once_per_contact_and_only_when_visible() {
-        let o = Obstacle { x_m: 5.0, y_m: 0.0, radius_m: 0.5, appear_at_s: 1.0 };
+        let o = Obstacle {
+            x_m: 5.0,
+            y_m: 0.0,
+            radius_m: 0.5,
+            appear_at_s: 1.0,
+        };
         let mut w = World::new(vec![o], 0.3);
         // Not yet visible: overlapping but no collision.
         let (c, b) = w.update(0.5, 5.0, 0.0);

@@ -61,7 +61,11 @@ pub struct ScenarioReport {
 }
 
 /// Runs the graph of `cfg` for `duration_s` of simulated time.
-pub fn run(cfg: &GraphConfig, duration_s: f64, keep_trace: bool) -> Result<ScenarioReport, MpcError> {
+pub fn run(
+    cfg: &GraphConfig,
+    duration_s: f64,
+    keep_trace: bool,
+) -> Result<ScenarioReport, MpcError> {
     let mut plant = PlantSim::from_config(cfg);
     let mut planner = Planner::from_config(cfg)?;
     let mut dac = Dac::from_config(cfg);
@@ -105,49 +109,85 @@ pub fn run(cfg: &GraphConfig, duration_s: f64, keep_trace: bool) -> Result<Scena
             next_bmi += bmi_ns;
         }
         if now >= next_mpc {
-            let input = bmi.map(|(class, value, at, fresh)| BmiInput { class, value, no_signal: false, age_s: (now - at) as f64 / NS as f64, fresh });
+            let input = bmi.map(|(class, value, at, fresh)| BmiInput {
+                class,
+                value,
+                no_signal: false,
+                age_s: (now - at) as f64 / NS as f64,
+                fresh,
+            });
             if let Some(b) = bmi.as_mut() {
                 b.3 = false;
             }
             let (refs, sol) = planner.step(&plant.state, input);
             report.evasions += refs.evasion_started as u32;
-            let e = [plant.state[V] - refs.refs[0][0], plant.state[OMEGA] - refs.refs[0][1]];
+            let e = [
+                plant.state[V] - refs.refs[0][0],
+                plant.state[OMEGA] - refs.refs[0][1],
+            ];
             report.tracking_cost += quad(q, &e);
             report.input_cost += quad(r, &u);
             match sol {
                 Ok(s) => {
-                    dac.offer_plan(Plan { seq: now / mpc_ns + 1, start_ns: now, period_ns: mpc_ns, inputs: s.u.iter().map(|x| [x[0], x[1]]).collect() });
+                    dac.offer_plan(Plan {
+                        seq: now / mpc_ns + 1,
+                        start_ns: now,
+                        period_ns: mpc_ns,
+                        inputs: s.u.iter().map(|x| [x[0], x[1]]).collect(),
+                    });
                 }
                 Err(_) => report.solve_failures += 1,
             }
             if keep_trace {
-                report.trace.push(TraceSample { t: now as f64 / NS as f64, state: plant.state, u, reference: [refs.refs[0][0], refs.refs[0][1]] });
+                report.trace.push(TraceSample {
+                    t: now as f64 / NS as f64,
+                    state: plant.state,
+                    u,
+                    reference: [refs.refs[0][0], refs.refs[0][1]],
+                });
             }
             next_mpc += mpc_ns;
         }
         if now >= next_dac {
-            let o = dac.tick(now, Some(([plant.state[V], plant.state[OMEGA]], now)), dac_ns as f64 / NS as f64);
+            let o = dac.tick(
+                now,
+                Some(([plant.state[V], plant.state[OMEGA]], now)),
+                dac_ns as f64 / NS as f64,
+            );
             u = o.u;
             last_cmd_ns = Some(now);
             report.dac_mode_ticks[o.mode as usize] += 1;
             next_dac += dac_ns;
         }
         let age = last_cmd_ns.map(|at| (now - at) as f64 / NS as f64);
-        let out = plant.tick(now as f64 / NS as f64, plant_ns as f64 / NS as f64, age.map(|a| (&u, a)));
-        report.max_abs_input_nm = report.max_abs_input_nm.max(out.applied[0].abs()).max(out.applied[1].abs());
+        let out = plant.tick(
+            now as f64 / NS as f64,
+            plant_ns as f64 / NS as f64,
+            age.map(|a| (&u, a)),
+        );
+        report.max_abs_input_nm = report
+            .max_abs_input_nm
+            .max(out.applied[0].abs())
+            .max(out.applied[1].abs());
         now += plant_ns;
         report.max_y_m = report.max_y_m.max(plant.state[Y]);
         report.min_y_m = report.min_y_m.min(plant.state[Y]);
     }
     report.collisions = plant.world.collisions;
-    report.min_clearance_m = plant.world.min_clearance.is_finite().then_some(plant.world.min_clearance);
+    report.min_clearance_m = plant
+        .world
+        .min_clearance
+        .is_finite()
+        .then_some(plant.world.min_clearance);
     report.final_state = plant.state;
     let _ = X;
     Ok(report)
 }
 
 fn quad(w: &[Vec<f64>], e: &[f64; 2]) -> f64 {
-    (0..2).map(|i| (0..2).map(|j| e[i] * w[i][j] * e[j]).sum::<f64>()).sum()
+    (0..2)
+        .map(|i| (0..2).map(|j| e[i] * w[i][j] * e[j]).sum::<f64>())
+        .sum()
 }
 
 #[cfg(test)]

@@ -73,15 +73,31 @@ fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
         Some(p) => stack_config::load(p).map_err(|e| e.to_string())?,
         None => stack_config::default_wheelchair(),
     };
-    let instance = args.instance.clone().unwrap_or_else(|| config.ipc.instance.clone());
-    let root = args.ipc_root.clone().unwrap_or_else(|| config.ipc.root.clone());
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or_else(|| config.ipc.instance.clone());
+    let root = args
+        .ipc_root
+        .clone()
+        .unwrap_or_else(|| config.ipc.root.clone());
     let graph = GraphId::new(&instance, &root).map_err(|e| e.to_string())?;
     if !config.processes.contains_key(&args.name) {
-        return Err(format!("--name {}: no [processes.{}] in the graph config", args.name, args.name));
+        return Err(format!(
+            "--name {}: no [processes.{}] in the graph config",
+            args.name, args.name
+        ));
     }
     std::fs::create_dir_all(&graph.root).map_err(|e| format!("ipc root {}: {e}", graph.root))?;
-    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name)).map_err(|e| e.to_string())?;
-    Ok(Joined { config, graph, node, epoch_ns: args.epoch_ns.unwrap_or_else(clock::monotonic_ns), name: args.name.clone() })
+    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))
+        .map_err(|e| e.to_string())?;
+    Ok(Joined {
+        config,
+        graph,
+        node,
+        epoch_ns: args.epoch_ns.unwrap_or_else(clock::monotonic_ns),
+        name: args.name.clone(),
+    })
 }
 
 /// Publishes [`ProcessStats`] a few times a second and once more at exit.
@@ -103,7 +119,12 @@ impl StatsReporter {
                 None
             }
         };
-        Self { stats: ProcessStats::for_process(&joined.name), publisher, interval_ns: 200_000_000, last_ns: 0 }
+        Self {
+            stats: ProcessStats::for_process(&joined.name),
+            publisher,
+            interval_ns: 200_000_000,
+            last_ns: 0,
+        }
     }
 
     /// True when the next periodic sample is due (compute costly fields only then).
@@ -123,7 +144,11 @@ impl StatsReporter {
         let st = &mut self.stats;
         st.loops = ticker.ticks;
         st.deadline_misses = ticker.deadline_misses;
-        st.lateness_ns = [ticker.lateness_quantile(0.5), ticker.lateness_quantile(0.99), ticker.max_late_ns];
+        st.lateness_ns = [
+            ticker.lateness_quantile(0.5),
+            ticker.lateness_quantile(0.99),
+            ticker.max_late_ns,
+        ];
     }
 
     /// Publishes now.

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The two commands a newcomer needs, on a fresh Debian machine with Rust installed:
+#   ./dev.sh demo   launch the default wheelchair scenario as a process graph and print the summary
+#   ./dev.sh test   run the whole test suite
+# Each installs what is missing first (Debian's libopenblas-dev, which clarabel's SDP support links).
+set -euo pipefail
+cd "$(dirname "$0")"
+
+need_deps() {
+    local missing=()
+    dpkg -s libopenblas-dev >/dev/null 2>&1 || missing+=(libopenblas-dev)
+    dpkg -s pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
+    if [ ${#missing[@]} -gt 0 ]; then
+        echo "dev.sh: installing ${missing[*]}" >&2
+        local sudo=""
+        [ "$(id -u)" -eq 0 ] || sudo="sudo"
+        $sudo apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
+    fi
+    command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
+}
+
+case "${1:-}" in
+    demo)
+        need_deps
+        cargo build --release --workspace --bins
+        exec ./target/release/stack launch --summary-json target/demo-summary.json "${@:2}"
+        ;;
+    test)
+        need_deps
+        cargo build --workspace --bins
+        cargo test --workspace --all-targets
+        ;;
+    *)
+        echo "usage: ./dev.sh demo | test" >&2
+        exit 2
+        ;;
+esac
