@@ -159,3 +159,78 @@ fn a_new_launch_right_after_a_crash_works() {
     assert!(s["actuator_samples"].as_u64().unwrap() > 2000, "{t}");
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
+
+#[test]
+fn malformed_ipc_samples_are_rejected_not_fatal() {
+    use stack_ipc::{GraphNode, Header, MpcPlan, PlantState, clock};
+    let g = TestGraph::new("badipc");
+    let json = g.root.join("summary.json");
+    let mut args = vec![
+        "launch".to_string(),
+        "--duration".into(),
+        "6".into(),
+        "--summary-json".into(),
+        json.display().to_string(),
+    ];
+    args.extend(g.ipc_args());
+    let run = Running::start(&args);
+    assert!(
+        wait_for(Duration::from_secs(30), || [
+            "stack-plant",
+            "stack-dac",
+            "stack-mpc"
+        ]
+        .iter()
+        .all(|b| g.pids_of(b).len() == 1)),
+        "graph did not start"
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    {
+        // An intruder publishes garbage on the graph's topics.
+        let node = GraphNode::new(&g.id(), &format!("{}_intruder", g.instance))
+            .expect("join the test graph");
+        let mut plans = node.publisher::<MpcPlan>().expect("plan port");
+        let mut states = node.publisher::<PlantState>().expect("state port");
+        for i in 0..20 {
+            let now = clock::monotonic_ns();
+            let mut p = MpcPlan {
+                header: Header {
+                    seq: 0,
+                    stamp_ns: now,
+                },
+                start_ns: now,
+                period_ns: 100_000_000,
+                horizon: 10,
+                nu: 2,
+                status: 0,
+                ..MpcPlan::default()
+            };
+            p.u[3] = f64::NAN;
+            if i % 2 == 0 {
+                p.status = 77;
+            }
+            plans.publish(p).expect("publish plan");
+            let mut s = PlantState {
+                header: Header {
+                    seq: 0,
+                    stamp_ns: now,
+                },
+                dim: if i % 2 == 0 { 40 } else { 5 },
+                ..PlantState::default()
+            };
+            s.x[1] = f64::INFINITY;
+            states.publish(s).expect("publish state");
+            std::thread::sleep(Duration::from_millis(30));
+        }
+    }
+    let out = run.wait(Duration::from_secs(60));
+    let t = text(&out);
+    assert!(out.status.success(), "{t}");
+    let s = summary(&json);
+    for p in ["plant", "dac", "mpc", "classifier"] {
+        assert_eq!(s["restarts"][p].as_u64(), Some(0), "{p} survived: {t}");
+    }
+    assert!(s["rejected_samples"]["dac"].as_u64().unwrap() > 0, "{t}");
+    assert!(s["rejected_samples"]["mpc"].as_u64().unwrap() > 0, "{t}");
+    assert_eq!(s["collisions"].as_u64(), Some(0), "{t}");
+}
