@@ -189,12 +189,29 @@ pub struct DacSection {
     pub orders: Vec<u8>,
     /// Sections d per interval (seed 000 eq. 29).
     pub sections: usize,
+    /// What an interval's u(k) is for m >= 1: the plan's fresh sample, or the output's current
+    /// value (continuous waveform).
+    #[serde(default)]
+    pub boundary: Boundary,
     /// State older than this is stale -> safe stop, ms.
     pub state_stale_ms: f64,
     /// Safe stop: commanded deceleration of v, m/s^2.
     pub safe_stop_decel_mps2: f64,
     /// Safe stop: commanded deceleration of omega, rad/s^2.
     pub safe_stop_yaw_decel_radps2: f64,
+}
+
+/// Interval boundary rule of the DAC for orders m >= 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Boundary {
+    /// u(k) = the value the output has at the boundary: an interval entered with m >= 1 never
+    /// jumps (the plan's revision of u(k) is smoothed over the interval).
+    #[default]
+    Continuous,
+    /// u(k) = the plan's u(k|k) (seed 000 §5.1 literally: no added delay; a boundary may jump by
+    /// the MPC's revision of u(k)).
+    Fresh,
 }
 
 /// BMI command sources.

@@ -72,10 +72,11 @@ fn indefinite_weight_is_rejected() {
 
 #[test]
 fn bad_orders_and_script_are_rejected() {
-    let e = with(|s| s.replace("orders = [0]", "orders = [0, 3]")).unwrap_err();
+    let e = with(|s| s.replace("orders = [0, 1, 2]", "orders = [0, 3]")).unwrap_err();
     assert_eq!(e.key(), "dac.orders");
-    let e = with(|s| s.replace("orders = [0]", "orders = [0, 1]")).unwrap_err();
-    assert!(e.to_string().contains("not implemented yet"), "{e}");
+    assert!(with(|s| s.replace("orders = [0, 1, 2]", "orders = [1]")).is_ok());
+    let e = with(|s| s.replace("orders = [0, 1, 2]", "orders = []")).unwrap_err();
+    assert_eq!(e.key(), "dac.orders");
     let e = with(|s| s.replace("class = 1\n", "class = 2\n")).unwrap_err();
     assert_eq!(e.key(), "bmi.script[0].class");
     let e = with(|s| s.replace("value = 0.7", "value = 1.7")).unwrap_err();

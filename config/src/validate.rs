@@ -231,15 +231,6 @@ impl GraphConfig {
                 format!("{:?}", dac.orders),
             ));
         }
-        // The adaptive orders m = 1, 2 (seed 000 §5) are not built yet: refuse rather than ignore.
-        if dac.orders.iter().any(|&o| o != 0) {
-            return Err(ConfigError::invalid(
-                file,
-                "dac.orders",
-                "[0] (spline orders 1 and 2 are not implemented yet)",
-                format!("{:?}", dac.orders),
-            ));
-        }
         if dac.sections == 0 || dac.sections > 100 {
             return Err(ConfigError::invalid(
                 file,

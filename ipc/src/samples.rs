@@ -304,6 +304,8 @@ pub struct MpcPlan {
     pub u: [f64; MAX_HORIZON * MAX_INPUT],
     /// Predicted states x(k+1|k) .. x(k+N|k), row-major like `u` (first `horizon * nx` valid).
     pub x: [f64; MAX_HORIZON * MAX_STATE],
+    /// References r(k+1|k) .. r(k+N|k) the plan tracks, laid out like `x`.
+    pub reference: [f64; MAX_HORIZON * MAX_STATE],
 }
 stamped!(MpcPlan);
 
@@ -324,6 +326,7 @@ impl Default for MpcPlan {
             gamma: f64::NAN,
             u: [0.0; MAX_HORIZON * MAX_INPUT],
             x: [0.0; MAX_HORIZON * MAX_STATE],
+            reference: [0.0; MAX_HORIZON * MAX_STATE],
         }
     }
 }
@@ -345,6 +348,15 @@ impl MpcPlan {
             return None;
         }
         self.x.get(j * nx..(j + 1) * nx)
+    }
+
+    /// Reference j (r(k+j+1|k)); `None` when absent or past the horizon.
+    pub fn reference(&self, j: usize) -> Option<&[f64]> {
+        let nx = self.nx as usize;
+        if j >= self.horizon as usize || nx == 0 || nx > MAX_STATE {
+            return None;
+        }
+        self.reference.get(j * nx..(j + 1) * nx)
     }
 
     /// Decoded status.
@@ -392,7 +404,13 @@ impl MpcPlan {
         self.solve_status()?;
         let n = self.horizon as usize;
         check_finite("MpcPlan", seq, "u", &self.u[..n * self.nu as usize])?;
-        check_finite("MpcPlan", seq, "x", &self.x[..n * self.nx as usize])
+        check_finite("MpcPlan", seq, "x", &self.x[..n * self.nx as usize])?;
+        check_finite(
+            "MpcPlan",
+            seq,
+            "reference",
+            &self.reference[..n * self.nx as usize],
+        )
     }
 }
 

@@ -11,6 +11,7 @@ fn bench(c: &mut Criterion) {
         start_ns: 0,
         period_ns: 100_000_000,
         inputs: (0..10).map(|j| [j as f64, -(j as f64)]).collect(),
+        references: vec![[1.0, 0.0]; 10],
     });
     let mut now = 0u64;
     c.bench_function("dac_tick m=0", |b| {

@@ -2,8 +2,11 @@
 
 use crate::safe_stop::SafeStop;
 use crate::sampling::interpolate;
-use stack_config::GraphConfig;
+use crate::selection::{Selector, Windows};
+use stack_config::{Boundary, GraphConfig};
 use stack_ipc::{DacMode, MpcPlan};
+use stack_plant::linear::wheelchair_zoh;
+use stack_plant::wheelchair::Params;
 
 /// The part of an [`MpcPlan`] the DAC uses.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,6 +19,8 @@ pub struct Plan {
     pub period_ns: u64,
     /// u(k|k) .. u(k+N-1|k).
     pub inputs: Vec<[f64; 2]>,
+    /// The MPC's references r(k+1|k) .. r(k+N|k) for (v, omega), used by the order selection's J.
+    pub references: Vec<[f64; 2]>,
 }
 
 impl Plan {
@@ -24,11 +29,15 @@ impl Plan {
         let inputs = (0..p.horizon as usize)
             .map(|j| p.input(j).map(|u| [u[0], u[1]]))
             .collect::<Option<Vec<_>>>()?;
-        (p.nu == 2 && !inputs.is_empty()).then(|| Self {
+        let references = (0..p.horizon as usize)
+            .map(|j| p.reference(j).map(|r| [r[0], r[1]]))
+            .collect::<Option<Vec<_>>>()?;
+        (p.nu == 2 && p.nx == 2 && !inputs.is_empty()).then(|| Self {
             seq: p.header.seq,
             start_ns: p.start_ns,
             period_ns: p.period_ns,
             inputs,
+            references,
         })
     }
 }
@@ -46,30 +55,56 @@ pub struct DacOutput {
     pub plan_seq: u64,
 }
 
+/// The interval being output: which plan and interval, the chosen order and its windows.
+#[derive(Debug, Clone, PartialEq)]
+struct Interval {
+    plan_start_ns: u64,
+    k: usize,
+    order: u8,
+    windows: Windows,
+}
+
 /// The DA converter.
 #[derive(Debug, Clone)]
 pub struct Dac {
     plan: Option<Plan>,
-    previous_sample: Option<[f64; 2]>,
+    interval: Option<Interval>,
+    last_output: Option<[f64; 2]>,
+    boundary: Boundary,
+    selector: Selector,
     safe_stop: SafeStop,
     state_stale_ns: u64,
-    order: u8,
     /// Ticks per mode: normal, plan tail, safe stop.
     pub mode_ticks: [u64; 3],
+    /// Intervals for which each order m = 0, 1, 2 was chosen.
+    pub order_counts: [u64; 3],
     /// Plans adopted.
     pub plans_adopted: u64,
 }
 
 impl Dac {
-    /// The converter of `cfg`.
+    /// The converter of `cfg`: internal model = the nominal model of `[model]` discretised at
+    /// tau / d, candidate orders `dac.orders`.
     pub fn from_config(cfg: &GraphConfig) -> Self {
+        let d = cfg.dac.sections;
+        let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s() / d as f64);
         Self {
             plan: None,
-            previous_sample: None,
+            interval: None,
+            last_output: None,
+            boundary: cfg.dac.boundary,
+            selector: Selector::new(
+                &model,
+                &cfg.mpc.q,
+                &cfg.mpc.r,
+                cfg.mpc.u_max_nm,
+                d,
+                &cfg.dac.orders,
+            ),
             safe_stop: SafeStop::from_config(cfg),
             state_stale_ns: (cfg.dac.state_stale_ms * 1e6) as u64,
-            order: cfg.dac.orders.first().copied().unwrap_or(0),
             mode_ticks: [0; 3],
+            order_counts: [0; 3],
             plans_adopted: 0,
         }
     }
@@ -95,46 +130,52 @@ impl Dac {
         if let Some((x, _)) = fresh_state {
             self.safe_stop.estimate = x;
         }
-        let out = match (&self.plan, fresh_state) {
-            (Some(plan), Some(_)) => self.follow(plan.clone(), now_ns),
-            _ => None,
+        let out = match (self.plan.take(), fresh_state) {
+            (Some(plan), Some((x, _))) => {
+                let o = self.follow(&plan, now_ns, &x);
+                self.plan = Some(plan);
+                o
+            }
+            (plan, _) => {
+                self.plan = plan;
+                None
+            }
         };
-        let out = out.unwrap_or_else(|| DacOutput {
-            u: self.safe_stop.torques(),
-            mode: DacMode::SafeStop,
-            order: 0,
-            plan_seq: self.plan.as_ref().map(|p| p.seq).unwrap_or(0),
+        let out = out.unwrap_or_else(|| {
+            self.interval = None;
+            DacOutput {
+                u: self.safe_stop.torques(),
+                mode: DacMode::SafeStop,
+                order: 0,
+                plan_seq: self.plan.as_ref().map(|p| p.seq).unwrap_or(0),
+            }
         });
         self.safe_stop.propagate(&out.u, dt);
+        self.last_output = Some(out.u);
         self.mode_ticks[out.mode as usize] += 1;
         out
     }
 
-    /// Follows `plan` at `now_ns`: interval k = floor((now - start) / period); None once past
-    /// the horizon.
-    fn follow(&mut self, plan: Plan, now_ns: u64) -> Option<DacOutput> {
+    /// Follows `plan` at `now_ns`: interval k = floor((now - start) / period), a new order
+    /// selection when the interval (or the plan) changes; None once past the horizon.
+    fn follow(&mut self, plan: &Plan, now_ns: u64, x: &[f64; 2]) -> Option<DacOutput> {
         let since = now_ns.saturating_sub(plan.start_ns);
         let k = (since / plan.period_ns) as usize;
         if k >= plan.inputs.len() {
             return None;
         }
         let a = (since % plan.period_ns) as f64 / plan.period_ns as f64;
-        let at = |j: isize| -> [f64; 2] {
-            if j < 0 {
-                self.previous_sample.unwrap_or(plan.inputs[0])
-            } else {
-                plan.inputs[(j as usize).min(plan.inputs.len() - 1)]
-            }
-        };
-        let k_i = k as isize;
-        let window = [at(k_i - 1), at(k_i), at(k_i + 1), at(k_i + 2)];
-        let u = [0, 1].map(|i| {
-            interpolate(
-                self.order,
-                &[window[0][i], window[1][i], window[2][i], window[3][i]],
-                a,
-            )
-        });
+        let same = self
+            .interval
+            .as_ref()
+            .is_some_and(|i| i.plan_start_ns == plan.start_ns && i.k == k);
+        if !same {
+            let interval = self.begin_interval(plan, k, x);
+            self.order_counts[interval.order as usize] += 1;
+            self.interval = Some(interval);
+        }
+        let iv = self.interval.as_ref()?;
+        let u = [0, 1].map(|i| interpolate(iv.order, &iv.windows[i], a));
         let mode = if k == 0 {
             DacMode::Normal
         } else {
@@ -143,9 +184,43 @@ impl Dac {
         Some(DacOutput {
             u,
             mode,
-            order: self.order,
+            order: iv.order,
             plan_seq: plan.seq,
         })
+    }
+
+    /// Windows and order selection for interval k of `plan`. Every order sees
+    /// `[u(k-1), u(k), u(k+1|k), u(k+2|k)]` with the plan's virtual future samples (seed 000 §5.1);
+    /// u(k-1) is the sample the previous interval used. What u(k) is depends on `dac.boundary`:
+    /// `fresh` takes the plan's u(k|k) for every order (no added delay; a boundary may jump by the
+    /// MPC's revision u(k|k) - u(k|k-1)); `continuous` takes, for m >= 1, the value the output has
+    /// now, so an interval entered with m >= 1 never jumps (the staircase still applies u(k|k)).
+    fn begin_interval(&self, plan: &Plan, k: usize, x: &[f64; 2]) -> Interval {
+        let n = plan.inputs.len();
+        let sample = |j: usize| plan.inputs[j.min(n - 1)];
+        let before = |i: usize| match self.interval.as_ref() {
+            Some(p) => p.windows[i][1],
+            None if k > 0 => sample(k - 1)[i],
+            None => sample(k)[i],
+        };
+        let continuous = self.boundary == Boundary::Continuous;
+        let windows_of = |m: u8| -> Windows {
+            [0, 1].map(|i| {
+                let current = match self.last_output {
+                    Some(u) if continuous && m >= 1 => u[i],
+                    _ => sample(k)[i],
+                };
+                [before(i), current, sample(k + 1)[i], sample(k + 2)[i]]
+            })
+        };
+        let reference = plan.references[k.min(n - 1)];
+        let sel = self.selector.select(windows_of, x, &reference);
+        Interval {
+            plan_start_ns: plan.start_ns,
+            k,
+            order: sel.order,
+            windows: windows_of(sel.order),
+        }
     }
 }
 
@@ -161,30 +236,173 @@ mod tests {
             start_ns,
             period_ns: 100 * MS,
             inputs: (0..n).map(|j| [j as f64, -(j as f64)]).collect(),
+            references: vec![[1.0, 0.0]; n],
         }
     }
 
+    fn with_orders(orders: &[u8]) -> (stack_config::GraphConfig, Dac) {
+        with_boundary(orders, Boundary::Continuous)
+    }
+
+    fn with_boundary(orders: &[u8], boundary: Boundary) -> (stack_config::GraphConfig, Dac) {
+        let mut cfg = stack_config::default_wheelchair();
+        cfg.dac.orders = orders.to_vec();
+        cfg.dac.boundary = boundary;
+        let d = Dac::from_config(&cfg);
+        (cfg, d)
+    }
+
     #[test]
-    fn follows_plan_then_tail_then_safe_stop() {
-        let cfg = stack_config::default_wheelchair();
-        let mut d = Dac::from_config(&cfg);
-        assert!(d.offer_plan(plan(0, 3)));
-        let st = |now: u64| Some(([1.0, 0.2], now));
-        let o = d.tick(50 * MS, st(50 * MS), 1e-3);
-        assert_eq!((o.mode, o.u), (DacMode::Normal, [0.0, 0.0]));
-        let o = d.tick(150 * MS, st(150 * MS), 1e-3);
-        assert_eq!((o.mode, o.u), (DacMode::PlanTail, [1.0, -1.0]));
-        let o = d.tick(250 * MS, st(250 * MS), 1e-3);
-        assert_eq!((o.mode, o.u), (DacMode::PlanTail, [2.0, -2.0]));
-        let o = d.tick(300 * MS, st(300 * MS), 1e-3);
-        assert_eq!(o.mode, DacMode::SafeStop, "plan exhausted");
-        // Braking against v = 1 and omega = 0.2: torque sum negative, difference negative.
-        assert!(o.u[0] + o.u[1] < 0.0 && o.u[0] - o.u[1] < 0.0);
-        assert!(o.u.iter().all(|u| u.abs() <= cfg.mpc.u_max_nm));
-        // A newer plan brings it back; an older one is ignored.
-        assert!(d.offer_plan(plan(300 * MS, 3)));
-        assert!(!d.offer_plan(plan(200 * MS, 3)));
-        assert_eq!(d.tick(310 * MS, st(310 * MS), 1e-3).mode, DacMode::Normal);
+    fn tail_and_safe_stop_hold_for_every_order() {
+        for orders in [vec![0], vec![1], vec![2], vec![0, 1, 2]] {
+            let (_, mut d) = with_orders(&orders);
+            d.offer_plan(plan(0, 3));
+            let st = |now: u64| Some(([0.5, 0.0], now));
+            assert_eq!(
+                d.tick(10 * MS, st(10 * MS), 1e-3).mode,
+                DacMode::Normal,
+                "{orders:?}"
+            );
+            assert_eq!(
+                d.tick(150 * MS, st(150 * MS), 1e-3).mode,
+                DacMode::PlanTail,
+                "{orders:?}"
+            );
+            let o = d.tick(300 * MS, st(300 * MS), 1e-3);
+            assert_eq!((o.mode, o.order), (DacMode::SafeStop, 0), "{orders:?}");
+            assert_eq!(
+                d.tick(301 * MS, None, 1e-3).mode,
+                DacMode::SafeStop,
+                "{orders:?}: no state"
+            );
+        }
+    }
+
+    /// Runs the DAC at 1 kHz over a sequence of plans and returns (t, u, order, new interval).
+    fn waveform(
+        orders: &[u8],
+        boundary: Boundary,
+        plans: &[Plan],
+        until_ms: u64,
+    ) -> Vec<(u64, [f64; 2], u8)> {
+        let (_, mut d) = with_boundary(orders, boundary);
+        let mut out = Vec::new();
+        let mut next = 0;
+        for t in 0..until_ms {
+            let now = t * MS;
+            while next < plans.len() && plans[next].start_ns <= now {
+                d.offer_plan(plans[next].clone());
+                next += 1;
+            }
+            let o = d.tick(now, Some(([0.8, 0.1], now)), 1e-3);
+            out.push((now, o.u, o.order));
+        }
+        out
+    }
+
+    fn smooth_plan(p: u64, revise: f64) -> Plan {
+        Plan {
+            seq: p + 1,
+            start_ns: p * 100 * MS,
+            period_ns: 100 * MS,
+            inputs: (0..10)
+                .map(|j| {
+                    let t = (p + j) as f64 * 0.1;
+                    [
+                        8.0 * (1.3 * t).sin() + revise * (p % 2) as f64,
+                        6.0 * (0.9 * t).cos(),
+                    ]
+                })
+                .collect(),
+            references: vec![[1.0, 0.2]; 10],
+        }
+    }
+
+    /// On the plan tail (one plan, samples never revised) the waveform has no jump at any boundary
+    /// between intervals of order >= 1 and no kink at one between two m = 2 intervals.
+    #[test]
+    fn order_switches_on_the_tail_keep_each_orders_continuity() {
+        for orders in [&[1u8][..], &[2], &[1, 2], &[0, 1, 2]] {
+            let w = waveform(orders, Boundary::Fresh, &[smooth_plan(0, 0.0)], 1000);
+            let step = 20.0 / 100.0 * 2.0; // largest sample change spread over one interval, with margin
+            for k in 1..10 {
+                let b = (k * 100) as usize; // first tick of interval k
+                let (before, at, after) = (&w[b - 1], &w[b], &w[b + 1]);
+                for i in 0..2 {
+                    let jump = (at.1[i] - before.1[i]).abs();
+                    if at.2 >= 1 && before.2 >= 1 {
+                        assert!(
+                            jump < step,
+                            "interval {k}: m {}->{} jumps by {jump}",
+                            before.2,
+                            at.2
+                        );
+                    }
+                    if at.2 == 2 && before.2 == 2 {
+                        let (l, r) = (at.1[i] - before.1[i], after.1[i] - at.1[i]);
+                        assert!(
+                            (l - r).abs() < 0.02,
+                            "interval {k}: m = 2 keeps the slope: {l} vs {r}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// `fresh`: with plans that revise their samples, a boundary jump is never larger than the
+    /// revision u(k|k) - u(k|k-1) plus one tick's slope, whatever orders are chosen.
+    #[test]
+    fn fresh_boundaries_jump_only_by_the_plan_revision() {
+        let revise = 3.0;
+        let plans: Vec<Plan> = (0..12).map(|p| smooth_plan(p, revise)).collect();
+        let w = waveform(&[0, 1, 2], Boundary::Fresh, &plans, 1100);
+        for k in 1..11usize {
+            let b = k * 100;
+            let (before, at) = (&w[b - 1], &w[b]);
+            let jump = (at.1[0] - before.1[0]).abs();
+            // m = 0 before: the staircase held u(k-1); otherwise the waveform had reached u(k|k-1).
+            let held = plans[k - 1].inputs[if before.2 == 0 { 0 } else { 1 }][0];
+            let revision = (plans[k].inputs[0][0] - held).abs();
+            assert!(
+                jump <= revision + 0.2,
+                "interval {k}: jump {jump} > revision {revision}"
+            );
+        }
+        // The staircase alone jumps at every boundary by the full sample step.
+        let w0 = waveform(&[0], Boundary::Fresh, &plans, 1100);
+        assert!(
+            w0.windows(2)
+                .map(|p| (p[1].1[0] - p[0].1[0]).abs())
+                .fold(0.0, f64::max)
+                > 0.5
+        );
+    }
+
+    /// `continuous`: even with revised plans, an interval entered with m >= 1 never jumps, and the
+    /// waveform is continuous inside every interval.
+    #[test]
+    fn continuous_boundaries_never_jump_into_m_ge_1() {
+        let plans: Vec<Plan> = (0..12).map(|p| smooth_plan(p, 3.0)).collect();
+        let w = waveform(&[0, 1, 2], Boundary::Continuous, &plans, 1100);
+        let orders: std::collections::BTreeSet<u8> = w.iter().map(|x| x.2).collect();
+        assert!(orders.len() >= 2, "the run switches orders: {orders:?}");
+        let step = 0.5; // 20 N m over an interval of 100 ticks, with margin
+        for pair in w.windows(2) {
+            let (prev, cur) = (&pair[0], &pair[1]);
+            let jump = (cur.1[0] - prev.1[0])
+                .abs()
+                .max((cur.1[1] - prev.1[1]).abs());
+            let boundary = cur.0 % (100 * MS) == 0;
+            if !boundary || cur.2 >= 1 {
+                assert!(
+                    jump < step,
+                    "t = {} ms, m = {}: jump {jump}",
+                    cur.0 / MS,
+                    cur.2
+                );
+            }
+        }
     }
 
     #[test]

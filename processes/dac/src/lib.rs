@@ -9,3 +9,4 @@
 pub mod converter;
 pub mod safe_stop;
 pub mod sampling;
+pub mod selection;

@@ -1,7 +1,8 @@
 //! `stack-dac`: the DA converter as a process. Follows the latest `mpc/plan` at `dac.rate_hz`
 //! on absolute deadlines, reads `plant/state` for staleness and the safe-stop estimate, publishes
 //! `plant/actuator`. Stats counters: [0] normal, [1] plan-tail, [2] safe-stop ticks, [3] plans
-//! adopted, [4] order-0 ticks.
+//! adopted, [4..7] intervals for which order m = 0, 1, 2 was chosen. Prints the loop's lateness
+//! distribution at exit.
 
 use stack_dac::converter::{Dac, Plan};
 use stack_ipc::{ActuatorCommand, Header, MpcPlan, PlantState, clock, signals};
@@ -30,7 +31,6 @@ fn main() {
     let dt = period_ns as f64 * 1e-9;
     let mut ticker = clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns);
     let mut state: Option<([f64; 2], u64)> = None;
-    let mut order0 = 0u64;
     while !signals::stop_requested() {
         let (deadline, now) = ticker.wait();
         match plans.latest() {
@@ -53,7 +53,6 @@ fn main() {
             Err(e) => eprintln!("{BIN}: {e}"),
         }
         let o = dac.tick(deadline, state, dt);
-        order0 += (o.order == 0) as u64;
         let mut cmd = ActuatorCommand {
             header: Header {
                 seq: 0,
@@ -72,7 +71,7 @@ fn main() {
         let st = &mut stats.stats;
         st.counters[..3].copy_from_slice(&dac.mode_ticks);
         st.counters[3] = dac.plans_adopted;
-        st.counters[4] = order0;
+        st.counters[4..7].copy_from_slice(&dac.order_counts);
         if stats.due(now) {
             stats.record_ticker(&ticker);
             stats.publish(now);
@@ -80,4 +79,16 @@ fn main() {
     }
     stats.record_ticker(&ticker);
     stats.publish_final();
+    // The 1 kHz loop's lateness as the process measured it (the recent window of ticks).
+    eprintln!(
+        "stack-dac: {} ticks, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us; deadline misses {}; intervals m=0/1/2: {}/{}/{}",
+        ticker.ticks,
+        ticker.lateness_quantile(0.5) as f64 * 1e-3,
+        ticker.lateness_quantile(0.99) as f64 * 1e-3,
+        ticker.max_late_ns as f64 * 1e-3,
+        ticker.deadline_misses,
+        dac.order_counts[0],
+        dac.order_counts[1],
+        dac.order_counts[2]
+    );
 }

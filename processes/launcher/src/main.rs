@@ -51,6 +51,18 @@ enum Command {
         #[arg(long)]
         trace: bool,
     },
+    /// The adaptive DAC study: orders [0] / [0,1] / [0,1,2] / [1] / [2] x boundary rules on the
+    /// same manoeuvre (scenario runner); prints a Markdown table and writes SVG figures.
+    DacStudy {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+    },
     /// Validate a graph config (and that every process binary can be found).
     Check {
         /// Graph config.
@@ -68,6 +80,74 @@ fn load(config: &Option<PathBuf>) -> Result<(stack_config::GraphConfig, String),
             stack_config::DEFAULT_NAME.to_string(),
         )),
     }
+}
+
+fn dac_study(
+    cfg: &stack_config::GraphConfig,
+    duration: Option<f64>,
+    out: &std::path::Path,
+) -> Result<i32, String> {
+    use stack_scenario::dac_study;
+    let d = duration.or(cfg.graph.duration_s).unwrap_or(20.0);
+    if !(d.is_finite() && d > 0.0) {
+        return Err(format!("--duration: expected a number > 0, found {d}"));
+    }
+    eprintln!(
+        "stack: dac study: {} runs of {d} s",
+        2 * dac_study::ORDER_SETS.len()
+    );
+    let rows = dac_study::study(cfg, d).map_err(|e| e.to_string())?;
+    let table = dac_study::table(&rows);
+    std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
+    let write = |name: &str, text: &str| {
+        std::fs::write(out.join(name), text)
+            .map_err(|e| format!("--out {}: {e}", out.join(name).display()))
+    };
+    write("dac_study.md", &table)?;
+    write(
+        "dac_sampling_functions.svg",
+        &dac_study::sampling_functions_svg(),
+    )?;
+    // u_r(t) around the start of the evasion for the fixed orders and the adaptive set.
+    let pick: Vec<&dac_study::Row> = rows
+        .iter()
+        .filter(|r| {
+            r.boundary == stack_config::Boundary::Continuous
+                && [&[0u8][..], &[1], &[2], &[0, 1, 2]].contains(&r.orders.as_slice())
+        })
+        .collect();
+    let t0 = cfg.bmi.script.first().map(|s| s.at_s).unwrap_or(3.0);
+    write(
+        "dac_waveforms.svg",
+        &dac_study::input_waveform_svg(
+            &pick,
+            t0 - 0.2,
+            t0 + 0.6,
+            "u_r(t) in closed loop, continuous boundaries",
+        ),
+    )?;
+    let fresh: Vec<&dac_study::Row> = rows
+        .iter()
+        .filter(|r| {
+            r.boundary == stack_config::Boundary::Fresh
+                && [&[0u8][..], &[1], &[2]].contains(&r.orders.as_slice())
+        })
+        .collect();
+    write(
+        "dac_waveforms_fresh.svg",
+        &dac_study::input_waveform_svg(
+            &fresh,
+            t0 - 0.2,
+            t0 + 0.6,
+            "u_r(t) in closed loop, fresh boundaries",
+        ),
+    )?;
+    print!("{table}");
+    eprintln!(
+        "stack: wrote {}/dac_study.md and the figures dac_sampling_functions.svg, dac_waveforms.svg, dac_waveforms_fresh.svg",
+        out.display()
+    );
+    Ok(0)
 }
 
 fn main() {
@@ -111,6 +191,11 @@ fn main() {
             );
             Ok(0)
         }),
+        Command::DacStudy {
+            config,
+            duration,
+            out,
+        } => load(&config).and_then(|(cfg, _)| dac_study(&cfg, duration, &out)),
         Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
             for (name, spec) in &cfg.processes {
                 binaries::resolve(&file, name, spec)?;

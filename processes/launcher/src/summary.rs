@@ -15,6 +15,17 @@ pub struct ModeTicks {
     pub safe_stop: u64,
 }
 
+/// Intervals per chosen spline order.
+#[derive(Debug, Default, Serialize)]
+pub struct OrderCounts {
+    /// m = 0.
+    pub m0: u64,
+    /// m = 1.
+    pub m1: u64,
+    /// m = 2.
+    pub m2: u64,
+}
+
 /// Everything a run reports.
 #[derive(Debug, Serialize)]
 pub struct Summary {
@@ -44,6 +55,10 @@ pub struct Summary {
     pub evasions: u64,
     /// DAC ticks per mode.
     pub dac_mode_ticks: ModeTicks,
+    /// MPC intervals for which the DAC chose each spline order.
+    pub dac_order_counts: OrderCounts,
+    /// The DAC loop's lateness (p50, p99, max over its recent ticks), µs.
+    pub dac_lateness_us: Option<[f64; 3]>,
     /// Last plant state `[v, omega, x, y, theta]`.
     pub final_state: Option<Vec<f64>>,
     /// Largest y reached, m.

@@ -4,7 +4,7 @@
 
 use crate::binaries;
 use crate::monitor::Monitor;
-use crate::summary::{ModeTicks, Summary};
+use crate::summary::{ModeTicks, OrderCounts, Summary};
 use stack_config::{GraphConfig, ProcessSpec, RestartPolicy};
 use stack_ipc::{GraphId, GraphNode, cleanup, clock, signals};
 use std::collections::BTreeMap;
@@ -348,6 +348,17 @@ fn summarize(
             plan_tail: dac(1),
             safe_stop: dac(2),
         },
+        dac_order_counts: OrderCounts {
+            m0: dac(4),
+            m1: dac(5),
+            m2: dac(6),
+        },
+        dac_lateness_us: m
+            .stats
+            .iter()
+            .filter(|((n, _), _)| n == "dac")
+            .last()
+            .map(|(_, s)| s.lateness_ns.map(|x| x as f64 * 1e-3)),
         final_state: m.last_state.map(|s| s.state().to_vec()),
         max_y_m: m.last_state.map(|_| m.y_range.1),
         min_y_m: m.last_state.map(|_| m.y_range.0),

@@ -20,12 +20,14 @@ const BIN: &str = "stack-mpc";
 
 struct Job {
     x0: Vec<f64>,
+    /// Kept for the plan sample (the DAC's order selection evaluates J against it).
     refs: Vec<Vec<f64>>,
     start_ns: u64,
 }
 
 struct Done {
     start_ns: u64,
+    refs: Vec<Vec<f64>>,
     result: Result<Solution, MpcError>,
     elapsed_ns: u64,
 }
@@ -55,6 +57,7 @@ fn spawn_worker(cfg: stack_config::GraphConfig) -> Result<(Sender<Job>, Receiver
                 if done_tx
                     .send(Done {
                         start_ns: job.start_ns,
+                        refs: job.refs,
                         result,
                         elapsed_ns,
                     })
@@ -242,6 +245,9 @@ fn publish(
     }
     for (k, x) in sol.x.iter().enumerate() {
         p.x[2 * k..2 * k + 2].copy_from_slice(x);
+    }
+    for (k, r) in d.refs.iter().enumerate() {
+        p.reference[2 * k..2 * k + 2].copy_from_slice(r);
     }
     match plans.publish(p) {
         Ok(_) => st.counters[0] += 1,

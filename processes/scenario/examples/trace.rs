@@ -1,20 +1,20 @@
+//! Prints the default manoeuvre's metrics for each DAC order set (a quick look; `stack dac-study`
+//! is the reproducible command).
 fn main() {
-    let cfg = stack_config::default_wheelchair();
-    let r = stack_scenario::run(&cfg, 20.0, true).unwrap();
-    for s in r.trace.iter().step_by(5) {
+    for orders in [vec![0u8], vec![1], vec![2], vec![0, 1], vec![0, 1, 2]] {
+        let mut cfg = stack_config::default_wheelchair();
+        cfg.dac.orders = orders.clone();
+        let r = stack_scenario::run(&cfg, 20.0, false).unwrap();
         println!(
-            "t={:5.1} v={:6.3} w={:6.3} x={:6.2} y={:6.2} th={:6.2} u=({:6.2},{:6.2}) ref=({:5.2},{:5.2})",
-            s.t,
-            s.state[0],
-            s.state[1],
-            s.state[2],
-            s.state[3],
-            s.state[4],
-            s.u[0],
-            s.u[1],
-            s.reference[0],
-            s.reference[1]
+            "{orders:?}: J_int {:.4} J_mpc {:.3} TV {:.1} rate {:.0} jerk {:.1} counts {:?} coll {} clear {:?}",
+            r.tracking_cost_integral,
+            r.tracking_cost,
+            r.input_total_variation_nm,
+            r.peak_input_rate_nmps,
+            r.peak_jerk_mps3,
+            r.dac_order_counts,
+            r.collisions,
+            r.min_clearance_m
         );
     }
-    println!("{:?}", r.dac_mode_ticks);
 }

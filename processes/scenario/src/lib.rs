@@ -3,6 +3,9 @@
 //! than real time and is deterministic, so tests, parameter sweeps and figures use it; the
 //! multi-process graph is for deployment and fault tests. Same code, two wirings.
 
+pub mod dac_study;
+pub mod svg;
+
 use serde::Serialize;
 use stack_classifier::script::Script;
 use stack_config::GraphConfig;
@@ -10,7 +13,7 @@ use stack_dac::converter::{Dac, Plan};
 use stack_mpc::MpcError;
 use stack_mpc::planner::{BmiInput, Planner};
 use stack_plant::sim::PlantSim;
-use stack_plant::wheelchair::{OMEGA, V, X, Y};
+use stack_plant::wheelchair::{OMEGA, V, Y};
 
 const NS: u64 = 1_000_000_000;
 
@@ -55,6 +58,20 @@ pub struct ScenarioReport {
     pub solve_failures: u32,
     /// DAC ticks per mode: normal, plan tail, safe stop.
     pub dac_mode_ticks: [u64; 3],
+    /// MPC intervals for which the DAC chose order m = 0, 1, 2.
+    pub dac_order_counts: [u64; 3],
+    /// Tracking cost at the output rate: the integral of |x(t) - r(t)|_Q^2 dt, with r(t) the
+    /// current MPC step's reference r(k+1|k).
+    pub tracking_cost_integral: f64,
+    /// Total variation of the applied torques, sum over ticks and wheels of |u(t) - u(t - dt)|, N m.
+    pub input_total_variation_nm: f64,
+    /// Largest |du/dt| of a wheel torque, N m/s.
+    pub peak_input_rate_nmps: f64,
+    /// Largest |d^2 v / dt^2| of the chair (longitudinal jerk), m/s^3.
+    pub peak_jerk_mps3: f64,
+    /// Applied torques at every output tick (for figures; not serialised).
+    #[serde(skip)]
+    pub output: Vec<(f64, [f64; 2], u8)>,
     /// Trajectory, one sample per MPC period (empty unless requested).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub trace: Vec<TraceSample>,
@@ -91,9 +108,19 @@ pub fn run(
         max_abs_input_nm: 0.0,
         solve_failures: 0,
         dac_mode_ticks: [0; 3],
+        dac_order_counts: [0; 3],
+        tracking_cost_integral: 0.0,
+        input_total_variation_nm: 0.0,
+        peak_input_rate_nmps: 0.0,
+        peak_jerk_mps3: 0.0,
+        output: Vec::new(),
         trace: Vec::new(),
     };
     let mut u = [0.0; 2];
+    let mut current_ref = [0.0; 2];
+    let mut prev_applied: Option<[f64; 2]> = None;
+    let mut v_hist: [Option<f64>; 2] = [None, None];
+    let dt = plant_ns as f64 / NS as f64;
     let mut last_cmd_ns: Option<u64> = None;
     let mut bmi: Option<(i8, f64, u64, bool)> = None; // class, value, stamp, fresh
     let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
@@ -126,6 +153,7 @@ pub fn run(
                 plant.state[OMEGA] - refs.refs[0][1],
             ];
             report.tracking_cost += quad(q, &e);
+            current_ref = [refs.refs[0][0], refs.refs[0][1]];
             report.input_cost += quad(r, &u);
             match sol {
                 Ok(s) => {
@@ -134,6 +162,7 @@ pub fn run(
                         start_ns: now,
                         period_ns: mpc_ns,
                         inputs: s.u.iter().map(|x| [x[0], x[1]]).collect(),
+                        references: refs.refs.iter().map(|r| [r[0], r[1]]).collect(),
                     });
                 }
                 Err(_) => report.solve_failures += 1,
@@ -157,6 +186,9 @@ pub fn run(
             u = o.u;
             last_cmd_ns = Some(now);
             report.dac_mode_ticks[o.mode as usize] += 1;
+            if keep_trace {
+                report.output.push((now as f64 / NS as f64, o.u, o.order));
+            }
             next_dac += dac_ns;
         }
         let age = last_cmd_ns.map(|at| (now - at) as f64 / NS as f64);
@@ -170,6 +202,26 @@ pub fn run(
             .max(out.applied[0].abs())
             .max(out.applied[1].abs());
         now += plant_ns;
+        if let Some(p) = prev_applied {
+            for i in 0..2 {
+                let du = (out.applied[i] - p[i]).abs();
+                report.input_total_variation_nm += du;
+                report.peak_input_rate_nmps = report.peak_input_rate_nmps.max(du / dt);
+            }
+        }
+        prev_applied = Some(out.applied);
+        let v = plant.state[V];
+        if let [Some(v1), Some(v2)] = v_hist {
+            report.peak_jerk_mps3 = report
+                .peak_jerk_mps3
+                .max(((v - 2.0 * v1 + v2) / (dt * dt)).abs());
+        }
+        v_hist = [Some(v), v_hist[0]];
+        let e = [
+            plant.state[V] - current_ref[0],
+            plant.state[OMEGA] - current_ref[1],
+        ];
+        report.tracking_cost_integral += quad(q, &e) * dt;
         report.max_y_m = report.max_y_m.max(plant.state[Y]);
         report.min_y_m = report.min_y_m.min(plant.state[Y]);
     }
@@ -180,7 +232,7 @@ pub fn run(
         .is_finite()
         .then_some(plant.world.min_clearance);
     report.final_state = plant.state;
-    let _ = X;
+    report.dac_order_counts = dac.order_counts;
     Ok(report)
 }
 
