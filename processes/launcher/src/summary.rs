@@ -92,6 +92,13 @@ impl Summary {
             self.dac_mode_ticks.plan_tail,
             self.dac_mode_ticks.safe_stop
         );
+        println!(
+            "dac orders      m=0 {} / m=1 {} / m=2 {} intervals",
+            self.dac_order_counts.m0, self.dac_order_counts.m1, self.dac_order_counts.m2
+        );
+        if let Some([p50, p99, max]) = self.dac_lateness_us {
+            println!("dac lateness    p50 {p50:.1} us, p99 {p99:.1} us, max {max:.1} us");
+        }
         if let Some(s) = &self.final_state {
             println!(
                 "final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad",
