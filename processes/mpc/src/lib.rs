@@ -6,6 +6,7 @@
 //! `stack-mpc` process (solver on a worker thread) and by the in-process scenario runner.
 
 pub mod condensed;
+pub mod minimax;
 pub mod nominal;
 pub mod planner;
 pub mod reference;

@@ -1,0 +1,14 @@
+//! The minimax robust MPC of seed 000 §3-4.
+//!
+//! Model (eqs. 3-7): x(k+1) = A x + B u + w, y = x + eta, with the model error w = L Delta z
+//! treated as a bounded disturbance (w' P_w w <= 1, eq. 6 ff.), eta' P_eta eta <= 1; cost (8).
+//! x(k) is measured, so it sits in the constant column of the problem, not among the free
+//! variables. [`prediction`] builds the affine maps from (x0, v, d) to the cost residuals and the
+//! inputs; [`rt`] solves the S-procedure SDP with a pre-stabilising output feedback
+//! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`uncertainty`] derives
+//! P_w from the parameter box of l and c.
+
+pub mod dare;
+pub mod prediction;
+pub mod rt;
+pub mod uncertainty;

@@ -1,0 +1,210 @@
+use super::*;
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+struct Golden {
+    model: GoldenModel,
+    cases: Vec<Case>,
+}
+#[derive(Deserialize)]
+#[allow(non_snake_case)]
+struct GoldenModel {
+    A: Vec<Vec<f64>>,
+    B: Vec<Vec<f64>>,
+    Q: Vec<Vec<f64>>,
+    R: Vec<Vec<f64>>,
+    K: Vec<Vec<f64>>,
+}
+#[derive(Deserialize)]
+#[allow(non_snake_case)]
+struct Case {
+    label: String,
+    N: usize,
+    umax: f64,
+    x0: Vec<f64>,
+    r: Vec<Vec<f64>>,
+    Pw: Vec<Vec<f64>>,
+    Peta: Vec<Vec<f64>>,
+    G: Vec<Vec<f64>>,
+    e0: Vec<f64>,
+    Ev: Vec<Vec<f64>>,
+    t: Vec<Vec<f64>>,
+    gamma: f64,
+    u0: Vec<f64>,
+    any_active: bool,
+    polished: Option<Polished>,
+}
+#[derive(Deserialize)]
+struct Polished {
+    gamma: f64,
+    u0: Vec<f64>,
+}
+
+fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+}
+
+fn golden() -> Golden {
+    serde_json::from_str(include_str!("../../../../../tests/golden/minimax_rt.json")).unwrap()
+}
+
+fn controller(g: &GoldenModel, c: &Case) -> MinimaxRt {
+    MinimaxRt::new(
+        &mat(&g.A),
+        &mat(&g.B),
+        &mat(&g.Q),
+        &mat(&g.R),
+        c.N,
+        &mat(&c.Pw),
+        &mat(&c.Peta),
+        c.umax,
+        Settings::default(),
+    )
+    .unwrap()
+}
+
+/// The prediction maps equal the reference script's (built independently in numpy).
+#[test]
+fn problem_data_match_the_reference() {
+    let g = golden();
+    for c in &g.cases {
+        let ctl = controller(&g.model, c);
+        assert!(
+            (&ctl.k - mat(&g.model.K)).amax() < 1e-9 * mat(&g.model.K).amax(),
+            "K"
+        );
+        let p = ctl.prediction();
+        assert!(
+            (&p.g - mat(&c.G)).amax() < 1e-9 * mat(&c.G).amax(),
+            "{}: G",
+            c.label
+        );
+        assert!(
+            (&p.ev - mat(&c.Ev)).amax() < 1e-9 * mat(&c.Ev).amax(),
+            "{}: Ev",
+            c.label
+        );
+        let e0 = p.e0(&c.x0, &c.r);
+        let want = DVector::from_vec(c.e0.clone());
+        assert!(
+            (&e0 - &want).amax() < 1e-9 * want.amax().max(1.0),
+            "{}: e0",
+            c.label
+        );
+        let t: Vec<f64> = c.t.iter().flatten().copied().collect();
+        for (i, (a, b)) in ctl.tightening.iter().zip(&t).enumerate() {
+            assert!(
+                (a - b).abs() < 1e-9 * b.abs().max(1e-3),
+                "{}: t[{i}] {a} vs {b}",
+                c.label
+            );
+        }
+    }
+}
+
+/// gamma and the first input against cvxpy (Clarabel, SCS, CVXOPT; Newton-polished where the
+/// script could) to 1e-5 relative, on every case (N = 5 and 10, active and inactive bounds).
+#[test]
+fn gamma_and_first_input_match_cvxpy() {
+    let g = golden();
+    let (mut n5, mut n10, mut active) = (0, 0, 0);
+    for c in &g.cases {
+        let ctl = controller(&g.model, c);
+        let (s, _) = ctl.solve_detailed(&c.x0, &c.r).unwrap();
+        let (gamma, u0) = match &c.polished {
+            Some(p) => (p.gamma, p.u0.clone()),
+            None => (c.gamma, c.u0.clone()),
+        };
+        assert!(
+            (s.gamma - gamma).abs() <= 1e-5 * gamma.abs(),
+            "{}: gamma {} vs {}",
+            c.label,
+            s.gamma,
+            gamma
+        );
+        let u0_got = [s.u[0][0], s.u[0][1]];
+        let scale = u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for i in 0..2 {
+            // The un-polishable case is only known to the solvers' accuracy (~1e-3 in v).
+            let tol = if c.polished.is_some() { 1e-5 } else { 2e-3 };
+            assert!(
+                (u0_got[i] - u0[i]).abs() <= tol * scale,
+                "{}: u0[{i}] {} vs {}",
+                c.label,
+                u0_got[i],
+                u0[i]
+            );
+        }
+        n5 += (c.N == 5) as usize;
+        n10 += (c.N == 10) as usize;
+        active += c.any_active as usize;
+    }
+    assert!(
+        n5 >= 5 && n10 >= 5 && active >= 4,
+        "{n5} / {n10} / {active}"
+    );
+}
+
+/// The returned gamma certifies the worst case: random admissible disturbances (inside and on the
+/// ellipsoids) never realise a larger cost, and the robust input bound holds for them.
+#[test]
+fn certificate_holds_for_sampled_disturbances() {
+    let g = golden();
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    for c in g.cases.iter().take(6) {
+        let ctl = controller(&g.model, c);
+        let (s, d) = ctl.solve_detailed(&c.x0, &c.r).unwrap();
+        let p = ctl.prediction();
+        let e = p.e0(&c.x0, &c.r) + &p.ev * &d.v;
+        let unom = &p.ux * DVector::from_column_slice(&c.x0) + &p.uv * &d.v;
+        let blocks: Vec<DMatrix<f64>> = (0..2 * c.N)
+            .map(|i| if i < c.N { mat(&c.Pw) } else { mat(&c.Peta) })
+            .collect();
+        let mut worst: f64 = 0.0;
+        for trial in 0..2000 {
+            let mut dv = DVector::zeros(4 * c.N);
+            for (b, pb) in blocks.iter().enumerate() {
+                let z = nalgebra::Vector2::new(rnd(), rnd());
+                let z = if trial % 2 == 0 {
+                    z / z.norm().max(1e-12)
+                } else {
+                    z
+                };
+                // Map the unit disc into the ellipse z' P z <= 1.
+                let l = pb.clone().cholesky().unwrap();
+                let w = l
+                    .l()
+                    .transpose()
+                    .solve_upper_triangular(&DVector::from_column_slice(z.as_slice()))
+                    .unwrap();
+                let w = if (w.transpose() * pb * &w)[(0, 0)] > 1.0 {
+                    &w / (w.transpose() * pb * &w)[(0, 0)].sqrt()
+                } else {
+                    w
+                };
+                dv.rows_mut(2 * b, 2).copy_from(&w);
+            }
+            let cost = (&e + &p.g * &dv).norm_squared();
+            worst = worst.max(cost / s.gamma);
+            let u = &unom + &p.ud * &dv;
+            assert!(
+                u.amax() <= c.umax * (1.0 + 1e-9),
+                "{}: robust input bound violated: {}",
+                c.label,
+                u.amax()
+            );
+        }
+        assert!(worst <= 1.0 + 1e-9, "{}: realised/gamma = {worst}", c.label);
+        assert!(
+            worst > 0.5,
+            "{}: the samples reach a sizeable part of the bound ({worst})",
+            c.label
+        );
+    }
+}
