@@ -152,6 +152,31 @@ pub struct ReferenceSection {
 pub enum Controller {
     /// Nominal MPC: a QP on the nominal linear model.
     Nominal,
+    /// Minimax robust MPC (seed 000 §3-4) under a pre-stabilising output feedback, solved by the
+    /// specialised barrier method: meets the 100 ms loop.
+    MinimaxRt,
+    /// Minimax robust MPC with a free causal disturbance-feedback policy on Clarabel's PSD cone:
+    /// the reference formulation (slow beyond small horizons).
+    MinimaxExact,
+}
+
+/// `[mpc.minimax]`: the uncertainty description of the minimax controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MinimaxSection {
+    /// The box of l the controller must be robust to, m.
+    pub half_track_range_m: [f64; 2],
+    /// The box of c.
+    pub friction_range: [f64; 2],
+    /// Operating envelope for the disturbance bound: |v| <= this, m/s.
+    pub envelope_v_mps: f64,
+    /// Operating envelope: |omega| <= this, rad/s.
+    pub envelope_omega_radps: f64,
+    /// Factor on the derived disturbance bound (1 = the full, conservative bound).
+    pub disturbance_scale: f64,
+    /// Measurement noise bound per channel (v, omega): eta' P_eta eta <= 1 with
+    /// P_eta = diag(1 / sigma^2).
+    pub noise: [f64; 2],
 }
 
 /// `[mpc]`.
@@ -177,6 +202,9 @@ pub struct MpcSection {
     pub state_stale_ms: f64,
     /// BMI command older than this is stale -> no evasion, stop plan, ms.
     pub bmi_stale_ms: f64,
+    /// Uncertainty of the minimax controllers (required when one is selected).
+    #[serde(default)]
+    pub minimax: Option<MinimaxSection>,
 }
 
 /// `[dac]`.

@@ -211,6 +211,61 @@ impl GraphConfig {
             c.positive("mpc.deadline_ms", d)?;
         }
         c.positive("mpc.state_stale_ms", mpc.state_stale_ms)?;
+        match (&mpc.minimax, mpc.controller) {
+            (None, crate::Controller::MinimaxRt | crate::Controller::MinimaxExact) => {
+                return Err(ConfigError::invalid(
+                    file,
+                    "mpc.minimax",
+                    "a [mpc.minimax] table for a minimax controller",
+                    "none",
+                ));
+            }
+            (Some(mm), _) => {
+                for (key, r) in [
+                    ("mpc.minimax.half_track_range_m", mm.half_track_range_m),
+                    ("mpc.minimax.friction_range", mm.friction_range),
+                ] {
+                    if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1]) {
+                        return Err(ConfigError::invalid(
+                            file,
+                            key,
+                            "[lo, hi] with 0 < lo <= hi",
+                            format!("{r:?}"),
+                        ));
+                    }
+                }
+                if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1])
+                    .contains(&self.model.half_track_m)
+                {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "mpc.minimax.half_track_range_m",
+                        format!(
+                            "a range containing model.half_track_m ({})",
+                            self.model.half_track_m
+                        ),
+                        format!("{:?}", mm.half_track_range_m),
+                    ));
+                }
+                if !(mm.friction_range[0]..=mm.friction_range[1]).contains(&self.model.friction) {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "mpc.minimax.friction_range",
+                        format!(
+                            "a range containing model.friction ({})",
+                            self.model.friction
+                        ),
+                        format!("{:?}", mm.friction_range),
+                    ));
+                }
+                c.positive("mpc.minimax.envelope_v_mps", mm.envelope_v_mps)?;
+                c.positive("mpc.minimax.envelope_omega_radps", mm.envelope_omega_radps)?;
+                c.positive("mpc.minimax.disturbance_scale", mm.disturbance_scale)?;
+                c.positive("mpc.minimax.noise[0]", mm.noise[0])?;
+                c.positive("mpc.minimax.noise[1]", mm.noise[1])?;
+            }
+            (None, _) => {}
+        }
         c.positive("mpc.bmi_stale_ms", mpc.bmi_stale_ms)?;
 
         let dac = &self.dac;

@@ -254,6 +254,23 @@ def solve_ladder(args, solver, base_opts, tols, keys, **kw):
     raise AssertionError((solver, "not optimal at any tolerance", last))
 
 
+def worst_case(e, F, Pblocks, tau):
+    """Worst-case disturbance of the S-procedure certificate:
+    d* = (blkdiag(tau_b P_b) - F'F)^{-1} F'e (None if that matrix is not
+    safely positive definite, the S-procedure 'hard case').  At the optimum
+    every block with tau_b > 0 is on its ellipsoid boundary and
+    ||e + F d*||^2 = gamma.  Returns (d*, block values d_b'P_b d_b, cost)."""
+    T = scipy.linalg.block_diag(*[t_ * P for t_, P in zip(tau, Pblocks)])
+    S = scipy.linalg.block_diag(*[rt.inv_sqrt_psd(P) for P in Pblocks])
+    Ms = S @ (T - F.T @ F) @ S
+    if np.linalg.eigvalsh(0.5 * (Ms + Ms.T)).min() <= 1e-7 * max(1.0, np.max(tau)):
+        return None, None, None
+    d = np.linalg.solve(T - F.T @ F, F.T @ e)
+    blk = np.array([d[2 * b:2 * b + 2] @ P @ d[2 * b:2 * b + 2]
+                    for b, P in enumerate(Pblocks)])
+    return d, blk, float(np.sum((e + F @ d) ** 2))
+
+
 def tightening(Mbar, Gzeta, Pblocks):
     """t_ji = sum_b ||P_b^{-1/2} h_ji,b||_2, h = Mbar Gzeta (exact worst case)."""
     Hd = Mbar @ Gzeta
@@ -346,14 +363,31 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
 
     gam, v, Mbar, tau = sol["gamma"], sol["v"], sol["Mbar"], sol["tau"]
     assert np.all(Mbar[~mask] == 0.0), label
+    # worst-case disturbance and the input sequence along it (well determined,
+    # unlike v[1:] and Mbar, which have large flat directions)
+    e = e0 + Ev @ v
+    F = G0 + H @ Mbar @ Gzeta
+    d_w, blk_w, cost_w = worst_case(e, F, Pb, np.maximum(tau, 0.0))
+    U_w = None if d_w is None else v + Mbar @ Gzeta @ d_w
     checks = {}
     for name, other in (("SCS", scs), ("CVXOPT", cvo), ("CLARABEL_unscaled", raw)):
         rel = abs(other["gamma"] - gam) / abs(gam)
         assert rel <= GAMMA_RTOL, (label, name, gam, other["gamma"], rel)
+        du0 = float(np.max(np.abs(other["v"][:2] - v[:2])))
+        dUw = None
+        if d_w is not None:
+            eo = e0 + Ev @ other["v"]
+            Fo = G0 + H @ other["Mbar"] @ Gzeta
+            d_o, _, _ = worst_case(eo, Fo, Pb, np.maximum(other["tau"], 0.0))
+            if d_o is not None:
+                dUw = float(np.max(np.abs(other["v"] + other["Mbar"] @ Gzeta @ d_o - U_w)))
         checks[name] = dict(
             gamma=other["gamma"], gamma_rel_diff=rel,
+            max_abs_du0=du0,
+            max_abs_dU_worst=dUw,
             max_abs_dv=float(np.max(np.abs(other["v"] - v))),
             max_abs_dMbar=float(np.max(np.abs(other["Mbar"] - Mbar))),
+            max_abs_dtau=float(np.max(np.abs(other["tau"] - tau))),
             tol=other.get("tol"))
 
     # robust input bounds
@@ -375,8 +409,6 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
     assert np.array_equal(slack_s <= ACTIVE_TOL, active), (label, slack, slack_s)
 
     # certificate for CLARABEL's (v, Mbar, tau)
-    e = e0 + Ev @ v
-    F = G0 + H @ Mbar @ Gzeta
     nominal_cost = float(e @ e)
     Es, _ = simulate_policy(A, B, N, x0, refs, v, Mbar, np.zeros(nd))
     assert abs(float(Es @ Es) - nominal_cost) <= 1e-10 * max(1.0, nominal_cost)
@@ -448,6 +480,8 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
         "Mbar": tolist(Mbar),
         "tau": tau.tolist(),
         "t": tolist(t),
+        "d_worst": None if d_w is None else d_w.tolist(),
+        "U_worst": None if d_w is None else tolist(U_w.reshape(N, 2)),
         "nominal_cost": nominal_cost,
         "active": active.tolist(),
         "any_active": bool(active.any()),
@@ -466,6 +500,9 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
             "n_samples": N_SAMPLES,
             "sample_max_ratio": max_ratio,
             "ascent_max_ratio": asc_ratio,
+            "d_worst_block_values": None if d_w is None else blk_w.tolist(),
+            "d_worst_cost": cost_w,
+            "hard_case": d_w is None,
         },
         "compare_rt": comparison,
         "timing": {k: {"wall_s": d_["wall"], "solver_s": d_["solve_time"],
@@ -546,7 +583,10 @@ def main():
               f"dg_scs={cc['SCS']['gamma_rel_diff']:.1e} "
               f"dg_cvx={cc['CVXOPT']['gamma_rel_diff']:.1e} "
               f"dg_raw={cc['CLARABEL_unscaled']['gamma_rel_diff']:.1e} "
+              f"du0={max(x['max_abs_du0'] for x in cc.values()):.1e} "
+              f"dUw={max((x['max_abs_dU_worst'] or float('nan')) for x in cc.values()):.1e} "
               f"dv_scs={cc['SCS']['max_abs_dv']:.1e} dM_scs={cc['SCS']['max_abs_dMbar']:.1e} "
+              f"blk_w={'-' if ce['d_worst_block_values'] is None else max(abs(b_ - 1) for b_ in ce['d_worst_block_values']):.1e} "
               f"ratio={ce['sample_max_ratio']:.4f}/{ce['ascent_max_ratio']:.6f} "
               f"rt={cr['gamma_rt']} ratio_rt={cr['gamma_exact_over_gamma_rt']} "
               f"u0={c['u0']}", flush=True)

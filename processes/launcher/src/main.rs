@@ -4,6 +4,7 @@
 
 mod binaries;
 mod monitor;
+mod studies;
 mod summary;
 mod supervisor;
 
@@ -62,6 +63,38 @@ enum Command {
         /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
         #[arg(long, default_value = "target/figures")]
         out: PathBuf,
+    },
+    /// The robustness study of seed 000 §6: each controller over a 5 x 5 grid of the plant's true
+    /// (l, c) (scenario runner); prints a Markdown table.
+    RobustStudy {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds per run (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Grid points per axis.
+        #[arg(long, default_value_t = 5)]
+        grid: usize,
+        /// Write the table and the per-point results (JSON) into this directory.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+    },
+    /// Solve one MPC step and print gamma, the whole input plan, status, iterations and solve time.
+    MpcStep {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Measured state "v,omega" (default 0,0); the chair is at its initial pose on the path.
+        #[arg(long)]
+        state: Option<String>,
+        /// Controller (default: the config's).
+        #[arg(long)]
+        controller: Option<String>,
+        /// Horizon (default: the config's).
+        #[arg(long)]
+        horizon: Option<usize>,
+        /// Print JSON (default: a short text summary).
+        #[arg(long)]
+        json: bool,
     },
     /// Validate a graph config (and that every process binary can be found).
     Check {
@@ -151,6 +184,9 @@ fn dac_study(
 }
 
 fn main() {
+    // Like other command-line tools, end quietly when the reader of stdout goes away (`| head`).
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Launch {
@@ -196,6 +232,20 @@ fn main() {
             duration,
             out,
         } => load(&config).and_then(|(cfg, _)| dac_study(&cfg, duration, &out)),
+        Command::RobustStudy {
+            config,
+            duration,
+            grid,
+            out,
+        } => load(&config).and_then(|(cfg, _)| studies::robust(&cfg, duration, grid, &out)),
+        Command::MpcStep {
+            config,
+            state,
+            controller,
+            horizon,
+            json,
+        } => load(&config)
+            .and_then(|(cfg, _)| studies::mpc_step(cfg, state, controller, horizon, json)),
         Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
             for (name, spec) in &cfg.processes {
                 binaries::resolve(&file, name, spec)?;

@@ -2,6 +2,8 @@
 //! then the controller. The process splits it across threads (references on the main thread, the
 //! solve on the worker); the scenario runner calls [`Planner::step`] directly.
 
+use crate::minimax::rt::{MinimaxRt, Settings};
+use crate::minimax::uncertainty::derive;
 use crate::nominal::NominalMpc;
 use crate::reference::{Pose, ReferenceGenerator};
 use crate::{MpcError, Solution};
@@ -103,6 +105,28 @@ impl ReferenceStage {
 pub enum ControllerImpl {
     /// Nominal QP.
     Nominal(NominalMpc),
+    /// Minimax robust MPC, specialised solver.
+    MinimaxRt(Box<MinimaxRt>),
+}
+
+/// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `cfg`.
+pub fn uncertainty(cfg: &GraphConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
+    let mm = cfg.mpc.minimax.ok_or_else(|| {
+        MpcError::Setup("mpc.minimax: required by the minimax controllers".into())
+    })?;
+    let b = derive(
+        &Params::from(&cfg.model),
+        mm.half_track_range_m,
+        mm.friction_range,
+        cfg.mpc_period_s(),
+        [mm.envelope_v_mps, mm.envelope_omega_radps],
+        cfg.mpc.u_max_nm,
+        mm.disturbance_scale,
+    );
+    let p_eta = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
+        mm.noise.iter().map(|s| 1.0 / (s * s)).collect(),
+    ));
+    Ok((b.p_w, p_eta))
 }
 
 impl ControllerImpl {
@@ -120,6 +144,24 @@ impl ControllerImpl {
                 cfg.mpc.u_max_nm,
                 cfg.mpc_deadline_s(),
             )?)),
+            Controller::MinimaxRt => {
+                let (p_w, p_eta) = uncertainty(cfg)?;
+                let c = MinimaxRt::new(
+                    &model.a,
+                    &model.b,
+                    &q,
+                    &r,
+                    cfg.mpc.horizon,
+                    &p_w,
+                    &p_eta,
+                    cfg.mpc.u_max_nm,
+                    Settings::default(),
+                )?;
+                Ok(Self::MinimaxRt(Box::new(c)))
+            }
+            Controller::MinimaxExact => Err(MpcError::Setup(
+                "mpc.controller = \"minimax-exact\" is not built yet".into(),
+            )),
         }
     }
 
@@ -127,6 +169,7 @@ impl ControllerImpl {
     pub fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
         match self {
             Self::Nominal(m) => m.solve(x0, refs),
+            Self::MinimaxRt(m) => m.solve(x0, refs),
         }
     }
 }

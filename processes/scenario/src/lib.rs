@@ -4,6 +4,7 @@
 //! multi-process graph is for deployment and fault tests. Same code, two wirings.
 
 pub mod dac_study;
+pub mod robust_study;
 pub mod svg;
 
 use serde::Serialize;

@@ -1,0 +1,144 @@
+//! `stack robust-study` and `stack mpc-step`: the checks that can be run from outside.
+
+use stack_config::{Controller, GraphConfig};
+use stack_scenario::robust_study;
+use std::path::Path;
+
+fn duration(cfg: &GraphConfig, d: Option<f64>) -> Result<f64, String> {
+    let d = d.or(cfg.graph.duration_s).unwrap_or(20.0);
+    if d.is_finite() && d > 0.0 {
+        Ok(d)
+    } else {
+        Err(format!("--duration: expected a number > 0, found {d}"))
+    }
+}
+
+/// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon.
+pub fn robust(cfg: &GraphConfig, d: Option<f64>, n: usize, out: &Path) -> Result<i32, String> {
+    let d = duration(cfg, d)?;
+    if !(2..=11).contains(&n) {
+        return Err(format!(
+            "--grid: expected 2..=11 points per axis, found {n}"
+        ));
+    }
+    let mm = cfg
+        .mpc
+        .minimax
+        .ok_or("the config has no [mpc.minimax] table (the robust controllers need it)")?;
+    let points = robust_study::grid(mm.half_track_range_m, mm.friction_range, n);
+    let mut rows = Vec::new();
+    for ctl in [Controller::Nominal, Controller::MinimaxRt] {
+        eprintln!(
+            "stack: robust study: {ctl:?}, N = {}, {} runs of {d} s",
+            cfg.mpc.horizon,
+            points.len()
+        );
+        rows.push(
+            robust_study::study(cfg, ctl, cfg.mpc.horizon, &points, d)
+                .map_err(|e| e.to_string())?,
+        );
+    }
+    let table = robust_study::table(&rows, points.len());
+    std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
+    std::fs::write(out.join("robust_study.md"), &table).map_err(|e| format!("--out: {e}"))?;
+    let per_point: Vec<serde_json::Value> = rows
+        .iter()
+        .flat_map(|r| r.cases.iter().map(move |(l, c, rep)| serde_json::json!({"controller": r.controller, "l": l, "c": c, "report": rep})))
+        .collect();
+    std::fs::write(
+        out.join("robust_study.json"),
+        serde_json::to_string_pretty(&per_point).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| format!("--out: {e}"))?;
+    print!("{table}");
+    Ok(0)
+}
+
+/// One MPC step from the initial pose with state (v, omega).
+pub fn mpc_step(
+    mut cfg: GraphConfig,
+    state: Option<String>,
+    controller: Option<String>,
+    horizon: Option<usize>,
+    json: bool,
+) -> Result<i32, String> {
+    if let Some(c) = controller {
+        cfg.mpc.controller = match c.as_str() {
+            "nominal" => Controller::Nominal,
+            "minimax-rt" => Controller::MinimaxRt,
+            "minimax-exact" => Controller::MinimaxExact,
+            other => {
+                return Err(format!(
+                    "--controller: expected nominal, minimax-rt or minimax-exact, found {other:?}"
+                ));
+            }
+        };
+    }
+    if let Some(n) = horizon {
+        if !(1..=64).contains(&n) {
+            return Err(format!("--horizon: expected 1..=64, found {n}"));
+        }
+        cfg.mpc.horizon = n;
+    }
+    let (v, w) = match state {
+        None => (0.0, 0.0),
+        Some(s) => {
+            let parts: Vec<&str> = s.split(',').collect();
+            let parse = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            match parts.as_slice() {
+                [a, b] => parse(a).zip(parse(b)).ok_or_else(|| {
+                    format!("--state: expected two finite numbers \"v,omega\", found {s:?}")
+                })?,
+                _ => return Err(format!("--state: expected \"v,omega\", found {s:?}")),
+            }
+        }
+    };
+    let mut planner = stack_mpc::planner::Planner::from_config(&cfg).map_err(|e| e.to_string())?;
+    let p = cfg.plant.initial_pose;
+    let bmi = Some(stack_mpc::planner::BmiInput {
+        class: 0,
+        value: 0.0,
+        no_signal: false,
+        age_s: 0.0,
+        fresh: true,
+    });
+    let (refs, sol) = planner.step(&[v, w, p[0], p[1], p[2]], bmi);
+    let sol = sol.map_err(|e| e.to_string())?;
+    let report = serde_json::json!({
+        "controller": cfg.mpc.controller,
+        "horizon": cfg.mpc.horizon,
+        "state": [v, w],
+        "gamma": if sol.gamma.is_finite() { serde_json::json!(sol.gamma) } else { serde_json::Value::Null },
+        "cost": sol.cost,
+        "status": format!("{:?}", sol.status),
+        "iterations": sol.iterations,
+        "solve_time_s": sol.solve_time_s,
+        "u": sol.u,
+        "x": sol.x,
+        "references": refs.refs,
+    });
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "{:?} N = {}: status {:?}, gamma {}, cost {:.4}, {} iterations, {:.3} ms; u(k|k) = [{:.4}, {:.4}] N m",
+            cfg.mpc.controller,
+            cfg.mpc.horizon,
+            sol.status,
+            if sol.gamma.is_finite() {
+                format!("{:.6}", sol.gamma)
+            } else {
+                "-".into()
+            },
+            sol.cost,
+            sol.iterations,
+            sol.solve_time_s * 1e3,
+            sol.u[0][0],
+            sol.u[0][1]
+        );
+    }
+    Ok(0)
+}
