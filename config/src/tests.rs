@@ -13,6 +13,41 @@ fn shipped_default_is_valid() {
 }
 
 #[test]
+fn shipped_files_are_valid() {
+    for f in ["wheelchair.toml", "wheelchair-nominal.toml"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
+        let c = load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            c.mpc.controller,
+            if f == "wheelchair.toml" {
+                Controller::MinimaxRt
+            } else {
+                Controller::Nominal
+            }
+        );
+    }
+}
+
+#[test]
+fn minimax_needs_its_table() {
+    let e = with(|s| {
+        let a = s.find("[mpc.minimax]").unwrap();
+        let b = s[a..].find("\n\n").unwrap() + a;
+        format!("{}{}", &s[..a], &s[b..])
+    })
+    .unwrap_err();
+    assert_eq!(e.key(), "mpc.minimax", "{e}");
+    let e = with(|s| {
+        s.replace(
+            "half_track_range_m = [0.08, 0.12]",
+            "half_track_range_m = [0.11, 0.12]",
+        )
+    })
+    .unwrap_err();
+    assert_eq!(e.key(), "mpc.minimax.half_track_range_m", "{e}");
+}
+
+#[test]
 fn unknown_key_names_file_line_and_key() {
     let e = with(|s| s.replace("horizon = 10", "horizon = 10\nhorizn = 3")).unwrap_err();
     let msg = e.to_string();
@@ -85,7 +120,8 @@ fn bad_orders_and_script_are_rejected() {
 
 #[test]
 fn bad_enum_value_names_key() {
-    let e = with(|s| s.replace("controller = \"nominal\"", "controller = \"magic\"")).unwrap_err();
+    let e =
+        with(|s| s.replace("controller = \"minimax-rt\"", "controller = \"magic\"")).unwrap_err();
     assert_eq!(e.key(), "mpc.controller", "{e}");
     let e = with(|s| {
         s.replace(

@@ -54,6 +54,8 @@ Q, R, Q_HALF, R_HALF = rt.Q, rt.R, rt.Q_HALF, rt.R_HALF
 ACTIVE_TOL = 1e-5        # active flag on the IPM (tol 1e-9) solution: slack <= 1e-5
 INACTIVE_MARGIN = 1e-4   # inactive bounds must have slack > 1e-4 (no borderline flags)
 GAMMA_RTOL = 1e-5        # required gamma agreement between solvers
+U_ATOL = 2e-3            # required max |du0| and max |dU_worst| between solvers
+                         # (x max(1, |.|max)); v[1:], Mbar themselves are NOT unique
 CERT_RTOL = 1e-7         # sampled ||e+Fd||^2 <= gamma (1 + CERT_RTOL)
 N_SAMPLES = 2000
 N_ASCENT = 40
@@ -69,7 +71,7 @@ CLARABEL_RAW_OPTS = dict(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8,
                          tol_ktratio=1e-7, max_iter=500)
 SCS_OPTS = dict(eps_abs=1e-10, eps_rel=1e-10, max_iters=2_000_000,
                 acceleration_lookback=0)
-CVXOPT_TOLS = (1e-9, 1e-8, 1e-7)
+CVXOPT_TOLS = (1e-9, 1e-8, 1e-7, 1e-6)   # CVXOPT "fails" at tight tols for N=10
 CVXOPT_OPTS = dict(abstol=1e-9, reltol=1e-9, feastol=1e-9, max_iters=200)
 
 
@@ -389,6 +391,15 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
             max_abs_dMbar=float(np.max(np.abs(other["Mbar"] - Mbar))),
             max_abs_dtau=float(np.max(np.abs(other["tau"] - tau))),
             tol=other.get("tol"))
+        assert du0 <= U_ATOL * max(1.0, float(np.max(np.abs(v[:2])))), (label, name, du0)
+        assert dUw is None or dUw <= U_ATOL * max(1.0, float(np.max(np.abs(U_w)))), \
+            (label, name, dUw)
+    if d_w is not None:
+        # blocks with tau_b > 0 on their boundary, cost at d* == gamma
+        pos = tau > 1e-6 * max(1.0, np.max(tau))
+        assert np.all(np.abs(blk_w[pos] - 1.0) <= 1e-2), (label, blk_w)
+        assert np.all(blk_w <= 1.0 + 1e-2), (label, blk_w)
+        assert abs(cost_w - gam) <= 1e-4 * gam, (label, cost_w, gam)
 
     # robust input bounds
     t = tightening(Mbar, Gzeta, Pb)
@@ -577,6 +588,8 @@ def main():
         out_cases.append(c)
         tm = c["timing"]
         cc, ce, cr = c["crosscheck"], c["certificate"], c["compare_rt"]
+        dwc = "-" if ce["d_worst_cost"] is None else \
+            f"{abs(ce['d_worst_cost'] / c['gamma'] - 1):.1e}"
         print(f"{label:<36} N={N:<2} umax={umax:<4} gamma={c['gamma']:.10g} "
               f"nom={c['nominal_cost']:.6g} active={int(np.sum(c['active']))} "
               f"tmax={max(map(max, c['t'])):.3f} "
@@ -587,6 +600,7 @@ def main():
               f"dUw={max((x['max_abs_dU_worst'] or float('nan')) for x in cc.values()):.1e} "
               f"dv_scs={cc['SCS']['max_abs_dv']:.1e} dM_scs={cc['SCS']['max_abs_dMbar']:.1e} "
               f"blk_w={'-' if ce['d_worst_block_values'] is None else max(abs(b_ - 1) for b_ in ce['d_worst_block_values']):.1e} "
+              f"dw_cost={dwc} "
               f"ratio={ce['sample_max_ratio']:.4f}/{ce['ascent_max_ratio']:.6f} "
               f"rt={cr['gamma_rt']} ratio_rt={cr['gamma_exact_over_gamma_rt']} "
               f"u0={c['u0']}", flush=True)

@@ -145,7 +145,8 @@ fn dac_study(
     let pick: Vec<&dac_study::Row> = rows
         .iter()
         .filter(|r| {
-            r.boundary == stack_config::Boundary::Continuous
+            r.controller == "Nominal"
+                && r.boundary == stack_config::Boundary::Continuous
                 && [&[0u8][..], &[1], &[2], &[0, 1, 2]].contains(&r.orders.as_slice())
         })
         .collect();
@@ -162,7 +163,8 @@ fn dac_study(
     let fresh: Vec<&dac_study::Row> = rows
         .iter()
         .filter(|r| {
-            r.boundary == stack_config::Boundary::Fresh
+            r.controller == "Nominal"
+                && r.boundary == stack_config::Boundary::Fresh
                 && [&[0u8][..], &[1], &[2]].contains(&r.orders.as_slice())
         })
         .collect();

@@ -4,7 +4,7 @@
 
 use crate::svg::{Series, line_plot};
 use crate::{ScenarioReport, run};
-use stack_config::{Boundary, GraphConfig};
+use stack_config::{Boundary, Controller, GraphConfig};
 use stack_mpc::MpcError;
 
 /// One row of the study.
@@ -23,21 +23,30 @@ pub struct Row {
 /// The order sets compared.
 pub const ORDER_SETS: [&[u8]; 5] = [&[0], &[0, 1], &[0, 1, 2], &[1], &[2]];
 
-/// Runs the study on `cfg` for `duration_s`.
+/// Runs the study on `cfg` for `duration_s`, for the nominal and the minimax-rt MPC (the latter
+/// only when the config has its `[mpc.minimax]` table).
 pub fn study(cfg: &GraphConfig, duration_s: f64) -> Result<Vec<Row>, MpcError> {
     let mut rows = Vec::new();
-    for boundary in [Boundary::Continuous, Boundary::Fresh] {
-        for orders in ORDER_SETS {
-            let mut c = cfg.clone();
-            c.dac.orders = orders.to_vec();
-            c.dac.boundary = boundary;
-            let report = run(&c, duration_s, true)?;
-            rows.push(Row {
-                controller: format!("{:?}", cfg.mpc.controller).to_lowercase(),
-                orders: orders.to_vec(),
-                boundary,
-                report,
-            });
+    let controllers: &[Controller] = if cfg.mpc.minimax.is_some() {
+        &[Controller::Nominal, Controller::MinimaxRt]
+    } else {
+        &[Controller::Nominal]
+    };
+    for &controller in controllers {
+        for boundary in [Boundary::Continuous, Boundary::Fresh] {
+            for orders in ORDER_SETS {
+                let mut c = cfg.clone();
+                c.mpc.controller = controller;
+                c.dac.orders = orders.to_vec();
+                c.dac.boundary = boundary;
+                let report = run(&c, duration_s, true)?;
+                rows.push(Row {
+                    controller: format!("{controller:?}"),
+                    orders: orders.to_vec(),
+                    boundary,
+                    report,
+                });
+            }
         }
     }
     Ok(rows)
