@@ -44,6 +44,7 @@ import scipy
 import scipy.linalg
 import cvxpy as cp
 
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import make_minimax_golden as rt  # noqa: E402  (model, helpers, minimax-rt SDP)
 

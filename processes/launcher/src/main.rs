@@ -75,6 +75,10 @@ enum Command {
         /// Grid points per axis.
         #[arg(long, default_value_t = 5)]
         grid: usize,
+        /// Also compare at this horizon including minimax-exact (slow: ~0.1 s per step at N = 5);
+        /// 0 skips it.
+        #[arg(long, default_value_t = 0)]
+        exact_horizon: usize,
         /// Write the table and the per-point results (JSON) into this directory.
         #[arg(long, default_value = "target/figures")]
         out: PathBuf,
@@ -238,8 +242,10 @@ fn main() {
             config,
             duration,
             grid,
+            exact_horizon,
             out,
-        } => load(&config).and_then(|(cfg, _)| studies::robust(&cfg, duration, grid, &out)),
+        } => load(&config)
+            .and_then(|(cfg, _)| studies::robust(&cfg, duration, grid, exact_horizon, &out)),
         Command::MpcStep {
             config,
             state,

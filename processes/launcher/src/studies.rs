@@ -14,7 +14,13 @@ fn duration(cfg: &GraphConfig, d: Option<f64>) -> Result<f64, String> {
 }
 
 /// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon.
-pub fn robust(cfg: &GraphConfig, d: Option<f64>, n: usize, out: &Path) -> Result<i32, String> {
+pub fn robust(
+    cfg: &GraphConfig,
+    d: Option<f64>,
+    n: usize,
+    exact_horizon: usize,
+    out: &Path,
+) -> Result<i32, String> {
     let d = duration(cfg, d)?;
     if !(2..=11).contains(&n) {
         return Err(format!(

@@ -2,6 +2,7 @@
 //! then the controller. The process splits it across threads (references on the main thread, the
 //! solve on the worker); the scenario runner calls [`Planner::step`] directly.
 
+use crate::minimax::exact::MinimaxExact;
 use crate::minimax::rt::{MinimaxRt, Settings};
 use crate::minimax::uncertainty::derive;
 use crate::nominal::NominalMpc;
@@ -107,6 +108,8 @@ pub enum ControllerImpl {
     Nominal(NominalMpc),
     /// Minimax robust MPC, specialised solver.
     MinimaxRt(Box<MinimaxRt>),
+    /// Minimax robust MPC with disturbance feedback, Clarabel's PSD cone.
+    MinimaxExact(Box<MinimaxExact>),
 }
 
 /// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `cfg`.
@@ -159,9 +162,21 @@ impl ControllerImpl {
                 )?;
                 Ok(Self::MinimaxRt(Box::new(c)))
             }
-            Controller::MinimaxExact => Err(MpcError::Setup(
-                "mpc.controller = \"minimax-exact\" is not built yet".into(),
-            )),
+            Controller::MinimaxExact => {
+                let (p_w, p_eta) = uncertainty(cfg)?;
+                let c = MinimaxExact::new(
+                    &model.a,
+                    &model.b,
+                    &q,
+                    &r,
+                    cfg.mpc.horizon,
+                    &p_w,
+                    &p_eta,
+                    cfg.mpc.u_max_nm,
+                    60.0,
+                )?;
+                Ok(Self::MinimaxExact(Box::new(c)))
+            }
         }
     }
 
@@ -170,6 +185,7 @@ impl ControllerImpl {
         match self {
             Self::Nominal(m) => m.solve(x0, refs),
             Self::MinimaxRt(m) => m.solve(x0, refs),
+            Self::MinimaxExact(m) => m.solve(x0, refs),
         }
     }
 }

@@ -5,10 +5,13 @@
 //! x(k) is measured, so it sits in the constant column of the problem, not among the free
 //! variables. [`prediction`] builds the affine maps from (x0, v, d) to the cost residuals and the
 //! inputs; [`rt`] solves the S-procedure SDP with a pre-stabilising output feedback
-//! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`uncertainty`] derives
+//! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`exact`] solves the
+//! free causal disturbance-feedback policy on Clarabel's PSD cone (`minimax-exact`, the
+//! reference); [`uncertainty`] derives
 //! P_w from the parameter box of l and c.
 
 pub mod dare;
+pub mod exact;
 pub mod prediction;
 pub mod rt;
 pub mod uncertainty;

@@ -29,6 +29,8 @@ pub struct Prediction {
     pub xv: DMatrix<f64>,
     /// x0 -> states.
     pub xx: DMatrix<f64>,
+    /// d -> states x_1..x_N (2N x 4N).
+    pub xd: DMatrix<f64>,
 }
 
 impl Prediction {
@@ -95,6 +97,7 @@ impl Prediction {
             ud: cols(&u_all, id, 4 * n),
             xv: cols(&x_all, iv, 2 * n),
             xx: cols(&x_all, ix, 2),
+            xd: cols(&x_all, id, 4 * n),
         }
     }
 

@@ -1,0 +1,423 @@
+//! `minimax-exact`: the minimax MPC with a free causal affine disturbance-feedback policy
+//! (Goulart, Kerrigan, Maciejowski 2006), on Clarabel's PSD cone.
+//!
+//! Policy: u_j = v_j + sum_{k=1..j} M_{j,k} zeta_k, where zeta_k = y_k - (A^k x0 + sum A^{k-1-i} B u_i)
+//! is the open-loop output innovation, computable online from the measurements. zeta = Gz d, so
+//! the residuals are e(v) + (G0 + H Mbar Gz) d, affine in the decision (v, Mbar): the problem is
+//! exactly convex. The fixed-gain policy of `minimax-rt` lies inside this family. S-procedure and
+//! Schur complement (seed 000 eqs. 13-25) give the LMI
+//!
+//! ```text
+//! [[ I,      e(v),            F(Mbar) S ],
+//!  [ e(v)',  gamma - sum tau, 0         ],
+//!  [ S F',   0,               diag(tau_b I) ]]  >= 0,   F = G0 + H Mbar Gz,  S = blkdiag(P_b^{-1/2})
+//! ```
+//!
+//! (side 8N + 1; the congruence with S keeps it well conditioned). The input bound holds for every
+//! admissible d exactly: |v_a| + sum_b |P_b^{-1/2} h_ab| <= u_max with h_a the row of Mbar Gz, as
+//! second-order cones. The problem data are built directly in Clarabel's sparse form.
+
+use super::prediction::{Prediction, sqrt_psd};
+use crate::{MpcError, Solution};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector};
+use stack_ipc::SolveStatus;
+
+/// The minimax-exact controller of one horizon.
+pub struct MinimaxExact {
+    pred: Prediction,
+    gz: DMatrix<f64>,
+    s_blocks: Vec<DMatrix<f64>>,
+    n: usize,
+    u_max: f64,
+    time_limit_s: f64,
+}
+
+/// Extra outputs.
+#[derive(Debug, Clone)]
+pub struct ExactDetail {
+    /// v.
+    pub v: DVector<f64>,
+    /// Mbar (2N x 2N, block lower triangular, zero on and above the block diagonal).
+    pub mbar: DMatrix<f64>,
+    /// tau.
+    pub tau: DVector<f64>,
+}
+
+/// Triplet collector for the constraint matrix.
+struct Triplets {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl Triplets {
+    fn push(&mut self, r: usize, c: usize, v: f64) {
+        if v != 0.0 {
+            self.rows.push(r);
+            self.cols.push(c);
+            self.vals.push(v);
+        }
+    }
+}
+
+/// Index of entry (i, j), i <= j, of an n x n matrix in Clarabel's svec (upper triangle,
+/// column-major) and the factor it carries (sqrt 2 off the diagonal).
+fn svec(i: usize, j: usize) -> (usize, f64) {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    (
+        j * (j + 1) / 2 + i,
+        if i == j {
+            1.0
+        } else {
+            std::f64::consts::SQRT_2
+        },
+    )
+}
+
+impl MinimaxExact {
+    /// Builds the controller for model (A, B), weights, horizon, bounds P_w, P_eta, input bound.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        n: usize,
+        p_w: &DMatrix<f64>,
+        p_eta: &DMatrix<f64>,
+        u_max: f64,
+        time_limit_s: f64,
+    ) -> Result<Self, MpcError> {
+        // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
+        let pred = Prediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n);
+        let mut gz = pred.xd.clone();
+        for k in 0..n {
+            for l in 0..2 {
+                gz[(2 * k + l, 2 * n + 2 * k + l)] += 1.0;
+            }
+        }
+        let s_blocks = (0..2 * n)
+            .map(|i| {
+                if i < n { p_w } else { p_eta }
+                    .clone()
+                    .try_inverse()
+                    .map(|m| sqrt_psd(&m))
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| MpcError::Setup("P_w and P_eta must be invertible".into()))?;
+        Ok(Self {
+            pred,
+            gz,
+            s_blocks,
+            n,
+            u_max,
+            time_limit_s,
+        })
+    }
+
+    /// Solves one step.
+    pub fn solve_detailed(
+        &self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+    ) -> Result<(Solution, ExactDetail), MpcError> {
+        let n = self.n;
+        if x0.len() != 2
+            || refs.len() != n
+            || refs.iter().any(|r| r.len() != 2)
+            || x0
+                .iter()
+                .chain(refs.iter().flatten())
+                .any(|v| !v.is_finite())
+        {
+            return Err(MpcError::Dimension(format!(
+                "x0 of 2 and {n} references of 2, all finite"
+            )));
+        }
+        let nd = 4 * n; // disturbance entries
+        let nr = 4 * n; // residual entries
+        let side = nr + 1 + nd;
+        let scalar = nr;
+        let dblock = nr + 1;
+        // Scaled maps: G0 S and Gz S.
+        let mut s_mat = DMatrix::zeros(nd, nd);
+        for (bi, sb) in self.s_blocks.iter().enumerate() {
+            s_mat.view_mut((2 * bi, 2 * bi), (2, 2)).copy_from(sb);
+        }
+        let g0s = &self.pred.g * &s_mat;
+        let gzs = &self.gz * &s_mat;
+        let h = &self.pred.ev; // 4N x 2N
+        let e0 = self.pred.e0(x0, refs);
+
+        // Variables: v (2N) | Mbar free entries | tau (2N) | gamma | t (robust input aux).
+        let mut mbar_index = Vec::new(); // (row a, col c)
+        for j in 1..n {
+            for i in 0..2 {
+                for k in 1..=j {
+                    for l in 0..2 {
+                        mbar_index.push((2 * j + i, 2 * (k - 1) + l));
+                    }
+                }
+            }
+        }
+        let iv = 0;
+        let im = 2 * n;
+        let it = im + mbar_index.len();
+        let ig = it + 2 * n;
+        let ia = ig + 1; // t_ab for rows a with j >= 1, blocks b
+        let aux_rows: Vec<usize> = (2..2 * n).collect();
+        let n_aux = aux_rows.len() * 2 * n;
+        let nvar = ia + n_aux;
+
+        let mut tri = Triplets {
+            rows: vec![],
+            cols: vec![],
+            vals: vec![],
+        };
+        let mut bvec = Vec::new();
+        // PSD cone: s = svec(Z0) - A x with A = -svec(Z_k).
+        let n_svec = side * (side + 1) / 2;
+        let mut b_psd = vec![0.0; n_svec];
+        for i in 0..nr {
+            b_psd[svec(i, i).0] = 1.0;
+            let (idx, f) = svec(i, scalar);
+            b_psd[idx] = f * e0[i];
+            for c in 0..nd {
+                let (idx, f) = svec(i, dblock + c);
+                b_psd[idx] = f * g0s[(i, c)];
+            }
+        }
+        for k in 0..2 * n {
+            for i in 0..nr {
+                let (idx, f) = svec(i, scalar);
+                tri.push(idx, iv + k, -f * h[(i, k)]);
+            }
+        }
+        for (m, &(a, c)) in mbar_index.iter().enumerate() {
+            // F S += H[:, a] (Gz S)[c, :]
+            for i in 0..nr {
+                let hi = h[(i, a)];
+                if hi == 0.0 {
+                    continue;
+                }
+                for col in 0..nd {
+                    let g = gzs[(c, col)];
+                    if g != 0.0 {
+                        let (idx, f) = svec(i, dblock + col);
+                        tri.push(idx, im + m, -f * hi * g);
+                    }
+                }
+            }
+        }
+        for bi in 0..2 * n {
+            for l in 0..2 {
+                let d = dblock + 2 * bi + l;
+                tri.push(svec(d, d).0, it + bi, -1.0);
+            }
+            tri.push(svec(scalar, scalar).0, it + bi, 1.0);
+        }
+        tri.push(svec(scalar, scalar).0, ig, -1.0);
+        bvec.extend_from_slice(&b_psd);
+        let mut row = n_svec;
+
+        // Robust input box: +-v_a + sum_b t_ab <= u_max (rows a = 0, 1 have no feedback).
+        let aux_of = |a: usize, bi: usize| {
+            aux_rows
+                .iter()
+                .position(|&x| x == a)
+                .map(|p| ia + p * 2 * n + bi)
+        };
+        for a in 0..2 * n {
+            for sign in [1.0, -1.0] {
+                tri.push(row, iv + a, sign);
+                for bi in 0..2 * n {
+                    if let Some(t) = aux_of(a, bi) {
+                        tri.push(row, t, 1.0);
+                    }
+                }
+                bvec.push(self.u_max);
+                row += 1;
+            }
+        }
+        let n_box = 4 * n;
+        // SOC: (t_ab, S_b' (Gz row ...)) : t_ab >= |sum_c Mbar[a, c] (Gz S)[c, block b]|.
+        let mut socs = 0;
+        for &a in &aux_rows {
+            for bi in 0..2 * n {
+                let t = aux_of(a, bi).unwrap_or(ia);
+                tri.push(row, t, -1.0);
+                bvec.push(0.0);
+                for l in 0..2 {
+                    for (m, &(ma, c)) in mbar_index.iter().enumerate() {
+                        if ma == a {
+                            tri.push(row + 1 + l, im + m, -gzs[(c, 2 * bi + l)]);
+                        }
+                    }
+                    bvec.push(0.0);
+                }
+                row += 3;
+                socs += 1;
+            }
+        }
+        let a_csc = CscMatrix::new_from_triplets(row, nvar, tri.rows, tri.cols, tri.vals);
+        let p = CscMatrix::new(nvar, nvar, vec![0; nvar + 1], vec![], vec![]);
+        let mut q = vec![0.0; nvar];
+        q[ig] = 1.0;
+        let mut cones = vec![
+            SupportedConeT::PSDTriangleConeT(side),
+            SupportedConeT::NonnegativeConeT(n_box),
+        ];
+        cones.extend((0..socs).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .time_limit(self.time_limit_s)
+            .tol_gap_abs(1e-9)
+            .tol_gap_rel(1e-9)
+            .tol_feas(1e-9)
+            .max_iter(200)
+            .build()
+            .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
+        let mut solver = DefaultSolver::new(&p, &q, &a_csc, &bvec, &cones, settings)
+            .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
+        solver.solve();
+        let sol = &solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved => SolveStatus::Solved,
+            SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
+            other => return Err(MpcError::Solver(format!("{other:?}"))),
+        };
+        let x = &sol.x;
+        let v = DVector::from_column_slice(&x[iv..iv + 2 * n]);
+        let mut mbar = DMatrix::zeros(2 * n, 2 * n);
+        for (m, &(a, c)) in mbar_index.iter().enumerate() {
+            mbar[(a, c)] = x[im + m];
+        }
+        let tau = DVector::from_column_slice(&x[it..it + 2 * n]);
+        let gamma = x[ig];
+        let xs = &self.pred.xx * DVector::from_column_slice(x0) + &self.pred.xv * &v;
+        let e = &e0 + h * &v;
+        let solution = Solution {
+            u: v.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
+            x: xs.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
+            cost: e.norm_squared(),
+            gamma,
+            status,
+            iterations: sol.iterations,
+            solve_time_s: sol.solve_time,
+        };
+        Ok((solution, ExactDetail { v, mbar, tau }))
+    }
+
+    /// [`Self::solve_detailed`] without the extras.
+    pub fn solve(&self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+        self.solve_detailed(x0, refs).map(|(s, _)| s)
+    }
+
+    /// d -> residuals with u = v (G0), v -> residuals (H), d -> innovations (Gz).
+    pub fn maps(&self) -> (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) {
+        (&self.pred.g, &self.pred.ev, &self.gz)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Deserialize)]
+    struct Golden {
+        model: Model,
+        cases: Vec<Case>,
+    }
+    #[derive(Deserialize)]
+    #[allow(non_snake_case)]
+    struct Model {
+        A: Vec<Vec<f64>>,
+        B: Vec<Vec<f64>>,
+        Q: Vec<Vec<f64>>,
+        R: Vec<Vec<f64>>,
+    }
+    #[derive(Deserialize)]
+    #[allow(non_snake_case)]
+    struct Case {
+        label: String,
+        N: usize,
+        umax: f64,
+        x0: Vec<f64>,
+        r: Vec<Vec<f64>>,
+        Pw: Vec<Vec<f64>>,
+        Peta: Vec<Vec<f64>>,
+        G0: Vec<Vec<f64>>,
+        H: Vec<Vec<f64>>,
+        Gzeta: Vec<Vec<f64>>,
+        gamma: f64,
+        u0: Vec<f64>,
+        any_active: bool,
+    }
+
+    fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
+        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+    }
+
+    /// gamma and u(k|k) against cvxpy (Clarabel, SCS, CVXOPT) on every case; the problem maps
+    /// against the script's. (v beyond v_0 and Mbar are not unique, so they are not compared.)
+    #[test]
+    fn matches_cvxpy() {
+        let g: Golden =
+            serde_json::from_str(include_str!("../../../../tests/golden/minimax_exact.json"))
+                .unwrap();
+        let (mut small, mut active) = (0, 0);
+        for c in &g.cases {
+            let ctl = MinimaxExact::new(
+                &mat(&g.model.A),
+                &mat(&g.model.B),
+                &mat(&g.model.Q),
+                &mat(&g.model.R),
+                c.N,
+                &mat(&c.Pw),
+                &mat(&c.Peta),
+                c.umax,
+                120.0,
+            )
+            .unwrap();
+            let (g0, h, gz) = ctl.maps();
+            assert!(
+                (g0 - mat(&c.G0)).amax() < 1e-9 * mat(&c.G0).amax(),
+                "{}: G0",
+                c.label
+            );
+            assert!(
+                (h - mat(&c.H)).amax() < 1e-9 * mat(&c.H).amax(),
+                "{}: H",
+                c.label
+            );
+            assert!((gz - mat(&c.Gzeta)).amax() < 1e-9, "{}: Gzeta", c.label);
+            let s = ctl.solve(&c.x0, &c.r).unwrap();
+            assert!(
+                (s.gamma - c.gamma).abs() <= 1e-5 * c.gamma,
+                "{}: gamma {} vs {}",
+                c.label,
+                s.gamma,
+                c.gamma
+            );
+            let scale = c.u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for i in 0..2 {
+                // The script finds u0 pinned to ~4e-4 across solvers.
+                assert!(
+                    (s.u[0][i] - c.u0[i]).abs() <= 1e-4 * scale.max(1.0) + 5e-4,
+                    "{}: u0[{i}] {} vs {}",
+                    c.label,
+                    s.u[0][i],
+                    c.u0[i]
+                );
+            }
+            small += (c.N <= 5) as usize;
+            active += c.any_active as usize;
+        }
+        assert!(small >= 5 && active >= 2);
+    }
+}
