@@ -287,4 +287,98 @@ mod tests {
         assert!(s.u[0][0] > s.u[0][1]);
         assert!(!p.step(&state, bmi(1, false)).0.evasion_started);
     }
+
+    /// The certificate against the true perturbed model: at the vertices of the (l, c) box (and
+    /// interior points), the plan's policy u_j = -K y_j + v_j run on the true model realises a
+    /// cost below gamma, with admissible measurement noise; the model error along the way stays
+    /// inside the bound P_w the certificate assumed (checked, so the comparison is meaningful).
+    #[test]
+    fn certificate_holds_on_the_true_perturbed_models() {
+        let mut cfg = stack_config::default_wheelchair();
+        cfg.mpc.controller = Controller::MinimaxRt;
+        let (p_w, p_eta) = uncertainty(&cfg).unwrap();
+        let ControllerImpl::MinimaxRt(ctl) = ControllerImpl::from_config(&cfg).unwrap() else {
+            panic!()
+        };
+        let nominal = Params::from(&cfg.model);
+        let a0 = wheelchair_zoh(&nominal, cfg.mpc_period_s());
+        let qh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.q));
+        let rh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.r));
+        let n = cfg.mpc.horizon;
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut checked = 0;
+        for (x0, r) in [
+            ([0.0, 0.0], [1.0, 0.0]),
+            ([0.9, 0.2], [1.0, 0.6]),
+            ([1.0, -0.3], [0.8, -0.5]),
+        ] {
+            let refs = vec![r.to_vec(); n];
+            let (sol, detail) = ctl.solve_detailed(&x0, &refs).unwrap();
+            for (l, c) in [
+                (0.08, 0.03),
+                (0.08, 0.07),
+                (0.12, 0.03),
+                (0.12, 0.07),
+                (0.1, 0.05),
+                (0.09, 0.06),
+            ] {
+                let true_model =
+                    wheelchair_zoh(&nominal.with_perturbation(l, c), cfg.mpc_period_s());
+                for trial in 0..50 {
+                    // eta_1 .. eta_N, admissible (inside or on the noise ellipse); eta_0 = 0.
+                    let noise = cfg.mpc.minimax.unwrap().noise;
+                    let etas: Vec<nalgebra::DVector<f64>> = (0..=n)
+                        .map(|j| {
+                            if j == 0 || trial == 0 {
+                                return nalgebra::DVector::zeros(2);
+                            }
+                            let z = nalgebra::DVector::from_vec(vec![rnd(), rnd()]);
+                            let z = if trial % 2 == 0 {
+                                &z / z.norm().max(1e-12)
+                            } else {
+                                &z / z.norm().max(1.0)
+                            };
+                            nalgebra::DVector::from_vec(vec![z[0] * noise[0], z[1] * noise[1]])
+                        })
+                        .collect();
+                    let mut x = nalgebra::DVector::from_column_slice(&x0);
+                    let mut cost = 0.0;
+                    let mut admissible = true;
+                    for j in 0..n {
+                        let y = &x + &etas[j];
+                        let u = -(&ctl.k * &y) + detail.v.rows(2 * j, 2);
+                        cost += (&rh * &u).norm_squared();
+                        let next = &true_model.a * &x + &true_model.b * &u;
+                        let w = &next - (&a0.a * &x + &a0.b * &u);
+                        admissible &= (w.transpose() * &p_w * &w)[(0, 0)] <= 1.0 + 1e-12;
+                        admissible &= u.amax() <= cfg.mpc.u_max_nm + 1e-9;
+                        x = next;
+                        assert!(
+                            (etas[j + 1].transpose() * &p_eta * &etas[j + 1])[(0, 0)]
+                                <= 1.0 + 1e-12
+                        );
+                        let e = &x + &etas[j + 1] - nalgebra::DVector::from_column_slice(&r);
+                        cost += (&qh * e).norm_squared();
+                    }
+                    assert!(
+                        admissible,
+                        "model error outside the certified bound at l = {l}, c = {c}"
+                    );
+                    assert!(
+                        cost <= sol.gamma * (1.0 + 1e-9),
+                        "l = {l}, c = {c}: realised {cost} > gamma {}",
+                        sol.gamma
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 6 * 50);
+    }
 }
