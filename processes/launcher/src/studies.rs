@@ -33,16 +33,26 @@ pub fn robust(
         .ok_or("the config has no [mpc.minimax] table (the robust controllers need it)")?;
     let points = robust_study::grid(mm.half_track_range_m, mm.friction_range, n);
     let mut rows = Vec::new();
-    for ctl in [Controller::Nominal, Controller::MinimaxRt] {
+    let mut runs = vec![
+        (Controller::Nominal, cfg.mpc.horizon),
+        (Controller::MinimaxRt, cfg.mpc.horizon),
+    ];
+    if exact_horizon > 0 {
+        // The reference formulation is slow: compare it at a small horizon, with the others there too.
+        for ctl in [
+            Controller::Nominal,
+            Controller::MinimaxRt,
+            Controller::MinimaxExact,
+        ] {
+            runs.push((ctl, exact_horizon));
+        }
+    }
+    for (ctl, horizon) in runs {
         eprintln!(
-            "stack: robust study: {ctl:?}, N = {}, {} runs of {d} s",
-            cfg.mpc.horizon,
+            "stack: robust study: {ctl:?}, N = {horizon}, {} runs of {d} s",
             points.len()
         );
-        rows.push(
-            robust_study::study(cfg, ctl, cfg.mpc.horizon, &points, d)
-                .map_err(|e| e.to_string())?,
-        );
+        rows.push(robust_study::study(cfg, ctl, horizon, &points, d).map_err(|e| e.to_string())?);
     }
     let table = robust_study::table(&rows, points.len());
     std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;

@@ -56,5 +56,30 @@ fn main() {
             p99 * 1e3,
             med / nom_med
         );
+        // The reference formulation on Clarabel's PSD cone (side 8N + 1): seconds at N = 10; at
+        // N = 20 (side 161) one solve takes minutes, so it is not run here.
+        let side = 8 * n + 1;
+        if n <= 10 {
+            cfg.mpc.controller = Controller::MinimaxExact;
+            let mut exact = ControllerImpl::from_config(&cfg).expect("minimax-exact");
+            let reps = if quick {
+                1
+            } else if n == 10 {
+                5
+            } else {
+                30
+            };
+            let (med, p99, it) = measure(&mut exact, &refs, reps);
+            println!(
+                "| minimax-exact (Clarabel PSD {side} x {side}) | {n} | {:.3} ms | {:.3} ms | {it} | {:.0} |",
+                med * 1e3,
+                p99 * 1e3,
+                med / nom_med
+            );
+        } else {
+            println!(
+                "| minimax-exact (Clarabel PSD {side} x {side}) | {n} | not run (minutes per solve) | | | |"
+            );
+        }
     }
 }
