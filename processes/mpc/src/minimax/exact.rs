@@ -126,18 +126,7 @@ impl MinimaxExact {
         refs: &[Vec<f64>],
     ) -> Result<(Solution, ExactDetail), MpcError> {
         let n = self.n;
-        if x0.len() != 2
-            || refs.len() != n
-            || refs.iter().any(|r| r.len() != 2)
-            || x0
-                .iter()
-                .chain(refs.iter().flatten())
-                .any(|v| !v.is_finite())
-        {
-            return Err(MpcError::Dimension(format!(
-                "x0 of 2 and {n} references of 2, all finite"
-            )));
-        }
+        super::check_step_inputs(x0, refs, n)?;
         let nd = 4 * n; // disturbance entries
         let nr = 4 * n; // residual entries
         let side = nr + 1 + nd;

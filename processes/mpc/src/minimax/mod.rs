@@ -15,3 +15,24 @@ pub mod exact;
 pub mod prediction;
 pub mod rt;
 pub mod uncertainty;
+
+/// Checks one step's inputs: x0 = (v, omega) and N references of two, all finite.
+pub(crate) fn check_step_inputs(
+    x0: &[f64],
+    refs: &[Vec<f64>],
+    n: usize,
+) -> Result<(), crate::MpcError> {
+    let shapes = x0.len() == 2 && refs.len() == n && refs.iter().all(|r| r.len() == 2);
+    if shapes
+        && x0
+            .iter()
+            .chain(refs.iter().flatten())
+            .all(|v| v.is_finite())
+    {
+        Ok(())
+    } else {
+        Err(crate::MpcError::Dimension(format!(
+            "x0 of 2 and {n} references of 2, all finite"
+        )))
+    }
+}

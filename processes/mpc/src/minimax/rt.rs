@@ -148,18 +148,7 @@ impl MinimaxRt {
         refs: &[Vec<f64>],
     ) -> Result<(Solution, RtDetail), MpcError> {
         let n = self.pred.n;
-        if x0.len() != 2
-            || refs.len() != n
-            || refs.iter().any(|r| r.len() != 2)
-            || x0
-                .iter()
-                .chain(refs.iter().flatten())
-                .any(|v| !v.is_finite())
-        {
-            return Err(MpcError::Dimension(format!(
-                "x0 of 2 and {n} references of 2, all finite"
-            )));
-        }
+        super::check_step_inputs(x0, refs, n)?;
         let t_start = std::time::Instant::now();
         let e0 = self.pred.e0(x0, refs);
         let c0 = self.pred.g.transpose() * &e0;
