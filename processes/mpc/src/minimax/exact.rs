@@ -34,6 +34,24 @@ pub struct MinimaxExact {
     n: usize,
     u_max: f64,
     time_limit_s: f64,
+    /// The conic problem without its x0/r-dependent column, built once.
+    problem: Option<Problem>,
+}
+
+/// Where the variables sit, and the constant problem data.
+struct Problem {
+    a: CscMatrix<f64>,
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    /// b-entries of the LMI's e(v) column: (index in b, svec factor) per residual row.
+    e_column: Vec<(usize, f64)>,
+    mbar_index: Vec<(usize, usize)>,
+    iv: usize,
+    im: usize,
+    it: usize,
+    ig: usize,
 }
 
 /// Extra outputs.
@@ -116,17 +134,13 @@ impl MinimaxExact {
             n,
             u_max,
             time_limit_s,
+            problem: None,
         })
     }
 
-    /// Solves one step.
-    pub fn solve_detailed(
-        &self,
-        x0: &[f64],
-        refs: &[Vec<f64>],
-    ) -> Result<(Solution, ExactDetail), MpcError> {
+    /// The conic problem with a zero e(v) column (the only part that depends on x0 and r).
+    fn build(&self) -> Problem {
         let n = self.n;
-        super::check_step_inputs(x0, refs, n)?;
         let nd = 4 * n; // disturbance entries
         let nr = 4 * n; // residual entries
         let side = nr + 1 + nd;
@@ -140,7 +154,7 @@ impl MinimaxExact {
         let g0s = &self.pred.g * &s_mat;
         let gzs = &self.gz * &s_mat;
         let h = &self.pred.ev; // 4N x 2N
-        let e0 = self.pred.e0(x0, refs);
+        let e0 = DVector::<f64>::zeros(nr);
 
         // Variables: v (2N) | Mbar free entries | tau (2N) | gamma | t (robust input aux).
         let mut mbar_index = Vec::new(); // (row a, col c)
@@ -261,6 +275,45 @@ impl MinimaxExact {
             SupportedConeT::NonnegativeConeT(n_box),
         ];
         cones.extend((0..socs).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        let e_column = (0..nr).map(|i| svec(i, scalar)).collect();
+        Problem {
+            a: a_csc,
+            p,
+            q,
+            b: bvec,
+            cones,
+            e_column,
+            mbar_index,
+            iv,
+            im,
+            it,
+            ig,
+        }
+    }
+
+    /// Solves one step. The problem data are built at the first step; later steps only refill b
+    /// (x0 and the references enter the LMI's e(v) column alone).
+    pub fn solve_detailed(
+        &mut self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+    ) -> Result<(Solution, ExactDetail), MpcError> {
+        let n = self.n;
+        super::check_step_inputs(x0, refs, n)?;
+        if self.problem.is_none() {
+            self.problem = Some(self.build());
+        }
+        let Some(pr) = self.problem.as_ref() else {
+            unreachable!()
+        };
+        let e0 = self.pred.e0(x0, refs);
+        let mut b = pr.b.clone();
+        for (i, &(idx, f)) in pr.e_column.iter().enumerate() {
+            b[idx] = f * e0[i];
+        }
+        // Chordal decomposition (it exploits the LMI's identity block, and is what keeps Clarabel
+        // fast here) rules out Clarabel's in-place data updates, so each step builds the solver
+        // from the cached problem data.
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .time_limit(self.time_limit_s)
@@ -270,7 +323,7 @@ impl MinimaxExact {
             .max_iter(200)
             .build()
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
-        let mut solver = DefaultSolver::new(&p, &q, &a_csc, &bvec, &cones, settings)
+        let mut solver = DefaultSolver::new(&pr.p, &pr.q, &pr.a, &b, &pr.cones, settings)
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
         solver.solve();
         let sol = &solver.solution;
@@ -279,10 +332,12 @@ impl MinimaxExact {
             SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
             other => return Err(MpcError::Solver(format!("{other:?}"))),
         };
+        let (iv, im, it, ig) = (pr.iv, pr.im, pr.it, pr.ig);
+        let h = &self.pred.ev;
         let x = &sol.x;
         let v = DVector::from_column_slice(&x[iv..iv + 2 * n]);
         let mut mbar = DMatrix::zeros(2 * n, 2 * n);
-        for (m, &(a, c)) in mbar_index.iter().enumerate() {
+        for (m, &(a, c)) in pr.mbar_index.iter().enumerate() {
             mbar[(a, c)] = x[im + m];
         }
         let tau = DVector::from_column_slice(&x[it..it + 2 * n]);
@@ -302,7 +357,7 @@ impl MinimaxExact {
     }
 
     /// [`Self::solve_detailed`] without the extras.
-    pub fn solve(&self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+    pub fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
         self.solve_detailed(x0, refs).map(|(s, _)| s)
     }
 
@@ -361,7 +416,7 @@ mod tests {
                 .unwrap();
         let (mut small, mut active) = (0, 0);
         for c in &g.cases {
-            let ctl = MinimaxExact::new(
+            let mut ctl = MinimaxExact::new(
                 &mat(&g.model.A),
                 &mat(&g.model.B),
                 &mat(&g.model.Q),
@@ -408,5 +463,38 @@ mod tests {
             active += c.any_active as usize;
         }
         assert!(small >= 5 && active >= 2);
+    }
+
+    /// Reusing the cached problem across steps (only b refilled) gives the same answers as fresh
+    /// controllers.
+    #[test]
+    fn reused_solver_equals_fresh_solves() {
+        let cfg = stack_config::default_wheelchair();
+        let model = stack_plant::linear::wheelchair_zoh(
+            &stack_plant::wheelchair::Params::from(&cfg.model),
+            0.1,
+        );
+        let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
+        let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
+        let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
+        let make =
+            || MinimaxExact::new(&model.a, &model.b, &q, &r, 4, &p_w, &p_eta, 30.0, 60.0).unwrap();
+        let mut reused = make();
+        for (x0, rf) in [
+            ([0.0, 0.0], [1.0, 0.0]),
+            ([0.7, 0.2], [1.0, -0.4]),
+            ([1.0, 0.0], [0.5, 0.9]),
+        ] {
+            let refs = vec![rf.to_vec(); 4];
+            let a = reused.solve(&x0, &refs).unwrap();
+            let b = make().solve(&x0, &refs).unwrap();
+            assert!(
+                (a.gamma - b.gamma).abs() <= 1e-7 * b.gamma,
+                "{} vs {}",
+                a.gamma,
+                b.gamma
+            );
+        }
+        assert!(reused.problem.is_some(), "the problem data are cached");
     }
 }
