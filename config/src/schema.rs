@@ -177,6 +177,10 @@ pub struct MinimaxSection {
     /// Measurement noise bound per channel (v, omega): eta' P_eta eta <= 1 with
     /// P_eta = diag(1 / sigma^2).
     pub noise: [f64; 2],
+    /// Seed 000 §7, optional: the measured state is only an estimate, the true one within
+    /// e' P_e e <= 1 of it with P_e = diag(1 / sigma^2) for (v, omega). Absent: x(k) is exact.
+    #[serde(default)]
+    pub state_estimate: Option<[f64; 2]>,
 }
 
 /// `[mpc]`.

@@ -263,6 +263,19 @@ impl GraphConfig {
                 c.positive("mpc.minimax.disturbance_scale", mm.disturbance_scale)?;
                 c.positive("mpc.minimax.noise[0]", mm.noise[0])?;
                 c.positive("mpc.minimax.noise[1]", mm.noise[1])?;
+                if mm.state_estimate.is_some() && mpc.controller == crate::Controller::MinimaxExact
+                {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "mpc.minimax.state_estimate",
+                        "absent for minimax-exact (the state-estimate ellipsoid is supported by minimax-rt)",
+                        "a bound",
+                    ));
+                }
+                if let Some(se) = mm.state_estimate {
+                    c.positive("mpc.minimax.state_estimate[0]", se[0])?;
+                    c.positive("mpc.minimax.state_estimate[1]", se[1])?;
+                }
             }
             (None, _) => {}
         }

@@ -112,6 +112,14 @@ pub enum ControllerImpl {
     MinimaxExact(Box<MinimaxExact>),
 }
 
+/// P_e of the state-estimate ellipsoid (seed 000 §7), if the config asks for one.
+pub fn state_estimate_bound(cfg: &GraphConfig) -> Option<DMatrix<f64>> {
+    let se = cfg.mpc.minimax?.state_estimate?;
+    Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
+        se.iter().map(|s| 1.0 / (s * s)).collect(),
+    )))
+}
+
 /// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `cfg`.
 pub fn uncertainty(cfg: &GraphConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
     let mm = cfg.mpc.minimax.ok_or_else(|| {
@@ -149,7 +157,8 @@ impl ControllerImpl {
             )?)),
             Controller::MinimaxRt => {
                 let (p_w, p_eta) = uncertainty(cfg)?;
-                let c = MinimaxRt::new(
+                let p_e = state_estimate_bound(cfg);
+                let c = MinimaxRt::with_state_estimate(
                     &model.a,
                     &model.b,
                     &q,
@@ -157,6 +166,7 @@ impl ControllerImpl {
                     cfg.mpc.horizon,
                     &p_w,
                     &p_eta,
+                    p_e.as_ref(),
                     cfg.mpc.u_max_nm,
                     Settings::default(),
                 )?;

@@ -44,21 +44,47 @@ impl Prediction {
         r: &DMatrix<f64>,
         n: usize,
     ) -> Self {
+        Self::with_state_error(a, b, k, q, r, n, false)
+    }
+
+    /// As [`Self::new`]; with `state_error` the measured x0 is only an estimate (seed 000 §7):
+    /// the true initial state is x0 + e with e one more disturbance block at the end of d, and
+    /// the feedback at j = 0 acts on the estimate, u_0 = -K x0 + v_0.
+    pub fn with_state_error(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        n: usize,
+        state_error: bool,
+    ) -> Self {
         let qh = sqrt_psd(q);
         let rh = sqrt_psd(r);
-        // Columns of the affine maps: variables z = [x0 (2), v (2N), d (4N), r (2N)].
-        let nz = 2 + 2 * n + 4 * n + 2 * n;
-        let (ix, iv, id, ir) = (0, 2, 2 + 2 * n, 2 + 6 * n);
+        // Columns of the affine maps: variables z = [x0 (2), v (2N), d (4N [+ 2]), r (2N)].
+        let nd = 4 * n + if state_error { 2 } else { 0 };
+        let nz = 2 + 2 * n + nd + 2 * n;
+        let (ix, iv, id, ir) = (0, 2, 2 + 2 * n, 2 + 2 * n + nd);
         let w_col = |j: usize| id + 2 * j; // w_j
         let eta_col = |j: usize| id + 2 * n + 2 * (j - 1); // eta_j, j >= 1
+        let e_col = id + 4 * n; // the initial-state error e, if any
         let mut x = DMatrix::zeros(2, nz); // x_j as a map of z
         x.view_mut((0, ix), (2, 2)).fill_with_identity();
+        if state_error {
+            x.view_mut((0, e_col), (2, 2)).fill_with_identity();
+        }
         let mut res = DMatrix::zeros(4 * n, nz);
         let mut u_all = DMatrix::zeros(2 * n, nz);
         let mut x_all = DMatrix::zeros(2 * n, nz);
         for j in 0..n {
             // y_j = x_j + eta_j (no noise at j = 0), u_j = -K y_j + v_j.
             let mut y = x.clone();
+            if j == 0 && state_error {
+                // y_0 is the estimate x0 = (x0 + e) - e.
+                for i in 0..2 {
+                    y[(i, e_col + i)] -= 1.0;
+                }
+            }
             if j >= 1 {
                 for i in 0..2 {
                     y[(i, eta_col(j) + i)] += 1.0;
@@ -88,16 +114,16 @@ impl Prediction {
         let cols = |m: &DMatrix<f64>, at: usize, w: usize| m.columns(at, w).into_owned();
         Self {
             n,
-            g: cols(&res, id, 4 * n),
+            g: cols(&res, id, nd),
             ev: cols(&res, iv, 2 * n),
             ex: cols(&res, ix, 2),
             er: cols(&res, ir, 2 * n),
             uv: cols(&u_all, iv, 2 * n),
             ux: cols(&u_all, ix, 2),
-            ud: cols(&u_all, id, 4 * n),
+            ud: cols(&u_all, id, nd),
             xv: cols(&x_all, iv, 2 * n),
             xx: cols(&x_all, ix, 2),
-            xd: cols(&x_all, id, 4 * n),
+            xd: cols(&x_all, id, nd),
         }
     }
 

@@ -90,13 +90,36 @@ impl MinimaxRt {
         u_max: f64,
         settings: Settings,
     ) -> Result<Self, MpcError> {
+        Self::with_state_estimate(a, b, q, r, n, p_w, p_eta, None, u_max, settings)
+    }
+
+    /// As [`Self::new`], optionally with the state-estimate ellipsoid of seed 000 §7: the measured
+    /// x(k) is an estimate and the true state lies in x(k) + {e : e' P_e e <= 1}; e becomes one
+    /// more disturbance block with its own multiplier.
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_state_estimate(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        n: usize,
+        p_w: &DMatrix<f64>,
+        p_eta: &DMatrix<f64>,
+        p_e: Option<&DMatrix<f64>>,
+        u_max: f64,
+        settings: Settings,
+    ) -> Result<Self, MpcError> {
         let (_, k) = lqr(a, b, q, r).ok_or_else(|| {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;
-        let pred = Prediction::new(a, b, &k, q, r, n);
+        let pred = Prediction::with_state_error(a, b, &k, q, r, n, p_e.is_some());
         let blocks: Vec<DMatrix<f64>> = (0..2 * n)
             .map(|i| if i < n { p_w.clone() } else { p_eta.clone() })
             .collect();
+        let mut blocks = blocks;
+        if let Some(pe) = p_e {
+            blocks.push(pe.clone());
+        }
         let inv_sqrt: Vec<DMatrix<f64>> = blocks
             .iter()
             .map(|p| p.clone().try_inverse().map(|pi| sqrt_psd(&pi)))
@@ -154,9 +177,9 @@ impl MinimaxRt {
         let c0 = self.pred.g.transpose() * &e0;
         let u0nom = &self.pred.ux * DVector::from_column_slice(x0);
         let limit = self.tightening.map(|t| self.u_max - t);
-        let nb = 2 * n; // multipliers
+        let nb = self.blocks.len(); // multipliers
         let nv = 2 * n; // feed-forward
-        let nu_barrier = (4 * n + 4 * n) as f64; // logdet of order 4N plus 4N linear constraints
+        let nu_barrier = (2 * nb + 4 * n) as f64; // logdet of order 2 nb plus 4N linear constraints
 
         // Strictly feasible start: tau so that S > 0, v so that unom = 0.
         let mut tau = DVector::from_element(nb, 1.0);

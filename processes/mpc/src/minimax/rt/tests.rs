@@ -208,3 +208,130 @@ fn certificate_holds_for_sampled_disturbances() {
         );
     }
 }
+
+#[derive(Deserialize)]
+struct XestGolden {
+    model: GoldenModel,
+    cases: Vec<XestCase>,
+}
+#[derive(Deserialize)]
+#[allow(non_snake_case)]
+struct XestCase {
+    label: String,
+    N: usize,
+    umax: f64,
+    x0hat: Vec<f64>,
+    r: Vec<Vec<f64>>,
+    Pw: Vec<Vec<f64>>,
+    Peta: Vec<Vec<f64>>,
+    Pe: Vec<Vec<f64>>,
+    G: Vec<Vec<f64>>,
+    t: Vec<Vec<f64>>,
+    any_active: bool,
+    polished: Polished,
+    compare_rt: Option<CompareRt>,
+}
+#[derive(Deserialize)]
+struct CompareRt {
+    gamma_rt_polished: f64,
+}
+
+/// Seed 000 §7 option: with the state-estimate ellipsoid, gamma and u0 match the cvxpy reference
+/// (tests/golden/minimax_rt_xest.json) to 1e-5; a negligible ellipsoid gives back minimax-rt's
+/// gamma; and the ellipsoid only ever raises gamma.
+#[test]
+fn state_estimate_ellipsoid_matches_cvxpy() {
+    let g: XestGolden = serde_json::from_str(include_str!(
+        "../../../../../tests/golden/minimax_rt_xest.json"
+    ))
+    .unwrap();
+    let (mut active, mut n10) = (0, 0);
+    for c in &g.cases {
+        let (a, b, q, r) = (
+            mat(&g.model.A),
+            mat(&g.model.B),
+            mat(&g.model.Q),
+            mat(&g.model.R),
+        );
+        let ctl = MinimaxRt::with_state_estimate(
+            &a,
+            &b,
+            &q,
+            &r,
+            c.N,
+            &mat(&c.Pw),
+            &mat(&c.Peta),
+            Some(&mat(&c.Pe)),
+            c.umax,
+            Settings::default(),
+        )
+        .unwrap();
+        let p = ctl.prediction();
+        assert_eq!(p.g.ncols(), 4 * c.N + 2);
+        assert!(
+            (&p.g - mat(&c.G)).amax() < 1e-9 * mat(&c.G).amax(),
+            "{}: G",
+            c.label
+        );
+        let t: Vec<f64> = c.t.iter().flatten().copied().collect();
+        for (x, y) in ctl.tightening.iter().zip(&t) {
+            assert!(
+                (x - y).abs() < 1e-9 * y.abs().max(1e-3),
+                "{}: t {x} vs {y}",
+                c.label
+            );
+        }
+        let (s, _) = ctl.solve_detailed(&c.x0hat, &c.r).unwrap();
+        assert!(
+            (s.gamma - c.polished.gamma).abs() <= 1e-5 * c.polished.gamma,
+            "{}: gamma {} vs {}",
+            c.label,
+            s.gamma,
+            c.polished.gamma
+        );
+        let scale = c.polished.u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for i in 0..2 {
+            assert!(
+                (s.u[0][i] - c.polished.u0[i]).abs() <= 1e-5 * scale,
+                "{}: u0[{i}] {} vs {}",
+                c.label,
+                s.u[0][i],
+                c.polished.u0[i]
+            );
+        }
+        let plain = MinimaxRt::new(
+            &a,
+            &b,
+            &q,
+            &r,
+            c.N,
+            &mat(&c.Pw),
+            &mat(&c.Peta),
+            c.umax,
+            Settings::default(),
+        )
+        .unwrap()
+        .solve(&c.x0hat, &c.r)
+        .unwrap();
+        assert!(
+            s.gamma >= plain.gamma * (1.0 - 1e-7),
+            "{}: the ellipsoid cannot lower gamma",
+            c.label
+        );
+        if let Some(cmp) = &c.compare_rt {
+            assert!(
+                (plain.gamma - cmp.gamma_rt_polished).abs() <= 1e-5 * cmp.gamma_rt_polished,
+                "{}: rt gamma",
+                c.label
+            );
+            assert!(
+                (s.gamma - plain.gamma).abs() <= 1e-5 * plain.gamma,
+                "{}: negligible ellipsoid",
+                c.label
+            );
+        }
+        active += c.any_active as usize;
+        n10 += (c.N == 10) as usize;
+    }
+    assert!(active >= 2 && n10 >= 3);
+}
