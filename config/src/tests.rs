@@ -45,9 +45,21 @@ fn minimax_needs_its_table() {
     })
     .unwrap_err();
     assert_eq!(e.key(), "mpc.minimax.half_track_range_m", "{e}");
-    let ok = with(|s| s.replace("# state_estimate = [0.05, 0.05]", "state_estimate = [0.05, 0.05]")).unwrap();
+    let ok = with(|s| {
+        s.replace(
+            "# state_estimate = [0.05, 0.05]",
+            "state_estimate = [0.05, 0.05]",
+        )
+    })
+    .unwrap();
     assert_eq!(ok.mpc.minimax.unwrap().state_estimate, Some([0.05, 0.05]));
-    let e = with(|s| s.replace("# state_estimate = [0.05, 0.05]", "state_estimate = [0.05, 0.0]")).unwrap_err();
+    let e = with(|s| {
+        s.replace(
+            "# state_estimate = [0.05, 0.05]",
+            "state_estimate = [0.05, 0.0]",
+        )
+    })
+    .unwrap_err();
     assert_eq!(e.key(), "mpc.minimax.state_estimate[1]", "{e}");
 }
 

@@ -1,12 +1,17 @@
-//! Quick look at the robustness study (`stack robust-study` is the reproducible command).
+//! Quick look: minimax-exact with the DAC's orders (`stack robust-study` is the reproducible command).
 use stack_config::Controller;
-use stack_scenario::robust_study::{grid, study, table};
 fn main() {
-    let cfg = stack_config::default_wheelchair();
-    let pts = grid([0.08, 0.12], [0.03, 0.07], 5);
-    let rows: Vec<_> = [(Controller::Nominal, 10), (Controller::MinimaxRt, 10)]
-        .iter()
-        .map(|&(c, n)| study(&cfg, c, n, &pts, 20.0).unwrap())
-        .collect();
-    print!("{}", table(&rows, pts.len()));
+    for orders in [vec![0u8], vec![0, 1, 2]] {
+        for ctl in [Controller::MinimaxRt, Controller::MinimaxExact] {
+            let mut cfg = stack_config::default_wheelchair();
+            cfg.mpc.horizon = 5;
+            cfg.mpc.controller = ctl;
+            cfg.dac.orders = orders.clone();
+            let r = stack_scenario::run(&cfg, 20.0, false).unwrap();
+            println!(
+                "{ctl:?} {orders:?}: J {:.2} clear {:?} counts {:?}",
+                r.tracking_cost_integral, r.min_clearance_m, r.dac_order_counts
+            );
+        }
+    }
 }

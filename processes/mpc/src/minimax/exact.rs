@@ -450,9 +450,10 @@ mod tests {
             );
             let scale = c.u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             for i in 0..2 {
-                // The script finds u0 pinned to ~4e-4 across solvers.
+                // Beyond v_0 the policy is not unique, but u0 and gamma are (the script pins u0
+                // across its solvers to ~4e-4; this solve agrees with the recorded one to 1e-5).
                 assert!(
-                    (s.u[0][i] - c.u0[i]).abs() <= 1e-4 * scale.max(1.0) + 5e-4,
+                    (s.u[0][i] - c.u0[i]).abs() <= 1e-5 * scale,
                     "{}: u0[{i}] {} vs {}",
                     c.label,
                     s.u[0][i],
