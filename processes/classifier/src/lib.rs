@@ -1,6 +1,9 @@
 //! The BMI command source. So far: the scripted source, which publishes the commands given at
 //! times in the graph config (seed 000 §6's experiments are scripted), so the scenario runs before
-//! the EEG pipeline exists. The EEG classifier (Welch PSD + kernel SVM) will publish the same
-//! `bmi/command` topic.
+//! the EEG pipeline exists; and the first parts of the EEG pipeline (seed 000 §2.1): a strict
+//! EDF+ reader ([`edf`]) and Welch's periodogram with the seed's 2 Hz components ([`welch`]). The
+//! classifier (kernel SVM, feature selection) will publish the same `bmi/command` topic.
 
+pub mod edf;
 pub mod script;
+pub mod welch;

@@ -1,0 +1,355 @@
+//! A small strict reader of EDF and EDF+ files (the format of the EEGMMIDB recordings): the
+//! header, signals by label with physical scaling, and the EDF+ annotation channel (TALs) with
+//! onsets and durations. A truncated or malformed file is an [`EdfError`] naming the file and the
+//! field, never a panic.
+
+use std::path::Path;
+
+/// Why a file is not a usable EDF file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {what}")]
+pub struct EdfError {
+    /// The file.
+    pub file: String,
+    /// What is wrong, naming the header field or the record.
+    pub what: String,
+}
+
+/// One signal's header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalHeader {
+    /// Label, trailing spaces removed (EEGMMIDB pads with dots: `C3..`).
+    pub label: String,
+    /// Transducer type.
+    pub transducer: String,
+    /// Physical dimension (`uV`).
+    pub physical_dimension: String,
+    /// Physical minimum.
+    pub physical_min: f64,
+    /// Physical maximum.
+    pub physical_max: f64,
+    /// Digital minimum.
+    pub digital_min: i32,
+    /// Digital maximum.
+    pub digital_max: i32,
+    /// Prefiltering.
+    pub prefilter: String,
+    /// Samples per data record.
+    pub samples_per_record: usize,
+}
+
+impl SignalHeader {
+    /// Physical value of a digital sample.
+    pub fn physical(&self, digital: i16) -> f64 {
+        let (dmin, dmax) = (self.digital_min as f64, self.digital_max as f64);
+        (digital as f64 - dmin) * (self.physical_max - self.physical_min) / (dmax - dmin)
+            + self.physical_min
+    }
+
+    /// True for the EDF+ annotation signal.
+    pub fn is_annotation(&self) -> bool {
+        self.label == "EDF Annotations"
+    }
+}
+
+/// The file header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Header {
+    /// Version field (`0`).
+    pub version: String,
+    /// Patient identification.
+    pub patient: String,
+    /// Recording identification.
+    pub recording: String,
+    /// Start date `dd.mm.yy`.
+    pub start_date: String,
+    /// Start time `hh.mm.ss`.
+    pub start_time: String,
+    /// Bytes in the header.
+    pub header_bytes: usize,
+    /// Reserved field (`EDF+C` / `EDF+D` for EDF+).
+    pub reserved: String,
+    /// Number of data records.
+    pub n_records: usize,
+    /// Duration of a data record, s.
+    pub record_duration_s: f64,
+    /// The signals, in file order.
+    pub signals: Vec<SignalHeader>,
+}
+
+/// One EDF+ annotation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Annotation {
+    /// Onset, s from the file start.
+    pub onset_s: f64,
+    /// Duration, s (absent in the file: None).
+    pub duration_s: Option<f64>,
+    /// The text (e.g. `T0`, `T1`, `T2`).
+    pub text: String,
+}
+
+/// A whole EDF file in memory.
+#[derive(Debug, Clone)]
+pub struct EdfFile {
+    /// The header.
+    pub header: Header,
+    /// Digital samples per signal (annotation signals are kept as raw bytes in `annotations`).
+    digital: Vec<Vec<i16>>,
+    /// EDF+ annotations (timekeeping TALs with empty text are dropped).
+    pub annotations: Vec<Annotation>,
+}
+
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    file: &'a str,
+}
+
+impl Cursor<'_> {
+    fn err(&self, what: impl Into<String>) -> EdfError {
+        EdfError {
+            file: self.file.to_string(),
+            what: what.into(),
+        }
+    }
+
+    fn field(&mut self, len: usize, name: &str) -> Result<String, EdfError> {
+        let end = self.at + len;
+        let raw = self.bytes.get(self.at..end).ok_or_else(|| {
+            self.err(format!(
+                "header truncated in field `{name}` (byte {})",
+                self.at
+            ))
+        })?;
+        self.at = end;
+        if !raw.iter().all(|b| (0x20..=0x7e).contains(b)) {
+            return Err(self.err(format!("field `{name}`: expected printable ASCII")));
+        }
+        Ok(String::from_utf8_lossy(raw).trim_end().to_string())
+    }
+
+    fn number<T: std::str::FromStr>(&mut self, len: usize, name: &str) -> Result<T, EdfError> {
+        let s = self.field(len, name)?;
+        s.trim()
+            .parse::<T>()
+            .map_err(|_| self.err(format!("field `{name}`: expected a number, found {s:?}")))
+    }
+}
+
+impl EdfFile {
+    /// Reads and parses `path`.
+    pub fn read(path: &Path) -> Result<Self, EdfError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| EdfError {
+            file: file.clone(),
+            what: format!("cannot read: {e}"),
+        })?;
+        Self::parse(&bytes, &file)
+    }
+
+    /// Parses the bytes of an EDF file; `file` names it in errors.
+    pub fn parse(bytes: &[u8], file: &str) -> Result<Self, EdfError> {
+        let mut c = Cursor { bytes, at: 0, file };
+        let version = c.field(8, "version")?;
+        let patient = c.field(80, "patient")?;
+        let recording = c.field(80, "recording")?;
+        let start_date = c.field(8, "startdate")?;
+        let start_time = c.field(8, "starttime")?;
+        let header_bytes: usize = c.number(8, "number of header bytes")?;
+        let reserved = c.field(44, "reserved")?;
+        let n_records: i64 = c.number(8, "number of data records")?;
+        let record_duration_s: f64 = c.number(8, "duration of a data record")?;
+        let ns: usize = c.number(4, "number of signals")?;
+        if ns == 0 || ns > 4096 {
+            return Err(c.err(format!(
+                "field `number of signals`: expected 1..=4096, found {ns}"
+            )));
+        }
+        if header_bytes != 256 * (ns + 1) {
+            return Err(c.err(format!("field `number of header bytes`: expected {} for {ns} signals, found {header_bytes}", 256 * (ns + 1))));
+        }
+        if n_records < 0 {
+            return Err(c.err("field `number of data records`: -1 (unknown) is not supported"));
+        }
+        if !(record_duration_s.is_finite() && record_duration_s > 0.0) {
+            return Err(c.err(format!(
+                "field `duration of a data record`: expected > 0, found {record_duration_s}"
+            )));
+        }
+        let mut per = |len: usize, name: &str| -> Result<Vec<String>, EdfError> {
+            (0..ns).map(|_| c.field(len, name)).collect()
+        };
+        let labels = per(16, "label")?;
+        let transducers = per(80, "transducer type")?;
+        let dims = per(8, "physical dimension")?;
+        let pmin = per(8, "physical minimum")?;
+        let pmax = per(8, "physical maximum")?;
+        let dmin = per(8, "digital minimum")?;
+        let dmax = per(8, "digital maximum")?;
+        let prefilters = per(80, "prefiltering")?;
+        let spr = per(8, "number of samples in each data record")?;
+        let _reserved = per(32, "signal reserved")?;
+        let num = |v: &str, name: &str, i: usize| -> Result<f64, EdfError> {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| EdfError {
+                    file: file.to_string(),
+                    what: format!(
+                        "signal {i} ({}): field `{name}`: expected a number, found {v:?}",
+                        labels[i]
+                    ),
+                })
+        };
+        let mut signals = Vec::with_capacity(ns);
+        for i in 0..ns {
+            let s = SignalHeader {
+                label: labels[i].clone(),
+                transducer: transducers[i].clone(),
+                physical_dimension: dims[i].clone(),
+                physical_min: num(&pmin[i], "physical minimum", i)?,
+                physical_max: num(&pmax[i], "physical maximum", i)?,
+                digital_min: num(&dmin[i], "digital minimum", i)? as i32,
+                digital_max: num(&dmax[i], "digital maximum", i)? as i32,
+                prefilter: prefilters[i].clone(),
+                samples_per_record: num(&spr[i], "number of samples in each data record", i)?
+                    as usize,
+            };
+            if s.digital_max <= s.digital_min
+                || s.physical_max == s.physical_min
+                || s.samples_per_record == 0
+            {
+                return Err(EdfError {
+                    file: file.to_string(),
+                    what: format!(
+                        "signal {i} ({}): expected digital max > min, physical max != min and samples per record > 0",
+                        s.label
+                    ),
+                });
+            }
+            signals.push(s);
+        }
+        let record_samples: usize = signals.iter().map(|s| s.samples_per_record).sum();
+        let n_records = n_records as usize;
+        let expected = header_bytes + n_records * record_samples * 2;
+        if bytes.len() < expected {
+            return Err(EdfError {
+                file: file.to_string(),
+                what: format!(
+                    "truncated: the header declares {n_records} records ({expected} bytes), the file has {} bytes",
+                    bytes.len()
+                ),
+            });
+        }
+        let mut digital: Vec<Vec<i16>> = signals
+            .iter()
+            .map(|s| {
+                if s.is_annotation() {
+                    vec![]
+                } else {
+                    Vec::with_capacity(s.samples_per_record * n_records)
+                }
+            })
+            .collect();
+        let mut annotations = Vec::new();
+        let mut at = header_bytes;
+        for rec in 0..n_records {
+            for (i, s) in signals.iter().enumerate() {
+                let raw = &bytes[at..at + 2 * s.samples_per_record];
+                at += 2 * s.samples_per_record;
+                if s.is_annotation() {
+                    parse_tals(raw, &mut annotations).map_err(|what| EdfError {
+                        file: file.to_string(),
+                        what: format!("record {rec}: annotation signal: {what}"),
+                    })?;
+                } else {
+                    digital[i].extend(
+                        raw.chunks_exact(2)
+                            .map(|b| i16::from_le_bytes([b[0], b[1]])),
+                    );
+                }
+            }
+        }
+        let header = Header {
+            version,
+            patient,
+            recording,
+            start_date,
+            start_time,
+            header_bytes,
+            reserved,
+            n_records,
+            record_duration_s,
+            signals,
+        };
+        Ok(Self {
+            header,
+            digital,
+            annotations,
+        })
+    }
+
+    /// Index of the signal labelled `label` (compared without trailing dots and spaces, case
+    /// insensitive: `C3`, `C3..` and `c3` all name `C3..`).
+    pub fn signal_index(&self, label: &str) -> Option<usize> {
+        let norm = |s: &str| s.trim_end_matches(['.', ' ']).to_ascii_lowercase();
+        let want = norm(label);
+        self.header
+            .signals
+            .iter()
+            .position(|s| norm(&s.label) == want)
+    }
+
+    /// Physical samples of signal `index`.
+    pub fn physical(&self, index: usize) -> Option<Vec<f64>> {
+        let s = self.header.signals.get(index)?;
+        let d = self.digital.get(index).filter(|d| !d.is_empty())?;
+        Some(d.iter().map(|&x| s.physical(x)).collect())
+    }
+
+    /// Sampling rate of signal `index`, Hz.
+    pub fn sample_rate(&self, index: usize) -> Option<f64> {
+        self.header
+            .signals
+            .get(index)
+            .map(|s| s.samples_per_record as f64 / self.header.record_duration_s)
+    }
+}
+
+/// Parses the time-stamped annotation lists (TALs) of one record's annotation bytes:
+/// `+onset[\x15duration]\x14text\x14...\x14\x00`, zero-padded.
+fn parse_tals(raw: &[u8], out: &mut Vec<Annotation>) -> Result<(), String> {
+    for tal in raw.split(|&b| b == 0).filter(|t| !t.is_empty()) {
+        let mut parts = tal.split(|&b| b == 0x14);
+        let time = parts.next().ok_or("empty TAL")?;
+        let (onset, duration) = match time.iter().position(|&b| b == 0x15) {
+            Some(p) => (&time[..p], Some(&time[p + 1..])),
+            None => (time, None),
+        };
+        let parse = |b: &[u8], what: &str| -> Result<f64, String> {
+            let s = std::str::from_utf8(b).map_err(|_| format!("{what}: not ASCII"))?;
+            if !(s.starts_with('+') || s.starts_with('-')) && what == "onset" {
+                return Err(format!("onset {s:?}: expected a leading + or -"));
+            }
+            s.parse::<f64>()
+                .map_err(|_| format!("{what} {s:?}: expected a number"))
+        };
+        let onset_s = parse(onset, "onset")?;
+        let duration_s = match duration {
+            Some(d) if !d.is_empty() => Some(parse(d, "duration")?),
+            _ => None,
+        };
+        for text in parts.filter(|t| !t.is_empty()) {
+            out.push(Annotation {
+                onset_s,
+                duration_s,
+                text: String::from_utf8_lossy(text).into_owned(),
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

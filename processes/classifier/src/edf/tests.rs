@@ -1,0 +1,108 @@
+use super::*;
+use serde::Deserialize;
+
+fn data_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/eegmmidb/S001")
+}
+
+#[derive(Deserialize)]
+struct WelchGolden {
+    source: Source,
+    channel_labels_in_file: Vec<String>,
+    samples_uV: Vec<Vec<f64>>,
+}
+#[derive(Deserialize)]
+struct Source {
+    start_sample: usize,
+    n_samples: usize,
+}
+
+/// The 13 electrodes of S001R04 from sample 1600 equal the samples in welch_golden.json (written
+/// by an independent reader); the header is as the data README documents it.
+#[test]
+fn reads_s001r04_like_the_reference() {
+    let f = EdfFile::read(&data_dir().join("S001R04.edf")).unwrap();
+    let h = &f.header;
+    assert_eq!(
+        (
+            h.signals.len(),
+            h.n_records,
+            h.record_duration_s,
+            h.reserved.as_str()
+        ),
+        (65, 125, 1.0, "EDF+C")
+    );
+    let g: WelchGolden = serde_json::from_str(
+        &std::fs::read_to_string(crate::welch::tests_support::golden_path()).unwrap(),
+    )
+    .unwrap();
+    for (label, want) in g.channel_labels_in_file.iter().zip(&g.samples_uV) {
+        let i = f.signal_index(label).unwrap_or_else(|| panic!("{label}"));
+        assert_eq!(f.sample_rate(i), Some(160.0));
+        let x = f.physical(i).unwrap();
+        assert_eq!(x.len(), 125 * 160);
+        assert_eq!(
+            &x[g.source.start_sample..g.source.start_sample + g.source.n_samples],
+            &want[..],
+            "{label}"
+        );
+    }
+    // Labels are found with or without the dots, in any case.
+    assert_eq!(f.signal_index("c3"), f.signal_index("C3.."));
+    assert!(f.signal_index("XX").is_none());
+    // Annotations: the run alternates rest (T0) and imagery (T1 / T2), about 4.1-4.2 s each.
+    assert!(f.annotations.len() >= 29, "{}", f.annotations.len());
+    assert!(
+        f.annotations
+            .iter()
+            .all(|a| ["T0", "T1", "T2"].contains(&a.text.as_str()))
+    );
+    assert_eq!(f.annotations[0].onset_s, 0.0);
+    assert!(
+        f.annotations
+            .windows(2)
+            .all(|w| w[1].onset_s > w[0].onset_s)
+    );
+}
+
+/// Every truncation of a real file, and corrupted header fields, give errors naming the file and
+/// the field, never a panic.
+#[test]
+fn malformed_files_are_errors() {
+    let bytes = std::fs::read(data_dir().join("S001R03.edf")).unwrap();
+    for cut in (0..17_000)
+        .step_by(97)
+        .chain([bytes.len() - 1, bytes.len() - 20_640])
+    {
+        let e = EdfFile::parse(&bytes[..cut], "cut.edf").unwrap_err();
+        assert!(e.to_string().starts_with("cut.edf: "), "{e}");
+    }
+    let mut bad = bytes.clone();
+    bad[236..244].copy_from_slice(b"abc     ");
+    let e = EdfFile::parse(&bad, "bad.edf").unwrap_err();
+    assert!(e.what.contains("number of data records"), "{e}");
+    let mut bad = bytes.clone();
+    bad[300] = 0xff;
+    assert!(
+        EdfFile::parse(&bad, "bad.edf")
+            .unwrap_err()
+            .what
+            .contains("printable ASCII")
+    );
+    let mut seed = 1u64;
+    for len in [0, 10, 256, 300, 1000, 20_000] {
+        let noise: Vec<u8> = (0..len)
+            .map(|_| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                (seed >> 56) as u8
+            })
+            .collect();
+        assert!(EdfFile::parse(&noise, "noise.edf").is_err());
+    }
+    assert!(
+        EdfFile::read(std::path::Path::new("/nonexistent.edf"))
+            .unwrap_err()
+            .what
+            .contains("cannot read")
+    );
+}
