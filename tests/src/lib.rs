@@ -75,6 +75,24 @@ impl TestGraph {
         ]
     }
 
+    /// `stack launch [config] [--duration d] --summary-json <root>/summary.json --instance .. --ipc-root ..`
+    /// and the summary's path.
+    pub fn launch_args(
+        &self,
+        config: Option<&Path>,
+        duration: Option<&str>,
+    ) -> (Vec<String>, PathBuf) {
+        let json = self.root.join("summary.json");
+        let mut args = vec!["launch".to_string()];
+        args.extend(config.map(|c| c.display().to_string()));
+        if let Some(d) = duration {
+            args.extend(["--duration".to_string(), d.to_string()]);
+        }
+        args.extend(["--summary-json".to_string(), json.display().to_string()]);
+        args.extend(self.ipc_args());
+        (args, json)
+    }
+
     /// Writes a config file derived from the default scenario by `edit`.
     pub fn config(&self, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
         let p = self.root.join(name);

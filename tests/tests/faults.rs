@@ -11,15 +11,7 @@ fn kill9(pid: i32) {
 #[test]
 fn killed_mpc_is_restarted_and_the_dac_bridges_the_gap() {
     let g = TestGraph::new("kmpc");
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        "--duration".into(),
-        "9".into(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(None, Some("9"));
     let run = Running::start(&args);
     assert!(
         wait_for(Duration::from_secs(30), || g.pids_of("stack-mpc").len()
@@ -72,16 +64,7 @@ fn killed_plant_with_policy_never_stops_the_graph() {
             1,
         )
     });
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        cfg.display().to_string(),
-        "--duration".into(),
-        "30".into(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(Some(&cfg), Some("30"));
     let run = Running::start(&args);
     assert!(
         wait_for(Duration::from_secs(30), || g.pids_of("stack-plant").len()
@@ -142,15 +125,7 @@ fn a_new_launch_right_after_a_crash_works() {
         "the crash left stale resources (precondition)"
     );
     // The next launch of the same instance cleans them and runs.
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        "--duration".into(),
-        "4".into(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(None, Some("4"));
     let out = run_stack(&args, Duration::from_secs(60));
     let t = text(&out);
     assert!(out.status.success(), "{t}");
@@ -164,15 +139,7 @@ fn a_new_launch_right_after_a_crash_works() {
 fn malformed_ipc_samples_are_rejected_not_fatal() {
     use stack_ipc::{GraphNode, Header, MpcPlan, PlantState, clock};
     let g = TestGraph::new("badipc");
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        "--duration".into(),
-        "6".into(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(None, Some("6"));
     let run = Running::start(&args);
     assert!(
         wait_for(Duration::from_secs(30), || [

@@ -6,15 +6,7 @@ use std::time::Duration;
 #[test]
 fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
     let g = TestGraph::new("e2e");
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        "--duration".into(),
-        "8".into(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(None, Some("8"));
     let out = run_stack(&args, Duration::from_secs(60));
     let t = text(&out);
     assert!(out.status.success(), "{t}");
@@ -60,13 +52,7 @@ fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
 #[test]
 fn sigterm_stops_the_graph_cleanly() {
     let g = TestGraph::new("term");
-    let json = g.root.join("summary.json");
-    let mut args = vec![
-        "launch".to_string(),
-        "--summary-json".into(),
-        json.display().to_string(),
-    ];
-    args.extend(g.ipc_args());
+    let (args, json) = g.launch_args(None, None);
     let run = Running::start(&args);
     assert!(
         wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()

@@ -106,3 +106,127 @@ fn malformed_files_are_errors() {
             .contains("cannot read")
     );
 }
+
+#[derive(Deserialize)]
+struct EdfGolden {
+    electrodes: Vec<String>,
+    files: std::collections::BTreeMap<String, GoldenFile>,
+}
+#[derive(Deserialize)]
+struct GoldenFile {
+    header: GoldenHeader,
+    sample_indices: Vec<usize>,
+    samples: std::collections::BTreeMap<String, GoldenSamples>,
+    annotations: Vec<GoldenAnnotation>,
+}
+#[derive(Deserialize)]
+struct GoldenHeader {
+    patient: String,
+    recording: String,
+    startdate: String,
+    starttime: String,
+    header_bytes: usize,
+    n_records: usize,
+    reserved: String,
+    signals: Vec<GoldenSignal>,
+}
+#[derive(Deserialize)]
+struct GoldenSignal {
+    label: String,
+    physical_dimension: String,
+    physical_min: f64,
+    physical_max: f64,
+    digital_min: i32,
+    digital_max: i32,
+    prefilter: String,
+    samples_per_record: usize,
+}
+#[derive(Deserialize)]
+struct GoldenSamples {
+    signal_index: usize,
+    n_samples: usize,
+    values: Vec<f64>,
+    sum: f64,
+    sum_sq: f64,
+}
+#[derive(Deserialize)]
+struct GoldenAnnotation {
+    onset_s: f64,
+    duration_s: Option<f64>,
+    text: String,
+}
+
+/// Header, samples and annotations of all four S001 files against pyedflib (cross-checked with
+/// mne and a raw numpy parse): tests/golden/eegmmidb_s001.json from tools/reference/make_edf_golden.py.
+#[test]
+fn all_s001_files_match_pyedflib() {
+    let g: EdfGolden =
+        serde_json::from_str(include_str!("../../../../tests/golden/eegmmidb_s001.json")).unwrap();
+    assert_eq!(g.files.len(), 4);
+    for (name, want) in &g.files {
+        let f = EdfFile::read(&data_dir().join(name)).unwrap();
+        let h = &f.header;
+        let wh = &want.header;
+        assert_eq!(
+            (&h.patient, &h.recording, &h.start_date, &h.start_time),
+            (&wh.patient, &wh.recording, &wh.startdate, &wh.starttime),
+            "{name}"
+        );
+        assert_eq!(
+            (h.header_bytes, h.n_records, &h.reserved),
+            (wh.header_bytes, wh.n_records, &wh.reserved),
+            "{name}"
+        );
+        assert_eq!(h.signals.len(), wh.signals.len());
+        for (s, w) in h.signals.iter().zip(&wh.signals) {
+            assert_eq!(
+                (&s.label, &s.physical_dimension, &s.prefilter),
+                (&w.label, &w.physical_dimension, &w.prefilter),
+                "{name}"
+            );
+            assert_eq!(
+                (
+                    s.physical_min,
+                    s.physical_max,
+                    s.digital_min,
+                    s.digital_max,
+                    s.samples_per_record
+                ),
+                (
+                    w.physical_min,
+                    w.physical_max,
+                    w.digital_min,
+                    w.digital_max,
+                    w.samples_per_record
+                ),
+                "{name} {}",
+                s.label
+            );
+        }
+        for label in &g.electrodes {
+            let ws = &want.samples[label];
+            let i = f.signal_index(label).unwrap();
+            assert_eq!(i, ws.signal_index, "{name} {label}");
+            let x = f.physical(i).unwrap();
+            assert_eq!(x.len(), ws.n_samples);
+            for (&k, &v) in want.sample_indices.iter().zip(&ws.values) {
+                assert_eq!(x[k], v, "{name} {label} sample {k}");
+            }
+            // Integer-valued samples: the sums are exact.
+            assert_eq!(x.iter().sum::<f64>(), ws.sum, "{name} {label}");
+            assert_eq!(
+                x.iter().map(|v| v * v).sum::<f64>(),
+                ws.sum_sq,
+                "{name} {label}"
+            );
+        }
+        assert_eq!(f.annotations.len(), want.annotations.len(), "{name}");
+        for (a, w) in f.annotations.iter().zip(&want.annotations) {
+            assert_eq!(
+                (a.onset_s, a.duration_s, a.text.as_str()),
+                (w.onset_s, w.duration_s, w.text.as_str()),
+                "{name}"
+            );
+        }
+    }
+}
