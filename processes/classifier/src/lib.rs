@@ -4,6 +4,10 @@
 //! EDF+ reader ([`edf`]) and Welch's periodogram with the seed's 2 Hz components ([`welch`]). The
 //! classifier (kernel SVM, feature selection) will publish the same `bmi/command` topic.
 
+pub mod cv;
 pub mod edf;
+pub mod features;
 pub mod script;
+pub mod svm;
+pub mod synthetic;
 pub mod welch;

@@ -1,0 +1,334 @@
+//! The kernel SVM of seed 000 §2.1: C-SVC with the RBF kernel, trained by SMO with the
+//! second-order working-set selection of LIBSVM (Fan, Chen, Lin 2005), multi-class by one-vs-one
+//! voting as LIBSVM (and so scikit-learn's `SVC`) does it.
+//!
+//! Written here rather than taken from a crate: `linfa-svm` has no one-vs-one multi-class and no
+//! LIBSVM-compatible decision values, and the binding crates need the C library. Matching LIBSVM's
+//! algorithm lets the tests compare decision values with scikit-learn's directly.
+
+/// RBF kernel exp(-gamma |a - b|^2).
+pub fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
+    (-gamma * a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()).exp()
+}
+
+/// scikit-learn's `gamma = 'scale'`: 1 / (n_features * Var(X)) over all entries of X.
+pub fn gamma_scale(x: &[Vec<f64>]) -> f64 {
+    let n = x.iter().map(|r| r.len()).sum::<usize>() as f64;
+    let mean = x.iter().flatten().sum::<f64>() / n;
+    let var = x
+        .iter()
+        .flatten()
+        .map(|v| (v - mean) * (v - mean))
+        .sum::<f64>()
+        / n;
+    let nf = x.first().map(|r| r.len()).unwrap_or(1) as f64;
+    if var > 0.0 { 1.0 / (nf * var) } else { 1.0 }
+}
+
+/// A trained binary SVM: f(x) = sum_i coef_i K(sv_i, x) - rho, positive for the first class.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BinarySvm {
+    /// Support vectors.
+    pub support: Vec<Vec<f64>>,
+    /// alpha_i y_i of each support vector.
+    pub coef: Vec<f64>,
+    /// The offset rho.
+    pub rho: f64,
+}
+
+impl BinarySvm {
+    /// The decision value at `x`.
+    pub fn decision(&self, x: &[f64], gamma: f64) -> f64 {
+        self.support
+            .iter()
+            .zip(&self.coef)
+            .map(|(s, c)| c * rbf(s, x, gamma))
+            .sum::<f64>()
+            - self.rho
+    }
+}
+
+const TAU: f64 = 1e-12;
+
+/// Trains a binary C-SVC on the rows `idx` of the Gram matrix `k` (labels `y` = +1 / -1 for those
+/// rows) by SMO; stops when the maximal KKT violation is below `eps` (LIBSVM's default 1e-3).
+/// Returns alpha (per row of `idx`) and rho.
+fn smo(
+    k: &[Vec<f64>],
+    idx: &[usize],
+    y: &[f64],
+    c: f64,
+    eps: f64,
+    max_iter: usize,
+) -> (Vec<f64>, f64) {
+    let n = idx.len();
+    let kk = |a: usize, b: usize| k[idx[a]][idx[b]];
+    let mut alpha = vec![0.0; n];
+    let mut g = vec![-1.0; n];
+    let qd: Vec<f64> = (0..n).map(|i| kk(i, i)).collect();
+    let upper = |a: f64| a >= c;
+    let lower = |a: f64| a <= 0.0;
+    for _ in 0..max_iter {
+        // Select i: maximal violation among I_up.
+        let (mut gmax, mut i) = (f64::NEG_INFINITY, usize::MAX);
+        for t in 0..n {
+            let v = if y[t] > 0.0 {
+                (!upper(alpha[t])).then(|| -g[t])
+            } else {
+                (!lower(alpha[t])).then(|| g[t])
+            };
+            if let Some(v) = v {
+                if v >= gmax {
+                    gmax = v;
+                    i = t;
+                }
+            }
+        }
+        if i == usize::MAX {
+            break;
+        }
+        // Select j by the second-order gain.
+        let (mut gmax2, mut j, mut best) = (f64::NEG_INFINITY, usize::MAX, f64::INFINITY);
+        for t in 0..n {
+            let qit = y[i] * y[t] * kk(i, t);
+            if y[t] > 0.0 {
+                if !lower(alpha[t]) {
+                    let diff = gmax + g[t];
+                    gmax2 = gmax2.max(g[t]);
+                    if diff > 0.0 {
+                        let quad = (qd[i] + qd[t] - 2.0 * y[i] * qit).max(TAU);
+                        let obj = -(diff * diff) / quad;
+                        if obj <= best {
+                            best = obj;
+                            j = t;
+                        }
+                    }
+                }
+            } else if !upper(alpha[t]) {
+                let diff = gmax - g[t];
+                gmax2 = gmax2.max(-g[t]);
+                if diff > 0.0 {
+                    let quad = (qd[i] + qd[t] + 2.0 * y[i] * qit).max(TAU);
+                    let obj = -(diff * diff) / quad;
+                    if obj <= best {
+                        best = obj;
+                        j = t;
+                    }
+                }
+            }
+        }
+        if gmax + gmax2 < eps || j == usize::MAX {
+            break;
+        }
+        let (ai, aj) = (alpha[i], alpha[j]);
+        let qij = y[i] * y[j] * kk(i, j);
+        if y[i] != y[j] {
+            let quad = (qd[i] + qd[j] + 2.0 * qij).max(TAU);
+            let delta = (-g[i] - g[j]) / quad;
+            let diff = alpha[i] - alpha[j];
+            alpha[i] += delta;
+            alpha[j] += delta;
+            if diff > 0.0 {
+                if alpha[j] < 0.0 {
+                    alpha[j] = 0.0;
+                    alpha[i] = diff;
+                }
+            } else if alpha[i] < 0.0 {
+                alpha[i] = 0.0;
+                alpha[j] = -diff;
+            }
+            if diff > 0.0 {
+                if alpha[i] > c {
+                    alpha[i] = c;
+                    alpha[j] = c - diff;
+                }
+            } else if alpha[j] > c {
+                alpha[j] = c;
+                alpha[i] = c + diff;
+            }
+        } else {
+            let quad = (qd[i] + qd[j] - 2.0 * qij).max(TAU);
+            let delta = (g[i] - g[j]) / quad;
+            let sum = alpha[i] + alpha[j];
+            alpha[i] -= delta;
+            alpha[j] += delta;
+            if sum > c {
+                if alpha[i] > c {
+                    alpha[i] = c;
+                    alpha[j] = sum - c;
+                }
+            } else if alpha[j] < 0.0 {
+                alpha[j] = 0.0;
+                alpha[i] = sum;
+            }
+            if sum > c {
+                if alpha[j] > c {
+                    alpha[j] = c;
+                    alpha[i] = sum - c;
+                }
+            } else if alpha[i] < 0.0 {
+                alpha[i] = 0.0;
+                alpha[j] = sum;
+            }
+        }
+        let (di, dj) = (alpha[i] - ai, alpha[j] - aj);
+        for t in 0..n {
+            g[t] += y[t] * (y[i] * kk(i, t) * di + y[j] * kk(j, t) * dj);
+        }
+    }
+    // rho (LIBSVM calculate_rho).
+    let (mut ub, mut lb, mut sum, mut free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+    for t in 0..n {
+        let yg = y[t] * g[t];
+        if upper(alpha[t]) {
+            if y[t] < 0.0 {
+                ub = ub.min(yg)
+            } else {
+                lb = lb.max(yg)
+            }
+        } else if lower(alpha[t]) {
+            if y[t] > 0.0 {
+                ub = ub.min(yg)
+            } else {
+                lb = lb.max(yg)
+            }
+        } else {
+            free += 1;
+            sum += yg;
+        }
+    }
+    let rho = if free > 0 {
+        sum / free as f64
+    } else {
+        (ub + lb) / 2.0
+    };
+    (alpha, rho)
+}
+
+/// A multi-class RBF C-SVC (one-vs-one).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Svc {
+    /// Classes, ascending.
+    pub classes: Vec<i8>,
+    /// Kernel width.
+    pub gamma: f64,
+    /// C.
+    pub c: f64,
+    /// One machine per class pair (a, b), a < b, in LIBSVM's order; positive means classes[a].
+    pub machines: Vec<(usize, usize, BinarySvm)>,
+}
+
+impl Svc {
+    /// Trains on rows `x` with labels `y`.
+    pub fn train(x: &[Vec<f64>], y: &[i8], c: f64, gamma: f64) -> Result<Self, String> {
+        if x.len() != y.len() || x.is_empty() {
+            return Err(format!("SVM: {} rows and {} labels", x.len(), y.len()));
+        }
+        let mut classes: Vec<i8> = y.to_vec();
+        classes.sort_unstable();
+        classes.dedup();
+        if classes.len() < 2 {
+            return Err("SVM: training data with fewer than two classes".into());
+        }
+        let n = x.len();
+        let k: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| rbf(&x[i], &x[j], gamma)).collect())
+            .collect();
+        let mut machines = Vec::new();
+        for a in 0..classes.len() {
+            for b in a + 1..classes.len() {
+                let idx: Vec<usize> = (0..n)
+                    .filter(|&i| y[i] == classes[a] || y[i] == classes[b])
+                    .collect();
+                let yy: Vec<f64> = idx
+                    .iter()
+                    .map(|&i| if y[i] == classes[a] { 1.0 } else { -1.0 })
+                    .collect();
+                let (alpha, rho) = smo(&k, &idx, &yy, c, 1e-3, 10_000_000);
+                let (mut support, mut coef) = (Vec::new(), Vec::new());
+                for (t, &i) in idx.iter().enumerate() {
+                    if alpha[t] > 0.0 {
+                        support.push(x[i].clone());
+                        coef.push(alpha[t] * yy[t]);
+                    }
+                }
+                machines.push((a, b, BinarySvm { support, coef, rho }));
+            }
+        }
+        Ok(Self {
+            classes,
+            gamma,
+            c,
+            machines,
+        })
+    }
+
+    /// One-vs-one decision values, in machine order.
+    pub fn decisions(&self, x: &[f64]) -> Vec<f64> {
+        self.machines
+            .iter()
+            .map(|(_, _, m)| m.decision(x, self.gamma))
+            .collect()
+    }
+
+    /// The predicted class: most votes, ties to the lower class index (as LIBSVM).
+    pub fn predict(&self, x: &[f64]) -> i8 {
+        let mut votes = vec![0usize; self.classes.len()];
+        for ((a, b, _), d) in self.machines.iter().zip(self.decisions(x)) {
+            votes[if d > 0.0 { *a } else { *b }] += 1;
+        }
+        let best = votes
+            .iter()
+            .enumerate()
+            .max_by(|p, q| p.1.cmp(q.1).then(q.0.cmp(&p.0)))
+            .map(|(i, _)| i)
+            .unwrap_or(0);
+        self.classes[best]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn separable_blobs_are_learnt() {
+        let mut seed = 3u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let centres = [(-1i8, [-3.0, 0.0]), (0, [0.0, 3.0]), (1, [3.0, 0.0])];
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for _ in 0..40 {
+            for (c, m) in centres {
+                x.push(vec![m[0] + rnd(), m[1] + rnd()]);
+                y.push(c);
+            }
+        }
+        let svc = Svc::train(&x, &y, 1.0, gamma_scale(&x)).unwrap();
+        assert_eq!(svc.classes, vec![-1, 0, 1]);
+        assert_eq!(svc.machines.len(), 3);
+        let correct = x
+            .iter()
+            .zip(&y)
+            .filter(|(xi, yi)| svc.predict(xi) == **yi)
+            .count();
+        assert_eq!(correct, x.len());
+        assert_eq!(svc.predict(&[-3.0, 0.2]), -1);
+        assert_eq!(svc.predict(&[0.1, 3.0]), 0);
+        // KKT: 0 <= alpha <= C, sum alpha_i y_i = 0 per machine.
+        for (_, _, m) in &svc.machines {
+            assert!(m.coef.iter().all(|c| c.abs() <= 1.0 + 1e-12));
+            assert!(m.coef.iter().sum::<f64>().abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn bad_training_sets_are_errors() {
+        assert!(Svc::train(&[vec![0.0]], &[1], 1.0, 1.0).is_err());
+        assert!(Svc::train(&[vec![0.0], vec![1.0]], &[1], 1.0, 1.0).is_err());
+    }
+}
