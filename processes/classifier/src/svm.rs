@@ -216,6 +216,9 @@ pub struct Svc {
     pub c: f64,
     /// One machine per class pair (a, b), a < b, in LIBSVM's order; positive means classes[a].
     pub machines: Vec<(usize, usize, BinarySvm)>,
+    /// Platt sigmoids (A, B) per machine, when trained with probabilities.
+    #[serde(default)]
+    pub sigmoids: Vec<(f64, f64)>,
 }
 
 impl Svc {
@@ -260,6 +263,73 @@ impl Svc {
             gamma,
             c,
             machines,
+            sigmoids: Vec::new(),
+        })
+    }
+
+    /// Trains like [`Self::train`] and calibrates class probabilities as LIBSVM does: for each
+    /// class pair, decision values from a 5-fold internal cross-validation (folds by position
+    /// modulo 5, deterministic) fit Platt's sigmoid.
+    pub fn train_with_probability(
+        x: &[Vec<f64>],
+        y: &[i8],
+        c: f64,
+        gamma: f64,
+    ) -> Result<Self, String> {
+        let mut svc = Self::train(x, y, c, gamma)?;
+        let mut sigmoids = Vec::new();
+        for (a, b, _) in &svc.machines {
+            let (ca, cb) = (svc.classes[*a], svc.classes[*b]);
+            let idx: Vec<usize> = (0..x.len()).filter(|&i| y[i] == ca || y[i] == cb).collect();
+            let mut dec = vec![0.0; idx.len()];
+            for f in 0..5 {
+                let tr: Vec<usize> = (0..idx.len()).filter(|k| k % 5 != f).collect();
+                let te: Vec<usize> = (0..idx.len()).filter(|k| k % 5 == f).collect();
+                let xs: Vec<Vec<f64>> = tr.iter().map(|&k| x[idx[k]].clone()).collect();
+                let ys: Vec<i8> = tr.iter().map(|&k| y[idx[k]]).collect();
+                match Svc::train(&xs, &ys, c, gamma) {
+                    // Both classes in the sub-problem: its decision for the pair (ca first).
+                    Ok(sub) => {
+                        for &k in &te {
+                            let d = sub.machines[0].2.decision(&x[idx[k]], gamma);
+                            dec[k] = if sub.classes[0] == ca { d } else { -d };
+                        }
+                    }
+                    // One class only in this fold: LIBSVM's convention, +1 / -1.
+                    Err(_) => {
+                        for &k in &te {
+                            dec[k] = if ys.first() == Some(&ca) { 1.0 } else { -1.0 };
+                        }
+                    }
+                }
+            }
+            let positive: Vec<bool> = idx.iter().map(|&i| y[i] == ca).collect();
+            sigmoids.push(crate::probability::fit_sigmoid(&dec, &positive));
+        }
+        svc.sigmoids = sigmoids;
+        Ok(svc)
+    }
+
+    /// Class probabilities in `classes` order (None without calibration).
+    pub fn probabilities(&self, x: &[f64]) -> Option<Vec<f64>> {
+        if self.sigmoids.len() != self.machines.len() || self.sigmoids.is_empty() {
+            return None;
+        }
+        let k = self.classes.len();
+        let mut r = vec![vec![0.0; k]; k];
+        for ((a, b, _), (d, s)) in self
+            .machines
+            .iter()
+            .zip(self.decisions(x).into_iter().zip(&self.sigmoids))
+        {
+            let p = crate::probability::sigmoid(d, *s).clamp(1e-7, 1.0 - 1e-7);
+            r[*a][*b] = p;
+            r[*b][*a] = 1.0 - p;
+        }
+        Some(if k == 2 {
+            vec![r[0][1], r[1][0]]
+        } else {
+            crate::probability::couple(&r)
         })
     }
 

@@ -235,4 +235,49 @@ mod tests {
         let lr = cross_validate(Task::LeftRight, &x, &y, &fold, 1.0).unwrap();
         assert!(lr.accuracy >= 0.9, "left/right {}", lr.accuracy);
     }
+
+    /// Calibrated probabilities: they sum to one, their argmax agrees with the vote almost always,
+    /// and on held-out data they are sharper than chance (Brier score well below uniform).
+    #[test]
+    fn probabilities_are_calibrated_on_held_out_data() {
+        use crate::features::Standardizer;
+        use crate::svm::{Svc, gamma_scale};
+        let (x, y, fold) = dataset(11);
+        let tr: Vec<usize> = (0..x.len()).filter(|&i| fold[i] != 0).collect();
+        let te: Vec<usize> = (0..x.len()).filter(|&i| fold[i] == 0).collect();
+        let raw: Vec<Vec<f64>> = tr.iter().map(|&i| x[i].clone()).collect();
+        let sc = Standardizer::fit(&raw);
+        let xt: Vec<Vec<f64>> = raw.iter().map(|r| sc.apply(r)).collect();
+        let yt: Vec<i8> = tr.iter().map(|&i| y[i]).collect();
+        let svc = Svc::train_with_probability(&xt, &yt, 1.0, gamma_scale(&xt)).unwrap();
+        let (mut brier, mut agree) = (0.0, 0);
+        for &i in &te {
+            let xi = sc.apply(&x[i]);
+            let p = svc.probabilities(&xi).unwrap();
+            assert!(
+                (p.iter().sum::<f64>() - 1.0).abs() < 1e-6
+                    && p.iter().all(|v| (0.0..=1.0).contains(v))
+            );
+            let arg = svc.classes[p
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap()
+                .0];
+            agree += (arg == svc.predict(&xi)) as usize;
+            brier += svc
+                .classes
+                .iter()
+                .zip(&p)
+                .map(|(c, pc)| (pc - (*c == y[i]) as i32 as f64).powi(2))
+                .sum::<f64>();
+        }
+        let n = te.len() as f64;
+        assert!(agree as f64 >= 0.95 * n, "{agree} of {n}");
+        assert!(
+            brier / n < 0.5 * (2.0 / 3.0),
+            "Brier {} vs uniform 0.667",
+            brier / n
+        );
+    }
 }
