@@ -114,3 +114,51 @@ pub fn cross_validate(
         fold_accuracy,
     })
 }
+
+/// Scores predictions `pred` (3-class) against `truth` for `task`: left/right uses the task
+/// windows only (a rest prediction there is an error), rest/task compares class 0 against not.
+pub fn score(task: Task, truth: &[i8], pred: &[i8]) -> Report {
+    let pairs: Vec<(i8, i8)> = truth
+        .iter()
+        .zip(pred)
+        .filter_map(|(&t, &p)| match task {
+            Task::ThreeClass => Some((t, p)),
+            Task::LeftRight => (t != 0).then_some((t, p)),
+            Task::RestTask => Some(((t != 0) as i8, (p != 0) as i8)),
+        })
+        .collect();
+    let mut classes: Vec<i8> = pairs.iter().map(|p| p.0).collect();
+    classes.sort_unstable();
+    classes.dedup();
+    let mut confusion = vec![vec![0usize; classes.len()]; classes.len()];
+    let mut right = 0;
+    for (t, p) in &pairs {
+        right += (t == p) as usize;
+        if let (Some(ti), Some(pi)) = (
+            classes.iter().position(|c| c == t),
+            classes.iter().position(|c| c == p),
+        ) {
+            confusion[ti][pi] += 1;
+        }
+    }
+    let counts: Vec<usize> = classes
+        .iter()
+        .map(|c| pairs.iter().filter(|p| p.0 == *c).count())
+        .collect();
+    let recalls: Vec<f64> = (0..classes.len())
+        .filter(|&i| counts[i] > 0)
+        .map(|i| confusion[i][i] as f64 / counts[i] as f64)
+        .collect();
+    let n = pairs.len().max(1);
+    Report {
+        task,
+        n_windows: pairs.len(),
+        chance: counts.iter().copied().max().unwrap_or(0) as f64 / n as f64,
+        classes,
+        counts,
+        accuracy: right as f64 / n as f64,
+        balanced_accuracy: recalls.iter().sum::<f64>() / recalls.len().max(1) as f64,
+        confusion,
+        fold_accuracy: vec![],
+    }
+}

@@ -317,6 +317,99 @@ impl EdfFile {
     }
 }
 
+/// Writes an EDF+C file: `signals` (label, physical samples at `fs`, 1 count = 1 unit, range of
+/// i16) in 1 s records, plus an `EDF Annotations` signal carrying `annotations` as TALs. Used for
+/// synthetic recordings (demos, tests) so they flow through the same reader as real data.
+pub fn write_edf_plus(
+    path: &Path,
+    signals: &[(&str, &[f64])],
+    fs: usize,
+    annotations: &[Annotation],
+) -> Result<(), String> {
+    let n = signals.iter().map(|s| s.1.len()).min().unwrap_or(0);
+    let records = n / fs;
+    let ns = signals.len() + 1;
+    let ann_bytes = 2 * 60;
+    let field = |s: &str, len: usize| -> Vec<u8> {
+        let mut b: Vec<u8> = s.bytes().take(len).collect();
+        b.resize(len, b' ');
+        b
+    };
+    let mut h = Vec::new();
+    h.extend(field("0", 8));
+    h.extend(field("X X X X", 80));
+    h.extend(field("Startdate 01-JAN-2000 X X synthetic", 80));
+    h.extend(field("01.01.00", 8));
+    h.extend(field("00.00.00", 8));
+    h.extend(field(&(256 * (ns + 1)).to_string(), 8));
+    h.extend(field("EDF+C", 44));
+    h.extend(field(&records.to_string(), 8));
+    h.extend(field("1", 8));
+    h.extend(field(&ns.to_string(), 4));
+    let labels: Vec<&str> = signals
+        .iter()
+        .map(|s| s.0)
+        .chain(["EDF Annotations"])
+        .collect();
+    let per = |f: &dyn Fn(usize) -> String, len: usize, h: &mut Vec<u8>| {
+        (0..ns).for_each(|i| h.extend(field(&f(i), len)))
+    };
+    per(&|i| labels[i].to_string(), 16, &mut h);
+    per(&|_| String::new(), 80, &mut h);
+    per(
+        &|i| {
+            if i + 1 < ns {
+                "uV".into()
+            } else {
+                String::new()
+            }
+        },
+        8,
+        &mut h,
+    );
+    per(&|_| "-32768".into(), 8, &mut h);
+    per(&|_| "32767".into(), 8, &mut h);
+    per(&|_| "-32768".into(), 8, &mut h);
+    per(&|_| "32767".into(), 8, &mut h);
+    per(&|_| String::new(), 80, &mut h);
+    per(
+        &|i| {
+            if i + 1 < ns {
+                fs.to_string()
+            } else {
+                (ann_bytes / 2).to_string()
+            }
+        },
+        8,
+        &mut h,
+    );
+    per(&|_| String::new(), 32, &mut h);
+    for r in 0..records {
+        for (_, x) in signals {
+            for v in &x[r * fs..(r + 1) * fs] {
+                h.extend((v.round().clamp(-32768.0, 32767.0) as i16).to_le_bytes());
+            }
+        }
+        let mut tal = format!("+{r}\x14\x14\x00").into_bytes();
+        for a in annotations
+            .iter()
+            .filter(|a| a.onset_s >= r as f64 && a.onset_s < (r + 1) as f64)
+        {
+            let d = a.duration_s.map(|d| format!("\x15{d}")).unwrap_or_default();
+            tal.extend(format!("+{}{d}\x14{}\x14\x00", a.onset_s, a.text).into_bytes());
+        }
+        if tal.len() > ann_bytes {
+            return Err(format!(
+                "{}: too many annotations in record {r}",
+                path.display()
+            ));
+        }
+        tal.resize(ann_bytes, 0);
+        h.extend(tal);
+    }
+    std::fs::write(path, h).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
 /// Parses the time-stamped annotation lists (TALs) of one record's annotation bytes:
 /// `+onset[\x15duration]\x14text\x14...\x14\x00`, zero-padded.
 fn parse_tals(raw: &[u8], out: &mut Vec<Annotation>) -> Result<(), String> {

@@ -7,6 +7,7 @@
 pub mod cv;
 pub mod edf;
 pub mod features;
+pub mod model;
 pub mod probability;
 pub mod script;
 pub mod svm;

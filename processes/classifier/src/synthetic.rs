@@ -281,3 +281,17 @@ mod tests {
         );
     }
 }
+
+/// Writes `rec` as an EDF+ file with the EEGMMIDB labels of the 13 electrodes.
+pub fn write_edf(rec: &Recording, path: &std::path::Path) -> Result<(), String> {
+    let labels = [
+        "Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..", "C4..", "Cpz.", "Cp1.",
+        "Cp2.", "Pz..",
+    ];
+    let signals: Vec<(&str, &[f64])> = labels
+        .iter()
+        .zip(&rec.channels)
+        .map(|(l, c)| (*l, c.as_slice()))
+        .collect();
+    crate::edf::write_edf_plus(path, &signals, rec.fs as usize, &rec.annotations)
+}
