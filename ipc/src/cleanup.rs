@@ -89,3 +89,21 @@ pub fn remove_global_segment_if_idle(graph: &GraphId) -> bool {
     let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
     true
 }
+
+/// Deletes every file of `graph` (its /dev/shm segments and the files under its root) once no
+/// node of it is alive; returns how many were deleted, or None if live nodes remain. This is the
+/// last resort after [`remove_dead_nodes`]: a process killed in the middle of creating or
+/// dropping its node can leave a node iceoryx2 reports as undefined, or dead without details,
+/// whose files its own cleanup cannot remove. With no live node the instance is ours alone.
+pub fn purge_if_idle(graph: &GraphId) -> Option<usize> {
+    if remove_dead_nodes(graph).alive > 0 {
+        return None;
+    }
+    let files = leftover_files(graph);
+    Some(
+        files
+            .iter()
+            .filter(|f| std::fs::remove_file(f).is_ok())
+            .count(),
+    )
+}

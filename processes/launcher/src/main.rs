@@ -3,6 +3,7 @@
 //! `stack check` validates a config.
 
 mod binaries;
+mod bmi;
 mod monitor;
 mod studies;
 mod summary;
@@ -20,6 +21,34 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Subcommand)]
+enum BmiCommand {
+    /// Train: features, C by cross-validation, backward electrode selection (nested CV), model file.
+    Train {
+        /// EDF+ recordings with T0 / T1 / T2 annotations.
+        #[arg(long, num_args = 1.., required = true)]
+        edf: Vec<PathBuf>,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Window step inside a segment, ms (the seed reads every 100 ms; larger is faster).
+        #[arg(long, default_value_t = 100)]
+        step_ms: u32,
+    },
+    /// Evaluate a model on EDF+ recordings: 3-class, left/right and rest/task.
+    Eval {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// EDF+ recordings.
+        #[arg(long, num_args = 1.., required = true)]
+        edf: Vec<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -99,6 +128,11 @@ enum Command {
         /// Print JSON (default: a short text summary).
         #[arg(long)]
         json: bool,
+    },
+    /// The BMI classifier: train a model from EDF files, or evaluate one.
+    Bmi {
+        #[command(subcommand)]
+        command: BmiCommand,
     },
     /// Validate a graph config (and that every process binary can be found).
     Check {
@@ -254,6 +288,12 @@ fn main() {
             json,
         } => load(&config)
             .and_then(|(cfg, _)| studies::mpc_step(cfg, state, controller, horizon, json)),
+        Command::Bmi {
+            command: BmiCommand::Train { edf, out, step_ms },
+        } => bmi::train_cmd(&edf, &out, step_ms),
+        Command::Bmi {
+            command: BmiCommand::Eval { model, edf, json },
+        } => bmi::eval_cmd(&model, &edf, json),
         Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
             for (name, spec) in &cfg.processes {
                 binaries::resolve(&file, name, spec)?;

@@ -87,6 +87,15 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
             stale.removed
         );
     }
+    if stale.alive == 0 {
+        // Whatever a crash left that iceoryx2 could not clean goes too (nothing of ours runs).
+        if let Some(n) = cleanup::purge_if_idle(&graph).filter(|&n| n > 0) {
+            eprintln!(
+                "stack: removed {n} stale file(s) of instance `{}`",
+                graph.instance
+            );
+        }
+    }
     if stale.alive > 0 {
         return Err(format!(
             "graph instance `{}` is already running ({} live nodes); stop it or pass --instance",
@@ -211,7 +220,7 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
     );
     drop(monitor);
     drop(node);
-    if !cleanup::remove_global_segment_if_idle(&graph) {
+    if !cleanup::remove_global_segment_if_idle(&graph) || cleanup::purge_if_idle(&graph).is_none() {
         eprintln!(
             "stack: warning: nodes of instance `{}` are still alive; shared memory left in place",
             graph.instance

@@ -1,0 +1,117 @@
+//! `stack bmi train` and `stack bmi eval`: from EDF files to a model file and a report.
+
+use stack_classifier::cv::Report;
+use stack_classifier::features::FeatureSpec;
+use stack_classifier::model::{Model, evaluate, train_with};
+use std::path::{Path, PathBuf};
+
+fn print_report(r: &Report) {
+    println!(
+        "  {:<11} n = {:>5}, accuracy {:.4}, balanced accuracy {:.4}, chance {:.4}",
+        format!("{:?}", r.task),
+        r.n_windows,
+        r.accuracy,
+        r.balanced_accuracy,
+        r.chance
+    );
+    println!(
+        "    classes {:?}, counts {:?}, confusion (rows true, columns predicted) {:?}",
+        r.classes, r.counts, r.confusion
+    );
+}
+
+fn check_files(edf: &[PathBuf]) -> Result<Vec<&Path>, String> {
+    if edf.is_empty() {
+        return Err("--edf: expected at least one EDF file".into());
+    }
+    Ok(edf.iter().map(|p| p.as_path()).collect())
+}
+
+/// `stack bmi train --edf FILE... --out MODEL`.
+pub fn train_cmd(edf: &[PathBuf], out: &Path, step_ms: u32) -> Result<i32, String> {
+    let files = check_files(edf)?;
+    let mut spec = FeatureSpec::default();
+    let step = (step_ms as f64 * spec.fs / 1000.0).round() as usize;
+    if step == 0 || step > spec.window {
+        return Err(format!("--step-ms: expected 7..=2000 ms, found {step_ms}"));
+    }
+    spec.step = step;
+    let started = std::time::Instant::now();
+    let (model, report) = train_with(&files, spec, &[0.5, 1.0, 2.0, 4.0], &mut |m| {
+        eprintln!("stack bmi: {m}")
+    })?;
+    model.save(out)?;
+    println!(
+        "== stack bmi train: {} file(s), {:.1} s ==",
+        files.len(),
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "windows per class (-1 right, 0 rest, 1 left): {:?}",
+        report.class_counts
+    );
+    println!(
+        "C = {} (by trial-grouped 5-fold CV), gamma = 'scale'",
+        report.c
+    );
+    println!("cross-validated on all 156 features:");
+    for r in &report.cv_all_features {
+        print_report(r);
+    }
+    println!(
+        "nested CV accuracy of the whole selection procedure (3-class): {:.4}",
+        report.nested_cv_accuracy
+    );
+    println!(
+        "selected electrodes: {}",
+        report.selected_electrodes.join(", ")
+    );
+    println!("model written to {}", out.display());
+    Ok(0)
+}
+
+/// `stack bmi eval --model MODEL --edf FILE... [--json]`.
+pub fn eval_cmd(model: &Path, edf: &[PathBuf], json: bool) -> Result<i32, String> {
+    let files = check_files(edf)?;
+    let m = Model::load(model)?;
+    let reports = evaluate(&m, &files)?;
+    if json {
+        let tasks: serde_json::Map<String, serde_json::Value> = reports
+            .iter()
+            .map(|r| {
+                (
+                    serde_json::to_value(r.task)
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_string))
+                        .unwrap_or_default(),
+                    serde_json::to_value(r).unwrap_or_default(),
+                )
+            })
+            .collect();
+        let three = &reports[0];
+        let out = serde_json::json!({
+            "model": model.display().to_string(),
+            "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "n_windows": three.n_windows,
+            "accuracy": three.accuracy,
+            "balanced_accuracy": three.balanced_accuracy,
+            "confusion": three.confusion,
+            "chance": three.chance,
+            "tasks": tasks,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "== stack bmi eval: {} on {} file(s) ==",
+            model.display(),
+            files.len()
+        );
+        for r in &reports {
+            print_report(r);
+        }
+    }
+    Ok(0)
+}

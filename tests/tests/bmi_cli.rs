@@ -1,0 +1,141 @@
+//! `stack bmi train` and `stack bmi eval` from outside, on a small synthetic EDF+ recording.
+
+use stack_classifier::synthetic::{Settings, generate, write_edf};
+use stack_tests::*;
+use std::time::Duration;
+
+#[test]
+fn train_then_eval_as_json() {
+    let g = TestGraph::new("bmi");
+    let (train, test, model) = (
+        g.root.join("train.edf"),
+        g.root.join("test.edf"),
+        g.root.join("model.json"),
+    );
+    write_edf(
+        &generate(&Settings {
+            trials: 16,
+            seed: 3,
+            ..Settings::default()
+        }),
+        &train,
+    )
+    .unwrap();
+    write_edf(
+        &generate(&Settings {
+            trials: 6,
+            seed: 4,
+            ..Settings::default()
+        }),
+        &test,
+    )
+    .unwrap();
+    // Windows every 400 ms keep the debug-build test short; the procedure is the same.
+    let out = run_stack(
+        &[
+            "bmi".into(),
+            "train".into(),
+            "--edf".into(),
+            train.display().to_string(),
+            "--out".into(),
+            model.display().to_string(),
+            "--step-ms".into(),
+            "400".into(),
+        ],
+        Duration::from_secs(600),
+    );
+    let t = text(&out);
+    assert!(out.status.success(), "{t}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "windows per class",
+        "nested CV accuracy",
+        "selected electrodes",
+        "ThreeClass",
+        "LeftRight",
+        "RestTask",
+        "chance",
+    ] {
+        assert!(stdout.contains(needle), "report has {needle}: {t}");
+    }
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("stack bmi:"),
+        "progress on stderr: {t}"
+    );
+    let out = run_stack(
+        &[
+            "bmi".into(),
+            "eval".into(),
+            "--model".into(),
+            model.display().to_string(),
+            "--edf".into(),
+            test.display().to_string(),
+            "--json".into(),
+        ],
+        Duration::from_secs(120),
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    for key in ["accuracy", "balanced_accuracy", "confusion", "n_windows"] {
+        assert!(!j[key].is_null(), "{key}: {j}");
+    }
+    for task in ["three_class", "left_right", "rest_task"] {
+        assert!(j["tasks"][task]["accuracy"].is_f64(), "{task}: {j}");
+    }
+    assert!(
+        j["accuracy"].as_f64().unwrap() > j["chance"].as_f64().unwrap() + 0.15,
+        "{j}"
+    );
+}
+
+#[test]
+fn bad_bmi_inputs_are_one_line_errors() {
+    let g = TestGraph::new("bmibad");
+    let junk = g.root.join("junk.edf");
+    std::fs::write(&junk, b"0       not an edf").unwrap();
+    for args in [
+        vec![
+            "bmi",
+            "train",
+            "--edf",
+            "/nonexistent.edf",
+            "--out",
+            "/tmp/x.json",
+        ],
+        vec![
+            "bmi",
+            "train",
+            "--edf",
+            junk.to_str().unwrap(),
+            "--out",
+            "/tmp/x.json",
+        ],
+        vec![
+            "bmi",
+            "eval",
+            "--model",
+            "/nonexistent.json",
+            "--edf",
+            junk.to_str().unwrap(),
+        ],
+    ] {
+        let out = run_stack(
+            &args.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+            Duration::from_secs(60),
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out));
+        // Progress lines may precede it; the error itself is one line naming the file.
+        assert!(
+            !e.contains("panicked") && e.lines().filter(|l| l.contains("error")).count() == 1,
+            "{args:?}: {e}"
+        );
+        assert!(
+            e.lines()
+                .last()
+                .is_some_and(|l| l.starts_with("stack: error: ") && l.contains(".edf")
+                    || l.contains(".json")),
+            "{args:?}: {e}"
+        );
+    }
+}
