@@ -5,10 +5,12 @@
 //! classifier (kernel SVM, feature selection) will publish the same `bmi/command` topic.
 
 pub mod cv;
+pub mod debounce;
 pub mod edf;
 pub mod features;
 pub mod model;
 pub mod probability;
+pub mod replay;
 pub mod script;
 pub mod svm;
 pub mod synthetic;

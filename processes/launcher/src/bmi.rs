@@ -115,3 +115,27 @@ pub fn eval_cmd(model: &Path, edf: &[PathBuf], json: bool) -> Result<i32, String
     }
     Ok(0)
 }
+
+/// `stack bmi replay --model MODEL --edf FILE`: prints the replay report as JSON.
+pub fn replay_cmd(
+    model: &Path,
+    edf: &Path,
+    hold_ms: u32,
+    threshold: f64,
+    refractory_ms: u32,
+) -> Result<i32, String> {
+    if !(0.0..=1.0).contains(&threshold) {
+        return Err(format!(
+            "--threshold: expected a probability in [0, 1], found {threshold}"
+        ));
+    }
+    let m = Model::load(model)?;
+    let settings = stack_classifier::debounce::DebounceSettings {
+        hold_s: hold_ms as f64 * 1e-3,
+        threshold,
+        refractory_s: refractory_ms as f64 * 1e-3,
+    };
+    let r = stack_classifier::replay::replay(&m, edf, settings)?;
+    println!("{}", serde_json::to_string_pretty(&serde_json::json!({"model": model.display().to_string(), "edf": edf.display().to_string(), "debounce": settings, "report": r})).map_err(|e| e.to_string())?);
+    Ok(0)
+}

@@ -37,6 +37,25 @@ enum BmiCommand {
         #[arg(long, default_value_t = 100)]
         step_ms: u32,
     },
+    /// Replay a recording through the online path (2 s window, a decision every 100 ms,
+    /// debouncing): false evasions per minute at rest, detection and latency in imagery.
+    Replay {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// EDF+ recording.
+        #[arg(long)]
+        edf: PathBuf,
+        /// A decision must be stable this long, ms.
+        #[arg(long, default_value_t = 500)]
+        hold_ms: u32,
+        /// ... with at least this probability.
+        #[arg(long, default_value_t = 0.6)]
+        threshold: f64,
+        /// No new evasion within this time after one, ms.
+        #[arg(long, default_value_t = 3000)]
+        refractory_ms: u32,
+    },
     /// Evaluate a model on EDF+ recordings: 3-class, left/right and rest/task.
     Eval {
         /// Model file.
@@ -294,6 +313,16 @@ fn main() {
         Command::Bmi {
             command: BmiCommand::Eval { model, edf, json },
         } => bmi::eval_cmd(&model, &edf, json),
+        Command::Bmi {
+            command:
+                BmiCommand::Replay {
+                    model,
+                    edf,
+                    hold_ms,
+                    threshold,
+                    refractory_ms,
+                },
+        } => bmi::replay_cmd(&model, &edf, hold_ms, threshold, refractory_ms),
         Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
             for (name, spec) in &cfg.processes {
                 binaries::resolve(&file, name, spec)?;

@@ -1,0 +1,170 @@
+//! Replaying a recording through the online path (sliding 2 s window, a decision every 100 ms,
+//! debouncing) and measuring what a user would feel: false evasions per minute during rest,
+//! and detection and latency during imagery segments.
+
+use crate::debounce::{DebounceSettings, Debouncer};
+use crate::edf::EdfFile;
+use crate::features::{Extractor, channels, class_of};
+use crate::model::Model;
+use std::path::Path;
+
+/// What a replay measured.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ReplayReport {
+    /// Replayed duration, s.
+    pub duration_s: f64,
+    /// Evasions emitted in total.
+    pub evasions: usize,
+    /// Evasions emitted while the user rested (T0) with the whole 2 s window inside the rest
+    /// segment, per minute of rest.
+    pub false_evasions_per_min: f64,
+    /// Rest time, s.
+    pub rest_s: f64,
+    /// Imagery segments.
+    pub task_segments: usize,
+    /// Imagery segments whose first evasion (decided on a window overlapping the segment) had
+    /// the right direction.
+    pub detected: usize,
+    /// Imagery segments whose first evasion had the wrong direction.
+    pub wrong_direction: usize,
+    /// Median latency from segment onset to the first correct evasion, s (detected segments).
+    pub median_latency_s: Option<f64>,
+}
+
+/// Replays `edf` through `model` with debouncer `settings`.
+pub fn replay(
+    model: &Model,
+    edf: &Path,
+    settings: DebounceSettings,
+) -> Result<ReplayReport, String> {
+    let f = EdfFile::read(edf).map_err(|e| e.to_string())?;
+    let ch = channels(&f).map_err(|e| format!("{}: {e}", edf.display()))?;
+    let spec = model.spec;
+    let ex = Extractor::new(spec)?;
+    let n = ch[0].len();
+    let decision_step = (0.1 * spec.fs).round() as usize;
+    let mut deb = Debouncer::new(settings);
+    // The segment (label, onset, end) that contains a time.
+    let segments: Vec<(i8, f64, f64)> = f
+        .annotations
+        .iter()
+        .filter_map(|a| {
+            class_of(&a.text).map(|c| (c, a.onset_s, a.onset_s + a.duration_s.unwrap_or(0.0)))
+        })
+        .collect();
+    let segment_at = |t: f64| segments.iter().position(|s| t >= s.1 && t < s.2);
+    let mut emitted: Vec<(f64, i8)> = Vec::new();
+    let mut end = spec.window;
+    while end <= n {
+        let t = end as f64 / spec.fs; // the decision is available at the window's end
+        let x = ex
+            .features(&ch, end - spec.window)
+            .ok_or("window out of range")?;
+        let (class, probs) = model
+            .classify(&x)
+            .ok_or("model does not fit the features")?;
+        let p = model
+            .svc
+            .classes
+            .iter()
+            .position(|&c| c == class)
+            .map(|i| probs[i])
+            .unwrap_or(0.0);
+        let out = deb.step(t, class, p);
+        if out != 0 {
+            emitted.push((t, out));
+        }
+        end += decision_step;
+    }
+    let rest_s: f64 = segments
+        .iter()
+        .filter(|s| s.0 == 0)
+        .map(|s| s.2 - s.1)
+        .sum();
+    // A false evasion: its whole window lies in one rest segment (just after imagery the window
+    // still holds imagery EEG: that is a late detection, counted with its segment below).
+    let win_s = spec.window as f64 / spec.fs;
+    let false_evasions = emitted
+        .iter()
+        .filter(|(t, _)| {
+            segment_at(*t).is_some_and(|i| segments[i].0 == 0 && t - win_s >= segments[i].1 - 1e-9)
+        })
+        .count();
+    let (mut detected, mut wrong, mut latencies) = (0, 0, Vec::new());
+    let tasks: Vec<&(i8, f64, f64)> = segments.iter().filter(|s| s.0 != 0).collect();
+    for s in &tasks {
+        let inside: Vec<&(f64, i8)> = emitted
+            .iter()
+            // Decisions whose window overlaps the segment.
+            .filter(|(t, _)| *t >= s.1 && *t < s.2 + win_s)
+            .collect();
+        match inside.first() {
+            Some((t, c)) if *c == s.0 => {
+                detected += 1;
+                latencies.push(t - s.1);
+            }
+            Some(_) => wrong += 1,
+            None => {}
+        }
+    }
+    latencies.sort_by(f64::total_cmp);
+    Ok(ReplayReport {
+        duration_s: n as f64 / spec.fs,
+        evasions: emitted.len(),
+        false_evasions_per_min: false_evasions as f64 / (rest_s / 60.0).max(1e-9),
+        rest_s,
+        task_segments: tasks.len(),
+        detected,
+        wrong_direction: wrong,
+        median_latency_s: latencies.get(latencies.len() / 2).copied(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::FeatureSpec;
+    use crate::model::train_with;
+    use crate::synthetic::{Settings, generate, write_edf};
+
+    /// On synthetic EEG with clear ERD the replayed online path detects most imagery segments in
+    /// the right direction and rarely evades during rest.
+    #[test]
+    fn replay_detects_imagery_and_rarely_fires_at_rest() {
+        let dir = std::env::temp_dir().join(format!("stack-replay-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b) = (dir.join("a.edf"), dir.join("b.edf"));
+        write_edf(
+            &generate(&Settings {
+                trials: 16,
+                seed: 31,
+                ..Settings::default()
+            }),
+            &a,
+        )
+        .unwrap();
+        write_edf(
+            &generate(&Settings {
+                trials: 10,
+                seed: 32,
+                ..Settings::default()
+            }),
+            &b,
+        )
+        .unwrap();
+        let spec = FeatureSpec {
+            step: 64,
+            ..FeatureSpec::default()
+        };
+        let (model, _) = train_with(&[a.as_path()], spec, &[1.0], &mut |_| {}).unwrap();
+        let r = replay(&model, &b, DebounceSettings::default()).unwrap();
+        assert_eq!(r.task_segments, 10);
+        assert!(r.detected >= 7, "{r:?}");
+        assert!(r.false_evasions_per_min <= 2.0, "{r:?}");
+        assert!(
+            r.median_latency_s.is_some_and(|l| l > 0.4 && l < 4.2),
+            "{r:?}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
