@@ -252,6 +252,30 @@ pub enum Boundary {
 pub enum BmiSource {
     /// Commands at scripted times (seed 000 §6's experiments are scripted).
     Scripted,
+    /// The EEG classifier: `bmi/eeg` from the EEG source, a trained model, debouncing.
+    Eeg,
+}
+
+/// `[bmi.eeg]`: the EEG pipeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EegSection {
+    /// Model file from `stack bmi train` (relative paths: from the working directory).
+    pub model: String,
+    /// EDF+ recording the EEG source replays in a loop; absent: the synthetic generator.
+    #[serde(default)]
+    pub recording: Option<String>,
+    /// No EEG for longer than this: "no signal", never an evasion, ms.
+    pub stale_ms: f64,
+    /// Debounce: a decision must be stable this long, ms.
+    pub hold_ms: f64,
+    /// Debounce: with at least this probability.
+    pub threshold: f64,
+    /// Debounce: no new evasion within this time after one, ms.
+    pub refractory_ms: f64,
+    /// Fault injection: the source stops publishing (but keeps running) after this many s.
+    #[serde(default)]
+    pub source_stops_after_s: Option<f64>,
 }
 
 /// `[bmi]`.
@@ -265,6 +289,9 @@ pub struct BmiSection {
     /// Scripted commands.
     #[serde(default)]
     pub script: Vec<ScriptedCommand>,
+    /// The EEG pipeline (required when `source = "eeg"`).
+    #[serde(default)]
+    pub eeg: Option<EegSection>,
 }
 
 /// One scripted BMI command.

@@ -14,18 +14,27 @@ fn shipped_default_is_valid() {
 
 #[test]
 fn shipped_files_are_valid() {
-    for f in ["wheelchair.toml", "wheelchair-nominal.toml"] {
+    for f in [
+        "wheelchair.toml",
+        "wheelchair-nominal.toml",
+        "wheelchair-eeg.toml",
+    ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
         let c = load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let want = if f == "wheelchair-nominal.toml" {
+            Controller::Nominal
+        } else {
+            Controller::MinimaxRt
+        };
+        assert_eq!(c.mpc.controller, want, "{f}");
         assert_eq!(
-            c.mpc.controller,
-            if f == "wheelchair.toml" {
-                Controller::MinimaxRt
-            } else {
-                Controller::Nominal
-            }
+            c.bmi.source == BmiSource::Eeg,
+            f == "wheelchair-eeg.toml",
+            "{f}"
         );
     }
+    let e = with(|s| s.replace("source = \"scripted\"", "source = \"eeg\"")).unwrap_err();
+    assert_eq!(e.key(), "bmi.eeg", "{e}");
 }
 
 #[test]

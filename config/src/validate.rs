@@ -315,6 +315,34 @@ impl GraphConfig {
         )?;
 
         c.positive("bmi.rate_hz", self.bmi.rate_hz)?;
+        match (&self.bmi.eeg, self.bmi.source) {
+            (None, crate::BmiSource::Eeg) => {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.eeg",
+                    "a [bmi.eeg] table for source = \"eeg\"",
+                    "none",
+                ));
+            }
+            (Some(e), _) => {
+                if e.model.trim().is_empty() {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "bmi.eeg.model",
+                        "a model file path",
+                        "\"\"",
+                    ));
+                }
+                c.positive("bmi.eeg.stale_ms", e.stale_ms)?;
+                c.non_negative("bmi.eeg.hold_ms", e.hold_ms)?;
+                c.in_range("bmi.eeg.threshold", e.threshold, 0.0, 1.0)?;
+                c.non_negative("bmi.eeg.refractory_ms", e.refractory_ms)?;
+                if let Some(t) = e.source_stops_after_s {
+                    c.positive("bmi.eeg.source_stops_after_s", t)?;
+                }
+            }
+            (None, _) => {}
+        }
         for (i, s) in self.bmi.script.iter().enumerate() {
             c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
             if !matches!(s.class, -1..=1) {

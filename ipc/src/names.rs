@@ -84,6 +84,8 @@ pub mod topic {
     pub const PLANT_ACTUATOR: &str = "plant/actuator";
     /// The MPC's plan: the whole predicted input sequence.
     pub const MPC_PLAN: &str = "mpc/plan";
+    /// EEG chunks from the EEG source.
+    pub const BMI_EEG: &str = "bmi/eeg";
     /// The BMI command (class, value, probabilities).
     pub const BMI_COMMAND: &str = "bmi/command";
     /// Process statistics and heartbeats of every process.

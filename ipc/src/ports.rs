@@ -43,6 +43,12 @@ impl Topic for CollisionEvent {
     const BUFFER: usize = 16;
     const HISTORY: usize = 0;
 }
+impl Topic for EegChunk {
+    const NAME: &'static str = topic::BMI_EEG;
+    // A stream, not a latest value: every chunk must reach the classifier.
+    const BUFFER: usize = 64;
+    const HISTORY: usize = 0;
+}
 impl Topic for ProcessStats {
     const NAME: &'static str = topic::STATS;
     // Every process publishes here; the launcher must see each one's last sample.

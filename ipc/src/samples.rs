@@ -493,6 +493,84 @@ impl BmiCommand {
     }
 }
 
+/// Channels carried by [`EegChunk`].
+pub const EEG_CHANNELS: usize = 13;
+/// Largest number of samples per channel in one [`EegChunk`].
+pub const EEG_CHUNK: usize = 32;
+
+/// A chunk of EEG from the EEG source (EDF replay, synthetic generator or an amplifier driver):
+/// `samples` consecutive samples of the 13 electrodes of seed 000 §2.1, in µV.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct EegChunk {
+    /// Header; the stamp is the instant of the chunk's last sample.
+    pub header: Header,
+    /// Sampling rate, Hz.
+    pub fs: f64,
+    /// Index of the chunk's first sample in the stream.
+    pub first_sample: u64,
+    /// Valid samples per channel.
+    pub samples: u32,
+    /// Channels (13).
+    pub channels: u32,
+    /// `data[c * EEG_CHUNK + k]`: sample k of channel c.
+    pub data: [f64; EEG_CHANNELS * EEG_CHUNK],
+}
+stamped!(EegChunk);
+
+impl Default for EegChunk {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            fs: 0.0,
+            first_sample: 0,
+            samples: 0,
+            channels: 0,
+            data: [0.0; EEG_CHANNELS * EEG_CHUNK],
+        }
+    }
+}
+
+impl EegChunk {
+    /// Checks dimensions, rate and finiteness.
+    pub fn check(&self) -> Result<(), SampleError> {
+        let seq = self.header.seq;
+        if self.channels as usize != EEG_CHANNELS {
+            return Err(bad(
+                "EegChunk",
+                seq,
+                "channels",
+                format!("expected {EEG_CHANNELS}, found {}", self.channels),
+            ));
+        }
+        if self.samples == 0 || self.samples as usize > EEG_CHUNK {
+            return Err(bad(
+                "EegChunk",
+                seq,
+                "samples",
+                format!("expected 1..={EEG_CHUNK}, found {}", self.samples),
+            ));
+        }
+        if !(self.fs.is_finite() && self.fs > 0.0) {
+            return Err(bad(
+                "EegChunk",
+                seq,
+                "fs",
+                format!("expected > 0, found {}", self.fs),
+            ));
+        }
+        for c in 0..EEG_CHANNELS {
+            check_finite(
+                "EegChunk",
+                seq,
+                "data",
+                &self.data[c * EEG_CHUNK..c * EEG_CHUNK + self.samples as usize],
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// A collision event from the simulated plant (published when contact begins).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]

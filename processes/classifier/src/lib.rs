@@ -9,6 +9,7 @@ pub mod debounce;
 pub mod edf;
 pub mod features;
 pub mod model;
+pub mod online;
 pub mod probability;
 pub mod replay;
 pub mod script;

@@ -15,6 +15,17 @@ pub struct ModeTicks {
     pub safe_stop: u64,
 }
 
+/// What the BMI source published.
+#[derive(Debug, Default, Serialize)]
+pub struct BmiCounts {
+    /// Commands.
+    pub commands: u64,
+    /// Commands carrying an evasion (class 1 / -1).
+    pub evasions: u64,
+    /// Commands flagged "no signal" (stale or filling EEG stream).
+    pub no_signal: u64,
+}
+
 /// Intervals per chosen spline order.
 #[derive(Debug, Default, Serialize)]
 pub struct OrderCounts {
@@ -53,6 +64,8 @@ pub struct Summary {
     pub actuator_rate_hz: f64,
     /// Evasions the mpc started.
     pub evasions: u64,
+    /// The BMI source: commands published, evasion commands, "no signal" commands.
+    pub bmi: BmiCounts,
     /// DAC ticks per mode.
     pub dac_mode_ticks: ModeTicks,
     /// MPC intervals for which the DAC chose each spline order.

@@ -4,7 +4,7 @@
 
 use crate::binaries;
 use crate::monitor::Monitor;
-use crate::summary::{ModeTicks, OrderCounts, Summary};
+use crate::summary::{BmiCounts, ModeTicks, OrderCounts, Summary};
 use stack_config::{GraphConfig, ProcessSpec, RestartPolicy};
 use stack_ipc::{GraphId, GraphNode, cleanup, clock, signals};
 use std::collections::BTreeMap;
@@ -352,6 +352,11 @@ fn summarize(
         actuator_samples: m.actuator.total,
         actuator_rate_hz: m.actuator.total as f64 / duration_s.max(1e-9),
         evasions: m.sum("mpc", |s| s.counters[3]),
+        bmi: BmiCounts {
+            commands: m.sum("classifier", |s| s.counters[0]),
+            evasions: m.sum("classifier", |s| s.counters[1]),
+            no_signal: m.sum("classifier", |s| s.counters[2]),
+        },
         dac_mode_ticks: ModeTicks {
             normal: dac(0),
             plan_tail: dac(1),

@@ -1,0 +1,187 @@
+//! The classifier's online core: a sliding 2 s window over the incoming EEG, a decision every
+//! 100 ms (seed 000 §6), debouncing, and "no signal" when the stream is stale or still filling.
+
+use crate::debounce::{DebounceSettings, Debouncer};
+use crate::features::Extractor;
+use crate::model::Model;
+use std::collections::VecDeque;
+
+/// One decision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// Class to publish: 0, or 1 / -1 when an evasion is confirmed.
+    pub class: i8,
+    /// The confirmed class's probability (sets the evasion radius); 0 otherwise.
+    pub value: f64,
+    /// Class probabilities for (0, 1, -1).
+    pub probabilities: [f64; 3],
+    /// The EEG stream is stale (or the window not yet full): never an evasion.
+    pub no_signal: bool,
+}
+
+/// Sliding window, model and debouncer.
+pub struct OnlineClassifier {
+    model: Model,
+    extractor: Extractor,
+    buffers: Vec<VecDeque<f64>>,
+    window: usize,
+    debouncer: Debouncer,
+    stale_s: f64,
+    last_chunk_t: Option<f64>,
+    /// Decisions made.
+    pub decisions: u64,
+    /// Decisions flagged "no signal".
+    pub no_signal: u64,
+    /// Evasions confirmed.
+    pub evasions: u64,
+}
+
+impl OnlineClassifier {
+    /// The online classifier of `model`.
+    pub fn new(model: Model, debounce: DebounceSettings, stale_s: f64) -> Result<Self, String> {
+        let extractor = Extractor::new(model.spec)?;
+        let n = model.electrodes.len();
+        let window = model.spec.window;
+        Ok(Self {
+            model,
+            extractor,
+            buffers: vec![VecDeque::with_capacity(window + 64); n],
+            window,
+            debouncer: Debouncer::new(debounce),
+            stale_s,
+            last_chunk_t: None,
+            decisions: 0,
+            no_signal: 0,
+            evasions: 0,
+        })
+    }
+
+    /// Appends samples (`channels[c]` for each electrode) received at time `t`.
+    pub fn push(&mut self, t: f64, channels: &[&[f64]]) {
+        for (b, x) in self.buffers.iter_mut().zip(channels) {
+            b.extend(x.iter().copied());
+            while b.len() > self.window {
+                b.pop_front();
+            }
+        }
+        self.last_chunk_t = Some(t);
+    }
+
+    /// The decision at time `t`.
+    pub fn decide(&mut self, t: f64) -> Decision {
+        self.decisions += 1;
+        let stale = self.last_chunk_t.is_none_or(|l| t - l > self.stale_s);
+        let full = self.buffers.iter().all(|b| b.len() == self.window);
+        let none = Decision {
+            class: 0,
+            value: 0.0,
+            probabilities: [1.0, 0.0, 0.0],
+            no_signal: true,
+        };
+        if stale || !full {
+            self.no_signal += 1;
+            // A gap must not let an old candidate complete its hold time later.
+            self.debouncer.step(t, 0, 0.0);
+            return none;
+        }
+        let channels: Vec<Vec<f64>> = self
+            .buffers
+            .iter()
+            .map(|b| b.iter().copied().collect())
+            .collect();
+        let Some((class, probs)) = self
+            .extractor
+            .features(&channels, 0)
+            .and_then(|x| self.model.classify(&x))
+        else {
+            self.no_signal += 1;
+            return none;
+        };
+        let p_of = |c: i8| {
+            self.model
+                .svc
+                .classes
+                .iter()
+                .position(|&k| k == c)
+                .map(|i| probs[i])
+                .unwrap_or(0.0)
+        };
+        let probabilities = [p_of(0), p_of(1), p_of(-1)];
+        let out = self.debouncer.step(t, class, p_of(class));
+        self.evasions += (out != 0) as u64;
+        Decision {
+            class: out,
+            value: if out != 0 { p_of(out) } else { 0.0 },
+            probabilities,
+            no_signal: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::FeatureSpec;
+    use crate::model::train_with;
+    use crate::synthetic::{Settings, generate, write_edf};
+
+    #[test]
+    fn streams_decide_and_go_silent_when_stale() {
+        let dir = std::env::temp_dir().join(format!("stack-online-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.edf");
+        write_edf(
+            &generate(&Settings {
+                trials: 12,
+                seed: 41,
+                ..Settings::default()
+            }),
+            &f,
+        )
+        .unwrap();
+        let (model, _) = train_with(
+            &[f.as_path()],
+            FeatureSpec {
+                step: 64,
+                ..FeatureSpec::default()
+            },
+            &[1.0],
+            &mut |_| {},
+        )
+        .unwrap();
+        let rec = generate(&Settings {
+            trials: 8,
+            seed: 42,
+            ..Settings::default()
+        });
+        let mut o = OnlineClassifier::new(model, DebounceSettings::default(), 0.3).unwrap();
+        // Before any EEG: no signal.
+        assert!(o.decide(0.0).no_signal);
+        let mut evasions = Vec::new();
+        let n = rec.channels[0].len();
+        let mut k = 0;
+        while k + 16 <= n {
+            let t = (k + 16) as f64 / 160.0;
+            let chunk: Vec<&[f64]> = rec.channels.iter().map(|c| &c[k..k + 16]).collect();
+            o.push(t, &chunk);
+            let d = o.decide(t);
+            assert_eq!(d.no_signal, t < 2.0 - 1e-9, "t = {t}");
+            assert!((d.probabilities.iter().sum::<f64>() - 1.0).abs() < 1e-6);
+            if d.class != 0 {
+                assert!(d.value >= 0.6);
+                evasions.push((t, d.class));
+            }
+            k += 16;
+        }
+        // Imagery segments produce evasions (synthetic ERD is strong).
+        assert!(evasions.len() >= 4, "{evasions:?}");
+        // The stream stops: after the stale time every decision is "no signal", never an evasion.
+        let t_end = n as f64 / 160.0;
+        for i in 1..20 {
+            let d = o.decide(t_end + 0.1 * i as f64);
+            assert_eq!(d.class, 0);
+            assert_eq!(d.no_signal, 0.1 * i as f64 > 0.3 + 1e-9, "{i}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
