@@ -116,6 +116,34 @@ impl Extractor {
         Ok(Self { spec, welch, freqs })
     }
 
+    /// Features of the window like [`Self::features`], but computed only for the channels where
+    /// `needed` is true (the others are NaN): the online path skips the electrodes the feature
+    /// selection dropped.
+    pub fn features_of(
+        &self,
+        channels: &[Vec<f64>],
+        start: usize,
+        needed: &[bool],
+    ) -> Option<Vec<f64>> {
+        let mut out = Vec::with_capacity(channels.len() * self.spec.components);
+        for (c, ch) in channels.iter().enumerate() {
+            if !needed.get(c).copied().unwrap_or(true) {
+                out.extend(std::iter::repeat_n(f64::NAN, self.spec.components));
+                continue;
+            }
+            let seg = ch.get(start..start + self.spec.window)?;
+            let psd = self.welch.psd(seg)?;
+            out.extend(log_components(
+                &self.freqs,
+                &psd,
+                self.spec.band_lo_hz,
+                self.spec.width_hz,
+                self.spec.components,
+            )?);
+        }
+        Some(out)
+    }
+
     /// Features of the window starting at `start` of `channels`: channel-major, `components`
     /// per channel.
     pub fn features(&self, channels: &[Vec<f64>], start: usize) -> Option<Vec<f64>> {

@@ -287,6 +287,14 @@ pub fn train_with(
 }
 
 impl Model {
+    /// Which electrodes the selected features need (in feature order).
+    pub fn needed_channels(&self) -> Vec<bool> {
+        let per = self.spec.components.max(1);
+        (0..self.electrodes.len())
+            .map(|c| self.selected.iter().any(|&k| k / per == c))
+            .collect()
+    }
+
     /// Class and class probabilities (in `svc.classes` order) for a full feature vector.
     pub fn classify(&self, features: &[f64]) -> Option<(i8, Vec<f64>)> {
         let row: Vec<f64> = self
@@ -295,8 +303,8 @@ impl Model {
             .map(|&k| features.get(k).copied())
             .collect::<Option<_>>()?;
         let z = self.scaler.apply(&row);
-        let p = self.svc.probabilities(&z)?;
-        Some((self.svc.predict(&z), p))
+        let d = self.svc.decisions(&z);
+        Some((self.svc.vote(&d), self.svc.probabilities_from(&d)?))
     }
 
     /// Writes the model as JSON.

@@ -28,6 +28,7 @@ pub struct OnlineClassifier {
     debouncer: Debouncer,
     stale_s: f64,
     last_chunk_t: Option<f64>,
+    needed: Vec<bool>,
     /// Decisions made.
     pub decisions: u64,
     /// Decisions flagged "no signal".
@@ -42,6 +43,7 @@ impl OnlineClassifier {
         let extractor = Extractor::new(model.spec)?;
         let n = model.electrodes.len();
         let window = model.spec.window;
+        let needed = model.needed_channels();
         Ok(Self {
             model,
             extractor,
@@ -50,6 +52,7 @@ impl OnlineClassifier {
             debouncer: Debouncer::new(debounce),
             stale_s,
             last_chunk_t: None,
+            needed,
             decisions: 0,
             no_signal: 0,
             evasions: 0,
@@ -91,7 +94,7 @@ impl OnlineClassifier {
             .collect();
         let Some((class, probs)) = self
             .extractor
-            .features(&channels, 0)
+            .features_of(&channels, 0, &self.needed)
             .and_then(|x| self.model.classify(&x))
         else {
             self.no_signal += 1;

@@ -312,15 +312,23 @@ impl Svc {
 
     /// Class probabilities in `classes` order (None without calibration).
     pub fn probabilities(&self, x: &[f64]) -> Option<Vec<f64>> {
-        if self.sigmoids.len() != self.machines.len() || self.sigmoids.is_empty() {
+        self.probabilities_from(&self.decisions(x))
+    }
+
+    /// Class probabilities from decision values already computed (see [`Self::decisions`]).
+    pub fn probabilities_from(&self, decisions: &[f64]) -> Option<Vec<f64>> {
+        if self.sigmoids.len() != self.machines.len()
+            || self.sigmoids.is_empty()
+            || decisions.len() != self.machines.len()
+        {
             return None;
         }
         let k = self.classes.len();
         let mut r = vec![vec![0.0; k]; k];
-        for ((a, b, _), (d, s)) in self
+        for ((a, b, _), (&d, s)) in self
             .machines
             .iter()
-            .zip(self.decisions(x).into_iter().zip(&self.sigmoids))
+            .zip(decisions.iter().zip(&self.sigmoids))
         {
             let p = crate::probability::sigmoid(d, *s).clamp(1e-7, 1.0 - 1e-7);
             r[*a][*b] = p;
@@ -343,8 +351,13 @@ impl Svc {
 
     /// The predicted class: most votes, ties to the lower class index (as LIBSVM).
     pub fn predict(&self, x: &[f64]) -> i8 {
+        self.vote(&self.decisions(x))
+    }
+
+    /// The class the decision values vote for.
+    pub fn vote(&self, decisions: &[f64]) -> i8 {
         let mut votes = vec![0usize; self.classes.len()];
-        for ((a, b, _), d) in self.machines.iter().zip(self.decisions(x)) {
+        for ((a, b, _), &d) in self.machines.iter().zip(decisions) {
             votes[if d > 0.0 { *a } else { *b }] += 1;
         }
         let best = votes
