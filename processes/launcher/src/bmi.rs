@@ -28,7 +28,12 @@ fn check_files(edf: &[PathBuf]) -> Result<Vec<&Path>, String> {
 }
 
 /// `stack bmi train --edf FILE... --out MODEL`.
-pub fn train_cmd(edf: &[PathBuf], out: &Path, step_ms: u32) -> Result<i32, String> {
+pub fn train_cmd(
+    edf: &[PathBuf],
+    out: &Path,
+    step_ms: u32,
+    band_lo_hz: f64,
+) -> Result<i32, String> {
     let files = check_files(edf)?;
     let mut spec = FeatureSpec::default();
     let step = (step_ms as f64 * spec.fs / 1000.0).round() as usize;
@@ -36,6 +41,14 @@ pub fn train_cmd(edf: &[PathBuf], out: &Path, step_ms: u32) -> Result<i32, Strin
         return Err(format!("--step-ms: expected 7..=2000 ms, found {step_ms}"));
     }
     spec.step = step;
+    let top = band_lo_hz + spec.width_hz * spec.components as f64;
+    if !(band_lo_hz.is_finite() && band_lo_hz >= 0.0 && top <= spec.fs / 2.0) {
+        return Err(format!(
+            "--band-lo-hz: expected 0..={} Hz (12 components of 2 Hz below Nyquist), found {band_lo_hz}",
+            spec.fs / 2.0 - spec.width_hz * spec.components as f64
+        ));
+    }
+    spec.band_lo_hz = band_lo_hz;
     let started = std::time::Instant::now();
     let (model, report) = train_with(&files, spec, &[0.5, 1.0, 2.0, 4.0], &mut |m| {
         eprintln!("stack bmi: {m}")

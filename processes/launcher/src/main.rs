@@ -36,6 +36,9 @@ enum BmiCommand {
         /// Window step inside a segment, ms (the seed reads every 100 ms; larger is faster).
         #[arg(long, default_value_t = 100)]
         step_ms: u32,
+        /// Lower edge of the twelve 2 Hz components, Hz (default band 4-28 Hz).
+        #[arg(long, default_value_t = 4.0)]
+        band_lo_hz: f64,
     },
     /// Replay a recording through the online path (2 s window, a decision every 100 ms,
     /// debouncing): false evasions per minute at rest, detection and latency in imagery.
@@ -308,8 +311,14 @@ fn main() {
         } => load(&config)
             .and_then(|(cfg, _)| studies::mpc_step(cfg, state, controller, horizon, json)),
         Command::Bmi {
-            command: BmiCommand::Train { edf, out, step_ms },
-        } => bmi::train_cmd(&edf, &out, step_ms),
+            command:
+                BmiCommand::Train {
+                    edf,
+                    out,
+                    step_ms,
+                    band_lo_hz,
+                },
+        } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz),
         Command::Bmi {
             command: BmiCommand::Eval { model, edf, json },
         } => bmi::eval_cmd(&model, &edf, json),
