@@ -131,11 +131,13 @@ mod tests {
     use serde::Deserialize;
 
     #[derive(Deserialize)]
+    #[allow(non_snake_case)]
     struct Golden {
         samples_uV: Vec<Vec<f64>>,
         welch: Vec<Entry>,
     }
     #[derive(Deserialize)]
+    #[allow(non_snake_case)]
     struct Entry {
         params: Params,
         n_segments: usize,

@@ -6,6 +6,7 @@ fn data_dir() -> std::path::PathBuf {
 }
 
 #[derive(Deserialize)]
+#[allow(non_snake_case)]
 struct WelchGolden {
     source: Source,
     channel_labels_in_file: Vec<String>,
