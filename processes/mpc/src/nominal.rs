@@ -189,9 +189,7 @@ mod tests {
         any_active: bool,
     }
 
-    fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
-        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-    }
+    use crate::planner::matrix as mat;
 
     /// Against cvxpy (Clarabel, cross-checked in the script with OSQP and an exact active-set
     /// solve): tests/golden/nominal_mpc_qp.json from tools/reference/make_golden.py.

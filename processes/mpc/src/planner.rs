@@ -200,7 +200,8 @@ impl ControllerImpl {
     }
 }
 
-fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
+/// A dense matrix from nested rows (config weights, golden files).
+pub(crate) fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
     DMatrix::from_fn(
         rows.len(),
         rows.first().map(|r| r.len()).unwrap_or(0),

@@ -17,7 +17,7 @@
 //! admissible d exactly: |v_a| + sum_b |P_b^{-1/2} h_ab| <= u_max with h_a the row of Mbar Gz, as
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
-use super::prediction::{Prediction, sqrt_psd};
+use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks};
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -118,15 +118,7 @@ impl MinimaxExact {
                 gz[(2 * k + l, 2 * n + 2 * k + l)] += 1.0;
             }
         }
-        let s_blocks = (0..2 * n)
-            .map(|i| {
-                if i < n { p_w } else { p_eta }
-                    .clone()
-                    .try_inverse()
-                    .map(|m| sqrt_psd(&m))
-            })
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| MpcError::Setup("P_w and P_eta must be invertible".into()))?;
+        let s_blocks = inverse_sqrt_blocks(&disturbance_blocks(n, p_w, p_eta))?;
         Ok(Self {
             pred,
             gz,
@@ -403,9 +395,7 @@ mod tests {
         any_active: bool,
     }
 
-    fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
-        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-    }
+    use crate::planner::matrix as mat;
 
     /// gamma and u(k|k) against cvxpy (Clarabel, SCS, CVXOPT) on every case; the problem maps
     /// against the script's. (v beyond v_0 and Mbar are not unique, so they are not compared.)

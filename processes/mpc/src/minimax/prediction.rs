@@ -141,6 +141,26 @@ pub fn sqrt_psd(m: &DMatrix<f64>) -> DMatrix<f64> {
     &e.eigenvectors * d * e.eigenvectors.transpose()
 }
 
+/// The ellipsoid matrices of the disturbance blocks in d's order: N times P_w, then N times P_eta.
+pub fn disturbance_blocks(n: usize, p_w: &DMatrix<f64>, p_eta: &DMatrix<f64>) -> Vec<DMatrix<f64>> {
+    (0..2 * n)
+        .map(|i| if i < n { p_w.clone() } else { p_eta.clone() })
+        .collect()
+}
+
+/// P_b^(-1/2) of every block (the scaling of the exact worst case and of the LMI's congruence).
+pub fn inverse_sqrt_blocks(blocks: &[DMatrix<f64>]) -> Result<Vec<DMatrix<f64>>, crate::MpcError> {
+    blocks
+        .iter()
+        .map(|p| p.clone().try_inverse().map(|pi| sqrt_psd(&pi)))
+        .collect::<Option<_>>()
+        .ok_or_else(|| {
+            crate::MpcError::Setup(
+                "the disturbance bounds (P_w, P_eta, P_e) must be invertible".into(),
+            )
+        })
+}
+
 /// Exact worst case of h'd over the product of the ellipsoids d_b' P_b d_b <= 1:
 /// sum_b |P_b^(-1/2) h_b|, used to tighten the input bound offline.
 pub fn worst_case(h: &[f64], inv_sqrt: &[DMatrix<f64>]) -> f64 {

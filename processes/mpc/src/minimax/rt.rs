@@ -22,7 +22,7 @@
 //! Cholesky factorisation of the 4N x 4N matrix S and dense products of the same size.
 
 use super::dare::lqr;
-use super::prediction::{Prediction, sqrt_psd, worst_case};
+use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
 use crate::{MpcError, Solution};
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
@@ -113,18 +113,11 @@ impl MinimaxRt {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;
         let pred = Prediction::with_state_error(a, b, &k, q, r, n, p_e.is_some());
-        let blocks: Vec<DMatrix<f64>> = (0..2 * n)
-            .map(|i| if i < n { p_w.clone() } else { p_eta.clone() })
-            .collect();
-        let mut blocks = blocks;
+        let mut blocks = disturbance_blocks(n, p_w, p_eta);
         if let Some(pe) = p_e {
             blocks.push(pe.clone());
         }
-        let inv_sqrt: Vec<DMatrix<f64>> = blocks
-            .iter()
-            .map(|p| p.clone().try_inverse().map(|pi| sqrt_psd(&pi)))
-            .collect::<Option<_>>()
-            .ok_or_else(|| MpcError::Setup("P_w and P_eta must be invertible".into()))?;
+        let inv_sqrt = inverse_sqrt_blocks(&blocks)?;
         let tightening = DVector::from_iterator(
             2 * n,
             (0..2 * n).map(|row| worst_case(pred.ud.row(row).transpose().as_slice(), &inv_sqrt)),

@@ -40,9 +40,7 @@ struct Polished {
     u0: Vec<f64>,
 }
 
-fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-}
+use crate::planner::matrix as mat;
 
 fn golden() -> Golden {
     serde_json::from_str(include_str!("../../../../../tests/golden/minimax_rt.json")).unwrap()
