@@ -93,6 +93,40 @@ impl TestGraph {
         (args, json)
     }
 
+    /// Writes a synthetic EEG recording (`trials` imagery trials, `seed`) as `<root>/<name>`.
+    pub fn synthetic_edf(&self, name: &str, trials: usize, seed: u64) -> PathBuf {
+        use stack_classifier::synthetic::{Settings, generate, write_edf};
+        let p = self.root.join(name);
+        write_edf(
+            &generate(&Settings {
+                trials,
+                seed,
+                ..Settings::default()
+            }),
+            &p,
+        )
+        .expect("write synthetic EDF");
+        p
+    }
+
+    /// `stack bmi train --edf <edf> --out <root>/model.json --step-ms 400` (windows every 400 ms
+    /// keep debug-build tests short; the procedure is the same); the output and the model path.
+    pub fn train_model(&self, edf: &Path) -> (Output, PathBuf) {
+        let model = self.root.join("model.json");
+        let args = [
+            "bmi",
+            "train",
+            "--edf",
+            &edf.display().to_string(),
+            "--out",
+            &model.display().to_string(),
+            "--step-ms",
+            "400",
+        ]
+        .map(String::from);
+        (run_stack(&args, Duration::from_secs(600)), model)
+    }
+
     /// Writes a config file derived from the default scenario by `edit`.
     pub fn config(&self, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
         let p = self.root.join(name);

@@ -1,49 +1,16 @@
 //! `stack bmi train` and `stack bmi eval` from outside, on a small synthetic EDF+ recording.
 
-use stack_classifier::synthetic::{Settings, generate, write_edf};
 use stack_tests::*;
 use std::time::Duration;
 
 #[test]
 fn train_then_eval_as_json() {
     let g = TestGraph::new("bmi");
-    let (train, test, model) = (
-        g.root.join("train.edf"),
-        g.root.join("test.edf"),
-        g.root.join("model.json"),
+    let (train, test) = (
+        g.synthetic_edf("train.edf", 16, 3),
+        g.synthetic_edf("test.edf", 6, 4),
     );
-    write_edf(
-        &generate(&Settings {
-            trials: 16,
-            seed: 3,
-            ..Settings::default()
-        }),
-        &train,
-    )
-    .unwrap();
-    write_edf(
-        &generate(&Settings {
-            trials: 6,
-            seed: 4,
-            ..Settings::default()
-        }),
-        &test,
-    )
-    .unwrap();
-    // Windows every 400 ms keep the debug-build test short; the procedure is the same.
-    let out = run_stack(
-        &[
-            "bmi".into(),
-            "train".into(),
-            "--edf".into(),
-            train.display().to_string(),
-            "--out".into(),
-            model.display().to_string(),
-            "--step-ms".into(),
-            "400".into(),
-        ],
-        Duration::from_secs(600),
-    );
+    let (out, model) = g.train_model(&train);
     let t = text(&out);
     assert!(out.status.success(), "{t}");
     let stdout = String::from_utf8_lossy(&out.stdout);

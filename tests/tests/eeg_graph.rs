@@ -2,49 +2,17 @@
 //! process decides every 100 ms with a model trained by `stack bmi train`; a source that stops
 //! publishing makes the classifier say "no signal", never an evasion.
 
-use stack_classifier::synthetic::{Settings, generate, write_edf};
 use stack_tests::*;
 use std::time::Duration;
 
 #[test]
 fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
     let g = TestGraph::new("eeg");
-    let (train, replay, model) = (
-        g.root.join("train.edf"),
-        g.root.join("replay.edf"),
-        g.root.join("model.json"),
+    let (train, replay) = (
+        g.synthetic_edf("train.edf", 16, 51),
+        g.synthetic_edf("replay.edf", 12, 52),
     );
-    write_edf(
-        &generate(&Settings {
-            trials: 16,
-            seed: 51,
-            ..Settings::default()
-        }),
-        &train,
-    )
-    .unwrap();
-    write_edf(
-        &generate(&Settings {
-            trials: 12,
-            seed: 52,
-            ..Settings::default()
-        }),
-        &replay,
-    )
-    .unwrap();
-    let out = run_stack(
-        &[
-            "bmi".into(),
-            "train".into(),
-            "--edf".into(),
-            train.display().to_string(),
-            "--out".into(),
-            model.display().to_string(),
-            "--step-ms".into(),
-            "400".into(),
-        ],
-        Duration::from_secs(600),
-    );
+    let (out, model) = g.train_model(&train);
     assert!(out.status.success(), "{}", text(&out));
     let eeg_cfg = std::fs::read_to_string(workspace().join("config/wheelchair-eeg.toml")).unwrap();
     let cfg = g.root.join("eeg.toml");
