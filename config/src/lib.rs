@@ -6,10 +6,12 @@
 //! what was expected, on one line. The default scenario, `config/wheelchair.toml`, is compiled in
 //! ([`DEFAULT_WHEELCHAIR`]) so `stack launch` runs without a file.
 
+mod arm;
 mod error;
 mod schema;
 mod validate;
 
+pub use arm::*;
 pub use error::ConfigError;
 pub use schema::*;
 
@@ -35,6 +37,74 @@ pub fn parse(text: &str, file: &str) -> Result<GraphConfig, ConfigError> {
         serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))?;
     cfg.validate(file)?;
     Ok(cfg)
+}
+
+/// A graph config of either scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyConfig {
+    /// Seed 000.
+    Wheelchair(Box<GraphConfig>),
+    /// Seed 001.
+    FlexibleArm(Box<ArmGraphConfig>),
+}
+
+/// The sections every graph has.
+#[derive(Debug, Clone, Copy)]
+pub struct Common<'a> {
+    /// `[graph]`.
+    pub graph: &'a GraphSection,
+    /// `[ipc]`.
+    pub ipc: &'a IpcSection,
+    /// `[launcher]`.
+    pub launcher: &'a LauncherSection,
+    /// `[processes]`.
+    pub processes: &'a std::collections::BTreeMap<String, ProcessSpec>,
+}
+
+impl AnyConfig {
+    /// The sections shared by both scenarios.
+    pub fn common(&self) -> Common<'_> {
+        match self {
+            Self::Wheelchair(c) => Common { graph: &c.graph, ipc: &c.ipc, launcher: &c.launcher, processes: &c.processes },
+            Self::FlexibleArm(c) => Common { graph: &c.graph, ipc: &c.ipc, launcher: &c.launcher, processes: &c.processes },
+        }
+    }
+}
+
+/// Only `[graph] scenario`, to pick the schema.
+#[derive(serde::Deserialize)]
+struct ScenarioProbe {
+    graph: ProbeGraph,
+}
+#[derive(serde::Deserialize)]
+struct ProbeGraph {
+    scenario: Scenario,
+}
+
+/// Reads, parses and validates a graph config of either scenario (by `[graph] scenario`).
+pub fn load_any(path: &std::path::Path) -> Result<AnyConfig, ConfigError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        file: file.clone(),
+        reason: e.to_string(),
+    })?;
+    parse_any(&text, &file)
+}
+
+/// Parses and validates `text` of either scenario.
+pub fn parse_any(text: &str, file: &str) -> Result<AnyConfig, ConfigError> {
+    let probe: Result<ScenarioProbe, _> = toml::from_str(text);
+    match probe.map(|p| p.graph.scenario) {
+        Ok(Scenario::FlexibleArm) => {
+            let de = toml::Deserializer::new(text);
+            let cfg: ArmGraphConfig = serde_path_to_error::deserialize(de)
+                .map_err(|e| ConfigError::from_parse(file, text, e))?;
+            cfg.validate(file)?;
+            Ok(AnyConfig::FlexibleArm(Box::new(cfg)))
+        }
+        // A wheelchair file, or one whose [graph] is broken: the wheelchair parser names the key.
+        _ => parse(text, file).map(|c| AnyConfig::Wheelchair(Box::new(c))),
+    }
 }
 
 /// The compiled-in default scenario, parsed and validated.

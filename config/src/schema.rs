@@ -52,6 +52,8 @@ pub struct GraphSection {
 pub enum Scenario {
     /// Seed 000: the torque-driven BMI wheelchair.
     Wheelchair,
+    /// Seed 001: the flexible two-axis robot (pivot and C-arc).
+    FlexibleArm,
 }
 
 /// `[ipc]`.

@@ -174,3 +174,34 @@ fn missing_file_is_an_io_error_naming_it() {
         "{e}"
     );
 }
+
+#[test]
+fn flexible_arm_config_loads_and_rejects_bad_values() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flexible_arm.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    match crate::parse_any(&text, "flexible_arm.toml").unwrap() {
+        crate::AnyConfig::FlexibleArm(c) => {
+            assert_eq!(c.controller.name, "rmpc1");
+            assert_eq!(c.synth.youla.nq, 10);
+        }
+        other => panic!("wrong scenario: {other:?}"),
+    }
+    let bad = text.replace("name = \"rmpc1\"", "name = \"pid\"");
+    let e = crate::parse_any(&bad, "f.toml").unwrap_err().to_string();
+    assert!(e.contains("f.toml") && e.contains("controller.name"), "{e}");
+    let bad = text.replace("rate_hz = 200.0", "rate_hz = 100.0");
+    let e = crate::parse_any(&bad, "f.toml").unwrap_err().to_string();
+    assert!(e.contains("controller.rate_hz") && e.contains("200"), "{e}");
+    let bad = text.replace("n1 = 8", "n1 = 80");
+    assert!(crate::parse_any(&bad, "f.toml").unwrap_err().to_string().contains("synth.mpc.n1"));
+    let bad = text.replace("gear_ratio = 400.0", "gear_ratio = 400.0\nmass = 3.0");
+    let e = crate::parse_any(&bad, "f.toml").unwrap_err().to_string();
+    assert!(e.contains("mass"), "{e}");
+    let bad = text.replace("q = [1.0, 1.0, 1.0, 1.0, 80.0", "q = [1.0, 1.0, 80.0");
+    assert!(crate::parse_any(&bad, "f.toml").unwrap_err().to_string().contains("synth.mpc.q"));
+    // The wheelchair default still parses through the same entry point.
+    assert!(matches!(
+        crate::parse_any(crate::DEFAULT_WHEELCHAIR, "w.toml").unwrap(),
+        crate::AnyConfig::Wheelchair(_)
+    ));
+}

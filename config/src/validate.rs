@@ -2,12 +2,21 @@
 
 use crate::{ConfigError, GraphConfig};
 
-struct Checker<'a> {
-    file: &'a str,
+pub(crate) struct Checker<'a> {
+    pub(crate) file: &'a str,
 }
 
 impl Checker<'_> {
-    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+    /// A list of exactly `n` entries.
+    pub(crate) fn lengths(&self, key: &str, v: &[f64], n: usize) -> Result<(), ConfigError> {
+        if v.len() == n {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, format!("{n} entries"), format!("{} entries", v.len())))
+        }
+    }
+
+    pub(crate) fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
@@ -20,7 +29,7 @@ impl Checker<'_> {
         }
     }
 
-    fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+    pub(crate) fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v >= 0.0 {
             Ok(())
         } else {
@@ -33,7 +42,7 @@ impl Checker<'_> {
         }
     }
 
-    fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+    pub(crate) fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() {
             Ok(())
         } else {
@@ -41,7 +50,7 @@ impl Checker<'_> {
         }
     }
 
-    fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    pub(crate) fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
         } else {
@@ -102,14 +111,9 @@ impl Checker<'_> {
     }
 }
 
-impl GraphConfig {
-    /// Checks everything serde cannot; `file` names the config in errors.
-    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let c = Checker { file };
-        if let Some(d) = self.graph.duration_s {
-            c.positive("graph.duration_s", d)?;
-        }
-        let inst = &self.ipc.instance;
+/// `[ipc]`: instance name and root directory.
+pub(crate) fn validate_ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
+        let inst = &ipc.instance;
         if inst.is_empty()
             || inst.len() > 24
             || !inst
@@ -123,14 +127,25 @@ impl GraphConfig {
                 format!("{inst:?}"),
             ));
         }
-        if !self.ipc.root.starts_with('/') || self.ipc.root.contains(' ') {
+        if !ipc.root.starts_with('/') || ipc.root.contains(' ') {
             return Err(ConfigError::invalid(
                 file,
                 "ipc.root",
                 "an absolute directory path without spaces",
-                format!("{:?}", self.ipc.root),
+                format!("{:?}", ipc.root),
             ));
         }
+    Ok(())
+}
+
+impl GraphConfig {
+    /// Checks everything serde cannot; `file` names the config in errors.
+    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        let c = Checker { file };
+        if let Some(d) = self.graph.duration_s {
+            c.positive("graph.duration_s", d)?;
+        }
+        validate_ipc(file, &self.ipc)?;
 
         let m = &self.model;
         c.positive("model.mass_kg", m.mass_kg)?;

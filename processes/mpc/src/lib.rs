@@ -4,8 +4,12 @@
 //! horizon (seed 000 §6); [`nominal`] is the nominal MPC (cost 8 of seed 000, a QP on Clarabel);
 //! [`planner`] ties them into one deterministic `plan(inputs) -> plan` step used alike by the
 //! `stack-mpc` process (solver on a worker thread) and by the in-process scenario runner.
+//!
+//! [`fixed`] is seed 001's online controller: the fixed linear system `stack synth` computes
+//! (observer + gain + Youla parameter), loaded from a controller file.
 
 pub mod condensed;
+pub mod fixed;
 pub mod minimax;
 pub mod nominal;
 pub mod planner;

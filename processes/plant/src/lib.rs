@@ -10,6 +10,7 @@
 //! wheelchair driver is another binary that serves the same two topics with the same sample types;
 //! swapping it in is a change of `processes.plant.binary` in the graph config.
 
+pub mod arm;
 pub mod linear;
 pub mod sim;
 pub mod wheelchair;
