@@ -1,8 +1,8 @@
 //! The flexible-arm scenario of seed 001: the schema of `config/flexible_arm.toml`.
 
+use crate::ConfigError;
 use crate::schema::{GraphSection, IpcSection, LauncherSection, ProcessSpec};
 use crate::validate::{Checker, validate_ipc};
-use crate::ConfigError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -216,12 +216,27 @@ impl ArmGraphConfig {
         c.finite("arm.a01_cos", a.a01_cos)?;
         c.positive("arm.a11", a.a11)?;
         if !(a.a00 * a.a11 > a.a01_cos * a.a01_cos) {
-            return Err(ConfigError::invalid(file, "arm.a01_cos", "a01_cos² < a00 a11 (A(q) positive definite)", a.a01_cos));
+            return Err(ConfigError::invalid(
+                file,
+                "arm.a01_cos",
+                "a01_cos² < a00 a11 (A(q) positive definite)",
+                a.a01_cos,
+            ));
         }
         c.finite("arm.gravity_nm", a.gravity_nm)?;
         c.positive("arm.gear_ratio", a.gear_ratio)?;
-        c.in_range("arm.operating_point_rad[0]", a.operating_point_rad[0], -3.2, 3.2)?;
-        c.in_range("arm.operating_point_rad[1]", a.operating_point_rad[1], -3.2, 3.2)?;
+        c.in_range(
+            "arm.operating_point_rad[0]",
+            a.operating_point_rad[0],
+            -3.2,
+            3.2,
+        )?;
+        c.in_range(
+            "arm.operating_point_rad[1]",
+            a.operating_point_rad[1],
+            -3.2,
+            3.2,
+        )?;
         let p = &self.plant;
         c.positive("plant.rate_hz", p.rate_hz)?;
         c.in_range("plant.k_factor", p.k_factor, 0.1, 10.0)?;
@@ -231,15 +246,28 @@ impl ArmGraphConfig {
         c.non_negative("plant.brake_damping", p.brake_damping)?;
         let s = &self.scenario;
         for i in 0..2 {
-            c.in_range(&format!("scenario.setpoint_rad[{i}]"), s.setpoint_rad[i], -1.0, 1.0)?;
-            c.finite(&format!("scenario.disturbance_nm[{i}]"), s.disturbance_nm[i])?;
+            c.in_range(
+                &format!("scenario.setpoint_rad[{i}]"),
+                s.setpoint_rad[i],
+                -1.0,
+                1.0,
+            )?;
+            c.finite(
+                &format!("scenario.disturbance_nm[{i}]"),
+                s.disturbance_nm[i],
+            )?;
         }
         c.non_negative("scenario.setpoint_at_s", s.setpoint_at_s)?;
         c.non_negative("scenario.disturbance_at_s", s.disturbance_at_s)?;
         let y = &self.synth;
         c.in_range("synth.ts_s", y.ts_s, 1e-4, 0.1)?;
         if y.controller_file.is_empty() {
-            return Err(ConfigError::invalid(file, "synth.controller_file", "a file path", "\"\""));
+            return Err(ConfigError::invalid(
+                file,
+                "synth.controller_file",
+                "a file path",
+                "\"\"",
+            ));
         }
         let l = &y.lqg;
         c.lengths("synth.lqg.q", &l.q, 10)?;
@@ -268,13 +296,21 @@ impl ArmGraphConfig {
         c.non_negative("synth.mpc.v_alpha", m.v_alpha)?;
         c.positive("synth.mpc.v_eps", m.v_eps)?;
         c.non_negative("synth.mpc.v_input", m.v_input)?;
-        c.non_negative("synth.mpc.reference_time_constant_s", m.reference_time_constant_s)?;
+        c.non_negative(
+            "synth.mpc.reference_time_constant_s",
+            m.reference_time_constant_s,
+        )?;
         let q = &y.youla;
         if !(1..=30).contains(&q.nq) {
             return Err(ConfigError::invalid(file, "synth.youla.nq", "1..=30", q.nq));
         }
         if !(1..=2 * q.nq).contains(&q.reduced_order) {
-            return Err(ConfigError::invalid(file, "synth.youla.reduced_order", format!("1..={}", 2 * q.nq), q.reduced_order));
+            return Err(ConfigError::invalid(
+                file,
+                "synth.youla.reduced_order",
+                format!("1..={}", 2 * q.nq),
+                q.reduced_order,
+            ));
         }
         c.non_negative("synth.youla.c0", q.c0)?;
         c.non_negative("synth.youla.c_cs", q.c_cs)?;
@@ -284,7 +320,12 @@ impl ArmGraphConfig {
         }
         let k = &self.controller;
         if !ARM_CONTROLLERS.contains(&k.name.as_str()) {
-            return Err(ConfigError::invalid(file, "controller.name", format!("one of {ARM_CONTROLLERS:?}"), format!("{:?}", k.name)));
+            return Err(ConfigError::invalid(
+                file,
+                "controller.name",
+                format!("one of {ARM_CONTROLLERS:?}"),
+                format!("{:?}", k.name),
+            ));
         }
         c.positive("controller.rate_hz", k.rate_hz)?;
         if (k.rate_hz * y.ts_s - 1.0).abs() > 1e-9 {
@@ -300,7 +341,12 @@ impl ArmGraphConfig {
         c.positive("dac.plan_stale_ms", self.dac.plan_stale_ms)?;
         for name in ["plant", "mpc", "dac"] {
             if !self.processes.contains_key(name) {
-                return Err(ConfigError::invalid(file, format!("processes.{name}"), "a process of the flexible-arm graph", "nothing"));
+                return Err(ConfigError::invalid(
+                    file,
+                    format!("processes.{name}"),
+                    "a process of the flexible-arm graph",
+                    "nothing",
+                ));
             }
         }
         Ok(())
@@ -308,9 +354,13 @@ impl ArmGraphConfig {
 }
 
 fn positive_all(c: &Checker, key: &str, v: &[f64]) -> Result<(), ConfigError> {
-    v.iter().enumerate().try_for_each(|(i, &x)| c.positive(&format!("{key}[{i}]"), x))
+    v.iter()
+        .enumerate()
+        .try_for_each(|(i, &x)| c.positive(&format!("{key}[{i}]"), x))
 }
 
 fn nonneg_all(c: &Checker, key: &str, v: &[f64]) -> Result<(), ConfigError> {
-    v.iter().enumerate().try_for_each(|(i, &x)| c.non_negative(&format!("{key}[{i}]"), x))
+    v.iter()
+        .enumerate()
+        .try_for_each(|(i, &x)| c.non_negative(&format!("{key}[{i}]"), x))
 }

@@ -65,8 +65,18 @@ impl AnyConfig {
     /// The sections shared by both scenarios.
     pub fn common(&self) -> Common<'_> {
         match self {
-            Self::Wheelchair(c) => Common { graph: &c.graph, ipc: &c.ipc, launcher: &c.launcher, processes: &c.processes },
-            Self::FlexibleArm(c) => Common { graph: &c.graph, ipc: &c.ipc, launcher: &c.launcher, processes: &c.processes },
+            Self::Wheelchair(c) => Common {
+                graph: &c.graph,
+                ipc: &c.ipc,
+                launcher: &c.launcher,
+                processes: &c.processes,
+            },
+            Self::FlexibleArm(c) => Common {
+                graph: &c.graph,
+                ipc: &c.ipc,
+                launcher: &c.launcher,
+                processes: &c.processes,
+            },
         }
     }
 }

@@ -193,12 +193,22 @@ fn flexible_arm_config_loads_and_rejects_bad_values() {
     let e = crate::parse_any(&bad, "f.toml").unwrap_err().to_string();
     assert!(e.contains("controller.rate_hz") && e.contains("200"), "{e}");
     let bad = text.replace("n1 = 8", "n1 = 80");
-    assert!(crate::parse_any(&bad, "f.toml").unwrap_err().to_string().contains("synth.mpc.n1"));
+    assert!(
+        crate::parse_any(&bad, "f.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("synth.mpc.n1")
+    );
     let bad = text.replace("gear_ratio = 400.0", "gear_ratio = 400.0\nmass = 3.0");
     let e = crate::parse_any(&bad, "f.toml").unwrap_err().to_string();
     assert!(e.contains("mass"), "{e}");
     let bad = text.replace("q = [1.0, 1.0, 1.0, 1.0, 80.0", "q = [1.0, 1.0, 80.0");
-    assert!(crate::parse_any(&bad, "f.toml").unwrap_err().to_string().contains("synth.mpc.q"));
+    assert!(
+        crate::parse_any(&bad, "f.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("synth.mpc.q")
+    );
     // The wheelchair default still parses through the same entry point.
     assert!(matches!(
         crate::parse_any(crate::DEFAULT_WHEELCHAIR, "w.toml").unwrap(),

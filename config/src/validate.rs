@@ -12,7 +12,12 @@ impl Checker<'_> {
         if v.len() == n {
             Ok(())
         } else {
-            Err(ConfigError::invalid(self.file, key, format!("{n} entries"), format!("{} entries", v.len())))
+            Err(ConfigError::invalid(
+                self.file,
+                key,
+                format!("{n} entries"),
+                format!("{} entries", v.len()),
+            ))
         }
     }
 
@@ -113,28 +118,28 @@ impl Checker<'_> {
 
 /// `[ipc]`: instance name and root directory.
 pub(crate) fn validate_ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
-        let inst = &ipc.instance;
-        if inst.is_empty()
-            || inst.len() > 24
-            || !inst
-                .bytes()
-                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
-        {
-            return Err(ConfigError::invalid(
-                file,
-                "ipc.instance",
-                "1..=24 characters of [a-z0-9_]",
-                format!("{inst:?}"),
-            ));
-        }
-        if !ipc.root.starts_with('/') || ipc.root.contains(' ') {
-            return Err(ConfigError::invalid(
-                file,
-                "ipc.root",
-                "an absolute directory path without spaces",
-                format!("{:?}", ipc.root),
-            ));
-        }
+    let inst = &ipc.instance;
+    if inst.is_empty()
+        || inst.len() > 24
+        || !inst
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
+    {
+        return Err(ConfigError::invalid(
+            file,
+            "ipc.instance",
+            "1..=24 characters of [a-z0-9_]",
+            format!("{inst:?}"),
+        ));
+    }
+    if !ipc.root.starts_with('/') || ipc.root.contains(' ') {
+        return Err(ConfigError::invalid(
+            file,
+            "ipc.root",
+            "an absolute directory path without spaces",
+            format!("{:?}", ipc.root),
+        ));
+    }
     Ok(())
 }
 

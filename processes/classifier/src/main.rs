@@ -11,10 +11,10 @@ const BIN: &str = "stack-classifier";
 
 fn main() {
     let j = join(BIN);
-    if j.config.bmi.source == stack_config::BmiSource::Eeg {
+    if j.wheelchair(BIN).bmi.source == stack_config::BmiSource::Eeg {
         return online(j);
     }
-    let cfg = &j.config;
+    let cfg = j.wheelchair(BIN);
     let mut out = match j.node.publisher::<BmiCommand>() {
         Ok(p) => p,
         Err(e) => fail(BIN, &e.to_string()),
@@ -55,7 +55,7 @@ fn online(j: stack_shell::Joined) {
     use stack_classifier::model::Model;
     use stack_classifier::online::OnlineClassifier;
     use stack_ipc::{EEG_CHUNK, EegChunk};
-    let Some(eeg) = j.config.bmi.eeg.clone() else {
+    let Some(eeg) = j.wheelchair(BIN).bmi.eeg.clone() else {
         fail(BIN, "the graph config has no [bmi.eeg] table")
     };
     let model = Model::load(std::path::Path::new(&eeg.model))
@@ -76,7 +76,7 @@ fn online(j: stack_shell::Joined) {
         .publisher::<BmiCommand>()
         .unwrap_or_else(|e| fail(BIN, &e.to_string()));
     let mut stats = StatsReporter::new(&j);
-    let period_ns = (1e9 / j.config.bmi.rate_hz) as u64;
+    let period_ns = (1e9 / j.wheelchair(BIN).bmi.rate_hz) as u64;
     let mut ticker = clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns);
     while !signals::stop_requested() {
         let (_, now) = ticker.wait();

@@ -9,11 +9,17 @@ use stack_ipc::{ActuatorCommand, Header, MpcPlan, PlantState, clock, signals};
 use stack_plant::wheelchair::{INPUT_DIM, STATE_DIM};
 use stack_shell::{StatsReporter, fail, join};
 
+mod arm_loop;
+
 const BIN: &str = "stack-dac";
 
 fn main() {
     let j = join(BIN);
-    let cfg = &j.config;
+    if let stack_config::AnyConfig::FlexibleArm(arm) = &j.scenario {
+        arm_loop::run(&j, arm);
+        return;
+    }
+    let cfg = j.wheelchair(BIN);
     let ports = (|| {
         Ok::<_, stack_ipc::IpcError>((
             j.node.subscriber::<MpcPlan>()?,

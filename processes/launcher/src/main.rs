@@ -1,7 +1,9 @@
 //! `stack`: the one entry point. `stack launch` starts the process graph of a config file and
 //! supervises it; `stack simulate` runs the same scenario in-process on a simulated clock;
+//! `stack synth` / `stack arm-study` design and analyse seed 001's controllers;
 //! `stack check` validates a config.
 
+mod arm;
 mod binaries;
 mod bmi;
 mod monitor;
@@ -151,6 +153,33 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Seed 001: design LQG, MPC0, RMPC0, RMPC1, RMPC1r for the flexible arm from the graph config
+    /// and write the controller file the mpc process loads (synth.controller_file).
+    Synth {
+        /// Flexible-arm graph config.
+        config: PathBuf,
+        /// Write the controller file here instead of synth.controller_file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print Clarabel's iteration log.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// Seed 001 §5 on this model: frequency analysis (Fig. 6-8, 11), nonlinear step and
+    /// disturbance responses (Fig. 9-10), structured robustness (Table 1); SVG figures and tables.
+    ArmStudy {
+        /// Flexible-arm graph config.
+        config: PathBuf,
+        /// Controller file (default: synth.controller_file).
+        #[arg(long)]
+        controllers: Option<PathBuf>,
+        /// Directory for arm_study.md and the figures.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+        /// Simulated seconds per nonlinear run.
+        #[arg(long, default_value_t = 5.0)]
+        duration: f64,
+    },
     /// The BMI classifier: train a model from EDF files, or evaluate one.
     Bmi {
         #[command(subcommand)]
@@ -163,14 +192,34 @@ enum Command {
     },
 }
 
-fn load(config: &Option<PathBuf>) -> Result<(stack_config::GraphConfig, String), String> {
+fn load_any(config: &Option<PathBuf>) -> Result<(stack_config::AnyConfig, String), String> {
     match config {
-        Some(p) => stack_config::load(p)
+        Some(p) => stack_config::load_any(p)
             .map(|c| (c, p.display().to_string()))
             .map_err(|e| e.to_string()),
         None => Ok((
-            stack_config::default_wheelchair(),
+            stack_config::AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
             stack_config::DEFAULT_NAME.to_string(),
+        )),
+    }
+}
+
+/// A wheelchair config (seed 000): the commands that run its scenario.
+fn load(config: &Option<PathBuf>) -> Result<(stack_config::GraphConfig, String), String> {
+    match load_any(config)? {
+        (stack_config::AnyConfig::Wheelchair(c), f) => Ok((*c, f)),
+        (stack_config::AnyConfig::FlexibleArm(_), f) => Err(format!(
+            "{f}: a flexible-arm graph; this command runs the wheelchair scenario (for the arm: stack synth, stack arm-study, stack launch)"
+        )),
+    }
+}
+
+/// A flexible-arm config (seed 001).
+fn load_arm(config: &std::path::Path) -> Result<stack_config::ArmGraphConfig, String> {
+    match load_any(&Some(config.to_path_buf()))? {
+        (stack_config::AnyConfig::FlexibleArm(c), _) => Ok(*c),
+        (stack_config::AnyConfig::Wheelchair(_), f) => Err(format!(
+            "{f}: key `graph.scenario`: expected \"flexible-arm\", found \"wheelchair\""
         )),
     }
 }
@@ -257,11 +306,11 @@ fn main() {
             summary_json,
             instance,
             ipc_root,
-        } => load(&config).and_then(|(cfg, file)| {
+        } => load_any(&config).and_then(|(cfg, file)| {
             let opts = supervisor::Options {
                 config_path: config,
                 file,
-                duration_s: duration.or(cfg.graph.duration_s),
+                duration_s: duration.or(cfg.common().graph.duration_s),
                 summary_json,
                 instance,
                 ipc_root,
@@ -310,6 +359,17 @@ fn main() {
             json,
         } => load(&config)
             .and_then(|(cfg, _)| studies::mpc_step(cfg, state, controller, horizon, json)),
+        Command::Synth {
+            config,
+            out,
+            verbose,
+        } => load_arm(&config).and_then(|cfg| arm::synth(&cfg, out, verbose)),
+        Command::ArmStudy {
+            config,
+            controllers,
+            out,
+            duration,
+        } => load_arm(&config).and_then(|cfg| arm::study(&cfg, controllers, &out, duration)),
         Command::Bmi {
             command:
                 BmiCommand::Train {
@@ -332,14 +392,14 @@ fn main() {
                     refractory_ms,
                 },
         } => bmi::replay_cmd(&model, &edf, hold_ms, threshold, refractory_ms),
-        Command::Check { config } => load(&Some(config.clone())).and_then(|(cfg, file)| {
-            for (name, spec) in &cfg.processes {
+        Command::Check { config } => load_any(&Some(config.clone())).and_then(|(cfg, file)| {
+            for (name, spec) in cfg.common().processes {
                 binaries::resolve(&file, name, spec)?;
             }
             println!(
                 "{}: ok ({} processes)",
                 config.display(),
-                cfg.processes.len()
+                cfg.common().processes.len()
             );
             Ok(0)
         }),

@@ -75,7 +75,8 @@ impl Monitor {
     /// Drains every subscription.
     pub fn poll(&mut self) {
         while let Ok(Some(s)) = self.state.receive() {
-            if s.check(5).is_ok() {
+            // Wheelchair state (5) or flexible-arm [z (4); x (8)] (12).
+            if s.check(5).is_ok() || s.check(12).is_ok() {
                 self.min_clearance = self.min_clearance.min(s.min_clearance_m);
                 self.y_range = (self.y_range.0.min(s.x[3]), self.y_range.1.max(s.x[3]));
                 self.last_state = Some(s);

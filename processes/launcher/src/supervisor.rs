@@ -5,7 +5,7 @@
 use crate::binaries;
 use crate::monitor::Monitor;
 use crate::summary::{BmiCounts, ModeTicks, OrderCounts, Summary};
-use stack_config::{GraphConfig, ProcessSpec, RestartPolicy};
+use stack_config::{AnyConfig, ProcessSpec, RestartPolicy};
 use stack_ipc::{GraphId, GraphNode, cleanup, clock, signals};
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -49,7 +49,8 @@ fn describe(status: &ExitStatus) -> String {
 
 /// Runs the graph of `cfg` until the duration passes, a signal arrives or the restart policy
 /// gives up. Returns the process exit code (0: clean run, 1: the graph failed).
-pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
+pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
+    let cfg = any.common();
     signals::install();
     let instance = opts
         .instance
@@ -66,7 +67,7 @@ pub fn launch(cfg: GraphConfig, opts: Options) -> Result<i32, String> {
         }
     }
     let mut procs = Vec::new();
-    for (name, spec) in &cfg.processes {
+    for (name, spec) in cfg.processes {
         let path = binaries::resolve(&opts.file, name, spec)?;
         procs.push(Proc {
             name: name.clone(),

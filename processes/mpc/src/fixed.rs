@@ -68,7 +68,10 @@ impl ControllerFile {
             )));
         }
         if !(self.ts > 0.0 && self.ts.is_finite()) {
-            return Err(FixedError::Invalid(format!("ts: expected > 0, found {}", self.ts)));
+            return Err(FixedError::Invalid(format!(
+                "ts: expected > 0, found {}",
+                self.ts
+            )));
         }
         for c in &self.controllers {
             Stepper::new(self, c)?;
@@ -78,10 +81,15 @@ impl ControllerFile {
 
     /// The controller called `name`.
     pub fn controller(&self, name: &str) -> Result<&LinearController, FixedError> {
-        self.controllers.iter().find(|c| c.name == name).ok_or_else(|| {
-            let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
-            FixedError::Invalid(format!("controller {name:?}: not in the file (it has {names:?})"))
-        })
+        self.controllers
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
+                FixedError::Invalid(format!(
+                    "controller {name:?}: not in the file (it has {names:?})"
+                ))
+            })
     }
 }
 
@@ -104,7 +112,9 @@ pub struct Stepper {
 
 fn flatten(m: &[Vec<f64>], rows: usize, cols: usize, what: &str) -> Result<Vec<f64>, FixedError> {
     if m.len() != rows || m.iter().any(|r| r.len() != cols) {
-        return Err(FixedError::Invalid(format!("{what}: expected {rows} x {cols}")));
+        return Err(FixedError::Invalid(format!(
+            "{what}: expected {rows} x {cols}"
+        )));
     }
     let v: Vec<f64> = m.iter().flatten().copied().collect();
     if v.iter().any(|x| !x.is_finite()) {
@@ -160,7 +170,9 @@ impl Stepper {
         }
         for (i, v) in z.iter().chain(r.iter()).enumerate() {
             if !v.is_finite() {
-                return Err(FixedError::Invalid(format!("step: input {i} is not finite")));
+                return Err(FixedError::Invalid(format!(
+                    "step: input {i} is not finite"
+                )));
             }
             self.input[i] = v - self.offset_in[i];
         }
@@ -224,9 +236,19 @@ mod tests {
     fn rejects_bad_files_and_inputs() {
         let mut f = file();
         f.controllers[0].b = vec![vec![1.0]];
-        assert!(f.validate().unwrap_err().to_string().contains("controller \"pi\" b"));
+        assert!(
+            f.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("controller \"pi\" b")
+        );
         let f = file();
-        assert!(f.controller("lqg").unwrap_err().to_string().contains("[\"pi\"]"));
+        assert!(
+            f.controller("lqg")
+                .unwrap_err()
+                .to_string()
+                .contains("[\"pi\"]")
+        );
         let mut s = Stepper::new(&f, &f.controllers[0]).unwrap();
         let mut u = [0.0];
         assert!(s.step(&[f64::NAN], &[0.0], &mut u).is_err());

@@ -16,6 +16,8 @@ use stack_plant::wheelchair::STATE_DIM;
 use stack_shell::{StatsReporter, fail, join};
 use std::time::Duration;
 
+mod arm_loop;
+
 const BIN: &str = "stack-mpc";
 
 struct Job {
@@ -76,7 +78,11 @@ fn spawn_worker(cfg: stack_config::GraphConfig) -> Result<(Sender<Job>, Receiver
 
 fn main() {
     let j = join(BIN);
-    let cfg = j.config.clone();
+    if let stack_config::AnyConfig::FlexibleArm(arm) = &j.scenario {
+        arm_loop::run(&j, arm);
+        return;
+    }
+    let cfg = j.wheelchair(BIN).clone();
     let ports = (|| {
         Ok::<_, stack_ipc::IpcError>((
             j.node.subscriber::<PlantState>()?,

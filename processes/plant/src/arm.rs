@@ -40,6 +40,22 @@ pub struct ArmParams {
     pub gravity_nm: f64,
 }
 
+impl From<&stack_config::ArmModel> for ArmParams {
+    fn from(m: &stack_config::ArmModel) -> Self {
+        Self {
+            jm: m.jm,
+            fv: m.fv,
+            k: m.k,
+            d: m.d,
+            a00: m.a00,
+            a00_sin2: m.a00_sin2,
+            a01_cos: m.a01_cos,
+            a11: m.a11,
+            gravity_nm: m.gravity_nm,
+        }
+    }
+}
+
 impl ArmParams {
     /// The assumed set of the issue (flexible modes near 12 and 13 Hz).
     pub const ASSUMED: ArmParams = ArmParams {
@@ -98,30 +114,30 @@ impl ArmParams {
     /// Eq. (2): ẋ for state x, torque u (disturbance included by the caller).
     pub fn derivative(&self, x: &[f64; NX], u: &[f64; NU]) -> [f64; NX] {
         let (qd, qmd, q, qm) = (&x[0..2], &x[2..4], &x[4..6], &x[6..8]);
-        let spring = Vector2::new(
-            self.k[0] * (qm[0] - q[0]),
-            self.k[1] * (qm[1] - q[1]),
-        );
+        let spring = Vector2::new(self.k[0] * (qm[0] - q[0]), self.k[1] * (qm[1] - q[1]));
         let rhs = spring
             - Vector2::new(self.d[0] * qd[0], self.d[1] * qd[1])
             - self.coriolis(q, qd)
             - self.gravity(q);
-        let qdd = self.inertia(q).lu().solve(&rhs).unwrap_or_else(Vector2::zeros);
+        let qdd = self
+            .inertia(q)
+            .lu()
+            .solve(&rhs)
+            .unwrap_or_else(Vector2::zeros);
         let qmdd = [
             (u[0] - self.fv[0] * qmd[0] - spring[0]) / self.jm[0],
             (u[1] - self.fv[1] * qmd[1] - spring[1]) / self.jm[1],
         ];
-        [qdd[0], qdd[1], qmdd[0], qmdd[1], qd[0], qd[1], qmd[0], qmd[1]]
+        [
+            qdd[0], qdd[1], qmdd[0], qmdd[1], qd[0], qd[1], qmd[0], qmd[1],
+        ]
     }
 
     /// The equilibrium at link angles q: q_m = q + K⁻¹ Q(q), u = Q(q), velocities zero.
     pub fn equilibrium(&self, q: [f64; 2]) -> ([f64; NX], [f64; NU]) {
         let g = self.gravity(&q);
         let qm = [q[0] + g[0] / self.k[0], q[1] + g[1] / self.k[1]];
-        (
-            [0.0, 0.0, 0.0, 0.0, q[0], q[1], qm[0], qm[1]],
-            [g[0], g[1]],
-        )
+        ([0.0, 0.0, 0.0, 0.0, q[0], q[1], qm[0], qm[1]], [g[0], g[1]])
     }
 
     /// Eq. (3): the analytic Jacobians (A_c, B_c) of eq. (2) at (x, u), any state.
@@ -295,7 +311,11 @@ mod tests {
         for _ in 0..10_000 {
             x = rk4_step(&p, &x, &[0.0, 0.0], 1e-4);
         }
-        assert!((energy(&x) - e0).abs() < 1e-6 * e0, "{} vs {e0}", energy(&x));
+        assert!(
+            (energy(&x) - e0).abs() < 1e-6 * e0,
+            "{} vs {e0}",
+            energy(&x)
+        );
     }
 
     #[test]
@@ -311,6 +331,9 @@ mod tests {
             .collect();
         hz.sort_by(f64::total_cmp);
         assert_eq!(hz.len(), 2, "{hz:?}");
-        assert!((hz[0] - 12.0).abs() < 0.5 && (hz[1] - 13.2).abs() < 0.5, "{hz:?}");
+        assert!(
+            (hz[0] - 12.0).abs() < 0.5 && (hz[1] - 13.2).abs() < 0.5,
+            "{hz:?}"
+        );
     }
 }

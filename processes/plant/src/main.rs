@@ -1,17 +1,24 @@
 //! `stack-plant`: the simulated wheelchair as a process. Subscribes to `plant/actuator`, integrates
 //! eqs. (1)-(2) with RK4 at `plant.rate_hz` on absolute deadlines, publishes `plant/state` every
 //! tick and `plant/collision` on contact. Stats counters: [0] collisions, [1] watchdog ticks.
+//! With a flexible-arm graph it runs seed 001's robot instead (`arm_loop`).
 
 use stack_ipc::{ActuatorCommand, CollisionEvent, Header, PlantState, clock, signals};
 use stack_plant::sim::PlantSim;
 use stack_plant::wheelchair::{INPUT_DIM, STATE_DIM};
 use stack_shell::{StatsReporter, fail, join};
 
+mod arm_loop;
+
 const BIN: &str = "stack-plant";
 
 fn main() {
     let j = join(BIN);
-    let cfg = &j.config;
+    if let stack_config::AnyConfig::FlexibleArm(arm) = &j.scenario {
+        arm_loop::run(&j, arm);
+        return;
+    }
+    let cfg = j.wheelchair(BIN);
     let ports = (|| {
         Ok::<_, stack_ipc::IpcError>((
             j.node.subscriber::<ActuatorCommand>()?,

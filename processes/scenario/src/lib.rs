@@ -3,6 +3,7 @@
 //! than real time and is deterministic, so tests, parameter sweeps and figures use it; the
 //! multi-process graph is for deployment and fault tests. Same code, two wirings.
 
+pub mod arm_study;
 pub mod dac_study;
 pub mod robust_study;
 pub mod svg;

@@ -6,7 +6,7 @@
 //! debugged or replaced (a real driver) on its own.
 
 use clap::Parser;
-use stack_config::GraphConfig;
+use stack_config::{AnyConfig, GraphConfig};
 use stack_ipc::{GraphId, GraphNode, ProcessStats, Publisher, clock};
 
 /// The arguments every process of the graph takes.
@@ -31,8 +31,8 @@ pub struct ProcessArgs {
 
 /// A process that has loaded its graph and joined its iceoryx2 instance.
 pub struct Joined {
-    /// The graph config.
-    pub config: GraphConfig,
+    /// The graph config (either scenario).
+    pub scenario: AnyConfig,
     /// The graph id (instance prefix, root).
     pub graph: GraphId,
     /// This process's node.
@@ -44,6 +44,17 @@ pub struct Joined {
 }
 
 impl Joined {
+    /// The wheelchair config; a flexible-arm graph is an error naming this binary (for the
+    /// processes that exist only in the wheelchair graph).
+    pub fn wheelchair(&self, binary: &str) -> &GraphConfig {
+        match &self.scenario {
+            AnyConfig::Wheelchair(c) => c,
+            AnyConfig::FlexibleArm(_) => {
+                fail(binary, "not part of a flexible-arm graph (graph.scenario)")
+            }
+        }
+    }
+
     /// Scenario time of the monotonic instant `now_ns`, s.
     pub fn scenario_time(&self, now_ns: u64) -> f64 {
         (now_ns as i128 - self.epoch_ns as i128) as f64 * 1e-9
@@ -69,10 +80,11 @@ pub fn fail(binary: &str, msg: &str) -> ! {
 }
 
 fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
-    let config = match &args.config {
-        Some(p) => stack_config::load(p).map_err(|e| e.to_string())?,
-        None => stack_config::default_wheelchair(),
+    let scenario = match &args.config {
+        Some(p) => stack_config::load_any(p).map_err(|e| e.to_string())?,
+        None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
     };
+    let config = scenario.common();
     let instance = args
         .instance
         .clone()
@@ -92,7 +104,7 @@ fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
     let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))
         .map_err(|e| e.to_string())?;
     Ok(Joined {
-        config,
+        scenario,
         graph,
         node,
         epoch_ns: args.epoch_ns.unwrap_or_else(clock::monotonic_ns),

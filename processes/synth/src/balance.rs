@@ -21,20 +21,43 @@ pub fn gramians(g: &Ss) -> Result<(DMatrix<f64>, DMatrix<f64>), SynthError> {
 }
 
 /// Hankel singular values (descending) and the SVD factors of L_Q' L_P.
-fn hankel(g: &Ss) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), SynthError> {
+fn hankel(
+    g: &Ss,
+) -> Result<
+    (
+        DVector<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+    ),
+    SynthError,
+> {
     let (p, q) = gramians(g)?;
     let (lp, lq) = (sqrt_factor(&p), sqrt_factor(&q));
     let svd = (lq.transpose() * &lp).svd(true, true);
     let (u, vt) = (
-        svd.u.ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-        svd.v_t.ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+        svd.u
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+        svd.v_t
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
     );
     // nalgebra sorts singular values in descending order.
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
     order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
     let s = DVector::from_iterator(order.len(), order.iter().map(|&i| svd.singular_values[i]));
-    let u = DMatrix::from_columns(&order.iter().map(|&i| u.column(i).into_owned()).collect::<Vec<_>>());
-    let v = DMatrix::from_columns(&order.iter().map(|&i| vt.row(i).transpose()).collect::<Vec<_>>());
+    let u = DMatrix::from_columns(
+        &order
+            .iter()
+            .map(|&i| u.column(i).into_owned())
+            .collect::<Vec<_>>(),
+    );
+    let v = DMatrix::from_columns(
+        &order
+            .iter()
+            .map(|&i| vt.row(i).transpose())
+            .collect::<Vec<_>>(),
+    );
     Ok((s, u, v, lp, lq))
 }
 
@@ -48,9 +71,14 @@ pub fn balanced_truncation(g: &Ss, order: usize) -> Result<(Ss, Vec<f64>), Synth
     let (s, u, v, lp, lq) = hankel(g)?;
     let r = order.min(s.iter().filter(|&&x| x > 1e-14 * s[0]).count());
     if r == 0 {
-        return Err(SynthError::Numerics("balanced truncation: zero Hankel singular values".into()));
+        return Err(SynthError::Numerics(
+            "balanced truncation: zero Hankel singular values".into(),
+        ));
     }
-    let isq = DMatrix::from_diagonal(&DVector::from_iterator(r, s.iter().take(r).map(|x| 1.0 / x.sqrt())));
+    let isq = DMatrix::from_diagonal(&DVector::from_iterator(
+        r,
+        s.iter().take(r).map(|x| 1.0 / x.sqrt()),
+    ));
     let tr = &lp * v.columns(0, r) * &isq;
     let tl = &isq * u.columns(0, r).transpose() * lq.transpose();
     let red = Ss {
@@ -68,12 +96,15 @@ pub fn balanced_truncation(g: &Ss, order: usize) -> Result<(Ss, Vec<f64>), Synth
 pub fn balancing_transform(g: &Ss) -> Result<(DMatrix<f64>, DMatrix<f64>), SynthError> {
     let (p, q) = gramians(g)?;
     let n = g.order();
-    let reg = |x: &DMatrix<f64>| x + DMatrix::identity(n, n) * (1e-10 * x.trace() / n as f64).max(1e-300);
+    let reg =
+        |x: &DMatrix<f64>| x + DMatrix::identity(n, n) * (1e-10 * x.trace() / n as f64).max(1e-300);
     let (lp, lq) = (sqrt_factor(&reg(&p)), sqrt_factor(&reg(&q)));
     let svd = (lq.transpose() * &lp).svd(true, true);
     let (u, vt) = (
-        svd.u.ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-        svd.v_t.ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+        svd.u
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+        svd.v_t
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
     );
     let isq = DMatrix::from_diagonal(&svd.singular_values.map(|x| 1.0 / x.sqrt()));
     let t = &lp * vt.transpose() * &isq;

@@ -64,13 +64,16 @@ pub fn closed_loop(lin: &Linearized, ctrl: &Ss, t: Transfer) -> Ss {
     let u_x = &dz * &lin.cz;
     let u_w = &dz * &ez + &dr * &er;
     let mut a = DMatrix::zeros(n, n);
-    a.view_mut((0, 0), (NX, NX)).copy_from(&(&lin.ad + &lin.bd * &u_x));
-    a.view_mut((0, NX), (NX, nc)).copy_from(&(&lin.bd * &ctrl.c));
+    a.view_mut((0, 0), (NX, NX))
+        .copy_from(&(&lin.ad + &lin.bd * &u_x));
+    a.view_mut((0, NX), (NX, nc))
+        .copy_from(&(&lin.bd * &ctrl.c));
     a.view_mut((NX, 0), (nc, NX)).copy_from(&(&bz * &lin.cz));
     a.view_mut((NX, NX), (nc, nc)).copy_from(&ctrl.a);
     let mut b = DMatrix::zeros(n, NY);
     b.view_mut((0, 0), (NX, NY)).copy_from(&(&lin.bd * &u_w));
-    b.view_mut((NX, 0), (nc, NY)).copy_from(&(&bz * &ez + &br * &er));
+    b.view_mut((NX, 0), (nc, NY))
+        .copy_from(&(&bz * &ez + &br * &er));
     let (c, d) = match t {
         Transfer::Ub => {
             let mut c = DMatrix::zeros(NU, n);
@@ -84,7 +87,13 @@ pub fn closed_loop(lin: &Linearized, ctrl: &Ss, t: Transfer) -> Ss {
             (c, DMatrix::zeros(NY, NY))
         }
     };
-    Ss { a, b, c, d, dt: lin.ts }
+    Ss {
+        a,
+        b,
+        c,
+        d,
+        dt: lin.ts,
+    }
 }
 
 /// W ∘ G: the weight applied to G's outputs.
@@ -98,9 +107,16 @@ pub fn weighted(w: &Weight, g: &Ss) -> Ss {
     a.view_mut((n, n), (nw, nw)).copy_from(&ws.a);
     let mut b = DMatrix::zeros(n + nw, g.b.ncols());
     b.view_mut((0, 0), (n, g.b.ncols())).copy_from(&g.b);
-    b.view_mut((n, 0), (nw, g.b.ncols())).copy_from(&(&ws.b * &g.d));
+    b.view_mut((n, 0), (nw, g.b.ncols()))
+        .copy_from(&(&ws.b * &g.d));
     let mut c = DMatrix::zeros(p, n + nw);
     c.view_mut((0, 0), (p, n)).copy_from(&(&ws.d * &g.c));
     c.view_mut((0, n), (p, nw)).copy_from(&ws.c);
-    Ss { a, b, c, d: &ws.d * &g.d, dt: g.dt }
+    Ss {
+        a,
+        b,
+        c,
+        d: &ws.d * &g.d,
+        dt: g.dt,
+    }
 }

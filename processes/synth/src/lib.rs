@@ -7,9 +7,11 @@
 //! independent H∞ norm that checks every γ; [`balance`] reduces Q by balanced truncation (§5.3);
 //! [`closed_loop`] assembles the transfers T_ub, T_yb of §5.2. Every controller ends as one fixed
 //! discrete linear system from [z; r] to u (`stack_mpc::fixed`), which the mpc process runs.
+//! [`design`] runs all of it from a graph config and writes the controller file.
 
 pub mod balance;
 pub mod closed_loop;
+pub mod design;
 pub mod lmi;
 pub mod lqg;
 pub mod lti;

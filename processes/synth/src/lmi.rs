@@ -33,12 +33,20 @@ fn compress(t: &mut Vec<(usize, f64)>) {
 impl Affine {
     /// The zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Self {
-        Self { rows, cols, terms: vec![Vec::new(); rows * cols], constant: DMatrix::zeros(rows, cols) }
+        Self {
+            rows,
+            cols,
+            terms: vec![Vec::new(); rows * cols],
+            constant: DMatrix::zeros(rows, cols),
+        }
     }
 
     /// A constant matrix.
     pub fn constant(m: &DMatrix<f64>) -> Self {
-        Self { constant: m.clone(), ..Self::zeros(m.nrows(), m.ncols()) }
+        Self {
+            constant: m.clone(),
+            ..Self::zeros(m.nrows(), m.ncols())
+        }
     }
 
     /// Dimensions.
@@ -120,7 +128,9 @@ impl Affine {
     pub fn scaled(&self, s: f64) -> Self {
         let mut out = self.clone();
         out.constant *= s;
-        out.terms.iter_mut().for_each(|t| t.iter_mut().for_each(|x| x.1 *= s));
+        out.terms
+            .iter_mut()
+            .for_each(|t| t.iter_mut().for_each(|x| x.1 *= s));
         out
     }
 
@@ -154,14 +164,24 @@ pub struct Block {
 impl Variables {
     /// A full rows x cols matrix variable.
     pub fn full(&mut self, rows: usize, cols: usize) -> Block {
-        let b = Block { offset: self.count, rows, cols, symmetric: false };
+        let b = Block {
+            offset: self.count,
+            rows,
+            cols,
+            symmetric: false,
+        };
         self.count += rows * cols;
         b
     }
 
     /// A symmetric n x n matrix variable.
     pub fn symmetric(&mut self, n: usize) -> Block {
-        let b = Block { offset: self.count, rows: n, cols: n, symmetric: true };
+        let b = Block {
+            offset: self.count,
+            rows: n,
+            cols: n,
+            symmetric: true,
+        };
         self.count += n * (n + 1) / 2;
         b
     }
@@ -217,13 +237,20 @@ impl BlockLmi {
     /// An all-zero block matrix with these block sizes.
     pub fn new(sizes: Vec<usize>) -> Self {
         let k = sizes.len();
-        Self { sizes, blocks: vec![vec![None; k]; k] }
+        Self {
+            sizes,
+            blocks: vec![vec![None; k]; k],
+        }
     }
 
     /// Sets block (i, j), i <= j.
     pub fn set(&mut self, i: usize, j: usize, a: Affine) {
         assert!(i <= j, "BlockLmi::set: upper triangle only");
-        assert_eq!(a.shape(), (self.sizes[i], self.sizes[j]), "BlockLmi block ({i}, {j}) shape");
+        assert_eq!(
+            a.shape(),
+            (self.sizes[i], self.sizes[j]),
+            "BlockLmi block ({i}, {j}) shape"
+        );
         self.blocks[i][j] = Some(a);
     }
 
@@ -243,7 +270,8 @@ impl BlockLmi {
                     let v = b.value(x);
                     m.view_mut((off[i], off[j]), v.shape()).copy_from(&v);
                     if i != j {
-                        m.view_mut((off[j], off[i]), (v.ncols(), v.nrows())).copy_from(&v.transpose());
+                        m.view_mut((off[j], off[i]), (v.ncols(), v.nrows()))
+                            .copy_from(&v.transpose());
                     }
                 }
             }
@@ -293,7 +321,14 @@ pub struct SdpSolution {
 
 fn svec(i: usize, j: usize) -> (usize, f64) {
     let (i, j) = if i <= j { (i, j) } else { (j, i) };
-    (j * (j + 1) / 2 + i, if i == j { 1.0 } else { std::f64::consts::SQRT_2 })
+    (
+        j * (j + 1) / 2 + i,
+        if i == j {
+            1.0
+        } else {
+            std::f64::consts::SQRT_2
+        },
+    )
 }
 
 impl Sdp {
@@ -363,7 +398,10 @@ impl Sdp {
             other => return Err(SynthError::Solver(format!("Clarabel: {other:?}"))),
         }
         if sol.x.iter().any(|v| !v.is_finite()) {
-            return Err(SynthError::Solver(format!("Clarabel: {:?} with a non-finite iterate", sol.status)));
+            return Err(SynthError::Solver(format!(
+                "Clarabel: {:?} with a non-finite iterate",
+                sol.status
+            )));
         }
         Ok(SdpSolution {
             x: sol.x.clone(),

@@ -93,11 +93,13 @@ impl Lqg {
         let mut ac = DMatrix::zeros(n, n);
         ac.view_mut((0, 0), (NX, NX))
             .copy_from(&(&lin.ac - &lin.bc * &lx - &self.k1 * &lin.cz));
-        ac.view_mut((0, NX), (NX, NY)).copy_from(&(-(&lin.bc * &li)));
+        ac.view_mut((0, NX), (NX, NY))
+            .copy_from(&(-(&lin.bc * &li)));
         let mut bc = DMatrix::zeros(n, NZ + NY);
         bc.view_mut((0, 0), (NX, NZ)).copy_from(&self.k1);
         bc.view_mut((NX, 0), (NY, NZ)).copy_from(&lin.select_y());
-        bc.view_mut((NX, NZ), (NY, NY)).copy_from(&(-DMatrix::identity(NY, NY)));
+        bc.view_mut((NX, NZ), (NY, NY))
+            .copy_from(&(-DMatrix::identity(NY, NY)));
         let mut cc = DMatrix::zeros(NU, n);
         cc.view_mut((0, 0), (NU, NX)).copy_from(&(-&lx));
         cc.view_mut((0, NX), (NU, NY)).copy_from(&(-&li));
@@ -113,9 +115,24 @@ impl Lqg {
     }
 }
 
+/// LQG_p of seed 001 §5.2: the same LQR with a Kalman filter on the motor angles only
+/// (W = the first two entries of W_1); the acceleration inputs of the controller are unused.
+pub fn positions_only(lin: &Linearized, w: &LqgWeights) -> Result<Lqg, SynthError> {
+    let mut lqg = Lqg::design(lin, w)?;
+    let v = &lin.bc * lin.bc.transpose() * w.v_alpha + DMatrix::identity(NX, NX) * w.v_eps;
+    let (k, sigma) = kalman_continuous(&lin.ac, &lin.cy, &v, &diag(&w.w[..NY]))?;
+    lqg.k1 = DMatrix::zeros(NX, NZ);
+    lqg.k1.view_mut((0, 0), (NX, NY)).copy_from(&k);
+    lqg.sigma = sigma;
+    Ok(lqg)
+}
+
 pub(crate) fn check_len(key: &str, v: &[f64], n: usize) -> Result<(), SynthError> {
     if v.len() != n {
-        return Err(SynthError::Config(format!("{key}: expected {n} entries, found {}", v.len())));
+        return Err(SynthError::Config(format!(
+            "{key}: expected {n} entries, found {}",
+            v.len()
+        )));
     }
     Ok(())
 }

@@ -37,10 +37,9 @@ impl Ss {
         for i in 0..n {
             m[(i, i)] += z;
         }
-        let x = m
-            .lu()
-            .solve(&complex(&self.b))
-            .unwrap_or_else(|| DMatrix::from_element(n, self.b.ncols(), Complex::new(f64::INFINITY, 0.0)));
+        let x = m.lu().solve(&complex(&self.b)).unwrap_or_else(|| {
+            DMatrix::from_element(n, self.b.ncols(), Complex::new(f64::INFINITY, 0.0))
+        });
         complex(&self.c) * x + complex(&self.d)
     }
 
@@ -55,7 +54,11 @@ impl Ss {
         if self.order() == 0 {
             return 0.0;
         }
-        self.a.complex_eigenvalues().iter().map(|e| e.norm()).fold(0.0, f64::max)
+        self.a
+            .complex_eigenvalues()
+            .iter()
+            .map(|e| e.norm())
+            .fold(0.0, f64::max)
     }
 
     /// The Nyquist frequency π / T, rad/s.
@@ -102,7 +105,11 @@ pub fn hinf_norm(g: &Ss) -> Result<(f64, f64), SynthError> {
     let mut best = (vals[peaks[0]], grid[peaks[0]]);
     for &i in peaks.iter().take(8) {
         let lo = if i == 0 { grid[0] } else { grid[i - 1] };
-        let hi = if i + 1 == grid.len() { grid[i] } else { grid[i + 1] };
+        let hi = if i + 1 == grid.len() {
+            grid[i]
+        } else {
+            grid[i + 1]
+        };
         let (v, w) = golden_max(|w| g.sigma_max(w), lo, hi);
         if v > best.0 {
             best = (v, w);
@@ -137,7 +144,10 @@ fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f64) {
     let (fl, fh) = (f(lo), f(hi));
     [(f1, x1), (f2, x2), (fl, lo), (fh, hi)]
         .into_iter()
-        .fold((f64::NEG_INFINITY, lo), |a, b| if b.0 > a.0 { b } else { a })
+        .fold(
+            (f64::NEG_INFINITY, lo),
+            |a, b| if b.0 > a.0 { b } else { a },
+        )
 }
 
 /// Log-spaced frequencies from `lo` to the Nyquist frequency, rad/s.

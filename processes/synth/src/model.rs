@@ -49,7 +49,8 @@ impl Linearized {
         cy[(1, 7)] = 1.0;
         let mut cz = DMatrix::zeros(NZ, NX);
         cz.view_mut((0, 0), (NY, NX)).copy_from(&cy);
-        cz.view_mut((NY, 0), (2, NX)).copy_from(&ac.view((0, 0), (2, NX)));
+        cz.view_mut((NY, 0), (2, NX))
+            .copy_from(&ac.view((0, 0), (2, NX)));
         let d = zoh(&ac, &bc, ts);
         // [[A_c, B_c], [C_y, 0]] [N_x; N_u] = [0; I].
         let mut m = DMatrix::zeros(NX + NY, NX + NU);
@@ -58,10 +59,9 @@ impl Linearized {
         m.view_mut((NX, 0), (NY, NX)).copy_from(&cy);
         let mut rhs = DMatrix::zeros(NX + NY, NY);
         rhs.view_mut((NX, 0), (NY, NY)).fill_with_identity();
-        let s = m
-            .lu()
-            .solve(&rhs)
-            .ok_or_else(|| SynthError::Numerics("steady state: transmission zero at s = 0".into()))?;
+        let s = m.lu().solve(&rhs).ok_or_else(|| {
+            SynthError::Numerics("steady state: transmission zero at s = 0".into())
+        })?;
         Ok(Self {
             x0,
             u0,

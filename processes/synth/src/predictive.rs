@@ -176,8 +176,19 @@ impl Mpc {
                 "mpc.reference_time_constant_s: expected >= 0, found {tau}"
             )));
         }
-        let reference_alpha = if tau > 0.0 { (-lin.ts / tau).exp() } else { 0.0 };
-        Ok(Self { aug, l2, f_r, k2, sigma, reference_alpha })
+        let reference_alpha = if tau > 0.0 {
+            (-lin.ts / tau).exp()
+        } else {
+            0.0
+        };
+        Ok(Self {
+            aug,
+            l2,
+            f_r,
+            k2,
+            sigma,
+            reference_alpha,
+        })
     }
 
     /// The controller from [z; r] to u with Youla parameter `q` (None: MPC0), state
@@ -202,9 +213,11 @@ impl Mpc {
         let mut ac = DMatrix::zeros(n, n);
         let mut bc = DMatrix::zeros(n, nin);
         // x̂_I rows.
-        ac.view_mut((0, 0), (NA, NA)).copy_from(&(a - &self.k2 * c + b * &gx));
+        ac.view_mut((0, 0), (NA, NA))
+            .copy_from(&(a - &self.k2 * c + b * &gx));
         ac.view_mut((0, NA + NU), (NA, nq)).copy_from(&(b * &cq));
-        bc.view_mut((0, 0), (NA, NZ)).copy_from(&(&self.k2 + b * &gz));
+        bc.view_mut((0, 0), (NA, NZ))
+            .copy_from(&(&self.k2 + b * &gz));
         // The set-point enters directly, or through the reference-trajectory filter r_f.
         let (r_cols, r_in) = if nf > 0 { (of, false) } else { (0, true) };
         if r_in {
@@ -222,8 +235,10 @@ impl Mpc {
         } else {
             ac.view_mut((NA, r_cols), (NU, NY)).copy_from(&gr);
             let al = self.reference_alpha;
-            ac.view_mut((of, of), (NY, NY)).copy_from(&(DMatrix::identity(NY, NY) * al));
-            bc.view_mut((of, NZ), (NY, NY)).copy_from(&(DMatrix::identity(NY, NY) * (1.0 - al)));
+            ac.view_mut((of, of), (NY, NY))
+                .copy_from(&(DMatrix::identity(NY, NY) * al));
+            bc.view_mut((of, NZ), (NY, NY))
+                .copy_from(&(DMatrix::identity(NY, NY) * (1.0 - al)));
         }
         if let Some(q) = q {
             let o = NA + NU;
@@ -233,7 +248,13 @@ impl Mpc {
         }
         let cc = ac.rows(NA, NU).into_owned();
         let dc = bc.rows(NA, NU).into_owned();
-        Ss { a: ac, b: bc, c: cc, d: dc, dt: lin.ts }
+        Ss {
+            a: ac,
+            b: bc,
+            c: cc,
+            d: dc,
+            dt: lin.ts,
+        }
     }
 }
 
@@ -243,7 +264,8 @@ pub fn fir_q(theta: &DMatrix<f64>, nq: usize, dt: f64) -> Ss {
     let n = nq * NY;
     let mut a = DMatrix::zeros(n, n);
     for i in 1..nq {
-        a.view_mut((i * NY, (i - 1) * NY), (NY, NY)).fill_with_identity();
+        a.view_mut((i * NY, (i - 1) * NY), (NY, NY))
+            .fill_with_identity();
     }
     let mut b = DMatrix::zeros(n, NY);
     if nq > 0 {

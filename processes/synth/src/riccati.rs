@@ -37,9 +37,9 @@ pub fn care(
     for _ in 0..100 {
         let lu = w.clone().lu();
         let det = lu.determinant().abs();
-        let winv = lu
-            .try_inverse()
-            .ok_or_else(|| SynthError::Numerics("CARE: Hamiltonian has imaginary-axis eigenvalues".into()))?;
+        let winv = lu.try_inverse().ok_or_else(|| {
+            SynthError::Numerics("CARE: Hamiltonian has imaginary-axis eigenvalues".into())
+        })?;
         let c = if det.is_finite() && det > 0.0 {
             det.powf(1.0 / (2.0 * n as f64))
         } else {
@@ -54,13 +54,15 @@ pub fn care(
     }
     // [W12; W22 + I] X = −[W11 + I; W21] in least squares.
     let mut lhs = DMatrix::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&w.view((0, n), (n, n)));
     lhs.view_mut((n, 0), (n, n))
         .copy_from(&(w.view((n, n), (n, n)) + DMatrix::identity(n, n)));
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(w.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&(-w.view((n, 0), (n, n))));
     let x = lhs
         .svd(true, true)
         .solve(&rhs, 1e-14)
@@ -79,13 +81,20 @@ pub fn care(
     }
     let res = care_residual(a, &g, q, &x);
     if !(res < 1e-8) {
-        return Err(SynthError::Numerics(format!("CARE: relative residual {res:e}")));
+        return Err(SynthError::Numerics(format!(
+            "CARE: relative residual {res:e}"
+        )));
     }
     Ok(x)
 }
 
 /// ‖A'X + XA − XGX + Q‖ / max(‖X‖, ‖Q‖).
-pub fn care_residual(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, x: &DMatrix<f64>) -> f64 {
+pub fn care_residual(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
     let r = a.transpose() * x + x * a - x * g * x + q;
     r.norm() / x.norm().max(q.norm()).max(1e-300)
 }
@@ -118,7 +127,9 @@ pub fn dare(
     }
     let res = dare_residual(a, b, q, r, &hk)?;
     if !(res < 1e-8) {
-        return Err(SynthError::Numerics(format!("DARE: relative residual {res:e}")));
+        return Err(SynthError::Numerics(format!(
+            "DARE: relative residual {res:e}"
+        )));
     }
     Ok(hk)
 }
@@ -175,5 +186,7 @@ pub fn stein(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, SynthEr
             break;
         }
     }
-    Err(SynthError::Numerics("Stein equation: A is not Schur stable".into()))
+    Err(SynthError::Numerics(
+        "Stein equation: A is not Schur stable".into(),
+    ))
 }

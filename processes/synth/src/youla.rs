@@ -193,7 +193,8 @@ impl Split {
         let (n1, n2) = (self.a1.nrows(), self.a2.nrows());
         let mut a = DMatrix::zeros(n1 + n2, n1 + n2);
         a.view_mut((0, 0), (n1, n1)).copy_from(&self.a1);
-        a.view_mut((0, n1), (n1, n2)).copy_from(&(&self.a12 + &self.b1 * theta * &self.c2));
+        a.view_mut((0, n1), (n1, n2))
+            .copy_from(&(&self.a12 + &self.b1 * theta * &self.c2));
         a.view_mut((n1, n1), (n2, n2)).copy_from(&self.a2);
         Ss {
             a,
@@ -239,7 +240,12 @@ struct Unknowns {
 }
 
 /// The SDP of youla.md for these split data (Θ' = Θ / s_u with B1, D1 scaled by s_u).
-fn program(splits: &[Split], nq: usize, objectives: &[Objective], margin: f64) -> (Sdp, Block, Vec<Unknowns>) {
+fn program(
+    splits: &[Split],
+    nq: usize,
+    objectives: &[Objective],
+    margin: f64,
+) -> (Sdp, Block, Vec<Unknowns>) {
     let mut vars = Variables::default();
     let theta = vars.full(NU, NY * (nq + 1));
     let th = theta.expr();
@@ -247,7 +253,12 @@ fn program(splits: &[Split], nq: usize, objectives: &[Objective], margin: f64) -
     let mut unknowns = Vec::new();
     for sp in splits {
         let (n1, n2, nw, nz) = (sp.a1.nrows(), sp.a2.nrows(), sp.bw2.ncols(), sp.c1.nrows());
-        let (x1, s, z, gamma) = (vars.symmetric(n1), vars.symmetric(n2), vars.full(n1, n2), vars.full(1, 1));
+        let (x1, s, z, gamma) = (
+            vars.symmetric(n1),
+            vars.symmetric(n2),
+            vars.full(n1, n2),
+            vars.full(1, 1),
+        );
         unknowns.push(Unknowns { x1, s, gamma });
         let (x1e, se, ze) = (x1.expr(), s.expr(), z.expr());
         let b1_th = th.left(&sp.b1);
@@ -258,8 +269,12 @@ fn program(splits: &[Split], nq: usize, objectives: &[Objective], margin: f64) -
             .plus(&ze.right(&sp.a2))
             .plus(&Affine::constant(&sp.a12))
             .plus(&b1_th.right(&sp.c2));
-        let b1t = Affine::constant(&sp.bw1).plus(&b1_th.right(&sp.d2)).plus(&ze.right(&sp.bw2));
-        let c2t = Affine::constant(&sp.e).plus(&d1_th.right(&sp.c2)).minus(&ze.left(&sp.c1));
+        let b1t = Affine::constant(&sp.bw1)
+            .plus(&b1_th.right(&sp.d2))
+            .plus(&ze.right(&sp.bw2));
+        let c2t = Affine::constant(&sp.e)
+            .plus(&d1_th.right(&sp.c2))
+            .minus(&ze.left(&sp.c1));
         let dt = Affine::constant(&sp.d0).plus(&d1_th.right(&sp.d2));
         let mut m = BlockLmi::new(vec![n1, n2, n1, n2, nw, nz]);
         m.set(0, 0, x1e.clone());
@@ -282,7 +297,16 @@ fn program(splits: &[Split], nq: usize, objectives: &[Objective], margin: f64) -
     for (u, obj) in unknowns.iter().zip(objectives) {
         cost[u.gamma.value_index()] = obj.coefficient;
     }
-    (Sdp { nvar: vars.count(), cost, lmis, margin }, theta, unknowns)
+    (
+        Sdp {
+            nvar: vars.count(),
+            cost,
+            lmis,
+            margin,
+        },
+        theta,
+        unknowns,
+    )
 }
 
 /// X^{1/2} and X^{-1/2} of a symmetric positive definite X (eigenvalues clamped).
@@ -356,7 +380,10 @@ pub fn synthesize(
     Ok(YoulaResult {
         theta: theta_v,
         q,
-        gamma: unknowns.iter().map(|u| u.gamma.value(&sol.x)[(0, 0)]).collect(),
+        gamma: unknowns
+            .iter()
+            .map(|u| u.gamma.value(&sol.x)[(0, 0)])
+            .collect(),
         verified,
         variables: sdp.nvar,
         lmi_min_eig,

@@ -39,11 +39,19 @@ fn linearisation_and_zoh_match_sympy_and_scipy() {
     let g = golden("arm_design.json");
     let lin = lin();
     let x0: Vec<f64> = Vec::deserialize(&g["x0"]).unwrap();
-    assert!(x0.iter().zip(lin.x0.iter()).all(|(a, b)| (a - b).abs() < 1e-15));
+    assert!(
+        x0.iter()
+            .zip(lin.x0.iter())
+            .all(|(a, b)| (a - b).abs() < 1e-15)
+    );
     assert!(rel(&lin.ac, &mat(&g["a_c"])) < 1e-12, "A_c");
     assert!(rel(&lin.bc, &mat(&g["b_c"])) < 1e-12, "B_c");
     assert!(rel(&lin.cz, &mat(&g["c_z"])) < 1e-12, "C_z");
-    assert!(rel(&lin.ad, &mat(&g["a_d"])) < 1e-11, "A_d {}", rel(&lin.ad, &mat(&g["a_d"])));
+    assert!(
+        rel(&lin.ad, &mat(&g["a_d"])) < 1e-11,
+        "A_d {}",
+        rel(&lin.ad, &mat(&g["a_d"]))
+    );
     assert!(rel(&lin.bd, &mat(&g["b_d"])) < 1e-11, "B_d");
 }
 
@@ -54,7 +62,11 @@ fn lqr_care_matches_scipy() {
     let (a, b) = augmented(&lin);
     let (q, r) = (mat(&g["lqr_q"]), mat(&g["lqr_r"]));
     let p = care(&a, &b, &q, &r).unwrap();
-    assert!(rel(&p, &mat(&g["lqr_p"])) < 1e-8, "P {}", rel(&p, &mat(&g["lqr_p"])));
+    assert!(
+        rel(&p, &mat(&g["lqr_p"])) < 1e-8,
+        "P {}",
+        rel(&p, &mat(&g["lqr_p"]))
+    );
     let w = LqgWeights {
         q: diag_of(&q),
         r: diag_of(&r),
@@ -127,10 +139,20 @@ fn hinf_norm_matches_slycot_ab13dd() {
         let (h, w) = hinf_norm(&sys).unwrap();
         let href = c["hinf"].as_f64().unwrap();
         let label = c["label"].as_str().unwrap();
-        assert!((h - href).abs() <= 1e-7 * href, "{label}: {h} vs {href} (peak {w} vs {})", c["peak_omega"]);
+        assert!(
+            (h - href).abs() <= 1e-7 * href,
+            "{label}: {h} vs {href} (peak {w} vs {})",
+            c["peak_omega"]
+        );
         for s in c["sigma_max_at"].as_array().unwrap() {
-            let (om, sv) = (s["omega"].as_f64().unwrap(), s["sigma_max"].as_f64().unwrap());
-            assert!((sys.sigma_max(om) - sv).abs() <= 1e-9 * sv.max(1.0), "{label} at {om}");
+            let (om, sv) = (
+                s["omega"].as_f64().unwrap(),
+                s["sigma_max"].as_f64().unwrap(),
+            );
+            assert!(
+                (sys.sigma_max(om) - sv).abs() <= 1e-9 * sv.max(1.0),
+                "{label} at {om}"
+            );
         }
     }
 }
@@ -157,7 +179,10 @@ fn balanced_truncation_matches_slycot_ab09ad() {
             let err = resp.map(|z| z.re) - &re;
             let erri = resp.map(|z| z.im) - &im;
             let scale = re.norm() + im.norm();
-            assert!(err.norm() + erri.norm() <= 1e-7 * scale.max(1.0), "{label}: response at {om}");
+            assert!(
+                err.norm() + erri.norm() <= 1e-7 * scale.max(1.0),
+                "{label}: response at {om}"
+            );
         }
         let mut cab = red.d.clone();
         let mut ak = DMatrix::identity(nr, nr);
@@ -167,7 +192,10 @@ fn balanced_truncation_matches_slycot_ab09ad() {
                 ak = &red.a * ak;
             }
             let m = mat(mk);
-            assert!((&cab - &m).norm() <= 1e-7 * m.norm().max(1.0), "{label}: Markov {k}");
+            assert!(
+                (&cab - &m).norm() <= 1e-7 * m.norm().max(1.0),
+                "{label}: Markov {k}"
+            );
         }
     }
 }

@@ -13,7 +13,7 @@ const BIN: &str = "stack-eeg-source";
 
 fn main() {
     let j = join(BIN);
-    let Some(eeg) = j.config.bmi.eeg.clone() else {
+    let Some(eeg) = j.wheelchair(BIN).bmi.eeg.clone() else {
         fail(BIN, "the graph config has no [bmi.eeg] table")
     };
     let (data, fs) = match &eeg.recording {

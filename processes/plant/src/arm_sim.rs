@@ -1,0 +1,89 @@
+//! One tick of the simulated flexible arm: watchdog brake, torque saturation, the scheduled load
+//! disturbance, RK4 of eq. (2) with the plant's *true* parameters, and the measurement
+//! z = [q_m; q̈] a real driver would report.
+
+use crate::arm::{ArmParams, NU, NX, measure, rk4_step};
+use stack_config::ArmGraphConfig;
+
+/// The simulated arm.
+#[derive(Debug, Clone)]
+pub struct ArmSim {
+    /// True parameters (the model's with `plant.k_factor`, `plant.jm_factor`).
+    pub params: ArmParams,
+    /// State x = [q̇; q̇_m; q; q_m].
+    pub state: [f64; NX],
+    /// Last applied torque (with disturbance), N m.
+    pub applied: [f64; NU],
+    gravity_hold: [f64; NU],
+    torque_limit: f64,
+    watchdog_s: f64,
+    brake_damping: f64,
+    disturbance: [f64; NU],
+    disturbance_at_s: f64,
+    /// True while the watchdog brakes.
+    pub braking: bool,
+    /// Ticks spent braking.
+    pub watchdog_ticks: u64,
+}
+
+impl ArmSim {
+    /// The plant of `cfg`, at rest at the operating point.
+    pub fn from_config(cfg: &ArmGraphConfig) -> Self {
+        let model = ArmParams::from(&cfg.arm);
+        let params = model.scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
+        let (state, u0) = params.equilibrium(cfg.arm.operating_point_rad);
+        Self {
+            params,
+            state,
+            applied: u0,
+            gravity_hold: u0,
+            torque_limit: cfg.plant.torque_limit_nm,
+            watchdog_s: cfg.plant.watchdog_ms * 1e-3,
+            brake_damping: cfg.plant.brake_damping,
+            disturbance: cfg.scenario.disturbance_nm,
+            disturbance_at_s: cfg.scenario.disturbance_at_s,
+            braking: false,
+            watchdog_ticks: 0,
+        }
+    }
+
+    /// Advances by `dt` at scenario time `t` under `command` (torque, age in s); a command
+    /// older than the watchdog (or none) engages the brakes: the gravity-holding torque minus
+    /// `brake_damping` times the motor velocity.
+    pub fn tick(&mut self, t: f64, dt: f64, command: Option<(&[f64; NU], f64)>) {
+        let mut u = match command {
+            Some((u, age)) if age <= self.watchdog_s && u.iter().all(|v| v.is_finite()) => {
+                self.braking = false;
+                *u
+            }
+            _ => {
+                self.braking = true;
+                self.watchdog_ticks += 1;
+                [
+                    self.gravity_hold[0] - self.brake_damping * self.state[2],
+                    self.gravity_hold[1] - self.brake_damping * self.state[3],
+                ]
+            }
+        };
+        for v in &mut u {
+            *v = v.clamp(-self.torque_limit, self.torque_limit);
+        }
+        if t >= self.disturbance_at_s {
+            for (v, d) in u.iter_mut().zip(self.disturbance) {
+                *v += d;
+            }
+        }
+        self.applied = u;
+        self.state = rk4_step(&self.params, &self.state, &u, dt);
+    }
+
+    /// z = [q_m; q̈] at the current state and input.
+    pub fn measurement(&self) -> [f64; 4] {
+        measure(&self.params, &self.state, &self.applied)
+    }
+
+    /// True if the state is finite and bounded (|velocities| < 1e3 rad/s).
+    pub fn bounded(&self) -> bool {
+        self.state.iter().all(|v| v.is_finite()) && self.state[..4].iter().all(|v| v.abs() < 1e3)
+    }
+}

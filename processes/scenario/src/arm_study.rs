@@ -1,0 +1,452 @@
+//! Seed 001 §5 reproduced on this model: the frequency analysis (Fig. 6-8, 11), the nonlinear
+//! step and disturbance responses (Fig. 9-10) and the structured-robustness table (Table 1),
+//! from a controller file of `stack synth`. The closed loop here is the same cores the graph runs:
+//! `ArmSim` at the plant rate, the fixed controller at 1 / T_s, its input held (the DAC's m = 0).
+
+use crate::svg::{Series, line_plot};
+use stack_config::ArmGraphConfig;
+use stack_mpc::fixed::{ControllerFile, Stepper};
+use stack_plant::arm_sim::ArmSim;
+use stack_synth::closed_loop::{Transfer, closed_loop};
+use stack_synth::design::{self, objectives};
+use stack_synth::lqg::{Lqg, positions_only};
+use stack_synth::lti::{Ss, log_grid};
+use std::fmt::Write as _;
+use std::path::Path;
+
+const COLOURS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#7f7f7f",
+];
+
+/// One nonlinear closed-loop run.
+#[derive(Debug, Clone)]
+pub struct ArmRun {
+    /// Time, s (every controller sample).
+    pub t: Vec<f64>,
+    /// Motor angles minus the operating point, rad.
+    pub qm: Vec<[f64; 2]>,
+    /// Applied torques (with disturbance), N m.
+    pub u: Vec<[f64; 2]>,
+    /// State bounded and the motor angles within 2 % of the step at the end.
+    pub stable: bool,
+    /// 10-90 % rise time per axis, s (NaN if never reached).
+    pub rise_s: [f64; 2],
+    /// Overshoot per axis, fraction of the step.
+    pub overshoot: [f64; 2],
+}
+
+/// Runs controller `name` of `file` against the nonlinear plant of `cfg` with K and J_m scaled.
+pub fn simulate(
+    cfg: &ArmGraphConfig,
+    file: &ControllerFile,
+    name: &str,
+    k_factor: f64,
+    jm_factor: f64,
+    duration_s: f64,
+) -> Result<ArmRun, String> {
+    let mut plant_cfg = cfg.clone();
+    plant_cfg.plant.k_factor = k_factor;
+    plant_cfg.plant.jm_factor = jm_factor;
+    let mut sim = ArmSim::from_config(&plant_cfg);
+    // The true plant starts at its own equilibrium (K changes the static deflection).
+    let c = file.controller(name).map_err(|e| e.to_string())?;
+    let mut ctrl = Stepper::new(file, c).map_err(|e| e.to_string())?;
+    let dt = 1.0 / cfg.plant.rate_hz;
+    let per = (file.ts / dt).round().max(1.0) as usize;
+    let steps = (duration_s / dt).round() as usize;
+    let sp = cfg.scenario.setpoint_rad;
+    let (r0, x0) = ([file.r0[0], file.r0[1]], [file.x0[6], file.x0[7]]);
+    let mut u = [file.u0[0], file.u0[1]];
+    let mut run = ArmRun {
+        t: vec![],
+        qm: vec![],
+        u: vec![],
+        stable: true,
+        rise_s: [f64::NAN; 2],
+        overshoot: [0.0; 2],
+    };
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if k % per == 0 {
+            let z = sim.measurement();
+            let r = if t >= cfg.scenario.setpoint_at_s {
+                [r0[0] + sp[0], r0[1] + sp[1]]
+            } else {
+                r0
+            };
+            ctrl.step(&z, &r, &mut u).map_err(|e| e.to_string())?;
+            run.t.push(t);
+            run.qm.push([sim.state[6] - x0[0], sim.state[7] - x0[1]]);
+            run.u.push(sim.applied);
+        }
+        sim.tick(t, dt, Some((&u, 0.0)));
+        if !sim.bounded() {
+            run.stable = false;
+            break;
+        }
+    }
+    for a in 0..2 {
+        let y: Vec<f64> = run.qm.iter().map(|q| q[a] / sp[a]).collect();
+        let first = |lvl: f64| {
+            run.t
+                .iter()
+                .zip(&y)
+                .find(|(_, v)| **v >= lvl)
+                .map(|(t, _)| *t)
+        };
+        let before = run
+            .t
+            .iter()
+            .zip(&y)
+            .filter(|(t, _)| **t < cfg.scenario.disturbance_at_s);
+        run.overshoot[a] = before.map(|(_, v)| v - 1.0).fold(0.0, f64::max);
+        if let (Some(a10), Some(a90)) = (first(0.1), first(0.9)) {
+            run.rise_s[a] = a90 - a10;
+        }
+        let tail = y.iter().rev().take((0.5 / file.ts) as usize);
+        if !run.stable || tail.clone().any(|v| (v - 1.0).abs() > 0.02) {
+            run.stable = false;
+        }
+    }
+    Ok(run)
+}
+
+fn sigma_series(g: &Ss, grid: &[f64], scale: f64) -> Vec<(f64, f64)> {
+    grid.iter()
+        .map(|&w| {
+            (
+                (w / (2.0 * std::f64::consts::PI)).log10(),
+                20.0 * (scale * g.sigma_max(w)).log10(),
+            )
+        })
+        .collect()
+}
+
+/// The study: figures (SVG) into `out`, and the report (markdown tables) returned.
+pub fn study(
+    cfg: &ArmGraphConfig,
+    file: &ControllerFile,
+    out: &Path,
+    duration_s: f64,
+) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let lin = design::linearized(cfg).map_err(|e| e.to_string())?;
+    let objs = objectives(cfg);
+    let names: Vec<&str> = file.controllers.iter().map(|c| c.name.as_str()).collect();
+    let mut systems: Vec<(String, Ss)> = Vec::new();
+    for c in &file.controllers {
+        systems.push((c.name.clone(), ss_of(c, lin.ts)));
+    }
+    let (lw, _) = design::weights(cfg);
+    let lqg_p = positions_only(&lin, &lw)
+        .and_then(|l| Ok(Lqg::controller(&l, &lin)))
+        .map_err(|e| e.to_string())?;
+    let grid = log_grid(
+        2.0 * std::f64::consts::PI * 0.05,
+        std::f64::consts::PI / lin.ts,
+        400,
+    );
+    let mut report = String::new();
+    let write_svg = |name: &str, svg: String| {
+        std::fs::write(out.join(name), svg)
+            .map_err(|e| format!("{}: {e}", out.join(name).display()))
+    };
+    let motor = objs[0].scale;
+    // Fig. 6: LQG with positions only vs with accelerations.
+    let lqg_a = systems
+        .iter()
+        .find(|s| s.0 == "lqg")
+        .map(|s| s.1.clone())
+        .ok_or("no lqg in the file")?;
+    let fig6 = [
+        ("LQG_p (q_m only)", &lqg_p),
+        ("LQG_a (q_m and link accelerations)", &lqg_a),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, (l, c))| Series {
+        label: l.to_string(),
+        points: sigma_series(&closed_loop(&lin, c, Transfer::Ub), &grid, motor),
+        colour: COLOURS[i],
+    })
+    .collect::<Vec<_>>();
+    write_svg(
+        "fig6_tub_lqg.svg",
+        line_plot(
+            "Fig. 6: max singular value of T_ub (motor units)",
+            "log10 f (Hz)",
+            "dB",
+            &fig6,
+        ),
+    )?;
+    for (fig, t, title, scale) in [
+        (
+            "fig7_tub.svg",
+            Transfer::Ub,
+            "Fig. 7: max singular value of T_ub (motor units)",
+            motor,
+        ),
+        (
+            "fig8_tyb.svg",
+            Transfer::Yb,
+            "Fig. 8: max singular value of T_yb (complementary sensitivity)",
+            1.0,
+        ),
+    ] {
+        let series: Vec<Series> = systems
+            .iter()
+            .enumerate()
+            .map(|(i, (n, c))| Series {
+                label: n.clone(),
+                points: sigma_series(&closed_loop(&lin, c, t), &grid, scale),
+                colour: COLOURS[i % 6],
+            })
+            .collect();
+        write_svg(fig, line_plot(title, "log10 f (Hz)", "dB", &series))?;
+    }
+    // H∞ table.
+    writeln!(
+        report,
+        "| controller | states | ‖W_u T_ub‖∞ | ‖T_ub‖∞ (motor units) | ‖W_y T_yb‖∞ | ‖T_yb‖∞ |"
+    )
+    .ok();
+    writeln!(report, "|---|---|---|---|---|---|").ok();
+    let lp_norm = stack_synth::lti::hinf_norm(&{
+        let mut g = closed_loop(&lin, &lqg_p, Transfer::Ub);
+        g.c *= motor;
+        g.d *= motor;
+        g
+    })
+    .map_err(|e| e.to_string())?
+    .0;
+    for (n, c) in &systems {
+        let d = norms_of(&lin, &objs, c)?;
+        writeln!(
+            report,
+            "| {n} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            c.order(),
+            d[0],
+            d[1],
+            d[2],
+            d[3]
+        )
+        .ok();
+    }
+    writeln!(
+        report,
+        "\nLQG_p (positions only): ‖T_ub‖∞ = {lp_norm:.4} (motor units)."
+    )
+    .ok();
+    // Fig. 11 and the Hankel singular values from the file's report.
+    let hsv: Vec<f64> =
+        serde_json::from_value(file.report["hsv_q_rmpc1"].clone()).unwrap_or_default();
+    let hsv_r: Vec<f64> =
+        serde_json::from_value(file.report["hsv_q_rmpc1r"].clone()).unwrap_or_default();
+    let fig11 = vec![
+        Series {
+            label: format!("Q of RMPC1 ({} states)", hsv.len()),
+            points: hsv
+                .iter()
+                .enumerate()
+                .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
+                .collect(),
+            colour: COLOURS[0],
+        },
+        Series {
+            label: format!("reduced Q of RMPC1r ({} states)", hsv_r.len()),
+            points: hsv_r
+                .iter()
+                .enumerate()
+                .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
+                .collect(),
+            colour: COLOURS[1],
+        },
+    ];
+    write_svg(
+        "fig11_hankel.svg",
+        line_plot(
+            "Fig. 11: Hankel singular values of the Youla parameter",
+            "index",
+            "dB",
+            &fig11,
+        ),
+    )?;
+    writeln!(
+        report,
+        "\nHankel singular values of RMPC1's Q: {}",
+        fmt_list(&hsv)
+    )
+    .ok();
+    writeln!(report, "Reduced Q (RMPC1r): {}", fmt_list(&hsv_r)).ok();
+    // Fig. 9-10 on the nominal nonlinear plant.
+    let mut runs = Vec::new();
+    for n in &names {
+        runs.push((n.to_string(), simulate(cfg, file, n, 1.0, 1.0, duration_s)?));
+    }
+    for (axis, label) in [(0, "pivot"), (1, "C-arc")] {
+        let q: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (n, r))| Series {
+                label: n.clone(),
+                points: r.t.iter().zip(&r.qm).map(|(t, q)| (*t, q[axis])).collect(),
+                colour: COLOURS[i % 6],
+            })
+            .collect();
+        write_svg(
+            &format!("fig9_qm_{}.svg", axis),
+            line_plot(
+                &format!("Fig. 9: motor angle q_m, {label} (rad, from the operating point)"),
+                "t (s)",
+                "rad",
+                &q,
+            ),
+        )?;
+        let u: Vec<Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (n, r))| Series {
+                label: n.clone(),
+                points: r.t.iter().zip(&r.u).map(|(t, u)| (*t, u[axis])).collect(),
+                colour: COLOURS[i % 6],
+            })
+            .collect();
+        write_svg(
+            &format!("fig10_u_{}.svg", axis),
+            line_plot(
+                &format!("Fig. 10: motor torque, {label} (N m, link side, with the disturbance)"),
+                "t (s)",
+                "N m",
+                &u,
+            ),
+        )?;
+    }
+    writeln!(report, "\n| controller | rise pivot (s) | rise C-arc (s) | overshoot pivot | overshoot C-arc | peak deviation after the disturbance, pivot / C-arc (rad) |").ok();
+    writeln!(report, "|---|---|---|---|---|---|").ok();
+    for (n, r) in &runs {
+        let after = |a: usize| {
+            r.t.iter()
+                .zip(&r.qm)
+                .filter(|(t, _)| **t >= cfg.scenario.disturbance_at_s)
+                .map(|(_, q)| (q[a] - cfg.scenario.setpoint_rad[a]).abs())
+                .fold(0.0, f64::max)
+        };
+        writeln!(
+            report,
+            "| {n} | {:.3} | {:.3} | {:.2} % | {:.2} % | {:.4} / {:.4} |",
+            r.rise_s[0],
+            r.rise_s[1],
+            100.0 * r.overshoot[0],
+            100.0 * r.overshoot[1],
+            after(0),
+            after(1)
+        )
+        .ok();
+    }
+    // Table 1.
+    writeln!(report, "\n| case | {} |", names.join(" | ")).ok();
+    writeln!(report, "|---|{}", "---|".repeat(names.len())).ok();
+    for (case, kf, jf) in [
+        ("1: K -20 %", 0.8, 1.0),
+        ("2: K +20 %", 1.2, 1.0),
+        ("3: J_m -20 %", 1.0, 0.8),
+        ("4: J_m +20 %", 1.0, 1.2),
+    ] {
+        let mut row = format!("| {case} |");
+        for n in &names {
+            let r = simulate(cfg, file, n, kf, jf, duration_s)?;
+            let lin_rho = perturbed_radius(
+                cfg,
+                &systems
+                    .iter()
+                    .find(|s| s.0 == *n)
+                    .map(|s| s.1.clone())
+                    .unwrap_or_else(|| lqg_a.clone()),
+                kf,
+                jf,
+            )?;
+            write!(
+                row,
+                " {} (ρ = {:.4}) |",
+                if r.stable { "stable" } else { "UNSTABLE" },
+                lin_rho
+            )
+            .ok();
+        }
+        writeln!(report, "{row}").ok();
+    }
+    writeln!(report, "\nstable: the nonlinear run stays bounded and ends within 2 % of the set-point. ρ: spectral radius of the closed loop with the perturbed plant linearised (< 1: stable), without the set-point filter's pole.").ok();
+    std::fs::write(out.join("arm_study.md"), &report)
+        .map_err(|e| format!("{}: {e}", out.join("arm_study.md").display()))?;
+    Ok(report)
+}
+
+fn fmt_list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:.4e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn norms_of(
+    lin: &stack_synth::model::Linearized,
+    objs: &[stack_synth::youla::Objective; 2],
+    c: &Ss,
+) -> Result<[f64; 4], String> {
+    let h = |g: &Ss| {
+        stack_synth::lti::hinf_norm(g)
+            .map(|x| x.0)
+            .map_err(|e| e.to_string())
+    };
+    let raw = |o: &stack_synth::youla::Objective| {
+        let mut g = closed_loop(lin, c, o.transfer);
+        g.c *= o.scale;
+        g.d *= o.scale;
+        g
+    };
+    Ok([
+        h(&objs[0].system(lin, c))?,
+        h(&raw(&objs[0]))?,
+        h(&objs[1].system(lin, c))?,
+        h(&raw(&objs[1]))?,
+    ])
+}
+
+fn perturbed_radius(cfg: &ArmGraphConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, String> {
+    let mut p = cfg.clone();
+    p.arm.k = p.arm.k.map(|v| v * kf);
+    p.arm.jm = p.arm.jm.map(|v| v * jf);
+    // The perturbed plant linearised at its own equilibrium, in closed loop with the controller
+    // designed on the nominal one.
+    let lin = design::linearized(&p).map_err(|e| e.to_string())?;
+    // The set-point filter's pole (outside the feedback loop) is left out.
+    let tau = cfg.synth.mpc.reference_time_constant_s;
+    let alpha = if tau > 0.0 {
+        (-cfg.synth.ts_s / tau).exp()
+    } else {
+        f64::NAN
+    };
+    let g = closed_loop(&lin, c, Transfer::Ub);
+    Ok(g.a
+        .complex_eigenvalues()
+        .iter()
+        .filter(|e| (e.re - alpha).abs() > 1e-9 || e.im.abs() > 1e-9)
+        .map(|e| e.norm())
+        .fold(0.0, f64::max))
+}
+
+/// A controller of the file as a state space.
+pub fn ss_of(c: &stack_mpc::fixed::LinearController, dt: f64) -> Ss {
+    let m = |rows: &Vec<Vec<f64>>, cols: usize| {
+        nalgebra::DMatrix::from_row_iterator(rows.len(), cols, rows.iter().flatten().copied())
+    };
+    let n = c.a.len();
+    let nin = c.b.first().map_or(6, Vec::len);
+    Ss {
+        a: m(&c.a, n),
+        b: m(&c.b, nin),
+        c: m(&c.c, n),
+        d: m(&c.d, nin),
+        dt,
+    }
+}
