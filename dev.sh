@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The two commands a newcomer needs, on a fresh Debian machine with Rust installed:
 #   ./dev.sh demo   launch the default wheelchair scenario as a process graph and print the summary
+#   ./dev.sh arm    seed 001: synthesise the flexible arm's controllers, analyse them, launch the graph
 #   ./dev.sh test   run the whole test suite
 # Each installs what is missing first (Debian's libopenblas-dev, which clarabel's SDP support links).
 set -euo pipefail
@@ -26,13 +27,20 @@ case "${1:-}" in
         cargo build --release --workspace --bins
         exec ./target/release/stack launch --summary-json target/demo-summary.json "${@:2}"
         ;;
+    arm)
+        need_deps
+        cargo build --release --workspace --bins
+        ./target/release/stack synth config/flexible_arm.toml
+        ./target/release/stack arm-study config/flexible_arm.toml --out target/figures
+        exec ./target/release/stack launch config/flexible_arm.toml --summary-json target/arm-summary.json "${@:2}"
+        ;;
     test)
         need_deps
         cargo build --workspace --bins
         cargo test --workspace --all-targets
         ;;
     *)
-        echo "usage: ./dev.sh demo | test" >&2
+        echo "usage: ./dev.sh demo | arm | test" >&2
         exit 2
         ;;
 esac

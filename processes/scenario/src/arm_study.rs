@@ -450,3 +450,6 @@ pub fn ss_of(c: &stack_mpc::fixed::LinearController, dt: f64) -> Ss {
         dt,
     }
 }
+
+#[cfg(test)]
+mod tests;

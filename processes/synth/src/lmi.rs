@@ -299,6 +299,8 @@ pub struct Sdp {
     pub cost: Vec<f64>,
     /// The LMIs.
     pub lmis: Vec<BlockLmi>,
+    /// Clarabel's direct solver: "faer" (supernodal; the default here) or "qdldl".
+    pub direct_solver: &'static str,
     /// Strictness margin δ: every LMI is imposed as M(x) ⪰ δ I (the bounded real lemma needs
     /// M ≻ 0; on the boundary a singular X1 or S would make γ meaningless).
     pub margin: f64,
@@ -380,7 +382,7 @@ impl Sdp {
             .max_iter(300)
             // A PSD cone of side 88 makes a dense KKT block; faer's supernodal LDL is ~5x
             // faster on it than QDLDL.
-            .direct_solve_method("faer".to_string())
+            .direct_solve_method(self.direct_solver.to_string())
             .build()
             .map_err(|e| SynthError::Solver(format!("{e:?}")))?;
         let mut solver = DefaultSolver::new(&p, &self.cost, &a, &b, &cones, settings)

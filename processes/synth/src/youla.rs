@@ -245,6 +245,7 @@ fn program(
     nq: usize,
     objectives: &[Objective],
     margin: f64,
+    direct_solver: &'static str,
 ) -> (Sdp, Block, Vec<Unknowns>) {
     let mut vars = Variables::default();
     let theta = vars.full(NU, NY * (nq + 1));
@@ -303,6 +304,7 @@ fn program(
             cost,
             lmis,
             margin,
+            direct_solver,
         },
         theta,
         unknowns,
@@ -333,6 +335,18 @@ pub fn synthesize(
     objectives: &[Objective],
     verbose: bool,
 ) -> Result<YoulaResult, SynthError> {
+    synthesize_with(lin, mpc, nq, objectives, verbose, "faer")
+}
+
+/// [`synthesize`] with Clarabel's direct solver chosen ("faer" or "qdldl"; for benchmarks).
+pub fn synthesize_with(
+    lin: &Linearized,
+    mpc: &Mpc,
+    nq: usize,
+    objectives: &[Objective],
+    verbose: bool,
+    direct_solver: &'static str,
+) -> Result<YoulaResult, SynthError> {
     if objectives.is_empty() {
         return Err(SynthError::Config("youla: no objective".into()));
     }
@@ -349,7 +363,7 @@ pub fn synthesize(
     let margin = 1e-7;
     let mut total_time = 0.0;
     let mut total_iter = 0;
-    let (first, _, unknowns) = program(&splits, nq, objectives, margin);
+    let (first, _, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
     let sol1 = first.solve(verbose)?;
     total_time += sol1.solve_time_s;
     total_iter += sol1.iterations;
@@ -358,7 +372,7 @@ pub fn synthesize(
         let (_, s_inv_half) = sqrt_pair(&u.s.value(&sol1.x));
         *sp = sp.transformed(&x1_half, &s_inv_half)?;
     }
-    let (sdp, theta, unknowns) = program(&splits, nq, objectives, margin);
+    let (sdp, theta, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
     let sol = sdp.solve(verbose)?;
     total_time += sol.solve_time_s;
     total_iter += sol.iterations;

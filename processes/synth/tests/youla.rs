@@ -74,6 +74,35 @@ fn lmi_gamma_equals_the_independent_hinf_norm_and_improves_on_mpc0() {
             );
         }
     }
+    // The optimum against cvxpy (Clarabel and SCS, its own derivation of the closed loop:
+    // tools/reference/make_youla_golden.py), by verified norms (Θ itself is not unique).
+    let g: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/golden/arm_youla.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(g["nq"].as_u64(), Some(nq as u64));
+    let mpc0_ref = g["mpc0"]["wu_tub"].as_f64().unwrap();
+    assert!(
+        (base[0] - mpc0_ref).abs() < 1e-6 * mpc0_ref,
+        "MPC0 {} vs {mpc0_ref}",
+        base[0]
+    );
+    let r0_ref = g["rmpc0"]["objective_verified"].as_f64().unwrap();
+    assert!(
+        (r0.verified[0] - r0_ref).abs() < 1e-4 * r0_ref,
+        "RMPC0 {} vs cvxpy {r0_ref}",
+        r0.verified[0]
+    );
+    let r1_ref = g["rmpc1"]["objective_verified"].as_f64().unwrap();
+    let r1_obj = r1.verified[0] + 50.0 * r1.verified[1];
+    assert!(
+        (r1_obj - r1_ref).abs() < 1e-4 * r1_ref,
+        "RMPC1 {r1_obj} vs cvxpy {r1_ref}"
+    );
     // RMPC0 cuts ||W_u T_ub|| below MPC0's (Q = 0 is feasible); RMPC1 trades it for T_yb.
     assert!(
         r0.verified[0] < 0.5 * base[0],
