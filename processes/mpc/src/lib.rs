@@ -14,7 +14,7 @@ pub mod minimax;
 pub mod nominal;
 pub mod planner;
 pub mod reference;
-mod sparse;
+pub mod sparse;
 
 /// Linking: clarabel's SDP support needs BLAS/LAPACK; Debian's OpenBLAS provides both.
 extern crate blas_src as _;

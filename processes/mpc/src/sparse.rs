@@ -1,4 +1,4 @@
-//! Dense to Clarabel CSC conversion.
+//! Dense to Clarabel CSC conversion, and the index map of Clarabel's PSD-triangle cones.
 
 use clarabel::algebra::CscMatrix;
 use nalgebra::DMatrix;
@@ -22,4 +22,18 @@ pub fn dense_to_csc(m: &DMatrix<f64>, upper: bool) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(rows, cols, colptr, rowval, nzval)
+}
+
+/// Index of entry (i, j), i <= j, of an n x n matrix in Clarabel's svec (upper triangle,
+/// column-major) and the factor it carries (sqrt 2 off the diagonal).
+pub fn svec(i: usize, j: usize) -> (usize, f64) {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    (
+        j * (j + 1) / 2 + i,
+        if i == j {
+            1.0
+        } else {
+            std::f64::consts::SQRT_2
+        },
+    )
 }

@@ -7,19 +7,13 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector};
-use stack_mpc::fixed::{ControllerFile, FILE_VERSION, LinearController, Stepper};
+use stack_mpc::fixed::{ControllerFile, Stepper};
 use stack_synth::balance::balanced_truncation;
-use stack_synth::design::{linearized, weights};
+use stack_synth::design::{controller_file, linearized, weights};
 use stack_synth::lqg::Lqg;
 use stack_synth::lti::Ss;
 use stack_synth::predictive::{Mpc, fir_q};
 use std::hint::black_box;
-
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| m.row(i).iter().copied().collect())
-        .collect()
-}
 
 fn controllers() -> (ControllerFile, Vec<Ss>) {
     let path = concat!(
@@ -46,26 +40,8 @@ fn controllers() -> (ControllerFile, Vec<Ss>) {
         ("rmpc-size", mpc.controller(&lin, Some(&q))),
         ("rmpc1r-size", mpc.controller(&lin, Some(&qr))),
     ];
-    let file = ControllerFile {
-        version: FILE_VERSION,
-        ts: lin.ts,
-        z0: lin.z0(),
-        r0: vec![lin.x0[6], lin.x0[7]],
-        u0: lin.u0.to_vec(),
-        x0: lin.x0.to_vec(),
-        controllers: list
-            .iter()
-            .map(|(n, s)| LinearController {
-                name: n.to_string(),
-                description: String::new(),
-                a: rows(&s.a),
-                b: rows(&s.b),
-                c: rows(&s.c),
-                d: rows(&s.d),
-            })
-            .collect(),
-        report: serde_json::Value::Null,
-    };
+    let named: Vec<(&str, &str, &Ss)> = list.iter().map(|(n, s)| (*n, "", s)).collect();
+    let file = controller_file(&lin, &named, serde_json::Value::Null);
     (file, list.into_iter().map(|(_, s)| s).collect())
 }
 

@@ -53,6 +53,18 @@ pub struct Design {
     pub times_s: (f64, f64),
 }
 
+/// The shipped `config/flexible_arm.toml` (for tests and benches).
+pub fn shipped_config() -> ArmGraphConfig {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/flexible_arm.toml"
+    );
+    match stack_config::load_any(std::path::Path::new(path)) {
+        Ok(stack_config::AnyConfig::FlexibleArm(c)) => *c,
+        other => unreachable!("{path} is the shipped flexible-arm config: {other:?}"),
+    }
+}
+
 /// The design weights of a config.
 pub fn weights(cfg: &ArmGraphConfig) -> (LqgWeights, MpcWeights) {
     let l = &cfg.synth.lqg;
@@ -216,6 +228,34 @@ pub fn norms(d: &Design, ss: &Ss) -> Result<[f64; 4], SynthError> {
     ])
 }
 
+/// A controller file of named controllers around the operating point of `lin`.
+pub fn controller_file(
+    lin: &Linearized,
+    controllers: &[(&str, &str, &Ss)],
+    report: serde_json::Value,
+) -> ControllerFile {
+    ControllerFile {
+        version: FILE_VERSION,
+        ts: lin.ts,
+        z0: lin.z0(),
+        r0: vec![lin.x0[6], lin.x0[7]],
+        u0: lin.u0.to_vec(),
+        x0: lin.x0.to_vec(),
+        controllers: controllers
+            .iter()
+            .map(|(name, description, ss)| LinearController {
+                name: name.to_string(),
+                description: description.to_string(),
+                a: rows(&ss.a),
+                b: rows(&ss.b),
+                c: rows(&ss.c),
+                d: rows(&ss.d),
+            })
+            .collect(),
+        report,
+    }
+}
+
 impl Design {
     /// The controller file with its report.
     pub fn file(&self) -> Result<ControllerFile, SynthError> {
@@ -243,26 +283,11 @@ impl Design {
             "hsv_q_rmpc1": self.hsv,
             "hsv_q_rmpc1r": self.hsv_reduced,
         });
-        Ok(ControllerFile {
-            version: FILE_VERSION,
-            ts: self.lin.ts,
-            z0: self.lin.z0(),
-            r0: vec![self.lin.x0[6], self.lin.x0[7]],
-            u0: self.lin.u0.to_vec(),
-            x0: self.lin.x0.to_vec(),
-            controllers: self
-                .controllers
-                .iter()
-                .map(|c| LinearController {
-                    name: c.name.to_string(),
-                    description: c.description.clone(),
-                    a: rows(&c.ss.a),
-                    b: rows(&c.ss.b),
-                    c: rows(&c.ss.c),
-                    d: rows(&c.ss.d),
-                })
-                .collect(),
-            report,
-        })
+        let list: Vec<(&str, &str, &Ss)> = self
+            .controllers
+            .iter()
+            .map(|c| (c.name, c.description.as_str(), &c.ss))
+            .collect();
+        Ok(controller_file(&self.lin, &list, report))
     }
 }

@@ -7,6 +7,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
+use stack_mpc::sparse::svec;
 
 /// A matrix M(x) = M0 + Σ_k x_k M_k, stored entry-wise (row-major) as sparse term lists.
 #[derive(Debug, Clone)]
@@ -319,18 +320,6 @@ pub struct SdpSolution {
     pub iterations: u32,
     /// Solve time, s.
     pub solve_time_s: f64,
-}
-
-fn svec(i: usize, j: usize) -> (usize, f64) {
-    let (i, j) = if i <= j { (i, j) } else { (j, i) };
-    (
-        j * (j + 1) / 2 + i,
-        if i == j {
-            1.0
-        } else {
-            std::f64::consts::SQRT_2
-        },
-    )
 }
 
 impl Sdp {

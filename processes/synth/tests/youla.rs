@@ -2,44 +2,19 @@
 //! every γ of the LMI is checked against the independently computed H∞ norm, and the Youla
 //! parameter leaves the nominal set-point response unchanged.
 
-use stack_plant::arm::ArmParams;
 use stack_synth::balance::{balanced_truncation, hankel_singular_values};
-use stack_synth::closed_loop::{Transfer, Weight, closed_loop};
+use stack_synth::closed_loop::{Transfer, closed_loop};
+use stack_synth::design;
 use stack_synth::lti::{Ss, hinf_norm};
 use stack_synth::model::Linearized;
-use stack_synth::predictive::{Mpc, MpcWeights};
+use stack_synth::predictive::Mpc;
 use stack_synth::youla::{Objective, synthesize};
 
 fn setup() -> (Linearized, Mpc, [Objective; 2]) {
-    let lin = Linearized::new(&ArmParams::ASSUMED, [0.0, 0.0], 0.005).unwrap();
-    let w = MpcWeights {
-        n1: 8,
-        n2: 58,
-        nu: 14,
-        q: vec![1., 1., 1., 1., 80., 30., 30., 30.],
-        r: vec![1e-7, 1e-8],
-        v_alpha: 1e5,
-        v_eps: 1e-8,
-        v_input: 1e4,
-        w: vec![1e-6, 1e-6, 0.1, 0.1],
-        reference_time_constant_s: 0.25,
-    };
-    let mpc = Mpc::design(&lin, &w).unwrap();
-    let objs = [
-        Objective {
-            transfer: Transfer::Ub,
-            weight: Weight { a: 0.95, k: 0.05 },
-            coefficient: 1.0,
-            scale: 1.0 / 160_000.0,
-        },
-        Objective {
-            transfer: Transfer::Yb,
-            weight: Weight { a: 0.9, k: 0.1 },
-            coefficient: 50.0,
-            scale: 1.0,
-        },
-    ];
-    (lin, mpc, objs)
+    let cfg = design::shipped_config();
+    let lin = design::linearized(&cfg).unwrap();
+    let mpc = Mpc::design(&lin, &design::weights(&cfg).1).unwrap();
+    (lin, mpc, design::objectives(&cfg))
 }
 
 fn step(g: &Ss, n: usize) -> Vec<f64> {

@@ -18,6 +18,7 @@
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
 use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks};
+use crate::sparse::svec;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -80,20 +81,6 @@ impl Triplets {
             self.vals.push(v);
         }
     }
-}
-
-/// Index of entry (i, j), i <= j, of an n x n matrix in Clarabel's svec (upper triangle,
-/// column-major) and the factor it carries (sqrt 2 off the diagonal).
-fn svec(i: usize, j: usize) -> (usize, f64) {
-    let (i, j) = if i <= j { (i, j) } else { (j, i) };
-    (
-        j * (j + 1) / 2 + i,
-        if i == j {
-            1.0
-        } else {
-            std::f64::consts::SQRT_2
-        },
-    )
 }
 
 impl MinimaxExact {

@@ -1,23 +1,9 @@
 use super::*;
-use stack_mpc::fixed::{FILE_VERSION, LinearController};
 use stack_synth::predictive::Mpc;
-
-fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| m.row(i).iter().copied().collect())
-        .collect()
-}
 
 /// LQG and MPC0 of the shipped config (the Youla variants need the LMI; the graph test runs them).
 fn config_and_file() -> (ArmGraphConfig, ControllerFile) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../config/flexible_arm.toml"
-    );
-    let Ok(stack_config::AnyConfig::FlexibleArm(cfg)) = stack_config::load_any(Path::new(path))
-    else {
-        panic!("{path}: not a flexible-arm config");
-    };
+    let cfg = design::shipped_config();
     let lin = design::linearized(&cfg).unwrap();
     let (lw, mw) = design::weights(&cfg);
     let list = [
@@ -27,27 +13,9 @@ fn config_and_file() -> (ArmGraphConfig, ControllerFile) {
             Mpc::design(&lin, &mw).unwrap().controller(&lin, None),
         ),
     ];
-    let file = ControllerFile {
-        version: FILE_VERSION,
-        ts: lin.ts,
-        z0: lin.z0(),
-        r0: vec![lin.x0[6], lin.x0[7]],
-        u0: lin.u0.to_vec(),
-        x0: lin.x0.to_vec(),
-        controllers: list
-            .iter()
-            .map(|(n, s)| LinearController {
-                name: n.to_string(),
-                description: String::new(),
-                a: rows(&s.a),
-                b: rows(&s.b),
-                c: rows(&s.c),
-                d: rows(&s.d),
-            })
-            .collect(),
-        report: serde_json::Value::Null,
-    };
-    (*cfg, file)
+    let named: Vec<(&str, &str, &Ss)> = list.iter().map(|(n, s)| (*n, "", s)).collect();
+    let file = design::controller_file(&lin, &named, serde_json::Value::Null);
+    (cfg, file)
 }
 
 /// The seed's specification (§5.3) on the nonlinear model: no overshoot, rise times near 0.7 s,

@@ -1,40 +1,14 @@
 use super::*;
-use crate::predictive::MpcWeights;
-use stack_plant::arm::ArmParams;
 
 pub(crate) fn setup() -> (Linearized, Mpc) {
-    let lin = Linearized::new(&ArmParams::ASSUMED, [0.0, 0.0], 0.005).unwrap();
-    let w = MpcWeights {
-        n1: 8,
-        n2: 58,
-        nu: 14,
-        q: vec![1., 1., 1., 1., 80., 30., 30., 30.],
-        r: vec![1e-7, 1e-8],
-        v_alpha: 1e5,
-        v_eps: 1e-8,
-        v_input: 1e4,
-        w: vec![1e-6, 1e-6, 0.1, 0.1],
-        reference_time_constant_s: 0.0,
-    };
-    let mpc = Mpc::design(&lin, &w).unwrap();
+    let cfg = crate::design::shipped_config();
+    let lin = crate::design::linearized(&cfg).unwrap();
+    let mpc = Mpc::design(&lin, &crate::design::weights(&cfg).1).unwrap();
     (lin, mpc)
 }
 
 fn objectives() -> [Objective; 2] {
-    [
-        Objective {
-            transfer: Transfer::Ub,
-            weight: Weight { a: 0.95, k: 0.05 },
-            coefficient: 1.0,
-            scale: 1.0 / 160_000.0,
-        },
-        Objective {
-            transfer: Transfer::Yb,
-            weight: Weight { a: 0.9, k: 0.1 },
-            coefficient: 50.0,
-            scale: 1.0,
-        },
-    ]
+    crate::design::objectives(&crate::design::shipped_config())
 }
 
 /// The split closed loop (youla.md's coordinates) and the assembled controller in closed loop
