@@ -3,7 +3,8 @@
 //! RMPC0 with Clarabel's default QDLDL solver. Prints medians and ratios.
 //!
 //! `cargo bench -p stack-synth --bench synthesis` (STACK_BENCH_RUNS = runs of RMPC0, default 3;
-//! STACK_BENCH_NO_BASELINE=1 skips the ~100 s QDLDL baseline).
+//! STACK_BENCH_NO_BASELINE=1 skips the ~3 min QDLDL baseline). Under `cargo test` it runs once
+//! at n_Q = 2.
 
 use stack_synth::design::{linearized, objectives, weights};
 use stack_synth::predictive::Mpc;
@@ -27,15 +28,21 @@ fn main() {
             std::process::exit(2);
         }
     };
-    let runs: usize = std::env::var("STACK_BENCH_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(3);
+    // Under `cargo test` (no --bench) one quick pass at n_Q = 2 checks that the bench runs.
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let runs: usize = if quick {
+        1
+    } else {
+        std::env::var("STACK_BENCH_RUNS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(3)
+    };
     let lin = linearized(&cfg).expect("linearisation");
     let (_, mw) = weights(&cfg);
     let mpc = Mpc::design(&lin, &mw).expect("MPC design");
     let objs = objectives(&cfg);
-    let nq = cfg.synth.youla.nq;
+    let nq = if quick { 2 } else { cfg.synth.youla.nq };
     let time = |objs: &[stack_synth::youla::Objective], solver: &'static str| {
         let t = Instant::now();
         let r = synthesize_with(&lin, &mpc, nq, objs, false, solver).expect("synthesis");
@@ -56,7 +63,7 @@ fn main() {
         "synthesis/rmpc1 (n_Q = {nq}, faer)  {r1:.2} s  ({:.2}x RMPC0)",
         r1 / m0
     );
-    if std::env::var("STACK_BENCH_NO_BASELINE").is_err() {
+    if !quick && std::env::var("STACK_BENCH_NO_BASELINE").is_err() {
         eprintln!("baseline: RMPC0 with QDLDL x 1");
         let b = time(&objs[..1], "qdldl");
         println!(
