@@ -325,9 +325,10 @@ fn sqrt_pair(x: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
 
 /// Minimises Σ c_i γ_i over Θ subject to one BRL LMI per objective (youla.md).
 ///
-/// Conditioning: the data are balanced first; then a first solve's X1 and S define coordinates
-/// in which both are near the identity (x1 = X1^{1/2} x1', x2 = S^{-1/2} x2'), and the second
-/// solve there gives the result. Its Θ is then checked by an independent H∞ norm.
+/// Conditioning: the data are balanced first; then each solve's X1 and S define coordinates in
+/// which both are near the identity (x1 = X1^{1/2} x1', x2 = S^{-1/2} x2') for the next, until a
+/// solve after the first ends `Solved` (at most four). Its Θ is then checked by an independent H∞
+/// norm.
 pub fn synthesize(
     lin: &Linearized,
     mpc: &Mpc,
@@ -363,19 +364,26 @@ pub fn synthesize_with(
     let margin = 1e-7;
     let mut total_time = 0.0;
     let mut total_iter = 0;
-    let (first, _, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
-    let sol1 = first.solve(verbose)?;
-    total_time += sol1.solve_time_s;
-    total_iter += sol1.iterations;
-    for (sp, u) in splits.iter_mut().zip(&unknowns) {
-        let (x1_half, _) = sqrt_pair(&u.x1.value(&sol1.x));
-        let (_, s_inv_half) = sqrt_pair(&u.s.value(&sol1.x));
-        *sp = sp.transformed(&x1_half, &s_inv_half)?;
-    }
-    let (sdp, theta, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
-    let sol = sdp.solve(verbose)?;
-    total_time += sol.solve_time_s;
-    total_iter += sol.iterations;
+    // Up to four solves: each re-centres the data on the previous solve's X1 and S, until one
+    // ends `Solved` (the first never does: it only finds the coordinates).
+    let mut statuses = Vec::new();
+    let mut pass = 0;
+    let (sdp, theta, unknowns, sol) = loop {
+        let (sdp, theta, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
+        let sol = sdp.solve(verbose)?;
+        total_time += sol.solve_time_s;
+        total_iter += sol.iterations;
+        statuses.push(sol.status.clone());
+        pass += 1;
+        if (pass >= 2 && sol.status == "Solved") || pass == 4 {
+            break (sdp, theta, unknowns, sol);
+        }
+        for (sp, u) in splits.iter_mut().zip(&unknowns) {
+            let (x1_half, _) = sqrt_pair(&u.x1.value(&sol.x));
+            let (_, s_inv_half) = sqrt_pair(&u.s.value(&sol.x));
+            *sp = sp.transformed(&x1_half, &s_inv_half)?;
+        }
+    };
     let lmi_min_eig = sdp
         .lmis
         .iter()
@@ -402,7 +410,7 @@ pub fn synthesize_with(
         variables: sdp.nvar,
         lmi_min_eig,
         lmi_sides: sdp.lmis.iter().map(BlockLmi::side).collect(),
-        status: format!("{} then {}", sol1.status, sol.status),
+        status: statuses.join(" then "),
         iterations: total_iter,
         solve_time_s: total_time,
     })
