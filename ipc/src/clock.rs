@@ -99,6 +99,18 @@ impl Ticker {
     pub fn lateness_quantile(&self, q: f64) -> u64 {
         quantile(&self.lateness, q)
     }
+
+    /// One line for a process's exit report: ticks, lateness p50 / p99 / max, deadline misses.
+    pub fn lateness_summary(&self) -> String {
+        format!(
+            "{} ticks, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us; deadline misses {}",
+            self.ticks,
+            self.lateness_quantile(0.5) as f64 * 1e-3,
+            self.lateness_quantile(0.99) as f64 * 1e-3,
+            self.max_late_ns as f64 * 1e-3,
+            self.deadline_misses
+        )
+    }
 }
 
 /// The `q`-quantile (nearest rank) of `samples`; 0 for an empty slice.

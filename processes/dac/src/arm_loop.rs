@@ -75,10 +75,7 @@ pub fn run(j: &Joined, cfg: &ArmGraphConfig) {
     stats.record_ticker(&ticker);
     stats.publish_final();
     eprintln!(
-        "{BIN}: flexible arm: {} ticks, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us; {normal} held, {stale} without a fresh plan, {adopted} plans",
-        ticker.ticks,
-        ticker.lateness_quantile(0.5) as f64 * 1e-3,
-        ticker.lateness_quantile(0.99) as f64 * 1e-3,
-        ticker.max_late_ns as f64 * 1e-3,
+        "{BIN}: flexible arm: {}; {normal} held, {stale} without a fresh plan, {adopted} plans",
+        ticker.lateness_summary()
     );
 }

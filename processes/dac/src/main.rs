@@ -87,12 +87,8 @@ fn main() {
     stats.publish_final();
     // The 1 kHz loop's lateness as the process measured it (the recent window of ticks).
     eprintln!(
-        "stack-dac: {} ticks, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us; deadline misses {}; intervals m=0/1/2: {}/{}/{}",
-        ticker.ticks,
-        ticker.lateness_quantile(0.5) as f64 * 1e-3,
-        ticker.lateness_quantile(0.99) as f64 * 1e-3,
-        ticker.max_late_ns as f64 * 1e-3,
-        ticker.deadline_misses,
+        "stack-dac: {}; intervals m=0/1/2: {}/{}/{}",
+        ticker.lateness_summary(),
         dac.order_counts[0],
         dac.order_counts[1],
         dac.order_counts[2]

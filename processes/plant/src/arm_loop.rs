@@ -7,7 +7,7 @@ use stack_config::ArmGraphConfig;
 use stack_ipc::{ActuatorCommand, Header, PlantState, clock, signals};
 use stack_plant::arm::{NU, NX};
 use stack_plant::arm_sim::ArmSim;
-use stack_shell::{Joined, StatsReporter, fail};
+use stack_shell::{Joined, StatsReporter, fail, newest_valid};
 
 const BIN: &str = "stack-plant";
 
@@ -34,18 +34,8 @@ pub fn run(j: &Joined, cfg: &ArmGraphConfig) {
     let mut unbounded = 0u64;
     while !signals::stop_requested() {
         let (deadline, now) = ticker.wait();
-        loop {
-            match actuator.receive() {
-                Ok(Some(c)) => match c.check(NU) {
-                    Ok(()) => last_cmd = Some(([c.u[0], c.u[1]], now)),
-                    Err(e) => stats.reject(BIN, &e),
-                },
-                Ok(None) => break,
-                Err(e) => {
-                    eprintln!("{BIN}: {e}");
-                    break;
-                }
-            }
+        if let Some(c) = newest_valid(BIN, &actuator, &mut stats, |c| c.check(NU)) {
+            last_cmd = Some(([c.u[0], c.u[1]], now));
         }
         while sim_ns < deadline {
             let t = j.scenario_time(sim_ns);

@@ -6,7 +6,7 @@
 use stack_ipc::{ActuatorCommand, CollisionEvent, Header, PlantState, clock, signals};
 use stack_plant::sim::PlantSim;
 use stack_plant::wheelchair::{INPUT_DIM, STATE_DIM};
-use stack_shell::{StatsReporter, fail, join};
+use stack_shell::{StatsReporter, fail, join, newest_valid};
 
 mod arm_loop;
 
@@ -42,18 +42,8 @@ fn main() {
 
     while !signals::stop_requested() {
         let (deadline, now) = ticker.wait();
-        loop {
-            match actuator.receive() {
-                Ok(Some(c)) => match c.check(INPUT_DIM) {
-                    Ok(()) => last_cmd = Some(([c.u[0], c.u[1]], now)),
-                    Err(e) => stats.reject(BIN, &e),
-                },
-                Ok(None) => break,
-                Err(e) => {
-                    eprintln!("{BIN}: {e}");
-                    break;
-                }
-            }
+        if let Some(c) = newest_valid(BIN, &actuator, &mut stats, |c| c.check(INPUT_DIM)) {
+            last_cmd = Some(([c.u[0], c.u[1]], now));
         }
         // Integrate up to this deadline in steps of the nominal period (catches up after overruns).
         while sim_ns < deadline {

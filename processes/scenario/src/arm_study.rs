@@ -135,7 +135,7 @@ pub fn study(
     let names: Vec<&str> = file.controllers.iter().map(|c| c.name.as_str()).collect();
     let mut systems: Vec<(String, Ss)> = Vec::new();
     for c in &file.controllers {
-        systems.push((c.name.clone(), ss_of(c, lin.ts)));
+        systems.push((c.name.clone(), design::controller_ss(c, lin.ts)));
     }
     let (lw, _) = design::weights(cfg);
     let lqg_p = positions_only(&lin, &lw)
@@ -220,7 +220,7 @@ pub fn study(
     .map_err(|e| e.to_string())?
     .0;
     for (n, c) in &systems {
-        let d = norms_of(&lin, &objs, c)?;
+        let d = design::norms(&lin, &objs, c).map_err(|e| e.to_string())?;
         writeln!(
             report,
             "| {n} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
@@ -388,30 +388,6 @@ fn fmt_list(v: &[f64]) -> String {
         .join(", ")
 }
 
-fn norms_of(
-    lin: &stack_synth::model::Linearized,
-    objs: &[stack_synth::youla::Objective; 2],
-    c: &Ss,
-) -> Result<[f64; 4], String> {
-    let h = |g: &Ss| {
-        stack_synth::lti::hinf_norm(g)
-            .map(|x| x.0)
-            .map_err(|e| e.to_string())
-    };
-    let raw = |o: &stack_synth::youla::Objective| {
-        let mut g = closed_loop(lin, c, o.transfer);
-        g.c *= o.scale;
-        g.d *= o.scale;
-        g
-    };
-    Ok([
-        h(&objs[0].system(lin, c))?,
-        h(&raw(&objs[0]))?,
-        h(&objs[1].system(lin, c))?,
-        h(&raw(&objs[1]))?,
-    ])
-}
-
 fn perturbed_radius(cfg: &ArmGraphConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, String> {
     let mut p = cfg.clone();
     p.arm.k = p.arm.k.map(|v| v * kf);
@@ -433,22 +409,6 @@ fn perturbed_radius(cfg: &ArmGraphConfig, c: &Ss, kf: f64, jf: f64) -> Result<f6
         .filter(|e| (e.re - alpha).abs() > 1e-9 || e.im.abs() > 1e-9)
         .map(|e| e.norm())
         .fold(0.0, f64::max))
-}
-
-/// A controller of the file as a state space.
-pub fn ss_of(c: &stack_mpc::fixed::LinearController, dt: f64) -> Ss {
-    let m = |rows: &Vec<Vec<f64>>, cols: usize| {
-        nalgebra::DMatrix::from_row_iterator(rows.len(), cols, rows.iter().flatten().copied())
-    };
-    let n = c.a.len();
-    let nin = c.b.first().map_or(6, Vec::len);
-    Ss {
-        a: m(&c.a, n),
-        b: m(&c.b, nin),
-        c: m(&c.c, n),
-        d: m(&c.d, nin),
-        dt,
-    }
 }
 
 #[cfg(test)]

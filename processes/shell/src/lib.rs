@@ -7,7 +7,7 @@
 
 use clap::Parser;
 use stack_config::{AnyConfig, GraphConfig};
-use stack_ipc::{GraphId, GraphNode, ProcessStats, Publisher, clock};
+use stack_ipc::{GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock};
 
 /// The arguments every process of the graph takes.
 #[derive(Debug, Clone, Parser)]
@@ -110,6 +110,30 @@ fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
         epoch_ns: args.epoch_ns.unwrap_or_else(clock::monotonic_ns),
         name: args.name.clone(),
     })
+}
+
+/// Drains `sub` and returns the newest sample that passes `check` (None if none arrived); a
+/// rejected sample is counted in `stats`, a port error printed as `binary: error`.
+pub fn newest_valid<T: Topic, E: std::fmt::Display>(
+    binary: &str,
+    sub: &Subscriber<T>,
+    stats: &mut StatsReporter,
+    check: impl Fn(&T) -> Result<(), E>,
+) -> Option<T> {
+    let mut newest = None;
+    loop {
+        match sub.receive() {
+            Ok(Some(v)) => match check(&v) {
+                Ok(()) => newest = Some(v),
+                Err(e) => stats.reject(binary, &e),
+            },
+            Ok(None) => return newest,
+            Err(e) => {
+                eprintln!("{binary}: {e}");
+                return newest;
+            }
+        }
+    }
 }
 
 /// Publishes [`ProcessStats`] a few times a second and once more at exit.

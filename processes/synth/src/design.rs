@@ -212,19 +212,23 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
 
 /// H∞ norms of one controller's loops: (‖W_u T_ub‖, ‖T_ub‖, ‖W_y T_yb‖, ‖T_yb‖), T_ub in
 /// motor-side units.
-pub fn norms(d: &Design, ss: &Ss) -> Result<[f64; 4], SynthError> {
-    let [ou, oy] = d.objectives;
+pub fn norms(
+    lin: &Linearized,
+    objectives: &[Objective; 2],
+    ss: &Ss,
+) -> Result<[f64; 4], SynthError> {
+    let [ou, oy] = objectives;
     let raw = |o: &Objective| {
-        let mut g = closed_loop(&d.lin, ss, o.transfer);
+        let mut g = closed_loop(lin, ss, o.transfer);
         g.c *= o.scale;
         g.d *= o.scale;
         g
     };
     Ok([
-        hinf_norm(&ou.system(&d.lin, ss))?.0,
-        hinf_norm(&raw(&ou))?.0,
-        hinf_norm(&oy.system(&d.lin, ss))?.0,
-        hinf_norm(&raw(&oy))?.0,
+        hinf_norm(&ou.system(lin, ss))?.0,
+        hinf_norm(&raw(ou))?.0,
+        hinf_norm(&oy.system(lin, ss))?.0,
+        hinf_norm(&raw(oy))?.0,
     ])
 }
 
@@ -261,7 +265,7 @@ impl Design {
     pub fn file(&self) -> Result<ControllerFile, SynthError> {
         let mut table = Vec::new();
         for c in &self.controllers {
-            let n = norms(self, &c.ss)?;
+            let n = norms(&self.lin, &self.objectives, &c.ss)?;
             table.push(json!({
                 "name": c.name,
                 "states": c.ss.order(),
@@ -289,5 +293,22 @@ impl Design {
             .map(|c| (c.name, c.description.as_str(), &c.ss))
             .collect();
         Ok(controller_file(&self.lin, &list, report))
+    }
+}
+
+/// A controller of a file as a state space: the inverse of [`controller_file`] (for a file that
+/// passed `ControllerFile::validate`, so every shape is consistent).
+pub fn controller_ss(c: &LinearController, dt: f64) -> Ss {
+    let m = |rows: &Vec<Vec<f64>>, cols: usize| {
+        nalgebra::DMatrix::from_row_iterator(rows.len(), cols, rows.iter().flatten().copied())
+    };
+    let n = c.a.len();
+    let nin = c.b.first().map_or(6, Vec::len);
+    Ss {
+        a: m(&c.a, n),
+        b: m(&c.b, nin),
+        c: m(&c.c, n),
+        d: m(&c.d, nin),
+        dt,
     }
 }
