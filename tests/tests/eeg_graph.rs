@@ -22,7 +22,7 @@ fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
             &format!("model = \"{}\"", model.display()),
         )
         .replace(
-            "recording = \"../shared/data/eegmmidb/S001/S001R08.edf\"",
+            "recording = \"data/eegmmidb/S001/S001R08.edf\"",
             &format!(
                 "recording = \"{}\"\nsource_stops_after_s = 7.0",
                 replay.display()

@@ -27,7 +27,7 @@ from the Rust code.  The EDF files are only read, never copied.  Deterministic
 
 Usage:
   python3 tools/reference/make_bmi_reference.py [DATA_DIR] [--out FILE]
-DATA_DIR defaults to ../shared/data/eegmmidb relative to the repository root.
+DATA_DIR defaults to data/eegmmidb of the repository.
 """
 
 import argparse
@@ -272,7 +272,7 @@ def run_task(name, X, y, groups, win_idx, trial_labels_ok, record_fold0=False):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("data_dir", nargs="?",
-                    default=os.path.join(REPO_ROOT, "..", "shared", "data", "eegmmidb"))
+                    default=os.path.join(REPO_ROOT, "data", "eegmmidb"))
     ap.add_argument("--out", default=os.path.join(REPO_ROOT, "tests", "golden", "bmi_reference.json"))
     args = ap.parse_args()
 

@@ -17,7 +17,7 @@ paths disagree.
 
 Usage:
   python3 tools/reference/make_edf_golden.py [DATA_DIR] [--out FILE]
-DATA_DIR defaults to ../shared/data/eegmmidb relative to the repository root
+DATA_DIR defaults to data/eegmmidb of the repository
 and must contain S001/S001R0{3,4,7,8}.edf.
 """
 
@@ -330,7 +330,7 @@ def process(path, name):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("data_dir", nargs="?",
-                    default=os.path.join(REPO_ROOT, "..", "shared", "data", "eegmmidb"))
+                    default=os.path.join(REPO_ROOT, "data", "eegmmidb"))
     ap.add_argument("--out", default=os.path.join(REPO_ROOT, "tests", "golden", "eegmmidb_s001.json"))
     args = ap.parse_args()
 

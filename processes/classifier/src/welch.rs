@@ -118,10 +118,9 @@ pub fn log_components(
 
 #[cfg(test)]
 pub(crate) mod tests_support {
-    /// ../shared/data/welch_golden.json, beside the checkout.
+    /// tests/golden/welch_scipy.json: one window of S001R04 and scipy.signal.welch's output.
     pub(crate) fn golden_path() -> std::path::PathBuf {
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/data/welch_golden.json")
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/golden/welch_scipy.json")
     }
 }
 
@@ -154,12 +153,12 @@ mod tests {
 
     use super::tests_support::golden_path;
 
-    /// Against scipy.signal.welch on one real 13-channel window (../shared/data/welch_golden.json),
+    /// Against scipy.signal.welch on one real 13-channel window (tests/golden/welch_scipy.json),
     /// both segmentations, to 1e-9 relative; and the log components for both bands.
     #[test]
     fn matches_scipy_welch() {
         let text = std::fs::read_to_string(golden_path())
-            .expect("../shared/data/welch_golden.json (shared data beside the checkout)");
+            .expect("tests/golden/welch_scipy.json");
         let g: Golden = serde_json::from_str(&text).unwrap();
         for e in &g.welch {
             let w = Welch::new(e.params.fs, e.params.nperseg, e.params.noverlap).unwrap();

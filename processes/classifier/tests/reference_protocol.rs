@@ -50,8 +50,7 @@ struct Data {
 }
 
 fn data() -> Data {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/eegmmidb/S001");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/eegmmidb/S001");
     let spec = FeatureSpec::default();
     let ex = Extractor::new(spec).unwrap();
     let mut d = Data {

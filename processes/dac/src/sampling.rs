@@ -3,7 +3,7 @@
 //! The spline ("fluency") sampling functions of Toraichi's school, with the sampling interval
 //! normalised to 1: order m = 0 is the staircase, m = 1 the first-order (hat) function, m = 2 the
 //! quadratic fluency sampling function H(t) with support [-2, 2] (C^1, piecewise quadratic on
-//! half-unit pieces; `../shared/design/dac.md`, WO 99/38090). Each is interpolatory (1 at its own
+//! half-unit pieces; `docs/design/dac.md`, WO 99/38090). Each is interpolatory (1 at its own
 //! sample, 0 at the others); the tests check that, partition of unity, polynomial reproduction and
 //! the continuity class rather than trusting the formulas.
 

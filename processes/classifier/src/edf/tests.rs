@@ -2,7 +2,7 @@ use super::*;
 use serde::Deserialize;
 
 fn data_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/eegmmidb/S001")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/eegmmidb/S001")
 }
 
 #[derive(Deserialize)]
