@@ -6,8 +6,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use stack_dac::converter::{Dac, Plan};
 use stack_dac::sampling::interpolate;
 use stack_dac::selection::Selector;
-use stack_plant::linear::wheelchair_zoh;
-use stack_plant::wheelchair::Params;
+use stack_model::linear::wheelchair_zoh;
+use stack_model::wheelchair::Params;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

@@ -5,8 +5,8 @@ use crate::sampling::interpolate;
 use crate::selection::{Selector, Windows};
 use stack_config::{Boundary, GraphConfig};
 use stack_ipc::{DacMode, MpcPlan};
-use stack_plant::linear::wheelchair_zoh;
-use stack_plant::wheelchair::Params;
+use stack_model::linear::wheelchair_zoh;
+use stack_model::wheelchair::Params;
 
 /// The part of an [`MpcPlan`] the DAC uses.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,7 +6,7 @@
 
 use stack_dac::converter::{Dac, Plan};
 use stack_ipc::{ActuatorCommand, Header, MpcPlan, PlantState, clock, signals};
-use stack_plant::wheelchair::{INPUT_DIM, STATE_DIM};
+use stack_model::wheelchair::{INPUT_DIM, STATE_DIM};
 use stack_shell::{StatsReporter, fail, join};
 
 mod arm_loop;

@@ -2,7 +2,7 @@
 //! DAC's own estimate of the state when the measured state is stale.
 
 use stack_config::GraphConfig;
-use stack_plant::wheelchair::{Coefficients, Params, braking_torques};
+use stack_model::wheelchair::{Coefficients, Params, braking_torques};
 
 /// Time constant of the braking law, s.
 const TIME_CONSTANT_S: f64 = 0.3;

@@ -11,7 +11,7 @@
 //! 6. If every order is excluded, the staircase (which never leaves the range of its samples) is used.
 
 use crate::sampling::{interpolate, range};
-use stack_plant::linear::DiscreteModel;
+use stack_model::linear::DiscreteModel;
 
 /// Windows `[u(k-1), u(k), u(k+1|k), u(k+2|k)]` for each of the two inputs.
 pub type Windows = [[f64; 4]; 2];
@@ -147,8 +147,8 @@ impl Selector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stack_plant::linear::wheelchair_zoh;
-    use stack_plant::wheelchair::Params;
+    use stack_model::linear::wheelchair_zoh;
+    use stack_model::wheelchair::Params;
 
     fn selector(u_max: f64) -> (Selector, DiscreteModel) {
         let cfg = stack_config::default_wheelchair();

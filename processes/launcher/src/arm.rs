@@ -1,7 +1,7 @@
 //! `stack synth` and `stack arm-study`: seed 001's offline synthesis and its analysis.
 
 use stack_config::ArmGraphConfig;
-use stack_mpc::fixed::ControllerFile;
+use stack_synth::controller::ControllerFile;
 use std::path::{Path, PathBuf};
 
 /// Designs every controller and writes the controller file.

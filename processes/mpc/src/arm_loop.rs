@@ -5,7 +5,7 @@
 
 use stack_config::ArmGraphConfig;
 use stack_ipc::{Header, MpcPlan, PlantState, SolveStatus, clock, signals};
-use stack_mpc::fixed::{ControllerFile, Stepper};
+use stack_synth::controller::{ControllerFile, Stepper};
 use stack_shell::{Joined, StatsReporter, fail};
 
 const BIN: &str = "stack-mpc";

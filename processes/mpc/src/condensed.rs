@@ -3,7 +3,7 @@
 //! eqs. 5-7 without disturbances).
 
 use nalgebra::DMatrix;
-use stack_plant::linear::DiscreteModel;
+use stack_model::linear::DiscreteModel;
 
 /// Phi (nN x n) and Gamma (nN x mN, block lower triangular with blocks A^(i-j) B).
 #[derive(Debug, Clone)]

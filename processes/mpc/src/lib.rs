@@ -5,16 +5,14 @@
 //! [`planner`] ties them into one deterministic `plan(inputs) -> plan` step used alike by the
 //! `stack-mpc` process (solver on a worker thread) and by the in-process scenario runner.
 //!
-//! [`fixed`] is seed 001's online controller: the fixed linear system `stack synth` computes
-//! (observer + gain + Youla parameter), loaded from a controller file.
+//! Seed 001's online controller is the fixed linear system `stack synth` computes (observer +
+//! gain + Youla parameter), run from the controller file of `stack_synth::controller`.
 
 pub mod condensed;
-pub mod fixed;
 pub mod minimax;
 pub mod nominal;
 pub mod planner;
 pub mod reference;
-pub mod sparse;
 
 /// Linking: clarabel's SDP support needs BLAS/LAPACK; Debian's OpenBLAS provides both.
 extern crate blas_src as _;

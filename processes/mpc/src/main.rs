@@ -12,7 +12,7 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 use stack_ipc::{BmiCommand, Header, MpcPlan, PlantState, clock, signals};
 use stack_mpc::planner::{BmiInput, ControllerImpl, ReferenceStage};
 use stack_mpc::{MpcError, Solution};
-use stack_plant::wheelchair::STATE_DIM;
+use stack_model::wheelchair::STATE_DIM;
 use stack_shell::{StatsReporter, fail, join};
 use std::time::Duration;
 

@@ -8,7 +8,7 @@
 //! solver is built once (presolve off) and each step only updates q.
 
 use crate::condensed::{Prediction, block_diag};
-use crate::sparse::dense_to_csc;
+use stack_synth::conic::dense_to_csc;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -16,7 +16,7 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
-use stack_plant::linear::DiscreteModel;
+use stack_model::linear::DiscreteModel;
 
 /// The nominal MPC of one horizon, with its solver kept between steps.
 pub struct NominalMpc {

@@ -10,8 +10,8 @@ use crate::reference::{Pose, ReferenceGenerator};
 use crate::{MpcError, Solution};
 use nalgebra::DMatrix;
 use stack_config::{Controller, GraphConfig};
-use stack_plant::linear::wheelchair_zoh;
-use stack_plant::wheelchair::{self, Params};
+use stack_model::linear::wheelchair_zoh;
+use stack_model::wheelchair::{self, Params};
 
 /// The BMI input of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]

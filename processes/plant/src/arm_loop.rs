@@ -5,7 +5,7 @@
 
 use stack_config::ArmGraphConfig;
 use stack_ipc::{ActuatorCommand, Header, PlantState, clock, signals};
-use stack_plant::arm::{NU, NX};
+use stack_model::arm::{NU, NX};
 use stack_plant::arm_sim::ArmSim;
 use stack_shell::{Joined, StatsReporter, fail, newest_valid};
 

@@ -2,7 +2,7 @@
 //! disturbance, RK4 of eq. (2) with the plant's *true* parameters, and the measurement
 //! z = [q_m; q̈] a real driver would report.
 
-use crate::arm::{ArmParams, NU, NX, measure, rk4_step};
+use stack_model::arm::{ArmParams, NU, NX, measure, rk4_step};
 use stack_config::ArmGraphConfig;
 
 /// The simulated arm.

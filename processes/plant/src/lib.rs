@@ -1,19 +1,16 @@
-//! The plant: seed 000's torque-driven wheelchair and the world it drives in, and seed 001's
-//! flexible two-axis robot ([`arm`]: eqs. 1-3; [`arm_sim`]: one simulated tick).
+//! The simulated plant: the world the wheelchair drives in, and one simulated tick of each robot.
 //!
-//! The pure core is [`wheelchair`] (eqs. 1-2, RK4, the braking law), [`linear`] (the linear model
-//! of eq. 1 and its ZOH discretisation, the one source every controller and the DAC's internal
-//! model take their model from), [`world`] (circular obstacles, clearance, collisions) and [`sim`]
-//! (one plant tick: watchdog, integration, collision bookkeeping). The binary `stack-plant` is the
-//! thin shell: it subscribes to `plant/actuator` and publishes `plant/state`.
+//! The robots' equations live in `stack-model` (the wheelchair of seed 000 eqs. 1-2, the
+//! flexible arm of seed 001 eqs. 1-3); this crate adds what only a simulator has: [`world`]
+//! (circular obstacles, clearance, collisions), [`sim`] (one wheelchair tick: watchdog,
+//! saturation, RK4 with the *true* parameters, world update) and [`arm_sim`] (one arm tick with
+//! brakes, saturation and the scheduled load disturbance). The binary `stack-plant` is the thin
+//! shell: it subscribes to `plant/actuator` and publishes `plant/state`.
 //!
 //! **Driver boundary.** The pair of topics (actuator in, state out) is the whole interface. A real
-//! wheelchair driver is another binary that serves the same two topics with the same sample types;
-//! swapping it in is a change of `processes.plant.binary` in the graph config.
+//! driver is another binary that serves the same two topics with the same sample types (see
+//! `examples/`); swapping it in is a change of `processes.plant.binary` in the graph config.
 
-pub mod arm;
 pub mod arm_sim;
-pub mod linear;
 pub mod sim;
-pub mod wheelchair;
 pub mod world;

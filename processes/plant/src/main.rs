@@ -5,7 +5,7 @@
 
 use stack_ipc::{ActuatorCommand, CollisionEvent, Header, PlantState, clock, signals};
 use stack_plant::sim::PlantSim;
-use stack_plant::wheelchair::{INPUT_DIM, STATE_DIM};
+use stack_model::wheelchair::{INPUT_DIM, STATE_DIM};
 use stack_shell::{StatsReporter, fail, join, newest_valid};
 
 mod arm_loop;

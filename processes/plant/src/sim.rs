@@ -1,7 +1,7 @@
 //! One tick of the simulated plant: actuator watchdog, torque saturation, RK4 integration with the
 //! plant's *true* parameters, world update.
 
-use crate::wheelchair::{self, Coefficients, Params, State};
+use stack_model::wheelchair::{self, Coefficients, Params, State};
 use crate::world::{Contact, World};
 use stack_config::GraphConfig;
 

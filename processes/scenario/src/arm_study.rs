@@ -5,7 +5,7 @@
 
 use crate::svg::{Series, line_plot};
 use stack_config::ArmGraphConfig;
-use stack_mpc::fixed::{ControllerFile, Stepper};
+use stack_synth::controller::{ControllerFile, Stepper};
 use stack_plant::arm_sim::ArmSim;
 use stack_synth::closed_loop::{Transfer, closed_loop};
 use stack_synth::design::{self, objectives};

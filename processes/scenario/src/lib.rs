@@ -15,7 +15,7 @@ use stack_dac::converter::{Dac, Plan};
 use stack_mpc::MpcError;
 use stack_mpc::planner::{BmiInput, Planner};
 use stack_plant::sim::PlantSim;
-use stack_plant::wheelchair::{OMEGA, V, Y};
+use stack_model::wheelchair::{OMEGA, V, Y};
 
 const NS: u64 = 1_000_000_000;
 

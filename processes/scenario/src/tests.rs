@@ -1,5 +1,5 @@
 use super::*;
-use stack_plant::wheelchair::X;
+use stack_model::wheelchair::X;
 
 #[test]
 fn default_manoeuvre_follows_the_path_and_evades() {

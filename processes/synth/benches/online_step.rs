@@ -1,4 +1,4 @@
-//! The online controller step of seed 001 (`stack_mpc::fixed::Stepper::step`) for controllers of
+//! The online controller step of seed 001 (`stack_synth::controller::Stepper::step`) for controllers of
 //! the sizes `stack synth` produces: LQG (10 states), MPC0 (14), RMPC-size (34: MPC0 with an FIR
 //! Q of degree 10) and RMPC1r-size (18). Baseline in the same run: the same update with
 //! allocating nalgebra matrix-vector products.
@@ -7,7 +7,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector};
-use stack_mpc::fixed::{ControllerFile, Stepper};
+use stack_synth::controller::{ControllerFile, Stepper};
 use stack_synth::balance::balanced_truncation;
 use stack_synth::design::{controller_file, linearized, weights};
 use stack_synth::lqg::Lqg;

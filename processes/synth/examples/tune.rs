@@ -1,4 +1,4 @@
-use stack_plant::arm::ArmParams;
+use stack_model::arm::ArmParams;
 use stack_synth::closed_loop::*;
 use stack_synth::lqg::*;
 use stack_synth::lti::*;

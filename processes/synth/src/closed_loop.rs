@@ -6,7 +6,7 @@
 use crate::lti::Ss;
 use crate::model::{Linearized, NY, NZ};
 use nalgebra::DMatrix;
-use stack_plant::arm::{NU, NX};
+use stack_model::arm::{NU, NX};
 
 /// Which closed-loop transfer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

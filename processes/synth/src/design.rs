@@ -13,8 +13,8 @@ use crate::youla::{Objective, YoulaResult, synthesize};
 use nalgebra::DMatrix;
 use serde_json::json;
 use stack_config::ArmGraphConfig;
-use stack_mpc::fixed::{ControllerFile, FILE_VERSION, LinearController};
-use stack_plant::arm::ArmParams;
+use crate::controller::{ControllerFile, FILE_VERSION, LinearController};
+use stack_model::arm::ArmParams;
 use std::time::Instant;
 
 /// One synthesised controller.

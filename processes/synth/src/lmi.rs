@@ -7,7 +7,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
-use stack_mpc::sparse::svec;
+use crate::conic::svec;
 
 /// A matrix M(x) = M0 + Σ_k x_k M_k, stored entry-wise (row-major) as sparse term lists.
 #[derive(Debug, Clone)]

@@ -7,8 +7,8 @@ use crate::lti::Ss;
 use crate::model::{Linearized, NY, NZ};
 use crate::riccati::care;
 use nalgebra::{DMatrix, DVector};
-use stack_plant::arm::{NU, NX};
-use stack_plant::linear::zoh;
+use stack_model::arm::{NU, NX};
+use stack_model::linear::zoh;
 
 /// The tuning of eqs. (4) and (7)-(8).
 #[derive(Debug, Clone, PartialEq)]

@@ -4,8 +4,8 @@
 
 use crate::SynthError;
 use nalgebra::DMatrix;
-use stack_plant::arm::{ArmParams, NU, NX};
-use stack_plant::linear::zoh;
+use stack_model::arm::{ArmParams, NU, NX};
+use stack_model::linear::zoh;
 
 /// Number of measurements z = [q_m (2); q̈ (2)].
 pub const NZ: usize = 4;

@@ -8,7 +8,7 @@ use crate::lti::Ss;
 use crate::model::{Linearized, NY, NZ};
 use crate::riccati::dare;
 use nalgebra::{DMatrix, DVector};
-use stack_plant::arm::{NU, NX};
+use stack_model::arm::{NU, NX};
 
 /// Number of augmented states x_I = [x; u(k−1)].
 pub const NA: usize = NX + NU;

@@ -14,7 +14,7 @@ use crate::lti::{Ss, hinf_norm};
 use crate::model::{Linearized, NY, NZ};
 use crate::predictive::{Mpc, NA, fir_q};
 use nalgebra::DMatrix;
-use stack_plant::arm::NU;
+use stack_model::arm::NU;
 
 /// One H∞ objective c · ‖W T‖∞ (T = T_ub or T_yb).
 #[derive(Debug, Clone, Copy, PartialEq)]

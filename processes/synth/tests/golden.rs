@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 use serde::Deserialize;
-use stack_plant::arm::ArmParams;
+use stack_model::arm::ArmParams;
 use stack_synth::balance::{balanced_truncation, hankel_singular_values};
 use stack_synth::lqg::{Lqg, LqgWeights, augmented, kalman_continuous};
 use stack_synth::lti::{Ss, hinf_norm};

@@ -18,7 +18,7 @@
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
 use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks};
-use crate::sparse::svec;
+use stack_synth::conic::svec;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -448,8 +448,8 @@ mod tests {
     #[test]
     fn reused_solver_equals_fresh_solves() {
         let cfg = stack_config::default_wheelchair();
-        let model = stack_plant::linear::wheelchair_zoh(
-            &stack_plant::wheelchair::Params::from(&cfg.model),
+        let model = stack_model::linear::wheelchair_zoh(
+            &stack_model::wheelchair::Params::from(&cfg.model),
             0.1,
         );
         let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();

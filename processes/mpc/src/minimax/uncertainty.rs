@@ -10,8 +10,8 @@
 //! it towards the model error actually seen in a manoeuvre.
 
 use nalgebra::DMatrix;
-use stack_plant::linear::wheelchair_zoh;
-use stack_plant::wheelchair::Params;
+use stack_model::linear::wheelchair_zoh;
+use stack_model::wheelchair::Params;
 
 /// The derived bound.
 #[derive(Debug, Clone, PartialEq)]

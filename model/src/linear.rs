@@ -86,7 +86,7 @@ mod tests {
     /// tools/reference/make_golden.py).
     #[test]
     fn zoh_matches_scipy() {
-        let text = include_str!("../../../tests/golden/wheelchair_zoh.json");
+        let text = include_str!("../../tests/golden/wheelchair_zoh.json");
         let golden: Golden = serde_json::from_str(text).unwrap();
         assert!(golden.cases.len() >= 10);
         for c in &golden.cases {
