@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 /// A whole flexible-arm graph.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ArmGraphConfig {
+pub struct ArmConfig {
     /// Name and scenario (`flexible-arm`).
     pub graph: GraphSection,
     /// iceoryx2 isolation.
@@ -194,7 +194,7 @@ pub struct ArmDacSection {
     pub plan_stale_ms: f64,
 }
 
-impl ArmGraphConfig {
+impl ArmConfig {
     /// Checks everything serde cannot.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         let c = Checker { file };

@@ -1,7 +1,7 @@
 //! The graph config: one TOML file describes the whole process graph.
 //!
-//! [`GraphConfig`] is the typed schema (serde, `deny_unknown_fields` everywhere), [`load`] /
-//! [`parse`] read it and [`GraphConfig::validate`] checks what types cannot (dimensions, positive
+//! [`WheelchairConfig`] is the typed schema (serde, `deny_unknown_fields` everywhere), [`load`] /
+//! [`parse`] read it and [`WheelchairConfig::validate`] checks what types cannot (dimensions, positive
 //! rates, positive definite weights, consistent rates). Every error names the file, the key and
 //! what was expected, on one line. The default scenario, `config/wheelchair.toml`, is compiled in
 //! ([`DEFAULT_WHEELCHAIR`]) so `stack launch` runs without a file.
@@ -21,7 +21,7 @@ pub const DEFAULT_WHEELCHAIR: &str = include_str!("../wheelchair.toml");
 pub const DEFAULT_NAME: &str = "<built-in config/wheelchair.toml>";
 
 /// Reads, parses and validates the graph config at `path`.
-pub fn load(path: &std::path::Path) -> Result<GraphConfig, ConfigError> {
+pub fn load(path: &std::path::Path) -> Result<WheelchairConfig, ConfigError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
         file: file.clone(),
@@ -31,9 +31,9 @@ pub fn load(path: &std::path::Path) -> Result<GraphConfig, ConfigError> {
 }
 
 /// Parses and validates `text`; `file` names it in errors.
-pub fn parse(text: &str, file: &str) -> Result<GraphConfig, ConfigError> {
+pub fn parse(text: &str, file: &str) -> Result<WheelchairConfig, ConfigError> {
     let de = toml::Deserializer::new(text);
-    let cfg: GraphConfig =
+    let cfg: WheelchairConfig =
         serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))?;
     cfg.validate(file)?;
     Ok(cfg)
@@ -43,9 +43,9 @@ pub fn parse(text: &str, file: &str) -> Result<GraphConfig, ConfigError> {
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyConfig {
     /// Seed 000.
-    Wheelchair(Box<GraphConfig>),
+    Wheelchair(Box<WheelchairConfig>),
     /// Seed 001.
-    FlexibleArm(Box<ArmGraphConfig>),
+    FlexibleArm(Box<ArmConfig>),
 }
 
 /// The sections every graph has.
@@ -107,7 +107,7 @@ pub fn parse_any(text: &str, file: &str) -> Result<AnyConfig, ConfigError> {
     match probe.map(|p| p.graph.scenario) {
         Ok(Scenario::FlexibleArm) => {
             let de = toml::Deserializer::new(text);
-            let cfg: ArmGraphConfig = serde_path_to_error::deserialize(de)
+            let cfg: ArmConfig = serde_path_to_error::deserialize(de)
                 .map_err(|e| ConfigError::from_parse(file, text, e))?;
             cfg.validate(file)?;
             Ok(AnyConfig::FlexibleArm(Box::new(cfg)))
@@ -118,7 +118,7 @@ pub fn parse_any(text: &str, file: &str) -> Result<AnyConfig, ConfigError> {
 }
 
 /// The compiled-in default scenario, parsed and validated.
-pub fn default_wheelchair() -> GraphConfig {
+pub fn default_wheelchair() -> WheelchairConfig {
     match parse(DEFAULT_WHEELCHAIR, DEFAULT_NAME) {
         Ok(c) => c,
         // The shipped file is checked by a unit test; this cannot happen in a released binary.

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 /// A whole graph: which processes run, the model, the controller, the world.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GraphConfig {
+pub struct WheelchairConfig {
     /// Name and scenario.
     pub graph: GraphSection,
     /// iceoryx2 isolation: instance prefix and root directory.
@@ -365,7 +365,7 @@ fn default_backoff_ms() -> f64 {
     200.0
 }
 
-impl GraphConfig {
+impl WheelchairConfig {
     /// The plan period of the MPC, s.
     pub fn mpc_period_s(&self) -> f64 {
         1.0 / self.mpc.rate_hz

@@ -1,6 +1,6 @@
 use super::*;
 
-fn with(edit: impl Fn(&str) -> String) -> Result<GraphConfig, ConfigError> {
+fn with(edit: impl Fn(&str) -> String) -> Result<WheelchairConfig, ConfigError> {
     parse(&edit(DEFAULT_WHEELCHAIR), "test.toml")
 }
 

@@ -1,6 +1,6 @@
 //! Checks that types cannot express: signs, ranges, dimensions, definiteness, consistency.
 
-use crate::{ConfigError, GraphConfig};
+use crate::{ConfigError, WheelchairConfig};
 
 pub(crate) struct Checker<'a> {
     pub(crate) file: &'a str,
@@ -143,7 +143,7 @@ pub(crate) fn validate_ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), Co
     Ok(())
 }
 
-impl GraphConfig {
+impl WheelchairConfig {
     /// Checks everything serde cannot; `file` names the config in errors.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         let c = Checker { file };

@@ -11,6 +11,12 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// The period of a loop at `rate_hz`, ns (rounded, at least 1): the one conversion every loop
+/// and the scenario runner use.
+pub fn period_ns(rate_hz: f64) -> u64 {
+    ((1e9 / rate_hz).round() as u64).max(1)
+}
+
 /// Sleeps until the absolute CLOCK_MONOTONIC instant `deadline_ns` (no drift accumulates across
 /// periods, unlike a relative sleep). Returns early only on a signal; callers re-check their stop
 /// flag and the clock.

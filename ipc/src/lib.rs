@@ -5,7 +5,8 @@
 //! built by [`names`] from a graph instance prefix, so two graphs (or two tests) on one machine
 //! never see each other. [`ports`] holds the typed port helpers (latest-value semantics, safe
 //! overflow, small buffers), [`clock`] the CLOCK_MONOTONIC time base shared by all stamps, and
-//! [`cleanup`] the removal of stale resources left by a process that died.
+//! [`cleanup`] the removal of stale resources left by a process that died, and [`stats`] the
+//! heartbeat every process publishes, with typed counters per role.
 //!
 //! A real driver (plant hardware, EEG amplifier) is just another binary that serves the same
 //! topics with the same types: nothing else in the graph needs to know.
@@ -16,7 +17,9 @@ pub mod names;
 pub mod ports;
 pub mod samples;
 pub mod signals;
+pub mod stats;
 
 pub use names::GraphId;
 pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
 pub use samples::*;
+pub use stats::*;

@@ -8,6 +8,7 @@
 
 use crate::names::{GraphId, topic};
 use crate::samples::*;
+use crate::stats::ProcessStats;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;

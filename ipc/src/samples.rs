@@ -146,6 +146,103 @@ impl PlantState {
     }
 }
 
+/// The wheelchair's view of a [`PlantState`] (seed 000 eqs. 1-2): `x = [v, omega, x, y, theta]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct WheelchairState {
+    /// Forward speed v, m/s.
+    pub v: f64,
+    /// Yaw rate ω, rad/s.
+    pub omega: f64,
+    /// Position x, m.
+    pub x: f64,
+    /// Position y, m.
+    pub y: f64,
+    /// Heading θ, rad.
+    pub theta: f64,
+}
+
+impl WheelchairState {
+    /// State dimension on the wire.
+    pub const DIM: usize = 5;
+
+    /// The view of a checked sample (dimension 5, finite).
+    pub fn from_sample(s: &PlantState) -> Result<Self, SampleError> {
+        s.check(Self::DIM)?;
+        Ok(Self::from_array(&[s.x[0], s.x[1], s.x[2], s.x[3], s.x[4]]))
+    }
+
+    /// From `[v, omega, x, y, theta]`.
+    pub fn from_array(a: &[f64; 5]) -> Self {
+        Self {
+            v: a[0],
+            omega: a[1],
+            x: a[2],
+            y: a[3],
+            theta: a[4],
+        }
+    }
+
+    /// As `[v, omega, x, y, theta]`.
+    pub fn to_array(&self) -> [f64; 5] {
+        [self.v, self.omega, self.x, self.y, self.theta]
+    }
+
+    /// Writes the state into a sample's `x` and `dim`.
+    pub fn write(&self, s: &mut PlantState) {
+        s.dim = Self::DIM as u32;
+        s.x[..Self::DIM].copy_from_slice(&self.to_array());
+    }
+}
+
+/// The flexible arm's view of a [`PlantState`] (seed 001): the measurement z = [q_m; q̈] a driver
+/// provides, and the simulator's true state x = [q̇; q̇_m; q; q_m] that no controller reads.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ArmState {
+    /// Motor angles (pivot, C-arc), rad.
+    pub q_m: [f64; 2],
+    /// Link accelerations, rad/s².
+    pub qdd: [f64; 2],
+    /// The simulator's true state (absent from a driver).
+    pub truth: Option<[f64; 8]>,
+}
+
+impl ArmState {
+    /// Dimension of the measurement z.
+    pub const MEASURED: usize = 4;
+    /// Dimension of z followed by the true state.
+    pub const WITH_TRUTH: usize = 12;
+
+    /// The view of a checked sample (dimension 4 or 12, finite).
+    pub fn from_sample(s: &PlantState) -> Result<Self, SampleError> {
+        if s.dim as usize != Self::WITH_TRUTH {
+            s.check(Self::MEASURED)?;
+        } else {
+            s.check(Self::WITH_TRUTH)?;
+        }
+        let x = &s.x;
+        Ok(Self {
+            q_m: [x[0], x[1]],
+            qdd: [x[2], x[3]],
+            truth: (s.dim as usize == Self::WITH_TRUTH).then(|| std::array::from_fn(|i| x[4 + i])),
+        })
+    }
+
+    /// z = [q_m; q̈].
+    pub fn z(&self) -> [f64; 4] {
+        [self.q_m[0], self.q_m[1], self.qdd[0], self.qdd[1]]
+    }
+
+    /// Writes the view into a sample's `x` and `dim`.
+    pub fn write(&self, s: &mut PlantState) {
+        s.x[..4].copy_from_slice(&self.z());
+        s.dim = Self::MEASURED as u32;
+        if let Some(t) = self.truth {
+            s.x[4..12].copy_from_slice(&t);
+            s.dim = Self::WITH_TRUTH as u32;
+        }
+    }
+}
+
 /// The DAC's operating mode, carried in every [`ActuatorCommand`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
@@ -588,73 +685,6 @@ pub struct CollisionEvent {
 }
 stamped!(CollisionEvent);
 
-/// Length of [`ProcessStats::name`].
-pub const NAME_LEN: usize = 32;
-
-/// Statistics and heartbeat of one process, published a few times a second and once at exit.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[repr(C)]
-pub struct ProcessStats {
-    /// Header.
-    pub header: Header,
-    /// Process name as in the graph config, NUL-padded UTF-8.
-    pub name: [u8; NAME_LEN],
-    /// OS process id.
-    pub pid: u32,
-    /// 1 in the last sample a process sends before it exits.
-    pub exiting: u8,
-    /// Padding, zero.
-    pub _pad: [u8; 3],
-    /// Loop iterations executed.
-    pub loops: u64,
-    /// Deadline misses: late ticks (fast loops) or late/failed solves (mpc).
-    pub deadline_misses: u64,
-    /// Samples rejected by `check` (malformed input from IPC).
-    pub rejected_samples: u64,
-    /// Loop lateness quantiles p50, p99 and max, ns.
-    pub lateness_ns: [u64; 3],
-    /// Process-specific counters (documented per process).
-    pub counters: [u64; 8],
-}
-stamped!(ProcessStats);
-
-impl Default for ProcessStats {
-    fn default() -> Self {
-        Self {
-            header: Header::default(),
-            name: [0; NAME_LEN],
-            pid: 0,
-            exiting: 0,
-            _pad: [0; 3],
-            loops: 0,
-            deadline_misses: 0,
-            rejected_samples: 0,
-            lateness_ns: [0; 3],
-            counters: [0; 8],
-        }
-    }
-}
-
-impl ProcessStats {
-    /// Stats for process `name` (truncated to [`NAME_LEN`] bytes) of this pid.
-    pub fn for_process(name: &str) -> Self {
-        let mut s = Self {
-            pid: std::process::id(),
-            ..Self::default()
-        };
-        let bytes = name.as_bytes();
-        let n = bytes.len().min(NAME_LEN);
-        s.name[..n].copy_from_slice(&bytes[..n]);
-        s
-    }
-
-    /// The process name (lossy on invalid UTF-8).
-    pub fn process_name(&self) -> String {
-        let end = self.name.iter().position(|&b| b == 0).unwrap_or(NAME_LEN);
-        String::from_utf8_lossy(&self.name[..end]).into_owned()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -711,6 +741,39 @@ mod tests {
     }
 
     #[test]
+    fn typed_state_views_round_trip_and_check() {
+        let w = WheelchairState {
+            v: 1.0,
+            omega: -0.2,
+            x: 3.0,
+            y: 0.5,
+            theta: 0.1,
+        };
+        let mut s = PlantState::default();
+        w.write(&mut s);
+        assert_eq!(WheelchairState::from_sample(&s), Ok(w));
+        assert!(
+            ArmState::from_sample(&s).is_err(),
+            "dimension 5 is not an arm state"
+        );
+        let a = ArmState {
+            q_m: [0.1, -0.2],
+            qdd: [1.0, 2.0],
+            truth: Some([0.5; 8]),
+        };
+        let mut s = PlantState::default();
+        a.write(&mut s);
+        assert_eq!(s.dim, 12);
+        assert_eq!(ArmState::from_sample(&s), Ok(a));
+        let measured = ArmState { truth: None, ..a };
+        measured.write(&mut s);
+        assert_eq!(ArmState::from_sample(&s), Ok(measured));
+        s.x[1] = f64::NAN;
+        assert_eq!(ArmState::from_sample(&s).unwrap_err().field, "x");
+        assert!(WheelchairState::from_sample(&s).is_err());
+    }
+
+    #[test]
     fn plant_state_dim_is_checked() {
         let s = PlantState {
             dim: 40,
@@ -718,13 +781,5 @@ mod tests {
         };
         assert!(s.state().len() <= MAX_STATE);
         assert!(s.check(5).is_err());
-    }
-
-    #[test]
-    fn stats_name_round_trips() {
-        let s = ProcessStats::for_process("plant");
-        assert_eq!(s.process_name(), "plant");
-        let long = ProcessStats::for_process(&"x".repeat(40));
-        assert_eq!(long.process_name().len(), NAME_LEN);
     }
 }

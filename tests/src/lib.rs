@@ -177,6 +177,7 @@ impl Drop for TestGraph {
             "stack-dac",
             "stack-mpc",
             "stack-classifier",
+            "stack-eeg-source",
             "stack",
         ] {
             for pid in self.pids_of(b) {

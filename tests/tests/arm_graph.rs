@@ -38,8 +38,8 @@ fn synth(cfg: &std::path::Path) {
 }
 
 fn target(s: &serde_json::Value) -> ([f64; 2], [f64; 2]) {
-    let fin = s["final_state"].as_array().expect("final state");
-    let qm = [fin[0].as_f64().unwrap(), fin[1].as_f64().unwrap()];
+    let qm = &s["final_state"]["q_m"];
+    let qm = [qm[0].as_f64().unwrap(), qm[1].as_f64().unwrap()];
     // r0 + set-point: the C-arc's operating point carries the static deflection g / k.
     (qm, [0.1, -0.15 + 200.0 / 1.5e5])
 }

@@ -29,8 +29,10 @@ fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
     );
     // The chair follows the path and the scripted evasion (left, at 3 s) happens.
     assert_eq!(s["evasions"].as_u64(), Some(1), "{t}");
-    let fin = s["final_state"].as_array().unwrap();
-    assert!(fin[2].as_f64().unwrap() > 4.0, "x progressed: {t}");
+    assert!(
+        s["final_state"]["x"].as_f64().unwrap() > 4.0,
+        "x progressed: {t}"
+    );
     assert!(s["max_y_m"].as_f64().unwrap() > 0.5, "evaded left: {t}");
     assert_eq!(s["collisions"].as_u64(), Some(0), "{t}");
     assert!(s["min_clearance_m"].as_f64().unwrap() > 0.0, "{t}");

@@ -11,7 +11,10 @@ fn tracked_files(root: &Path) -> Vec<PathBuf> {
         .args(["ls-files", "-z"])
         .current_dir(root)
         .output();
-    if let Some(out) = out.ok().filter(|o| o.status.success() && !o.stdout.is_empty()) {
+    if let Some(out) = out
+        .ok()
+        .filter(|o| o.status.success() && !o.stdout.is_empty())
+    {
         return out
             .stdout
             .split(|&b| b == 0)

@@ -1,8 +1,13 @@
-//! The BMI command source. So far: the scripted source, which publishes the commands given at
-//! times in the graph config (seed 000 §6's experiments are scripted), so the scenario runs before
-//! the EEG pipeline exists; and the first parts of the EEG pipeline (seed 000 §2.1): a strict
-//! EDF+ reader ([`edf`]) and Welch's periodogram with the seed's 2 Hz components ([`welch`]). The
-//! classifier (kernel SVM, feature selection) will publish the same `bmi/command` topic.
+//! The BMI side of seed 000 (§2.1): from EEG to the 0 / left / right evasion command.
+//!
+//! Offline: a strict EDF+ reader and writer ([`edf`]), Welch's periodogram with the seed's 2 Hz
+//! components ([`welch`]), windows and standardised features ([`features`]), an RBF C-SVC by
+//! LIBSVM's SMO with one-vs-one voting ([`svm`]) and calibrated probabilities ([`probability`]),
+//! grouped cross-validation ([`cv`]), training with backward electrode selection and the model
+//! file ([`model`]), synthetic EEG ([`synthetic`]). Online: the sliding-window decision every
+//! 100 ms with debouncing ([`online`], [`debounce`]), the EEG stream's source ([`source`]) and
+//! the scripted commands of the experiments ([`script`]). [`replay`] drives the online core over
+//! a recording offline. The binaries `stack-classifier` and `stack-eeg-source` are thin shells.
 
 pub mod cv;
 pub mod debounce;
@@ -13,6 +18,7 @@ pub mod online;
 pub mod probability;
 pub mod replay;
 pub mod script;
+pub mod source;
 pub mod svm;
 pub mod synthetic;
 pub mod welch;

@@ -4,6 +4,7 @@
 use crate::debounce::{DebounceSettings, Debouncer};
 use crate::features::Extractor;
 use crate::model::Model;
+use stack_ipc::{BmiCommand, Header, bmi_flags};
 use std::collections::VecDeque;
 
 /// One decision.
@@ -17,6 +18,24 @@ pub struct Decision {
     pub probabilities: [f64; 3],
     /// The EEG stream is stale (or the window not yet full): never an evasion.
     pub no_signal: bool,
+}
+
+impl Decision {
+    /// The `bmi/command` sample of this decision, stamped `stamp_ns`.
+    pub fn command(&self, stamp_ns: u64) -> BmiCommand {
+        BmiCommand {
+            header: Header { seq: 0, stamp_ns },
+            class: self.class,
+            flags: if self.no_signal {
+                bmi_flags::NO_SIGNAL
+            } else {
+                0
+            },
+            value: self.value.clamp(0.0, 1.0),
+            probabilities: self.probabilities,
+            ..BmiCommand::default()
+        }
+    }
 }
 
 /// Sliding window, model and debouncer.

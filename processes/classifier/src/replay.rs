@@ -1,11 +1,12 @@
-//! Replaying a recording through the online path (sliding 2 s window, a decision every 100 ms,
-//! debouncing) and measuring what a user would feel: false evasions per minute during rest,
+//! Replaying a recording through the online core the classifier process runs
+//! ([`OnlineClassifier`]: sliding 2 s window, a decision every 100 ms, debouncing) and measuring what a user would feel: false evasions per minute during rest,
 //! and detection and latency during imagery segments.
 
-use crate::debounce::{DebounceSettings, Debouncer};
+use crate::debounce::DebounceSettings;
 use crate::edf::EdfFile;
-use crate::features::{Extractor, channels, class_of};
+use crate::features::{channels, class_of};
 use crate::model::Model;
+use crate::online::OnlineClassifier;
 use std::path::Path;
 
 /// What a replay measured.
@@ -40,10 +41,10 @@ pub fn replay(
     let f = EdfFile::read(edf).map_err(|e| e.to_string())?;
     let ch = channels(&f).map_err(|e| format!("{}: {e}", edf.display()))?;
     let spec = model.spec;
-    let ex = Extractor::new(spec)?;
     let n = ch[0].len();
-    let decision_step = (0.1 * spec.fs).round() as usize;
-    let mut deb = Debouncer::new(settings);
+    // The online core as the classifier process runs it: 100 ms chunks, a decision after each.
+    let chunk = (0.1 * spec.fs).round() as usize;
+    let mut online = OnlineClassifier::new(model.clone(), settings, f64::INFINITY)?;
     // The segment (label, onset, end) that contains a time.
     let segments: Vec<(i8, f64, f64)> = f
         .annotations
@@ -54,27 +55,16 @@ pub fn replay(
         .collect();
     let segment_at = |t: f64| segments.iter().position(|s| t >= s.1 && t < s.2);
     let mut emitted: Vec<(f64, i8)> = Vec::new();
-    let mut end = spec.window;
+    let mut end = chunk;
     while end <= n {
-        let t = end as f64 / spec.fs; // the decision is available at the window's end
-        let x = ex
-            .features(&ch, end - spec.window)
-            .ok_or("window out of range")?;
-        let (class, probs) = model
-            .classify(&x)
-            .ok_or("model does not fit the features")?;
-        let p = model
-            .svc
-            .classes
-            .iter()
-            .position(|&c| c == class)
-            .map(|i| probs[i])
-            .unwrap_or(0.0);
-        let out = deb.step(t, class, p);
-        if out != 0 {
-            emitted.push((t, out));
+        let t = end as f64 / spec.fs; // the decision is available at the chunk's end
+        let part: Vec<&[f64]> = ch.iter().map(|c| &c[end - chunk..end]).collect();
+        online.push(t, &part);
+        let d = online.decide(t);
+        if d.class != 0 {
+            emitted.push((t, d.class));
         }
-        end += decision_step;
+        end += chunk;
     }
     let rest_s: f64 = segments
         .iter()

@@ -1,6 +1,7 @@
 //! The scripted BMI source: the command active at scenario time t.
 
 use stack_config::ScriptedCommand;
+use stack_ipc::{BmiCommand, Header, bmi_flags};
 
 /// Scripted commands, sorted by start time.
 #[derive(Debug, Clone)]
@@ -24,6 +25,20 @@ impl Script {
             .find(|c| c.at_s <= t && t < c.at_s + c.hold_s)
             .map(|c| (c.class, c.value))
             .unwrap_or((0, 0.0))
+    }
+
+    /// The command the scripted source publishes at scenario time `t`, stamped `stamp_ns`: the
+    /// graph's classifier process and the scenario runner both send exactly this.
+    pub fn command(&self, t: f64, stamp_ns: u64) -> BmiCommand {
+        let (class, value) = self.at(t);
+        BmiCommand {
+            header: Header { seq: 0, stamp_ns },
+            class,
+            flags: bmi_flags::SCRIPTED,
+            value,
+            probabilities: probabilities(class),
+            ..BmiCommand::default()
+        }
     }
 }
 

@@ -157,8 +157,7 @@ mod tests {
     /// both segmentations, to 1e-9 relative; and the log components for both bands.
     #[test]
     fn matches_scipy_welch() {
-        let text = std::fs::read_to_string(golden_path())
-            .expect("tests/golden/welch_scipy.json");
+        let text = std::fs::read_to_string(golden_path()).expect("tests/golden/welch_scipy.json");
         let g: Golden = serde_json::from_str(&text).unwrap();
         for e in &g.welch {
             let w = Welch::new(e.params.fs, e.params.nperseg, e.params.noverlap).unwrap();

@@ -1,10 +1,14 @@
 //! The converter core: plan bookkeeping, mode selection and the output of one tick.
 
+use crate::output::Converter;
 use crate::safe_stop::SafeStop;
 use crate::sampling::interpolate;
 use crate::selection::{Selector, Windows};
-use stack_config::{Boundary, GraphConfig};
-use stack_ipc::{DacMode, MpcPlan};
+use stack_config::{Boundary, WheelchairConfig};
+use stack_ipc::{
+    ActuatorCommand, DacCounters, DacMode, Header, MpcPlan, PlantState, SampleError,
+    WheelchairState,
+};
 use stack_model::linear::wheelchair_zoh;
 use stack_model::wheelchair::Params;
 
@@ -74,6 +78,8 @@ pub struct Dac {
     selector: Selector,
     safe_stop: SafeStop,
     state_stale_ns: u64,
+    /// The newest measured (v, omega) and when it arrived (the process's view).
+    state: Option<([f64; 2], u64)>,
     /// Ticks per mode: normal, plan tail, safe stop.
     pub mode_ticks: [u64; 3],
     /// Intervals for which each order m = 0, 1, 2 was chosen.
@@ -85,7 +91,7 @@ pub struct Dac {
 impl Dac {
     /// The converter of `cfg`: internal model = the nominal model of `[model]` discretised at
     /// tau / d, candidate orders `dac.orders`.
-    pub fn from_config(cfg: &GraphConfig) -> Self {
+    pub fn from_config(cfg: &WheelchairConfig) -> Self {
         let d = cfg.dac.sections;
         let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s() / d as f64);
         Self {
@@ -103,6 +109,7 @@ impl Dac {
             ),
             safe_stop: SafeStop::from_config(cfg),
             state_stale_ns: (cfg.dac.state_stale_ms * 1e6) as u64,
+            state: None,
             mode_ticks: [0; 3],
             order_counts: [0; 3],
             plans_adopted: 0,
@@ -224,6 +231,60 @@ impl Dac {
     }
 }
 
+impl Converter for Dac {
+    type State = [f64; 2];
+    const READS_STATE: bool = true;
+
+    fn parse_state(s: &PlantState) -> Result<[f64; 2], SampleError> {
+        WheelchairState::from_sample(s).map(|w| [w.v, w.omega])
+    }
+
+    fn offer(&mut self, p: &MpcPlan) -> Result<(), SampleError> {
+        p.check(2)?;
+        let plan = Plan::from_sample(p).ok_or_else(|| SampleError {
+            kind: "MpcPlan",
+            seq: p.header.seq,
+            field: "nx",
+            problem: format!("expected 2 predicted states per step, found {}", p.nx),
+        })?;
+        self.offer_plan(plan);
+        Ok(())
+    }
+
+    fn observe(&mut self, state: [f64; 2], at_ns: u64) {
+        self.state = Some((state, at_ns));
+    }
+
+    fn output(&mut self, deadline_ns: u64, dt: f64) -> Option<ActuatorCommand> {
+        let o = self.tick(deadline_ns, self.state, dt);
+        let mut cmd = ActuatorCommand {
+            header: Header {
+                seq: 0,
+                stamp_ns: deadline_ns,
+            },
+            plan_seq: o.plan_seq,
+            dim: 2,
+            mode: o.mode as u8,
+            order: o.order,
+            ..ActuatorCommand::default()
+        };
+        cmd.u[..2].copy_from_slice(&o.u);
+        Some(cmd)
+    }
+
+    fn counters(&self) -> DacCounters {
+        DacCounters {
+            normal_ticks: self.mode_ticks[0],
+            plan_tail_ticks: self.mode_ticks[1],
+            safe_stop_ticks: self.mode_ticks[2],
+            plans_adopted: self.plans_adopted,
+            order_m0: self.order_counts[0],
+            order_m1: self.order_counts[1],
+            order_m2: self.order_counts[2],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,11 +301,11 @@ mod tests {
         }
     }
 
-    fn with_orders(orders: &[u8]) -> (stack_config::GraphConfig, Dac) {
+    fn with_orders(orders: &[u8]) -> (stack_config::WheelchairConfig, Dac) {
         with_boundary(orders, Boundary::Continuous)
     }
 
-    fn with_boundary(orders: &[u8], boundary: Boundary) -> (stack_config::GraphConfig, Dac) {
+    fn with_boundary(orders: &[u8], boundary: Boundary) -> (stack_config::WheelchairConfig, Dac) {
         let mut cfg = stack_config::default_wheelchair();
         cfg.dac.orders = orders.to_vec();
         cfg.dac.boundary = boundary;

@@ -1,7 +1,7 @@
 //! The safe-stop law: bounded braking of (v, omega) to standstill on the nominal model, with the
 //! DAC's own estimate of the state when the measured state is stale.
 
-use stack_config::GraphConfig;
+use stack_config::WheelchairConfig;
 use stack_model::wheelchair::{Coefficients, Params, braking_torques};
 
 /// Time constant of the braking law, s.
@@ -20,7 +20,7 @@ pub struct SafeStop {
 
 impl SafeStop {
     /// The law of `cfg` (nominal model, `[dac]` deceleration limits, `mpc.u_max_nm`).
-    pub fn from_config(cfg: &GraphConfig) -> Self {
+    pub fn from_config(cfg: &WheelchairConfig) -> Self {
         Self {
             coeffs: Params::from(&cfg.model).coefficients(),
             max_decel: cfg.dac.safe_stop_decel_mps2,

@@ -1,11 +1,11 @@
 //! `stack synth` and `stack arm-study`: seed 001's offline synthesis and its analysis.
 
-use stack_config::ArmGraphConfig;
+use stack_config::ArmConfig;
 use stack_synth::controller::ControllerFile;
 use std::path::{Path, PathBuf};
 
 /// Designs every controller and writes the controller file.
-pub fn synth(cfg: &ArmGraphConfig, out: Option<PathBuf>, verbose: bool) -> Result<i32, String> {
+pub fn synth(cfg: &ArmConfig, out: Option<PathBuf>, verbose: bool) -> Result<i32, String> {
     let path = out.unwrap_or_else(|| PathBuf::from(&cfg.synth.controller_file));
     let started = std::time::Instant::now();
     let mut progress = |line: &str| {
@@ -44,24 +44,9 @@ pub fn synth(cfg: &ArmGraphConfig, out: Option<PathBuf>, verbose: bool) -> Resul
     Ok(0)
 }
 
-/// Loads and validates a controller file.
-pub fn load_file(path: &Path) -> Result<ControllerFile, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        format!(
-            "{}: cannot read ({e}); run `stack synth` on the config first",
-            path.display()
-        )
-    })?;
-    let file: ControllerFile =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    file.validate()
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(file)
-}
-
 /// The analysis of seed 001 §5: figures and tables.
 pub fn study(
-    cfg: &ArmGraphConfig,
+    cfg: &ArmConfig,
     controllers: Option<PathBuf>,
     out: &Path,
     duration: f64,
@@ -72,7 +57,7 @@ pub fn study(
         ));
     }
     let path = controllers.unwrap_or_else(|| PathBuf::from(&cfg.synth.controller_file));
-    let file = load_file(&path)?;
+    let file = ControllerFile::load(&path)?;
     eprintln!(
         "stack arm-study: {} controllers from {}; 25 nonlinear runs of {duration} s",
         file.controllers.len(),

@@ -1,9 +1,12 @@
 //! The launcher's view of the running graph: it subscribes to the plant state, collisions, plans,
-//! actuator commands and every process's stats, and accumulates what the summary reports.
+//! actuator commands and every process's stats, and accumulates what the summary reports. The
+//! plant state is read through the scenario's typed view; process counters through their role's.
 
+use crate::summary::FinalState;
+use stack_config::Scenario;
 use stack_ipc::{
-    ActuatorCommand, CollisionEvent, GraphNode, IpcError, MpcPlan, PlantState, ProcessStats,
-    Subscriber,
+    ActuatorCommand, ArmState, CollisionEvent, Counters, GraphNode, IpcError, MpcPlan, PlantState,
+    ProcessStats, Subscriber, WheelchairState,
 };
 use std::collections::BTreeMap;
 
@@ -29,14 +32,15 @@ impl SeqCounter {
 
 /// Accumulated observations.
 pub struct Monitor {
+    scenario: Scenario,
     state: Subscriber<PlantState>,
     collisions_in: Subscriber<CollisionEvent>,
     plans_in: Subscriber<MpcPlan>,
     actuator_in: Subscriber<ActuatorCommand>,
     stats_in: Subscriber<ProcessStats>,
-    /// Latest plant state.
-    pub last_state: Option<PlantState>,
-    /// Smallest clearance seen.
+    /// Latest plant state, in the scenario's view.
+    pub last_state: Option<FinalState>,
+    /// Smallest clearance seen (wheelchair).
     pub min_clearance: f64,
     /// Collision events received.
     pub collisions: u32,
@@ -48,14 +52,15 @@ pub struct Monitor {
     pub last_command: Option<ActuatorCommand>,
     /// Latest stats per (process, pid).
     pub stats: BTreeMap<(String, u32), ProcessStats>,
-    /// Largest and smallest y seen.
-    pub y_range: (f64, f64),
+    /// Smallest and largest y seen (wheelchair).
+    pub y_range: Option<(f64, f64)>,
 }
 
 impl Monitor {
-    /// Subscribes on `node`.
-    pub fn new(node: &GraphNode) -> Result<Self, IpcError> {
+    /// Subscribes on `node` for a graph of `scenario`.
+    pub fn new(node: &GraphNode, scenario: Scenario) -> Result<Self, IpcError> {
         Ok(Self {
+            scenario,
             state: node.subscriber()?,
             collisions_in: node.subscriber()?,
             plans_in: node.subscriber()?,
@@ -68,18 +73,27 @@ impl Monitor {
             actuator: SeqCounter::default(),
             last_command: None,
             stats: BTreeMap::new(),
-            y_range: (f64::INFINITY, f64::NEG_INFINITY),
+            y_range: None,
         })
     }
 
     /// Drains every subscription.
     pub fn poll(&mut self) {
         while let Ok(Some(s)) = self.state.receive() {
-            // Wheelchair state (5) or flexible-arm [z (4); x (8)] (12).
-            if s.check(5).is_ok() || s.check(12).is_ok() {
-                self.min_clearance = self.min_clearance.min(s.min_clearance_m);
-                self.y_range = (self.y_range.0.min(s.x[3]), self.y_range.1.max(s.x[3]));
-                self.last_state = Some(s);
+            match self.scenario {
+                Scenario::Wheelchair => {
+                    if let Ok(w) = WheelchairState::from_sample(&s) {
+                        self.min_clearance = self.min_clearance.min(s.min_clearance_m);
+                        let (lo, hi) = self.y_range.unwrap_or((w.y, w.y));
+                        self.y_range = Some((lo.min(w.y), hi.max(w.y)));
+                        self.last_state = Some(FinalState::Wheelchair(w));
+                    }
+                }
+                Scenario::FlexibleArm => {
+                    if let Ok(a) = ArmState::from_sample(&s) {
+                        self.last_state = Some(FinalState::FlexibleArm(a));
+                    }
+                }
             }
         }
         while let Ok(Some(_)) = self.collisions_in.receive() {
@@ -97,6 +111,15 @@ impl Monitor {
         }
     }
 
+    /// Sum over every run (pid) of every process of `C`'s role of `f(counters)`.
+    pub fn total<C: Counters>(&self, f: impl Fn(&C) -> u64) -> u64 {
+        self.stats
+            .values()
+            .filter_map(|s| s.counters::<C>())
+            .map(|c| f(&c))
+            .sum()
+    }
+
     /// Sum over all runs (pids) of process `name` of `f(stats)`.
     pub fn sum(&self, name: &str, f: impl Fn(&ProcessStats) -> u64) -> u64 {
         self.stats
@@ -104,5 +127,13 @@ impl Monitor {
             .filter(|((n, _), _)| n == name)
             .map(|(_, s)| f(s))
             .sum()
+    }
+
+    /// The newest stats sample of `C`'s role (the loop lateness of the current run).
+    pub fn newest<C: Counters>(&self) -> Option<&ProcessStats> {
+        self.stats
+            .values()
+            .filter(|s| s.counters::<C>().is_some())
+            .max_by_key(|s| s.header.stamp_ns)
     }
 }

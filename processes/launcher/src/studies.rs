@@ -1,10 +1,11 @@
-//! `stack robust-study` and `stack mpc-step`: the checks that can be run from outside.
+//! The studies and one-shot checks on the scenario runner: `stack simulate`, `stack dac-study`,
+//! `stack robust-study` and `stack mpc-step`.
 
-use stack_config::{Controller, GraphConfig};
+use stack_config::{Controller, WheelchairConfig};
 use stack_scenario::robust_study;
 use std::path::Path;
 
-fn duration(cfg: &GraphConfig, d: Option<f64>) -> Result<f64, String> {
+fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
     let d = d.or(cfg.graph.duration_s).unwrap_or(20.0);
     if d.is_finite() && d > 0.0 {
         Ok(d)
@@ -13,15 +14,31 @@ fn duration(cfg: &GraphConfig, d: Option<f64>) -> Result<f64, String> {
     }
 }
 
+/// `stack simulate`: the scenario on the runner, its report as JSON.
+pub fn simulate(cfg: &WheelchairConfig, d: Option<f64>, trace: bool) -> Result<i32, String> {
+    let d = duration_of(cfg, d)?;
+    let started = std::time::Instant::now();
+    let report = stack_scenario::run(cfg, d, trace).map_err(|e| e.to_string())?;
+    eprintln!(
+        "stack: simulated {d} s in {:.3} s of wall time",
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+    );
+    Ok(0)
+}
+
 /// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon.
 pub fn robust(
-    cfg: &GraphConfig,
+    cfg: &WheelchairConfig,
     d: Option<f64>,
     n: usize,
     exact_horizon: usize,
     out: &Path,
 ) -> Result<i32, String> {
-    let d = duration(cfg, d)?;
+    let d = duration_of(cfg, d)?;
     if !(2..=11).contains(&n) {
         return Err(format!(
             "--grid: expected 2..=11 points per axis, found {n}"
@@ -72,7 +89,7 @@ pub fn robust(
 
 /// One MPC step from the initial pose with state (v, omega).
 pub fn mpc_step(
-    mut cfg: GraphConfig,
+    mut cfg: WheelchairConfig,
     state: Option<String>,
     controller: Option<String>,
     horizon: Option<usize>,
@@ -156,5 +173,73 @@ pub fn mpc_step(
             sol.u[0][1]
         );
     }
+    Ok(0)
+}
+
+/// The adaptive-DAC study: the table and the figures into `out`.
+pub fn dac(
+    cfg: &WheelchairConfig,
+    duration: Option<f64>,
+    out: &std::path::Path,
+) -> Result<i32, String> {
+    use stack_scenario::dac_study;
+    let d = duration_of(cfg, duration)?;
+    eprintln!(
+        "stack: dac study: {} runs of {d} s",
+        2 * dac_study::ORDER_SETS.len()
+    );
+    let rows = dac_study::study(cfg, d).map_err(|e| e.to_string())?;
+    let table = dac_study::table(&rows);
+    std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
+    let write = |name: &str, text: &str| {
+        std::fs::write(out.join(name), text)
+            .map_err(|e| format!("--out {}: {e}", out.join(name).display()))
+    };
+    write("dac_study.md", &table)?;
+    write(
+        "dac_sampling_functions.svg",
+        &dac_study::sampling_functions_svg(),
+    )?;
+    // u_r(t) around the start of the evasion for the fixed orders and the adaptive set.
+    let pick: Vec<&dac_study::Row> = rows
+        .iter()
+        .filter(|r| {
+            r.controller == "Nominal"
+                && r.boundary == stack_config::Boundary::Continuous
+                && [&[0u8][..], &[1], &[2], &[0, 1, 2]].contains(&r.orders.as_slice())
+        })
+        .collect();
+    let t0 = cfg.bmi.script.first().map(|s| s.at_s).unwrap_or(3.0);
+    write(
+        "dac_waveforms.svg",
+        &dac_study::input_waveform_svg(
+            &pick,
+            t0 - 0.2,
+            t0 + 0.6,
+            "u_r(t) in closed loop, continuous boundaries",
+        ),
+    )?;
+    let fresh: Vec<&dac_study::Row> = rows
+        .iter()
+        .filter(|r| {
+            r.controller == "Nominal"
+                && r.boundary == stack_config::Boundary::Fresh
+                && [&[0u8][..], &[1], &[2]].contains(&r.orders.as_slice())
+        })
+        .collect();
+    write(
+        "dac_waveforms_fresh.svg",
+        &dac_study::input_waveform_svg(
+            &fresh,
+            t0 - 0.2,
+            t0 + 0.6,
+            "u_r(t) in closed loop, fresh boundaries",
+        ),
+    )?;
+    print!("{table}");
+    eprintln!(
+        "stack: wrote {}/dac_study.md and the figures dac_sampling_functions.svg, dac_waveforms.svg, dac_waveforms_fresh.svg",
+        out.display()
+    );
     Ok(0)
 }

@@ -2,7 +2,18 @@
 //! `--summary-json` so scripts can check a run.
 
 use serde::Serialize;
+use stack_ipc::{ArmState, WheelchairState};
 use std::collections::BTreeMap;
+
+/// The last plant state, in its scenario's view.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum FinalState {
+    /// `{v, omega, x, y, theta}`.
+    Wheelchair(WheelchairState),
+    /// `{q_m, qdd, truth}`.
+    FlexibleArm(ArmState),
+}
 
 /// DAC ticks per mode.
 #[derive(Debug, Default, Serialize)]
@@ -72,8 +83,8 @@ pub struct Summary {
     pub dac_order_counts: OrderCounts,
     /// The DAC loop's lateness (p50, p99, max over its recent ticks), µs.
     pub dac_lateness_us: Option<[f64; 3]>,
-    /// Last plant state `[v, omega, x, y, theta]`.
-    pub final_state: Option<Vec<f64>>,
+    /// Last plant state: `{v, omega, x, y, theta}` (wheelchair) or `{q_m, qdd, truth}` (arm).
+    pub final_state: Option<FinalState>,
     /// Largest y reached, m.
     pub max_y_m: Option<f64>,
     /// Smallest y reached, m.
@@ -112,11 +123,16 @@ impl Summary {
         if let Some([p50, p99, max]) = self.dac_lateness_us {
             println!("dac lateness    p50 {p50:.1} us, p99 {p99:.1} us, max {max:.1} us");
         }
-        if let Some(s) = &self.final_state {
-            println!(
+        match &self.final_state {
+            Some(FinalState::Wheelchair(s)) => println!(
                 "final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad",
-                s[0], s[1], s[2], s[3], s[4]
-            );
+                s.v, s.omega, s.x, s.y, s.theta
+            ),
+            Some(FinalState::FlexibleArm(a)) => println!(
+                "final state     q_m {:+.5} / {:+.5} rad, link accelerations {:+.3} / {:+.3} rad/s^2",
+                a.q_m[0], a.q_m[1], a.qdd[0], a.qdd[1]
+            ),
+            None => println!("final state     -"),
         }
         for (name, r) in &self.restarts {
             println!(

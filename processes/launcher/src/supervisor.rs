@@ -4,9 +4,11 @@
 
 use crate::binaries;
 use crate::monitor::Monitor;
-use crate::summary::{BmiCounts, ModeTicks, OrderCounts, Summary};
+use crate::summary::{BmiCounts, FinalState, ModeTicks, OrderCounts, Summary};
 use stack_config::{AnyConfig, ProcessSpec, RestartPolicy};
-use stack_ipc::{GraphId, GraphNode, cleanup, clock, signals};
+use stack_ipc::{
+    ClassifierCounters, DacCounters, GraphId, GraphNode, MpcCounters, cleanup, clock, signals,
+};
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::PathBuf;
@@ -105,7 +107,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     }
     let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
         .map_err(|e| e.to_string())?;
-    let mut monitor = Monitor::new(&node).map_err(|e| e.to_string())?;
+    let mut monitor = Monitor::new(&node, cfg.graph.scenario).map_err(|e| e.to_string())?;
     let epoch_ns = clock::monotonic_ns();
     let started = Instant::now();
     eprintln!(
@@ -306,10 +308,13 @@ fn stop_all(procs: &mut [Proc], timeout: Duration, monitor: &mut Monitor) {
 
 fn status_line(m: &Monitor, started: Instant) {
     let t = started.elapsed().as_secs_f64();
-    let state = m
-        .last_state
-        .map(|s| format!("x {:6.2} y {:5.2} v {:4.2}", s.x[2], s.x[3], s.x[0]))
-        .unwrap_or_else(|| "no state yet".into());
+    let state = match m.last_state {
+        Some(FinalState::Wheelchair(s)) => format!("x {:6.2} y {:5.2} v {:4.2}", s.x, s.y, s.v),
+        Some(FinalState::FlexibleArm(a)) => {
+            format!("q_m {:+.4} / {:+.4} rad", a.q_m[0], a.q_m[1])
+        }
+        None => "no state yet".into(),
+    };
     let mode = m
         .last_command
         .and_then(|c| c.dac_mode().ok())
@@ -339,7 +344,7 @@ fn summarize(
             .map(|p| (p.name.clone(), m.sum(&p.name, f)))
             .collect()
     };
-    let dac = |i: usize| m.sum("dac", |s| s.counters[i]);
+    let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
     Summary {
         instance: graph.instance.clone(),
         duration_s,
@@ -352,31 +357,28 @@ fn summarize(
         plans_published: m.plans.total,
         actuator_samples: m.actuator.total,
         actuator_rate_hz: m.actuator.total as f64 / duration_s.max(1e-9),
-        evasions: m.sum("mpc", |s| s.counters[3]),
+        evasions: m.total::<MpcCounters>(|c| c.evasions_started),
         bmi: BmiCounts {
-            commands: m.sum("classifier", |s| s.counters[0]),
-            evasions: m.sum("classifier", |s| s.counters[1]),
-            no_signal: m.sum("classifier", |s| s.counters[2]),
+            commands: m.total::<ClassifierCounters>(|c| c.commands),
+            evasions: m.total::<ClassifierCounters>(|c| c.evasions),
+            no_signal: m.total::<ClassifierCounters>(|c| c.no_signal),
         },
         dac_mode_ticks: ModeTicks {
-            normal: dac(0),
-            plan_tail: dac(1),
-            safe_stop: dac(2),
+            normal: dac(|c| c.normal_ticks),
+            plan_tail: dac(|c| c.plan_tail_ticks),
+            safe_stop: dac(|c| c.safe_stop_ticks),
         },
         dac_order_counts: OrderCounts {
-            m0: dac(4),
-            m1: dac(5),
-            m2: dac(6),
+            m0: dac(|c| c.order_m0),
+            m1: dac(|c| c.order_m1),
+            m2: dac(|c| c.order_m2),
         },
         dac_lateness_us: m
-            .stats
-            .iter()
-            .filter(|((n, _), _)| n == "dac")
-            .last()
-            .map(|(_, s)| s.lateness_ns.map(|x| x as f64 * 1e-3)),
-        final_state: m.last_state.map(|s| s.state().to_vec()),
-        max_y_m: m.last_state.map(|_| m.y_range.1),
-        min_y_m: m.last_state.map(|_| m.y_range.0),
+            .newest::<DacCounters>()
+            .map(|s| s.lateness_ns.map(|x| x as f64 * 1e-3)),
+        final_state: m.last_state,
+        max_y_m: m.y_range.map(|r| r.1),
+        min_y_m: m.y_range.map(|r| r.0),
         exits: procs
             .iter()
             .map(|p| (p.name.clone(), p.exits.clone()))

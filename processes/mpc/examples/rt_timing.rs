@@ -1,8 +1,8 @@
 //! Quick look at minimax-rt solve times (the criterion bench is the reference measurement).
 use nalgebra::DMatrix;
-use stack_mpc::minimax::rt::{MinimaxRt, Settings};
 use stack_model::linear::wheelchair_zoh;
 use stack_model::wheelchair::Params;
+use stack_mpc::minimax::rt::{MinimaxRt, Settings};
 
 fn main() {
     let cfg = stack_config::default_wheelchair();

@@ -1,18 +1,25 @@
 //! The MPC: reference generation and the controllers of the seeds, as pure cores.
 //!
-//! [`reference`] turns the path, the BMI command and the pose into (v, omega) references over the
-//! horizon (seed 000 §6); [`nominal`] is the nominal MPC (cost 8 of seed 000, a QP on Clarabel);
-//! [`planner`] ties them into one deterministic `plan(inputs) -> plan` step used alike by the
-//! `stack-mpc` process (solver on a worker thread) and by the in-process scenario runner.
-//!
-//! Seed 001's online controller is the fixed linear system `stack synth` computes (observer +
-//! gain + Youla parameter), run from the controller file of `stack_synth::controller`.
+//! [`control`] is the contract between the mpc process's one loop and a robot's core (a period's
+//! job, its solve on the worker thread, the plan sample built from a solution). The wheelchair's
+//! core ([`wheelchair`]) is the BMI [`latch`], the reference stage of [`reference`] (the path,
+//! the half-oval evasion, pure pursuit; seed 000 §6) and the controller of [`planner`]: the
+//! nominal MPC ([`nominal`], cost 8 of seed 000, a QP on Clarabel over the [`condensed`]
+//! prediction) or the minimax robust MPC ([`minimax`], seed 000 §3-4). The flexible arm's core
+//! ([`arm`], seed 001) is the set-point schedule and the fixed linear system `stack synth`
+//! computes (observer + gain + Youla parameter), run from the controller file of
+//! `stack_synth::controller`. The `stack-mpc` process and the scenario runner drive the same
+//! cores.
 
+pub mod arm;
 pub mod condensed;
+pub mod control;
+pub mod latch;
 pub mod minimax;
 pub mod nominal;
 pub mod planner;
 pub mod reference;
+pub mod wheelchair;
 
 /// Linking: clarabel's SDP support needs BLAS/LAPACK; Debian's OpenBLAS provides both.
 extern crate blas_src as _;

@@ -8,7 +8,6 @@
 //! solver is built once (presolve off) and each step only updates q.
 
 use crate::condensed::{Prediction, block_diag};
-use stack_synth::conic::dense_to_csc;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -17,6 +16,7 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
 use stack_model::linear::DiscreteModel;
+use stack_synth::conic::dense_to_csc;
 
 /// The nominal MPC of one horizon, with its solver kept between steps.
 pub struct NominalMpc {

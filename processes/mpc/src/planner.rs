@@ -1,6 +1,8 @@
-//! One MPC step as a pure function of its inputs: references from the path and the BMI command,
-//! then the controller. The process splits it across threads (references on the main thread, the
-//! solve on the worker); the scenario runner calls [`Planner::step`] directly.
+//! The wheelchair's MPC step as pure functions of its inputs: references from the path and the
+//! BMI command ([`ReferenceStage`]), then the controller ([`ControllerImpl`]). The process and the
+//! scenario runner use them through `crate::wheelchair::WheelchairPlanning` (references on the
+//! loop thread, the solve on the worker); [`Planner`] ties both for one-shot use (`stack
+//! mpc-step`, benchmarks).
 
 use crate::minimax::exact::MinimaxExact;
 use crate::minimax::rt::{MinimaxRt, Settings};
@@ -9,7 +11,7 @@ use crate::nominal::NominalMpc;
 use crate::reference::{Pose, ReferenceGenerator};
 use crate::{MpcError, Solution};
 use nalgebra::DMatrix;
-use stack_config::{Controller, GraphConfig};
+use stack_config::{Controller, WheelchairConfig};
 use stack_model::linear::wheelchair_zoh;
 use stack_model::wheelchair::{self, Params};
 
@@ -55,7 +57,7 @@ pub struct StepReferences {
 
 impl ReferenceStage {
     /// The reference stage of `cfg`.
-    pub fn from_config(cfg: &GraphConfig) -> Self {
+    pub fn from_config(cfg: &WheelchairConfig) -> Self {
         let p = cfg.plant.initial_pose;
         Self {
             generator: ReferenceGenerator::new(cfg.reference, p),
@@ -113,7 +115,7 @@ pub enum ControllerImpl {
 }
 
 /// P_e of the state-estimate ellipsoid (seed 000 §7), if the config asks for one.
-pub fn state_estimate_bound(cfg: &GraphConfig) -> Option<DMatrix<f64>> {
+pub fn state_estimate_bound(cfg: &WheelchairConfig) -> Option<DMatrix<f64>> {
     let se = cfg.mpc.minimax?.state_estimate?;
     Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
         se.iter().map(|s| 1.0 / (s * s)).collect(),
@@ -121,7 +123,7 @@ pub fn state_estimate_bound(cfg: &GraphConfig) -> Option<DMatrix<f64>> {
 }
 
 /// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `cfg`.
-pub fn uncertainty(cfg: &GraphConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
+pub fn uncertainty(cfg: &WheelchairConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
     let mm = cfg.mpc.minimax.ok_or_else(|| {
         MpcError::Setup("mpc.minimax: required by the minimax controllers".into())
     })?;
@@ -142,7 +144,7 @@ pub fn uncertainty(cfg: &GraphConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), Mp
 
 impl ControllerImpl {
     /// Builds the controller of `cfg` on the nominal model (`[model]`), ZOH at the MPC period.
-    pub fn from_config(cfg: &GraphConfig) -> Result<Self, MpcError> {
+    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, MpcError> {
         let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s());
         let q = matrix(&cfg.mpc.q);
         let r = matrix(&cfg.mpc.r);
@@ -209,7 +211,7 @@ pub(crate) fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
     )
 }
 
-/// References and controller in one place, for single-threaded use (scenario runner, CLI).
+/// References and controller in one place, for one-shot use (`stack mpc-step`, benchmarks).
 pub struct Planner {
     /// Reference side.
     pub references: ReferenceStage,
@@ -219,7 +221,7 @@ pub struct Planner {
 
 impl Planner {
     /// The planner of `cfg`.
-    pub fn from_config(cfg: &GraphConfig) -> Result<Self, MpcError> {
+    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, MpcError> {
         Ok(Self {
             references: ReferenceStage::from_config(cfg),
             controller: ControllerImpl::from_config(cfg)?,

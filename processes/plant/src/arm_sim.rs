@@ -2,8 +2,10 @@
 //! disturbance, RK4 of eq. (2) with the plant's *true* parameters, and the measurement
 //! z = [q_m; q̈] a real driver would report.
 
+use crate::simulated::SimulatedPlant;
+use stack_config::ArmConfig;
+use stack_ipc::{ArmState, CollisionEvent, PlantCounters, PlantState};
 use stack_model::arm::{ArmParams, NU, NX, measure, rk4_step};
-use stack_config::ArmGraphConfig;
 
 /// The simulated arm.
 #[derive(Debug, Clone)]
@@ -24,11 +26,15 @@ pub struct ArmSim {
     pub braking: bool,
     /// Ticks spent braking.
     pub watchdog_ticks: u64,
+    /// States sampled while not bounded.
+    pub unbounded_states: u64,
+    /// The operating point's state (for the exit report).
+    equilibrium: [f64; NX],
 }
 
 impl ArmSim {
     /// The plant of `cfg`, at rest at the operating point.
-    pub fn from_config(cfg: &ArmGraphConfig) -> Self {
+    pub fn from_config(cfg: &ArmConfig) -> Self {
         let model = ArmParams::from(&cfg.arm);
         let params = model.scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
         let (state, u0) = params.equilibrium(cfg.arm.operating_point_rad);
@@ -44,6 +50,8 @@ impl ArmSim {
             disturbance_at_s: cfg.scenario.disturbance_at_s,
             braking: false,
             watchdog_ticks: 0,
+            unbounded_states: 0,
+            equilibrium: state,
         }
     }
 
@@ -85,5 +93,52 @@ impl ArmSim {
     /// True if the state is finite and bounded (|velocities| < 1e3 rad/s).
     pub fn bounded(&self) -> bool {
         self.state.iter().all(|v| v.is_finite()) && self.state[..4].iter().all(|v| v.abs() < 1e3)
+    }
+}
+
+impl SimulatedPlant for ArmSim {
+    fn advance(
+        &mut self,
+        t: f64,
+        dt: f64,
+        command: Option<(&[f64; 2], f64)>,
+    ) -> Vec<CollisionEvent> {
+        self.tick(t, dt, command);
+        Vec::new()
+    }
+
+    fn sample(&mut self) -> PlantState {
+        if !self.bounded() {
+            self.unbounded_states += 1;
+        }
+        let z = self.measurement();
+        let mut s = PlantState {
+            watchdog_braking: self.braking as u8,
+            ..PlantState::default()
+        };
+        ArmState {
+            q_m: [z[0], z[1]],
+            qdd: [z[2], z[3]],
+            truth: Some(self.state),
+        }
+        .write(&mut s);
+        s
+    }
+
+    fn counters(&self) -> PlantCounters {
+        PlantCounters {
+            collisions: 0,
+            watchdog_ticks: self.watchdog_ticks,
+            unbounded_states: self.unbounded_states,
+        }
+    }
+
+    fn exit_line(&self) -> String {
+        format!(
+            "flexible arm: motor angles {:+.5} / {:+.5} rad from the operating point, watchdog ticks {}",
+            self.state[6] - self.equilibrium[6],
+            self.state[7] - self.equilibrium[7],
+            self.watchdog_ticks
+        )
     }
 }

@@ -4,7 +4,8 @@
 //! flexible arm of seed 001 eqs. 1-3); this crate adds what only a simulator has: [`world`]
 //! (circular obstacles, clearance, collisions), [`sim`] (one wheelchair tick: watchdog,
 //! saturation, RK4 with the *true* parameters, world update) and [`arm_sim`] (one arm tick with
-//! brakes, saturation and the scheduled load disturbance). The binary `stack-plant` is the thin
+//! brakes, saturation and the scheduled load disturbance); both implement
+//! [`simulated::SimulatedPlant`]. The binary `stack-plant` is the thin
 //! shell: it subscribes to `plant/actuator` and publishes `plant/state`.
 //!
 //! **Driver boundary.** The pair of topics (actuator in, state out) is the whole interface. A real
@@ -13,4 +14,5 @@
 
 pub mod arm_sim;
 pub mod sim;
+pub mod simulated;
 pub mod world;

@@ -1,9 +1,11 @@
 //! One tick of the simulated plant: actuator watchdog, torque saturation, RK4 integration with the
 //! plant's *true* parameters, world update.
 
-use stack_model::wheelchair::{self, Coefficients, Params, State};
+use crate::simulated::SimulatedPlant;
 use crate::world::{Contact, World};
-use stack_config::GraphConfig;
+use stack_config::WheelchairConfig;
+use stack_ipc::{CollisionEvent, PlantCounters, PlantState, WheelchairState};
+use stack_model::wheelchair::{self, Coefficients, Params, State};
 
 /// Time constant of the watchdog's braking law, s.
 const BRAKE_TIME_CONSTANT_S: f64 = 0.3;
@@ -23,6 +25,8 @@ pub struct PlantSim {
     pub braking: bool,
     /// Ticks spent braking by the watchdog.
     pub watchdog_ticks: u64,
+    /// Clearance to the nearest visible obstacle after the last step, m.
+    pub clearance: f64,
 }
 
 /// What one tick produced.
@@ -38,7 +42,7 @@ pub struct TickOutput {
 
 impl PlantSim {
     /// The plant of `cfg`: nominal model with the true (l, c) of `[plant]`.
-    pub fn from_config(cfg: &GraphConfig) -> Self {
+    pub fn from_config(cfg: &WheelchairConfig) -> Self {
         let p = Params::from(&cfg.model)
             .with_perturbation(cfg.plant.true_half_track_m, cfg.plant.true_friction);
         let pose = cfg.plant.initial_pose;
@@ -51,7 +55,7 @@ impl PlantSim {
     }
 
     /// A plant with explicit true parameters and initial state.
-    pub fn new(true_params: Params, initial: State, world: World, cfg: &GraphConfig) -> Self {
+    pub fn new(true_params: Params, initial: State, world: World, cfg: &WheelchairConfig) -> Self {
         Self {
             coeffs: true_params.coefficients(),
             state: initial,
@@ -61,6 +65,7 @@ impl PlantSim {
             watchdog_s: cfg.plant.watchdog_ms * 1e-3,
             braking: false,
             watchdog_ticks: 0,
+            clearance: f64::INFINITY,
         }
     }
 
@@ -96,11 +101,62 @@ impl PlantSim {
         let (clearance, contacts) =
             self.world
                 .update(t + dt, self.state[wheelchair::X], self.state[wheelchair::Y]);
+        self.clearance = clearance;
         TickOutput {
             applied,
             clearance,
             contacts,
         }
+    }
+}
+
+impl SimulatedPlant for PlantSim {
+    fn advance(
+        &mut self,
+        t: f64,
+        dt: f64,
+        command: Option<(&[f64; 2], f64)>,
+    ) -> Vec<CollisionEvent> {
+        let out = self.tick(t, dt, command);
+        out.contacts
+            .iter()
+            .map(|c| CollisionEvent {
+                obstacle: c.obstacle as u32,
+                count: self.world.collisions,
+                position: [self.state[wheelchair::X], self.state[wheelchair::Y]],
+                penetration_m: c.penetration,
+                ..CollisionEvent::default()
+            })
+            .collect()
+    }
+
+    fn sample(&mut self) -> PlantState {
+        let mut s = PlantState {
+            collisions: self.world.collisions,
+            min_clearance_m: self.world.min_clearance,
+            clearance_m: self.clearance,
+            watchdog_braking: self.braking as u8,
+            in_collision: self.world.in_contact() as u8,
+            ..PlantState::default()
+        };
+        WheelchairState::from_array(&self.state).write(&mut s);
+        s
+    }
+
+    fn counters(&self) -> PlantCounters {
+        PlantCounters {
+            collisions: self.world.collisions as u64,
+            watchdog_ticks: self.watchdog_ticks,
+            unbounded_states: 0,
+        }
+    }
+
+    fn exit_line(&self) -> String {
+        let s = WheelchairState::from_array(&self.state);
+        format!(
+            "wheelchair at x {:.2} m, y {:.2} m; {} collisions, watchdog ticks {}",
+            s.x, s.y, self.world.collisions, self.watchdog_ticks
+        )
     }
 }
 

@@ -4,10 +4,16 @@
 //! `ArmSim` at the plant rate, the fixed controller at 1 / T_s, its input held (the DAC's m = 0).
 
 use crate::svg::{Series, line_plot};
-use stack_config::ArmGraphConfig;
-use stack_synth::controller::{ControllerFile, Stepper};
+use stack_config::ArmConfig;
+use stack_dac::hold::Hold;
+use stack_dac::output::Converter;
+use stack_ipc::ArmState;
+use stack_mpc::arm::{ArmPlanning, FixedController};
+use stack_mpc::control::{Done, Planning, Solve};
 use stack_plant::arm_sim::ArmSim;
+use stack_plant::simulated::SimulatedPlant;
 use stack_synth::closed_loop::{Transfer, closed_loop};
+use stack_synth::controller::ControllerFile;
 use stack_synth::design::{self, objectives};
 use stack_synth::lqg::{Lqg, positions_only};
 use stack_synth::lti::{Ss, log_grid};
@@ -37,7 +43,7 @@ pub struct ArmRun {
 
 /// Runs controller `name` of `file` against the nonlinear plant of `cfg` with K and J_m scaled.
 pub fn simulate(
-    cfg: &ArmGraphConfig,
+    cfg: &ArmConfig,
     file: &ControllerFile,
     name: &str,
     k_factor: f64,
@@ -47,16 +53,19 @@ pub fn simulate(
     let mut plant_cfg = cfg.clone();
     plant_cfg.plant.k_factor = k_factor;
     plant_cfg.plant.jm_factor = jm_factor;
-    let mut sim = ArmSim::from_config(&plant_cfg);
+    plant_cfg.controller.name = name.to_string();
     // The true plant starts at its own equilibrium (K changes the static deflection).
-    let c = file.controller(name).map_err(|e| e.to_string())?;
-    let mut ctrl = Stepper::new(file, c).map_err(|e| e.to_string())?;
+    let mut sim = ArmSim::from_config(&plant_cfg);
+    // The mpc process's core and solver and the DAC's hold, on a simulated clock.
+    let mut planning = ArmPlanning::new(&plant_cfg, file.clone(), 0);
+    let mut solver = FixedController::new(file, name).map_err(|e| e.to_string())?;
+    let mut hold = Hold::new(&plant_cfg);
     let dt = 1.0 / cfg.plant.rate_hz;
+    let plant_ns = stack_ipc::clock::period_ns(cfg.plant.rate_hz);
     let per = (file.ts / dt).round().max(1.0) as usize;
     let steps = (duration_s / dt).round() as usize;
     let sp = cfg.scenario.setpoint_rad;
-    let (r0, x0) = ([file.r0[0], file.r0[1]], [file.x0[6], file.x0[7]]);
-    let mut u = [file.u0[0], file.u0[1]];
+    let x0 = [file.x0[6], file.x0[7]];
     let mut run = ArmRun {
         t: vec![],
         qm: vec![],
@@ -67,18 +76,28 @@ pub fn simulate(
     };
     for k in 0..steps {
         let t = k as f64 * dt;
+        let now = k as u64 * plant_ns;
         if k % per == 0 {
-            let z = sim.measurement();
-            let r = if t >= cfg.scenario.setpoint_at_s {
-                [r0[0] + sp[0], r0[1] + sp[1]]
-            } else {
-                r0
-            };
-            ctrl.step(&z, &r, &mut u).map_err(|e| e.to_string())?;
+            let state = ArmState::from_sample(&sim.sample()).map_err(|e| e.to_string())?;
+            planning.observe(state, now);
+            if let Some(job) = planning.job(now, now) {
+                let result = solver.solve(&job.x0, &job.refs);
+                let done = Done {
+                    job,
+                    result,
+                    elapsed_ns: 0,
+                };
+                let plan = planning.finish(done).map_err(|e| e.to_string())?;
+                hold.offer(&plan).map_err(|e| e.to_string())?;
+            }
             run.t.push(t);
             run.qm.push([sim.state[6] - x0[0], sim.state[7] - x0[1]]);
             run.u.push(sim.applied);
         }
+        let u = hold
+            .output(now, dt)
+            .map(|c| [c.u[0], c.u[1]])
+            .ok_or("the hold has no fresh plan")?;
         sim.tick(t, dt, Some((&u, 0.0)));
         if !sim.bounded() {
             run.stable = false;
@@ -124,7 +143,7 @@ fn sigma_series(g: &Ss, grid: &[f64], scale: f64) -> Vec<(f64, f64)> {
 
 /// The study: figures (SVG) into `out`, and the report (markdown tables) returned.
 pub fn study(
-    cfg: &ArmGraphConfig,
+    cfg: &ArmConfig,
     file: &ControllerFile,
     out: &Path,
     duration_s: f64,
@@ -388,7 +407,7 @@ fn fmt_list(v: &[f64]) -> String {
         .join(", ")
 }
 
-fn perturbed_radius(cfg: &ArmGraphConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, String> {
+fn perturbed_radius(cfg: &ArmConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, String> {
     let mut p = cfg.clone();
     p.arm.k = p.arm.k.map(|v| v * kf);
     p.arm.jm = p.arm.jm.map(|v| v * jf);

@@ -4,7 +4,7 @@
 
 use crate::svg::{Series, line_plot};
 use crate::{ScenarioReport, run};
-use stack_config::{Boundary, Controller, GraphConfig};
+use stack_config::{Boundary, Controller, WheelchairConfig};
 use stack_mpc::MpcError;
 
 /// One row of the study.
@@ -25,7 +25,7 @@ pub const ORDER_SETS: [&[u8]; 5] = [&[0], &[0, 1], &[0, 1, 2], &[1], &[2]];
 
 /// Runs the study on `cfg` for `duration_s`, for the nominal and the minimax-rt MPC (the latter
 /// only when the config has its `[mpc.minimax]` table).
-pub fn study(cfg: &GraphConfig, duration_s: f64) -> Result<Vec<Row>, MpcError> {
+pub fn study(cfg: &WheelchairConfig, duration_s: f64) -> Result<Vec<Row>, MpcError> {
     let mut rows = Vec::new();
     let controllers: &[Controller] = if cfg.mpc.minimax.is_some() {
         &[Controller::Nominal, Controller::MinimaxRt]

@@ -1,5 +1,5 @@
-//! The in-process scenario runner: the same cores as the process graph (plant, reference + MPC,
-//! DAC, scripted BMI), wired without IPC on a simulated clock. A 20 s manoeuvre runs far faster
+//! The in-process scenario runner: the same cores as the process graph (plant, the mpc core with
+//! its BMI latch and plan samples, DAC, scripted BMI), wired without IPC on a simulated clock. A 20 s manoeuvre runs far faster
 //! than real time and is deterministic, so tests, parameter sweeps and figures use it; the
 //! multi-process graph is for deployment and fault tests. Same code, two wirings.
 
@@ -10,12 +10,16 @@ pub mod svg;
 
 use serde::Serialize;
 use stack_classifier::script::Script;
-use stack_config::GraphConfig;
-use stack_dac::converter::{Dac, Plan};
-use stack_mpc::MpcError;
-use stack_mpc::planner::{BmiInput, Planner};
-use stack_plant::sim::PlantSim;
+use stack_config::WheelchairConfig;
+use stack_dac::converter::Dac;
+use stack_dac::output::Converter;
+use stack_ipc::WheelchairState;
+use stack_ipc::clock::period_ns;
 use stack_model::wheelchair::{OMEGA, V, Y};
+use stack_mpc::MpcError;
+use stack_mpc::control::{Done, Planning};
+use stack_mpc::wheelchair::WheelchairPlanning;
+use stack_plant::sim::PlantSim;
 
 const NS: u64 = 1_000_000_000;
 
@@ -79,20 +83,23 @@ pub struct ScenarioReport {
     pub trace: Vec<TraceSample>,
 }
 
-/// Runs the graph of `cfg` for `duration_s` of simulated time.
+/// Runs the graph of `cfg` for `duration_s` of simulated time: the scripted BMI source's
+/// commands, the mpc process's core (latch, references, controller, plan sample), the DAC's
+/// converter fed with the same plan samples, the simulated plant.
 pub fn run(
-    cfg: &GraphConfig,
+    cfg: &WheelchairConfig,
     duration_s: f64,
     keep_trace: bool,
 ) -> Result<ScenarioReport, MpcError> {
     let mut plant = PlantSim::from_config(cfg);
-    let mut planner = Planner::from_config(cfg)?;
+    let mut planning = WheelchairPlanning::new(cfg);
+    let mut solver = (planning.solver_factory())()?;
     let mut dac = Dac::from_config(cfg);
     let script = Script::new(cfg.bmi.script.clone());
-    let plant_ns = (NS as f64 / cfg.plant.rate_hz) as u64;
-    let dac_ns = (NS as f64 / cfg.dac.rate_hz) as u64;
-    let mpc_ns = (NS as f64 / cfg.mpc.rate_hz) as u64;
-    let bmi_ns = (NS as f64 / cfg.bmi.rate_hz) as u64;
+    let plant_ns = period_ns(cfg.plant.rate_hz);
+    let dac_ns = period_ns(cfg.dac.rate_hz);
+    let mpc_ns = period_ns(cfg.mpc.rate_hz);
+    let bmi_ns = period_ns(cfg.bmi.rate_hz);
     let end_ns = (duration_s * NS as f64) as u64;
     let q = &cfg.mpc.q;
     let r = &cfg.mpc.r;
@@ -124,58 +131,48 @@ pub fn run(
     let mut v_hist: [Option<f64>; 2] = [None, None];
     let dt = plant_ns as f64 / NS as f64;
     let mut last_cmd_ns: Option<u64> = None;
-    let mut bmi: Option<(i8, f64, u64, bool)> = None; // class, value, stamp, fresh
     let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
     let mut now = 0u64;
     while now < end_ns {
         if now >= next_bmi {
-            let (class, value) = script.at(now as f64 / NS as f64);
-            // An evasion command stays pending until the MPC has seen it.
-            let pending = bmi.is_some_and(|(c, _, _, fresh)| fresh && c != 0);
-            if !(pending && class == 0) {
-                bmi = Some((class, value, now, true));
-            }
+            let cmd = script.command(now as f64 / NS as f64, now);
+            planning.command(&cmd, now);
             next_bmi += bmi_ns;
         }
         if now >= next_mpc {
-            let input = bmi.map(|(class, value, at, fresh)| BmiInput {
-                class,
-                value,
-                no_signal: false,
-                age_s: (now - at) as f64 / NS as f64,
-                fresh,
-            });
-            if let Some(b) = bmi.as_mut() {
-                b.3 = false;
-            }
-            let (refs, sol) = planner.step(&plant.state, input);
-            report.evasions += refs.evasion_started as u32;
-            let e = [
-                plant.state[V] - refs.refs[0][0],
-                plant.state[OMEGA] - refs.refs[0][1],
-            ];
-            report.tracking_cost += quad(q, &e);
-            current_ref = [refs.refs[0][0], refs.refs[0][1]];
-            report.input_cost += quad(r, &u);
-            match sol {
-                Ok(s) => {
-                    dac.offer_plan(Plan {
-                        seq: now / mpc_ns + 1,
-                        start_ns: now,
-                        period_ns: mpc_ns,
-                        inputs: s.u.iter().map(|x| [x[0], x[1]]).collect(),
-                        references: refs.refs.iter().map(|r| [r[0], r[1]]).collect(),
+            planning.observe(WheelchairState::from_array(&plant.state), now);
+            if let Some(job) = planning.job(now, now) {
+                let e = [
+                    plant.state[V] - job.refs[0][0],
+                    plant.state[OMEGA] - job.refs[0][1],
+                ];
+                report.tracking_cost += quad(q, &e);
+                current_ref = [job.refs[0][0], job.refs[0][1]];
+                report.input_cost += quad(r, &u);
+                if keep_trace {
+                    report.trace.push(TraceSample {
+                        t: now as f64 / NS as f64,
+                        state: plant.state,
+                        u,
+                        reference: current_ref,
                     });
                 }
-                Err(_) => report.solve_failures += 1,
-            }
-            if keep_trace {
-                report.trace.push(TraceSample {
-                    t: now as f64 / NS as f64,
-                    state: plant.state,
-                    u,
-                    reference: [refs.refs[0][0], refs.refs[0][1]],
-                });
+                let result = solver.solve(&job.x0, &job.refs);
+                // The simulated clock: a solve takes no time, so none is ever late.
+                let done = Done {
+                    job,
+                    result,
+                    elapsed_ns: 0,
+                };
+                match planning.finish(done) {
+                    Ok(mut plan) => {
+                        plan.header.seq = planning.counters().plans;
+                        if let Err(e) = dac.offer(&plan) {
+                            return Err(MpcError::Dimension(e.to_string()));
+                        }
+                    }
+                    Err(_) => report.solve_failures += 1,
+                }
             }
             next_mpc += mpc_ns;
         }
@@ -227,6 +224,7 @@ pub fn run(
         report.max_y_m = report.max_y_m.max(plant.state[Y]);
         report.min_y_m = report.min_y_m.min(plant.state[Y]);
     }
+    report.evasions = planning.counters().evasions_started as u32;
     report.collisions = plant.world.collisions;
     report.min_clearance_m = plant
         .world

@@ -4,7 +4,7 @@
 //! not; this measures it.
 
 use crate::{ScenarioReport, run};
-use stack_config::{Controller, GraphConfig};
+use stack_config::{Controller, WheelchairConfig};
 use stack_mpc::MpcError;
 
 /// One controller's results over the grid.
@@ -43,7 +43,7 @@ pub fn grid(l: [f64; 2], c: [f64; 2], n: usize) -> Vec<(f64, f64)> {
 
 /// Runs `controller` (with `horizon`) over the grid.
 pub fn study(
-    cfg: &GraphConfig,
+    cfg: &WheelchairConfig,
     controller: Controller,
     horizon: usize,
     points: &[(f64, f64)],

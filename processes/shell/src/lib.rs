@@ -1,13 +1,17 @@
 //! What every process shell shares: the command line the launcher gives it ([`ProcessArgs`]),
-//! loading the graph config and joining the graph's iceoryx2 instance ([`Joined`]), the scenario
-//! clock, and periodic statistics/heartbeats ([`StatsReporter`]).
+//! loading the graph config and joining the graph's iceoryx2 instance ([`Joined`]), typed ports
+//! that end the process with a one-line error when they cannot be opened, draining the newest
+//! valid sample ([`newest_valid`]), periodic statistics and heartbeats ([`StatsReporter`]), and
+//! the periodic loop itself ([`Loop`]: absolute deadlines, stop flag, stats, final report).
 //!
-//! A process started by hand takes the same arguments, so any process of a graph can be run,
-//! debugged or replaced (a real driver) on its own.
+//! A process's `main` joins, matches exhaustively on the scenario to build its core, and hands
+//! the core to one loop; what differs per robot lives in the cores. A process started by hand
+//! takes the same arguments, so any process of a graph can be run, debugged or replaced (a real
+//! driver) on its own.
 
 use clap::Parser;
-use stack_config::{AnyConfig, GraphConfig};
-use stack_ipc::{GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock};
+use stack_config::AnyConfig;
+use stack_ipc::{Counters, GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock};
 
 /// The arguments every process of the graph takes.
 #[derive(Debug, Clone, Parser)]
@@ -31,6 +35,8 @@ pub struct ProcessArgs {
 
 /// A process that has loaded its graph and joined its iceoryx2 instance.
 pub struct Joined {
+    /// The binary's name, for messages (`stack-dac`).
+    pub binary: &'static str,
     /// The graph config (either scenario).
     pub scenario: AnyConfig,
     /// The graph id (instance prefix, root).
@@ -44,30 +50,46 @@ pub struct Joined {
 }
 
 impl Joined {
-    /// The wheelchair config; a flexible-arm graph is an error naming this binary (for the
-    /// processes that exist only in the wheelchair graph).
-    pub fn wheelchair(&self, binary: &str) -> &GraphConfig {
-        match &self.scenario {
-            AnyConfig::Wheelchair(c) => c,
-            AnyConfig::FlexibleArm(_) => {
-                fail(binary, "not part of a flexible-arm graph (graph.scenario)")
-            }
-        }
-    }
-
     /// Scenario time of the monotonic instant `now_ns`, s.
     pub fn scenario_time(&self, now_ns: u64) -> f64 {
         (now_ns as i128 - self.epoch_ns as i128) as f64 * 1e-9
+    }
+
+    /// A subscriber of `T`; on failure the process ends with a one-line error (exit 2).
+    pub fn subscriber<T: Topic>(&self) -> Subscriber<T> {
+        self.node
+            .subscriber::<T>()
+            .unwrap_or_else(|e| fail(self.binary, &e.to_string()))
+    }
+
+    /// A publisher of `T`; on failure the process ends with a one-line error (exit 2).
+    pub fn publisher<T: Topic>(&self) -> Publisher<T> {
+        self.node
+            .publisher::<T>()
+            .unwrap_or_else(|e| fail(self.binary, &e.to_string()))
+    }
+
+    /// Ends the process with a one-line error (exit 2).
+    pub fn fail(&self, msg: &str) -> ! {
+        fail(self.binary, msg)
+    }
+
+    /// Ends the process for a scenario it has no part in.
+    pub fn not_in(&self, scenario: &str) -> ! {
+        fail(
+            self.binary,
+            &format!("not part of a {scenario} graph (graph.scenario)"),
+        )
     }
 }
 
 /// Parses the command line, loads the config and joins the graph. On any error prints one line
 /// `stack-<what>: error: ...` and exits with code 2 (never a panic).
-pub fn join(binary: &str) -> Joined {
+pub fn join(binary: &'static str) -> Joined {
     stack_ipc::signals::install();
     stack_ipc::signals::die_with_parent();
     let args = ProcessArgs::parse();
-    match try_join(&args) {
+    match try_join(binary, &args) {
         Ok(j) => j,
         Err(e) => fail(binary, &e),
     }
@@ -79,7 +101,7 @@ pub fn fail(binary: &str, msg: &str) -> ! {
     std::process::exit(2)
 }
 
-fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
+fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> {
     let scenario = match &args.config {
         Some(p) => stack_config::load_any(p).map_err(|e| e.to_string())?,
         None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
@@ -104,6 +126,7 @@ fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
     let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))
         .map_err(|e| e.to_string())?;
     Ok(Joined {
+        binary,
         scenario,
         graph,
         node,
@@ -114,23 +137,34 @@ fn try_join(args: &ProcessArgs) -> Result<Joined, String> {
 
 /// Drains `sub` and returns the newest sample that passes `check` (None if none arrived); a
 /// rejected sample is counted in `stats`, a port error printed as `binary: error`.
-pub fn newest_valid<T: Topic, E: std::fmt::Display>(
-    binary: &str,
+pub fn newest_valid<T: Topic, V, E: std::fmt::Display>(
     sub: &Subscriber<T>,
     stats: &mut StatsReporter,
-    check: impl Fn(&T) -> Result<(), E>,
-) -> Option<T> {
+    check: impl Fn(&T) -> Result<V, E>,
+) -> Option<V> {
     let mut newest = None;
+    for_each_valid(sub, stats, check, |v| newest = Some(v));
+    newest
+}
+
+/// Drains `sub` oldest first and hands every sample that passes `check` to `f`; rejected
+/// samples are counted in `stats`.
+pub fn for_each_valid<T: Topic, V, E: std::fmt::Display>(
+    sub: &Subscriber<T>,
+    stats: &mut StatsReporter,
+    check: impl Fn(&T) -> Result<V, E>,
+    mut f: impl FnMut(V),
+) {
     loop {
         match sub.receive() {
             Ok(Some(v)) => match check(&v) {
-                Ok(()) => newest = Some(v),
-                Err(e) => stats.reject(binary, &e),
+                Ok(v) => f(v),
+                Err(e) => stats.reject(&e),
             },
-            Ok(None) => return newest,
+            Ok(None) => return,
             Err(e) => {
-                eprintln!("{binary}: {e}");
-                return newest;
+                eprintln!("{}: {e}", stats.binary);
+                return;
             }
         }
     }
@@ -140,9 +174,11 @@ pub fn newest_valid<T: Topic, E: std::fmt::Display>(
 pub struct StatsReporter {
     /// The statistics; the process updates them in its loop.
     pub stats: ProcessStats,
+    binary: &'static str,
     publisher: Option<Publisher<ProcessStats>>,
     interval_ns: u64,
     last_ns: u64,
+    misses: u64,
 }
 
 impl StatsReporter {
@@ -151,15 +187,17 @@ impl StatsReporter {
         let publisher = match joined.node.publisher::<ProcessStats>() {
             Ok(p) => Some(p),
             Err(e) => {
-                eprintln!("{}: warning: no stats port: {e}", joined.name);
+                eprintln!("{}: warning: no stats port: {e}", joined.binary);
                 None
             }
         };
         Self {
             stats: ProcessStats::for_process(&joined.name),
+            binary: joined.binary,
             publisher,
             interval_ns: 200_000_000,
             last_ns: 0,
+            misses: 0,
         }
     }
 
@@ -168,18 +206,16 @@ impl StatsReporter {
         now_ns.saturating_sub(self.last_ns) >= self.interval_ns
     }
 
-    /// Publishes if the interval has passed.
-    pub fn maybe_publish(&mut self, now_ns: u64) {
-        if self.due(now_ns) {
-            self.publish(now_ns);
-        }
+    /// Stores the role's counters.
+    pub fn set<C: Counters>(&mut self, c: &C) {
+        self.stats.set_counters(c);
     }
 
     /// Copies a ticker's counts and lateness quantiles (p50, p99, max) into the stats.
-    pub fn record_ticker(&mut self, ticker: &stack_ipc::clock::Ticker) {
+    pub fn record_ticker(&mut self, ticker: &clock::Ticker) {
         let st = &mut self.stats;
         st.loops = ticker.ticks;
-        st.deadline_misses = ticker.deadline_misses;
+        st.deadline_misses = ticker.deadline_misses + self.misses;
         st.lateness_ns = [
             ticker.lateness_quantile(0.5),
             ticker.lateness_quantile(0.99),
@@ -196,11 +232,18 @@ impl StatsReporter {
         }
     }
 
+    /// Counts a deadline the process missed in its own work (a late or failed solve), beside the
+    /// late wake-ups its ticker counts.
+    pub fn miss(&mut self) {
+        self.misses += 1;
+        self.stats.deadline_misses += 1;
+    }
+
     /// Counts a rejected input sample and reports the first few on stderr.
-    pub fn reject(&mut self, binary: &str, e: &dyn std::fmt::Display) {
+    pub fn reject(&mut self, e: &dyn std::fmt::Display) {
         self.stats.rejected_samples += 1;
         if self.stats.rejected_samples <= 3 {
-            eprintln!("{binary}: rejected: {e}");
+            eprintln!("{}: rejected: {e}", self.binary);
         }
     }
 
@@ -208,5 +251,70 @@ impl StatsReporter {
     pub fn publish_final(&mut self) {
         self.stats.exiting = 1;
         self.publish(clock::monotonic_ns());
+    }
+}
+
+/// One tick of a [`Loop`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tick {
+    /// The absolute deadline this tick was scheduled for, CLOCK_MONOTONIC ns.
+    pub deadline_ns: u64,
+    /// When the loop woke up, ns (>= the deadline).
+    pub now_ns: u64,
+    /// The next tick's deadline, ns: a body may wait for work until then, never longer.
+    pub next_ns: u64,
+}
+
+/// A process's periodic loop on absolute deadlines (`clock_nanosleep(TIMER_ABSTIME)`), with its
+/// stats: every process runs exactly one.
+pub struct Loop {
+    ticker: clock::Ticker,
+    period_ns: u64,
+    /// The process's statistics and heartbeats.
+    pub stats: StatsReporter,
+}
+
+impl Loop {
+    /// A loop at `rate_hz` (validated by the config) for process `j`; a wake-up later than one
+    /// period is a deadline miss.
+    pub fn new(j: &Joined, rate_hz: f64) -> Self {
+        let period_ns = clock::period_ns(rate_hz);
+        Self {
+            ticker: clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns),
+            period_ns,
+            stats: StatsReporter::new(j),
+        }
+    }
+
+    /// The period, ns.
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    /// Runs `body` once per period until SIGTERM / SIGINT, stores the counters it returns and
+    /// publishes the stats when due; publishes the final stats at the end and returns the
+    /// loop's lateness line for the exit report.
+    pub fn run<C: Counters>(
+        &mut self,
+        mut body: impl FnMut(Tick, &mut StatsReporter) -> C,
+    ) -> String {
+        while !stack_ipc::signals::stop_requested() {
+            let (deadline_ns, now_ns) = self.ticker.wait();
+            let tick = Tick {
+                deadline_ns,
+                now_ns,
+                next_ns: deadline_ns + self.period_ns,
+            };
+            let counters = body(tick, &mut self.stats);
+            self.stats.set(&counters);
+            let after = clock::monotonic_ns();
+            if self.stats.due(after) {
+                self.stats.record_ticker(&self.ticker);
+                self.stats.publish(after);
+            }
+        }
+        self.stats.record_ticker(&self.ticker);
+        self.stats.publish_final();
+        self.ticker.lateness_summary()
     }
 }

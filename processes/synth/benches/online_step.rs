@@ -7,8 +7,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector};
-use stack_synth::controller::{ControllerFile, Stepper};
 use stack_synth::balance::balanced_truncation;
+use stack_synth::controller::{ControllerFile, Stepper};
 use stack_synth::design::{controller_file, linearized, weights};
 use stack_synth::lqg::Lqg;
 use stack_synth::lti::Ss;

@@ -79,6 +79,21 @@ impl ControllerFile {
         Ok(())
     }
 
+    /// Reads, parses and validates the controller file at `path`; errors name the file.
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            format!(
+                "{}: cannot read ({e}); run `stack synth` on the config first",
+                path.display()
+            )
+        })?;
+        let file: Self =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        file.validate()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(file)
+    }
+
     /// The controller called `name`.
     pub fn controller(&self, name: &str) -> Result<&LinearController, FixedError> {
         self.controllers

@@ -5,6 +5,7 @@
 use crate::SynthError;
 use crate::balance::balanced_truncation;
 use crate::closed_loop::{Transfer, Weight, closed_loop};
+use crate::controller::{ControllerFile, FILE_VERSION, LinearController};
 use crate::lqg::{Lqg, LqgWeights};
 use crate::lti::{Ss, hinf_norm};
 use crate::model::Linearized;
@@ -12,8 +13,7 @@ use crate::predictive::{Mpc, MpcWeights};
 use crate::youla::{Objective, YoulaResult, synthesize};
 use nalgebra::DMatrix;
 use serde_json::json;
-use stack_config::ArmGraphConfig;
-use crate::controller::{ControllerFile, FILE_VERSION, LinearController};
+use stack_config::ArmConfig;
 use stack_model::arm::ArmParams;
 use std::time::Instant;
 
@@ -54,7 +54,7 @@ pub struct Design {
 }
 
 /// The shipped `config/flexible_arm.toml` (for tests and benches).
-pub fn shipped_config() -> ArmGraphConfig {
+pub fn shipped_config() -> ArmConfig {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../config/flexible_arm.toml"
@@ -66,7 +66,7 @@ pub fn shipped_config() -> ArmGraphConfig {
 }
 
 /// The design weights of a config.
-pub fn weights(cfg: &ArmGraphConfig) -> (LqgWeights, MpcWeights) {
+pub fn weights(cfg: &ArmConfig) -> (LqgWeights, MpcWeights) {
     let l = &cfg.synth.lqg;
     let m = &cfg.synth.mpc;
     (
@@ -94,7 +94,7 @@ pub fn weights(cfg: &ArmGraphConfig) -> (LqgWeights, MpcWeights) {
 
 /// The objectives of eqs. (20)-(22): c_0 ‖W_u T_ub‖∞ with T_ub in motor-side units, and
 /// c_CS ‖W_y T_yb‖∞.
-pub fn objectives(cfg: &ArmGraphConfig) -> [Objective; 2] {
+pub fn objectives(cfg: &ArmConfig) -> [Objective; 2] {
     let y = &cfg.synth.youla;
     let g = cfg.arm.gear_ratio;
     [
@@ -120,7 +120,7 @@ pub fn objectives(cfg: &ArmGraphConfig) -> [Objective; 2] {
 }
 
 /// The design model of a config.
-pub fn linearized(cfg: &ArmGraphConfig) -> Result<Linearized, SynthError> {
+pub fn linearized(cfg: &ArmConfig) -> Result<Linearized, SynthError> {
     Linearized::new(
         &ArmParams::from(&cfg.arm),
         cfg.arm.operating_point_rad,
@@ -130,7 +130,7 @@ pub fn linearized(cfg: &ArmGraphConfig) -> Result<Linearized, SynthError> {
 
 /// Runs the whole synthesis; `progress` receives one line per step.
 pub fn design(
-    cfg: &ArmGraphConfig,
+    cfg: &ArmConfig,
     verbose: bool,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Design, SynthError> {

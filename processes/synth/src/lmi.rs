@@ -2,12 +2,12 @@
 //! PSD cone: the machinery of the bounded-real-lemma LMI (seed 001 eq. 19, youla.md).
 
 use crate::SynthError;
+use crate::conic::svec;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::DMatrix;
-use crate::conic::svec;
 
 /// A matrix M(x) = M0 + Σ_k x_k M_k, stored entry-wise (row-major) as sparse term lists.
 #[derive(Debug, Clone)]

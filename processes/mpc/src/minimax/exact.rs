@@ -18,7 +18,6 @@
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
 use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks};
-use stack_synth::conic::svec;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -26,6 +25,7 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
+use stack_synth::conic::svec;
 
 /// The minimax-exact controller of one horizon.
 pub struct MinimaxExact {

@@ -2,7 +2,7 @@ use super::*;
 use stack_synth::predictive::Mpc;
 
 /// LQG and MPC0 of the shipped config (the Youla variants need the LMI; the graph test runs them).
-fn config_and_file() -> (ArmGraphConfig, ControllerFile) {
+fn config_and_file() -> (ArmConfig, ControllerFile) {
     let cfg = design::shipped_config();
     let lin = design::linearized(&cfg).unwrap();
     let (lw, mw) = design::weights(&cfg);

@@ -1,0 +1,282 @@
+//! Process statistics and heartbeats: one [`ProcessStats`] sample type for every process, with
+//! the process's [`Role`] and its counters as a typed view per role ([`PlantCounters`],
+//! [`DacCounters`], ...). On the wire the counters are plain slots; a reader asks for the view
+//! of the role it expects and gets `None` for any other, so no reader indexes a slot by number
+//! or recognises a process by its name.
+
+use crate::samples::{Header, Stamped};
+use iceoryx2::prelude::*;
+
+/// Length of [`ProcessStats::name`].
+pub const NAME_LEN: usize = 32;
+/// Counter slots in [`ProcessStats`].
+pub const COUNTER_SLOTS: usize = 16;
+
+/// What a process does in the graph; carried in every stats sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[repr(u8)]
+pub enum Role {
+    /// Not declared (a foreign or corrupted sample).
+    Unknown = 0,
+    /// The plant: simulator or driver (serves `plant/actuator`, publishes `plant/state`).
+    Plant = 1,
+    /// The DA converter (publishes `plant/actuator`).
+    Dac = 2,
+    /// The MPC / controller (publishes `mpc/plan`).
+    Mpc = 3,
+    /// The BMI command source (publishes `bmi/command`).
+    Classifier = 4,
+    /// The EEG source (publishes `bmi/eeg`).
+    EegSource = 5,
+}
+
+impl Role {
+    /// Decodes a wire value; anything unknown is [`Role::Unknown`].
+    pub fn from_u8(v: u8) -> Self {
+        match v {
+            1 => Self::Plant,
+            2 => Self::Dac,
+            3 => Self::Mpc,
+            4 => Self::Classifier,
+            5 => Self::EegSource,
+            _ => Self::Unknown,
+        }
+    }
+}
+
+/// A typed view of the counter slots for one role.
+pub trait Counters: Copy + Default + std::fmt::Debug + serde::Serialize {
+    /// The role these counters belong to.
+    const ROLE: Role;
+    /// The counters as slots.
+    fn to_slots(&self) -> [u64; COUNTER_SLOTS];
+    /// The counters from slots.
+    fn from_slots(slots: &[u64; COUNTER_SLOTS]) -> Self;
+}
+
+/// Declares a counters struct for a role: named `u64` fields, in slot order.
+macro_rules! counters {
+    ($(#[$meta:meta])* $name:ident = $role:expr; { $($(#[$fmeta:meta])* $field:ident,)* }) => {
+        $(#[$meta])*
+        #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+        pub struct $name {
+            $($(#[$fmeta])* pub $field: u64,)*
+        }
+        impl Counters for $name {
+            const ROLE: Role = $role;
+            fn to_slots(&self) -> [u64; COUNTER_SLOTS] {
+                let mut s = [0; COUNTER_SLOTS];
+                let v = [$(self.$field),*];
+                s[..v.len()].copy_from_slice(&v);
+                s
+            }
+            #[allow(unused_assignments)]
+            fn from_slots(slots: &[u64; COUNTER_SLOTS]) -> Self {
+                let mut i = 0;
+                $(let $field = slots[i]; i += 1;)*
+                Self { $($field),* }
+            }
+        }
+        const _: () = assert!([$(stringify!($field)),*].len() <= COUNTER_SLOTS);
+    };
+}
+
+counters! {
+    /// The plant's counters (simulator or driver).
+    PlantCounters = Role::Plant; {
+        /// Collisions counted (simulator only).
+        collisions,
+        /// Ticks spent braking because no actuator command was fresh.
+        watchdog_ticks,
+        /// States published that were not bounded (a diverging simulation).
+        unbounded_states,
+    }
+}
+
+counters! {
+    /// The DA converter's counters.
+    DacCounters = Role::Dac; {
+        /// Ticks following the first interval of a fresh plan.
+        normal_ticks,
+        /// Ticks following a later interval of the last plan (its predicted inputs).
+        plan_tail_ticks,
+        /// Ticks in safe stop (plan exhausted, state stale) or, for a hold, without a fresh plan.
+        safe_stop_ticks,
+        /// Plans adopted.
+        plans_adopted,
+        /// Intervals for which order m = 0 was chosen.
+        order_m0,
+        /// Intervals for which order m = 1 was chosen.
+        order_m1,
+        /// Intervals for which order m = 2 was chosen.
+        order_m2,
+    }
+}
+
+counters! {
+    /// The MPC's counters.
+    MpcCounters = Role::Mpc; {
+        /// Plans published.
+        plans,
+        /// Solves that failed (no plan published).
+        solves_failed,
+        /// Solves that finished after their deadline (no plan published).
+        solves_late,
+        /// Evasions started (wheelchair).
+        evasions_started,
+        /// Ticks without a fresh plant state (nothing solved).
+        stale_state_ticks,
+        /// Steps planned as a stop because the BMI signal was unusable.
+        stop_plans,
+        /// Ticks skipped because a solve was still in flight.
+        overrun_ticks,
+        /// Solve time of the last plan, ns.
+        last_solve_ns,
+    }
+}
+
+counters! {
+    /// The BMI command source's counters.
+    ClassifierCounters = Role::Classifier; {
+        /// Commands published.
+        commands,
+        /// Commands carrying an evasion (class 1 / -1).
+        evasions,
+        /// Commands flagged "no signal".
+        no_signal,
+    }
+}
+
+counters! {
+    /// The EEG source's counters.
+    EegSourceCounters = Role::EegSource; {
+        /// Chunks published.
+        chunks,
+    }
+}
+
+/// Statistics and heartbeat of one process, published a few times a second and once at exit.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct ProcessStats {
+    /// Header.
+    pub header: Header,
+    /// Process name as in the graph config, NUL-padded UTF-8.
+    pub name: [u8; NAME_LEN],
+    /// OS process id.
+    pub pid: u32,
+    /// 1 in the last sample a process sends before it exits.
+    pub exiting: u8,
+    /// [`Role`] as an integer.
+    pub role: u8,
+    /// Padding, zero.
+    pub _pad: [u8; 2],
+    /// Loop iterations executed.
+    pub loops: u64,
+    /// Deadline misses: late ticks (fast loops) or late/failed solves (mpc).
+    pub deadline_misses: u64,
+    /// Samples rejected by `check` (malformed input from IPC).
+    pub rejected_samples: u64,
+    /// Loop lateness quantiles p50, p99 and max, ns.
+    pub lateness_ns: [u64; 3],
+    /// The role's counters; read and written through [`Counters`] views.
+    slots: [u64; COUNTER_SLOTS],
+}
+
+impl Stamped for ProcessStats {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
+    }
+}
+
+impl Default for ProcessStats {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            name: [0; NAME_LEN],
+            pid: 0,
+            exiting: 0,
+            role: Role::Unknown as u8,
+            _pad: [0; 2],
+            loops: 0,
+            deadline_misses: 0,
+            rejected_samples: 0,
+            lateness_ns: [0; 3],
+            slots: [0; COUNTER_SLOTS],
+        }
+    }
+}
+
+impl ProcessStats {
+    /// Stats for process `name` (truncated to [`NAME_LEN`] bytes) of this pid.
+    pub fn for_process(name: &str) -> Self {
+        let mut s = Self {
+            pid: std::process::id(),
+            ..Self::default()
+        };
+        let bytes = name.as_bytes();
+        let n = bytes.len().min(NAME_LEN);
+        s.name[..n].copy_from_slice(&bytes[..n]);
+        s
+    }
+
+    /// The process name (lossy on invalid UTF-8).
+    pub fn process_name(&self) -> String {
+        let end = self.name.iter().position(|&b| b == 0).unwrap_or(NAME_LEN);
+        String::from_utf8_lossy(&self.name[..end]).into_owned()
+    }
+
+    /// The declared role.
+    pub fn role(&self) -> Role {
+        Role::from_u8(self.role)
+    }
+
+    /// The counters, if this sample is of `C`'s role.
+    pub fn counters<C: Counters>(&self) -> Option<C> {
+        (self.role() == C::ROLE).then(|| C::from_slots(&self.slots))
+    }
+
+    /// Stores `c` and declares its role.
+    pub fn set_counters<C: Counters>(&mut self, c: &C) {
+        self.role = C::ROLE as u8;
+        self.slots = c.to_slots();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_name_round_trips() {
+        let s = ProcessStats::for_process("plant");
+        assert_eq!(s.process_name(), "plant");
+        let long = ProcessStats::for_process(&"x".repeat(40));
+        assert_eq!(long.process_name().len(), NAME_LEN);
+    }
+
+    #[test]
+    fn counters_are_read_only_by_their_role() {
+        let mut s = ProcessStats::for_process("dac");
+        assert!(
+            s.counters::<DacCounters>().is_none(),
+            "no role declared yet"
+        );
+        let c = DacCounters {
+            normal_ticks: 7,
+            order_m2: 3,
+            ..DacCounters::default()
+        };
+        s.set_counters(&c);
+        assert_eq!(s.role(), Role::Dac);
+        assert_eq!(s.counters::<DacCounters>(), Some(c));
+        assert!(s.counters::<PlantCounters>().is_none());
+        s.role = 200;
+        assert_eq!(s.role(), Role::Unknown);
+        assert!(s.counters::<DacCounters>().is_none());
+    }
+}

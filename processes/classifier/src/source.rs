@@ -1,0 +1,113 @@
+//! The EEG source's core: a recording (or synthetic EEG) cut into `bmi/eeg` chunks of about
+//! 100 ms, looped, as an amplifier would stream it.
+
+use crate::edf::EdfFile;
+use crate::features::channels;
+use crate::synthetic::{Settings, generate};
+use stack_ipc::{EEG_CHANNELS, EEG_CHUNK, EegChunk, Header};
+
+/// Samples of the 13 electrodes and their rate, replayed chunk by chunk.
+#[derive(Debug, Clone)]
+pub struct EegReplay {
+    data: Vec<Vec<f64>>,
+    fs: f64,
+    per_chunk: usize,
+    pos: usize,
+    sample_index: u64,
+}
+
+impl EegReplay {
+    /// The 13 electrodes of the EDF+ recording at `path`; errors name the file.
+    pub fn from_edf(path: &std::path::Path) -> Result<Self, String> {
+        let f = EdfFile::read(path).map_err(|e| e.to_string())?;
+        let ch = channels(&f).map_err(|e| format!("{}: {e}", path.display()))?;
+        let fs = f
+            .signal_index("Fz")
+            .and_then(|i| f.sample_rate(i))
+            .ok_or_else(|| format!("{}: no sample rate for Fz", path.display()))?;
+        Self::new(ch, fs)
+    }
+
+    /// Synthetic EEG (the generator's defaults, 60 trials).
+    pub fn synthetic() -> Result<Self, String> {
+        let r = generate(&Settings {
+            trials: 60,
+            ..Settings::default()
+        });
+        Self::new(r.channels, r.fs)
+    }
+
+    /// Replays `data` (13 channels of equal, non-zero length) sampled at `fs` Hz.
+    pub fn new(data: Vec<Vec<f64>>, fs: f64) -> Result<Self, String> {
+        if data.len() != EEG_CHANNELS
+            || data[0].is_empty()
+            || data.iter().any(|c| c.len() != data[0].len())
+        {
+            return Err(format!(
+                "expected {EEG_CHANNELS} non-empty channels of equal length"
+            ));
+        }
+        if !(fs.is_finite() && (1.0..=100_000.0).contains(&fs)) {
+            return Err(format!("sample rate: expected 1..=100000 Hz, found {fs}"));
+        }
+        Ok(Self {
+            per_chunk: ((0.1 * fs).round() as usize).clamp(1, EEG_CHUNK),
+            data,
+            fs,
+            pos: 0,
+            sample_index: 0,
+        })
+    }
+
+    /// The stream's period between chunks, ns.
+    pub fn period_ns(&self) -> u64 {
+        (self.per_chunk as f64 / self.fs * 1e9).round() as u64
+    }
+
+    /// The next chunk, stamped `stamp_ns` (the instant of its last sample).
+    pub fn next_chunk(&mut self, stamp_ns: u64) -> EegChunk {
+        let n = self.data[0].len();
+        let mut c = EegChunk {
+            header: Header { seq: 0, stamp_ns },
+            fs: self.fs,
+            first_sample: self.sample_index,
+            samples: self.per_chunk as u32,
+            channels: EEG_CHANNELS as u32,
+            ..EegChunk::default()
+        };
+        for (ch, x) in self.data.iter().enumerate() {
+            for k in 0..self.per_chunk {
+                c.data[ch * EEG_CHUNK + k] = x[(self.pos + k) % n];
+            }
+        }
+        self.pos = (self.pos + self.per_chunk) % n;
+        self.sample_index += self.per_chunk as u64;
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_loop_over_the_recording() {
+        let data: Vec<Vec<f64>> = (0..13)
+            .map(|c| (0..40).map(|k| (c * 100 + k) as f64).collect())
+            .collect();
+        let mut r = EegReplay::new(data, 160.0).unwrap();
+        assert_eq!(r.period_ns(), 100_000_000);
+        let a = r.next_chunk(1);
+        assert!(a.check().is_ok());
+        assert_eq!((a.samples, a.first_sample), (16, 0));
+        assert_eq!(a.data[EEG_CHUNK + 3], 103.0);
+        r.next_chunk(2);
+        let c = r.next_chunk(3);
+        // Samples 32..48 wrap around the 40-sample recording.
+        assert_eq!(c.data[7], 39.0);
+        assert_eq!(c.data[8], 0.0);
+        assert_eq!(c.first_sample, 32);
+        assert!(EegReplay::new(vec![vec![1.0]; 12], 160.0).is_err());
+        assert!(EegReplay::new(vec![vec![1.0]; 13], f64::NAN).is_err());
+    }
+}

@@ -1,0 +1,182 @@
+//! The command line of `stack`: every subcommand and its arguments (clap definitions only).
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "stack",
+    version,
+    about = "BMI wheelchair / flexible robot control stack"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum BmiCommand {
+    /// Train: features, C by cross-validation, backward electrode selection (nested CV), model file.
+    Train {
+        /// EDF+ recordings with T0 / T1 / T2 annotations.
+        #[arg(long, num_args = 1.., required = true)]
+        edf: Vec<PathBuf>,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Window step inside a segment, ms (the seed reads every 100 ms; larger is faster).
+        #[arg(long, default_value_t = 100)]
+        step_ms: u32,
+        /// Lower edge of the twelve 2 Hz components, Hz (default band 4-28 Hz).
+        #[arg(long, default_value_t = 4.0)]
+        band_lo_hz: f64,
+    },
+    /// Replay a recording through the online path (2 s window, a decision every 100 ms,
+    /// debouncing): false evasions per minute at rest, detection and latency in imagery.
+    Replay {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// EDF+ recording.
+        #[arg(long)]
+        edf: PathBuf,
+        /// A decision must be stable this long, ms.
+        #[arg(long, default_value_t = 500)]
+        hold_ms: u32,
+        /// ... with at least this probability.
+        #[arg(long, default_value_t = 0.6)]
+        threshold: f64,
+        /// No new evasion within this time after one, ms.
+        #[arg(long, default_value_t = 3000)]
+        refractory_ms: u32,
+    },
+    /// Evaluate a model on EDF+ recordings: 3-class, left/right and rest/task.
+    Eval {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// EDF+ recordings.
+        #[arg(long, num_args = 1.., required = true)]
+        edf: Vec<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Start every process of the graph, supervise it, stop it cleanly and print a summary.
+    Launch {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Stop after this many seconds (default: graph.duration_s, else until Ctrl-C).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Also write the summary as JSON to this file.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+        /// Override ipc.instance (graph instance prefix).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root (iceoryx2 root directory).
+        #[arg(long)]
+        ipc_root: Option<String>,
+    },
+    /// Run the scenario in-process on a simulated clock (no IPC) and print its report as JSON.
+    Simulate {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Include the trajectory (one sample per MPC period).
+        #[arg(long)]
+        trace: bool,
+    },
+    /// The adaptive DAC study: orders [0] / [0,1] / [0,1,2] / [1] / [2] x boundary rules on the
+    /// same manoeuvre (scenario runner); prints a Markdown table and writes SVG figures.
+    DacStudy {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+    },
+    /// The robustness study of seed 000 §6: each controller over a 5 x 5 grid of the plant's true
+    /// (l, c) (scenario runner); prints a Markdown table.
+    RobustStudy {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Simulated seconds per run (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Grid points per axis.
+        #[arg(long, default_value_t = 5)]
+        grid: usize,
+        /// Also compare at this horizon including minimax-exact (slow: ~0.1 s per step at N = 5);
+        /// 0 skips it.
+        #[arg(long, default_value_t = 0)]
+        exact_horizon: usize,
+        /// Write the table and the per-point results (JSON) into this directory.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+    },
+    /// Solve one MPC step and print gamma, the whole input plan, status, iterations and solve time.
+    MpcStep {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Measured state "v,omega" (default 0,0); the chair is at its initial pose on the path.
+        #[arg(long)]
+        state: Option<String>,
+        /// Controller (default: the config's).
+        #[arg(long)]
+        controller: Option<String>,
+        /// Horizon (default: the config's).
+        #[arg(long)]
+        horizon: Option<usize>,
+        /// Print JSON (default: a short text summary).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Seed 001: design LQG, MPC0, RMPC0, RMPC1, RMPC1r for the flexible arm from the graph config
+    /// and write the controller file the mpc process loads (synth.controller_file).
+    Synth {
+        /// Flexible-arm graph config.
+        config: PathBuf,
+        /// Write the controller file here instead of synth.controller_file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print Clarabel's iteration log.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// Seed 001 §5 on this model: frequency analysis (Fig. 6-8, 11), nonlinear step and
+    /// disturbance responses (Fig. 9-10), structured robustness (Table 1); SVG figures and tables.
+    ArmStudy {
+        /// Flexible-arm graph config.
+        config: PathBuf,
+        /// Controller file (default: synth.controller_file).
+        #[arg(long)]
+        controllers: Option<PathBuf>,
+        /// Directory for arm_study.md and the figures.
+        #[arg(long, default_value = "target/figures")]
+        out: PathBuf,
+        /// Simulated seconds per nonlinear run.
+        #[arg(long, default_value_t = 5.0)]
+        duration: f64,
+    },
+    /// The BMI classifier: train a model from EDF files, or evaluate one.
+    Bmi {
+        #[command(subcommand)]
+        command: BmiCommand,
+    },
+    /// Validate a graph config (and that every process binary can be found).
+    Check {
+        /// Graph config.
+        config: PathBuf,
+    },
+}

@@ -1,0 +1,95 @@
+//! The BMI command an MPC step sees (seed 000 §6: the BMI is read at constant intervals, every
+//! 100 ms; a command starts an evasion once). One rule for the mpc process and the scenario
+//! runner: an evasion command that no step has seen yet is kept when a later "none" arrives
+//! before the next step, so a confirmed decision is never lost between two MPC periods; a
+//! "no signal" command always replaces it (no evasion starts on a stale stream).
+
+use crate::planner::BmiInput;
+
+/// A command as the latch keeps it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Held {
+    class: i8,
+    value: f64,
+    no_signal: bool,
+    at_ns: u64,
+}
+
+/// The latest BMI command and whether a step has seen it.
+#[derive(Debug, Clone, Default)]
+pub struct BmiLatch {
+    held: Option<Held>,
+    fresh: bool,
+}
+
+impl BmiLatch {
+    /// An empty latch: no command yet (the step plans a stop).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A checked command (class in -1..=1, value in [0, 1]) arrived at `at_ns`.
+    pub fn offer(&mut self, class: i8, value: f64, no_signal: bool, at_ns: u64) {
+        let pending_evasion = self.fresh && self.held.is_some_and(|h| h.class != 0 && !h.no_signal);
+        // Only a plain "none" waits behind it; another evasion or "no signal" replaces it.
+        if pending_evasion && class == 0 && !no_signal {
+            // Keep the evasion; its age still grows from when it arrived.
+            return;
+        }
+        self.held = Some(Held {
+            class,
+            value,
+            no_signal,
+            at_ns,
+        });
+        self.fresh = true;
+    }
+
+    /// The input of the step at `now_ns` (None before any command); the command is seen from now.
+    pub fn take(&mut self, now_ns: u64) -> Option<BmiInput> {
+        let fresh = std::mem::replace(&mut self.fresh, false);
+        self.held.map(|h| BmiInput {
+            class: h.class,
+            value: h.value,
+            no_signal: h.no_signal,
+            age_s: now_ns.saturating_sub(h.at_ns) as f64 * 1e-9,
+            fresh,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn an_unseen_evasion_survives_a_later_none() {
+        let mut l = BmiLatch::new();
+        assert!(l.take(0).is_none());
+        l.offer(1, 0.7, false, 10 * MS);
+        l.offer(0, 0.0, false, 60 * MS);
+        let b = l.take(100 * MS).unwrap();
+        assert_eq!((b.class, b.fresh), (1, true));
+        assert!((b.age_s - 0.09).abs() < 1e-12);
+        // Seen: the next "none" replaces it and the evasion is not fresh again.
+        let again = l.take(200 * MS).unwrap();
+        assert_eq!((again.class, again.fresh), (1, false));
+        l.offer(0, 0.0, false, 210 * MS);
+        let b = l.take(300 * MS).unwrap();
+        assert_eq!((b.class, b.fresh), (0, true));
+    }
+
+    #[test]
+    fn no_signal_replaces_an_evasion_and_a_newer_evasion_wins() {
+        let mut l = BmiLatch::new();
+        l.offer(1, 0.7, false, 0);
+        l.offer(-1, 0.9, false, MS);
+        assert_eq!(l.take(2 * MS).unwrap().class, -1);
+        l.offer(1, 0.5, false, 3 * MS);
+        l.offer(0, 0.0, true, 4 * MS);
+        let b = l.take(5 * MS).unwrap();
+        assert_eq!((b.class, b.no_signal), (0, true), "no signal wins");
+    }
+}

@@ -1,0 +1,115 @@
+//! The wheelchair's controller core (seed 000): the BMI latch, the reference stage (path,
+//! half-oval evasion, stop when the BMI is unusable) and the chosen MPC as the solver.
+
+use crate::control::{Done, Job, NoPlan, Planning, Solve, SolverFactory, finish_solve};
+use crate::latch::BmiLatch;
+use crate::planner::{ControllerImpl, ReferenceStage};
+use crate::{MpcError, Solution};
+use stack_config::WheelchairConfig;
+use stack_ipc::{BmiCommand, MpcCounters, MpcPlan, PlantState, SampleError, WheelchairState};
+
+/// The wheelchair's planning core.
+pub struct WheelchairPlanning {
+    cfg: WheelchairConfig,
+    /// The reference side (path, evasion, stop logic).
+    pub references: ReferenceStage,
+    latch: BmiLatch,
+    state: Option<(WheelchairState, u64)>,
+    state_stale_ns: u64,
+    period_ns: u64,
+    deadline_ns: u64,
+    counters: MpcCounters,
+}
+
+impl WheelchairPlanning {
+    /// The core of `cfg`.
+    pub fn new(cfg: &WheelchairConfig) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            references: ReferenceStage::from_config(cfg),
+            latch: BmiLatch::new(),
+            state: None,
+            state_stale_ns: (cfg.mpc.state_stale_ms * 1e6) as u64,
+            period_ns: stack_ipc::clock::period_ns(cfg.mpc.rate_hz),
+            deadline_ns: (cfg.mpc_deadline_s() * 1e9) as u64,
+            counters: MpcCounters::default(),
+        }
+    }
+
+    /// The plan period, ns.
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+}
+
+impl Solve for ControllerImpl {
+    fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+        ControllerImpl::solve(self, x0, refs)
+    }
+}
+
+impl Planning for WheelchairPlanning {
+    type State = WheelchairState;
+    const USES_BMI: bool = true;
+
+    fn parse_state(s: &PlantState) -> Result<WheelchairState, SampleError> {
+        WheelchairState::from_sample(s)
+    }
+
+    fn observe(&mut self, state: WheelchairState, stamp_ns: u64) {
+        self.state = Some((state, stamp_ns));
+    }
+
+    fn command(&mut self, cmd: &BmiCommand, at_ns: u64) {
+        self.latch
+            .offer(cmd.class, cmd.value, cmd.no_signal(), at_ns);
+    }
+
+    fn job(&mut self, tick_ns: u64, now_ns: u64) -> Option<Job> {
+        let fresh = self
+            .state
+            .filter(|(_, at)| now_ns.saturating_sub(*at) <= self.state_stale_ns);
+        let Some((s, _)) = fresh else {
+            self.counters.stale_state_ticks += 1;
+            return None;
+        };
+        let input = self.latch.take(now_ns);
+        let r = self.references.step(&s.to_array(), input);
+        self.counters.evasions_started += r.evasion_started as u64;
+        self.counters.stop_plans = self.references.stop_steps;
+        Some(Job {
+            x0: r.x0,
+            refs: r.refs,
+            start_ns: tick_ns,
+        })
+    }
+
+    fn finish(&mut self, done: Done) -> Result<MpcPlan, NoPlan> {
+        let stamp = done.job.start_ns + done.elapsed_ns;
+        let r = finish_solve(
+            done,
+            self.period_ns,
+            self.deadline_ns,
+            stamp,
+            &mut self.counters,
+        );
+        self.counters.plans += r.is_ok() as u64;
+        r
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "wheelchair: {:?} MPC, horizon {} at {} Hz",
+            self.cfg.mpc.controller, self.cfg.mpc.horizon, self.cfg.mpc.rate_hz
+        )
+    }
+
+    fn counters(&self) -> MpcCounters {
+        self.counters
+    }
+
+    fn solver_factory(&self) -> SolverFactory {
+        let cfg = self.cfg.clone();
+        Box::new(move || ControllerImpl::from_config(&cfg).map(|c| Box::new(c) as Box<dyn Solve>))
+    }
+}

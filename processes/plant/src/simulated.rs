@@ -1,0 +1,23 @@
+//! The contract between the plant process's one loop and a simulated robot: advance one step
+//! under the latest actuator command (or none), report what happened, publish the state.
+
+use stack_ipc::{CollisionEvent, PlantCounters, PlantState};
+
+/// What the plant process's loop needs of a simulated robot.
+pub trait SimulatedPlant {
+    /// Advances by `dt` s at scenario time `t` under the latest command and its age in s (None
+    /// if none ever arrived; a command older than the watchdog limit brakes). Returns the
+    /// collisions that began in this step (their stamps are the loop's).
+    fn advance(
+        &mut self,
+        t: f64,
+        dt: f64,
+        command: Option<(&[f64; 2], f64)>,
+    ) -> Vec<CollisionEvent>;
+    /// The state sample to publish now (the loop stamps it).
+    fn sample(&mut self) -> PlantState;
+    /// The plant's counters.
+    fn counters(&self) -> PlantCounters;
+    /// One line for the exit report.
+    fn exit_line(&self) -> String;
+}
