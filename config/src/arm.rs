@@ -2,7 +2,7 @@
 
 use crate::ConfigError;
 use crate::schema::{GraphSection, IpcSection, LauncherSection, ProcessSpec};
-use crate::validate::{Checker, validate_ipc};
+use crate::validate::{Checker, validate_common};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -197,11 +197,8 @@ pub struct ArmDacSection {
 impl ArmConfig {
     /// Checks everything serde cannot.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        validate_common(file, &self.common())?;
         let c = Checker { file };
-        if let Some(d) = self.graph.duration_s {
-            c.positive("graph.duration_s", d)?;
-        }
-        validate_ipc(file, &self.ipc)?;
         let a = &self.arm;
         for (key, v) in [("arm.jm", a.jm), ("arm.k", a.k)] {
             c.positive(&format!("{key}[0]"), v[0])?;

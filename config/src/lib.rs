@@ -61,22 +61,30 @@ pub struct Common<'a> {
     pub processes: &'a std::collections::BTreeMap<String, ProcessSpec>,
 }
 
+/// Builds the [`Common`] view of a scenario's config.
+macro_rules! common_sections {
+    ($($t:ty),*) => {$(
+        impl $t {
+            /// The sections every scenario has.
+            pub fn common(&self) -> Common<'_> {
+                Common {
+                    graph: &self.graph,
+                    ipc: &self.ipc,
+                    launcher: &self.launcher,
+                    processes: &self.processes,
+                }
+            }
+        }
+    )*};
+}
+common_sections!(WheelchairConfig, ArmConfig);
+
 impl AnyConfig {
     /// The sections shared by both scenarios.
     pub fn common(&self) -> Common<'_> {
         match self {
-            Self::Wheelchair(c) => Common {
-                graph: &c.graph,
-                ipc: &c.ipc,
-                launcher: &c.launcher,
-                processes: &c.processes,
-            },
-            Self::FlexibleArm(c) => Common {
-                graph: &c.graph,
-                ipc: &c.ipc,
-                launcher: &c.launcher,
-                processes: &c.processes,
-            },
+            Self::Wheelchair(c) => c.common(),
+            Self::FlexibleArm(c) => c.common(),
         }
     }
 }

@@ -215,3 +215,53 @@ fn flexible_arm_config_loads_and_rejects_bad_values() {
         crate::AnyConfig::Wheelchair(_)
     ));
 }
+
+/// The process, launcher and IPC sections are checked by one path for both scenarios: what the
+/// wheelchair rejects, the arm rejects with the same key.
+#[test]
+fn common_sections_are_validated_alike_for_both_scenarios() {
+    let arm = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("flexible_arm.toml"),
+    )
+    .unwrap();
+    let extra = |spec: &str| format!("\n[processes.extra]\nrestart = \"never\"\n{spec}\n");
+    let cases: [(String, &str, &str); 5] = [
+        (
+            extra("binary = \"\""),
+            "processes.extra.binary",
+            "an empty binary",
+        ),
+        (
+            "\n[processes.\"pl ant\"]\nbinary = \"x\"\nrestart = \"never\"\n".into(),
+            "processes.pl ant",
+            "a name with a space",
+        ),
+        (
+            extra("binary = \"x\"\nbackoff_ms = -5.0"),
+            "processes.extra.backoff_ms",
+            "a negative backoff",
+        ),
+        (
+            "\n[launcher]\nstop_timeout_ms = 0.0\nstatus_interval_ms = 1000.0\n".into(),
+            "launcher.stop_timeout_ms",
+            "a zero stop timeout",
+        ),
+        (String::new(), "ipc.instance", "a bad instance"),
+    ];
+    for (append, key, what) in &cases {
+        for (scenario, text) in [("wheelchair", DEFAULT_WHEELCHAIR), ("arm", arm.as_str())] {
+            let text = if *key == "launcher.stop_timeout_ms" {
+                // Both files have a [launcher] table: replace it rather than add a second.
+                text.replace("stop_timeout_ms = 2000.0", "stop_timeout_ms = 0.0")
+            } else if *key == "ipc.instance" {
+                let a = text.find("instance = ").unwrap();
+                let b = text[a..].find('\n').unwrap() + a;
+                format!("{}instance = \"Bad Name\"{}", &text[..a], &text[b..])
+            } else {
+                format!("{text}{append}")
+            };
+            let e = crate::parse_any(&text, "t.toml").expect_err(what);
+            assert_eq!(e.key(), *key, "{scenario}, {what}: {e}");
+        }
+    }
+}

@@ -116,8 +116,26 @@ impl Checker<'_> {
     }
 }
 
+/// The sections every scenario has: `[graph]`, `[ipc]`, `[launcher]`, `[processes]`. One
+/// path for both scenarios, so an arm graph accepts exactly what a wheelchair graph accepts.
+pub(crate) fn validate_common(file: &str, common: &crate::Common<'_>) -> Result<(), ConfigError> {
+    graph(file, common.graph)?;
+    ipc(file, common.ipc)?;
+    launcher(file, common.launcher)?;
+    processes(file, common.processes)
+}
+
+/// `[graph]`.
+fn graph(file: &str, g: &crate::GraphSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    if let Some(d) = g.duration_s {
+        c.positive("graph.duration_s", d)?;
+    }
+    Ok(())
+}
+
 /// `[ipc]`: instance name and root directory.
-pub(crate) fn validate_ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
+fn ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
     let inst = &ipc.instance;
     if inst.is_empty()
         || inst.len() > 24
@@ -143,278 +161,320 @@ pub(crate) fn validate_ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), Co
     Ok(())
 }
 
+/// `[launcher]`.
+fn launcher(file: &str, l: &crate::LauncherSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("launcher.stop_timeout_ms", l.stop_timeout_ms)?;
+    c.positive("launcher.status_interval_ms", l.status_interval_ms)?;
+    Ok(())
+}
+
+/// `[processes]`: names, binaries, restart settings.
+fn processes(
+    file: &str,
+    procs: &std::collections::BTreeMap<String, crate::ProcessSpec>,
+) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    if procs.is_empty() {
+        return Err(ConfigError::invalid(
+            file,
+            "processes",
+            "at least one process",
+            "none",
+        ));
+    }
+    for (name, spec) in procs {
+        if name.is_empty()
+            || name.len() > 32
+            || !name
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+        {
+            return Err(ConfigError::invalid(
+                file,
+                format!("processes.{name}"),
+                "a name of 1..=32 characters [A-Za-z0-9_-]",
+                format!("{name:?}"),
+            ));
+        }
+        if spec.binary.trim().is_empty() {
+            return Err(ConfigError::invalid(
+                file,
+                format!("processes.{name}.binary"),
+                "a non-empty executable name or path",
+                "\"\"",
+            ));
+        }
+        c.non_negative(&format!("processes.{name}.backoff_ms"), spec.backoff_ms)?;
+    }
+    Ok(())
+}
+
 impl WheelchairConfig {
     /// Checks everything serde cannot; `file` names the config in errors.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let c = Checker { file };
-        if let Some(d) = self.graph.duration_s {
-            c.positive("graph.duration_s", d)?;
-        }
-        validate_ipc(file, &self.ipc)?;
+        validate_common(file, &self.common())?;
+        model(file, &self.model)?;
+        plant(file, &self.plant)?;
+        world(file, &self.world)?;
+        reference(file, &self.reference)?;
+        mpc(file, &self.mpc, &self.model, &self.plant)?;
+        dac(file, &self.dac, &self.mpc)?;
+        bmi(file, &self.bmi)
+    }
+}
 
-        let m = &self.model;
-        c.positive("model.mass_kg", m.mass_kg)?;
-        c.positive("model.wheel_inertia", m.wheel_inertia)?;
-        c.positive("model.yaw_inertia", m.yaw_inertia)?;
-        c.positive("model.wheel_radius_m", m.wheel_radius_m)?;
-        c.positive("model.half_track_m", m.half_track_m)?;
-        c.non_negative("model.friction", m.friction)?;
+/// `[model]`: the wheelchair of seed 000 eq. (1).
+fn model(file: &str, m: &crate::WheelchairModel) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("model.mass_kg", m.mass_kg)?;
+    c.positive("model.wheel_inertia", m.wheel_inertia)?;
+    c.positive("model.yaw_inertia", m.yaw_inertia)?;
+    c.positive("model.wheel_radius_m", m.wheel_radius_m)?;
+    c.positive("model.half_track_m", m.half_track_m)?;
+    c.non_negative("model.friction", m.friction)?;
+    Ok(())
+}
 
-        let p = &self.plant;
-        c.positive("plant.rate_hz", p.rate_hz)?;
-        c.positive("plant.true_half_track_m", p.true_half_track_m)?;
-        c.non_negative("plant.true_friction", p.true_friction)?;
-        c.positive("plant.chair_radius_m", p.chair_radius_m)?;
-        for (i, v) in p.initial_pose.iter().enumerate() {
-            c.finite(&format!("plant.initial_pose[{i}]"), *v)?;
-        }
-        c.positive("plant.watchdog_ms", p.watchdog_ms)?;
-        c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
-        c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
-        if p.brake_torque_nm > p.torque_limit_nm {
+/// `[plant]`: the simulated wheelchair.
+fn plant(file: &str, p: &crate::PlantSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("plant.rate_hz", p.rate_hz)?;
+    c.positive("plant.true_half_track_m", p.true_half_track_m)?;
+    c.non_negative("plant.true_friction", p.true_friction)?;
+    c.positive("plant.chair_radius_m", p.chair_radius_m)?;
+    for (i, v) in p.initial_pose.iter().enumerate() {
+        c.finite(&format!("plant.initial_pose[{i}]"), *v)?;
+    }
+    c.positive("plant.watchdog_ms", p.watchdog_ms)?;
+    c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
+    c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
+    if p.brake_torque_nm > p.torque_limit_nm {
+        return Err(ConfigError::invalid(
+            file,
+            "plant.brake_torque_nm",
+            format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
+            p.brake_torque_nm,
+        ));
+    }
+    Ok(())
+}
+
+/// `[world]`: obstacles.
+fn world(file: &str, w: &crate::WorldSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    for (i, o) in w.obstacles.iter().enumerate() {
+        c.finite(&format!("world.obstacles[{i}].x_m"), o.x_m)?;
+        c.finite(&format!("world.obstacles[{i}].y_m"), o.y_m)?;
+        c.positive(&format!("world.obstacles[{i}].radius_m"), o.radius_m)?;
+        c.non_negative(&format!("world.obstacles[{i}].appear_at_s"), o.appear_at_s)?;
+    }
+    Ok(())
+}
+
+/// `[reference]`: path following and the half-oval evasion.
+fn reference(file: &str, r: &crate::ReferenceSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("reference.cruise_speed_mps", r.cruise_speed_mps)?;
+    c.positive("reference.lookahead_m", r.lookahead_m)?;
+    c.positive("reference.evasion_length_m", r.evasion_length_m)?;
+    c.positive("reference.evasion_radius_min_m", r.evasion_radius_min_m)?;
+    c.positive("reference.evasion_radius_max_m", r.evasion_radius_max_m)?;
+    if r.evasion_radius_max_m < r.evasion_radius_min_m {
+        return Err(ConfigError::invalid(
+            file,
+            "reference.evasion_radius_max_m",
+            format!(
+                ">= reference.evasion_radius_min_m ({})",
+                r.evasion_radius_min_m
+            ),
+            r.evasion_radius_max_m,
+        ));
+    }
+    c.positive("reference.max_yaw_rate_radps", r.max_yaw_rate_radps)?;
+    Ok(())
+}
+
+/// `[mpc]` and `[mpc.minimax]`.
+fn mpc(
+    file: &str,
+    mpc: &crate::MpcSection,
+    model: &crate::WheelchairModel,
+    p: &crate::PlantSection,
+) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("mpc.rate_hz", mpc.rate_hz)?;
+    if mpc.horizon == 0 || mpc.horizon > 64 {
+        return Err(ConfigError::invalid(
+            file,
+            "mpc.horizon",
+            "an integer in 1..=64",
+            mpc.horizon,
+        ));
+    }
+    c.spd("mpc.q", &mpc.q, 2)?;
+    c.spd("mpc.r", &mpc.r, 2)?;
+    c.positive("mpc.u_max_nm", mpc.u_max_nm)?;
+    if mpc.u_max_nm > p.torque_limit_nm {
+        return Err(ConfigError::invalid(
+            file,
+            "mpc.u_max_nm",
+            format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
+            mpc.u_max_nm,
+        ));
+    }
+    if let Some(d) = mpc.deadline_ms {
+        c.positive("mpc.deadline_ms", d)?;
+    }
+    c.positive("mpc.state_stale_ms", mpc.state_stale_ms)?;
+    match (&mpc.minimax, mpc.controller) {
+        (None, crate::Controller::MinimaxRt | crate::Controller::MinimaxExact) => {
             return Err(ConfigError::invalid(
                 file,
-                "plant.brake_torque_nm",
-                format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
-                p.brake_torque_nm,
-            ));
-        }
-
-        for (i, o) in self.world.obstacles.iter().enumerate() {
-            c.finite(&format!("world.obstacles[{i}].x_m"), o.x_m)?;
-            c.finite(&format!("world.obstacles[{i}].y_m"), o.y_m)?;
-            c.positive(&format!("world.obstacles[{i}].radius_m"), o.radius_m)?;
-            c.non_negative(&format!("world.obstacles[{i}].appear_at_s"), o.appear_at_s)?;
-        }
-
-        let r = &self.reference;
-        c.positive("reference.cruise_speed_mps", r.cruise_speed_mps)?;
-        c.positive("reference.lookahead_m", r.lookahead_m)?;
-        c.positive("reference.evasion_length_m", r.evasion_length_m)?;
-        c.positive("reference.evasion_radius_min_m", r.evasion_radius_min_m)?;
-        c.positive("reference.evasion_radius_max_m", r.evasion_radius_max_m)?;
-        if r.evasion_radius_max_m < r.evasion_radius_min_m {
-            return Err(ConfigError::invalid(
-                file,
-                "reference.evasion_radius_max_m",
-                format!(
-                    ">= reference.evasion_radius_min_m ({})",
-                    r.evasion_radius_min_m
-                ),
-                r.evasion_radius_max_m,
-            ));
-        }
-        c.positive("reference.max_yaw_rate_radps", r.max_yaw_rate_radps)?;
-
-        let mpc = &self.mpc;
-        c.positive("mpc.rate_hz", mpc.rate_hz)?;
-        if mpc.horizon == 0 || mpc.horizon > 64 {
-            return Err(ConfigError::invalid(
-                file,
-                "mpc.horizon",
-                "an integer in 1..=64",
-                mpc.horizon,
-            ));
-        }
-        c.spd("mpc.q", &mpc.q, 2)?;
-        c.spd("mpc.r", &mpc.r, 2)?;
-        c.positive("mpc.u_max_nm", mpc.u_max_nm)?;
-        if mpc.u_max_nm > p.torque_limit_nm {
-            return Err(ConfigError::invalid(
-                file,
-                "mpc.u_max_nm",
-                format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
-                mpc.u_max_nm,
-            ));
-        }
-        if let Some(d) = mpc.deadline_ms {
-            c.positive("mpc.deadline_ms", d)?;
-        }
-        c.positive("mpc.state_stale_ms", mpc.state_stale_ms)?;
-        match (&mpc.minimax, mpc.controller) {
-            (None, crate::Controller::MinimaxRt | crate::Controller::MinimaxExact) => {
-                return Err(ConfigError::invalid(
-                    file,
-                    "mpc.minimax",
-                    "a [mpc.minimax] table for a minimax controller",
-                    "none",
-                ));
-            }
-            (Some(mm), _) => {
-                for (key, r) in [
-                    ("mpc.minimax.half_track_range_m", mm.half_track_range_m),
-                    ("mpc.minimax.friction_range", mm.friction_range),
-                ] {
-                    if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1]) {
-                        return Err(ConfigError::invalid(
-                            file,
-                            key,
-                            "[lo, hi] with 0 < lo <= hi",
-                            format!("{r:?}"),
-                        ));
-                    }
-                }
-                if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1])
-                    .contains(&self.model.half_track_m)
-                {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "mpc.minimax.half_track_range_m",
-                        format!(
-                            "a range containing model.half_track_m ({})",
-                            self.model.half_track_m
-                        ),
-                        format!("{:?}", mm.half_track_range_m),
-                    ));
-                }
-                if !(mm.friction_range[0]..=mm.friction_range[1]).contains(&self.model.friction) {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "mpc.minimax.friction_range",
-                        format!(
-                            "a range containing model.friction ({})",
-                            self.model.friction
-                        ),
-                        format!("{:?}", mm.friction_range),
-                    ));
-                }
-                c.positive("mpc.minimax.envelope_v_mps", mm.envelope_v_mps)?;
-                c.positive("mpc.minimax.envelope_omega_radps", mm.envelope_omega_radps)?;
-                c.positive("mpc.minimax.disturbance_scale", mm.disturbance_scale)?;
-                c.positive("mpc.minimax.noise[0]", mm.noise[0])?;
-                c.positive("mpc.minimax.noise[1]", mm.noise[1])?;
-                if mm.state_estimate.is_some() && mpc.controller == crate::Controller::MinimaxExact
-                {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "mpc.minimax.state_estimate",
-                        "absent for minimax-exact (the state-estimate ellipsoid is supported by minimax-rt)",
-                        "a bound",
-                    ));
-                }
-                if let Some(se) = mm.state_estimate {
-                    c.positive("mpc.minimax.state_estimate[0]", se[0])?;
-                    c.positive("mpc.minimax.state_estimate[1]", se[1])?;
-                }
-            }
-            (None, _) => {}
-        }
-        c.positive("mpc.bmi_stale_ms", mpc.bmi_stale_ms)?;
-
-        let dac = &self.dac;
-        c.positive("dac.rate_hz", dac.rate_hz)?;
-        if dac.rate_hz < mpc.rate_hz {
-            return Err(ConfigError::invalid(
-                file,
-                "dac.rate_hz",
-                format!(">= mpc.rate_hz ({})", mpc.rate_hz),
-                dac.rate_hz,
-            ));
-        }
-        if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
-            return Err(ConfigError::invalid(
-                file,
-                "dac.orders",
-                "a non-empty subset of [0, 1, 2]",
-                format!("{:?}", dac.orders),
-            ));
-        }
-        if dac.sections == 0 || dac.sections > 100 {
-            return Err(ConfigError::invalid(
-                file,
-                "dac.sections",
-                "an integer in 1..=100",
-                dac.sections,
-            ));
-        }
-        c.positive("dac.state_stale_ms", dac.state_stale_ms)?;
-        c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
-        c.positive(
-            "dac.safe_stop_yaw_decel_radps2",
-            dac.safe_stop_yaw_decel_radps2,
-        )?;
-
-        c.positive("bmi.rate_hz", self.bmi.rate_hz)?;
-        match (&self.bmi.eeg, self.bmi.source) {
-            (None, crate::BmiSource::Eeg) => {
-                return Err(ConfigError::invalid(
-                    file,
-                    "bmi.eeg",
-                    "a [bmi.eeg] table for source = \"eeg\"",
-                    "none",
-                ));
-            }
-            (Some(e), _) => {
-                if e.model.trim().is_empty() {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "bmi.eeg.model",
-                        "a model file path",
-                        "\"\"",
-                    ));
-                }
-                c.positive("bmi.eeg.stale_ms", e.stale_ms)?;
-                c.non_negative("bmi.eeg.hold_ms", e.hold_ms)?;
-                c.in_range("bmi.eeg.threshold", e.threshold, 0.0, 1.0)?;
-                c.non_negative("bmi.eeg.refractory_ms", e.refractory_ms)?;
-                if let Some(t) = e.source_stops_after_s {
-                    c.positive("bmi.eeg.source_stops_after_s", t)?;
-                }
-            }
-            (None, _) => {}
-        }
-        for (i, s) in self.bmi.script.iter().enumerate() {
-            c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
-            if !matches!(s.class, -1..=1) {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("bmi.script[{i}].class"),
-                    "-1, 0 or 1",
-                    s.class,
-                ));
-            }
-            c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
-            c.positive(&format!("bmi.script[{i}].hold_s"), s.hold_s)?;
-        }
-
-        c.positive("launcher.stop_timeout_ms", self.launcher.stop_timeout_ms)?;
-        c.positive(
-            "launcher.status_interval_ms",
-            self.launcher.status_interval_ms,
-        )?;
-
-        if self.processes.is_empty() {
-            return Err(ConfigError::invalid(
-                file,
-                "processes",
-                "at least one process",
+                "mpc.minimax",
+                "a [mpc.minimax] table for a minimax controller",
                 "none",
             ));
         }
-        for (name, spec) in &self.processes {
-            if name.is_empty()
-                || name.len() > 32
-                || !name
-                    .bytes()
-                    .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+        (Some(mm), _) => {
+            for (key, r) in [
+                ("mpc.minimax.half_track_range_m", mm.half_track_range_m),
+                ("mpc.minimax.friction_range", mm.friction_range),
+            ] {
+                if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1]) {
+                    return Err(ConfigError::invalid(
+                        file,
+                        key,
+                        "[lo, hi] with 0 < lo <= hi",
+                        format!("{r:?}"),
+                    ));
+                }
+            }
+            if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1]).contains(&model.half_track_m)
             {
                 return Err(ConfigError::invalid(
                     file,
-                    format!("processes.{name}"),
-                    "a name of 1..=32 characters [A-Za-z0-9_-]",
-                    format!("{name:?}"),
+                    "mpc.minimax.half_track_range_m",
+                    format!(
+                        "a range containing model.half_track_m ({})",
+                        model.half_track_m
+                    ),
+                    format!("{:?}", mm.half_track_range_m),
                 ));
             }
-            if spec.binary.trim().is_empty() {
+            if !(mm.friction_range[0]..=mm.friction_range[1]).contains(&model.friction) {
                 return Err(ConfigError::invalid(
                     file,
-                    format!("processes.{name}.binary"),
-                    "a non-empty executable name or path",
+                    "mpc.minimax.friction_range",
+                    format!("a range containing model.friction ({})", model.friction),
+                    format!("{:?}", mm.friction_range),
+                ));
+            }
+            c.positive("mpc.minimax.envelope_v_mps", mm.envelope_v_mps)?;
+            c.positive("mpc.minimax.envelope_omega_radps", mm.envelope_omega_radps)?;
+            c.positive("mpc.minimax.disturbance_scale", mm.disturbance_scale)?;
+            c.positive("mpc.minimax.noise[0]", mm.noise[0])?;
+            c.positive("mpc.minimax.noise[1]", mm.noise[1])?;
+            if mm.state_estimate.is_some() && mpc.controller == crate::Controller::MinimaxExact {
+                return Err(ConfigError::invalid(
+                    file,
+                    "mpc.minimax.state_estimate",
+                    "absent for minimax-exact (the state-estimate ellipsoid is supported by minimax-rt)",
+                    "a bound",
+                ));
+            }
+            if let Some(se) = mm.state_estimate {
+                c.positive("mpc.minimax.state_estimate[0]", se[0])?;
+                c.positive("mpc.minimax.state_estimate[1]", se[1])?;
+            }
+        }
+        (None, _) => {}
+    }
+    c.positive("mpc.bmi_stale_ms", mpc.bmi_stale_ms)?;
+    Ok(())
+}
+
+/// `[dac]`: the adaptive DA converter.
+fn dac(file: &str, dac: &crate::DacSection, mpc: &crate::MpcSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("dac.rate_hz", dac.rate_hz)?;
+    if dac.rate_hz < mpc.rate_hz {
+        return Err(ConfigError::invalid(
+            file,
+            "dac.rate_hz",
+            format!(">= mpc.rate_hz ({})", mpc.rate_hz),
+            dac.rate_hz,
+        ));
+    }
+    if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
+        return Err(ConfigError::invalid(
+            file,
+            "dac.orders",
+            "a non-empty subset of [0, 1, 2]",
+            format!("{:?}", dac.orders),
+        ));
+    }
+    if dac.sections == 0 || dac.sections > 100 {
+        return Err(ConfigError::invalid(
+            file,
+            "dac.sections",
+            "an integer in 1..=100",
+            dac.sections,
+        ));
+    }
+    c.positive("dac.state_stale_ms", dac.state_stale_ms)?;
+    c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
+    c.positive(
+        "dac.safe_stop_yaw_decel_radps2",
+        dac.safe_stop_yaw_decel_radps2,
+    )?;
+    Ok(())
+}
+
+/// `[bmi]`: the command source.
+fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.positive("bmi.rate_hz", b.rate_hz)?;
+    match (&b.eeg, b.source) {
+        (None, crate::BmiSource::Eeg) => {
+            return Err(ConfigError::invalid(
+                file,
+                "bmi.eeg",
+                "a [bmi.eeg] table for source = \"eeg\"",
+                "none",
+            ));
+        }
+        (Some(e), _) => {
+            if e.model.trim().is_empty() {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.eeg.model",
+                    "a model file path",
                     "\"\"",
                 ));
             }
-            c.non_negative(&format!("processes.{name}.backoff_ms"), spec.backoff_ms)?;
+            c.positive("bmi.eeg.stale_ms", e.stale_ms)?;
+            c.non_negative("bmi.eeg.hold_ms", e.hold_ms)?;
+            c.in_range("bmi.eeg.threshold", e.threshold, 0.0, 1.0)?;
+            c.non_negative("bmi.eeg.refractory_ms", e.refractory_ms)?;
+            if let Some(t) = e.source_stops_after_s {
+                c.positive("bmi.eeg.source_stops_after_s", t)?;
+            }
         }
-        Ok(())
+        (None, _) => {}
     }
+    for (i, s) in b.script.iter().enumerate() {
+        c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
+        if !matches!(s.class, -1..=1) {
+            return Err(ConfigError::invalid(
+                file,
+                format!("bmi.script[{i}].class"),
+                "-1, 0 or 1",
+                s.class,
+            ));
+        }
+        c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
+        c.positive(&format!("bmi.script[{i}].hold_s"), s.hold_s)?;
+    }
+    Ok(())
 }

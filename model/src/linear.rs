@@ -46,38 +46,8 @@ pub fn wheelchair_zoh(p: &Params, dt: f64) -> DiscreteModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    #[derive(Deserialize)]
-    struct Golden {
-        cases: Vec<Case>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Case {
-        label: String,
-        params: Option<GoldenParams>,
-        dt: f64,
-        Ac: Vec<Vec<f64>>,
-        Bc: Vec<Vec<f64>>,
-        Ad: Vec<Vec<f64>>,
-        Bd: Vec<Vec<f64>>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct GoldenParams {
-        M: f64,
-        Iw: f64,
-        Iv: f64,
-        r: f64,
-        l: f64,
-        c: f64,
-    }
-
-    fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
-        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-    }
-
+    use stack_golden::matrix as mat;
+    use stack_golden::wheelchair_zoh::Golden;
     fn rel_err(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
         (a - b).amax() / b.amax().max(1e-300)
     }
@@ -86,8 +56,7 @@ mod tests {
     /// tools/reference/make_golden.py).
     #[test]
     fn zoh_matches_scipy() {
-        let text = include_str!("../../tests/golden/wheelchair_zoh.json");
-        let golden: Golden = serde_json::from_str(text).unwrap();
+        let golden: Golden = stack_golden::load("wheelchair_zoh.json");
         assert!(golden.cases.len() >= 10);
         for c in &golden.cases {
             let (ac, bc) = match &c.params {

@@ -8,6 +8,7 @@ use std::sync::Once;
 use std::time::{Duration, Instant};
 
 static BUILD: Once = Once::new();
+static EXAMPLES: Once = Once::new();
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -34,6 +35,23 @@ pub fn bin_dir() -> PathBuf {
         .and_then(Path::parent)
         .expect("target dir")
         .to_path_buf()
+}
+
+/// Directory of the built examples (`examples/`), building them once.
+pub fn examples_dir() -> PathBuf {
+    EXAMPLES.call_once(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args(["build", "-p", "stack-examples", "--examples"])
+            .current_dir(workspace())
+            .status()
+            .expect("run cargo build");
+        assert!(
+            status.success(),
+            "cargo build -p stack-examples --examples failed"
+        );
+    });
+    bin_dir().join("examples")
 }
 
 /// The `stack` binary.
@@ -178,6 +196,8 @@ impl Drop for TestGraph {
             "stack-mpc",
             "stack-classifier",
             "stack-eeg-source",
+            "plant_driver",
+            "bmi_source",
             "stack",
         ] {
             for pid in self.pids_of(b) {

@@ -82,6 +82,50 @@ fn synthesised_controller_runs_as_a_process_graph() {
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
+/// The scenario runner (`stack simulate`: the same cores on a simulated clock) and the process
+/// graph agree: the same number of controller steps within 2 %, and the same final motor angles
+/// within 0.1 mrad (measured here: 1e-8 rad) after the set-point step and the disturbance.
+#[test]
+fn runner_and_graph_agree_on_the_arm() {
+    let g = TestGraph::new("armagree");
+    let (cfg, _) = arm_config(&g, "rmpc1");
+    synth(&cfg);
+    let out = run_stack(
+        &[
+            "simulate".into(),
+            cfg.display().to_string(),
+            "--duration".into(),
+            "4".into(),
+        ],
+        Duration::from_secs(120),
+    );
+    let r: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    assert_eq!(r["stable"], true, "{r}");
+    let (args, json) = g.launch_args(Some(&cfg), Some("4"));
+    let out = run_stack(&args, Duration::from_secs(120));
+    let t = text(&out);
+    assert!(out.status.success(), "{t}");
+    let s = summary(&json);
+    let steps = r["plans"].as_f64().unwrap();
+    let plans = s["plans_published"].as_f64().unwrap();
+    assert!(
+        (plans - steps).abs() <= 0.02 * steps,
+        "graph {plans} plans, runner {steps} steps\n{t}"
+    );
+    for a in 0..2 {
+        let (graph, runner) = (
+            s["final_state"]["q_m"][a].as_f64().unwrap(),
+            r["final_state"]["q_m"][a].as_f64().unwrap(),
+        );
+        assert!(
+            (graph - runner).abs() < 1e-4,
+            "axis {a}: graph {graph} vs runner {runner}\n{t}"
+        );
+    }
+    assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
+}
+
 #[test]
 fn killed_controller_is_restarted_and_the_arm_recovers() {
     let g = TestGraph::new("armkill");
@@ -129,7 +173,7 @@ fn arm_commands_reject_bad_input_with_one_line() {
     let out = run_stack(&["synth".into(), wheel.clone()], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out).contains("graph.scenario"), "{}", text(&out));
-    let out = run_stack(&["simulate".into(), arm.clone()], Duration::from_secs(30));
+    let out = run_stack(&["dac-study".into(), arm.clone()], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out).contains("flexible-arm graph"), "{}", text(&out));
     let missing = g.root.join("none.json");

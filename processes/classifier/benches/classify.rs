@@ -1,6 +1,8 @@
 //! Feature extraction + prediction for one 2 s, 13-channel window (the online decision every
 //! 100 ms), and training time on a synthetic recording.
-//! Run: `cargo bench -p stack-classifier --bench classify`.
+//! Run: `cargo bench -p stack-classifier --bench classify`. With `STACK_BENCH_MODEL=MODEL` (a
+//! model file of `stack bmi train`, e.g. trained on S001R04) it also times the online decision
+//! with that model on S001R08 of `data/eegmmidb/`, computing only the electrodes it kept.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stack_classifier::features::{Extractor, FeatureSpec};
@@ -49,6 +51,38 @@ fn bench(c: &mut Criterion) {
     );
     g.finish();
     let _ = std::fs::remove_dir_all(&dir);
+    if let Ok(path) = std::env::var("STACK_BENCH_MODEL") {
+        real_model(c, std::path::Path::new(&path));
+    }
+}
+
+/// The online decision with a model trained on real EEG, on S001R08.
+fn real_model(c: &mut Criterion, path: &std::path::Path) {
+    use stack_classifier::edf::EdfFile;
+    use stack_classifier::features::channels;
+    use stack_classifier::model::Model;
+    let m = Model::load(path).unwrap_or_else(|e| panic!("STACK_BENCH_MODEL: {e}"));
+    let edf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/eegmmidb/S001/S001R08.edf");
+    let f = EdfFile::read(&edf).unwrap_or_else(|e| panic!("{e}"));
+    let ch = channels(&f).unwrap();
+    let ex = Extractor::new(m.spec).unwrap();
+    let needed = m.needed_channels();
+    let sv: usize = m.svc.machines.iter().map(|(_, _, b)| b.support.len()).sum();
+    let mut start = 0usize;
+    c.bench_function(
+        &format!(
+            "bmi online decision, real model ({sv} support vectors, {} electrodes kept)",
+            needed.iter().filter(|&&n| n).count()
+        ),
+        |b| {
+            b.iter(|| {
+                start = (start + 16) % (ch[0].len() - 400);
+                let x = ex.features_of(black_box(&ch), start, &needed).unwrap();
+                m.classify(&x).unwrap()
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench);

@@ -117,48 +117,14 @@ pub fn log_components(
 }
 
 #[cfg(test)]
-pub(crate) mod tests_support {
-    /// tests/golden/welch_scipy.json: one window of S001R04 and scipy.signal.welch's output.
-    pub(crate) fn golden_path() -> std::path::PathBuf {
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/golden/welch_scipy.json")
-    }
-}
-
-#[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Golden {
-        samples_uV: Vec<Vec<f64>>,
-        welch: Vec<Entry>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Entry {
-        params: Params,
-        n_segments: usize,
-        freqs_hz: Vec<f64>,
-        pxx_uV2_per_Hz: Vec<Vec<f64>>,
-        components_log10: std::collections::BTreeMap<String, Vec<Vec<f64>>>,
-    }
-    #[derive(Deserialize)]
-    struct Params {
-        fs: f64,
-        nperseg: usize,
-        noverlap: usize,
-    }
-
-    use super::tests_support::golden_path;
-
+    use stack_golden::welch::Golden;
     /// Against scipy.signal.welch on one real 13-channel window (tests/golden/welch_scipy.json),
     /// both segmentations, to 1e-9 relative; and the log components for both bands.
     #[test]
     fn matches_scipy_welch() {
-        let text = std::fs::read_to_string(golden_path()).expect("tests/golden/welch_scipy.json");
-        let g: Golden = serde_json::from_str(&text).unwrap();
+        let g: Golden = stack_golden::load("welch_scipy.json");
         for e in &g.welch {
             let w = Welch::new(e.params.fs, e.params.nperseg, e.params.noverlap).unwrap();
             assert_eq!(w.segments(g.samples_uV[0].len()), e.n_segments);

@@ -3,44 +3,11 @@
 //! pyedflib, scipy.signal.welch, StandardScaler and SVC(C = 1, gamma = 'scale') with GroupKFold.
 //! Same windows, same features, same folds: the figures must agree.
 
-use serde::Deserialize;
 use stack_classifier::cv::{Task, cross_validate};
 use stack_classifier::edf::EdfFile;
 use stack_classifier::features::{Extractor, FeatureSpec, Standardizer, channels, windows};
 use stack_classifier::svm::{Svc, gamma_scale};
-use std::collections::BTreeMap;
-
-#[derive(Deserialize)]
-struct Golden {
-    windows: Windows,
-    feature_rows: BTreeMap<String, Vec<f64>>,
-    tasks: BTreeMap<String, TaskRef>,
-    three_class_fold0: Fold0,
-}
-#[derive(Deserialize)]
-struct Windows {
-    n: usize,
-    trial: Vec<usize>,
-    label: Vec<i8>,
-    start_sample: Vec<usize>,
-}
-#[derive(Deserialize)]
-struct TaskRef {
-    accuracy: f64,
-    balanced_accuracy: f64,
-    windows: Vec<usize>,
-    fold_of_window: Vec<usize>,
-}
-#[derive(Deserialize)]
-struct Fold0 {
-    train_windows: Vec<usize>,
-    test_windows: Vec<usize>,
-    scaler_mean: Vec<f64>,
-    scaler_scale: Vec<f64>,
-    gamma: f64,
-    decision_ovo_first40: Vec<Vec<f64>>,
-    predictions: Vec<i8>,
-}
+use stack_golden::bmi::Golden;
 
 struct Data {
     x: Vec<Vec<f64>>,
@@ -50,7 +17,7 @@ struct Data {
 }
 
 fn data() -> Data {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/eegmmidb/S001");
+    let dir = stack_golden::eeg_dir();
     let spec = FeatureSpec::default();
     let ex = Extractor::new(spec).unwrap();
     let mut d = Data {
@@ -75,7 +42,7 @@ fn data() -> Data {
 }
 
 fn golden() -> Golden {
-    serde_json::from_str(include_str!("../../../tests/golden/bmi_reference.json")).unwrap()
+    stack_golden::load("bmi_reference.json")
 }
 
 #[test]

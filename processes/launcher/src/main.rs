@@ -74,7 +74,7 @@ fn run(command: Command) -> Result<i32, String> {
             config,
             duration,
             trace,
-        } => studies::simulate(&load(&config)?, duration, trace),
+        } => studies::simulate(&load_any(&config)?.0, duration, trace),
         Command::DacStudy {
             config,
             duration,

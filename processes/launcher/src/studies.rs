@@ -1,7 +1,7 @@
 //! The studies and one-shot checks on the scenario runner: `stack simulate`, `stack dac-study`,
 //! `stack robust-study` and `stack mpc-step`.
 
-use stack_config::{Controller, WheelchairConfig};
+use stack_config::{AnyConfig, Controller, WheelchairConfig};
 use stack_scenario::robust_study;
 use std::path::Path;
 
@@ -14,11 +14,34 @@ fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
     }
 }
 
-/// `stack simulate`: the scenario on the runner, its report as JSON.
-pub fn simulate(cfg: &WheelchairConfig, d: Option<f64>, trace: bool) -> Result<i32, String> {
-    let d = duration_of(cfg, d)?;
+/// `stack simulate`: the scenario on the runner (the graph's cores on a simulated clock), its
+/// report as JSON; the keys it shares with `stack launch --summary-json` mean the same.
+pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, String> {
+    let d = d.or(cfg.common().graph.duration_s).unwrap_or(20.0);
+    if !(d.is_finite() && d > 0.0) {
+        return Err(format!("--duration: expected a number > 0, found {d}"));
+    }
     let started = std::time::Instant::now();
-    let report = stack_scenario::run(cfg, d, trace).map_err(|e| e.to_string())?;
+    let report = match cfg {
+        AnyConfig::Wheelchair(c) => {
+            let r = stack_scenario::run(c, d, trace).map_err(|e| e.to_string())?;
+            serde_json::to_value(&r).map_err(|e| e.to_string())?
+        }
+        AnyConfig::FlexibleArm(c) => {
+            let file = stack_mpc::arm::load_controllers(c)?;
+            let name = &c.controller.name;
+            let r = stack_scenario::arm_study::simulate(c, &file, name, 1.0, 1.0, d)?;
+            serde_json::json!({
+                "duration_s": d,
+                "controller": name,
+                "plans": r.t.len(),
+                "stable": r.stable,
+                "rise_s": r.rise_s,
+                "overshoot": r.overshoot,
+                "final_state": r.final_state,
+            })
+        }
+    };
     eprintln!(
         "stack: simulated {d} s in {:.3} s of wall time",
         started.elapsed().as_secs_f64()

@@ -1,27 +1,27 @@
-//! Condensed prediction of a linear model over the horizon: X = Phi x0 + Gamma U with
+//! Condensed prediction of a linear model over the horizon: X = Φ x0 + Γ U with
 //! X = [x(k+1|k); ..; x(k+N|k)], U = [u(k|k); ..; u(k+N-1|k)] (seed 000 §4, the recursion of
 //! eqs. 5-7 without disturbances).
 
 use nalgebra::DMatrix;
 use stack_model::linear::DiscreteModel;
 
-/// Phi (nN x n) and Gamma (nN x mN, block lower triangular with blocks A^(i-j) B).
+/// Φ (nN x n) and Γ (nN x mN, block lower triangular with blocks A^(i-j) B).
 #[derive(Debug, Clone)]
-pub struct Prediction {
-    /// Phi.
+pub struct Condensed {
+    /// Φ: the free response to x0.
     pub phi: DMatrix<f64>,
-    /// Gamma.
-    pub gamma: DMatrix<f64>,
+    /// Γ: the response to the input sequence (not the certified cost bound γ of the minimax MPC).
+    pub input_map: DMatrix<f64>,
     /// Horizon N.
     pub horizon: usize,
 }
 
-impl Prediction {
-    /// Builds Phi and Gamma of `model` over `horizon` steps.
+impl Condensed {
+    /// Builds Φ and Γ of `model` over `horizon` steps.
     pub fn new(model: &DiscreteModel, horizon: usize) -> Self {
         let (n, m) = (model.a.nrows(), model.b.ncols());
         let mut phi = DMatrix::zeros(n * horizon, n);
-        let mut gamma = DMatrix::zeros(n * horizon, m * horizon);
+        let mut input_map = DMatrix::zeros(n * horizon, m * horizon);
         let mut a_pow = DMatrix::identity(n, n);
         // powers[i] = A^i B
         let mut powers = Vec::with_capacity(horizon);
@@ -32,14 +32,14 @@ impl Prediction {
         }
         for i in 0..horizon {
             for j in 0..=i {
-                gamma
+                input_map
                     .view_mut((i * n, j * m), (n, m))
                     .copy_from(&powers[i - j]);
             }
         }
         Self {
             phi,
-            gamma,
+            input_map,
             horizon,
         }
     }
@@ -68,10 +68,10 @@ mod tests {
             b: b.clone(),
             dt: 0.1,
         };
-        let p = Prediction::new(&model, 4);
+        let p = Condensed::new(&model, 4);
         let x0 = nalgebra::DVector::from_vec(vec![1.0, -0.5]);
         let u = nalgebra::DVector::from_vec(vec![0.3, -0.1, 0.2, 0.4, -0.3, 0.0, 0.1, 0.1]);
-        let stacked = &p.phi * &x0 + &p.gamma * &u;
+        let stacked = &p.phi * &x0 + &p.input_map * &u;
         let mut x = x0.clone();
         for j in 0..4 {
             x = &a * &x + &b * u.rows(2 * j, 2);

@@ -7,7 +7,7 @@
 //! and q = 2 Gamma' Qb (Phi x0 - Rf). P and the constraint matrix never change, so the Clarabel
 //! solver is built once (presolve off) and each step only updates q.
 
-use crate::condensed::{Prediction, block_diag};
+use crate::condensed::{Condensed, block_diag};
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -20,7 +20,7 @@ use stack_synth::conic::dense_to_csc;
 
 /// The nominal MPC of one horizon, with its solver kept between steps.
 pub struct NominalMpc {
-    prediction: Prediction,
+    prediction: Condensed,
     a: DMatrix<f64>,
     b: DMatrix<f64>,
     q_bar: DMatrix<f64>,
@@ -58,10 +58,10 @@ impl NominalMpc {
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
         let (nx, nu) = (model.a.nrows(), model.b.ncols());
-        let prediction = Prediction::new(model, horizon);
+        let prediction = Condensed::new(model, horizon);
         let q_bar = block_diag(q, horizon);
         let r_bar = block_diag(r, horizon);
-        let g = &prediction.gamma;
+        let g = &prediction.input_map;
         let p = (g.transpose() * &q_bar * g + r_bar) * 2.0;
         let p = (&p + p.transpose()) * 0.5;
         let lin = g.transpose() * &q_bar * 2.0;
@@ -139,7 +139,7 @@ impl NominalMpc {
         };
         let u: Vec<Vec<f64>> = sol.x.chunks(self.nu).map(|c| c.to_vec()).collect();
         let uv = DVector::from_column_slice(&sol.x);
-        let xs = &self.prediction.phi * &x0v + &self.prediction.gamma * &uv;
+        let xs = &self.prediction.phi * &x0v + &self.prediction.input_map * &uv;
         let x: Vec<Vec<f64>> = xs.as_slice().chunks(self.nx).map(|c| c.to_vec()).collect();
         Ok(Solution {
             u,
@@ -166,38 +166,14 @@ impl NominalMpc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    #[derive(Deserialize)]
-    struct Golden {
-        cases: Vec<Case>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Case {
-        label: String,
-        N: usize,
-        umax: f64,
-        x0: Vec<f64>,
-        r: Vec<Vec<f64>>,
-        A: Vec<Vec<f64>>,
-        B: Vec<Vec<f64>>,
-        Q: Vec<Vec<f64>>,
-        R: Vec<Vec<f64>>,
-        U: Vec<Vec<f64>>,
-        cost: f64,
-        any_active: bool,
-    }
-
-    use crate::planner::matrix as mat;
+    use stack_golden::matrix as mat;
+    use stack_golden::nominal_qp::Golden;
 
     /// Against cvxpy (Clarabel, cross-checked in the script with OSQP and an exact active-set
     /// solve): tests/golden/nominal_mpc_qp.json from tools/reference/make_golden.py.
     #[test]
     fn matches_independent_qp_solutions() {
-        let golden: Golden =
-            serde_json::from_str(include_str!("../../../tests/golden/nominal_mpc_qp.json"))
-                .unwrap();
+        let golden: Golden = stack_golden::load("nominal_mpc_qp.json");
         let mut active = 0;
         for c in &golden.cases {
             let model = DiscreteModel {
@@ -243,11 +219,11 @@ mod tests {
         let mut mpc = NominalMpc::new(&model, &q, &r, 6, 1e6, 1.0).unwrap();
         let refs = vec![vec![0.5, 0.1]; 6];
         let s = mpc.solve(&[0.0, 0.0], &refs).unwrap();
-        let p = Prediction::new(&model, 6);
+        let p = Condensed::new(&model, 6);
         let qb = block_diag(&q, 6);
-        let h = p.gamma.transpose() * &qb * &p.gamma + block_diag(&r, 6);
+        let h = p.input_map.transpose() * &qb * &p.input_map + block_diag(&r, 6);
         let rf = DVector::from_iterator(12, refs.iter().flatten().copied());
-        let g = p.gamma.transpose() * &qb * (-rf);
+        let g = p.input_map.transpose() * &qb * (-rf);
         let u = h.lu().solve(&(-g)).unwrap();
         for (j, uj) in s.u.iter().enumerate() {
             for i in 0..2 {

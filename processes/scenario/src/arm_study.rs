@@ -39,6 +39,8 @@ pub struct ArmRun {
     pub rise_s: [f64; 2],
     /// Overshoot per axis, fraction of the step.
     pub overshoot: [f64; 2],
+    /// The plant's last state in the graph's view: z = [q_m; q̈] and the true state.
+    pub final_state: stack_ipc::ArmState,
 }
 
 /// Runs controller `name` of `file` against the nonlinear plant of `cfg` with K and J_m scaled.
@@ -73,6 +75,7 @@ pub fn simulate(
         stable: true,
         rise_s: [f64::NAN; 2],
         overshoot: [0.0; 2],
+        final_state: stack_ipc::ArmState::default(),
     };
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -104,6 +107,8 @@ pub fn simulate(
             break;
         }
     }
+    // A diverged run (not stable) has no finite final state: it stays at the default.
+    run.final_state = ArmState::from_sample(&sim.sample()).unwrap_or_default();
     for a in 0..2 {
         let y: Vec<f64> = run.qm.iter().map(|q| q[a] / sp[a]).collect();
         let first = |lvl: f64| {

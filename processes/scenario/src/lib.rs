@@ -52,8 +52,8 @@ pub struct ScenarioReport {
     pub max_y_m: f64,
     /// Smallest y reached, m.
     pub min_y_m: f64,
-    /// Final state `[v, omega, x, y, theta]`.
-    pub final_state: [f64; 5],
+    /// Final state `{v, omega, x, y, theta}`.
+    pub final_state: WheelchairState,
     /// Tracking cost sum_k |x(k) - r(k)|_Q^2 over the MPC steps (seed 000 eq. 8's output term).
     pub tracking_cost: f64,
     /// Input cost sum_k |u(k)|_R^2 over the MPC steps.
@@ -111,7 +111,7 @@ pub fn run(
         evasions: 0,
         max_y_m: plant.state[Y],
         min_y_m: plant.state[Y],
-        final_state: plant.state,
+        final_state: WheelchairState::from_array(&plant.state),
         tracking_cost: 0.0,
         input_cost: 0.0,
         max_abs_input_nm: 0.0,
@@ -231,7 +231,7 @@ pub fn run(
         .min_clearance
         .is_finite()
         .then_some(plant.world.min_clearance);
-    report.final_state = plant.state;
+    report.final_state = WheelchairState::from_array(&plant.state);
     report.dac_order_counts = dac.order_counts;
     Ok(report)
 }

@@ -1,5 +1,4 @@
 use super::*;
-use stack_model::wheelchair::X;
 
 #[test]
 fn default_manoeuvre_follows_the_path_and_evades() {
@@ -9,16 +8,16 @@ fn default_manoeuvre_follows_the_path_and_evades() {
     assert_eq!(r.solve_failures, 0);
     // Drove forward about cruise speed x time (minus the evasion detour and start-up).
     assert!(
-        r.final_state[X] > 14.0 && r.final_state[X] < 21.0,
+        r.final_state.x > 14.0 && r.final_state.x < 21.0,
         "x = {}",
-        r.final_state[X]
+        r.final_state.x
     );
     // Evaded to the left (class 1) and came back to the path.
     assert!(r.max_y_m > 1.0, "max y {}", r.max_y_m);
     assert!(
-        r.final_state[Y].abs() < 0.1,
+        r.final_state.y.abs() < 0.1,
         "back on the path: y = {}",
-        r.final_state[Y]
+        r.final_state.y
     );
     assert_eq!(r.collisions, 0, "min clearance {:?}", r.min_clearance_m);
     assert!(r.min_clearance_m.unwrap() > 0.2);

@@ -11,16 +11,7 @@ use stack_synth::model::Linearized;
 use stack_synth::predictive::{Augmented, MpcWeights, kalman_predictor, receding_gains};
 use stack_synth::riccati::care;
 
-fn golden(name: &str) -> serde_json::Value {
-    let path = format!("{}/../../tests/golden/{name}", env!("CARGO_MANIFEST_DIR"));
-    serde_json::from_str(&std::fs::read_to_string(&path).expect("golden file")).expect("json")
-}
-
-fn mat(v: &serde_json::Value) -> DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = Vec::deserialize(v).expect("matrix");
-    let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
-    DMatrix::from_row_iterator(r, c, rows.into_iter().flatten())
-}
+use stack_golden::{json as golden, matrix_value as mat};
 
 fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).norm() / b.norm().max(1e-300)

@@ -51,14 +51,7 @@ fn lmi_gamma_equals_the_independent_hinf_norm_and_improves_on_mpc0() {
     }
     // The optimum against cvxpy (Clarabel and SCS, its own derivation of the closed loop:
     // tools/reference/make_youla_golden.py), by verified norms (Θ itself is not unique).
-    let g: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../tests/golden/arm_youla.json"
-        ))
-        .unwrap(),
-    )
-    .unwrap();
+    let g = stack_golden::json("arm_youla.json");
     assert_eq!(g["nq"].as_u64(), Some(nq as u64));
     let mpc0_ref = g["mpc0"]["wu_tub"].as_f64().unwrap();
     assert!(

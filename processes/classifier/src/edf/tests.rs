@@ -1,21 +1,9 @@
 use super::*;
-use serde::Deserialize;
+use stack_golden::edf::Golden as EdfGolden;
+use stack_golden::welch::Golden as WelchGolden;
 
 fn data_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/eegmmidb/S001")
-}
-
-#[derive(Deserialize)]
-#[allow(non_snake_case)]
-struct WelchGolden {
-    source: Source,
-    channel_labels_in_file: Vec<String>,
-    samples_uV: Vec<Vec<f64>>,
-}
-#[derive(Deserialize)]
-struct Source {
-    start_sample: usize,
-    n_samples: usize,
+    stack_golden::eeg_dir()
 }
 
 /// The 13 electrodes of S001R04 from sample 1600 equal the samples in welch_golden.json (written
@@ -33,10 +21,7 @@ fn reads_s001r04_like_the_reference() {
         ),
         (65, 125, 1.0, "EDF+C")
     );
-    let g: WelchGolden = serde_json::from_str(
-        &std::fs::read_to_string(crate::welch::tests_support::golden_path()).unwrap(),
-    )
-    .unwrap();
+    let g: WelchGolden = stack_golden::load("welch_scipy.json");
     for (label, want) in g.channel_labels_in_file.iter().zip(&g.samples_uV) {
         let i = f.signal_index(label).unwrap_or_else(|| panic!("{label}"));
         assert_eq!(f.sample_rate(i), Some(160.0));
@@ -108,61 +93,11 @@ fn malformed_files_are_errors() {
     );
 }
 
-#[derive(Deserialize)]
-struct EdfGolden {
-    electrodes: Vec<String>,
-    files: std::collections::BTreeMap<String, GoldenFile>,
-}
-#[derive(Deserialize)]
-struct GoldenFile {
-    header: GoldenHeader,
-    sample_indices: Vec<usize>,
-    samples: std::collections::BTreeMap<String, GoldenSamples>,
-    annotations: Vec<GoldenAnnotation>,
-}
-#[derive(Deserialize)]
-struct GoldenHeader {
-    patient: String,
-    recording: String,
-    startdate: String,
-    starttime: String,
-    header_bytes: usize,
-    n_records: usize,
-    reserved: String,
-    signals: Vec<GoldenSignal>,
-}
-#[derive(Deserialize)]
-struct GoldenSignal {
-    label: String,
-    physical_dimension: String,
-    physical_min: f64,
-    physical_max: f64,
-    digital_min: i32,
-    digital_max: i32,
-    prefilter: String,
-    samples_per_record: usize,
-}
-#[derive(Deserialize)]
-struct GoldenSamples {
-    signal_index: usize,
-    n_samples: usize,
-    values: Vec<f64>,
-    sum: f64,
-    sum_sq: f64,
-}
-#[derive(Deserialize)]
-struct GoldenAnnotation {
-    onset_s: f64,
-    duration_s: Option<f64>,
-    text: String,
-}
-
 /// Header, samples and annotations of all four S001 files against pyedflib (cross-checked with
 /// mne and a raw numpy parse): tests/golden/eegmmidb_s001.json from tools/reference/make_edf_golden.py.
 #[test]
 fn all_s001_files_match_pyedflib() {
-    let g: EdfGolden =
-        serde_json::from_str(include_str!("../../../../tests/golden/eegmmidb_s001.json")).unwrap();
+    let g: EdfGolden = stack_golden::load("eegmmidb_s001.json");
     assert_eq!(g.files.len(), 4);
     for (name, want) in &g.files {
         let f = EdfFile::read(&data_dir().join(name)).unwrap();

@@ -17,7 +17,7 @@
 //! admissible d exactly: |v_a| + sum_b |P_b^{-1/2} h_ab| <= u_max with h_a the row of Mbar Gz, as
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
-use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks};
+use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks};
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -29,7 +29,7 @@ use stack_synth::conic::svec;
 
 /// The minimax-exact controller of one horizon.
 pub struct MinimaxExact {
-    pred: Prediction,
+    pred: FeedbackPrediction,
     gz: DMatrix<f64>,
     s_blocks: Vec<DMatrix<f64>>,
     n: usize,
@@ -98,7 +98,7 @@ impl MinimaxExact {
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
         // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
-        let pred = Prediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n);
+        let pred = FeedbackPrediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n);
         let mut gz = pred.xd.clone();
         for k in 0..n {
             for l in 0..2 {
@@ -349,48 +349,14 @@ impl MinimaxExact {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    #[derive(Deserialize)]
-    struct Golden {
-        model: Model,
-        cases: Vec<Case>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Model {
-        A: Vec<Vec<f64>>,
-        B: Vec<Vec<f64>>,
-        Q: Vec<Vec<f64>>,
-        R: Vec<Vec<f64>>,
-    }
-    #[derive(Deserialize)]
-    #[allow(non_snake_case)]
-    struct Case {
-        label: String,
-        N: usize,
-        umax: f64,
-        x0: Vec<f64>,
-        r: Vec<Vec<f64>>,
-        Pw: Vec<Vec<f64>>,
-        Peta: Vec<Vec<f64>>,
-        G0: Vec<Vec<f64>>,
-        H: Vec<Vec<f64>>,
-        Gzeta: Vec<Vec<f64>>,
-        gamma: f64,
-        u0: Vec<f64>,
-        any_active: bool,
-    }
-
-    use crate::planner::matrix as mat;
+    use stack_golden::matrix as mat;
+    use stack_golden::minimax::Exact as Golden;
 
     /// gamma and u(k|k) against cvxpy (Clarabel, SCS, CVXOPT) on every case; the problem maps
     /// against the script's. (v beyond v_0 and Mbar are not unique, so they are not compared.)
     #[test]
     fn matches_cvxpy() {
-        let g: Golden =
-            serde_json::from_str(include_str!("../../../../tests/golden/minimax_exact.json"))
-                .unwrap();
+        let g: Golden = stack_golden::load("minimax_exact.json");
         let (mut small, mut active) = (0, 0);
         for c in &g.cases {
             let mut ctl = MinimaxExact::new(

@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector};
 
 /// The constant part of the prediction (everything but x0 and r).
 #[derive(Debug, Clone)]
-pub struct Prediction {
+pub struct FeedbackPrediction {
     /// Horizon N.
     pub n: usize,
     /// d -> residuals (4N x 4N).
@@ -33,7 +33,7 @@ pub struct Prediction {
     pub xd: DMatrix<f64>,
 }
 
-impl Prediction {
+impl FeedbackPrediction {
     /// Builds the maps for model (A, B), gain K, weights Q, R (diagonal square roots are taken
     /// entry-wise from the Cholesky factor) and horizon N.
     pub fn new(

@@ -22,7 +22,7 @@
 //! Cholesky factorisation of the 4N x 4N matrix S and dense products of the same size.
 
 use super::dare::lqr;
-use super::prediction::{Prediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
+use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
 use crate::{MpcError, Solution};
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
@@ -51,7 +51,7 @@ impl Default for Settings {
 /// The minimax-rt controller of one horizon.
 #[derive(Debug, Clone)]
 pub struct MinimaxRt {
-    pred: Prediction,
+    pred: FeedbackPrediction,
     /// Pre-stabilising gain K (LQR of the nominal model).
     pub k: DMatrix<f64>,
     blocks: Vec<DMatrix<f64>>,
@@ -112,7 +112,7 @@ impl MinimaxRt {
         let (_, k) = lqr(a, b, q, r).ok_or_else(|| {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;
-        let pred = Prediction::with_state_error(a, b, &k, q, r, n, p_e.is_some());
+        let pred = FeedbackPrediction::with_state_error(a, b, &k, q, r, n, p_e.is_some());
         let mut blocks = disturbance_blocks(n, p_w, p_eta);
         if let Some(pe) = p_e {
             blocks.push(pe.clone());
@@ -144,7 +144,7 @@ impl MinimaxRt {
     }
 
     /// The prediction maps.
-    pub fn prediction(&self) -> &Prediction {
+    pub fn prediction(&self) -> &FeedbackPrediction {
         &self.pred
     }
 

@@ -1,49 +1,11 @@
 use super::*;
-use serde::Deserialize;
-
-#[derive(Deserialize)]
-struct Golden {
-    model: GoldenModel,
-    cases: Vec<Case>,
-}
-#[derive(Deserialize)]
-#[allow(non_snake_case)]
-struct GoldenModel {
-    A: Vec<Vec<f64>>,
-    B: Vec<Vec<f64>>,
-    Q: Vec<Vec<f64>>,
-    R: Vec<Vec<f64>>,
-    K: Vec<Vec<f64>>,
-}
-#[derive(Deserialize)]
-#[allow(non_snake_case)]
-struct Case {
-    label: String,
-    N: usize,
-    umax: f64,
-    x0: Vec<f64>,
-    r: Vec<Vec<f64>>,
-    Pw: Vec<Vec<f64>>,
-    Peta: Vec<Vec<f64>>,
-    G: Vec<Vec<f64>>,
-    e0: Vec<f64>,
-    Ev: Vec<Vec<f64>>,
-    t: Vec<Vec<f64>>,
-    gamma: f64,
-    u0: Vec<f64>,
-    any_active: bool,
-    polished: Option<Polished>,
-}
-#[derive(Deserialize)]
-struct Polished {
-    gamma: f64,
-    u0: Vec<f64>,
-}
-
-use crate::planner::matrix as mat;
+use stack_golden::matrix as mat;
+use stack_golden::minimax::{
+    Model as GoldenModel, Rt as Golden, RtCase as Case, Xest as XestGolden,
+};
 
 fn golden() -> Golden {
-    serde_json::from_str(include_str!("../../../../../tests/golden/minimax_rt.json")).unwrap()
+    stack_golden::load("minimax_rt.json")
 }
 
 fn controller(g: &GoldenModel, c: &Case) -> MinimaxRt {
@@ -207,42 +169,12 @@ fn certificate_holds_for_sampled_disturbances() {
     }
 }
 
-#[derive(Deserialize)]
-struct XestGolden {
-    model: GoldenModel,
-    cases: Vec<XestCase>,
-}
-#[derive(Deserialize)]
-#[allow(non_snake_case)]
-struct XestCase {
-    label: String,
-    N: usize,
-    umax: f64,
-    x0hat: Vec<f64>,
-    r: Vec<Vec<f64>>,
-    Pw: Vec<Vec<f64>>,
-    Peta: Vec<Vec<f64>>,
-    Pe: Vec<Vec<f64>>,
-    G: Vec<Vec<f64>>,
-    t: Vec<Vec<f64>>,
-    any_active: bool,
-    polished: Polished,
-    compare_rt: Option<CompareRt>,
-}
-#[derive(Deserialize)]
-struct CompareRt {
-    gamma_rt_polished: f64,
-}
-
 /// Seed 000 §7 option: with the state-estimate ellipsoid, gamma and u0 match the cvxpy reference
 /// (tests/golden/minimax_rt_xest.json) to 1e-5; a negligible ellipsoid gives back minimax-rt's
 /// gamma; and the ellipsoid only ever raises gamma.
 #[test]
 fn state_estimate_ellipsoid_matches_cvxpy() {
-    let g: XestGolden = serde_json::from_str(include_str!(
-        "../../../../../tests/golden/minimax_rt_xest.json"
-    ))
-    .unwrap();
+    let g: XestGolden = stack_golden::load("minimax_rt_xest.json");
     let (mut active, mut n10) = (0, 0);
     for c in &g.cases {
         let (a, b, q, r) = (

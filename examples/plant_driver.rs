@@ -1,0 +1,66 @@
+//! A plant driver: the whole contract of a plant is `plant/actuator` in and `plant/state` out.
+//!
+//! A real driver talks to its motor controller where `Hardware` stands; here the "hardware" is
+//! seed 000's wheelchair model integrated in place, so the example runs anywhere. Point
+//! `processes.plant.binary` at the built example and `stack launch` runs the graph with it.
+
+use stack_config::AnyConfig;
+use stack_ipc::{ActuatorCommand, PlantCounters, PlantState, WheelchairState};
+use stack_model::wheelchair::{Params, State, braking_torques, rk4_step};
+use stack_shell::{Loop, join, newest_valid};
+
+/// Stands in for a motor board: apply torques, read back the chair's motion.
+struct Hardware {
+    params: Params,
+    state: State,
+}
+
+impl Hardware {
+    fn apply(&mut self, torques: [f64; 2], dt: f64) -> WheelchairState {
+        self.state = rk4_step(&self.params.coefficients(), &self.state, &torques, dt);
+        WheelchairState::from_array(&self.state)
+    }
+}
+
+fn main() {
+    let j = join("plant_driver");
+    let AnyConfig::Wheelchair(cfg) = &j.scenario else {
+        j.not_in("flexible-arm")
+    };
+    let mut hw = Hardware {
+        params: Params::from(&cfg.model),
+        state: {
+            let p = cfg.plant.initial_pose;
+            [0.0, 0.0, p[0], p[1], p[2]]
+        },
+    };
+    let actuator = j.subscriber::<ActuatorCommand>();
+    let mut state_out = j.publisher::<PlantState>();
+    let (watchdog_ns, limit) = (
+        (cfg.plant.watchdog_ms * 1e6) as u64,
+        cfg.plant.torque_limit_nm,
+    );
+    let mut lp = Loop::new(&j, cfg.plant.rate_hz);
+    let dt = lp.period_ns() as f64 * 1e-9;
+    let mut last: Option<([f64; 2], u64)> = None;
+    let mut counters = PlantCounters::default();
+    lp.run(|tick, stats| {
+        if let Some(u) = newest_valid(&actuator, stats, |c| c.check(2).map(|_| [c.u[0], c.u[1]])) {
+            last = Some((u, tick.now_ns));
+        }
+        // A driver's own watchdog: no fresh command, brake to standstill.
+        let torques = match last.filter(|(_, at)| tick.now_ns - at <= watchdog_ns) {
+            Some((u, _)) => u.map(|x| x.clamp(-limit, limit)),
+            None => {
+                counters.watchdog_ticks += 1;
+                let k = hw.params.coefficients();
+                braking_torques(&k, hw.state[0], hw.state[1], 1.0, 2.0, limit, 0.3)
+            }
+        };
+        let mut s = PlantState::default();
+        hw.apply(torques, dt).write(&mut s);
+        s.header.stamp_ns = tick.now_ns;
+        let _ = state_out.publish(s);
+        counters
+    });
+}
