@@ -1,7 +1,7 @@
 //! The flexible arm's controller core (seed 001): the set-point schedule of the experiment
 //! (§5.3) and the synthesised fixed linear controller, one sample per period, as the solver.
 
-use crate::control::{Done, Job, NoPlan, Planning, Solve, SolverFactory, finish_solve};
+use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, finish_solve};
 use crate::{MpcError, Solution};
 use stack_config::ArmConfig;
 use stack_ipc::{ArmState, BmiCommand, MpcCounters, MpcPlan, PlantState, SampleError, SolveStatus};
@@ -109,8 +109,7 @@ pub struct ArmPlanning {
     name: String,
     schedule: SetpointSchedule,
     epoch_ns: u64,
-    latest: Option<([f64; 4], u64)>,
-    stale_ns: u64,
+    z: Latest<[f64; 4]>,
     period_ns: u64,
     counters: MpcCounters,
 }
@@ -124,8 +123,7 @@ impl ArmPlanning {
             schedule: SetpointSchedule::new(cfg, r0),
             file,
             epoch_ns,
-            latest: None,
-            stale_ns: (cfg.controller.state_stale_ms * 1e6) as u64,
+            z: Latest::new((cfg.controller.state_stale_ms * 1e6) as u64),
             period_ns: stack_ipc::clock::period_ns(cfg.controller.rate_hz),
             counters: MpcCounters::default(),
         }
@@ -146,16 +144,13 @@ impl Planning for ArmPlanning {
     }
 
     fn observe(&mut self, state: ArmState, stamp_ns: u64) {
-        self.latest = Some((state.z(), stamp_ns));
+        self.z.set(state.z(), stamp_ns);
     }
 
     fn command(&mut self, _cmd: &BmiCommand, _at_ns: u64) {}
 
     fn job(&mut self, tick_ns: u64, now_ns: u64) -> Option<Job> {
-        let fresh = self
-            .latest
-            .filter(|(_, at)| now_ns.saturating_sub(*at) <= self.stale_ns);
-        let Some((z, _)) = fresh else {
+        let Some(z) = self.z.fresh(now_ns) else {
             self.counters.stale_state_ticks += 1;
             return None;
         };
@@ -168,17 +163,8 @@ impl Planning for ArmPlanning {
     }
 
     fn finish(&mut self, done: Done) -> Result<MpcPlan, NoPlan> {
-        let stamp = done.job.start_ns + done.elapsed_ns;
         // The fixed controller's step is sub-microsecond: its deadline is the period.
-        let r = finish_solve(
-            done,
-            self.period_ns,
-            self.period_ns,
-            stamp,
-            &mut self.counters,
-        );
-        self.counters.plans += r.is_ok() as u64;
-        r
+        finish_solve(done, self.period_ns, self.period_ns, &mut self.counters)
     }
 
     fn describe(&self) -> String {

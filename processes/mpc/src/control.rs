@@ -132,14 +132,44 @@ pub fn plan_sample(
     Some(p)
 }
 
-/// The outcome of a finished solve under `deadline_ns`: the plan, or why there is none.
+/// The newest value of an input and when it was stamped; stale after `stale_ns`.
+#[derive(Debug, Clone, Copy)]
+pub struct Latest<T: Copy> {
+    value: Option<(T, u64)>,
+    stale_ns: u64,
+}
+
+impl<T: Copy> Latest<T> {
+    /// Nothing yet; values older than `stale_ns` are stale.
+    pub fn new(stale_ns: u64) -> Self {
+        Self {
+            value: None,
+            stale_ns,
+        }
+    }
+
+    /// A new value stamped `stamp_ns`.
+    pub fn set(&mut self, value: T, stamp_ns: u64) {
+        self.value = Some((value, stamp_ns));
+    }
+
+    /// The value if it is fresh at `now_ns`.
+    pub fn fresh(&self, now_ns: u64) -> Option<T> {
+        self.value
+            .filter(|(_, at)| now_ns.saturating_sub(*at) <= self.stale_ns)
+            .map(|(v, _)| v)
+    }
+}
+
+/// The outcome of a finished solve under `deadline_ns`: the plan (stamped when the solve ended,
+/// counted in `counters.plans`), or why there is none (counted too).
 pub fn finish_solve(
     done: Done,
     period_ns: u64,
     deadline_ns: u64,
-    stamp_ns: u64,
     counters: &mut MpcCounters,
 ) -> Result<MpcPlan, NoPlan> {
+    let stamp_ns = done.job.start_ns + done.elapsed_ns;
     counters.last_solve_ns = done.elapsed_ns;
     let sol = match done.result {
         Ok(s) => s,
@@ -155,7 +185,7 @@ pub fn finish_solve(
             deadline_ns,
         });
     }
-    plan_sample(
+    let plan = plan_sample(
         &sol,
         &done.job.refs,
         done.job.start_ns,
@@ -168,7 +198,9 @@ pub fn finish_solve(
         NoPlan::Failed(MpcError::Dimension(
             "the solution does not fit a plan sample".into(),
         ))
-    })
+    })?;
+    counters.plans += 1;
+    Ok(plan)
 }
 
 #[cfg(test)]
@@ -220,13 +252,13 @@ mod tests {
             result: Ok(solution(2, 2)),
             elapsed_ns: 50,
         };
-        assert!(finish_solve(ok.clone(), 100, 100, 0, &mut c).is_ok());
+        assert!(finish_solve(ok.clone(), 100, 100, &mut c).is_ok());
         let late = Done {
             elapsed_ns: 150,
             ..ok
         };
         assert!(matches!(
-            finish_solve(late, 100, 100, 0, &mut c),
+            finish_solve(late, 100, 100, &mut c),
             Err(NoPlan::Late { .. })
         ));
         let failed = Done {
@@ -235,9 +267,12 @@ mod tests {
             elapsed_ns: 1,
         };
         assert!(matches!(
-            finish_solve(failed, 100, 100, 0, &mut c),
+            finish_solve(failed, 100, 100, &mut c),
             Err(NoPlan::Failed(_))
         ));
-        assert_eq!((c.solves_late, c.solves_failed, c.last_solve_ns), (1, 1, 1));
+        assert_eq!(
+            (c.plans, c.solves_late, c.solves_failed, c.last_solve_ns),
+            (1, 1, 1, 1)
+        );
     }
 }

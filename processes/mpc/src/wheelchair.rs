@@ -1,7 +1,7 @@
 //! The wheelchair's controller core (seed 000): the BMI latch, the reference stage (path,
 //! half-oval evasion, stop when the BMI is unusable) and the chosen MPC as the solver.
 
-use crate::control::{Done, Job, NoPlan, Planning, Solve, SolverFactory, finish_solve};
+use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, finish_solve};
 use crate::latch::BmiLatch;
 use crate::planner::{ControllerImpl, ReferenceStage};
 use crate::{MpcError, Solution};
@@ -14,8 +14,7 @@ pub struct WheelchairPlanning {
     /// The reference side (path, evasion, stop logic).
     pub references: ReferenceStage,
     latch: BmiLatch,
-    state: Option<(WheelchairState, u64)>,
-    state_stale_ns: u64,
+    state: Latest<WheelchairState>,
     period_ns: u64,
     deadline_ns: u64,
     counters: MpcCounters,
@@ -28,8 +27,7 @@ impl WheelchairPlanning {
             cfg: cfg.clone(),
             references: ReferenceStage::from_config(cfg),
             latch: BmiLatch::new(),
-            state: None,
-            state_stale_ns: (cfg.mpc.state_stale_ms * 1e6) as u64,
+            state: Latest::new((cfg.mpc.state_stale_ms * 1e6) as u64),
             period_ns: stack_ipc::clock::period_ns(cfg.mpc.rate_hz),
             deadline_ns: (cfg.mpc_deadline_s() * 1e9) as u64,
             counters: MpcCounters::default(),
@@ -57,7 +55,7 @@ impl Planning for WheelchairPlanning {
     }
 
     fn observe(&mut self, state: WheelchairState, stamp_ns: u64) {
-        self.state = Some((state, stamp_ns));
+        self.state.set(state, stamp_ns);
     }
 
     fn command(&mut self, cmd: &BmiCommand, at_ns: u64) {
@@ -66,10 +64,7 @@ impl Planning for WheelchairPlanning {
     }
 
     fn job(&mut self, tick_ns: u64, now_ns: u64) -> Option<Job> {
-        let fresh = self
-            .state
-            .filter(|(_, at)| now_ns.saturating_sub(*at) <= self.state_stale_ns);
-        let Some((s, _)) = fresh else {
+        let Some(s) = self.state.fresh(now_ns) else {
             self.counters.stale_state_ticks += 1;
             return None;
         };
@@ -85,16 +80,7 @@ impl Planning for WheelchairPlanning {
     }
 
     fn finish(&mut self, done: Done) -> Result<MpcPlan, NoPlan> {
-        let stamp = done.job.start_ns + done.elapsed_ns;
-        let r = finish_solve(
-            done,
-            self.period_ns,
-            self.deadline_ns,
-            stamp,
-            &mut self.counters,
-        );
-        self.counters.plans += r.is_ok() as u64;
-        r
+        finish_solve(done, self.period_ns, self.deadline_ns, &mut self.counters)
     }
 
     fn describe(&self) -> String {

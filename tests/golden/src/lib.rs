@@ -168,23 +168,45 @@ pub mod minimax {
         /// Cases.
         pub cases: Vec<RtCase>,
     }
-    /// One minimax-rt case.
+    /// What every minimax case states: the problem's size, references and disturbance bounds.
     #[derive(Deserialize)]
-    pub struct RtCase {
+    pub struct Problem {
         /// Label.
         pub label: String,
         /// Horizon.
         pub N: usize,
         /// Input bound.
         pub umax: f64,
-        /// Measured state.
-        pub x0: Vec<f64>,
         /// References.
         pub r: Vec<Vec<f64>>,
         /// P_w.
         pub Pw: Vec<Vec<f64>>,
         /// P_eta.
         pub Peta: Vec<Vec<f64>>,
+        /// Whether an input bound is active at the optimum.
+        pub any_active: bool,
+    }
+    /// The case types read their [`Problem`] fields directly (`case.label`).
+    macro_rules! problem {
+        ($($t:ty),*) => {$(
+            impl std::ops::Deref for $t {
+                type Target = Problem;
+                fn deref(&self) -> &Problem {
+                    &self.problem
+                }
+            }
+        )*};
+    }
+    problem!(RtCase, XestCase, ExactCase);
+
+    /// One minimax-rt case.
+    #[derive(Deserialize)]
+    pub struct RtCase {
+        /// The problem.
+        #[serde(flatten)]
+        pub problem: Problem,
+        /// Measured state.
+        pub x0: Vec<f64>,
         /// Disturbance map G.
         pub G: Vec<Vec<f64>>,
         /// e0.
@@ -197,8 +219,6 @@ pub mod minimax {
         pub gamma: f64,
         /// u(k|k).
         pub u0: Vec<f64>,
-        /// Whether an input bound is active.
-        pub any_active: bool,
         /// Newton-polished optimum, where the solvers disagreed.
         pub polished: Option<Polished>,
     }
@@ -213,28 +233,17 @@ pub mod minimax {
     /// One case with the state-estimate ellipsoid.
     #[derive(Deserialize)]
     pub struct XestCase {
-        /// Label.
-        pub label: String,
-        /// Horizon.
-        pub N: usize,
-        /// Input bound.
-        pub umax: f64,
+        /// The problem.
+        #[serde(flatten)]
+        pub problem: Problem,
         /// The state estimate.
         pub x0hat: Vec<f64>,
-        /// References.
-        pub r: Vec<Vec<f64>>,
-        /// P_w.
-        pub Pw: Vec<Vec<f64>>,
-        /// P_eta.
-        pub Peta: Vec<Vec<f64>>,
         /// P_e.
         pub Pe: Vec<Vec<f64>>,
         /// Disturbance map G.
         pub G: Vec<Vec<f64>>,
         /// Input tightening.
         pub t: Vec<Vec<f64>>,
-        /// Whether an input bound is active.
-        pub any_active: bool,
         /// The optimum.
         pub polished: Polished,
         /// minimax-rt's γ on the same case without the ellipsoid.
@@ -257,20 +266,11 @@ pub mod minimax {
     /// One minimax-exact case.
     #[derive(Deserialize)]
     pub struct ExactCase {
-        /// Label.
-        pub label: String,
-        /// Horizon.
-        pub N: usize,
-        /// Input bound.
-        pub umax: f64,
+        /// The problem.
+        #[serde(flatten)]
+        pub problem: Problem,
         /// Measured state.
         pub x0: Vec<f64>,
-        /// References.
-        pub r: Vec<Vec<f64>>,
-        /// P_w.
-        pub Pw: Vec<Vec<f64>>,
-        /// P_eta.
-        pub Peta: Vec<Vec<f64>>,
         /// G0.
         pub G0: Vec<Vec<f64>>,
         /// H.
@@ -281,8 +281,6 @@ pub mod minimax {
         pub gamma: f64,
         /// u(k|k).
         pub u0: Vec<f64>,
-        /// Whether an input bound is active.
-        pub any_active: bool,
     }
 }
 
