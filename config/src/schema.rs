@@ -24,6 +24,9 @@ pub struct WheelchairConfig {
     pub mpc: MpcSection,
     /// The DA converter: output rate, spline orders, safe stop.
     pub dac: DacSection,
+    /// The guard on the actuator path: stops the chair before a sensed obstacle.
+    #[serde(default)]
+    pub guard: GuardSection,
     /// The BMI command source.
     pub bmi: BmiSection,
     /// Supervisor settings of the launcher.
@@ -104,6 +107,81 @@ pub struct PlantSection {
     pub brake_torque_nm: f64,
     /// Torque saturation of the motors, N m per wheel.
     pub torque_limit_nm: f64,
+    /// The simulated range sensor (a planar scanner at the chair's centre).
+    #[serde(default)]
+    pub range_sensor: RangeSensorSection,
+}
+
+/// `[plant.range_sensor]`: the simulated planar range scanner, publishing `sensor/range`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeSensorSection {
+    /// Scans per second, Hz.
+    pub rate_hz: f64,
+    /// Beams per scan, spread evenly over the field of view.
+    pub beams: usize,
+    /// Field of view, degrees, centred straight ahead.
+    pub fov_deg: f64,
+    /// Range limit, m (farther: no echo).
+    pub max_range_m: f64,
+    /// Standard deviation of the range noise, m.
+    pub noise_m: f64,
+    /// Probability that a beam returns no echo.
+    pub beam_dropout: f64,
+    /// Probability that a whole scan is lost.
+    pub scan_dropout: f64,
+    /// Seed of the noise and dropout generator.
+    pub seed: u64,
+}
+
+impl Default for RangeSensorSection {
+    fn default() -> Self {
+        Self {
+            rate_hz: 40.0,
+            beams: 271,
+            fov_deg: 270.0,
+            max_range_m: 8.0,
+            noise_m: 0.01,
+            beam_dropout: 0.01,
+            scan_dropout: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+/// `[guard]`: the last link before the actuators, independent of the MPC and the BMI.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuardSection {
+    /// false turns the guard off (a negative control for tests; never in use).
+    pub enabled: bool,
+    /// The chair stops at least this far from any sensed obstacle, m.
+    pub margin_m: f64,
+    /// Time before braking takes effect (sensor age, transport, one tick), ms.
+    pub reaction_ms: f64,
+    /// Braking deceleration of v, m/s^2.
+    pub decel_mps2: f64,
+    /// Braking deceleration of omega, rad/s^2.
+    pub yaw_decel_radps2: f64,
+    /// No range scan for longer than this: stop, ms.
+    pub range_stale_ms: f64,
+    /// After a stop, the command is let through again only when holding it this long keeps the
+    /// margin, s.
+    pub release_lookahead_s: f64,
+}
+
+impl Default for GuardSection {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            margin_m: 0.2,
+            reaction_ms: 60.0,
+            decel_mps2: 1.0,
+            yaw_decel_radps2: 2.0,
+            range_stale_ms: 150.0,
+            release_lookahead_s: 1.0,
+        }
+    }
 }
 
 /// `[world]`.
@@ -128,6 +206,30 @@ pub struct Obstacle {
     /// Scenario time at which it appears, s (before, it does not exist).
     #[serde(default)]
     pub appear_at_s: f64,
+    /// Which way the user means to evade it (the cue of the cued EEG replay); absent: left.
+    #[serde(default)]
+    pub intent: Side,
+}
+
+/// An evasion side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Side {
+    /// Left (BMI class 1, motor imagery of the left fist, annotation T1).
+    #[default]
+    Left,
+    /// Right (BMI class -1, the right fist, T2).
+    Right,
+}
+
+impl Side {
+    /// The BMI class of this side.
+    pub fn class(self) -> i8 {
+        match self {
+            Self::Left => 1,
+            Self::Right => -1,
+        }
+    }
 }
 
 /// `[reference]`: path following and the seed's half-oval evasion.
@@ -278,6 +380,24 @@ pub struct EegSection {
     /// Fault injection: the source stops publishing (but keeps running) after this many s.
     #[serde(default)]
     pub source_stops_after_s: Option<f64>,
+    /// How the recording is replayed: looped as it is, or cued by the scenario.
+    #[serde(default)]
+    pub replay: EegReplay,
+    /// Cued replay: which imagery segment and rest background of the recording this run uses.
+    #[serde(default)]
+    pub trial: u32,
+}
+
+/// How the EEG source replays a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EegReplay {
+    /// The recording as it is, looped.
+    #[default]
+    Loop,
+    /// As a user would produce it in the scenario: rest (T0) while the path is clear, and from
+    /// the moment an obstacle appears an imagery segment of its intended side (T1 left, T2 right).
+    Cued,
 }
 
 /// `[bmi]`.
@@ -356,6 +476,23 @@ pub struct ProcessSpec {
     /// Delay before a restart, ms (doubles with each restart).
     #[serde(default = "default_backoff_ms")]
     pub backoff_ms: f64,
+    /// No heartbeat (stats sample) for longer than this: the process hangs, ms.
+    #[serde(default = "default_hang_timeout_ms")]
+    pub hang_timeout_ms: f64,
+    /// What the launcher does with a hung process.
+    #[serde(default)]
+    pub on_hang: HangPolicy,
+}
+
+/// What the launcher does with a process whose heartbeats stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HangPolicy {
+    /// Report it and wait for it to resume.
+    Wait,
+    /// Kill it (SIGKILL); its restart policy then applies.
+    #[default]
+    Restart,
 }
 
 fn default_max_restarts() -> u32 {
@@ -363,6 +500,9 @@ fn default_max_restarts() -> u32 {
 }
 fn default_backoff_ms() -> f64 {
     200.0
+}
+fn default_hang_timeout_ms() -> f64 {
+    1000.0
 }
 
 impl WheelchairConfig {

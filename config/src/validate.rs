@@ -216,7 +216,9 @@ impl WheelchairConfig {
         validate_common(file, &self.common())?;
         model(file, &self.model)?;
         plant(file, &self.plant)?;
+        range_sensor(file, &self.plant.range_sensor)?;
         world(file, &self.world)?;
+        guard(file, &self.guard, &self.plant)?;
         reference(file, &self.reference)?;
         mpc(file, &self.mpc, &self.model, &self.plant)?;
         dac(file, &self.dac, &self.mpc)?;
@@ -255,6 +257,58 @@ fn plant(file: &str, p: &crate::PlantSection) -> Result<(), ConfigError> {
             "plant.brake_torque_nm",
             format!("<= plant.torque_limit_nm ({})", p.torque_limit_nm),
             p.brake_torque_nm,
+        ));
+    }
+    Ok(())
+}
+
+/// `[plant.range_sensor]`: the simulated scanner.
+fn range_sensor(file: &str, r: &crate::RangeSensorSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.in_range("plant.range_sensor.rate_hz", r.rate_hz, 1.0, 1000.0)?;
+    if !(1..=stack_max_beams()).contains(&r.beams) {
+        return Err(ConfigError::invalid(
+            file,
+            "plant.range_sensor.beams",
+            format!("an integer in 1..={}", stack_max_beams()),
+            r.beams,
+        ));
+    }
+    c.in_range("plant.range_sensor.fov_deg", r.fov_deg, 1.0, 360.0)?;
+    c.in_range("plant.range_sensor.max_range_m", r.max_range_m, 0.1, 1000.0)?;
+    c.in_range("plant.range_sensor.noise_m", r.noise_m, 0.0, 1.0)?;
+    c.in_range("plant.range_sensor.beam_dropout", r.beam_dropout, 0.0, 1.0)?;
+    c.in_range("plant.range_sensor.scan_dropout", r.scan_dropout, 0.0, 1.0)?;
+    Ok(())
+}
+
+/// The most beams a scan sample carries (`stack_ipc::MAX_BEAMS`; the config crate does not
+/// depend on the wire crate).
+const fn stack_max_beams() -> usize {
+    360
+}
+
+/// `[guard]`.
+fn guard(file: &str, g: &crate::GuardSection, p: &crate::PlantSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    c.in_range("guard.margin_m", g.margin_m, 0.0, 5.0)?;
+    c.in_range("guard.reaction_ms", g.reaction_ms, 0.0, 1000.0)?;
+    c.in_range("guard.decel_mps2", g.decel_mps2, 0.05, 10.0)?;
+    c.in_range("guard.yaw_decel_radps2", g.yaw_decel_radps2, 0.05, 20.0)?;
+    c.in_range("guard.range_stale_ms", g.range_stale_ms, 1.0, 10_000.0)?;
+    c.in_range(
+        "guard.release_lookahead_s",
+        g.release_lookahead_s,
+        0.0,
+        10.0,
+    )?;
+    let scan_ms = 1e3 / p.range_sensor.rate_hz;
+    if g.enabled && g.range_stale_ms < scan_ms {
+        return Err(ConfigError::invalid(
+            file,
+            "guard.range_stale_ms",
+            format!(">= one scan period ({scan_ms} ms at plant.range_sensor.rate_hz)"),
+            g.range_stale_ms,
         ));
     }
     Ok(())
@@ -459,6 +513,14 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
             c.non_negative("bmi.eeg.refractory_ms", e.refractory_ms)?;
             if let Some(t) = e.source_stops_after_s {
                 c.positive("bmi.eeg.source_stops_after_s", t)?;
+            }
+            if e.replay == crate::EegReplay::Cued && e.recording.is_none() {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.eeg.recording",
+                    "an EDF+ recording for replay = \"cued\"",
+                    "none",
+                ));
             }
         }
         (None, _) => {}

@@ -11,15 +11,27 @@
 //! A real driver (plant hardware, EEG amplifier) is just another binary that serves the same
 //! topics with the same types: nothing else in the graph needs to know.
 
+/// Implements [`samples::Stamped`] for sample types with a `header` field.
+macro_rules! stamped {
+    ($($t:ty),*) => {$(
+        impl $crate::samples::Stamped for $t {
+            fn header(&self) -> &$crate::samples::Header { &self.header }
+            fn header_mut(&mut self) -> &mut $crate::samples::Header { &mut self.header }
+        }
+    )*};
+}
+
 pub mod cleanup;
 pub mod clock;
 pub mod names;
 pub mod ports;
+pub mod safety;
 pub mod samples;
 pub mod signals;
 pub mod stats;
 
 pub use names::GraphId;
 pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
+pub use safety::*;
 pub use samples::*;
 pub use stats::*;

@@ -90,6 +90,14 @@ pub mod topic {
     pub const BMI_COMMAND: &str = "bmi/command";
     /// Process statistics and heartbeats of every process.
     pub const STATS: &str = "stats";
+    /// Range scans in the chair's frame, published by the plant (simulated sensor or driver).
+    pub const SENSOR_RANGE: &str = "sensor/range";
+    /// The guard's interventions, published by the dac.
+    pub const GUARD_EVENT: &str = "guard/event";
+    /// The manoeuvre in progress, published by the mpc.
+    pub const MPC_MANOEUVRE: &str = "mpc/manoeuvre";
+    /// What the launcher retains for restarted processes.
+    pub const GRAPH_RETAINED: &str = "graph/retained";
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 //! process that (re)starts get the last value at once.
 
 use crate::names::{GraphId, topic};
+use crate::safety::{GuardEvent, Manoeuvre, RangeScan, Retained};
 use crate::samples::*;
 use crate::stats::ProcessStats;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
@@ -49,6 +50,20 @@ impl Topic for EegChunk {
     // A stream, not a latest value: every chunk must reach the classifier.
     const BUFFER: usize = 64;
     const HISTORY: usize = 0;
+}
+impl Topic for RangeScan {
+    const NAME: &'static str = topic::SENSOR_RANGE;
+}
+impl Topic for GuardEvent {
+    const NAME: &'static str = topic::GUARD_EVENT;
+    const BUFFER: usize = 16;
+    const HISTORY: usize = 0;
+}
+impl Topic for Manoeuvre {
+    const NAME: &'static str = topic::MPC_MANOEUVRE;
+}
+impl Topic for Retained {
+    const NAME: &'static str = topic::GRAPH_RETAINED;
 }
 impl Topic for ProcessStats {
     const NAME: &'static str = topic::STATS;

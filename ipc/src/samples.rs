@@ -32,15 +32,6 @@ pub trait Stamped {
     fn header_mut(&mut self) -> &mut Header;
 }
 
-macro_rules! stamped {
-    ($($t:ty),*) => {$(
-        impl Stamped for $t {
-            fn header(&self) -> &Header { &self.header }
-            fn header_mut(&mut self) -> &mut Header { &mut self.header }
-        }
-    )*};
-}
-
 /// A sample failed its consistency check.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{kind} sample seq {seq}: field `{field}`: {problem}")]
@@ -55,7 +46,7 @@ pub struct SampleError {
     pub problem: String,
 }
 
-fn bad(
+pub(crate) fn bad(
     kind: &'static str,
     seq: u64,
     field: &'static str,
@@ -253,6 +244,9 @@ pub enum DacMode {
     PlanTail = 1,
     /// Plan exhausted or state stale: bounded braking to standstill.
     SafeStop = 2,
+    /// The guard brakes or holds the chair (an obstacle within the stopping path and margin, or
+    /// no fresh range data).
+    Guard = 3,
 }
 
 impl TryFrom<u8> for DacMode {
@@ -262,6 +256,7 @@ impl TryFrom<u8> for DacMode {
             0 => Ok(Self::Normal),
             1 => Ok(Self::PlanTail),
             2 => Ok(Self::SafeStop),
+            3 => Ok(Self::Guard),
             other => Err(other),
         }
     }

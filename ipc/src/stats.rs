@@ -4,7 +4,7 @@
 //! of the role it expects and gets `None` for any other, so no reader indexes a slot by number
 //! or recognises a process by its name.
 
-use crate::samples::{Header, Stamped};
+use crate::samples::Header;
 use iceoryx2::prelude::*;
 
 /// Length of [`ProcessStats::name`].
@@ -91,6 +91,12 @@ counters! {
         watchdog_ticks,
         /// States published that were not bounded (a diverging simulation).
         unbounded_states,
+        /// Times the watchdog began to brake.
+        watchdog_brakes,
+        /// Range scans published.
+        scans,
+        /// 1 if this run resumed from the retained state of an earlier one.
+        resumed,
     }
 }
 
@@ -111,6 +117,10 @@ counters! {
         order_m1,
         /// Intervals for which order m = 2 was chosen.
         order_m2,
+        /// Ticks the guard overrode the command (braking or holding).
+        guard_ticks,
+        /// Guard interventions (stops that began).
+        guard_stops,
     }
 }
 
@@ -133,6 +143,8 @@ counters! {
         overrun_ticks,
         /// Solve time of the last plan, ns.
         last_solve_ns,
+        /// 1 if this run continued a manoeuvre retained from an earlier one.
+        restored,
     }
 }
 
@@ -184,14 +196,7 @@ pub struct ProcessStats {
     slots: [u64; COUNTER_SLOTS],
 }
 
-impl Stamped for ProcessStats {
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-}
+stamped!(ProcessStats);
 
 impl Default for ProcessStats {
     fn default() -> Self {

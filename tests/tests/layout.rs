@@ -71,10 +71,12 @@ fn violations(g: &Graph) -> Vec<String> {
             .collect()
     };
     // Who may depend on whom, directly, among the stack's crates.
-    let allowed: [(&str, &[&str]); 7] = [
+    let allowed: [(&str, &[&str]); 8] = [
         ("stack-config", &[]),
         ("stack-ipc", &[]),
         ("stack-model", &["stack-config"]),
+        // The guard sees the range scan, the model and nothing of the MPC, the DAC or the BMI.
+        ("stack-guard", &["stack-model", "stack-config", "stack-ipc"]),
         ("stack-synth", &["stack-model", "stack-config"]),
         ("stack-shell", &["stack-ipc", "stack-config"]),
         (
@@ -89,7 +91,13 @@ fn violations(g: &Graph) -> Vec<String> {
         ),
         (
             "stack-dac",
-            &["stack-model", "stack-config", "stack-ipc", "stack-shell"],
+            &[
+                "stack-model",
+                "stack-config",
+                "stack-ipc",
+                "stack-shell",
+                "stack-guard",
+            ],
         ),
     ];
     for (p, ok) in allowed {

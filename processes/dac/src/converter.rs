@@ -130,6 +130,18 @@ impl Dac {
         newer
     }
 
+    /// The DAC's estimate of (v, omega): the last measured state propagated with its outputs.
+    pub fn estimate(&self) -> [f64; 2] {
+        self.safe_stop.estimate
+    }
+
+    /// The last tick's output `assumed` was overridden by `applied` (the guard): the estimate
+    /// and the waveform continue from what went out.
+    pub fn overridden(&mut self, assumed: &[f64; 2], applied: &[f64; 2], dt: f64) {
+        self.safe_stop.correct(assumed, applied, dt);
+        self.last_output = Some(*applied);
+    }
+
     /// The output at `now_ns`. `state` is the latest measured (v, omega) and the instant it was
     /// received (`None` if never). `dt` is the output period, s.
     pub fn tick(&mut self, now_ns: u64, state: Option<([f64; 2], u64)>, dt: f64) -> DacOutput {
@@ -281,6 +293,8 @@ impl Converter for Dac {
             order_m0: self.order_counts[0],
             order_m1: self.order_counts[1],
             order_m2: self.order_counts[2],
+            guard_ticks: 0,
+            guard_stops: 0,
         }
     }
 }

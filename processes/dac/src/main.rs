@@ -3,10 +3,10 @@
 //! one, and publishes its `plant/actuator` command. Prints the loop's lateness at exit.
 
 use stack_config::AnyConfig;
-use stack_dac::converter::Dac;
+use stack_dac::guarded::Guarded;
 use stack_dac::hold::Hold;
 use stack_dac::output::Converter;
-use stack_ipc::{ActuatorCommand, MpcPlan, PlantState};
+use stack_ipc::{ActuatorCommand, GuardEvent, MpcPlan, PlantState, RangeScan};
 use stack_shell::{Joined, Loop, join, newest_valid};
 
 const BIN: &str = "stack-dac";
@@ -14,7 +14,7 @@ const BIN: &str = "stack-dac";
 fn main() {
     let j = join(BIN);
     match &j.scenario {
-        AnyConfig::Wheelchair(c) => run(&j, Dac::from_config(c), c.dac.rate_hz),
+        AnyConfig::Wheelchair(c) => run(&j, Guarded::from_config(c), c.dac.rate_hz),
         AnyConfig::FlexibleArm(c) => run(&j, Hold::new(c), c.dac.rate_hz),
     }
 }
@@ -22,7 +22,9 @@ fn main() {
 fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64) {
     let plans = j.subscriber::<MpcPlan>();
     let states = C::READS_STATE.then(|| j.subscriber::<PlantState>());
+    let scans = C::READS_SCAN.then(|| j.subscriber::<RangeScan>());
     let mut out = j.publisher::<ActuatorCommand>();
+    let mut events = C::READS_SCAN.then(|| j.publisher::<GuardEvent>());
     let mut lp = Loop::new(j, rate_hz);
     let dt = lp.period_ns() as f64 * 1e-9;
     let report = lp.run(|tick, stats| {
@@ -37,16 +39,38 @@ fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64) {
         {
             dac.observe(s, tick.now_ns);
         }
+        if let Some(scan) = scans
+            .as_ref()
+            .and_then(|sub| newest_valid(sub, stats, |s| s.check().map(|_| *s)))
+        {
+            dac.observe_scan(&scan);
+        }
         if let Some(cmd) = dac.output(tick.deadline_ns, dt) {
             if let Err(e) = out.publish(cmd) {
                 eprintln!("{BIN}: {e}");
             }
         }
+        if let (Some(e), Some(p)) = (dac.take_event(), events.as_mut()) {
+            eprintln!(
+                "{BIN}: guard stop #{} at t = {:.2} s (v {:.2} m/s, predicted clearance {:.2} m)",
+                e.count,
+                j.scenario_time(e.header.stamp_ns),
+                e.v,
+                e.clearance_m
+            );
+            let _ = p.publish(e);
+        }
         dac.counters()
     });
     let c = dac.counters();
     eprintln!(
-        "{BIN}: {report}; ticks normal/plan-tail/safe-stop {}/{}/{}; intervals m=0/1/2: {}/{}/{}",
-        c.normal_ticks, c.plan_tail_ticks, c.safe_stop_ticks, c.order_m0, c.order_m1, c.order_m2
+        "{BIN}: {report}; ticks normal/plan-tail/safe-stop/guard {}/{}/{}/{}; intervals m=0/1/2: {}/{}/{}",
+        c.normal_ticks,
+        c.plan_tail_ticks,
+        c.safe_stop_ticks,
+        c.guard_ticks,
+        c.order_m0,
+        c.order_m1,
+        c.order_m2
     );
 }

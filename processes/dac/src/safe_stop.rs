@@ -43,6 +43,17 @@ impl SafeStop {
         )
     }
 
+    /// Corrects a propagation by `dt` that used `assumed` when `applied` was what went out.
+    pub fn correct(&mut self, assumed: &[f64; 2], applied: &[f64; 2], dt: f64) {
+        let k = &self.coeffs;
+        let (ds, dd) = (
+            applied[0] + applied[1] - assumed[0] - assumed[1],
+            applied[0] - applied[1] - assumed[0] + assumed[1],
+        );
+        self.estimate[0] += dt * k.b1 * ds;
+        self.estimate[1] += dt * k.b2 * dd;
+    }
+
     /// Propagates the estimate by `dt` under input `u` (eq. 1, explicit Euler; dt is 1 ms).
     pub fn propagate(&mut self, u: &[f64; 2], dt: f64) {
         let k = &self.coeffs;

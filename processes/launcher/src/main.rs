@@ -8,6 +8,7 @@ mod arm;
 mod binaries;
 mod bmi;
 mod cli;
+mod liveness;
 mod monitor;
 mod studies;
 mod summary;

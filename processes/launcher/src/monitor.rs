@@ -5,10 +5,11 @@
 use crate::summary::FinalState;
 use stack_config::Scenario;
 use stack_ipc::{
-    ActuatorCommand, ArmState, CollisionEvent, Counters, GraphNode, IpcError, MpcPlan, PlantState,
-    ProcessStats, Subscriber, WheelchairState,
+    ActuatorCommand, ArmState, CollisionEvent, Counters, GraphNode, GuardEvent, IpcError,
+    Manoeuvre, MpcPlan, PlantState, ProcessStats, Subscriber, WheelchairState,
 };
 use std::collections::BTreeMap;
+use std::time::Instant;
 
 /// Counts samples across publisher restarts from their sequence numbers.
 #[derive(Debug, Default, Clone, Copy)]
@@ -30,6 +31,19 @@ impl SeqCounter {
     }
 }
 
+/// The graph as it was when the run ended (before the shutdown brakes the plant).
+#[derive(Debug, Clone, Copy)]
+pub struct AtStop {
+    /// The plant state.
+    pub state: Option<FinalState>,
+    /// The plant's watchdog was braking.
+    pub watchdog_braking: bool,
+    /// The DAC's mode.
+    pub dac_mode: Option<stack_ipc::DacMode>,
+    /// Actuator commands published until then.
+    pub actuator_samples: u64,
+}
+
 /// Accumulated observations.
 pub struct Monitor {
     scenario: Scenario,
@@ -38,6 +52,18 @@ pub struct Monitor {
     plans_in: Subscriber<MpcPlan>,
     actuator_in: Subscriber<ActuatorCommand>,
     stats_in: Subscriber<ProcessStats>,
+    guard_in: Subscriber<GuardEvent>,
+    manoeuvre_in: Subscriber<Manoeuvre>,
+    /// Latest checked plant state sample (retained for a restarted plant).
+    pub last_sample: Option<PlantState>,
+    /// Latest checked manoeuvre (retained for a restarted mpc).
+    pub last_manoeuvre: Option<Manoeuvre>,
+    /// Guard interventions received.
+    pub guard_events: u64,
+    /// Stamp of the first guard intervention, ns.
+    pub guard_first_ns: Option<u64>,
+    /// When a stats sample of each pid last arrived (heartbeats).
+    pub heartbeats: BTreeMap<u32, Instant>,
     /// Latest plant state, in the scenario's view.
     pub last_state: Option<FinalState>,
     /// Smallest clearance seen (wheelchair).
@@ -66,6 +92,13 @@ impl Monitor {
             plans_in: node.subscriber()?,
             actuator_in: node.subscriber()?,
             stats_in: node.subscriber()?,
+            guard_in: node.subscriber()?,
+            manoeuvre_in: node.subscriber()?,
+            last_sample: None,
+            last_manoeuvre: None,
+            guard_events: 0,
+            guard_first_ns: None,
+            heartbeats: BTreeMap::new(),
             last_state: None,
             min_clearance: f64::INFINITY,
             collisions: 0,
@@ -83,6 +116,7 @@ impl Monitor {
             match self.scenario {
                 Scenario::Wheelchair => {
                     if let Ok(w) = WheelchairState::from_sample(&s) {
+                        self.last_sample = Some(s);
                         self.min_clearance = self.min_clearance.min(s.min_clearance_m);
                         let (lo, hi) = self.y_range.unwrap_or((w.y, w.y));
                         self.y_range = Some((lo.min(w.y), hi.max(w.y)));
@@ -91,6 +125,7 @@ impl Monitor {
                 }
                 Scenario::FlexibleArm => {
                     if let Ok(a) = ArmState::from_sample(&s) {
+                        self.last_sample = Some(s);
                         self.last_state = Some(FinalState::FlexibleArm(a));
                     }
                 }
@@ -107,7 +142,17 @@ impl Monitor {
             self.last_command = Some(c);
         }
         while let Ok(Some(s)) = self.stats_in.receive() {
+            self.heartbeats.insert(s.pid, Instant::now());
             self.stats.insert((s.process_name(), s.pid), s);
+        }
+        while let Ok(Some(e)) = self.guard_in.receive() {
+            self.guard_events += 1;
+            self.guard_first_ns.get_or_insert(e.header.stamp_ns);
+        }
+        while let Ok(Some(m)) = self.manoeuvre_in.receive() {
+            if m.check().is_ok() {
+                self.last_manoeuvre = Some(m);
+            }
         }
     }
 
@@ -127,6 +172,16 @@ impl Monitor {
             .filter(|((n, _), _)| n == name)
             .map(|(_, s)| f(s))
             .sum()
+    }
+
+    /// What the graph looks like now, for the end of the run.
+    pub fn at_stop(&self) -> AtStop {
+        AtStop {
+            state: self.last_state,
+            watchdog_braking: self.last_sample.is_some_and(|s| s.watchdog_braking == 1),
+            dac_mode: self.last_command.and_then(|c| c.dac_mode().ok()),
+            actuator_samples: self.actuator.total,
+        }
     }
 
     /// The newest stats sample of `C`'s role (the loop lateness of the current run).

@@ -157,6 +157,7 @@ pub fn mpc_step(
         no_signal: false,
         age_s: 0.0,
         fresh: true,
+        stamp_ns: 0,
     });
     let (refs, sol) = planner.step(&[v, w, p[0], p[1], p[2]], bmi);
     let sol = sol.map_err(|e| e.to_string())?;

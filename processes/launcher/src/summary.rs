@@ -24,6 +24,8 @@ pub struct ModeTicks {
     pub plan_tail: u64,
     /// Safe stop.
     pub safe_stop: u64,
+    /// The guard braking or holding.
+    pub guard: u64,
 }
 
 /// What the BMI source published.
@@ -53,8 +55,10 @@ pub struct OrderCounts {
 pub struct Summary {
     /// Graph instance prefix.
     pub instance: String,
-    /// Wall-clock duration of the run, s.
+    /// Wall-clock duration of the run until it was asked to end, s.
     pub duration_s: f64,
+    /// Wall-clock duration of the shutdown (the plant brakes to standstill first), s.
+    pub shutdown_s: f64,
     /// Why the run ended.
     pub exit_reason: String,
     /// Collisions (simulated plant).
@@ -85,15 +89,45 @@ pub struct Summary {
     pub dac_lateness_us: Option<[f64; 3]>,
     /// Last plant state: `{v, omega, x, y, theta}` (wheelchair) or `{q_m, qdd, truth}` (arm).
     pub final_state: Option<FinalState>,
+    /// The plant state after the shutdown brought it to rest.
+    pub stopped_state: Option<FinalState>,
     /// Largest y reached, m.
     pub max_y_m: Option<f64>,
     /// Smallest y reached, m.
     pub min_y_m: Option<f64>,
     /// How each process instance ended, per process (e.g. "exit 0", "signal 9").
     pub exits: BTreeMap<String, Vec<String>>,
+    /// Guard interventions (stops that began).
+    pub guard_stops: u64,
+    /// Scenario time of the first guard intervention, s.
+    pub guard_first_s: Option<f64>,
+    /// Times the plant's watchdog began to brake (no fresh actuator command).
+    pub watchdog_brakes: u64,
+    /// Restarted mpc runs that continued the retained manoeuvre.
+    pub manoeuvres_restored: u64,
+    /// Restarted plant runs that resumed from the retained state.
+    pub plant_resumed: u64,
+    /// Hangs detected per process (no heartbeat for its `hang_timeout_ms`).
+    pub hangs: BTreeMap<String, u32>,
+    /// The graph failed (a process died under policy `never` or used up its restarts).
+    pub failed: bool,
+    /// Why the run ended degraded (a hang, the DAC in safe stop or the guard holding at the end).
+    pub degraded: Vec<String>,
 }
 
 impl Summary {
+    /// The exit code of `stack launch`: 0 clean, 1 the graph failed, 3 it ran but ended
+    /// degraded.
+    pub fn exit_code(&self) -> i32 {
+        if self.failed {
+            1
+        } else if !self.degraded.is_empty() {
+            3
+        } else {
+            0
+        }
+    }
+
     /// The human-readable block printed at the end of a run.
     pub fn print(&self) {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
@@ -111,11 +145,26 @@ impl Summary {
             self.actuator_samples, self.actuator_rate_hz
         );
         println!(
-            "dac modes       normal {} / plan-tail {} / safe-stop {}",
+            "dac modes       normal {} / plan-tail {} / safe-stop {} / guard {}",
             self.dac_mode_ticks.normal,
             self.dac_mode_ticks.plan_tail,
-            self.dac_mode_ticks.safe_stop
+            self.dac_mode_ticks.safe_stop,
+            self.dac_mode_ticks.guard
         );
+        println!(
+            "guard           {} stops{}; watchdog brakes {}",
+            self.guard_stops,
+            self.guard_first_s
+                .map(|t| format!(", first at {t:.2} s"))
+                .unwrap_or_default(),
+            self.watchdog_brakes
+        );
+        if self.manoeuvres_restored + self.plant_resumed > 0 {
+            println!(
+                "recovery        mpc continued the manoeuvre {}x, plant resumed {}x",
+                self.manoeuvres_restored, self.plant_resumed
+            );
+        }
         println!(
             "dac orders      m=0 {} / m=1 {} / m=2 {} intervals",
             self.dac_order_counts.m0, self.dac_order_counts.m1, self.dac_order_counts.m2
@@ -136,7 +185,8 @@ impl Summary {
         }
         for (name, r) in &self.restarts {
             println!(
-                "process {name:<11} restarts {r}, deadline misses {}, rejected {}, exits [{}]",
+                "process {name:<11} restarts {r}, hangs {}, deadline misses {}, rejected {}, exits [{}]",
+                self.hangs.get(name).copied().unwrap_or(0),
                 self.deadline_misses.get(name).copied().unwrap_or(0),
                 self.rejected_samples.get(name).copied().unwrap_or(0),
                 self.exits
@@ -144,6 +194,9 @@ impl Summary {
                     .map(|e| e.join(", "))
                     .unwrap_or_default()
             );
+        }
+        if !self.degraded.is_empty() {
+            println!("degraded        {}", self.degraded.join("; "));
         }
     }
 }

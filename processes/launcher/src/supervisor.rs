@@ -3,11 +3,13 @@
 //! or at the end of the run (SIGTERM, then SIGKILL after the timeout), and report.
 
 use crate::binaries;
+use crate::liveness::{Change, Liveness};
 use crate::monitor::Monitor;
 use crate::summary::{BmiCounts, FinalState, ModeTicks, OrderCounts, Summary};
-use stack_config::{AnyConfig, ProcessSpec, RestartPolicy};
+use stack_config::{AnyConfig, HangPolicy, ProcessSpec, RestartPolicy};
 use stack_ipc::{
-    ClassifierCounters, DacCounters, GraphId, GraphNode, MpcCounters, cleanup, clock, signals,
+    ClassifierCounters, DacCounters, DacMode, GraphId, GraphNode, Header, MpcCounters,
+    PlantCounters, Retained, cleanup, clock, signals,
 };
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -39,6 +41,7 @@ struct Proc {
     restarts: u32,
     restart_at: Option<Instant>,
     exits: Vec<String>,
+    liveness: Liveness,
 }
 
 fn describe(status: &ExitStatus) -> String {
@@ -79,6 +82,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             restarts: 0,
             restart_at: None,
             exits: Vec::new(),
+            liveness: Liveness::new(Duration::from_secs_f64(spec.hang_timeout_ms * 1e-3)),
         });
     }
     std::fs::create_dir_all(&graph.root).map_err(|e| format!("ipc root {}: {e}", graph.root))?;
@@ -108,6 +112,10 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
         .map_err(|e| e.to_string())?;
     let mut monitor = Monitor::new(&node, cfg.graph.scenario).map_err(|e| e.to_string())?;
+    // What a restarted process continues from: published from the start, so a process that
+    // waits for it at start-up learns at once whether there is anything to continue.
+    let mut retained = node.publisher::<Retained>().map_err(|e| e.to_string())?;
+    let mut next_retained = Instant::now();
     let epoch_ns = clock::monotonic_ns();
     let started = Instant::now();
     eprintln!(
@@ -127,6 +135,11 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     'run: loop {
         std::thread::sleep(Duration::from_millis(5));
         monitor.poll();
+        if Instant::now() >= next_retained {
+            next_retained += Duration::from_millis(RETAINED_EVERY_MS);
+            publish_retained(&mut retained, &monitor);
+        }
+        watch_heartbeats(&mut procs, &monitor, started);
         if signals::stop_requested() {
             exit_reason = "stopped by signal".into();
             break;
@@ -165,6 +178,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
                 }
             };
             p.child = None;
+            p.liveness.ended();
             let what = describe(&status);
             p.exits.push(what.clone());
             let t = started.elapsed().as_secs_f64();
@@ -208,19 +222,25 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         }
     }
     eprintln!("stack: stopping ({exit_reason})");
+    let run_s = started.elapsed().as_secs_f64();
+    monitor.poll();
+    let at_stop = monitor.at_stop();
     stop_all(
         &mut procs,
         Duration::from_secs_f64(cfg.launcher.stop_timeout_ms * 1e-3),
         &mut monitor,
     );
     monitor.poll();
-    let summary = summarize(
-        &graph,
-        &procs,
-        &monitor,
-        started.elapsed().as_secs_f64(),
+    let ended = End {
+        run_s,
+        shutdown_s: started.elapsed().as_secs_f64() - run_s,
         exit_reason,
-    );
+        epoch_ns,
+        failed,
+        at_stop,
+    };
+    let summary = summarize(&graph, &procs, &monitor, ended);
+    drop(retained);
     drop(monitor);
     drop(node);
     if !cleanup::remove_global_segment_if_idle(&graph) || cleanup::purge_if_idle(&graph).is_none() {
@@ -235,7 +255,64 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         std::fs::write(path, json)
             .map_err(|e| format!("--summary-json {}: {e}", path.display()))?;
     }
-    Ok(if failed { 1 } else { 0 })
+    Ok(summary.exit_code())
+}
+
+/// How often the launcher republishes what it retains, ms.
+const RETAINED_EVERY_MS: u64 = 50;
+
+fn publish_retained(p: &mut stack_ipc::Publisher<Retained>, m: &Monitor) {
+    let mut r = Retained {
+        header: Header {
+            seq: 0,
+            stamp_ns: clock::monotonic_ns(),
+        },
+        ..Retained::default()
+    };
+    if let Some(s) = m.last_sample {
+        r.has_state = 1;
+        r.state = s;
+    }
+    if let Some(x) = m.last_manoeuvre {
+        r.has_manoeuvre = 1;
+        r.manoeuvre = x;
+    }
+    let _ = p.publish(r);
+}
+
+/// Hang detection: a live child without heartbeats for its `hang_timeout_ms` is reported, and
+/// killed under `on_hang = "restart"` (its restart policy then applies).
+fn watch_heartbeats(procs: &mut [Proc], m: &Monitor, started: Instant) {
+    let now = Instant::now();
+    for p in procs.iter_mut() {
+        let Some(child) = &p.child else {
+            continue;
+        };
+        let pid = child.id();
+        let t = started.elapsed().as_secs_f64();
+        match p.liveness.check(m.heartbeats.get(&pid).copied(), now) {
+            Change::None => {}
+            Change::Hung => {
+                let action = match p.spec.on_hang {
+                    HangPolicy::Wait => "waiting for it",
+                    HangPolicy::Restart => "killing it",
+                };
+                eprintln!(
+                    "stack: [{t:6.1}s] process {} hangs: no heartbeat for {:.0} ms; {action}",
+                    p.name, p.spec.hang_timeout_ms
+                );
+                if p.spec.on_hang == HangPolicy::Restart {
+                    // SAFETY: kill(2) on a child we own and have not reaped yet.
+                    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+                }
+            }
+            Change::Resumed(d) => eprintln!(
+                "stack: [{t:6.1}s] process {} resumed after {:.1} s without heartbeats",
+                p.name,
+                d.as_secs_f64()
+            ),
+        }
+    }
 }
 
 fn spawn(p: &mut Proc, opts: &Options, graph: &GraphId, epoch_ns: u64) -> Result<(), String> {
@@ -252,6 +329,7 @@ fn spawn(p: &mut Proc, opts: &Options, graph: &GraphId, epoch_ns: u64) -> Result
         cmd.arg("--config").arg(c);
     }
     cmd.args(&p.spec.args);
+    p.liveness.spawned(Instant::now());
     let child = cmd.spawn().map_err(|e| {
         format!(
             "{}: key `processes.{}.binary`: cannot start {}: {e}",
@@ -331,13 +409,39 @@ fn status_line(m: &Monitor, started: Instant) {
     );
 }
 
-fn summarize(
-    graph: &GraphId,
-    procs: &[Proc],
-    m: &Monitor,
-    duration_s: f64,
+/// How the run ended.
+struct End {
+    run_s: f64,
+    shutdown_s: f64,
     exit_reason: String,
-) -> Summary {
+    epoch_ns: u64,
+    failed: bool,
+    at_stop: crate::monitor::AtStop,
+}
+
+fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary {
+    let End {
+        run_s: duration_s,
+        shutdown_s,
+        exit_reason,
+        epoch_ns,
+        failed,
+        at_stop,
+    } = end;
+    let mut degraded = Vec::new();
+    for p in procs {
+        if p.liveness.hangs > 0 {
+            degraded.push(format!("process {} hung ({}x)", p.name, p.liveness.hangs));
+        }
+    }
+    match at_stop.dac_mode {
+        Some(DacMode::SafeStop) => degraded.push("the DAC was in safe stop at the end".into()),
+        Some(DacMode::Guard) => degraded.push("the guard held the chair at the end".into()),
+        _ => {}
+    }
+    if at_stop.watchdog_braking {
+        degraded.push("the plant's watchdog was braking at the end".into());
+    }
     let per = |f: &dyn Fn(&stack_ipc::ProcessStats) -> u64| -> BTreeMap<String, u64> {
         procs
             .iter()
@@ -356,7 +460,7 @@ fn summarize(
         rejected_samples: per(&|s| s.rejected_samples),
         plans_published: m.plans.total,
         actuator_samples: m.actuator.total,
-        actuator_rate_hz: m.actuator.total as f64 / duration_s.max(1e-9),
+        actuator_rate_hz: at_stop.actuator_samples as f64 / duration_s.max(1e-9),
         evasions: m.total::<MpcCounters>(|c| c.evasions_started),
         bmi: BmiCounts {
             commands: m.total::<ClassifierCounters>(|c| c.commands),
@@ -367,6 +471,7 @@ fn summarize(
             normal: dac(|c| c.normal_ticks),
             plan_tail: dac(|c| c.plan_tail_ticks),
             safe_stop: dac(|c| c.safe_stop_ticks),
+            guard: dac(|c| c.guard_ticks),
         },
         dac_order_counts: OrderCounts {
             m0: dac(|c| c.order_m0),
@@ -376,9 +481,24 @@ fn summarize(
         dac_lateness_us: m
             .newest::<DacCounters>()
             .map(|s| s.lateness_ns.map(|x| x as f64 * 1e-3)),
-        final_state: m.last_state,
+        final_state: at_stop.state,
+        stopped_state: m.last_state,
+        shutdown_s,
         max_y_m: m.y_range.map(|r| r.1),
         min_y_m: m.y_range.map(|r| r.0),
+        guard_stops: m.guard_events,
+        guard_first_s: m
+            .guard_first_ns
+            .map(|t| (t as i128 - epoch_ns as i128) as f64 * 1e-9),
+        watchdog_brakes: m.total::<PlantCounters>(|c| c.watchdog_brakes),
+        manoeuvres_restored: m.total::<MpcCounters>(|c| c.restored),
+        plant_resumed: m.total::<PlantCounters>(|c| c.resumed),
+        hangs: procs
+            .iter()
+            .map(|p| (p.name.clone(), p.liveness.hangs))
+            .collect(),
+        failed,
+        degraded,
         exits: procs
             .iter()
             .map(|p| (p.name.clone(), p.exits.clone()))

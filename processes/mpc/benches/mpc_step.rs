@@ -7,7 +7,9 @@ use stack_mpc::planner::{BmiInput, ControllerImpl, Planner};
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("nominal_mpc_step");
     for n in [10usize, 20] {
+        // The default config runs minimax-rt; this bench is the nominal QP's.
         let mut cfg = stack_config::default_wheelchair();
+        cfg.mpc.controller = stack_config::Controller::Nominal;
         cfg.mpc.horizon = n;
         let mut planner = Planner::from_config(&cfg).unwrap();
         let state = [0.8, 0.1, 3.0, 0.2, 0.05];
@@ -17,6 +19,7 @@ fn bench(c: &mut Criterion) {
             no_signal: false,
             age_s: 0.0,
             fresh: false,
+            stamp_ns: 0,
         });
         g.bench_function(format!("references+qp N={n}"), |b| {
             b.iter(|| planner.step(std::hint::black_box(&state), bmi))

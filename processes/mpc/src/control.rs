@@ -8,7 +8,9 @@
 //! says why there is none. The scenario runner drives the same cores on a simulated clock.
 
 use crate::{MpcError, Solution};
-use stack_ipc::{BmiCommand, Header, MpcCounters, MpcPlan, PlantState, SampleError};
+use stack_ipc::{
+    BmiCommand, Header, Manoeuvre, MpcCounters, MpcPlan, PlantState, Retained, SampleError,
+};
 
 /// One period's work for the solver.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +77,15 @@ pub trait Planning {
     fn job(&mut self, tick_ns: u64, now_ns: u64) -> Option<Job>;
     /// The plan of a finished solve, or why there is none (counted).
     fn finish(&mut self, done: Done) -> Result<MpcPlan, NoPlan>;
+    /// The manoeuvre in progress, to publish each period (robots without one: None).
+    fn manoeuvre(&self) -> Option<Manoeuvre> {
+        None
+    }
+    /// Continues what an earlier run of this process was doing, from the launcher's retained
+    /// sample; true if it did.
+    fn restore(&mut self, _retained: &Retained) -> bool {
+        false
+    }
     /// One line for the start-up message: which controller, at what rate.
     fn describe(&self) -> String;
     /// The controller's counters (the loop adds what it counts itself).

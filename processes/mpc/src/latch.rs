@@ -13,6 +13,7 @@ struct Held {
     value: f64,
     no_signal: bool,
     at_ns: u64,
+    stamp_ns: u64,
 }
 
 /// The latest BMI command and whether a step has seen it.
@@ -20,6 +21,8 @@ struct Held {
 pub struct BmiLatch {
     held: Option<Held>,
     fresh: bool,
+    /// Commands stamped at or before this were acted upon by an earlier run (ns).
+    acted_up_to_ns: Option<u64>,
 }
 
 impl BmiLatch {
@@ -28,8 +31,18 @@ impl BmiLatch {
         Self::default()
     }
 
-    /// A checked command (class in -1..=1, value in [0, 1]) arrived at `at_ns`.
-    pub fn offer(&mut self, class: i8, value: f64, no_signal: bool, at_ns: u64) {
+    /// Commands stamped at or before `stamp_ns` were taken up already (by the run a restarted
+    /// mpc continues): they are never taken up again.
+    pub fn acted_up_to(&mut self, stamp_ns: u64) {
+        self.acted_up_to_ns = Some(self.acted_up_to_ns.map_or(stamp_ns, |a| a.max(stamp_ns)));
+    }
+
+    /// A checked command (class in -1..=1, value in [0, 1]), stamped `stamp_ns` by the BMI,
+    /// arrived at `at_ns`.
+    pub fn offer(&mut self, class: i8, value: f64, no_signal: bool, at_ns: u64, stamp_ns: u64) {
+        if class != 0 && self.acted_up_to_ns.is_some_and(|a| stamp_ns <= a) {
+            return;
+        }
         let pending_evasion = self.fresh && self.held.is_some_and(|h| h.class != 0 && !h.no_signal);
         // Only a plain "none" waits behind it; another evasion or "no signal" replaces it.
         if pending_evasion && class == 0 && !no_signal {
@@ -41,6 +54,7 @@ impl BmiLatch {
             value,
             no_signal,
             at_ns,
+            stamp_ns,
         });
         self.fresh = true;
     }
@@ -54,6 +68,7 @@ impl BmiLatch {
             no_signal: h.no_signal,
             age_s: now_ns.saturating_sub(h.at_ns) as f64 * 1e-9,
             fresh,
+            stamp_ns: h.stamp_ns,
         })
     }
 }
@@ -68,27 +83,44 @@ mod tests {
     fn an_unseen_evasion_survives_a_later_none() {
         let mut l = BmiLatch::new();
         assert!(l.take(0).is_none());
-        l.offer(1, 0.7, false, 10 * MS);
-        l.offer(0, 0.0, false, 60 * MS);
+        l.offer(1, 0.7, false, 10 * MS, 10 * MS);
+        l.offer(0, 0.0, false, 60 * MS, 60 * MS);
         let b = l.take(100 * MS).unwrap();
         assert_eq!((b.class, b.fresh), (1, true));
         assert!((b.age_s - 0.09).abs() < 1e-12);
         // Seen: the next "none" replaces it and the evasion is not fresh again.
         let again = l.take(200 * MS).unwrap();
         assert_eq!((again.class, again.fresh), (1, false));
-        l.offer(0, 0.0, false, 210 * MS);
+        l.offer(0, 0.0, false, 210 * MS, 210 * MS);
         let b = l.take(300 * MS).unwrap();
         assert_eq!((b.class, b.fresh), (0, true));
     }
 
     #[test]
+    fn commands_acted_upon_before_a_restart_are_never_taken_up_again() {
+        let mut l = BmiLatch::new();
+        l.acted_up_to(50 * MS);
+        l.offer(1, 0.7, false, 60 * MS, 50 * MS);
+        let b = l.take(70 * MS);
+        assert!(b.is_none(), "the old evasion is ignored: {b:?}");
+        l.offer(0, 0.0, false, 80 * MS, 40 * MS);
+        assert_eq!(l.take(90 * MS).unwrap().class, 0, "a none still passes");
+        l.offer(-1, 0.7, false, 100 * MS, 95 * MS);
+        assert_eq!(
+            l.take(110 * MS).unwrap().class,
+            -1,
+            "a newer decision passes"
+        );
+    }
+
+    #[test]
     fn no_signal_replaces_an_evasion_and_a_newer_evasion_wins() {
         let mut l = BmiLatch::new();
-        l.offer(1, 0.7, false, 0);
-        l.offer(-1, 0.9, false, MS);
+        l.offer(1, 0.7, false, 0, 0);
+        l.offer(-1, 0.9, false, MS, MS);
         assert_eq!(l.take(2 * MS).unwrap().class, -1);
-        l.offer(1, 0.5, false, 3 * MS);
-        l.offer(0, 0.0, true, 4 * MS);
+        l.offer(1, 0.5, false, 3 * MS, 3 * MS);
+        l.offer(0, 0.0, true, 4 * MS, 4 * MS);
         let b = l.take(5 * MS).unwrap();
         assert_eq!((b.class, b.no_signal), (0, true), "no signal wins");
     }

@@ -7,7 +7,7 @@
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use stack_config::AnyConfig;
-use stack_ipc::{BmiCommand, MpcPlan, PlantState, clock};
+use stack_ipc::{BmiCommand, Manoeuvre, MpcPlan, PlantState, clock};
 use stack_mpc::arm::{ArmPlanning, load_controllers};
 use stack_mpc::control::{Done, Job, NoPlan, Planning, SolverFactory};
 use stack_mpc::wheelchair::WheelchairPlanning;
@@ -74,9 +74,21 @@ fn spawn_worker(factory: SolverFactory) -> Result<(Sender<Job>, Receiver<Done>),
 }
 
 fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64) {
+    // A restarted mpc continues the manoeuvre the launcher retained from its predecessor.
+    if let Some(r) = j.retained(200) {
+        if core.restore(&r) {
+            let m = r.manoeuvre;
+            eprintln!(
+                "{BIN}: continues the retained manoeuvre (evasion {}, {} started so far)",
+                if m.active == 1 { "in progress" } else { "none" },
+                m.evasions_started
+            );
+        }
+    }
     let states = j.subscriber::<PlantState>();
     let bmis = P::USES_BMI.then(|| j.subscriber::<BmiCommand>());
     let mut plans = j.publisher::<MpcPlan>();
+    let mut manoeuvres = core.manoeuvre().map(|_| j.publisher::<Manoeuvre>());
     let (jobs, done) = spawn_worker(core.solver_factory()).unwrap_or_else(|e| j.fail(&e));
     eprintln!("{BIN}: {}", core.describe());
     let mut lp = Loop::new(j, rate_hz);
@@ -113,6 +125,10 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64) {
                     j.fail("solver thread died");
                 }
                 in_flight = true;
+                if let (Some(p), Some(mut m)) = (manoeuvres.as_mut(), core.manoeuvre()) {
+                    m.header.stamp_ns = tick.now_ns;
+                    let _ = p.publish(m);
+                }
             }
         }
         // Wait for the solve, but never past the next tick.

@@ -28,6 +28,8 @@ pub struct BmiInput {
     pub age_s: f64,
     /// A new command (not one seen at an earlier step).
     pub fresh: bool,
+    /// The command's own stamp (when the BMI decided), ns.
+    pub stamp_ns: u64,
 }
 
 /// The reference side of the MPC: the generator plus the stop logic.
@@ -40,6 +42,8 @@ pub struct ReferenceStage {
     bmi_stale_s: f64,
     /// Steps planned as a stop because the BMI command was stale or flagged "no signal".
     pub stop_steps: u64,
+    /// Stamp of the BMI command that started the last evasion, ns (0: none yet).
+    pub evasion_bmi_stamp_ns: u64,
 }
 
 /// References of one step.
@@ -65,6 +69,7 @@ impl ReferenceStage {
             period_s: cfg.mpc_period_s(),
             bmi_stale_s: cfg.mpc.bmi_stale_ms * 1e-3,
             stop_steps: 0,
+            evasion_bmi_stamp_ns: 0,
         }
     }
 
@@ -84,6 +89,9 @@ impl ReferenceStage {
         let mut evasion_started = false;
         if let Some(b) = usable.filter(|b| b.fresh) {
             evasion_started = self.generator.on_bmi(b.class, b.value, &pose);
+            if evasion_started {
+                self.evasion_bmi_stamp_ns = b.stamp_ns;
+            }
         }
         let stop = usable.is_none();
         if stop {
@@ -251,6 +259,7 @@ mod tests {
             no_signal: false,
             age_s: 0.0,
             fresh,
+            stamp_ns: 0,
         })
     }
 
@@ -270,6 +279,7 @@ mod tests {
             no_signal: false,
             age_s: 10.0,
             fresh: false,
+            stamp_ns: 0,
         });
         assert!(p.step(&state, stale).0.stop);
         let flagged = Some(BmiInput {
@@ -278,6 +288,7 @@ mod tests {
             no_signal: true,
             age_s: 0.0,
             fresh: true,
+            stamp_ns: 0,
         });
         let (r, _) = p.step(&state, flagged);
         assert!(

@@ -4,9 +4,13 @@
 use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, finish_solve};
 use crate::latch::BmiLatch;
 use crate::planner::{ControllerImpl, ReferenceStage};
+use crate::reference::Evasion;
 use crate::{MpcError, Solution};
 use stack_config::WheelchairConfig;
-use stack_ipc::{BmiCommand, MpcCounters, MpcPlan, PlantState, SampleError, WheelchairState};
+use stack_ipc::{
+    BmiCommand, Header, Manoeuvre, MpcCounters, MpcPlan, PlantState, Retained, SampleError,
+    WheelchairState,
+};
 
 /// The wheelchair's planning core.
 pub struct WheelchairPlanning {
@@ -59,8 +63,13 @@ impl Planning for WheelchairPlanning {
     }
 
     fn command(&mut self, cmd: &BmiCommand, at_ns: u64) {
-        self.latch
-            .offer(cmd.class, cmd.value, cmd.no_signal(), at_ns);
+        self.latch.offer(
+            cmd.class,
+            cmd.value,
+            cmd.no_signal(),
+            at_ns,
+            cmd.header.stamp_ns,
+        );
     }
 
     fn job(&mut self, tick_ns: u64, now_ns: u64) -> Option<Job> {
@@ -81,6 +90,41 @@ impl Planning for WheelchairPlanning {
 
     fn finish(&mut self, done: Done) -> Result<MpcPlan, NoPlan> {
         finish_solve(done, self.period_ns, self.deadline_ns, &mut self.counters)
+    }
+
+    fn manoeuvre(&self) -> Option<Manoeuvre> {
+        let g = &self.references.generator;
+        let e = g.evasion;
+        Some(Manoeuvre {
+            header: Header::default(),
+            active: e.is_some() as u8,
+            side: e.map_or(0, |e| e.side as i8),
+            evasions_started: g.evasions_started,
+            s_start_m: e.map_or(0.0, |e| e.s_start),
+            half_length_m: e.map_or(0.0, |e| e.half_length),
+            radius_m: e.map_or(0.0, |e| e.radius),
+            bmi_stamp_ns: self.references.evasion_bmi_stamp_ns,
+            ..Manoeuvre::default()
+        })
+    }
+
+    fn restore(&mut self, r: &Retained) -> bool {
+        let m = r.manoeuvre;
+        if r.has_manoeuvre != 1 || m.check().is_err() {
+            return false;
+        }
+        let g = &mut self.references.generator;
+        g.evasion = (m.active == 1).then_some(Evasion {
+            s_start: m.s_start_m,
+            half_length: m.half_length_m,
+            radius: m.radius_m,
+            side: m.side as f64,
+        });
+        g.evasions_started = m.evasions_started;
+        self.references.evasion_bmi_stamp_ns = m.bmi_stamp_ns;
+        self.latch.acted_up_to(m.bmi_stamp_ns);
+        self.counters.restored = 1;
+        true
     }
 
     fn describe(&self) -> String {

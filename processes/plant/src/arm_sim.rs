@@ -4,7 +4,7 @@
 
 use crate::simulated::SimulatedPlant;
 use stack_config::ArmConfig;
-use stack_ipc::{ArmState, CollisionEvent, PlantCounters, PlantState};
+use stack_ipc::{ArmState, CollisionEvent, PlantCounters, PlantState, RangeScan};
 use stack_model::arm::{ArmParams, NU, NX, measure, rk4_step};
 
 /// The simulated arm.
@@ -30,6 +30,10 @@ pub struct ArmSim {
     pub unbounded_states: u64,
     /// The operating point's state (for the exit report).
     equilibrium: [f64; NX],
+    /// Times the watchdog began to brake.
+    pub watchdog_brakes: u64,
+    resumed: bool,
+    shutting_down: bool,
 }
 
 impl ArmSim {
@@ -52,6 +56,9 @@ impl ArmSim {
             watchdog_ticks: 0,
             unbounded_states: 0,
             equilibrium: state,
+            watchdog_brakes: 0,
+            resumed: false,
+            shutting_down: false,
         }
     }
 
@@ -65,6 +72,9 @@ impl ArmSim {
                 *u
             }
             _ => {
+                // A brake that begins on a moving robot, outside the shutdown, is a watchdog brake.
+                let moving = self.state[..4].iter().any(|v| v.abs() > 1e-3);
+                self.watchdog_brakes += (!self.braking && moving && !self.shutting_down) as u64;
                 self.braking = true;
                 self.watchdog_ticks += 1;
                 [
@@ -125,11 +135,37 @@ impl SimulatedPlant for ArmSim {
         s
     }
 
+    fn resume(&mut self, last: &PlantState) -> bool {
+        match ArmState::from_sample(last).ok().and_then(|a| a.truth) {
+            Some(x) => {
+                self.state = x;
+                self.resumed = true;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn sense(&mut self, _t: f64, _stamp_ns: u64) -> Option<RangeScan> {
+        None
+    }
+
+    fn at_rest(&self) -> bool {
+        self.state[..4].iter().all(|v| v.abs() < 1e-3)
+    }
+
+    fn shutdown(&mut self) {
+        self.shutting_down = true;
+    }
+
     fn counters(&self) -> PlantCounters {
         PlantCounters {
             collisions: 0,
             watchdog_ticks: self.watchdog_ticks,
             unbounded_states: self.unbounded_states,
+            watchdog_brakes: self.watchdog_brakes,
+            scans: 0,
+            resumed: self.resumed as u64,
         }
     }
 

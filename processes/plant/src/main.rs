@@ -1,10 +1,11 @@
 //! `stack-plant`: the simulated plant as a process. Subscribes to `plant/actuator`, integrates
 //! the robot (the wheelchair of seed 000 eqs. 1-2, or seed 001's flexible arm) with RK4 at
-//! `plant.rate_hz` on absolute deadlines, publishes `plant/state` every tick and
-//! `plant/collision` on contact.
+//! `plant.rate_hz` on absolute deadlines, publishes `plant/state` every tick, `sensor/range` at
+//! the scanner's rate and `plant/collision` on contact. A restarted plant resumes from the state
+//! the launcher retained; on SIGTERM it brakes to standstill before it ends.
 
 use stack_config::AnyConfig;
-use stack_ipc::{ActuatorCommand, CollisionEvent, PlantState};
+use stack_ipc::{ActuatorCommand, CollisionEvent, PlantState, RangeScan, clock, signals};
 use stack_plant::arm_sim::ArmSim;
 use stack_plant::sim::PlantSim;
 use stack_plant::simulated::SimulatedPlant;
@@ -20,18 +21,37 @@ fn main() {
     }
 }
 
+/// How long the plant brakes after a stop request before it ends regardless, ns.
+const SHUTDOWN_BRAKING_NS: u64 = 1_500_000_000;
+
 fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64) {
+    if let Some(r) = j.retained(200).filter(|r| r.has_state == 1) {
+        if plant.resume(&r.state) {
+            eprintln!(
+                "{BIN}: resumed from the state retained at t = {:.2} s",
+                j.scenario_time(r.state.header.stamp_ns)
+            );
+        }
+    }
     let actuator = j.subscriber::<ActuatorCommand>();
     let mut state_out = j.publisher::<PlantState>();
     let mut collision_out = j.publisher::<CollisionEvent>();
+    let mut scans_out = j.publisher::<RangeScan>();
     let mut lp = Loop::new(j, rate_hz);
     let period_ns = lp.period_ns();
     let dt = period_ns as f64 * 1e-9;
     let mut last_cmd: Option<([f64; 2], u64)> = None;
     let mut sim_ns: Option<u64> = None;
-    let report = lp.run(|tick, stats| {
+    let mut stop_at: Option<u64> = None;
+    let report = lp.run_until(|tick, stats| {
         if let Some(u) = newest_valid(&actuator, stats, |c| c.check(2).map(|_| [c.u[0], c.u[1]])) {
             last_cmd = Some((u, tick.now_ns));
+        }
+        // Asked to stop: no more commands, the watchdog's brakes bring the robot to rest.
+        if signals::stop_requested() && stop_at.is_none() {
+            stop_at = Some(tick.now_ns);
+            last_cmd = None;
+            plant.shutdown();
         }
         // Integrate up to this deadline in steps of the nominal period (catches up after overruns).
         let from = *sim_ns.get_or_insert(tick.deadline_ns);
@@ -58,7 +78,15 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64) {
         if let Err(e) = state_out.publish(s) {
             eprintln!("{BIN}: {e}");
         }
-        plant.counters()
+        if let Some(scan) = plant.sense(j.scenario_time(tick.now_ns), tick.now_ns) {
+            if let Err(e) = scans_out.publish(scan) {
+                eprintln!("{BIN}: {e}");
+            }
+        }
+        let go_on = stop_at.is_none_or(|at| {
+            !plant.at_rest() && clock::monotonic_ns().saturating_sub(at) < SHUTDOWN_BRAKING_NS
+        });
+        (plant.counters(), go_on)
     });
     eprintln!("{BIN}: {}; {report}", plant.exit_line());
 }

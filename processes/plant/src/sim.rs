@@ -1,10 +1,11 @@
 //! One tick of the simulated plant: actuator watchdog, torque saturation, RK4 integration with the
 //! plant's *true* parameters, world update.
 
+use crate::sensor::RangeSensor;
 use crate::simulated::SimulatedPlant;
 use crate::world::{Contact, World};
 use stack_config::WheelchairConfig;
-use stack_ipc::{CollisionEvent, PlantCounters, PlantState, WheelchairState};
+use stack_ipc::{CollisionEvent, PlantCounters, PlantState, RangeScan, WheelchairState};
 use stack_model::wheelchair::{self, Coefficients, Params, State};
 
 /// Time constant of the watchdog's braking law, s.
@@ -27,6 +28,14 @@ pub struct PlantSim {
     pub watchdog_ticks: u64,
     /// Clearance to the nearest visible obstacle after the last step, m.
     pub clearance: f64,
+    /// Times the watchdog began to brake.
+    pub watchdog_brakes: u64,
+    /// The range sensor.
+    pub sensor: RangeSensor,
+    next_scan_s: f64,
+    scan_period_s: f64,
+    resumed: bool,
+    shutting_down: bool,
 }
 
 /// What one tick produced.
@@ -66,6 +75,12 @@ impl PlantSim {
             braking: false,
             watchdog_ticks: 0,
             clearance: f64::INFINITY,
+            watchdog_brakes: 0,
+            sensor: RangeSensor::new(cfg.plant.range_sensor),
+            next_scan_s: 0.0,
+            scan_period_s: 1.0 / cfg.plant.range_sensor.rate_hz,
+            resumed: false,
+            shutting_down: false,
         }
     }
 
@@ -83,6 +98,10 @@ impl PlantSim {
                 ]
             }
             None => {
+                // A brake that begins on a moving robot, outside the shutdown, is a watchdog brake.
+                let moving = self.state[wheelchair::V].abs() > 0.01
+                    || self.state[wheelchair::OMEGA].abs() > 0.01;
+                self.watchdog_brakes += (!self.braking && moving && !self.shutting_down) as u64;
                 self.braking = true;
                 self.watchdog_ticks += 1;
                 let s = &self.state;
@@ -143,11 +162,46 @@ impl SimulatedPlant for PlantSim {
         s
     }
 
+    fn resume(&mut self, last: &PlantState) -> bool {
+        let Ok(w) = WheelchairState::from_sample(last) else {
+            return false;
+        };
+        self.state = w.to_array();
+        self.world.resume(last.collisions, last.min_clearance_m);
+        self.resumed = true;
+        true
+    }
+
+    fn sense(&mut self, t: f64, stamp_ns: u64) -> Option<RangeScan> {
+        if t + 1e-9 < self.next_scan_s {
+            return None;
+        }
+        self.next_scan_s = (self.next_scan_s + self.scan_period_s).max(t);
+        let s = &self.state;
+        self.sensor.scan(
+            self.world.obstacles(),
+            [s[wheelchair::X], s[wheelchair::Y], s[wheelchair::THETA]],
+            t,
+            stamp_ns,
+        )
+    }
+
+    fn at_rest(&self) -> bool {
+        self.state[wheelchair::V].abs() < 0.01 && self.state[wheelchair::OMEGA].abs() < 0.01
+    }
+
+    fn shutdown(&mut self) {
+        self.shutting_down = true;
+    }
+
     fn counters(&self) -> PlantCounters {
         PlantCounters {
             collisions: self.world.collisions as u64,
             watchdog_ticks: self.watchdog_ticks,
             unbounded_states: 0,
+            watchdog_brakes: self.watchdog_brakes,
+            scans: self.sensor.scans - self.sensor.lost,
+            resumed: self.resumed as u64,
         }
     }
 

@@ -67,6 +67,14 @@ impl World {
         (nearest, began)
     }
 
+    /// Continues the bookkeeping of an earlier run: its collision count and smallest clearance.
+    pub fn resume(&mut self, collisions: u32, min_clearance: f64) {
+        self.collisions = collisions;
+        if min_clearance.is_finite() {
+            self.min_clearance = min_clearance;
+        }
+    }
+
     /// True while any obstacle is touched.
     pub fn in_contact(&self) -> bool {
         self.in_contact.iter().any(|&c| c)
@@ -89,6 +97,7 @@ mod tests {
             y_m: 0.0,
             radius_m: 0.5,
             appear_at_s: 1.0,
+            intent: Default::default(),
         };
         let mut w = World::new(vec![o], 0.3);
         // Not yet visible: overlapping but no collision.

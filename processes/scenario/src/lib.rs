@@ -11,7 +11,7 @@ pub mod svg;
 use serde::Serialize;
 use stack_classifier::script::Script;
 use stack_config::WheelchairConfig;
-use stack_dac::converter::Dac;
+use stack_dac::guarded::Guarded;
 use stack_dac::output::Converter;
 use stack_ipc::WheelchairState;
 use stack_ipc::clock::period_ns;
@@ -20,6 +20,7 @@ use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
 use stack_mpc::wheelchair::WheelchairPlanning;
 use stack_plant::sim::PlantSim;
+use stack_plant::simulated::SimulatedPlant;
 
 const NS: u64 = 1_000_000_000;
 
@@ -62,8 +63,14 @@ pub struct ScenarioReport {
     pub max_abs_input_nm: f64,
     /// MPC solves that failed.
     pub solve_failures: u32,
-    /// DAC ticks per mode: normal, plan tail, safe stop.
-    pub dac_mode_ticks: [u64; 3],
+    /// DAC ticks per mode: normal, plan tail, safe stop, guard.
+    pub dac_mode_ticks: [u64; 4],
+    /// Guard interventions (stops that began).
+    pub guard_stops: u64,
+    /// Scenario time of the first guard intervention, s.
+    pub guard_first_s: Option<f64>,
+    /// Times the plant's watchdog began to brake.
+    pub watchdog_brakes: u64,
     /// MPC intervals for which the DAC chose order m = 0, 1, 2.
     pub dac_order_counts: [u64; 3],
     /// Tracking cost at the output rate: the integral of |x(t) - r(t)|_Q^2 dt, with r(t) the
@@ -94,7 +101,7 @@ pub fn run(
     let mut plant = PlantSim::from_config(cfg);
     let mut planning = WheelchairPlanning::new(cfg);
     let mut solver = (planning.solver_factory())()?;
-    let mut dac = Dac::from_config(cfg);
+    let mut dac = Guarded::from_config(cfg);
     let script = Script::new(cfg.bmi.script.clone());
     let plant_ns = period_ns(cfg.plant.rate_hz);
     let dac_ns = period_ns(cfg.dac.rate_hz);
@@ -116,7 +123,10 @@ pub fn run(
         input_cost: 0.0,
         max_abs_input_nm: 0.0,
         solve_failures: 0,
-        dac_mode_ticks: [0; 3],
+        dac_mode_ticks: [0; 4],
+        guard_stops: 0,
+        guard_first_s: None,
+        watchdog_brakes: 0,
         dac_order_counts: [0; 3],
         tracking_cost_integral: 0.0,
         input_total_variation_nm: 0.0,
@@ -176,17 +186,23 @@ pub fn run(
             }
             next_mpc += mpc_ns;
         }
+        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {
+            dac.observe_scan(&scan);
+        }
         if now >= next_dac {
-            let o = dac.tick(
-                now,
-                Some(([plant.state[V], plant.state[OMEGA]], now)),
-                dac_ns as f64 / NS as f64,
-            );
-            u = o.u;
-            last_cmd_ns = Some(now);
-            report.dac_mode_ticks[o.mode as usize] += 1;
-            if keep_trace {
-                report.output.push((now as f64 / NS as f64, o.u, o.order));
+            dac.observe([plant.state[V], plant.state[OMEGA]], now);
+            if let Some(o) = dac.output(now, dac_ns as f64 / NS as f64) {
+                u = [o.u[0], o.u[1]];
+                last_cmd_ns = Some(now);
+                report.dac_mode_ticks[o.mode as usize] += 1;
+                if keep_trace {
+                    report.output.push((now as f64 / NS as f64, u, o.order));
+                }
+            }
+            if let Some(e) = dac.take_event() {
+                report
+                    .guard_first_s
+                    .get_or_insert(e.header.stamp_ns as f64 / NS as f64);
             }
             next_dac += dac_ns;
         }
@@ -232,7 +248,10 @@ pub fn run(
         .is_finite()
         .then_some(plant.world.min_clearance);
     report.final_state = WheelchairState::from_array(&plant.state);
-    report.dac_order_counts = dac.order_counts;
+    let c = dac.counters();
+    report.dac_order_counts = [c.order_m0, c.order_m1, c.order_m2];
+    report.guard_stops = c.guard_stops;
+    report.watchdog_brakes = plant.watchdog_brakes;
     Ok(report)
 }
 

@@ -34,13 +34,54 @@ fn runs_are_deterministic() {
 }
 
 #[test]
-fn without_a_command_the_chair_drives_into_the_obstacle() {
-    // The obstacle sits on the path: no evasion -> a collision. Shows the world check can fail.
+fn without_a_command_the_guard_stops_the_chair_at_the_margin() {
     let mut cfg = stack_config::default_wheelchair();
     cfg.bmi.script.clear();
     let r = run(&cfg, 12.0, false).unwrap();
     assert_eq!(r.evasions, 0);
+    assert_eq!((r.collisions, r.guard_stops), (0, 1), "{r:?}");
+    let c = r.min_clearance_m.unwrap();
+    let margin = cfg.guard.margin_m;
+    assert!(
+        c >= margin && c <= margin + 0.15,
+        "stopped at {c} m, margin {margin}"
+    );
+    assert!(
+        r.final_state.v.abs() < 0.02,
+        "standing: {:?}",
+        r.final_state
+    );
+    assert!(
+        r.guard_first_s.is_some_and(|t| t > 2.5),
+        "after the obstacle appeared"
+    );
+}
+
+/// Negative control: the obstacle sits on the path; with no evasion and the guard off, the chair
+/// drives into it (so the world check, and the guard's test above, can fail).
+#[test]
+fn without_a_command_and_without_the_guard_the_chair_drives_into_the_obstacle() {
+    let mut cfg = stack_config::default_wheelchair();
+    cfg.bmi.script.clear();
+    cfg.guard.enabled = false;
+    let r = run(&cfg, 12.0, false).unwrap();
+    assert_eq!((r.evasions, r.guard_stops), (0, 0));
     assert!(r.collisions >= 1);
+}
+
+/// The guard never blocks the default evasion, which clears the obstacle by more than the
+/// margin: the same path with and without it.
+#[test]
+fn the_guard_does_not_touch_the_default_evasion() {
+    let cfg = stack_config::default_wheelchair();
+    let with = run(&cfg, 14.0, false).unwrap();
+    let mut off = cfg.clone();
+    off.guard.enabled = false;
+    let without = run(&off, 14.0, false).unwrap();
+    assert_eq!(with.guard_stops, 0);
+    assert_eq!(with.dac_mode_ticks[3], 0, "no guard tick");
+    assert_eq!(with.final_state, without.final_state);
+    assert_eq!(with.min_clearance_m, without.min_clearance_m);
 }
 
 #[test]

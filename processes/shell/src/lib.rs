@@ -74,6 +74,22 @@ impl Joined {
         fail(self.binary, msg)
     }
 
+    /// The launcher's retained sample (the last manoeuvre and plant state of this graph), waiting
+    /// up to `wait_ms` for it; None when no launcher publishes one (a process started by hand).
+    pub fn retained(&self, wait_ms: u64) -> Option<stack_ipc::Retained> {
+        let sub = self.node.subscriber::<stack_ipc::Retained>().ok()?;
+        let until = clock::monotonic_ns() + wait_ms * 1_000_000;
+        loop {
+            if let Ok(Some(r)) = sub.latest() {
+                return Some(r);
+            }
+            if clock::monotonic_ns() >= until || stack_ipc::signals::stop_requested() {
+                return None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
     /// Ends the process for a scenario it has no part in.
     pub fn not_in(&self, scenario: &str) -> ! {
         fail(
@@ -298,19 +314,34 @@ impl Loop {
         &mut self,
         mut body: impl FnMut(Tick, &mut StatsReporter) -> C,
     ) -> String {
-        while !stack_ipc::signals::stop_requested() {
+        self.run_until(|tick, stats| {
+            let c = body(tick, stats);
+            (c, !stack_ipc::signals::stop_requested())
+        })
+    }
+
+    /// Like [`Loop::run`], but the body decides when to end: it returns its counters and whether
+    /// to go on (a plant brakes to standstill after a stop request before it ends).
+    pub fn run_until<C: Counters>(
+        &mut self,
+        mut body: impl FnMut(Tick, &mut StatsReporter) -> (C, bool),
+    ) -> String {
+        loop {
             let (deadline_ns, now_ns) = self.ticker.wait();
             let tick = Tick {
                 deadline_ns,
                 now_ns,
                 next_ns: deadline_ns + self.period_ns,
             };
-            let counters = body(tick, &mut self.stats);
+            let (counters, go_on) = body(tick, &mut self.stats);
             self.stats.set(&counters);
             let after = clock::monotonic_ns();
             if self.stats.due(after) {
                 self.stats.record_ticker(&self.ticker);
                 self.stats.publish(after);
+            }
+            if !go_on {
+                break;
             }
         }
         self.stats.record_ticker(&self.ticker);
