@@ -171,6 +171,10 @@ pub struct Manoeuvre {
     pub half_length_m: f64,
     /// Lateral radius, m.
     pub radius_m: f64,
+    /// Start of the half-oval a renewal keeps, m.
+    pub prior_start_m: f64,
+    /// Radius of the half-oval a renewal keeps, m (0: none).
+    pub prior_radius_m: f64,
     /// Stamp of the BMI command that started the last evasion (never taken up again), ns.
     pub bmi_stamp_ns: u64,
 }
@@ -190,10 +194,17 @@ impl Manoeuvre {
                 ),
             ));
         }
-        let geometry = [self.s_start_m, self.half_length_m, self.radius_m];
+        let geometry = [
+            self.s_start_m,
+            self.half_length_m,
+            self.radius_m,
+            self.prior_start_m,
+            self.prior_radius_m,
+        ];
         if geometry.iter().any(|v| !v.is_finite())
             || self.half_length_m < 0.0
             || self.radius_m < 0.0
+            || self.prior_radius_m < 0.0
         {
             return Err(bad(
                 k,

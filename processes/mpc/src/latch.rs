@@ -2,7 +2,8 @@
 //! 100 ms; a command starts an evasion once). One rule for the mpc process and the scenario
 //! runner: an evasion command that no step has seen yet is kept when a later "none" arrives
 //! before the next step, so a confirmed decision is never lost between two MPC periods; a
-//! "no signal" command always replaces it (no evasion starts on a stale stream).
+//! "no signal" command always replaces it (no evasion starts on a stale stream). A decision held
+//! over several periods counts once: only its first sample is new.
 
 use crate::planner::BmiInput;
 
@@ -23,6 +24,8 @@ pub struct BmiLatch {
     fresh: bool,
     /// Commands stamped at or before this were acted upon by an earlier run (ns).
     acted_up_to_ns: Option<u64>,
+    /// The class of the previous command (0 after "none" or "no signal").
+    previous: i8,
 }
 
 impl BmiLatch {
@@ -41,6 +44,13 @@ impl BmiLatch {
     /// arrived at `at_ns`.
     pub fn offer(&mut self, class: i8, value: f64, no_signal: bool, at_ns: u64, stamp_ns: u64) {
         if class != 0 && self.acted_up_to_ns.is_some_and(|a| stamp_ns <= a) {
+            return;
+        }
+        // A decision held over several periods (a scripted command's hold) is one decision:
+        // only its first sample is new.
+        let repeat = class != 0 && !no_signal && class == self.previous;
+        self.previous = if no_signal { 0 } else { class };
+        if repeat {
             return;
         }
         let pending_evasion = self.fresh && self.held.is_some_and(|h| h.class != 0 && !h.no_signal);
@@ -94,6 +104,18 @@ mod tests {
         l.offer(0, 0.0, false, 210 * MS, 210 * MS);
         let b = l.take(300 * MS).unwrap();
         assert_eq!((b.class, b.fresh), (0, true));
+    }
+
+    #[test]
+    fn a_held_decision_is_new_once() {
+        let mut l = BmiLatch::new();
+        l.offer(1, 0.7, false, 0, 0);
+        assert!(l.take(MS).unwrap().fresh);
+        l.offer(1, 0.7, false, 2 * MS, 2 * MS);
+        assert!(!l.take(3 * MS).unwrap().fresh, "the same decision, held");
+        l.offer(0, 0.0, false, 4 * MS, 4 * MS);
+        l.offer(1, 0.7, false, 5 * MS, 5 * MS);
+        assert!(l.take(6 * MS).unwrap().fresh, "a new decision after a none");
     }
 
     #[test]

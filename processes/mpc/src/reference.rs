@@ -9,7 +9,8 @@ use stack_config::ReferenceSection;
 pub type Pose = [f64; 3];
 
 /// A half-oval evasion: lateral offset `side * b * sqrt(1 - ((s - s0 - a) / a)^2)` for
-/// `s in [s0, s0 + 2a]` along the path.
+/// `s in [s0, s0 + 2a]` along the path. A renewed evasion also keeps the half-oval it renewed
+/// (`prior_*`, same length and side) and follows the larger of the two offsets.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evasion {
     /// Along-track start, m.
@@ -20,22 +21,50 @@ pub struct Evasion {
     pub radius: f64,
     /// +1 left, -1 right.
     pub side: f64,
+    /// Start of the renewed half-oval, m (when `prior_radius` > 0).
+    pub prior_start: f64,
+    /// Radius of the renewed half-oval, m (0: none).
+    pub prior_radius: f64,
+}
+
+/// |offset| of one half-oval.
+fn oval(s: f64, s_start: f64, a: f64, b: f64) -> f64 {
+    let u = (s - s_start - a) / a;
+    if u.abs() >= 1.0 || b <= 0.0 {
+        0.0
+    } else {
+        b * (1.0 - u * u).sqrt()
+    }
 }
 
 impl Evasion {
+    /// A fresh half-oval.
+    pub fn new(s_start: f64, half_length: f64, radius: f64, side: f64) -> Self {
+        Self {
+            s_start,
+            half_length,
+            radius,
+            side,
+            prior_start: 0.0,
+            prior_radius: 0.0,
+        }
+    }
+
     /// Lateral offset of the evasion path at along-track position `s`.
     pub fn offset(&self, s: f64) -> f64 {
-        let u = (s - self.s_start - self.half_length) / self.half_length;
-        if u.abs() >= 1.0 {
-            0.0
-        } else {
-            self.side * self.radius * (1.0 - u * u).sqrt()
-        }
+        let a = self.half_length;
+        let own = oval(s, self.s_start, a, self.radius);
+        self.side * own.max(oval(s, self.prior_start, a, self.prior_radius))
     }
 
     /// Along-track end, m.
     pub fn s_end(&self) -> f64 {
-        self.s_start + 2.0 * self.half_length
+        let own = self.s_start + 2.0 * self.half_length;
+        if self.prior_radius > 0.0 {
+            own.max(self.prior_start + 2.0 * self.half_length)
+        } else {
+            own
+        }
     }
 }
 
@@ -47,8 +76,10 @@ pub struct ReferenceGenerator {
     heading: f64,
     /// The evasion in progress, if any.
     pub evasion: Option<Evasion>,
-    /// Evasions started so far.
+    /// Evasions started (or renewed) so far.
     pub evasions_started: u32,
+    /// Evasion commands ignored (to the other side while an evasion was in progress).
+    pub ignored: u32,
 }
 
 impl ReferenceGenerator {
@@ -60,6 +91,7 @@ impl ReferenceGenerator {
             heading: start[2],
             evasion: None,
             evasions_started: 0,
+            ignored: 0,
         }
     }
 
@@ -84,22 +116,46 @@ impl ReferenceGenerator {
         self.evasion.map(|e| e.offset(s)).unwrap_or(0.0)
     }
 
-    /// Handles one BMI command at `pose`: class 1 / -1 starts an evasion (if none is running),
-    /// with lateral radius `min + value * (max - min)`. Returns true if an evasion started.
+    /// Handles one BMI command at `pose`: class 1 / -1 starts an evasion to that side with
+    /// lateral radius `min + value * (max - min)`. Returns true if an evasion started.
+    ///
+    /// A command while an evasion is in progress: to the same side it renews the evasion from
+    /// here (the user still sees an obstacle): a new half-oval starts here and the path follows
+    /// the larger of it and the one in progress, so the reference stays continuous and the chair
+    /// stays out for another whole half-oval; to the other side it is ignored (counted in
+    /// `ignored`): turning across the path while passing an obstacle would steer into it.
     pub fn on_bmi(&mut self, class: i8, value: f64, pose: &Pose) -> bool {
-        if self.evasion.is_some() || !(class == 1 || class == -1) {
+        if !(class == 1 || class == -1) {
             return false;
         }
         let (s, _) = self.to_path(pose[0], pose[1]);
         let v = value.clamp(0.0, 1.0);
         let radius = self.cfg.evasion_radius_min_m
             + v * (self.cfg.evasion_radius_max_m - self.cfg.evasion_radius_min_m);
-        self.evasion = Some(Evasion {
-            s_start: s,
-            half_length: 0.5 * self.cfg.evasion_length_m,
-            radius,
-            side: class as f64,
-        });
+        let a = 0.5 * self.cfg.evasion_length_m;
+        let evasion = match self.evasion {
+            None => Evasion::new(s, a, radius, class as f64),
+            Some(e) if e.side != class as f64 => {
+                self.ignored += 1;
+                return false;
+            }
+            Some(e) => {
+                // Keep whichever of the current two half-ovals is the farther out here.
+                let own = oval(s, e.s_start, a, e.radius);
+                let prior = oval(s, e.prior_start, a, e.prior_radius);
+                let (prior_start, prior_radius) = if own >= prior {
+                    (e.s_start, e.radius)
+                } else {
+                    (e.prior_start, e.prior_radius)
+                };
+                Evasion {
+                    prior_start,
+                    prior_radius,
+                    ..Evasion::new(s, a, radius, e.side)
+                }
+            }
+        };
+        self.evasion = Some(evasion);
         self.evasions_started += 1;
         true
     }
@@ -193,8 +249,9 @@ mod tests {
         assert!(g.on_bmi(1, 0.5, &[2.0, 0.0, 0.0]));
         assert!(
             !g.on_bmi(-1, 0.5, &[2.5, 0.0, 0.0]),
-            "one evasion at a time"
+            "no turning across the path in the middle of an evasion"
         );
+        assert_eq!(g.ignored, 1);
         let e = g.evasion.unwrap();
         let b =
             cfg.evasion_radius_min_m + 0.5 * (cfg.evasion_radius_max_m - cfg.evasion_radius_min_m);
@@ -215,6 +272,35 @@ mod tests {
         // Right evasion.
         assert!(g.on_bmi(-1, 1.0, &[10.0, 0.0, 0.0]));
         assert!(g.evasion.unwrap().offset(10.0 + a) < 0.0);
+    }
+
+    /// The cause of a confirmed evasion "not taken up" (the EEG graph: a decision at 3.7 s
+    /// started an evasion far before the obstacle, the decision at 6.8 s came while it was in
+    /// progress and was dropped, and the first evasion brought the chair back to the path right
+    /// at the obstacle): a same-side command during an evasion now renews it, continuously.
+    #[test]
+    fn a_same_side_command_during_an_evasion_renews_it_without_a_jump() {
+        let cfg = stack_config::default_wheelchair().reference;
+        let mut g = generator();
+        assert!(g.on_bmi(1, 0.5, &[1.0, 0.0, 0.0]));
+        let first = g.evasion.unwrap();
+        let at = 1.0 + 0.8 * cfg.evasion_length_m; // on the way back to the path
+        let before = g.lateral_offset(at);
+        assert!(g.on_bmi(1, 0.5, &[at, before, 0.0]));
+        assert_eq!(g.evasions_started, 2);
+        let after = g.lateral_offset(at);
+        assert!((after - before).abs() < 1e-9, "continuous: {before} -> {after}");
+        // The renewed evasion keeps the chair out well past where the first one ended.
+        let later = first.s_end() + 1.0;
+        assert_eq!(first.offset(later), 0.0);
+        assert!(g.lateral_offset(later) > 0.5, "{}", g.lateral_offset(later));
+        // Renewed a second time by a weaker command at the top: still continuous, and out for
+        // a whole half-oval more.
+        let top = g.evasion.unwrap().s_start + g.evasion.unwrap().half_length;
+        let peak = g.lateral_offset(top);
+        assert!(g.on_bmi(1, 0.0, &[top, peak, 0.0]));
+        assert!((g.lateral_offset(top) - peak).abs() < 1e-9);
+        assert!(g.lateral_offset(top + cfg.evasion_length_m * 0.9) > 0.0);
     }
 
     #[test]

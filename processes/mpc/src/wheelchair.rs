@@ -103,6 +103,8 @@ impl Planning for WheelchairPlanning {
             s_start_m: e.map_or(0.0, |e| e.s_start),
             half_length_m: e.map_or(0.0, |e| e.half_length),
             radius_m: e.map_or(0.0, |e| e.radius),
+            prior_start_m: e.map_or(0.0, |e| e.prior_start),
+            prior_radius_m: e.map_or(0.0, |e| e.prior_radius),
             bmi_stamp_ns: self.references.evasion_bmi_stamp_ns,
             ..Manoeuvre::default()
         })
@@ -115,10 +117,9 @@ impl Planning for WheelchairPlanning {
         }
         let g = &mut self.references.generator;
         g.evasion = (m.active == 1).then_some(Evasion {
-            s_start: m.s_start_m,
-            half_length: m.half_length_m,
-            radius: m.radius_m,
-            side: m.side as f64,
+            prior_start: m.prior_start_m,
+            prior_radius: m.prior_radius_m,
+            ..Evasion::new(m.s_start_m, m.half_length_m, m.radius_m, m.side as f64)
         });
         g.evasions_started = m.evasions_started;
         self.references.evasion_bmi_stamp_ns = m.bmi_stamp_ns;

@@ -91,3 +91,25 @@ fn right_evasion_goes_right() {
     let r = run(&cfg, 12.0, false).unwrap();
     assert!(r.min_y_m < -1.0 && r.collisions == 0, "{r:?}");
 }
+
+/// A decision that comes while an early evasion is in progress renews it (the EEG graph's
+/// "confirmed evasion not taken up"): the chair stays out and passes the obstacle; had the second
+/// command been dropped, the first evasion would bring the chair back to the path at the
+/// obstacle and the guard would stop it.
+#[test]
+fn a_second_decision_during_an_early_evasion_keeps_the_chair_out() {
+    let mut cfg = stack_config::default_wheelchair();
+    let early = cfg.bmi.script[0];
+    cfg.bmi.script = vec![
+        stack_config::ScriptedCommand { at_s: 1.0, ..early },
+        stack_config::ScriptedCommand { at_s: 4.5, ..early },
+    ];
+    let r = run(&cfg, 14.0, false).unwrap();
+    assert_eq!(r.evasions, 2, "started, then renewed: {r:?}");
+    assert_eq!((r.collisions, r.guard_stops), (0, 0), "{r:?}");
+    assert!(r.final_state.x > 9.0, "passed the obstacle: {:?}", r.final_state);
+    // Negative control: only the early decision; its evasion ends before the obstacle.
+    cfg.bmi.script.truncate(1);
+    let r = run(&cfg, 14.0, false).unwrap();
+    assert!(r.guard_stops >= 1 || r.collisions >= 1, "{r:?}");
+}
