@@ -9,6 +9,7 @@
 //! the scripted commands of the experiments ([`script`]). [`replay`] drives the online core over
 //! a recording offline. The binaries `stack-classifier` and `stack-eeg-source` are thin shells.
 
+pub mod cued;
 pub mod cv;
 pub mod debounce;
 pub mod edf;

@@ -1,6 +1,8 @@
 //! The EEG source's core: a recording (or synthetic EEG) cut into `bmi/eeg` chunks of about
-//! 100 ms, looped, as an amplifier would stream it.
+//! 100 ms as an amplifier would stream it: looped as it is ([`EegReplay`]), or cued by the
+//! scenario ([`crate::cued`]); [`EegStream`] is either, from the graph config.
 
+use crate::cued::{Cue, CuedReplay};
 use crate::edf::EdfFile;
 use crate::features::channels;
 use crate::synthetic::{Settings, generate};
@@ -83,6 +85,90 @@ impl EegReplay {
         self.pos = (self.pos + self.per_chunk) % n;
         self.sample_index += self.per_chunk as u64;
         c
+    }
+}
+
+/// The EEG a graph config asks for: its `[bmi.eeg]` recording looped or cued by the obstacles
+/// of `[world]`, or synthetic EEG without a recording.
+#[derive(Debug, Clone)]
+pub enum EegStream {
+    /// Looped.
+    Loop(EegReplay),
+    /// Cued; `end` is the scenario-time sample index the next chunk ends at.
+    Cued {
+        /// The replay.
+        replay: CuedReplay,
+        /// Next chunk's end.
+        end: usize,
+    },
+}
+
+/// The cues of a scenario: each obstacle's appearance and the side the user means to evade.
+pub fn cues(cfg: &stack_config::WheelchairConfig) -> Vec<Cue> {
+    cfg.world
+        .obstacles
+        .iter()
+        .map(|o| Cue {
+            at_s: o.appear_at_s,
+            class: o.intent.class(),
+        })
+        .collect()
+}
+
+impl EegStream {
+    /// The stream of `cfg`'s `[bmi.eeg]`; errors name the key and the file.
+    pub fn from_config(cfg: &stack_config::WheelchairConfig) -> Result<Self, String> {
+        let eeg = cfg
+            .bmi
+            .eeg
+            .as_ref()
+            .ok_or("the graph config has no [bmi.eeg] table")?;
+        let path = eeg.recording.as_ref().map(std::path::Path::new);
+        match (eeg.replay, path) {
+            (stack_config::EegReplay::Cued, Some(p)) => Ok(Self::Cued {
+                replay: CuedReplay::from_edf(p, &cues(cfg), eeg.trial)
+                    .map_err(|e| format!("bmi.eeg.recording: {e}"))?,
+                end: 0,
+            }),
+            (stack_config::EegReplay::Cued, None) => {
+                Err("bmi.eeg.recording: a cued replay needs a recording".into())
+            }
+            (stack_config::EegReplay::Loop, Some(p)) => EegReplay::from_edf(p)
+                .map(Self::Loop)
+                .map_err(|e| format!("bmi.eeg.recording: {e}")),
+            (stack_config::EegReplay::Loop, None) => EegReplay::synthetic().map(Self::Loop),
+        }
+    }
+
+    /// The period between chunks, ns.
+    pub fn period_ns(&self) -> u64 {
+        match self {
+            Self::Loop(r) => r.period_ns(),
+            Self::Cued { replay, .. } => {
+                (replay.per_chunk() as f64 / replay.fs() * 1e9).round() as u64
+            }
+        }
+    }
+
+    /// The stream's first chunk ends at scenario time `t_s` (a cued stream is tied to the
+    /// scenario's clock).
+    pub fn start_at(&mut self, t_s: f64) {
+        if let Self::Cued { replay, end } = self {
+            *end = (t_s.max(0.0) * replay.fs()).round() as usize;
+        }
+    }
+
+    /// The next chunk, stamped `stamp_ns`.
+    pub fn next_chunk(&mut self, stamp_ns: u64) -> EegChunk {
+        match self {
+            Self::Loop(r) => r.next_chunk(stamp_ns),
+            Self::Cued { replay, end } => {
+                *end = (*end).max(replay.per_chunk());
+                let c = replay.chunk(*end, stamp_ns);
+                *end += replay.per_chunk();
+                c
+            }
+        }
     }
 }
 

@@ -152,3 +152,77 @@ pub fn replay_cmd(
     println!("{}", serde_json::to_string_pretty(&serde_json::json!({"model": model.display().to_string(), "edf": edf.display().to_string(), "debounce": settings, "report": r})).map_err(|e| e.to_string())?);
     Ok(0)
 }
+
+/// `stack bmi closed-loop --model MODEL --edf FILE [--trials N] [--config CONFIG] [--json]`.
+pub fn closed_loop_cmd(
+    cfg: &stack_config::WheelchairConfig,
+    model: &Path,
+    edf: &Path,
+    trials: u32,
+    duration: Option<f64>,
+    json: bool,
+) -> Result<i32, String> {
+    use stack_scenario::closed_loop::{Trial, campaign};
+    if !(1..=10_000).contains(&trials) {
+        return Err(format!("--trials: expected 1..=10000, found {trials}"));
+    }
+    let d = duration.or(cfg.graph.duration_s).unwrap_or(20.0);
+    if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
+        return Err(format!("--duration: expected (0, 3600] s, found {d}"));
+    }
+    // Fail early on a bad model or recording, naming it.
+    Model::load(model)?;
+    stack_classifier::edf::EdfFile::read(edf).map_err(|e| e.to_string())?;
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let started = std::time::Instant::now();
+    let progress = |t: &Trial| {
+        eprintln!(
+            "stack bmi: [{:6.1} s] trial {:>3}: intended {:+}, first evasion {}, guard stops {}, collisions {}",
+            started.elapsed().as_secs_f64(),
+            t.trial,
+            t.intended,
+            t.first_evasion
+                .map(|e| format!("{:+} at +{:.2} s", e.side, t.latency_s.unwrap_or(f64::NAN)))
+                .unwrap_or_else(|| "none".into()),
+            t.guard_stops,
+            t.collisions
+        )
+    };
+    eprintln!("stack bmi: closed loop, {trials} trials of {d} s on {workers} threads");
+    let r = campaign(cfg, model, edf, trials, d, workers, &progress)?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "model": model.display().to_string(),
+                "edf": edf.display().to_string(),
+                "duration_s": d,
+                "report": r,
+            }))
+            .map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "== stack bmi closed-loop: {} on {} ==",
+            model.display(),
+            edf.display()
+        );
+        println!(
+            "trials {}, collisions {}, evasions to the intended side {}, to the wrong side {}, missed {}, false evasions {}, guard stops {}",
+            r.trials,
+            r.collisions,
+            r.evasions_intended,
+            r.evasions_wrong_side,
+            r.missed,
+            r.false_evasions,
+            r.guard_stops
+        );
+        if let Some(l) = r.latency_s {
+            println!(
+                "latency cue -> evasion: median {:.2} s, p90 {:.2} s",
+                l.median, l.p90
+            );
+        }
+    }
+    Ok(0)
+}

@@ -50,6 +50,29 @@ pub enum BmiCommand {
         #[arg(long, default_value_t = 3000)]
         refractory_ms: u32,
     },
+    /// The real EEG in the closed loop: N trials of the scenario on the runner, each with the
+    /// cued replay of FILE (rest, then from the obstacle's appearance an imagery segment of the
+    /// intended side), both sides alternating; collisions, evasions, guard stops, latency.
+    ClosedLoop {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// EDF+ recording with T0 / T1 / T2 annotations.
+        #[arg(long)]
+        edf: PathBuf,
+        /// Trials.
+        #[arg(long, default_value_t = 10)]
+        trials: u32,
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Simulated seconds per trial (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Evaluate a model on EDF+ recordings: 3-class, left/right and rest/task.
     Eval {
         /// Model file.

@@ -114,6 +114,14 @@ fn run(command: Command) -> Result<i32, String> {
                 band_lo_hz,
             } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz),
             BmiCommand::Eval { model, edf, json } => bmi::eval_cmd(&model, &edf, json),
+            BmiCommand::ClosedLoop {
+                model,
+                edf,
+                trials,
+                config,
+                duration,
+                json,
+            } => bmi::closed_loop_cmd(&load(&config)?, &model, &edf, trials, duration, json),
             BmiCommand::Replay {
                 model,
                 edf,

@@ -58,6 +58,8 @@ pub struct Monitor {
     pub last_sample: Option<PlantState>,
     /// Latest checked manoeuvre (retained for a restarted mpc).
     pub last_manoeuvre: Option<Manoeuvre>,
+    /// The evasions the mpc started: (stamp ns, side), from its manoeuvre samples.
+    pub evasion_starts: Vec<(u64, i8)>,
     /// Guard interventions received.
     pub guard_events: u64,
     /// Stamp of the first guard intervention, ns.
@@ -96,6 +98,7 @@ impl Monitor {
             manoeuvre_in: node.subscriber()?,
             last_sample: None,
             last_manoeuvre: None,
+            evasion_starts: Vec::new(),
             guard_events: 0,
             guard_first_ns: None,
             heartbeats: BTreeMap::new(),
@@ -151,6 +154,11 @@ impl Monitor {
         }
         while let Ok(Some(m)) = self.manoeuvre_in.receive() {
             if m.check().is_ok() {
+                // A restarted mpc continues the count, so a rise is a new (or renewed) evasion.
+                let before = self.last_manoeuvre.map_or(0, |p| p.evasions_started);
+                if m.evasions_started > before {
+                    self.evasion_starts.push((m.header.stamp_ns, m.side));
+                }
                 self.last_manoeuvre = Some(m);
             }
         }

@@ -5,6 +5,15 @@ use serde::Serialize;
 use stack_ipc::{ArmState, WheelchairState};
 use std::collections::BTreeMap;
 
+/// An evasion the mpc started.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EvasionStart {
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// +1 left, -1 right.
+    pub side: i8,
+}
+
 /// The last plant state, in its scenario's view.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
@@ -97,6 +106,8 @@ pub struct Summary {
     pub min_y_m: Option<f64>,
     /// How each process instance ended, per process (e.g. "exit 0", "signal 9").
     pub exits: BTreeMap<String, Vec<String>>,
+    /// The evasions the mpc started or renewed: scenario time and side (+1 left, -1 right).
+    pub evasion_starts: Vec<EvasionStart>,
     /// Guard interventions (stops that began).
     pub guard_stops: u64,
     /// Scenario time of the first guard intervention, s.

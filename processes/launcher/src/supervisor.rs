@@ -486,6 +486,14 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         shutdown_s,
         max_y_m: m.y_range.map(|r| r.1),
         min_y_m: m.y_range.map(|r| r.0),
+        evasion_starts: m
+            .evasion_starts
+            .iter()
+            .map(|&(t, side)| crate::summary::EvasionStart {
+                t_s: (t as i128 - epoch_ns as i128) as f64 * 1e-9,
+                side,
+            })
+            .collect(),
         guard_stops: m.guard_events,
         guard_first_s: m
             .guard_first_ns

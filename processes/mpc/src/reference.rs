@@ -289,7 +289,10 @@ mod tests {
         assert!(g.on_bmi(1, 0.5, &[at, before, 0.0]));
         assert_eq!(g.evasions_started, 2);
         let after = g.lateral_offset(at);
-        assert!((after - before).abs() < 1e-9, "continuous: {before} -> {after}");
+        assert!(
+            (after - before).abs() < 1e-9,
+            "continuous: {before} -> {after}"
+        );
         // The renewed evasion keeps the chair out well past where the first one ended.
         let later = first.s_end() + 1.0;
         assert_eq!(first.offset(later), 0.0);

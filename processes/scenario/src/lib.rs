@@ -4,17 +4,23 @@
 //! multi-process graph is for deployment and fault tests. Same code, two wirings.
 
 pub mod arm_study;
+pub mod closed_loop;
 pub mod dac_study;
 pub mod robust_study;
 pub mod svg;
 
 use serde::Serialize;
+use stack_classifier::debounce::DebounceSettings;
+use stack_classifier::model::Model;
+use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
+use stack_classifier::source::EegStream;
 use stack_config::WheelchairConfig;
 use stack_dac::guarded::Guarded;
 use stack_dac::output::Converter;
 use stack_ipc::WheelchairState;
 use stack_ipc::clock::period_ns;
+use stack_ipc::{BmiCommand, EEG_CHUNK};
 use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
@@ -71,6 +77,10 @@ pub struct ScenarioReport {
     pub guard_first_s: Option<f64>,
     /// Times the plant's watchdog began to brake.
     pub watchdog_brakes: u64,
+    /// The evasions the MPC started or renewed.
+    pub evasion_starts: Vec<EvasionStart>,
+    /// The BMI's evasion commands (for the scripted source, every held sample).
+    pub bmi_evasions: Vec<EvasionStart>,
     /// MPC intervals for which the DAC chose order m = 0, 1, 2.
     pub dac_order_counts: [u64; 3],
     /// Tracking cost at the output rate: the integral of |x(t) - r(t)|_Q^2 dt, with r(t) the
@@ -90,11 +100,92 @@ pub struct ScenarioReport {
     pub trace: Vec<TraceSample>,
 }
 
-/// Runs the graph of `cfg` for `duration_s` of simulated time: the scripted BMI source's
-/// commands, the mpc process's core (latch, references, controller, plan sample), the DAC's
-/// converter fed with the same plan samples, the simulated plant.
+/// Where the runner's BMI commands come from: the classifier process's two cores.
+pub enum BmiFeed {
+    /// The scripted source of `[[bmi.script]]`.
+    Scripted(Script),
+    /// The EEG stream (looped or cued) through the online classifier.
+    Eeg {
+        /// The EEG source's core.
+        stream: Box<EegStream>,
+        /// The classifier's core.
+        classifier: Box<OnlineClassifier>,
+    },
+}
+
+impl BmiFeed {
+    /// The feed of `cfg`'s `[bmi]` (loads the model and the recording of an EEG source; errors
+    /// name the key and the file).
+    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, String> {
+        match (cfg.bmi.source, &cfg.bmi.eeg) {
+            (stack_config::BmiSource::Scripted, _) => {
+                Ok(Self::Scripted(Script::new(cfg.bmi.script.clone())))
+            }
+            (stack_config::BmiSource::Eeg, None) => {
+                Err("bmi.eeg: required for source = \"eeg\"".into())
+            }
+            (stack_config::BmiSource::Eeg, Some(eeg)) => {
+                let model = Model::load(std::path::Path::new(&eeg.model))
+                    .map_err(|e| format!("bmi.eeg.model: {e}"))?;
+                let debounce = DebounceSettings {
+                    hold_s: eeg.hold_ms * 1e-3,
+                    threshold: eeg.threshold,
+                    refractory_s: eeg.refractory_ms * 1e-3,
+                };
+                let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)?;
+                Ok(Self::Eeg {
+                    stream: Box::new(EegStream::from_config(cfg)?),
+                    classifier: Box::new(classifier),
+                })
+            }
+        }
+    }
+
+    /// The command at simulated time `now_ns` (scenario time `t`).
+    fn command(&mut self, t: f64, now_ns: u64) -> BmiCommand {
+        match self {
+            Self::Scripted(s) => s.command(t, now_ns),
+            Self::Eeg { stream, classifier } => {
+                if now_ns == 0 {
+                    stream.start_at(t);
+                }
+                let c = stream.next_chunk(now_ns);
+                let n = c.samples as usize;
+                let chans: Vec<&[f64]> = (0..c.channels as usize)
+                    .map(|ch| &c.data[ch * EEG_CHUNK..ch * EEG_CHUNK + n])
+                    .collect();
+                classifier.push(t, &chans);
+                classifier.decide(t).command(now_ns)
+            }
+        }
+    }
+}
+
+/// An evasion the MPC started (or renewed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EvasionStart {
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// +1 left, -1 right.
+    pub side: i8,
+}
+
+/// Runs the graph of `cfg` for `duration_s` of simulated time with the BMI of its config.
 pub fn run(
     cfg: &WheelchairConfig,
+    duration_s: f64,
+    keep_trace: bool,
+) -> Result<ScenarioReport, MpcError> {
+    let feed = BmiFeed::from_config(cfg).map_err(MpcError::Setup)?;
+    run_with(cfg, feed, duration_s, keep_trace)
+}
+
+/// Runs the graph of `cfg` for `duration_s` of simulated time: the BMI feed's commands, the mpc
+/// process's core (latch, references, controller, plan sample), the DAC's converter behind the
+/// guard fed with the same plan samples and range scans, the simulated plant.
+pub fn run_with(
+    cfg: &WheelchairConfig,
+    mut feed: BmiFeed,
     duration_s: f64,
     keep_trace: bool,
 ) -> Result<ScenarioReport, MpcError> {
@@ -102,7 +193,6 @@ pub fn run(
     let mut planning = WheelchairPlanning::new(cfg);
     let mut solver = (planning.solver_factory())()?;
     let mut dac = Guarded::from_config(cfg);
-    let script = Script::new(cfg.bmi.script.clone());
     let plant_ns = period_ns(cfg.plant.rate_hz);
     let dac_ns = period_ns(cfg.dac.rate_hz);
     let mpc_ns = period_ns(cfg.mpc.rate_hz);
@@ -127,6 +217,8 @@ pub fn run(
         guard_stops: 0,
         guard_first_s: None,
         watchdog_brakes: 0,
+        evasion_starts: Vec::new(),
+        bmi_evasions: Vec::new(),
         dac_order_counts: [0; 3],
         tracking_cost_integral: 0.0,
         input_total_variation_nm: 0.0,
@@ -145,13 +237,31 @@ pub fn run(
     let mut now = 0u64;
     while now < end_ns {
         if now >= next_bmi {
-            let cmd = script.command(now as f64 / NS as f64, now);
+            let cmd = feed.command(now as f64 / NS as f64, now);
+            if cmd.class != 0 {
+                report.bmi_evasions.push(EvasionStart {
+                    t_s: now as f64 / NS as f64,
+                    side: cmd.class,
+                });
+            }
             planning.command(&cmd, now);
             next_bmi += bmi_ns;
         }
         if now >= next_mpc {
             planning.observe(WheelchairState::from_array(&plant.state), now);
+            let before = planning.counters().evasions_started;
             if let Some(job) = planning.job(now, now) {
+                if planning.counters().evasions_started > before {
+                    let side = planning
+                        .references
+                        .generator
+                        .evasion
+                        .map_or(0, |e| e.side as i8);
+                    report.evasion_starts.push(EvasionStart {
+                        t_s: now as f64 / NS as f64,
+                        side,
+                    });
+                }
                 let e = [
                     plant.state[V] - job.refs[0][0],
                     plant.state[OMEGA] - job.refs[0][1],

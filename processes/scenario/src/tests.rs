@@ -107,7 +107,11 @@ fn a_second_decision_during_an_early_evasion_keeps_the_chair_out() {
     let r = run(&cfg, 14.0, false).unwrap();
     assert_eq!(r.evasions, 2, "started, then renewed: {r:?}");
     assert_eq!((r.collisions, r.guard_stops), (0, 0), "{r:?}");
-    assert!(r.final_state.x > 9.0, "passed the obstacle: {:?}", r.final_state);
+    assert!(
+        r.final_state.x > 9.0,
+        "passed the obstacle: {:?}",
+        r.final_state
+    );
     // Negative control: only the early decision; its evasion ends before the obstacle.
     cfg.bmi.script.truncate(1);
     let r = run(&cfg, 14.0, false).unwrap();

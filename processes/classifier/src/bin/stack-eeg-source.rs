@@ -1,8 +1,9 @@
 //! `stack-eeg-source`: the EEG source of the graph. Replays `bmi.eeg.recording` (EDF+, the 13
-//! electrodes, looped) in real time, or the synthetic generator when no recording is given, as
-//! `bmi/eeg` chunks of 100 ms. An amplifier driver would publish the same topic.
+//! electrodes) in real time, looped or cued by the scenario (`bmi.eeg.replay`), or the synthetic
+//! generator when no recording is given, as `bmi/eeg` chunks of 100 ms. An amplifier driver
+//! would publish the same topic.
 
-use stack_classifier::source::EegReplay;
+use stack_classifier::source::EegStream;
 use stack_config::AnyConfig;
 use stack_ipc::{EegChunk, EegSourceCounters};
 use stack_shell::{Loop, join};
@@ -18,15 +19,15 @@ fn main() {
     let Some(eeg) = cfg.bmi.eeg.clone() else {
         j.fail("the graph config has no [bmi.eeg] table")
     };
-    let mut replay = match &eeg.recording {
-        Some(path) => EegReplay::from_edf(std::path::Path::new(path))
-            .map_err(|e| format!("bmi.eeg.recording: {e}")),
-        None => EegReplay::synthetic(),
-    }
-    .unwrap_or_else(|e| j.fail(&e));
+    let mut replay = EegStream::from_config(&cfg).unwrap_or_else(|e| j.fail(&e));
     let mut out = j.publisher::<EegChunk>();
     let mut c = EegSourceCounters::default();
+    let mut started = false;
     Loop::new(&j, 1e9 / replay.period_ns() as f64).run(|tick, _| {
+        if !started {
+            replay.start_at(j.scenario_time(tick.now_ns));
+            started = true;
+        }
         let stopped = eeg
             .source_stops_after_s
             .is_some_and(|s| j.scenario_time(tick.now_ns) >= s);
