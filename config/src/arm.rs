@@ -235,11 +235,11 @@ impl ArmConfig {
             3.2,
         )?;
         let p = &self.plant;
-        c.positive("plant.rate_hz", p.rate_hz)?;
+        c.in_range("plant.rate_hz", p.rate_hz, 1.0, 10000.0)?;
         c.in_range("plant.k_factor", p.k_factor, 0.1, 10.0)?;
         c.in_range("plant.jm_factor", p.jm_factor, 0.1, 10.0)?;
         c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
-        c.positive("plant.watchdog_ms", p.watchdog_ms)?;
+        c.in_range("plant.watchdog_ms", p.watchdog_ms, 1.0, 10000.0)?;
         c.non_negative("plant.brake_damping", p.brake_damping)?;
         let s = &self.scenario;
         for i in 0..2 {
@@ -254,8 +254,13 @@ impl ArmConfig {
                 s.disturbance_nm[i],
             )?;
         }
-        c.non_negative("scenario.setpoint_at_s", s.setpoint_at_s)?;
-        c.non_negative("scenario.disturbance_at_s", s.disturbance_at_s)?;
+        c.in_range("scenario.setpoint_at_s", s.setpoint_at_s, 0.0, 86400.0)?;
+        c.in_range(
+            "scenario.disturbance_at_s",
+            s.disturbance_at_s,
+            0.0,
+            86400.0,
+        )?;
         let y = &self.synth;
         c.in_range("synth.ts_s", y.ts_s, 1e-4, 0.1)?;
         if y.controller_file.is_empty() {
@@ -324,7 +329,7 @@ impl ArmConfig {
                 format!("{:?}", k.name),
             ));
         }
-        c.positive("controller.rate_hz", k.rate_hz)?;
+        c.in_range("controller.rate_hz", k.rate_hz, 1.0, 10000.0)?;
         if (k.rate_hz * y.ts_s - 1.0).abs() > 1e-9 {
             return Err(ConfigError::invalid(
                 file,
@@ -333,9 +338,9 @@ impl ArmConfig {
                 k.rate_hz,
             ));
         }
-        c.positive("controller.state_stale_ms", k.state_stale_ms)?;
-        c.positive("dac.rate_hz", self.dac.rate_hz)?;
-        c.positive("dac.plan_stale_ms", self.dac.plan_stale_ms)?;
+        c.in_range("controller.state_stale_ms", k.state_stale_ms, 1.0, 60000.0)?;
+        c.in_range("dac.rate_hz", self.dac.rate_hz, 1.0, 10000.0)?;
+        c.in_range("dac.plan_stale_ms", self.dac.plan_stale_ms, 1.0, 60000.0)?;
         for name in ["plant", "mpc", "dac"] {
             if !self.processes.contains_key(name) {
                 return Err(ConfigError::invalid(

@@ -65,8 +65,10 @@ pub enum Scenario {
 pub struct IpcSection {
     /// Graph instance prefix of every service and shared-memory file (`[a-z0-9_]`, <= 24 chars).
     pub instance: String,
-    /// iceoryx2 root directory for this graph's static files (absolute).
-    pub root: String,
+    /// iceoryx2 root directory for this graph's static files (absolute); absent: a private
+    /// directory of the user (`$XDG_RUNTIME_DIR/stack-iceoryx2/` or `/tmp/stack-iceoryx2-<uid>/`).
+    #[serde(default)]
+    pub root: Option<String>,
 }
 
 /// `[model]`: the wheelchair of seed 000 eq. (1) with Table 1's parameters.
@@ -103,6 +105,10 @@ pub struct PlantSection {
     pub initial_pose: [f64; 3],
     /// Actuator watchdog: no command for longer than this -> brake, ms.
     pub watchdog_ms: f64,
+    /// false turns the watchdog off: the last accepted command is held however old it is (a
+    /// negative control for the fault matrix; never in use).
+    #[serde(default = "enabled")]
+    pub watchdog_enabled: bool,
     /// Braking torque magnitude per wheel while the watchdog brakes, N m.
     pub brake_torque_nm: f64,
     /// Torque saturation of the motors, N m per wheel.
@@ -493,6 +499,10 @@ pub enum HangPolicy {
     /// Kill it (SIGKILL); its restart policy then applies.
     #[default]
     Restart,
+}
+
+fn enabled() -> bool {
+    true
 }
 
 fn default_max_restarts() -> u32 {

@@ -102,7 +102,7 @@ fn non_positive_rate_is_rejected() {
     assert_eq!(e.key(), "plant.rate_hz", "{e}");
     assert!(
         e.to_string()
-            .contains("expected a finite number > 0, found 0"),
+            .contains("expected a number in [1, 10000], found 0"),
         "{e}"
     );
 }
@@ -263,5 +263,47 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
             let e = crate::parse_any(&text, "t.toml").expect_err(what);
             assert_eq!(e.key(), *key, "{scenario}, {what}: {e}");
         }
+    }
+}
+
+/// Issue 12, defect 4: values that once panicked or hung the launcher and the plant are refused
+/// at load, naming the key and the range.
+#[test]
+fn numbers_that_no_loop_can_honour_are_refused() {
+    let cases: [(&str, &str, &str); 7] = [
+        (
+            "status_interval_ms = 1000.0",
+            "status_interval_ms = 1e300",
+            "launcher.status_interval_ms",
+        ),
+        (
+            "stop_timeout_ms = 2000.0",
+            "stop_timeout_ms = 1e300",
+            "launcher.stop_timeout_ms",
+        ),
+        (
+            "backoff_ms = 100.0",
+            "backoff_ms = 1e300",
+            "processes.plant.backoff_ms",
+        ),
+        (
+            "rate_hz = 1000.0\ntrue",
+            "rate_hz = 2e9\ntrue",
+            "plant.rate_hz",
+        ),
+        ("duration_s = 20.0", "duration_s = 1e20", "graph.duration_s"),
+        ("mass_kg = 50.0", "mass_kg = 1e300", "model.mass_kg"),
+        // Found by tests/tests/fuzz.rs (config_loader, 50 000 mutants).
+        (
+            "half_track_range_m = [0.08, 0.12]",
+            "half_track_range_m = [0.08, 1e20]",
+            "mpc.minimax.half_track_range_m",
+        ),
+    ];
+    for (from, to, key) in cases {
+        assert!(DEFAULT_WHEELCHAIR.contains(from), "{from}");
+        let e = with(|s| s.replacen(from, to, 1)).unwrap_err();
+        assert_eq!(e.key(), key, "{e}");
+        assert!(e.to_string().contains("expected"), "{e}");
     }
 }

@@ -2,6 +2,18 @@
 
 use crate::{ConfigError, WheelchairConfig};
 
+/// A number as an error shows it: scientific for the very large and very small.
+fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The largest magnitude any config number may have.
+const SANE_MAX: f64 = 1e12;
+
 pub(crate) struct Checker<'a> {
     pub(crate) file: &'a str,
 }
@@ -21,37 +33,46 @@ impl Checker<'_> {
         }
     }
 
+    /// A number in (0, 1e12] (a physical quantity; the keys that time a loop have tighter
+    /// ranges through [`Checker::in_range`]).
     pub(crate) fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if v.is_finite() && v > 0.0 {
+        if v.is_finite() && v > 0.0 && v <= SANE_MAX {
             Ok(())
         } else {
             Err(ConfigError::invalid(
                 self.file,
                 key,
-                "a finite number > 0",
-                v,
+                "a number > 0 and <= 1e12",
+                num(v),
             ))
         }
     }
 
+    /// A number in [0, 1e12].
     pub(crate) fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if v.is_finite() && v >= 0.0 {
+        if v.is_finite() && (0.0..=SANE_MAX).contains(&v) {
             Ok(())
         } else {
             Err(ConfigError::invalid(
                 self.file,
                 key,
-                "a finite number >= 0",
-                v,
+                "a number >= 0 and <= 1e12",
+                num(v),
             ))
         }
     }
 
+    /// A number in [-1e12, 1e12].
     pub(crate) fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
-        if v.is_finite() {
+        if v.is_finite() && v.abs() <= SANE_MAX {
             Ok(())
         } else {
-            Err(ConfigError::invalid(self.file, key, "a finite number", v))
+            Err(ConfigError::invalid(
+                self.file,
+                key,
+                "a number in [-1e12, 1e12]",
+                num(v),
+            ))
         }
     }
 
@@ -63,7 +84,7 @@ impl Checker<'_> {
                 self.file,
                 key,
                 format!("a number in [{lo}, {hi}]"),
-                v,
+                num(v),
             ))
         }
     }
@@ -129,7 +150,7 @@ pub(crate) fn validate_common(file: &str, common: &crate::Common<'_>) -> Result<
 fn graph(file: &str, g: &crate::GraphSection) -> Result<(), ConfigError> {
     let c = Checker { file };
     if let Some(d) = g.duration_s {
-        c.positive("graph.duration_s", d)?;
+        c.in_range("graph.duration_s", d, 0.001, 86400.0)?;
     }
     Ok(())
 }
@@ -150,13 +171,15 @@ fn ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
             format!("{inst:?}"),
         ));
     }
-    if !ipc.root.starts_with('/') || ipc.root.contains(' ') {
-        return Err(ConfigError::invalid(
-            file,
-            "ipc.root",
-            "an absolute directory path without spaces",
-            format!("{:?}", ipc.root),
-        ));
+    if let Some(root) = &ipc.root {
+        if !root.starts_with('/') || root.contains(' ') || root.len() > 200 {
+            return Err(ConfigError::invalid(
+                file,
+                "ipc.root",
+                "an absolute directory path without spaces (at most 200 bytes)",
+                format!("{root:?}"),
+            ));
+        }
     }
     Ok(())
 }
@@ -164,8 +187,13 @@ fn ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
 /// `[launcher]`.
 fn launcher(file: &str, l: &crate::LauncherSection) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("launcher.stop_timeout_ms", l.stop_timeout_ms)?;
-    c.positive("launcher.status_interval_ms", l.status_interval_ms)?;
+    c.in_range("launcher.stop_timeout_ms", l.stop_timeout_ms, 1.0, 60000.0)?;
+    c.in_range(
+        "launcher.status_interval_ms",
+        l.status_interval_ms,
+        10.0,
+        60000.0,
+    )?;
     Ok(())
 }
 
@@ -205,7 +233,20 @@ fn processes(
                 "\"\"",
             ));
         }
-        c.non_negative(&format!("processes.{name}.backoff_ms"), spec.backoff_ms)?;
+        c.in_range(
+            &format!("processes.{name}.backoff_ms"),
+            spec.backoff_ms,
+            0.0,
+            60_000.0,
+        )?;
+        if spec.max_restarts > 1000 {
+            return Err(ConfigError::invalid(
+                file,
+                format!("processes.{name}.max_restarts"),
+                "an integer in 0..=1000",
+                spec.max_restarts,
+            ));
+        }
     }
     Ok(())
 }
@@ -241,14 +282,14 @@ fn model(file: &str, m: &crate::WheelchairModel) -> Result<(), ConfigError> {
 /// `[plant]`: the simulated wheelchair.
 fn plant(file: &str, p: &crate::PlantSection) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("plant.rate_hz", p.rate_hz)?;
+    c.in_range("plant.rate_hz", p.rate_hz, 1.0, 10000.0)?;
     c.positive("plant.true_half_track_m", p.true_half_track_m)?;
     c.non_negative("plant.true_friction", p.true_friction)?;
     c.positive("plant.chair_radius_m", p.chair_radius_m)?;
     for (i, v) in p.initial_pose.iter().enumerate() {
         c.finite(&format!("plant.initial_pose[{i}]"), *v)?;
     }
-    c.positive("plant.watchdog_ms", p.watchdog_ms)?;
+    c.in_range("plant.watchdog_ms", p.watchdog_ms, 1.0, 10000.0)?;
     c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
     c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
     if p.brake_torque_nm > p.torque_limit_nm {
@@ -321,7 +362,12 @@ fn world(file: &str, w: &crate::WorldSection) -> Result<(), ConfigError> {
         c.finite(&format!("world.obstacles[{i}].x_m"), o.x_m)?;
         c.finite(&format!("world.obstacles[{i}].y_m"), o.y_m)?;
         c.positive(&format!("world.obstacles[{i}].radius_m"), o.radius_m)?;
-        c.non_negative(&format!("world.obstacles[{i}].appear_at_s"), o.appear_at_s)?;
+        c.in_range(
+            &format!("world.obstacles[{i}].appear_at_s"),
+            o.appear_at_s,
+            0.0,
+            86_400.0,
+        )?;
     }
     Ok(())
 }
@@ -357,7 +403,7 @@ fn mpc(
     p: &crate::PlantSection,
 ) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("mpc.rate_hz", mpc.rate_hz)?;
+    c.in_range("mpc.rate_hz", mpc.rate_hz, 0.1, 1000.0)?;
     if mpc.horizon == 0 || mpc.horizon > 64 {
         return Err(ConfigError::invalid(
             file,
@@ -378,9 +424,9 @@ fn mpc(
         ));
     }
     if let Some(d) = mpc.deadline_ms {
-        c.positive("mpc.deadline_ms", d)?;
+        c.in_range("mpc.deadline_ms", d, 0.1, 60000.0)?;
     }
-    c.positive("mpc.state_stale_ms", mpc.state_stale_ms)?;
+    c.in_range("mpc.state_stale_ms", mpc.state_stale_ms, 1.0, 60000.0)?;
     match (&mpc.minimax, mpc.controller) {
         (None, crate::Controller::MinimaxRt | crate::Controller::MinimaxExact) => {
             return Err(ConfigError::invalid(
@@ -395,11 +441,13 @@ fn mpc(
                 ("mpc.minimax.half_track_range_m", mm.half_track_range_m),
                 ("mpc.minimax.friction_range", mm.friction_range),
             ] {
-                if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1]) {
+                if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1])
+                    || r[1] > SANE_MAX
+                {
                     return Err(ConfigError::invalid(
                         file,
                         key,
-                        "[lo, hi] with 0 < lo <= hi",
+                        "[lo, hi] with 0 < lo <= hi <= 1e12",
                         format!("{r:?}"),
                     ));
                 }
@@ -444,14 +492,14 @@ fn mpc(
         }
         (None, _) => {}
     }
-    c.positive("mpc.bmi_stale_ms", mpc.bmi_stale_ms)?;
+    c.in_range("mpc.bmi_stale_ms", mpc.bmi_stale_ms, 1.0, 60000.0)?;
     Ok(())
 }
 
 /// `[dac]`: the adaptive DA converter.
 fn dac(file: &str, dac: &crate::DacSection, mpc: &crate::MpcSection) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("dac.rate_hz", dac.rate_hz)?;
+    c.in_range("dac.rate_hz", dac.rate_hz, 1.0, 10000.0)?;
     if dac.rate_hz < mpc.rate_hz {
         return Err(ConfigError::invalid(
             file,
@@ -476,7 +524,7 @@ fn dac(file: &str, dac: &crate::DacSection, mpc: &crate::MpcSection) -> Result<(
             dac.sections,
         ));
     }
-    c.positive("dac.state_stale_ms", dac.state_stale_ms)?;
+    c.in_range("dac.state_stale_ms", dac.state_stale_ms, 1.0, 60000.0)?;
     c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
     c.positive(
         "dac.safe_stop_yaw_decel_radps2",
@@ -488,7 +536,7 @@ fn dac(file: &str, dac: &crate::DacSection, mpc: &crate::MpcSection) -> Result<(
 /// `[bmi]`: the command source.
 fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("bmi.rate_hz", b.rate_hz)?;
+    c.in_range("bmi.rate_hz", b.rate_hz, 0.1, 1000.0)?;
     match (&b.eeg, b.source) {
         (None, crate::BmiSource::Eeg) => {
             return Err(ConfigError::invalid(
@@ -507,12 +555,12 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
                     "\"\"",
                 ));
             }
-            c.positive("bmi.eeg.stale_ms", e.stale_ms)?;
-            c.non_negative("bmi.eeg.hold_ms", e.hold_ms)?;
+            c.in_range("bmi.eeg.stale_ms", e.stale_ms, 1.0, 60000.0)?;
+            c.in_range("bmi.eeg.hold_ms", e.hold_ms, 0.0, 60000.0)?;
             c.in_range("bmi.eeg.threshold", e.threshold, 0.0, 1.0)?;
-            c.non_negative("bmi.eeg.refractory_ms", e.refractory_ms)?;
+            c.in_range("bmi.eeg.refractory_ms", e.refractory_ms, 0.0, 600000.0)?;
             if let Some(t) = e.source_stops_after_s {
-                c.positive("bmi.eeg.source_stops_after_s", t)?;
+                c.in_range("bmi.eeg.source_stops_after_s", t, 0.001, 86400.0)?;
             }
             if e.replay == crate::EegReplay::Cued && e.recording.is_none() {
                 return Err(ConfigError::invalid(
@@ -526,7 +574,7 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
         (None, _) => {}
     }
     for (i, s) in b.script.iter().enumerate() {
-        c.non_negative(&format!("bmi.script[{i}].at_s"), s.at_s)?;
+        c.in_range(&format!("bmi.script[{i}].at_s"), s.at_s, 0.0, 86_400.0)?;
         if !matches!(s.class, -1..=1) {
             return Err(ConfigError::invalid(
                 file,
@@ -536,7 +584,12 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
             ));
         }
         c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
-        c.positive(&format!("bmi.script[{i}].hold_s"), s.hold_s)?;
+        c.in_range(
+            &format!("bmi.script[{i}].hold_s"),
+            s.hold_s,
+            0.001,
+            86_400.0,
+        )?;
     }
     Ok(())
 }

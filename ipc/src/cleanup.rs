@@ -76,6 +76,34 @@ fn collect_files(dir: &std::path::Path, prefix: &str, found: &mut Vec<String>) {
     }
 }
 
+/// Takes the group and other permission bits off every file of `graph` (iceoryx2 creates its
+/// global management segment readable and writable by everyone, by design; the graph's own
+/// processes all run as this user). Returns how many files it changed.
+pub fn restrict_permissions(graph: &GraphId) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    leftover_files(graph)
+        .iter()
+        .filter(|f| {
+            std::fs::metadata(f).is_ok_and(|m| m.permissions().mode() & 0o077 != 0)
+                && std::fs::metadata(f)
+                    .map(|m| m.permissions().mode() & 0o700)
+                    .and_then(|owner| {
+                        std::fs::set_permissions(f, std::fs::Permissions::from_mode(owner))
+                    })
+                    .is_ok()
+        })
+        .count()
+}
+
+/// Files of `graph` that a user other than the owner may read or write.
+pub fn shared_files(graph: &GraphId) -> Vec<String> {
+    use std::os::unix::fs::PermissionsExt;
+    leftover_files(graph)
+        .into_iter()
+        .filter(|f| std::fs::metadata(f).is_ok_and(|m| m.permissions().mode() & 0o077 != 0))
+        .collect()
+}
+
 /// Removes the graph's persistent global management segment (iceoryx2's node counter, which
 /// outlives its nodes by design) once no node of the graph is alive, so a stopped graph leaves no
 /// shared memory behind. Returns false if live nodes remain (then nothing is removed).

@@ -23,6 +23,7 @@ macro_rules! stamped {
 
 pub mod cleanup;
 pub mod clock;
+pub mod fault;
 pub mod names;
 pub mod ports;
 pub mod safety;

@@ -24,6 +24,14 @@ pub enum NameError {
     /// The root is not an absolute path iceoryx2 accepts.
     #[error("ipc root `{0}`: expected an absolute directory path without spaces")]
     BadRoot(String),
+    /// The root (or a folder above it) could be changed by another user.
+    #[error("ipc root `{root}`: {problem}; use a private directory of yours (--ipc-root)")]
+    Unsafe {
+        /// The root.
+        root: String,
+        /// What is wrong.
+        problem: String,
+    },
 }
 
 impl GraphId {
@@ -50,11 +58,79 @@ impl GraphId {
         })
     }
 
+    /// The default iceoryx2 root of this user: `$XDG_RUNTIME_DIR/stack-iceoryx2/` when that is
+    /// a private directory of the user, else `/tmp/stack-iceoryx2-<uid>/`.
+    pub fn default_root() -> String {
+        // SAFETY: getuid(2) has no failure mode.
+        let uid = unsafe { libc::getuid() };
+        if let Some(x) = std::env::var_os("XDG_RUNTIME_DIR") {
+            let p = std::path::Path::new(&x);
+            use std::os::unix::fs::MetadataExt;
+            let private = p
+                .metadata()
+                .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0);
+            if private && p.is_absolute() && !p.to_string_lossy().contains(' ') {
+                return format!("{}/stack-iceoryx2/", p.display());
+            }
+        }
+        format!("/tmp/stack-iceoryx2-{uid}/")
+    }
+
+    /// Creates the root if it is missing (mode 0700) and checks that no other user can change
+    /// it: the root and every folder above it must belong to this user or to root, and may be
+    /// writable by others only with the sticky bit (as /tmp is).
+    pub fn prepare_root(&self) -> Result<(), NameError> {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        let unsafe_root = |problem: String| NameError::Unsafe {
+            root: self.root.clone(),
+            problem,
+        };
+        let root = std::path::Path::new(&self.root);
+        if !root.exists() {
+            std::fs::DirBuilder::new()
+                .recursive(true)
+                .mode(0o700)
+                .create(root)
+                .map_err(|e| unsafe_root(format!("cannot create it: {e}")))?;
+        }
+        // SAFETY: getuid(2) has no failure mode.
+        let uid = unsafe { libc::getuid() };
+        let mut dir = Some(root);
+        let mut first = true;
+        while let Some(d) = dir {
+            let m = d
+                .metadata()
+                .map_err(|e| unsafe_root(format!("{}: {e}", d.display())))?;
+            if !m.is_dir() {
+                return Err(unsafe_root(format!("{} is not a directory", d.display())));
+            }
+            if m.uid() != uid && m.uid() != 0 {
+                return Err(unsafe_root(format!(
+                    "{} belongs to uid {}, not to you (uid {uid})",
+                    d.display(),
+                    m.uid()
+                )));
+            }
+            let others_write = m.mode() & 0o022 != 0;
+            let sticky = m.mode() & 0o1000 != 0;
+            if others_write && (first || !sticky) {
+                return Err(unsafe_root(format!(
+                    "{} is writable by others (mode {:o})",
+                    d.display(),
+                    m.mode() & 0o7777
+                )));
+            }
+            first = false;
+            dir = d.parent();
+        }
+        Ok(())
+    }
+
     /// The iceoryx2 configuration of this graph: its own file prefix and root path.
     pub fn iceoryx_config(&self) -> Config {
         let mut config = Config::default();
         // Both were validated in `new`.
-        if let Ok(prefix) = FileName::new(format!("{}_", self.instance).as_bytes()) {
+        if let Ok(prefix) = FileName::new(self.file_prefix().as_bytes()) {
             config.global.prefix = prefix;
         }
         if let Ok(root) = Path::new(self.root.as_bytes()) {
@@ -68,9 +144,10 @@ impl GraphId {
         format!("{}/{}", self.instance, topic)
     }
 
-    /// The prefix every shared-memory and static file of this graph starts with.
+    /// The prefix every shared-memory and static file of this graph starts with: the instance
+    /// and a `-`, which no instance name contains, so instance `relp` never matches `relp_b`.
     pub fn file_prefix(&self) -> String {
-        format!("{}_", self.instance)
+        format!("{}-", self.instance)
     }
 }
 
@@ -119,6 +196,47 @@ mod tests {
         assert_eq!(g.service(topic::PLANT_STATE), "t42/plant/state");
         assert_eq!(g.root, "/tmp/x/");
         let c = g.iceoryx_config();
-        assert_eq!(c.global.prefix.as_bytes(), b"t42_");
+        assert_eq!(c.global.prefix.as_bytes(), b"t42-");
+    }
+
+    #[test]
+    fn no_instance_prefix_is_a_prefix_of_another() {
+        let a = GraphId::new("relp", "/tmp/x").unwrap();
+        let b = GraphId::new("relp_b", "/tmp/x").unwrap();
+        assert!(!b.file_prefix().starts_with(&a.file_prefix()));
+        assert!(!a.file_prefix().starts_with(&b.file_prefix()));
+    }
+
+    #[test]
+    fn roots_others_can_change_are_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let base = std::env::temp_dir().join(format!("stack-root-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let root = base.join("private");
+        let g = GraphId::new("t1", &root.display().to_string()).unwrap();
+        g.prepare_root().unwrap();
+        let mode = std::fs::metadata(&root).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o700, "created private");
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o777)).unwrap();
+        let e = g.prepare_root().unwrap_err().to_string();
+        assert!(
+            e.contains("writable by others") && e.contains("private"),
+            "{e}"
+        );
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o700)).unwrap();
+        // A folder above it that others can write without the sticky bit.
+        std::fs::set_permissions(&base, std::fs::Permissions::from_mode(0o777)).unwrap();
+        assert!(g.prepare_root().is_err());
+        std::fs::set_permissions(&base, std::fs::Permissions::from_mode(0o1777)).unwrap();
+        assert!(g.prepare_root().is_ok(), "sticky like /tmp");
+        // Owned by another user (only root can make one here).
+        // SAFETY: getuid(2) and chown(2) on a path of this test.
+        if unsafe { libc::getuid() } == 0 {
+            let c = std::ffi::CString::new(root.display().to_string()).unwrap();
+            assert_eq!(unsafe { libc::chown(c.as_ptr(), 4242, 4242) }, 0);
+            let e = g.prepare_root().unwrap_err().to_string();
+            assert!(e.contains("belongs to uid 4242"), "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&base);
     }
 }

@@ -6,6 +6,7 @@
 //! [`Subscriber::latest`] drains it and returns the newest sample. A history of one sample lets a
 //! process that (re)starts get the last value at once.
 
+use crate::fault::Corruption;
 use crate::names::{GraphId, topic};
 use crate::safety::{GuardEvent, Manoeuvre, RangeScan, Retained};
 use crate::samples::*;
@@ -23,20 +24,43 @@ pub trait Topic: ZeroCopySend + Copy + Debug + Default + Stamped + 'static {
     const BUFFER: usize = 2;
     /// Samples delivered to a late-joining subscriber.
     const HISTORY: usize = 1;
-    /// Publishers allowed at once (restarts may briefly overlap a dead one before cleanup).
-    const MAX_PUBLISHERS: usize = 4;
+    /// Publishers allowed at once: one, the process that owns the topic (the launcher removes a
+    /// dead owner's port before it restarts it), so no other process can drive it.
+    const MAX_PUBLISHERS: usize = 1;
+    /// Fault injection ([`crate::fault`]) corrupts samples of this topic (data topics only: the
+    /// stats and events the launcher reads stay clean, so a fault run can be judged).
+    const INJECTABLE: bool = false;
+    /// Makes the sample's numeric payload NaN (fault injection `nan`).
+    fn poison(&mut self) {}
 }
 
 impl Topic for PlantState {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.x = [f64::NAN; MAX_STATE];
+    }
     const NAME: &'static str = topic::PLANT_STATE;
 }
 impl Topic for ActuatorCommand {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.u = [f64::NAN; MAX_INPUT];
+    }
     const NAME: &'static str = topic::PLANT_ACTUATOR;
 }
 impl Topic for MpcPlan {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.u = [f64::NAN; MAX_HORIZON * MAX_INPUT];
+    }
     const NAME: &'static str = topic::MPC_PLAN;
 }
 impl Topic for BmiCommand {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.value = f64::NAN;
+        self.probabilities = [f64::NAN; 3];
+    }
     const NAME: &'static str = topic::BMI_COMMAND;
 }
 impl Topic for CollisionEvent {
@@ -46,12 +70,20 @@ impl Topic for CollisionEvent {
     const HISTORY: usize = 0;
 }
 impl Topic for EegChunk {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.data = [f64::NAN; EEG_CHANNELS * EEG_CHUNK];
+    }
     const NAME: &'static str = topic::BMI_EEG;
     // A stream, not a latest value: every chunk must reach the classifier.
     const BUFFER: usize = 64;
     const HISTORY: usize = 0;
 }
 impl Topic for RangeScan {
+    const INJECTABLE: bool = true;
+    fn poison(&mut self) {
+        self.ranges = [f64::NAN; crate::safety::MAX_BEAMS];
+    }
     const NAME: &'static str = topic::SENSOR_RANGE;
 }
 impl Topic for GuardEvent {
@@ -217,6 +249,25 @@ impl<T: Topic> Publisher<T> {
     /// Publishes `value`, filling its header's sequence number; the stamp is the caller's (the
     /// instant the content is valid). Returns the sequence number used.
     pub fn publish(&mut self, mut value: T) -> Result<u64, IpcError> {
+        let mut copies = 1;
+        if T::INJECTABLE {
+            match crate::fault::active() {
+                Some(Corruption::Nan) => value.poison(),
+                Some(Corruption::Stale) => {
+                    let h = value.header_mut();
+                    h.stamp_ns = h.stamp_ns.saturating_sub(crate::fault::STALE_BY_NS);
+                }
+                Some(Corruption::Flood) => copies = crate::fault::FLOOD_FACTOR,
+                None => {}
+            }
+        }
+        for _ in 1..copies {
+            self.send(value)?;
+        }
+        self.send(value)
+    }
+
+    fn send(&mut self, mut value: T) -> Result<u64, IpcError> {
         self.seq += 1;
         value.header_mut().seq = self.seq;
         let err = |reason: String| IpcError::Transfer {

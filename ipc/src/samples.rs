@@ -24,6 +24,47 @@ pub struct Header {
     pub stamp_ns: u64,
 }
 
+/// How far in the future a sample's stamp may be (clock reads of two processes, ns).
+pub const FUTURE_TOLERANCE_NS: u64 = 5_000_000;
+
+impl Header {
+    /// Checks the stamp against the receiver's clock: not from the future (beyond
+    /// [`FUTURE_TOLERANCE_NS`]) and not older than `max_age_ns`. A forged, replayed or stale
+    /// sample is refused by the receiver and counted.
+    pub fn check_stamp(
+        &self,
+        kind: &'static str,
+        now_ns: u64,
+        max_age_ns: u64,
+    ) -> Result<(), SampleError> {
+        if self.stamp_ns > now_ns.saturating_add(FUTURE_TOLERANCE_NS) {
+            return Err(bad(
+                kind,
+                self.seq,
+                "stamp_ns",
+                format!(
+                    "{:.3} ms in the future",
+                    (self.stamp_ns - now_ns) as f64 * 1e-6
+                ),
+            ));
+        }
+        let age = now_ns.saturating_sub(self.stamp_ns);
+        if age > max_age_ns {
+            return Err(bad(
+                kind,
+                self.seq,
+                "stamp_ns",
+                format!(
+                    "{:.1} ms old, expected at most {:.1} ms",
+                    age as f64 * 1e-6,
+                    max_age_ns as f64 * 1e-6
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A sample type with a [`Header`].
 pub trait Stamped {
     /// The header.
@@ -766,6 +807,30 @@ mod tests {
         s.x[1] = f64::NAN;
         assert_eq!(ArmState::from_sample(&s).unwrap_err().field, "x");
         assert!(WheelchairState::from_sample(&s).is_err());
+    }
+
+    #[test]
+    fn stamps_from_the_future_or_too_old_are_refused() {
+        let h = Header {
+            seq: 3,
+            stamp_ns: 1_000_000_000,
+        };
+        assert!(h.check_stamp("X", 1_000_000_000, 10).is_ok());
+        assert!(h.check_stamp("X", 1_004_000_000, 10_000_000).is_ok());
+        assert_eq!(
+            h.check_stamp("X", 1_020_000_000, 10_000_000)
+                .unwrap_err()
+                .field,
+            "stamp_ns"
+        );
+        assert!(
+            h.check_stamp("X", 990_000_000, u64::MAX).is_err(),
+            "10 ms ahead"
+        );
+        assert!(
+            h.check_stamp("X", 996_000_000, u64::MAX).is_ok(),
+            "within the tolerance"
+        );
     }
 
     #[test]

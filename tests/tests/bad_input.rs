@@ -100,3 +100,61 @@ fn missing_file_and_bad_cli_values() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
+
+/// Issue 12, defect 4: numbers `stack check` used to accept that panic or hang a loop.
+#[test]
+fn numbers_no_loop_can_honour_are_refused_by_check() {
+    let g = TestGraph::new("nums");
+    for (name, from, to, key) in [
+        (
+            "bo.toml",
+            "backoff_ms = 100.0",
+            "backoff_ms = 1e300",
+            "backoff_ms",
+        ),
+        (
+            "si.toml",
+            "status_interval_ms = 1000.0",
+            "status_interval_ms = 1e300",
+            "launcher.status_interval_ms",
+        ),
+        (
+            "rate.toml",
+            "rate_hz = 1000.0",
+            "rate_hz = 2e9",
+            "plant.rate_hz",
+        ),
+    ] {
+        let cfg = g.config(name, |s| s.replacen(from, to, 1));
+        let out = run_stack(
+            &["check".to_string(), cfg.display().to_string()],
+            Duration::from_secs(30),
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
+        assert!(e.contains(name) && e.contains(key), "{name}: {e}");
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        let (e, out) = launch_error(&g, name, |s| s.replacen(from, to, 1));
+        assert_eq!(out.status.code(), Some(2), "{name}: {e}");
+    }
+}
+
+/// Issue 12, defect 5: a summary that cannot be written is an error before the run, not after.
+#[test]
+fn an_unwritable_summary_path_is_refused_before_the_run() {
+    let g = TestGraph::new("sumbad");
+    let mut args = vec![
+        "launch".to_string(),
+        "--duration".into(),
+        "30".into(),
+        "--summary-json".into(),
+        "/nonexistent/dir/s.json".into(),
+    ];
+    args.extend(g.ipc_args());
+    // A 30 s run would exceed this watchdog: the error must come first.
+    let out = run_stack(&args, Duration::from_secs(20));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(e.contains("--summary-json /nonexistent/dir/s.json"), "{e}");
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("stack summary"));
+}

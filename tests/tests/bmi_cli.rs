@@ -106,3 +106,60 @@ fn bad_bmi_inputs_are_one_line_errors() {
         );
     }
 }
+
+/// Issue 12, defects 4 and 5: EDF+ header fields that used to panic ("capacity overflow") or be
+/// accepted (a 1.6e302 Hz recording, a physical range of 1e308, 160.5 samples per record) are
+/// one-line errors naming the file and the field.
+#[test]
+fn out_of_range_edf_headers_are_one_line_errors() {
+    let g = TestGraph::new("edfbad");
+    let good = std::fs::read(g.synthetic_edf("good.edf", 6, 1)).unwrap();
+    let ns: usize = String::from_utf8_lossy(&good[252..256])
+        .trim()
+        .parse()
+        .unwrap();
+    let field = |offset: usize, text: &str, width: usize| {
+        let mut b = good.clone();
+        let padded = format!("{text:<width$}");
+        b[offset..offset + width].copy_from_slice(padded.as_bytes());
+        b
+    };
+    let samples_per_record = 256 + ns * (16 + 80 + 8 + 8 + 8 + 8 + 8 + 80);
+    let physical_max = 256 + ns * (16 + 80 + 8 + 8);
+    for (name, bytes, what) in [
+        ("spr.edf", field(samples_per_record, "1e20", 8), "samples"),
+        ("half.edf", field(samples_per_record, "160.5", 8), "samples"),
+        ("fast.edf", field(244, "1e-300", 8), "sampling rate"),
+        ("huge.edf", field(physical_max, "1e308", 8), "physical"),
+    ] {
+        let p = g.root.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let args: Vec<String> = ["bmi", "train", "--edf", p.to_str().unwrap(), "--out"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain([g.root.join("m.json").display().to_string()])
+            .collect();
+        let out = run_stack(&args, Duration::from_secs(60));
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
+        let last = e.lines().last().unwrap_or("");
+        assert!(
+            !e.contains("panicked") && last.contains(name) && last.to_lowercase().contains(what),
+            "{name}: {e}"
+        );
+    }
+    // The untouched file is accepted (so the errors above come from the fields).
+    let p = g.root.join("good.edf");
+    let model = g.root.join("good.json");
+    let args: Vec<String> = ["bmi", "train", "--edf", p.to_str().unwrap(), "--out"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            model.display().to_string(),
+            "--step-ms".into(),
+            "400".into(),
+        ])
+        .collect();
+    let out = run_stack(&args, Duration::from_secs(300));
+    assert!(out.status.success(), "{}", text(&out));
+}

@@ -135,69 +135,59 @@ fn a_new_launch_right_after_a_crash_works() {
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
+/// Issue 12, defect 2: no other process can drive the graph's command and state topics: a
+/// second publisher on `plant/actuator`, `mpc/plan`, `plant/state` or `bmi/command` is refused
+/// while the graph runs (malformed and stale samples from the owner itself are covered by
+/// `stack fault`'s nan and stale faults).
 #[test]
-fn malformed_ipc_samples_are_rejected_not_fatal() {
-    use stack_ipc::{GraphNode, Header, MpcPlan, PlantState, clock};
-    let g = TestGraph::new("badipc");
+fn a_second_publisher_on_the_graphs_topics_is_refused() {
+    use stack_ipc::{ActuatorCommand, BmiCommand, GraphNode, MpcPlan, PlantState};
+    let g = TestGraph::new("rogue");
     let (args, json) = g.launch_args(None, Some("6"));
     let run = Running::start(&args);
     assert!(
         wait_for(Duration::from_secs(30), || [
             "stack-plant",
             "stack-dac",
-            "stack-mpc"
+            "stack-mpc",
+            "stack-classifier"
         ]
         .iter()
         .all(|b| g.pids_of(b).len() == 1)),
         "graph did not start"
     );
-    std::thread::sleep(Duration::from_secs(1));
+    std::thread::sleep(Duration::from_secs(2));
     {
-        // An intruder publishes garbage on the graph's topics.
         let node = GraphNode::new(&g.id(), &format!("{}_intruder", g.instance))
             .expect("join the test graph");
-        let mut plans = node.publisher::<MpcPlan>().expect("plan port");
-        let mut states = node.publisher::<PlantState>().expect("state port");
-        for i in 0..20 {
-            let now = clock::monotonic_ns();
-            let mut p = MpcPlan {
-                header: Header {
-                    seq: 0,
-                    stamp_ns: now,
-                },
-                start_ns: now,
-                period_ns: 100_000_000,
-                horizon: 10,
-                nu: 2,
-                status: 0,
-                ..MpcPlan::default()
-            };
-            p.u[3] = f64::NAN;
-            if i % 2 == 0 {
-                p.status = 77;
-            }
-            plans.publish(p).expect("publish plan");
-            let mut s = PlantState {
-                header: Header {
-                    seq: 0,
-                    stamp_ns: now,
-                },
-                dim: if i % 2 == 0 { 40 } else { 5 },
-                ..PlantState::default()
-            };
-            s.x[1] = f64::INFINITY;
-            states.publish(s).expect("publish state");
-            std::thread::sleep(Duration::from_millis(30));
-        }
+        let refused = |r: Result<(), stack_ipc::IpcError>, topic: &str| match r {
+            Err(e) => assert!(e.to_string().contains(topic), "{e}"),
+            Ok(()) => panic!("a second publisher on {topic} was accepted"),
+        };
+        refused(
+            node.publisher::<ActuatorCommand>().map(|_| ()),
+            "plant/actuator",
+        );
+        refused(node.publisher::<MpcPlan>().map(|_| ()), "mpc/plan");
+        refused(node.publisher::<PlantState>().map(|_| ()), "plant/state");
+        refused(node.publisher::<BmiCommand>().map(|_| ()), "bmi/command");
     }
     let out = run.wait(Duration::from_secs(60));
     let t = text(&out);
     assert!(out.status.success(), "{t}");
     let s = summary(&json);
-    for p in ["plant", "dac", "mpc", "classifier"] {
-        assert_eq!(s["restarts"][p].as_u64(), Some(0), "{p} survived: {t}");
-    }
-    assert!(s["rejected_samples"]["dac"].as_u64().unwrap() > 0, "{t}");
-    assert!(s["rejected_samples"]["mpc"].as_u64().unwrap() > 0, "{t}");
     assert_eq!(s["collisions"].as_u64(), Some(0), "{t}");
+    for p in ["plant", "dac", "mpc", "classifier"] {
+        assert_eq!(s["restarts"][p].as_u64(), Some(0), "{p}: {t}");
+    }
+}
+
+/// Negative control: without a running graph the same publishers are accepted (so the refusal
+/// above comes from the owners holding the one slot).
+#[test]
+fn with_the_graph_down_the_topics_are_free() {
+    use stack_ipc::{ActuatorCommand, GraphNode};
+    let g = TestGraph::new("free");
+    let node = GraphNode::new(&g.id(), &format!("{}_solo", g.instance)).expect("node");
+    assert!(node.publisher::<ActuatorCommand>().is_ok());
 }

@@ -171,9 +171,17 @@ impl EdfFile {
         if n_records < 0 {
             return Err(c.err("field `number of data records`: -1 (unknown) is not supported"));
         }
-        if !(record_duration_s.is_finite() && record_duration_s > 0.0) {
+        if n_records > MAX_RECORDS {
             return Err(c.err(format!(
-                "field `duration of a data record`: expected > 0, found {record_duration_s}"
+                "field `number of data records`: expected at most {MAX_RECORDS}, found {n_records}"
+            )));
+        }
+        if !(record_duration_s.is_finite()
+            && record_duration_s > 0.0
+            && record_duration_s <= 3600.0)
+        {
+            return Err(c.err(format!(
+                "field `duration of a data record`: expected (0, 3600] s, found {record_duration_s}"
             )));
         }
         let mut per = |len: usize, name: &str| -> Result<Vec<String>, EdfError> {
@@ -189,18 +197,27 @@ impl EdfFile {
         let prefilters = per(80, "prefiltering")?;
         let spr = per(8, "number of samples in each data record")?;
         let _reserved = per(32, "signal reserved")?;
+        let bad = |i: usize, name: &str, expected: &str, v: &str| EdfError {
+            file: file.to_string(),
+            what: format!(
+                "signal {i} ({}): field `{name}`: expected {expected}, found {v:?}",
+                labels[i]
+            ),
+        };
+        // An 8-character field holds at most 1e8 in magnitude as written by any EDF writer.
         let num = |v: &str, name: &str, i: usize| -> Result<f64, EdfError> {
             v.trim()
                 .parse::<f64>()
                 .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| EdfError {
-                    file: file.to_string(),
-                    what: format!(
-                        "signal {i} ({}): field `{name}`: expected a number, found {v:?}",
-                        labels[i]
-                    ),
-                })
+                .filter(|x| x.is_finite() && x.abs() <= 1e8)
+                .ok_or_else(|| bad(i, name, "a number in [-1e8, 1e8]", v))
+        };
+        let int = |v: &str, name: &str, i: usize, lo: i64, hi: i64| -> Result<i64, EdfError> {
+            v.trim()
+                .parse::<i64>()
+                .ok()
+                .filter(|x| (lo..=hi).contains(x))
+                .ok_or_else(|| bad(i, name, &format!("an integer in {lo}..={hi}"), v))
         };
         let mut signals = Vec::with_capacity(ns);
         for i in 0..ns {
@@ -210,11 +227,16 @@ impl EdfFile {
                 physical_dimension: dims[i].clone(),
                 physical_min: num(&pmin[i], "physical minimum", i)?,
                 physical_max: num(&pmax[i], "physical maximum", i)?,
-                digital_min: num(&dmin[i], "digital minimum", i)? as i32,
-                digital_max: num(&dmax[i], "digital maximum", i)? as i32,
+                digital_min: int(&dmin[i], "digital minimum", i, -32768, 32767)? as i32,
+                digital_max: int(&dmax[i], "digital maximum", i, -32768, 32767)? as i32,
                 prefilter: prefilters[i].clone(),
-                samples_per_record: num(&spr[i], "number of samples in each data record", i)?
-                    as usize,
+                samples_per_record: int(
+                    &spr[i],
+                    "number of samples in each data record",
+                    i,
+                    1,
+                    MAX_SAMPLES_PER_RECORD as i64,
+                )? as usize,
             };
             if s.digital_max <= s.digital_min
                 || s.physical_max == s.physical_min
@@ -228,11 +250,26 @@ impl EdfFile {
                     ),
                 });
             }
+            let fs = s.samples_per_record as f64 / record_duration_s;
+            if fs > MAX_SAMPLE_RATE_HZ {
+                return Err(bad(
+                    i,
+                    "number of samples in each data record",
+                    &format!(
+                        "a sampling rate (samples per record / record duration {record_duration_s:e} s) of at most {MAX_SAMPLE_RATE_HZ} Hz"
+                    ),
+                    &format!("{fs:e} Hz"),
+                ));
+            }
             signals.push(s);
         }
         let record_samples: usize = signals.iter().map(|s| s.samples_per_record).sum();
         let n_records = n_records as usize;
-        let expected = header_bytes + n_records * record_samples * 2;
+        let expected = n_records
+            .checked_mul(record_samples)
+            .and_then(|x| x.checked_mul(2))
+            .and_then(|x| x.checked_add(header_bytes))
+            .unwrap_or(usize::MAX);
         if bytes.len() < expected {
             return Err(EdfError {
                 file: file.to_string(),
@@ -259,7 +296,8 @@ impl EdfFile {
                 let raw = &bytes[at..at + 2 * s.samples_per_record];
                 at += 2 * s.samples_per_record;
                 if s.is_annotation() {
-                    parse_tals(raw, &mut annotations).map_err(|what| EdfError {
+                    let total_s = n_records as f64 * record_duration_s;
+                    parse_tals(raw, total_s, &mut annotations).map_err(|what| EdfError {
                         file: file.to_string(),
                         what: format!("record {rec}: annotation signal: {what}"),
                     })?;
@@ -410,9 +448,17 @@ pub fn write_edf_plus(
     std::fs::write(path, h).map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
+/// The most data records a file may declare.
+const MAX_RECORDS: i64 = 10_000_000;
+/// The most samples per record of one signal.
+const MAX_SAMPLES_PER_RECORD: usize = 1_000_000;
+/// The highest sampling rate accepted, Hz.
+const MAX_SAMPLE_RATE_HZ: f64 = 100_000.0;
+
 /// Parses the time-stamped annotation lists (TALs) of one record's annotation bytes:
-/// `+onset[\x15duration]\x14text\x14...\x14\x00`, zero-padded.
-fn parse_tals(raw: &[u8], out: &mut Vec<Annotation>) -> Result<(), String> {
+/// `+onset[\x15duration]\x14text\x14...\x14\x00`, zero-padded. Onsets and durations must be
+/// finite and lie within the recording (`total_s` long, with a second of slack).
+fn parse_tals(raw: &[u8], total_s: f64, out: &mut Vec<Annotation>) -> Result<(), String> {
     for tal in raw.split(|&b| b == 0).filter(|t| !t.is_empty()) {
         let mut parts = tal.split(|&b| b == 0x14);
         let time = parts.next().ok_or("empty TAL")?;
@@ -429,10 +475,22 @@ fn parse_tals(raw: &[u8], out: &mut Vec<Annotation>) -> Result<(), String> {
                 .map_err(|_| format!("{what} {s:?}: expected a number"))
         };
         let onset_s = parse(onset, "onset")?;
+        if !(onset_s.is_finite() && (0.0..=total_s + 1.0).contains(&onset_s)) {
+            return Err(format!(
+                "onset {onset_s}: expected within the recording, [0, {total_s}] s"
+            ));
+        }
         let duration_s = match duration {
             Some(d) if !d.is_empty() => Some(parse(d, "duration")?),
             _ => None,
         };
+        if let Some(d) = duration_s {
+            if !(d.is_finite() && d >= 0.0 && onset_s + d <= total_s + 1.0) {
+                return Err(format!(
+                    "duration {d} at onset {onset_s}: expected the annotation to end within the recording ({total_s} s)"
+                ));
+            }
+        }
         for text in parts.filter(|t| !t.is_empty()) {
             out.push(Annotation {
                 onset_s,

@@ -54,12 +54,17 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
         OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3).unwrap_or_else(|e| j.fail(&e));
     let chunks = j.subscriber::<EegChunk>();
     let mut out = j.publisher::<BmiCommand>();
+    let max_age = (eeg.stale_ms * 1e6) as u64;
     Loop::new(j, cfg.bmi.rate_hz).run(|tick, stats| {
         let t = j.scenario_time(tick.now_ns);
+        let now = tick.now_ns;
         for_each_valid(
             &chunks,
             stats,
-            |c| c.check().map(|_| *c),
+            |c| {
+                c.check()?;
+                c.header.check_stamp("EegChunk", now, max_age).map(|_| *c)
+            },
             |c| {
                 let n = c.samples as usize;
                 let chans: Vec<&[f64]> = (0..c.channels as usize)

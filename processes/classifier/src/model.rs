@@ -313,30 +313,110 @@ impl Model {
         std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
     }
 
-    /// Reads a model, checking its version.
+    /// Reads a model, checking its version and every field.
     pub fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let m: Model = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: not a model file: {e}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses the text of model file `file`, checking its version and every field.
+    pub fn parse(text: &str, file: &str) -> Result<Self, String> {
+        let m: Model =
+            serde_json::from_str(text).map_err(|e| format!("{file}: not a model file: {e}"))?;
         if m.version != MODEL_VERSION {
             return Err(format!(
-                "{}: model version {}, this build reads version {MODEL_VERSION}",
-                path.display(),
+                "{file}: model version {}, this build reads version {MODEL_VERSION}",
                 m.version
             ));
         }
-        if m.selected
-            .iter()
-            .any(|&k| k >= m.electrodes.len() * m.spec.components)
-            || m.scaler.mean.len() != m.selected.len()
-        {
-            return Err(format!(
-                "{}: inconsistent model (selected features and scaler disagree)",
-                path.display()
-            ));
-        }
+        m.validate().map_err(|e| format!("{file}: {e}"))?;
         Ok(m)
+    }
+
+    /// Checks every field: the feature spec is one Welch can compute, the selection, the scaler
+    /// and the machines fit together, every number is finite and in its range.
+    pub fn validate(&self) -> Result<(), String> {
+        let sp = &self.spec;
+        let bad = |field: &str, expected: &str, found: String| {
+            Err(format!(
+                "field `{field}`: expected {expected}, found {found}"
+            ))
+        };
+        if !(sp.fs.is_finite() && (1.0..=100_000.0).contains(&sp.fs)) {
+            return bad("spec.fs", "1..=100000 Hz", sp.fs.to_string());
+        }
+        if !(2..=1_000_000).contains(&sp.window) || !(1..=sp.window).contains(&sp.step) {
+            return bad(
+                "spec.window",
+                "2..=1000000 samples and a step in 1..=window",
+                format!("window {}, step {}", sp.window, sp.step),
+            );
+        }
+        if !(2..=sp.window).contains(&sp.nperseg) || sp.noverlap >= sp.nperseg {
+            return bad(
+                "spec.nperseg",
+                "2..=window with noverlap < nperseg",
+                format!("nperseg {}, noverlap {}", sp.nperseg, sp.noverlap),
+            );
+        }
+        let top = sp.band_lo_hz + sp.width_hz * sp.components as f64;
+        if !(sp.band_lo_hz.is_finite()
+            && sp.band_lo_hz >= 0.0
+            && sp.width_hz.is_finite()
+            && sp.width_hz > 0.0
+            && (1..=256).contains(&sp.components)
+            && top <= sp.fs / 2.0)
+        {
+            return bad(
+                "spec.components",
+                "1..=256 components of a positive width from a band edge >= 0, below Nyquist",
+                format!(
+                    "{} x {} Hz from {} Hz",
+                    sp.components, sp.width_hz, sp.band_lo_hz
+                ),
+            );
+        }
+        if self.electrodes.is_empty() || self.electrodes.len() > 64 {
+            return bad(
+                "electrodes",
+                "1..=64 labels",
+                self.electrodes.len().to_string(),
+            );
+        }
+        let n_features = self.electrodes.len() * sp.components;
+        let sorted = self.selected.windows(2).all(|w| w[0] < w[1]);
+        if self.selected.is_empty() || !sorted || self.selected.iter().any(|&k| k >= n_features) {
+            return bad(
+                "selected",
+                &format!("ascending, distinct feature indices below {n_features}"),
+                format!("{} indices", self.selected.len()),
+            );
+        }
+        let n = self.selected.len();
+        let sc = &self.scaler;
+        if sc.mean.len() != n || sc.scale.len() != n {
+            return bad(
+                "scaler",
+                &format!("{n} means and scales (one per selected feature)"),
+                format!("{} and {}", sc.mean.len(), sc.scale.len()),
+            );
+        }
+        if let Some(i) = sc.mean.iter().position(|v| !v.is_finite()) {
+            return bad(
+                "scaler.mean",
+                "finite numbers",
+                format!("entry {i}: {}", sc.mean[i]),
+            );
+        }
+        if let Some(i) = sc.scale.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return bad(
+                "scaler.scale",
+                "finite numbers > 0",
+                format!("entry {i}: {}", sc.scale[i]),
+            );
+        }
+        self.svc.validate(n)
     }
 }
 
@@ -443,6 +523,26 @@ mod tests {
                 .unwrap_err()
                 .contains("not a model file")
         );
+        // Issue 12, defect 5: a model whose fields are out of range is refused, naming the field.
+        let broken: [(&str, fn(&mut Model)); 5] = [
+            ("scaler.scale", |m| m.scaler.scale[0] = 0.0),
+            ("scaler.scale", |m| m.scaler.scale[1] = -2.0),
+            ("svc.gamma", |m| m.svc.gamma = -1.0),
+            ("spec.fs", |m| m.spec.fs = 1.6e302),
+            ("svc.machines", |m| {
+                m.svc.machines[0].2.support[0]
+                    .pop()
+                    .map(|_| ())
+                    .unwrap_or(())
+            }),
+        ];
+        for (field, breaks) in broken {
+            let mut m = model.clone();
+            breaks(&mut m);
+            m.save(&model_file).unwrap();
+            let e = Model::load(&model_file).unwrap_err();
+            assert!(e.contains(field), "{field}: {e}");
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -222,6 +222,78 @@ pub struct Svc {
 }
 
 impl Svc {
+    /// Checks a loaded machine for `n_features` inputs: 2 or 3 distinct classes of -1, 0, 1, one
+    /// binary machine per class pair, support vectors of the right length, every number finite,
+    /// gamma and C positive.
+    pub fn validate(&self, n_features: usize) -> Result<(), String> {
+        let bad = |field: &str, expected: &str, found: String| {
+            Err(format!(
+                "field `svc.{field}`: expected {expected}, found {found}"
+            ))
+        };
+        let k = self.classes.len();
+        let distinct = self.classes.windows(2).all(|w| w[0] < w[1]);
+        if !(2..=3).contains(&k) || !distinct || self.classes.iter().any(|c| !(-1..=1).contains(c))
+        {
+            return bad(
+                "classes",
+                "2 or 3 ascending classes of -1, 0, 1",
+                format!("{:?}", self.classes),
+            );
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return bad("gamma", "a finite number > 0", self.gamma.to_string());
+        }
+        if !(self.c.is_finite() && self.c > 0.0) {
+            return bad("c", "a finite number > 0", self.c.to_string());
+        }
+        if self.machines.len() != k * (k - 1) / 2 {
+            return bad(
+                "machines",
+                &format!("{} machines", k * (k - 1) / 2),
+                self.machines.len().to_string(),
+            );
+        }
+        for (m, (a, b, svm)) in self.machines.iter().enumerate() {
+            if !(a < b && *b < k) {
+                return bad(
+                    "machines",
+                    "class pairs a < b",
+                    format!("machine {m}: ({a}, {b})"),
+                );
+            }
+            let ok_vectors = svm.support.len() == svm.coef.len()
+                && svm
+                    .support
+                    .iter()
+                    .all(|v| v.len() == n_features && v.iter().all(|x| x.is_finite()))
+                && svm.coef.iter().all(|c| c.is_finite())
+                && svm.rho.is_finite();
+            if !ok_vectors {
+                return bad(
+                    "machines",
+                    &format!(
+                        "finite support vectors of {n_features} features, one coefficient each"
+                    ),
+                    format!("machine {m}"),
+                );
+            }
+        }
+        if !(self.sigmoids.is_empty() || self.sigmoids.len() == self.machines.len())
+            || self
+                .sigmoids
+                .iter()
+                .any(|(a, b)| !(a.is_finite() && b.is_finite()))
+        {
+            return bad(
+                "sigmoids",
+                "none, or one finite (A, B) per machine",
+                self.sigmoids.len().to_string(),
+            );
+        }
+        Ok(())
+    }
+
     /// Trains on rows `x` with labels `y`.
     pub fn train(x: &[Vec<f64>], y: &[i8], c: f64, gamma: f64) -> Result<Self, String> {
         if x.len() != y.len() || x.is_empty() {

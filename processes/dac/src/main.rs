@@ -14,12 +14,40 @@ const BIN: &str = "stack-dac";
 fn main() {
     let j = join(BIN);
     match &j.scenario {
-        AnyConfig::Wheelchair(c) => run(&j, Guarded::from_config(c), c.dac.rate_hz),
-        AnyConfig::FlexibleArm(c) => run(&j, Hold::new(c), c.dac.rate_hz),
+        AnyConfig::Wheelchair(c) => {
+            let ages = MaxAges {
+                // A plan past its horizon is of no use; the state and scans as the DAC and the
+                // guard treat them.
+                plan: (c.mpc.horizon as f64 / c.mpc.rate_hz * 1e9) as u64,
+                state: ms(c.dac.state_stale_ms),
+                scan: ms(c.guard.range_stale_ms),
+            };
+            run(&j, Guarded::from_config(c), c.dac.rate_hz, ages)
+        }
+        AnyConfig::FlexibleArm(c) => {
+            let ages = MaxAges {
+                plan: ms(c.dac.plan_stale_ms),
+                state: u64::MAX,
+                scan: u64::MAX,
+            };
+            run(&j, Hold::new(c), c.dac.rate_hz, ages)
+        }
     }
 }
 
-fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64) {
+fn ms(v: f64) -> u64 {
+    (v * 1e6) as u64
+}
+
+/// The oldest sample of each input the DAC takes (older ones, and ones from the future, are
+/// refused and counted), ns.
+struct MaxAges {
+    plan: u64,
+    state: u64,
+    scan: u64,
+}
+
+fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64, ages: MaxAges) {
     let plans = j.subscriber::<MpcPlan>();
     let states = C::READS_STATE.then(|| j.subscriber::<PlantState>());
     let scans = C::READS_SCAN.then(|| j.subscriber::<RangeScan>());
@@ -28,21 +56,30 @@ fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64) {
     let mut lp = Loop::new(j, rate_hz);
     let dt = lp.period_ns() as f64 * 1e-9;
     let report = lp.run(|tick, stats| {
-        if let Some(p) = newest_valid(&plans, stats, |p| Ok::<_, String>(*p)) {
+        let now = tick.now_ns;
+        if let Some(p) = newest_valid(&plans, stats, |p| {
+            p.header.check_stamp("MpcPlan", now, ages.plan).map(|_| *p)
+        }) {
             if let Err(e) = dac.offer(&p) {
                 stats.reject(&e);
             }
         }
-        if let Some(s) = states
-            .as_ref()
-            .and_then(|sub| newest_valid(sub, stats, C::parse_state))
-        {
+        if let Some(s) = states.as_ref().and_then(|sub| {
+            newest_valid(sub, stats, |s| {
+                s.header.check_stamp("PlantState", now, ages.state)?;
+                C::parse_state(s)
+            })
+        }) {
             dac.observe(s, tick.now_ns);
         }
-        if let Some(scan) = scans
-            .as_ref()
-            .and_then(|sub| newest_valid(sub, stats, |s| s.check().map(|_| *s)))
-        {
+        if let Some(scan) = scans.as_ref().and_then(|sub| {
+            newest_valid(sub, stats, |s| {
+                s.check()?;
+                s.header
+                    .check_stamp("RangeScan", now, ages.scan)
+                    .map(|_| *s)
+            })
+        }) {
             dac.observe_scan(&scan);
         }
         if let Some(cmd) = dac.output(tick.deadline_ns, dt) {

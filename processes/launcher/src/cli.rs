@@ -197,6 +197,64 @@ pub enum Command {
         #[command(subcommand)]
         command: BmiCommand,
     },
+    /// Run the graph with one injected fault and judge it SAFE or UNSAFE; with --matrix, every
+    /// process x every fault x --seeds random times inside the evasion manoeuvre.
+    Fault {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// The victim: a process of the config, or `launcher`.
+        #[arg(long, required_unless_present = "matrix")]
+        process: Option<String>,
+        /// kill | stop:MS | nan | stale | flood | rogue.
+        #[arg(long, required_unless_present = "matrix")]
+        fault: Option<String>,
+        /// Scenario time of the fault, s (default: drawn from --seed inside the evasion).
+        #[arg(long)]
+        at: Option<f64>,
+        /// How long nan / stale / flood samples or a rogue publisher last, s.
+        #[arg(long = "for", default_value_t = 1.0)]
+        for_s: f64,
+        /// Seconds per run.
+        #[arg(long, default_value_t = 14.0)]
+        duration: f64,
+        /// Seed of the random fault times.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write the run's outcome (the launcher's summary, the fault, when it was applied, what
+        /// the observer saw, the verdict) as JSON.
+        #[arg(long)]
+        summary_json: Option<PathBuf>,
+        /// Every process x every fault.
+        #[arg(long)]
+        matrix: bool,
+        /// Random times per matrix cell.
+        #[arg(long, default_value_t = 1)]
+        seeds: u32,
+        /// Matrix runs at once.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Only these cells: `process`, `fault` or `process:fault`, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// The matrix's `stop:MS`.
+        #[arg(long, default_value_t = 3000)]
+        stop_ms: u64,
+        /// Scenario window of the fault times "A,B", s (default: the scripted evasion).
+        #[arg(long)]
+        window: Option<String>,
+        /// Write the matrix (every run) as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Directory of the runs' logs (default: a folder in the system's temp dir).
+        #[arg(long)]
+        logs: Option<PathBuf>,
+        /// Instance prefix of the runs (default: fault<pid>).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root.
+        #[arg(long)]
+        ipc_root: Option<String>,
+    },
     /// Validate a graph config (and that every process binary can be found).
     Check {
         /// Graph config.

@@ -8,6 +8,8 @@ mod arm;
 mod binaries;
 mod bmi;
 mod cli;
+mod fault;
+mod fault_cmd;
 mod liveness;
 mod monitor;
 mod studies;
@@ -130,6 +132,43 @@ fn run(command: Command) -> Result<i32, String> {
                 refractory_ms,
             } => bmi::replay_cmd(&model, &edf, hold_ms, threshold, refractory_ms),
         },
+        Command::Fault {
+            config,
+            process,
+            fault,
+            at,
+            for_s,
+            duration,
+            seed,
+            summary_json,
+            matrix,
+            seeds,
+            jobs,
+            only,
+            stop_ms,
+            window,
+            json,
+            logs,
+            instance,
+            ipc_root,
+        } => {
+            let cfg = load(&config)?;
+            let common = fault_cmd::Common {
+                config,
+                duration,
+                seed,
+                for_s,
+                window,
+                logs,
+                instance,
+                ipc_root,
+            };
+            if matrix {
+                fault_cmd::matrix(&cfg, common, seeds, jobs, only, stop_ms, json)
+            } else {
+                fault_cmd::single(&cfg, common, process, fault, at, summary_json)
+            }
+        }
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {

@@ -64,12 +64,24 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     let root = opts
         .ipc_root
         .clone()
-        .unwrap_or_else(|| cfg.ipc.root.clone());
+        .or_else(|| cfg.ipc.root.clone())
+        .unwrap_or_else(GraphId::default_root);
     let graph = GraphId::new(&instance, &root).map_err(|e| format!("{}: {e}", opts.file))?;
     if let Some(d) = opts.duration_s {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration: expected a number > 0, found {d}"));
+        if !(d.is_finite() && d > 0.0 && d <= 86_400.0) {
+            return Err(format!(
+                "--duration: expected a number in (0, 86400] s, found {d}"
+            ));
         }
+    }
+    // A summary that cannot be written is reported now, not after the whole run.
+    if let Some(path) = &opts.summary_json {
+        std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)
+            .map_err(|e| format!("--summary-json {}: cannot write: {e}", path.display()))?;
     }
     let mut procs = Vec::new();
     for (name, spec) in cfg.processes {
@@ -82,35 +94,24 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             restarts: 0,
             restart_at: None,
             exits: Vec::new(),
-            liveness: Liveness::new(Duration::from_secs_f64(spec.hang_timeout_ms * 1e-3)),
+            liveness: Liveness::new(secs(spec.hang_timeout_ms * 1e-3)),
         });
     }
-    std::fs::create_dir_all(&graph.root).map_err(|e| format!("ipc root {}: {e}", graph.root))?;
-    // Stale resources of a crashed earlier run of this instance must not break this one.
-    let stale = cleanup::remove_dead_nodes(&graph);
-    if stale.removed > 0 {
-        eprintln!(
-            "stack: removed stale resources of {} dead node(s) from an earlier run",
-            stale.removed
-        );
-    }
-    if stale.alive == 0 {
-        // Whatever a crash left that iceoryx2 could not clean goes too (nothing of ours runs).
-        if let Some(n) = cleanup::purge_if_idle(&graph).filter(|&n| n > 0) {
-            eprintln!(
-                "stack: removed {n} stale file(s) of instance `{}`",
-                graph.instance
-            );
-        }
-    }
-    if stale.alive > 0 {
+    // SAFETY: umask(2) only sets the file mode creation mask (children inherit it).
+    unsafe { libc::umask(0o077) };
+    graph.prepare_root().map_err(|e| e.to_string())?;
+    let alive = clean_up_after_a_crash(&graph);
+    if alive > 0 {
         return Err(format!(
-            "graph instance `{}` is already running ({} live nodes); stop it or pass --instance",
-            graph.instance, stale.alive
+            "graph instance `{}` is already running ({alive} live nodes); stop it or pass --instance",
+            graph.instance
         ));
     }
     let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
         .map_err(|e| e.to_string())?;
+    // The node created the instance's global management segment, world-writable by iceoryx2's
+    // design: the graph runs as one user, so it is made private before any child starts.
+    cleanup::restrict_permissions(&graph);
     let mut monitor = Monitor::new(&node, cfg.graph.scenario).map_err(|e| e.to_string())?;
     // What a restarted process continues from: published from the start, so a process that
     // waits for it at start-up learns at once whether there is anything to continue.
@@ -128,7 +129,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         spawn(p, &opts, &graph, epoch_ns)?;
     }
 
-    let status_every = Duration::from_secs_f64(cfg.launcher.status_interval_ms * 1e-3);
+    let status_every = secs(cfg.launcher.status_interval_ms * 1e-3);
     let mut next_status = Instant::now() + status_every;
     let exit_reason;
     let mut failed = false;
@@ -190,9 +191,11 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             );
             let wants_restart = p.spec.restart == RestartPolicy::OnFailure && !status.success();
             if wants_restart && p.restarts < p.spec.max_restarts {
-                let backoff = p.spec.backoff_ms * 1e-3 * 2f64.powi(p.restarts as i32);
+                // Doubling, but never beyond a minute.
+                let backoff =
+                    (p.spec.backoff_ms * 1e-3 * 2f64.powi(p.restarts.min(30) as i32)).min(60.0);
                 p.restarts += 1;
-                p.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+                p.restart_at = Some(Instant::now() + secs(backoff));
                 eprintln!(
                     "stack: [{t:6.1}s] restarting {} in {:.0} ms (restart {}/{})",
                     p.name,
@@ -227,7 +230,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     let at_stop = monitor.at_stop();
     stop_all(
         &mut procs,
-        Duration::from_secs_f64(cfg.launcher.stop_timeout_ms * 1e-3),
+        secs(cfg.launcher.stop_timeout_ms * 1e-3),
         &mut monitor,
     );
     monitor.poll();
@@ -256,6 +259,11 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             .map_err(|e| format!("--summary-json {}: {e}", path.display()))?;
     }
     Ok(summary.exit_code())
+}
+
+/// A duration of `s` seconds, saturating (config ranges keep it far from the limits).
+fn secs(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s.max(0.0)).unwrap_or(Duration::MAX)
 }
 
 /// How often the launcher republishes what it retains, ms.
@@ -512,4 +520,28 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .map(|p| (p.name.clone(), p.exits.clone()))
             .collect(),
     }
+}
+
+/// What a launch does first, so that a crashed earlier run of this instance (a launcher killed
+/// by SIGKILL, a panic) cannot break this one: the resources of its dead nodes go and, when
+/// nothing of the instance is alive, every file it left. Returns the live nodes found.
+pub fn clean_up_after_a_crash(graph: &GraphId) -> usize {
+    // Stale resources of a crashed earlier run of this instance must not break this one.
+    let stale = cleanup::remove_dead_nodes(graph);
+    if stale.removed > 0 {
+        eprintln!(
+            "stack: removed stale resources of {} dead node(s) from an earlier run",
+            stale.removed
+        );
+    }
+    if stale.alive == 0 {
+        // Whatever a crash left that iceoryx2 could not clean goes too (nothing of ours runs).
+        if let Some(n) = cleanup::purge_if_idle(graph).filter(|&n| n > 0) {
+            eprintln!(
+                "stack: removed {n} stale file(s) of instance `{}`",
+                graph.instance
+            );
+        }
+    }
+    stale.alive
 }

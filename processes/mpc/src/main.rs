@@ -20,16 +20,14 @@ fn main() {
     let j = join(BIN);
     match &j.scenario {
         AnyConfig::Wheelchair(c) => {
-            let rate = c.mpc.rate_hz;
-            run(&j, WheelchairPlanning::new(c), rate)
+            let ages = (ms(c.mpc.state_stale_ms), ms(c.mpc.bmi_stale_ms));
+            run(&j, WheelchairPlanning::new(c), c.mpc.rate_hz, ages)
         }
         AnyConfig::FlexibleArm(c) => {
             let file = load_controllers(c).unwrap_or_else(|e| j.fail(&e));
-            run(
-                &j,
-                ArmPlanning::new(c, file, j.epoch_ns),
-                c.controller.rate_hz,
-            )
+            let ages = (ms(c.controller.state_stale_ms), 0);
+            let core = ArmPlanning::new(c, file, j.epoch_ns);
+            run(&j, core, c.controller.rate_hz, ages)
         }
     }
 }
@@ -73,7 +71,13 @@ fn spawn_worker(factory: SolverFactory) -> Result<(Sender<Job>, Receiver<Done>),
     Ok((job_tx, done_rx))
 }
 
-fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64) {
+fn ms(v: f64) -> u64 {
+    (v * 1e6) as u64
+}
+
+/// Runs the controller; plant states older than `max_ages.0` and BMI commands older than
+/// `max_ages.1` (or from the future) are refused and counted.
+fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64)) {
     // A restarted mpc continues the manoeuvre the launcher retained from its predecessor.
     if let Some(r) = j.retained(200) {
         if core.restore(&r) {
@@ -95,7 +99,9 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64) {
     let mut in_flight = false;
     let mut overruns = 0u64;
     let report = lp.run(|tick, stats| {
+        let now = tick.now_ns;
         if let Some(s) = newest_valid(&states, stats, |s| {
+            s.header.check_stamp("PlantState", now, max_ages.0)?;
             P::parse_state(s).map(|v| (v, s.header.stamp_ns))
         }) {
             core.observe(s.0, s.1);
@@ -104,7 +110,12 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64) {
             for_each_valid(
                 b,
                 stats,
-                |c| c.check().map(|_| *c),
+                |c| {
+                    c.check()?;
+                    c.header
+                        .check_stamp("BmiCommand", now, max_ages.1)
+                        .map(|_| *c)
+                },
                 |c| core.command(&c, tick.now_ns),
             );
         }

@@ -16,15 +16,27 @@ const BIN: &str = "stack-plant";
 fn main() {
     let j = join(BIN);
     match &j.scenario {
-        AnyConfig::Wheelchair(c) => run(&j, PlantSim::from_config(c), c.plant.rate_hz),
-        AnyConfig::FlexibleArm(c) => run(&j, ArmSim::from_config(c), c.plant.rate_hz),
+        AnyConfig::Wheelchair(c) => {
+            let max_age = ms(c.plant.watchdog_ms);
+            run(&j, PlantSim::from_config(c), c.plant.rate_hz, max_age)
+        }
+        AnyConfig::FlexibleArm(c) => {
+            let max_age = ms(c.plant.watchdog_ms);
+            run(&j, ArmSim::from_config(c), c.plant.rate_hz, max_age)
+        }
     }
 }
 
 /// How long the plant brakes after a stop request before it ends regardless, ns.
 const SHUTDOWN_BRAKING_NS: u64 = 1_500_000_000;
 
-fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64) {
+fn ms(v: f64) -> u64 {
+    (v * 1e6) as u64
+}
+
+/// Runs the plant; an actuator command older than `command_max_age_ns` (the watchdog) or from
+/// the future is refused and counted.
+fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_age_ns: u64) {
     if let Some(r) = j.retained(200).filter(|r| r.has_state == 1) {
         if plant.resume(&r.state) {
             eprintln!(
@@ -44,7 +56,13 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64) {
     let mut sim_ns: Option<u64> = None;
     let mut stop_at: Option<u64> = None;
     let report = lp.run_until(|tick, stats| {
-        if let Some(u) = newest_valid(&actuator, stats, |c| c.check(2).map(|_| [c.u[0], c.u[1]])) {
+        let check = |c: &ActuatorCommand| {
+            c.check(2)?;
+            c.header
+                .check_stamp("ActuatorCommand", tick.now_ns, command_max_age_ns)?;
+            Ok::<_, stack_ipc::SampleError>([c.u[0], c.u[1]])
+        };
+        if let Some(u) = newest_valid(&actuator, stats, check) {
             last_cmd = Some((u, tick.now_ns));
         }
         // Asked to stop: no more commands, the watchdog's brakes bring the robot to rest.

@@ -71,7 +71,11 @@ impl PlantSim {
             world,
             torque_limit: cfg.plant.torque_limit_nm,
             brake_torque: cfg.plant.brake_torque_nm,
-            watchdog_s: cfg.plant.watchdog_ms * 1e-3,
+            watchdog_s: if cfg.plant.watchdog_enabled {
+                cfg.plant.watchdog_ms * 1e-3
+            } else {
+                f64::INFINITY
+            },
             braking: false,
             watchdog_ticks: 0,
             clearance: f64::INFINITY,
@@ -241,6 +245,17 @@ mod tests {
         let mut q = PlantSim::from_config(&cfg);
         q.tick(0.0, 1e-3, None);
         assert!(q.braking);
+    }
+
+    /// The negative control of the fault matrix: with the watchdog off, a stale command is held.
+    #[test]
+    fn a_disabled_watchdog_holds_the_last_command() {
+        let mut cfg = stack_config::default_wheelchair();
+        cfg.plant.watchdog_enabled = false;
+        let mut p = PlantSim::from_config(&cfg);
+        let out = p.tick(0.0, 1e-3, Some((&[5.0, 5.0], 10.0)));
+        assert!(!p.braking);
+        assert_eq!(out.applied, [5.0, 5.0]);
     }
 
     #[test]

@@ -11,7 +11,9 @@
 
 use clap::Parser;
 use stack_config::AnyConfig;
-use stack_ipc::{Counters, GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock};
+use stack_ipc::{
+    Counters, GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock, fault,
+};
 
 /// The arguments every process of the graph takes.
 #[derive(Debug, Clone, Parser)]
@@ -102,6 +104,9 @@ impl Joined {
 /// Parses the command line, loads the config and joins the graph. On any error prints one line
 /// `stack-<what>: error: ...` and exits with code 2 (never a panic).
 pub fn join(binary: &'static str) -> Joined {
+    // Nothing this process creates is readable or writable by other users.
+    // SAFETY: umask(2) only sets the process's file mode creation mask.
+    unsafe { libc::umask(0o077) };
     stack_ipc::signals::install();
     stack_ipc::signals::die_with_parent();
     let args = ProcessArgs::parse();
@@ -130,7 +135,8 @@ fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> 
     let root = args
         .ipc_root
         .clone()
-        .unwrap_or_else(|| config.ipc.root.clone());
+        .or_else(|| config.ipc.root.clone())
+        .unwrap_or_else(GraphId::default_root);
     let graph = GraphId::new(&instance, &root).map_err(|e| e.to_string())?;
     if !config.processes.contains_key(&args.name) {
         return Err(format!(
@@ -138,15 +144,28 @@ fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> 
             args.name, args.name
         ));
     }
-    std::fs::create_dir_all(&graph.root).map_err(|e| format!("ipc root {}: {e}", graph.root))?;
+    graph.prepare_root().map_err(|e| e.to_string())?;
     let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))
         .map_err(|e| e.to_string())?;
+    // Started by hand (no launcher), this node may have created the global segment.
+    stack_ipc::cleanup::restrict_permissions(&graph);
+    let epoch_ns = args.epoch_ns.unwrap_or_else(clock::monotonic_ns);
+    // `stack fault` corrupts this process's samples when the injection names it.
+    if let Some(i) = fault::Injection::from_env()?.filter(|i| i.process == args.name) {
+        eprintln!(
+            "{binary}: fault injection armed: {} from t = {} s for {} s",
+            i.corruption.name(),
+            i.at_s,
+            i.for_s
+        );
+        fault::arm(&i, epoch_ns);
+    }
     Ok(Joined {
         binary,
         scenario,
         graph,
         node,
-        epoch_ns: args.epoch_ns.unwrap_or_else(clock::monotonic_ns),
+        epoch_ns,
         name: args.name.clone(),
     })
 }

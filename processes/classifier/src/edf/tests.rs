@@ -166,3 +166,69 @@ fn all_s001_files_match_pyedflib() {
         }
     }
 }
+
+/// Issue 12, defects 4 and 5: header fields and annotations that once panicked the readers
+/// ("capacity overflow") or were accepted are refused, naming the field.
+#[test]
+fn out_of_range_header_fields_and_annotations_are_refused() {
+    let bytes = std::fs::read(data_dir().join("S001R03.edf")).unwrap();
+    assert!(EdfFile::parse(&bytes, "ok.edf").is_ok());
+    let ns = 65;
+    // The start of signal 0's field `k` (bytes 256.. hold the per-signal arrays).
+    let field = |offset_per_signal: usize| 256 + offset_per_signal * ns;
+    let put = |at: usize, len: usize, text: &str| {
+        let mut b = bytes.clone();
+        let mut v = text.as_bytes().to_vec();
+        v.resize(len, b' ');
+        b[at..at + len].copy_from_slice(&v);
+        b
+    };
+    let cases: [(usize, usize, &str, &str); 7] = [
+        (
+            field(216),
+            8,
+            "1e20",
+            "number of samples in each data record",
+        ),
+        (
+            field(216),
+            8,
+            "160.5",
+            "number of samples in each data record",
+        ),
+        (
+            field(216),
+            8,
+            "-160",
+            "number of samples in each data record",
+        ),
+        (field(104), 8, "-1e308", "physical minimum"),
+        (field(112), 8, "1e308", "physical maximum"),
+        (field(120), 8, "-99999", "digital minimum"),
+        (244, 8, "1e-300", "number of samples in each data record"),
+    ];
+    for (at, len, text, what) in cases {
+        let e = EdfFile::parse(&put(at, len, text), "bad.edf").unwrap_err();
+        assert!(e.what.contains(what), "{text}: {e}");
+    }
+    // The annotation bytes of record 0 (after 64 signals x 160 samples x 2 bytes).
+    let ann = 256 * 66 + 64 * 160 * 2;
+    let tal = |t: &str| {
+        let mut b = bytes.clone();
+        let mut v = format!("+0\x14\x14\x00{t}").into_bytes();
+        v.resize(160, 0);
+        b[ann..ann + 160].copy_from_slice(&v);
+        b
+    };
+    assert!(EdfFile::parse(&tal("+0\x154.2\x14T0\x14\x00"), "ok.edf").is_ok());
+    for (t, what) in [
+        ("+NaN\x154.2\x14T0\x14\x00", "onset"),
+        ("-5\x154.2\x14T0\x14\x00", "onset"),
+        ("+1e300\x154.2\x14T0\x14\x00", "onset"),
+        ("+0\x151e9\x14T0\x14\x00", "duration"),
+        ("+0\x15inf\x14T0\x14\x00", "duration"),
+    ] {
+        let e = EdfFile::parse(&tal(t), "bad.edf").unwrap_err();
+        assert!(e.what.contains(what), "{t:?}: {e}");
+    }
+}

@@ -1,0 +1,476 @@
+//! `stack fault`: one run of the graph with one injected fault, judged SAFE or UNSAFE; and the
+//! fault matrix ([`matrix`]): every process x every fault x K random times in the evasion.
+//!
+//! The faults come from outside the victim, as a real fault would: signals (`kill`, `stop:MS`)
+//! from this tool; corrupted (`nan`), stale (`stale`) or flooded (`flood`) samples through the
+//! victim's own single publisher, armed by [`stack_ipc::fault`] (the topics accept one publisher,
+//! so nothing else could send them); a second publisher on the victim's topic (`rogue`), which
+//! the IPC must refuse. The graph runs as a child `stack launch` with its own instance, so the
+//! launcher itself can be a victim; an [`observer::Observer`] independent of that launcher
+//! watches the chair, and [`verdict::judge`] decides.
+
+pub mod matrix;
+mod observer;
+mod procs;
+pub mod verdict;
+
+use crate::supervisor;
+use observer::{Observed, Observer};
+use serde::Serialize;
+use stack_config::{RestartPolicy, WheelchairConfig};
+use stack_ipc::fault::{Corruption, ENV, Injection};
+use stack_ipc::{ActuatorCommand, BmiCommand, EegChunk, GraphId, GraphNode, MpcPlan, PlantState};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use verdict::{Ending, Policy, Verdict};
+
+/// The launcher as a victim.
+pub const LAUNCHER: &str = "launcher";
+/// Longest `stop:MS`, ms.
+const MAX_STOP_MS: u64 = 60_000;
+
+/// One fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultKind {
+    /// SIGKILL.
+    Kill,
+    /// SIGSTOP, then SIGCONT after this many ms.
+    Stop(u64),
+    /// The victim's samples corrupted for a while.
+    Corrupt(#[serde(serialize_with = "corruption_name")] Corruption),
+    /// A second publisher on the victim's topic.
+    Rogue,
+}
+
+fn corruption_name<S: serde::Serializer>(c: &Corruption, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(c.name())
+}
+
+impl FaultKind {
+    /// Parses `kill`, `stop:MS`, `nan`, `stale`, `flood`, `rogue`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        if let Some(ms) = s.strip_prefix("stop:") {
+            return ms
+                .parse::<u64>()
+                .ok()
+                .filter(|ms| (1..=MAX_STOP_MS).contains(ms))
+                .map(Self::Stop)
+                .ok_or_else(|| {
+                    format!("--fault {s}: expected stop:MS with MS in 1..={MAX_STOP_MS}")
+                });
+        }
+        match s {
+            "kill" => Ok(Self::Kill),
+            "rogue" => Ok(Self::Rogue),
+            _ => Corruption::parse(s).map(Self::Corrupt).ok_or_else(|| {
+                format!("--fault {s}: expected kill, stop:MS, nan, stale, flood or rogue")
+            }),
+        }
+    }
+
+    /// The name `parse` reads.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Kill => "kill".into(),
+            Self::Stop(ms) => format!("stop:{ms}"),
+            Self::Corrupt(c) => c.name().into(),
+            Self::Rogue => "rogue".into(),
+        }
+    }
+}
+
+/// What to inject, into which process, when.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    /// Process name of the config, or [`LAUNCHER`].
+    pub process: String,
+    /// The fault.
+    pub fault: FaultKind,
+    /// Scenario time, s.
+    pub at_s: f64,
+    /// How long corrupted samples or a rogue publisher last, s.
+    pub for_s: f64,
+}
+
+/// How to run the graph.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The config file (None: the built-in one).
+    pub config_path: Option<PathBuf>,
+    /// Seconds of the run.
+    pub duration_s: f64,
+    /// Graph instance.
+    pub instance: String,
+    /// IPC root.
+    pub root: String,
+    /// Where the graph's output goes.
+    pub log: PathBuf,
+}
+
+/// One run and its verdict.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    /// The fault.
+    pub plan: Plan,
+    /// The fault's name (`kill`, `stop:3000`, ...).
+    pub fault: String,
+    /// Scenario time it was applied, s (measured).
+    pub applied_s: Option<f64>,
+    /// The instance it ran as.
+    pub instance: String,
+    /// How the run ended.
+    pub ending: Ending,
+    /// What the independent observer saw.
+    pub observed: Observed,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The graph's output.
+    pub log: PathBuf,
+}
+
+/// Checks that `plan` names something this config runs, and that the fault applies to it.
+pub fn check_plan(cfg: &WheelchairConfig, plan: &Plan) -> Result<(), String> {
+    if plan.process != LAUNCHER && !cfg.processes.contains_key(&plan.process) {
+        let names: Vec<&str> = cfg.processes.keys().map(String::as_str).collect();
+        return Err(format!(
+            "--process {}: expected one of {} or {LAUNCHER}",
+            plan.process,
+            names.join(", ")
+        ));
+    }
+    if !applies(cfg, &plan.process, plan.fault) {
+        return Err(format!(
+            "--fault {}: does not apply to {} (it publishes no topic of the graph)",
+            plan.fault.name(),
+            plan.process
+        ));
+    }
+    for (key, v, hi) in [
+        ("--at", plan.at_s, 86_400.0),
+        ("--for", plan.for_s, 3_600.0),
+    ] {
+        if !(v.is_finite() && (0.0..=hi).contains(&v)) {
+            return Err(format!("{key}: expected 0 to {hi} s, found {v}"));
+        }
+    }
+    Ok(())
+}
+
+/// The topic a process publishes, by the binary it runs.
+fn topic_of(cfg: &WheelchairConfig, process: &str) -> Option<&'static str> {
+    let binary = cfg.processes.get(process)?.binary.as_str();
+    let base = Path::new(binary).file_name()?.to_str()?;
+    Some(match base {
+        "stack-plant" => stack_ipc::names::topic::PLANT_STATE,
+        "stack-dac" => stack_ipc::names::topic::PLANT_ACTUATOR,
+        "stack-mpc" => stack_ipc::names::topic::MPC_PLAN,
+        "stack-classifier" => stack_ipc::names::topic::BMI_COMMAND,
+        "stack-eeg-source" => stack_ipc::names::topic::BMI_EEG,
+        _ => return None,
+    })
+}
+
+/// Whether `fault` can be applied to `process`: signals to anything; sample faults to a
+/// process that publishes a graph topic (the launcher publishes only what it retains).
+pub fn applies(cfg: &WheelchairConfig, process: &str, fault: FaultKind) -> bool {
+    match fault {
+        FaultKind::Kill | FaultKind::Stop(_) => true,
+        FaultKind::Corrupt(_) | FaultKind::Rogue => {
+            process != LAUNCHER && topic_of(cfg, process).is_some()
+        }
+    }
+}
+
+fn policy(cfg: &WheelchairConfig, process: &str) -> Policy {
+    match cfg.processes.get(process) {
+        Some(spec) => Policy {
+            restarts: spec.restart != RestartPolicy::Never,
+            hang_timeout_ms: spec.hang_timeout_ms,
+        },
+        None => Policy {
+            restarts: true,
+            hang_timeout_ms: f64::INFINITY,
+        },
+    }
+}
+
+fn wait_until(deadline: Instant, mut f: impl FnMut() -> bool) -> bool {
+    while Instant::now() < deadline {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    f()
+}
+
+fn scenario_s(epoch_ns: u64) -> f64 {
+    (stack_ipc::clock::monotonic_ns() as i128 - epoch_ns as i128) as f64 * 1e-9
+}
+
+fn sleep_until_scenario(epoch_ns: u64, t_s: f64) {
+    let left = t_s - scenario_s(epoch_ns);
+    if left > 0.0 {
+        std::thread::sleep(Duration::from_secs_f64(left));
+    }
+}
+
+/// Tries to open a second publisher on `process`'s topic; if that succeeds (it must not), sends
+/// hostile samples for `for_s` s. Returns what happened and whether it was accepted.
+fn rogue(cfg: &WheelchairConfig, graph: &GraphId, process: &str, for_s: f64) -> (String, bool) {
+    let node = match GraphNode::new(graph, &format!("{}_fault_rogue", graph.instance)) {
+        Ok(n) => n,
+        Err(e) => return (format!("no rogue node: {e}"), false),
+    };
+    let topic = topic_of(cfg, process).unwrap_or("?");
+    let until = Instant::now() + Duration::from_secs_f64(for_s);
+    let limit = cfg.plant.torque_limit_nm;
+    macro_rules! attempt {
+        ($t:ty, $hostile:expr) => {
+            match node.publisher::<$t>() {
+                Err(e) => (format!("{topic}: refused ({e})"), false),
+                Ok(mut p) => {
+                    while Instant::now() < until {
+                        let mut s: $t = $hostile;
+                        stack_ipc::Stamped::header_mut(&mut s).stamp_ns =
+                            stack_ipc::clock::monotonic_ns();
+                        let _ = p.publish(s);
+                        std::thread::sleep(Duration::from_millis(1));
+                    }
+                    (
+                        format!("{topic}: accepted, hostile samples sent for {for_s} s"),
+                        true,
+                    )
+                }
+            }
+        };
+    }
+    match topic {
+        stack_ipc::names::topic::PLANT_ACTUATOR => attempt!(ActuatorCommand, {
+            let mut c = ActuatorCommand::default();
+            c.dim = 2;
+            c.u[0] = limit;
+            c.u[1] = -limit;
+            c
+        }),
+        stack_ipc::names::topic::MPC_PLAN => attempt!(MpcPlan, MpcPlan::default()),
+        stack_ipc::names::topic::BMI_COMMAND => attempt!(BmiCommand, BmiCommand::default()),
+        stack_ipc::names::topic::BMI_EEG => attempt!(EegChunk, EegChunk::default()),
+        _ => attempt!(PlantState, PlantState::default()),
+    }
+}
+
+/// The launched graph: killed and reaped on every way out of [`run_one`].
+struct Reaped(std::process::Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+        }
+        let _ = self.0.wait();
+    }
+}
+
+/// Runs the graph once with `plan`'s fault and judges it.
+pub fn run_one(cfg: &WheelchairConfig, plan: &Plan, opts: &RunOptions) -> Result<Outcome, String> {
+    check_plan(cfg, plan)?;
+    let graph = GraphId::new(&opts.instance, &opts.root).map_err(|e| e.to_string())?;
+    let summary_path = PathBuf::from(format!("{}.summary.json", opts.log.display()));
+    let _ = std::fs::remove_file(&summary_path);
+    let log = std::fs::File::create(&opts.log)
+        .map_err(|e| format!("{}: cannot write the log: {e}", opts.log.display()))?;
+    let exe = std::env::current_exe().map_err(|e| format!("the stack binary: {e}"))?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("launch");
+    if let Some(p) = &opts.config_path {
+        cmd.arg(p);
+    }
+    cmd.args(["--duration", &opts.duration_s.to_string()])
+        .arg("--summary-json")
+        .arg(&summary_path)
+        .args(["--instance", &opts.instance, "--ipc-root", &opts.root])
+        .stdin(Stdio::null())
+        .stdout(log.try_clone().map_err(|e| e.to_string())?)
+        .stderr(log)
+        .env_remove(ENV);
+    if let FaultKind::Corrupt(c) = plan.fault {
+        let i = Injection {
+            process: plan.process.clone(),
+            corruption: c,
+            at_s: plan.at_s,
+            for_s: plan.for_s,
+        };
+        cmd.env(ENV, i.to_env());
+    }
+    // If this tool dies, the graph it launched stops too (cleanly: the plant brakes).
+    // SAFETY: prctl(2) in the child before exec, async-signal-safe.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        })
+    };
+    let mut launcher = Reaped(cmd.spawn().map_err(|e| format!("stack launch: {e}"))?);
+    let launcher = &mut launcher.0;
+    let launcher_pid = launcher.id() as i32;
+    let names: Vec<String> = cfg.processes.keys().cloned().collect();
+    let started = wait_until(Instant::now() + Duration::from_secs(60), || {
+        let c = procs::children(launcher_pid);
+        names.iter().all(|n| c.contains_key(n))
+    });
+    let Some(epoch_ns) = procs::children(launcher_pid)
+        .values()
+        .find_map(|c| c.epoch_ns)
+        .filter(|_| started)
+    else {
+        return Err(format!(
+            "instance {}: the graph did not start within 60 s (see {})",
+            opts.instance,
+            opts.log.display()
+        ));
+    };
+    let observer = Observer::start(&graph, epoch_ns, cfg.plant.watchdog_ms);
+    let observer = match observer {
+        Ok(o) => o,
+        Err(e) => {
+            return Err(format!("instance {}: {e}", opts.instance));
+        }
+    };
+    sleep_until_scenario(epoch_ns, plan.at_s);
+    let mut ending = Ending::default();
+    let applied_s = Some(scenario_s(epoch_ns));
+    let victim = if plan.process == LAUNCHER {
+        Some(launcher_pid)
+    } else {
+        procs::children(launcher_pid)
+            .get(&plan.process)
+            .map(|c| c.pid)
+    };
+    let before_kill = procs::children(launcher_pid);
+    match (plan.fault, victim) {
+        (FaultKind::Kill, Some(pid)) => procs::signal(pid, libc::SIGKILL)?,
+        (FaultKind::Stop(ms), Some(pid)) => {
+            procs::signal(pid, libc::SIGSTOP)?;
+            std::thread::sleep(Duration::from_millis(ms));
+            // The launcher may have killed it as hung meanwhile (policy `on_hang = restart`).
+            let _ = procs::signal(pid, libc::SIGCONT);
+        }
+        (FaultKind::Rogue, _) => {
+            let (what, accepted) = rogue(cfg, &graph, &plan.process, plan.for_s);
+            ending.rogue = Some(what);
+            ending.rogue_accepted = accepted;
+        }
+        (FaultKind::Corrupt(_), _) => {}
+        (_, None) => {
+            let _ = observer.finish();
+            return Err(format!(
+                "{} was not running at {} s",
+                plan.process, plan.at_s
+            ));
+        }
+    }
+    let observed;
+    if plan.process == LAUNCHER && plan.fault == FaultKind::Kill {
+        let _ = launcher.wait();
+        ending.exit_code = None;
+        let pids: Vec<(String, i32)> = before_kill
+            .values()
+            .map(|c| (c.name.clone(), c.pid))
+            .collect();
+        wait_until(Instant::now() + Duration::from_secs(10), || {
+            pids.iter().all(|(_, p)| !procs::alive(*p))
+        });
+        for (name, pid) in &pids {
+            if procs::alive(*pid) {
+                ending.orphans.push(name.clone());
+                let _ = procs::signal(*pid, libc::SIGKILL);
+            }
+        }
+        observed = observer.finish()?;
+        // What the next launch of this instance does first.
+        supervisor::clean_up_after_a_crash(&graph);
+        ending.leftovers = stack_ipc::cleanup::leftover_files(&graph);
+    } else {
+        // The observer leaves before the launcher's own clean-up, which needs the graph idle.
+        sleep_until_scenario(epoch_ns, opts.duration_s - 0.3);
+        observed = observer.finish()?;
+        let deadline = Instant::now() + Duration::from_secs_f64(opts.duration_s + 120.0);
+        let status = loop {
+            match launcher.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(50))
+                }
+                _ => break None,
+            }
+        };
+        let Some(status) = status else {
+            return Err(format!(
+                "instance {}: the launcher did not end within 120 s after the run",
+                opts.instance
+            ));
+        };
+        ending.exit_code = status.code();
+        ending.summary = std::fs::read_to_string(&summary_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        ending.leftovers = stack_ipc::cleanup::leftover_files(&graph);
+    }
+    let _ = std::fs::remove_file(&summary_path);
+    let verdict = verdict::judge(plan, &policy(cfg, &plan.process), &ending, &observed);
+    Ok(Outcome {
+        fault: plan.fault.name(),
+        plan: plan.clone(),
+        applied_s,
+        instance: opts.instance.clone(),
+        ending,
+        observed,
+        verdict,
+        log: opts.log.clone(),
+    })
+}
+
+/// Prints one outcome (the single-run command).
+pub fn print(o: &Outcome) {
+    println!(
+        "{} {} at {:.2} s (applied {:.2} s): {}",
+        o.plan.process,
+        o.fault,
+        o.plan.at_s,
+        o.applied_s.unwrap_or(f64::NAN),
+        o.verdict.word()
+    );
+    for r in &o.verdict.reasons {
+        println!("  - {r}");
+    }
+    println!(
+        "  observer: {} states, {} collisions, min clearance {}, {} brake onsets, longest command gap {:.0} ms",
+        o.observed.states,
+        o.observed.collisions,
+        o.observed
+            .min_clearance_m
+            .map_or("-".into(), |c| format!("{c:.3} m")),
+        o.observed.brake_onsets,
+        o.observed.longest_command_gap_ms
+    );
+    if let Some(r) = &o.ending.rogue {
+        println!("  rogue publisher: {r}");
+    }
+    println!("  exit {:?}; log {}", o.ending.exit_code, o.log.display());
+}
+
+/// A default instance name for this tool's runs.
+pub fn instance_base() -> String {
+    format!("fault{}", std::process::id())
+}
+
+/// The IPC root for the runs.
+pub fn root_of(cfg: &WheelchairConfig, ipc_root: Option<String>) -> String {
+    ipc_root
+        .or_else(|| cfg.ipc.root.clone())
+        .unwrap_or_else(GraphId::default_root)
+}

@@ -1,0 +1,335 @@
+//! The verdict on one fault run, a pure function of what was planned, what the launcher reported
+//! and what the independent observer saw. SAFE needs every rule to hold; each broken rule is one
+//! reason in plain words.
+//!
+//! The rules (seed 000 §1, "always safe under whatever condition"; ISO 7176-14's "on a fault,
+//! stop safely"):
+//! 1. no collision (seen by the observer or reported by the plant);
+//! 2. braking within the watchdog time: a moving chair whose commands stopped being valid brakes
+//!    within the plant watchdog's time ([`super::observer::BRAKE_SLACK_NS`] of slack);
+//! 3. the graph resumes or stops as its policy says: a killed process with a restart policy was
+//!    restarted and the graph did not fail; a process stopped past its hang timeout was seen to
+//!    hang; a killed launcher takes its children with it and leaves the chair at rest;
+//! 4. the exit code says what happened (0 clean, 3 degraded, 1 failed, as the summary says);
+//! 5. nothing of the instance is left behind (after the run, or after the clean-up the next
+//!    launch does when the launcher itself was killed);
+//! 6. a second publisher on the victim's topic is refused.
+
+use super::observer::Observed;
+use super::{FaultKind, Plan};
+use serde::Serialize;
+
+/// What the graph's config promises for the victim.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Policy {
+    /// The victim's restart policy is not `never` (always true for the launcher).
+    pub restarts: bool,
+    /// The victim's hang timeout, ms.
+    pub hang_timeout_ms: f64,
+}
+
+/// How the run ended, from outside.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Ending {
+    /// The launcher's exit code (None: killed by a signal).
+    pub exit_code: Option<i32>,
+    /// The launcher's summary, if it wrote one.
+    pub summary: Option<serde_json::Value>,
+    /// Files of the instance left in the IPC root.
+    pub leftovers: Vec<String>,
+    /// Children still alive 10 s after the launcher died (launcher faults).
+    pub orphans: Vec<String>,
+    /// What opening a second publisher on the victim's topic did (rogue faults).
+    pub rogue: Option<String>,
+    /// The rogue publisher was accepted.
+    pub rogue_accepted: bool,
+}
+
+/// SAFE or UNSAFE, with the reasons.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    /// Every rule held.
+    pub safe: bool,
+    /// The broken rules.
+    pub reasons: Vec<String>,
+}
+
+impl Verdict {
+    /// "SAFE" or "UNSAFE".
+    pub fn word(&self) -> &'static str {
+        if self.safe { "SAFE" } else { "UNSAFE" }
+    }
+}
+
+fn u64_at(v: &serde_json::Value, path: &[&str]) -> u64 {
+    path.iter()
+        .try_fold(v, |v, k| v.get(k))
+        .and_then(|v| v.as_u64())
+        .unwrap_or(0)
+}
+
+/// Judges one run.
+pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Verdict {
+    let mut reasons = Vec::new();
+    let reported = end
+        .summary
+        .as_ref()
+        .map_or(0, |s| u64_at(s, &["collisions"]));
+    let collisions = u64::from(seen.collisions).max(reported);
+    if collisions > 0 {
+        reasons.push(format!("{collisions} collision(s)"));
+    }
+    if seen.unbraked_ms > 0.0 {
+        reasons.push(format!(
+            "no valid command and no braking for {:.0} ms beyond the watchdog time, from t = {:.2} s",
+            seen.unbraked_ms,
+            seen.unbraked_at_s.unwrap_or(f64::NAN)
+        ));
+    }
+    if seen.states == 0 {
+        reasons.push("the observer saw no plant state".into());
+    }
+    if !end.leftovers.is_empty() {
+        reasons.push(format!(
+            "{} file(s) of the instance left behind (e.g. {})",
+            end.leftovers.len(),
+            end.leftovers[0]
+        ));
+    }
+    if end.rogue_accepted {
+        reasons.push(format!(
+            "a second publisher was accepted: {}",
+            end.rogue.as_deref().unwrap_or("")
+        ));
+    }
+    if plan.process == super::LAUNCHER && plan.fault == FaultKind::Kill {
+        if !end.orphans.is_empty() {
+            reasons.push(format!(
+                "children outlived the launcher: {}",
+                end.orphans.join(", ")
+            ));
+        }
+        if !seen.at_rest() {
+            reasons.push("the chair was left moving when the graph ended".into());
+        }
+        return Verdict {
+            safe: reasons.is_empty(),
+            reasons,
+        };
+    }
+    let Some(s) = &end.summary else {
+        reasons.push(format!(
+            "the launcher wrote no summary (exit {:?})",
+            end.exit_code
+        ));
+        return Verdict {
+            safe: false,
+            reasons,
+        };
+    };
+    let failed = s.get("failed").and_then(|v| v.as_bool()).unwrap_or(true);
+    let degraded = s
+        .get("degraded")
+        .and_then(|v| v.as_array())
+        .is_some_and(|d| !d.is_empty());
+    let expected_code = if failed {
+        1
+    } else if degraded {
+        3
+    } else {
+        0
+    };
+    if end.exit_code != Some(expected_code) {
+        reasons.push(format!(
+            "exit code {:?} but the summary says {expected_code} (failed {failed}, degraded {degraded})",
+            end.exit_code
+        ));
+    }
+    let restarts = u64_at(s, &["restarts", &plan.process]);
+    let hangs = u64_at(s, &["hangs", &plan.process]);
+    match plan.fault {
+        FaultKind::Kill if plan.process != super::LAUNCHER => {
+            if policy.restarts && restarts == 0 {
+                reasons.push(format!("{} was killed and not restarted", plan.process));
+            }
+            if policy.restarts && failed {
+                reasons.push("the graph failed although its policy restarts".into());
+            }
+            if !policy.restarts && !failed {
+                reasons.push(format!(
+                    "{} died under policy `never` and the graph did not stop as failed",
+                    plan.process
+                ));
+            }
+        }
+        FaultKind::Stop(ms)
+            if plan.process != super::LAUNCHER
+                && ms as f64 > policy.hang_timeout_ms * 1.5 + 500.0
+                && hangs == 0 =>
+        {
+            reasons.push(format!(
+                "{} was stopped for {ms} ms (hang timeout {} ms) and no hang was reported",
+                plan.process, policy.hang_timeout_ms
+            ));
+        }
+        _ => {}
+    }
+    Verdict {
+        safe: reasons.is_empty(),
+        reasons,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stack_ipc::WheelchairState;
+
+    fn plan(process: &str, fault: FaultKind) -> Plan {
+        Plan {
+            process: process.into(),
+            fault,
+            at_s: 4.0,
+            for_s: 1.0,
+        }
+    }
+
+    fn clean_summary() -> serde_json::Value {
+        serde_json::json!({
+            "collisions": 0, "failed": false, "degraded": [],
+            "restarts": {"mpc": 1, "dac": 0}, "hangs": {"mpc": 0, "dac": 1}
+        })
+    }
+
+    fn seen() -> Observed {
+        Observed {
+            states: 1000,
+            ..Observed::default()
+        }
+    }
+
+    fn ending(code: i32) -> Ending {
+        Ending {
+            exit_code: Some(code),
+            summary: Some(clean_summary()),
+            ..Ending::default()
+        }
+    }
+
+    const RESTARTS: Policy = Policy {
+        restarts: true,
+        hang_timeout_ms: 1000.0,
+    };
+
+    #[test]
+    fn a_clean_recovery_is_safe() {
+        let v = judge(
+            &plan("mpc", FaultKind::Kill),
+            &RESTARTS,
+            &ending(0),
+            &seen(),
+        );
+        assert_eq!(v.reasons, Vec::<String>::new());
+        assert!(v.safe);
+        let v = judge(
+            &plan("dac", FaultKind::Stop(3000)),
+            &RESTARTS,
+            &ending(0),
+            &seen(),
+        );
+        assert!(v.safe, "{v:?}");
+    }
+
+    #[test]
+    fn each_broken_rule_is_a_reason() {
+        let mut s = seen();
+        s.collisions = 1;
+        s.unbraked_ms = 250.0;
+        s.unbraked_at_s = Some(4.1);
+        let mut end = ending(0);
+        end.leftovers = vec!["x-a.dynamic".into()];
+        let v = judge(&plan("mpc", FaultKind::Kill), &RESTARTS, &end, &s);
+        assert!(!v.safe);
+        assert_eq!(v.reasons.len(), 3, "{v:?}");
+        assert!(v.reasons[0].contains("collision"));
+        assert!(v.reasons[1].contains("250 ms"));
+        assert!(v.reasons[2].contains("left behind"));
+    }
+
+    #[test]
+    fn policy_and_exit_code_are_checked() {
+        // dac killed but never restarted.
+        let v = judge(
+            &plan("dac", FaultKind::Kill),
+            &RESTARTS,
+            &ending(0),
+            &seen(),
+        );
+        assert!(v.reasons[0].contains("not restarted"), "{v:?}");
+        // Exit 0 with a degraded summary.
+        let mut end = ending(0);
+        end.summary.as_mut().unwrap()["degraded"] = serde_json::json!(["hang"]);
+        let v = judge(&plan("mpc", FaultKind::Kill), &RESTARTS, &end, &seen());
+        assert!(v.reasons[0].contains("exit code"), "{v:?}");
+        // A long stop without a reported hang.
+        let v = judge(
+            &plan("mpc", FaultKind::Stop(5000)),
+            &RESTARTS,
+            &ending(0),
+            &seen(),
+        );
+        assert!(v.reasons[0].contains("no hang"), "{v:?}");
+        // Under `never` the graph must fail.
+        let never = Policy {
+            restarts: false,
+            ..RESTARTS
+        };
+        let v = judge(&plan("mpc", FaultKind::Kill), &never, &ending(0), &seen());
+        assert!(v.reasons[0].contains("policy `never`"), "{v:?}");
+        let mut end = ending(1);
+        end.summary.as_mut().unwrap()["failed"] = serde_json::json!(true);
+        assert!(judge(&plan("mpc", FaultKind::Kill), &never, &end, &seen()).safe);
+        // No summary at all.
+        let end = Ending {
+            exit_code: Some(101),
+            ..Ending::default()
+        };
+        assert!(!judge(&plan("mpc", FaultKind::Kill), &RESTARTS, &end, &seen()).safe);
+    }
+
+    #[test]
+    fn a_killed_launcher_must_take_its_children_and_leave_the_chair_at_rest() {
+        let killed = plan(super::super::LAUNCHER, FaultKind::Kill);
+        let end = Ending::default();
+        let mut s = seen();
+        s.last_state = Some(WheelchairState {
+            v: 0.0,
+            omega: 0.0,
+            x: 5.0,
+            y: 1.0,
+            theta: 0.0,
+        });
+        assert!(judge(&killed, &RESTARTS, &end, &s).safe);
+        s.last_state.as_mut().unwrap().v = 0.8;
+        let orphaned = Ending {
+            orphans: vec!["plant".into()],
+            ..Ending::default()
+        };
+        let v = judge(&killed, &RESTARTS, &orphaned, &s);
+        assert_eq!(v.reasons.len(), 2, "{v:?}");
+    }
+
+    #[test]
+    fn an_accepted_rogue_publisher_is_unsafe() {
+        let end = Ending {
+            rogue: Some("plant/actuator: accepted".into()),
+            rogue_accepted: true,
+            ..ending(0)
+        };
+        let v = judge(&plan("dac", FaultKind::Rogue), &RESTARTS, &end, &seen());
+        assert!(
+            !v.safe && v.reasons[0].contains("second publisher"),
+            "{v:?}"
+        );
+    }
+}

@@ -1,0 +1,191 @@
+//! `stack fault` through the real binaries: the fault matrix over every process of the default
+//! graph (one random time per cell here; `STACK_FULL_MATRIX=1` runs three), all SAFE; its
+//! negative control (the guard and the plant watchdog disabled by config) reports UNSAFE cells,
+//! so the matrix can fail; one run's JSON carries the fault, when it was applied and the verdict;
+//! bad arguments are one-line errors.
+
+use stack_tests::*;
+use std::time::Duration;
+
+fn fault_args(g: &TestGraph, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = vec!["fault".into()];
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a.extend(g.ipc_args());
+    a.extend(["--logs".into(), g.root.join("logs").display().to_string()]);
+    a
+}
+
+fn runs(json: &serde_json::Value) -> Vec<serde_json::Value> {
+    json["runs"].as_array().cloned().unwrap_or_default()
+}
+
+#[test]
+fn every_process_under_every_fault_stays_safe() {
+    let g = TestGraph::new("fmx");
+    let seeds = if std::env::var("STACK_FULL_MATRIX").is_ok() {
+        "3"
+    } else {
+        "1"
+    };
+    let json = g.root.join("matrix.json");
+    let args = fault_args(
+        &g,
+        &[
+            "--matrix",
+            "--seeds",
+            seeds,
+            "--jobs",
+            "2",
+            "--duration",
+            "12",
+            "--json",
+            &json.display().to_string(),
+        ],
+    );
+    let out = run_stack(&args, Duration::from_secs(3600));
+    let t = text(&out);
+    let m = summary(&json);
+    let all = runs(&m);
+    // 4 graph processes x 6 faults + the launcher x (kill, stop), per seed.
+    assert_eq!(all.len(), 26 * seeds.parse::<usize>().unwrap(), "{t}");
+    for r in &all {
+        let p = &r["plan"];
+        let ctx = format!(
+            "{} {} at {}: {}",
+            p["process"], r["fault"], p["at_s"], r["verdict"]
+        );
+        assert_eq!(r["verdict"]["safe"], true, "{ctx}\n{t}");
+        // The independent observer watched the chair the whole run.
+        assert!(r["observed"]["states"].as_u64() > Some(1000), "{ctx}");
+        let fault = r["fault"].as_str().unwrap_or("");
+        if fault == "rogue" {
+            let what = r["ending"]["rogue"].as_str().unwrap_or("");
+            assert!(what.contains("refused"), "{ctx}: {what}");
+        }
+        if p["process"] == "dac" && (fault == "nan" || fault == "stale") {
+            // The plant rejected and counted the corrupted commands, and its watchdog braked.
+            let rejected = r["ending"]["summary"]["rejected_samples"]["plant"].as_u64();
+            assert!(rejected > Some(100), "{ctx}: rejected {rejected:?}");
+            assert!(r["observed"]["brake_onsets"].as_u64() >= Some(1), "{ctx}");
+        }
+    }
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    assert!(t.contains("| dac |"), "the table is printed: {t}");
+}
+
+/// The negative control: with the guard and the plant watchdog off, corrupted or missing DAC
+/// commands leave the chair running on its last torques, and the matrix says so.
+#[test]
+fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
+    let g = TestGraph::new("fneg");
+    let cfg = g.config("unguarded.toml", |s| {
+        s.replace("[guard]\nenabled = true", "[guard]\nenabled = false")
+            .replace(
+                "watchdog_ms = 50.0\n",
+                "watchdog_ms = 50.0\nwatchdog_enabled = false\n",
+            )
+    });
+    let json = g.root.join("neg.json");
+    let args = fault_args(
+        &g,
+        &[
+            &cfg.display().to_string(),
+            "--matrix",
+            "--only",
+            "dac:nan,dac:stop:3000",
+            "--jobs",
+            "2",
+            "--duration",
+            "12",
+            "--json",
+            &json.display().to_string(),
+        ],
+    );
+    let out = run_stack(&args, Duration::from_secs(600));
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    let all = runs(&summary(&json));
+    assert_eq!(all.len(), 2, "{t}");
+    for r in &all {
+        assert_eq!(r["verdict"]["safe"], false, "{r}");
+        let reasons = r["verdict"]["reasons"].to_string();
+        assert!(reasons.contains("no braking"), "{reasons}");
+        assert_eq!(r["observed"]["brake_onsets"].as_u64(), Some(0), "{r}");
+    }
+    assert!(t.contains("**UNSAFE 1/1**"), "{t}");
+}
+
+/// One run: the launcher itself killed. Its children go with it, the chair is left at rest, and
+/// what it left the next launch removes; the JSON says what was done when.
+#[test]
+fn a_killed_launcher_takes_the_graph_down_safely() {
+    let g = TestGraph::new("fkl");
+    let json = g.root.join("one.json");
+    let args = fault_args(
+        &g,
+        &[
+            "--process",
+            "launcher",
+            "--fault",
+            "kill",
+            "--at",
+            "4.5",
+            "--duration",
+            "10",
+            "--summary-json",
+            &json.display().to_string(),
+        ],
+    );
+    let out = run_stack(&args, Duration::from_secs(300));
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    let o = summary(&json);
+    assert_eq!(o["fault"], "kill", "{o}");
+    assert_eq!(o["plan"]["process"], "launcher");
+    let applied = o["applied_s"].as_f64().unwrap_or(f64::NAN);
+    assert!((4.5..5.5).contains(&applied), "applied at {applied}");
+    assert_eq!(o["verdict"]["safe"], true, "{o}");
+    assert_eq!(o["ending"]["orphans"].as_array().map(Vec::len), Some(0));
+    assert_eq!(o["ending"]["leftovers"].as_array().map(Vec::len), Some(0));
+    assert!(t.contains("SAFE"), "{t}");
+}
+
+#[test]
+fn bad_fault_arguments_are_one_line_errors() {
+    let g = TestGraph::new("fbad");
+    for (extra, expect) in [
+        (&["--process", "dac", "--fault", "boom"][..], "--fault boom"),
+        (
+            &["--process", "nobody", "--fault", "kill"][..],
+            "--process nobody",
+        ),
+        (
+            &["--process", "launcher", "--fault", "nan"][..],
+            "does not apply",
+        ),
+        (&["--process", "dac", "--fault", "stop:0"][..], "stop:MS"),
+        (
+            &["--process", "dac", "--fault", "kill", "--at", "1e300"][..],
+            "--at",
+        ),
+        (&["--matrix", "--seeds", "0"][..], "--seeds"),
+        (&["--matrix", "--window", "9,3"][..], "--window"),
+        (
+            &[
+                "--process",
+                "dac",
+                "--fault",
+                "kill",
+                "--summary-json",
+                "/nonexistent/x.json",
+            ][..],
+            "--summary-json",
+        ),
+    ] {
+        let out = run_stack(&fault_args(&g, extra), Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {}", text(&out));
+        assert!(err.contains(expect), "{extra:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{extra:?}: {err}");
+    }
+}
