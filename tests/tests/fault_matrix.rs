@@ -75,16 +75,20 @@ fn every_process_under_every_fault_stays_safe() {
 
 /// The negative control: with the guard and the plant watchdog off, corrupted or missing DAC
 /// commands leave the chair running on its last torques, and the matrix says so.
-#[test]
-fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
-    let g = TestGraph::new("fneg");
-    let cfg = g.config("unguarded.toml", |s| {
+fn unguarded(g: &TestGraph) -> std::path::PathBuf {
+    g.config("unguarded.toml", |s| {
         s.replace("[guard]\nenabled = true", "[guard]\nenabled = false")
             .replace(
                 "watchdog_ms = 50.0\n",
                 "watchdog_ms = 50.0\nwatchdog_enabled = false\n",
             )
-    });
+    })
+}
+
+#[test]
+fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
+    let g = TestGraph::new("fneg");
+    let cfg = unguarded(&g);
     let json = g.root.join("neg.json");
     let args = fault_args(
         &g,
@@ -116,14 +120,23 @@ fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
 }
 
 /// One run: the launcher itself killed. Its children go with it, the chair is left at rest, and
-/// what it left the next launch removes; the JSON says what was done when.
+/// what it left the next launch removes; the JSON says what was done when. The plant's shutdown
+/// brakes whether or not its watchdog is on (it used to take a command still in flight from the
+/// dying DAC and, without the watchdog, hold it until it ended: found by the negative control).
 #[test]
 fn a_killed_launcher_takes_the_graph_down_safely() {
     let g = TestGraph::new("fkl");
+    let unguarded = unguarded(&g);
+    for config in [None, Some(&unguarded)] {
+        killed_launcher(&g, config);
+    }
+}
+
+fn killed_launcher(g: &TestGraph, config: Option<&std::path::PathBuf>) {
     let json = g.root.join("one.json");
-    let args = fault_args(
-        &g,
-        &[
+    let mut extra: Vec<String> = config.iter().map(|p| p.display().to_string()).collect();
+    extra.extend(
+        [
             "--process",
             "launcher",
             "--fault",
@@ -133,9 +146,12 @@ fn a_killed_launcher_takes_the_graph_down_safely() {
             "--duration",
             "10",
             "--summary-json",
-            &json.display().to_string(),
-        ],
+        ]
+        .map(String::from),
     );
+    extra.push(json.display().to_string());
+    let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
+    let args = fault_args(g, &extra);
     let out = run_stack(&args, Duration::from_secs(300));
     let t = text(&out);
     assert_eq!(out.status.code(), Some(0), "{t}");

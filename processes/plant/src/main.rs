@@ -62,7 +62,9 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_ag
                 .check_stamp("ActuatorCommand", tick.now_ns, command_max_age_ns)?;
             Ok::<_, stack_ipc::SampleError>([c.u[0], c.u[1]])
         };
-        if let Some(u) = newest_valid(&actuator, stats, check) {
+        // After a stop request no command is taken any more (one still in flight from a dying
+        // DAC must not undo the braking, with or without the watchdog).
+        if let Some(u) = newest_valid(&actuator, stats, check).filter(|_| stop_at.is_none()) {
             last_cmd = Some((u, tick.now_ns));
         }
         // Asked to stop: no more commands, the watchdog's brakes bring the robot to rest.
