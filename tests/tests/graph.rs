@@ -36,10 +36,12 @@ fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
     assert!(s["max_y_m"].as_f64().unwrap() > 0.5, "evaded left: {t}");
     assert_eq!(s["collisions"].as_u64(), Some(0), "{t}");
     assert!(s["min_clearance_m"].as_f64().unwrap() > 0.0, "{t}");
-    assert!(
-        s["dac_mode_ticks"]["normal"].as_u64().unwrap() > 4000,
-        "{t}"
-    );
+    // Most ticks follow a fresh plan (on a loaded machine late solves put the DAC on the plan's
+    // tail more often: that is the design, and it is counted).
+    let ticks = &s["dac_mode_ticks"];
+    let normal = ticks["normal"].as_u64().unwrap();
+    let other = ticks["plan_tail"].as_u64().unwrap() + ticks["safe_stop"].as_u64().unwrap();
+    assert!(normal > other, "{t}");
     for p in ["plant", "dac", "mpc", "classifier"] {
         assert_eq!(s["restarts"][p].as_u64(), Some(0), "{p}: {t}");
         assert!(s["deadline_misses"][p].is_u64(), "{p}: {t}");

@@ -75,6 +75,16 @@ pub fn single(
     c.check()?;
     let process = process.ok_or("--process: required without --matrix")?;
     let fault = FaultKind::parse(&fault_name.ok_or("--fault: required without --matrix")?)?;
+    // The victim and the fault are checked before a time is drawn for them.
+    fault::check_plan(
+        cfg,
+        &Plan {
+            process: process.clone(),
+            fault,
+            at_s: 0.0,
+            for_s: c.for_s,
+        },
+    )?;
     let at_s = match at {
         Some(a) => in_range("--at", a, 0.0, c.duration - 0.5)?,
         None => {
