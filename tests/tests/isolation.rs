@@ -70,18 +70,21 @@ fn a_root_others_can_write_is_refused() {
     let open = g.root.join("open");
     std::fs::create_dir_all(&open).unwrap();
     std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o777)).unwrap();
-    let out = run_stack(
-        &[
-            "launch".into(),
-            "--duration".into(),
-            "1".into(),
-            "--instance".into(),
-            g.instance.clone(),
-            "--ipc-root".into(),
-            format!("{}/", open.display()),
-        ],
-        Duration::from_secs(30),
-    );
+    let launch = |timeout: u64| {
+        run_stack(
+            &[
+                "launch".into(),
+                "--duration".into(),
+                "1".into(),
+                "--instance".into(),
+                g.instance.clone(),
+                "--ipc-root".into(),
+                format!("{}/", open.display()),
+            ],
+            Duration::from_secs(timeout),
+        )
+    };
+    let out = launch(30);
     let e = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert_eq!(e.trim().lines().count(), 1, "{e}");
@@ -91,17 +94,6 @@ fn a_root_others_can_write_is_refused() {
     );
     // Made private, the same root is accepted (so the refusal came from the mode).
     std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o700)).unwrap();
-    let out = run_stack(
-        &[
-            "launch".into(),
-            "--duration".into(),
-            "1".into(),
-            "--instance".into(),
-            g.instance.clone(),
-            "--ipc-root".into(),
-            format!("{}/", open.display()),
-        ],
-        Duration::from_secs(60),
-    );
+    let out = launch(60);
     assert!(out.status.success(), "{}", text(&out));
 }

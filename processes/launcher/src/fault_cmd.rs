@@ -111,12 +111,7 @@ pub fn single(
     fault::check_plan(cfg, &plan)?;
     // A summary that cannot be written is reported now, not after the run.
     if let Some(p) = &summary_json {
-        std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(p)
-            .map_err(|e| format!("--summary-json {}: cannot write: {e}", p.display()))?;
+        crate::output::check_writable("--summary-json", p)?;
     }
     let instance = c.instance.clone().unwrap_or_else(fault::instance_base);
     let logs = c.logs(&instance);
@@ -183,12 +178,7 @@ pub fn matrix(
     c.check()?;
     let o = matrix_options(cfg, &c, seeds, jobs, only, stop_ms)?;
     if let Some(p) = &json {
-        std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(p)
-            .map_err(|e| format!("--json {}: cannot write: {e}", p.display()))?;
+        crate::output::check_writable("--json", p)?;
     }
     let report = matrix::run(cfg, &o)?;
     println!("{}", report.markdown(cfg, stop_ms));

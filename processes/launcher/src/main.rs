@@ -12,6 +12,7 @@ mod fault;
 mod fault_cmd;
 mod liveness;
 mod monitor;
+mod output;
 mod studies;
 mod summary;
 mod supervisor;

@@ -76,12 +76,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     }
     // A summary that cannot be written is reported now, not after the whole run.
     if let Some(path) = &opts.summary_json {
-        std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(path)
-            .map_err(|e| format!("--summary-json {}: cannot write: {e}", path.display()))?;
+        crate::output::check_writable("--summary-json", path)?;
     }
     let mut procs = Vec::new();
     for (name, spec) in cfg.processes {
