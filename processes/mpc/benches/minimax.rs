@@ -1,84 +1,122 @@
-//! One MPC step of each formulation at N = 5, 10, 20: median and p99 of the solve time, Newton /
-//! interior-point iterations, and the ratio to the nominal QP measured in the same run.
-//! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs one repetition).
+//! One MPC step of each formulation at N = 5, 10, 20 along the closed loop of the default
+//! scenario (`stack_mpc::trajectory`: cruise, the left evasion at 2.5 s, 200 steps, run by the
+//! controller measured): median and p99 of the solve time, mean iterations, and the ratio to the
+//! nominal QP on Clarabel measured in the same run. The steps are solved in order, as in the
+//! loop (the nominal QP's active set warm-starts from the previous step's solution).
+//! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs a few steps).
 
 use stack_config::Controller;
+use stack_mpc::Solution;
 use stack_mpc::planner::ControllerImpl;
+use stack_mpc::trajectory::{Step, closed_loop};
 use std::time::Instant;
 
-fn measure(ctl: &mut ControllerImpl, refs: &[Vec<f64>], reps: usize) -> (f64, f64, u32) {
-    let mut times = Vec::with_capacity(reps);
-    let mut iterations = 0;
-    for i in 0..reps {
-        // Vary the state a little so no two solves are identical.
-        let x0 = [0.5 + 0.001 * (i % 7) as f64, 0.05];
+struct Row {
+    median: f64,
+    p99: f64,
+    iterations: f64,
+}
+
+fn measure(steps: &[Step], mut solve: impl FnMut(&Step) -> Solution) -> Row {
+    let mut times = Vec::with_capacity(steps.len());
+    let mut iterations = 0u64;
+    for s in steps {
         let t = Instant::now();
-        let s = ctl.solve(&x0, refs).expect("solve");
+        let sol = solve(s);
         times.push(t.elapsed().as_secs_f64());
-        iterations = s.iterations;
+        iterations += sol.iterations as u64;
     }
     times.sort_by(f64::total_cmp);
     let q = |p: f64| times[((p * times.len() as f64).ceil() as usize).clamp(1, times.len()) - 1];
-    (q(0.5), q(0.99), iterations)
+    Row {
+        median: q(0.5),
+        p99: q(0.99),
+        iterations: iterations as f64 / steps.len() as f64,
+    }
+}
+
+fn config(n: usize, c: Controller) -> stack_config::WheelchairConfig {
+    let mut cfg = stack_config::default_wheelchair();
+    cfg.mpc.horizon = n;
+    cfg.mpc.controller = c;
+    cfg
 }
 
 fn main() {
     let quick = !std::env::args().any(|a| a == "--bench");
-    println!("| formulation | N | median | p99 | iterations | median / nominal QP |");
+    let count = if quick { 4 } else { 200 };
+    println!("| formulation | N | median | p99 | mean iterations | median / Clarabel QP |");
     println!("|---|---|---|---|---|---|");
+    let print = |name: &str, n: usize, r: &Row, base: f64| {
+        println!(
+            "| {name} | {n} | {:.4} ms | {:.4} ms | {:.1} | {:.2} |",
+            r.median * 1e3,
+            r.p99 * 1e3,
+            r.iterations,
+            r.median / base
+        );
+    };
     for n in [5usize, 10, 20] {
-        let mut cfg = stack_config::default_wheelchair();
-        cfg.mpc.horizon = n;
-        let refs: Vec<Vec<f64>> = (0..n)
-            .map(|j| vec![1.0, 0.3 * (0.2 * j as f64).sin()])
-            .collect();
-        let reps = if quick {
-            1
-        } else if n == 20 {
-            60
-        } else {
-            300
+        let seq = |c| -> Vec<Step> {
+            closed_loop(&config(n, c), (0.12, 0.03), count)
+                .expect("closed loop")
+                .into_iter()
+                .map(|(s, _)| s)
+                .collect()
         };
-        cfg.mpc.controller = Controller::Nominal;
-        let mut nominal = ControllerImpl::from_config(&cfg).expect("nominal");
-        let (nom_med, nom_p99, nom_it) = measure(&mut nominal, &refs, reps.max(1) * 3);
-        println!(
-            "| nominal QP (Clarabel) | {n} | {:.3} ms | {:.3} ms | {nom_it} | 1 |",
-            nom_med * 1e3,
-            nom_p99 * 1e3
+        let (seq_nominal, seq_rt) = (seq(Controller::Nominal), seq(Controller::MinimaxRt));
+        let ControllerImpl::Nominal(mut nominal) =
+            ControllerImpl::from_config(&config(n, Controller::Nominal)).expect("nominal")
+        else {
+            unreachable!()
+        };
+        let clarabel = measure(&seq_nominal, |s| {
+            nominal.solve_clarabel(&s.x0, &s.refs).expect("clarabel")
+        });
+        print(
+            "nominal QP, Clarabel (baseline)",
+            n,
+            &clarabel,
+            clarabel.median,
         );
-        cfg.mpc.controller = Controller::MinimaxRt;
-        let mut rt = ControllerImpl::from_config(&cfg).expect("minimax-rt");
-        let (med, p99, it) = measure(&mut rt, &refs, reps);
-        println!(
-            "| minimax-rt (barrier Newton) | {n} | {:.3} ms | {:.3} ms | {it} | {:.0} |",
-            med * 1e3,
-            p99 * 1e3,
-            med / nom_med
-        );
+        let warm = measure(&seq_nominal, |s| nominal.solve(&s.x0, &s.refs).expect("qp"));
+        print("nominal QP, active set warm", n, &warm, clarabel.median);
+        let ControllerImpl::MinimaxRt(rt) =
+            ControllerImpl::from_config(&config(n, Controller::MinimaxRt)).expect("rt")
+        else {
+            unreachable!()
+        };
+        let r = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
+        print("minimax-rt, barrier Newton", n, &r, clarabel.median);
         // The reference formulation on Clarabel's PSD cone (side 8N + 1): seconds at N = 10; at
         // N = 20 (side 161) one solve takes minutes, so it is not run here.
         let side = 8 * n + 1;
         if n <= 10 {
-            cfg.mpc.controller = Controller::MinimaxExact;
-            let mut exact = ControllerImpl::from_config(&cfg).expect("minimax-exact");
-            let reps = if quick {
+            let mut exact =
+                ControllerImpl::from_config(&config(n, Controller::MinimaxExact)).expect("exact");
+            let take = if quick {
                 1
             } else if n == 10 {
                 5
             } else {
                 30
             };
-            let (med, p99, it) = measure(&mut exact, &refs, reps);
-            println!(
-                "| minimax-exact (Clarabel PSD {side} x {side}) | {n} | {:.3} ms | {:.3} ms | {it} | {:.0} |",
-                med * 1e3,
-                p99 * 1e3,
-                med / nom_med
+            let picks: Vec<Step> = seq_rt
+                .iter()
+                .step_by(count / take)
+                .take(take)
+                .cloned()
+                .collect();
+            let r = measure(&picks, |s| exact.solve(&s.x0, &s.refs).expect("exact"));
+            print(
+                &format!("minimax-exact, Clarabel PSD {side} x {side}"),
+                n,
+                &r,
+                clarabel.median,
             );
         } else {
             println!(
-                "| minimax-exact (Clarabel PSD {side} x {side}) | {n} | not run (minutes per solve) | | | |"
+                "| minimax-exact, Clarabel PSD {side} x {side} | {n} | not run (minutes per solve) | | | |"
             );
         }
     }

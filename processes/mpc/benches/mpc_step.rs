@@ -1,15 +1,75 @@
-//! One nominal MPC step (references + QP solve) at N = 10 and N = 20, and the QP solve alone.
+//! Criterion medians of one MPC step along the closed loop of the default scenario (cruise, the
+//! left evasion; `stack_mpc::trajectory`, run by the controller measured), each iteration the
+//! next step of the sequence, so warm starts see what the loop gives them:
+//! - the nominal QP by the active-set method, warm-started (the controller's path), and the same
+//!   steps by Clarabel (the baseline, measured in the same run);
+//! - minimax-rt (barrier Newton);
+//! - references + QP (one whole nominal MPC step, as before).
+//!
 //! Run: `cargo bench -p stack-mpc --bench mpc_step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use stack_config::Controller;
 use stack_mpc::planner::{BmiInput, ControllerImpl, Planner};
+use stack_mpc::trajectory::{Step, closed_loop};
+
+fn steps(n: usize, count: usize, c: Controller) -> Vec<Step> {
+    let mut cfg = stack_config::default_wheelchair();
+    cfg.mpc.horizon = n;
+    cfg.mpc.controller = c;
+    closed_loop(&cfg, (0.12, 0.03), count)
+        .expect("closed loop")
+        .into_iter()
+        .map(|(s, _)| s)
+        .collect()
+}
+
+fn controller(n: usize, c: Controller) -> ControllerImpl {
+    let mut cfg = stack_config::default_wheelchair();
+    cfg.mpc.horizon = n;
+    cfg.mpc.controller = c;
+    ControllerImpl::from_config(&cfg).expect("controller")
+}
 
 fn bench(c: &mut Criterion) {
-    let mut g = c.benchmark_group("nominal_mpc_step");
+    let mut g = c.benchmark_group("mpc_step");
     for n in [10usize, 20] {
-        // The default config runs minimax-rt; this bench is the nominal QP's.
+        let seq = steps(n, 200, Controller::Nominal);
+        let seq_rt = steps(n, 200, Controller::MinimaxRt);
+        let mut k = 0usize;
+        let mut next = move || {
+            k = (k + 1) % 200;
+            k
+        };
+        let ControllerImpl::Nominal(mut nominal) = controller(n, Controller::Nominal) else {
+            unreachable!()
+        };
+        g.bench_function(format!("qp active-set warm N={n}"), |b| {
+            b.iter(|| {
+                let s = &seq[next()];
+                nominal.solve(std::hint::black_box(&s.x0), &s.refs).unwrap()
+            })
+        });
+        g.bench_function(format!("qp clarabel N={n}"), |b| {
+            b.iter(|| {
+                let s = &seq[next()];
+                nominal
+                    .solve_clarabel(std::hint::black_box(&s.x0), &s.refs)
+                    .unwrap()
+            })
+        });
+        let ControllerImpl::MinimaxRt(rt) = controller(n, Controller::MinimaxRt) else {
+            unreachable!()
+        };
+        g.bench_function(format!("minimax-rt N={n}"), |b| {
+            b.iter(|| {
+                let s = &seq_rt[next()];
+                rt.solve(std::hint::black_box(&s.x0), &s.refs).unwrap()
+            })
+        });
+        // The default config runs minimax-rt; this one is the nominal QP's whole step.
         let mut cfg = stack_config::default_wheelchair();
-        cfg.mpc.controller = stack_config::Controller::Nominal;
+        cfg.mpc.controller = Controller::Nominal;
         cfg.mpc.horizon = n;
         let mut planner = Planner::from_config(&cfg).unwrap();
         let state = [0.8, 0.1, 3.0, 0.2, 0.05];
@@ -23,14 +83,6 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function(format!("references+qp N={n}"), |b| {
             b.iter(|| planner.step(std::hint::black_box(&state), bmi))
-        });
-        let mut ctrl = ControllerImpl::from_config(&cfg).unwrap();
-        let refs = vec![vec![1.0, 0.3]; n];
-        g.bench_function(format!("qp N={n}"), |b| {
-            b.iter(|| {
-                ctrl.solve(std::hint::black_box(&[0.8, 0.1]), &refs)
-                    .unwrap()
-            })
         });
     }
     g.finish();

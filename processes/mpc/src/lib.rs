@@ -12,13 +12,16 @@
 //! cores.
 
 pub mod arm;
+pub mod box_qp;
 pub mod condensed;
 pub mod control;
+pub mod dense;
 pub mod latch;
 pub mod minimax;
 pub mod nominal;
 pub mod planner;
 pub mod reference;
+pub mod trajectory;
 pub mod wheelchair;
 
 /// Linking: clarabel's SDP support needs BLAS/LAPACK; Debian's OpenBLAS provides both.

@@ -1,0 +1,253 @@
+//! Small dense linear algebra on column-major slices, without allocation: the kernels of the
+//! specialised solvers (minimax-rt's barrier Newton steps, the nominal QP's active-set steps),
+//! whose matrices are a few dozen rows and are factorised many times per MPC step.
+//!
+//! A matrix of n rows is a slice with element (i, j) at `i + j * n`. Loops run over contiguous
+//! columns (axpy) or use several accumulators (dot), so the compiler vectorises them.
+
+/// Dot product of two equally long slices (four accumulators).
+#[inline]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// y += alpha x.
+#[inline]
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// In-place Cholesky factorisation of the n x n symmetric matrix in `a` (its lower triangle is
+/// read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle is left
+/// as it was. False if a pivot is not positive (the matrix is not positive definite, or not
+/// finite).
+pub fn cholesky(a: &mut [f64], n: usize) -> bool {
+    debug_assert!(a.len() >= n * n);
+    for k in 0..n {
+        let d = a[k + k * n];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let s = d.sqrt();
+        a[k + k * n] = s;
+        let inv = 1.0 / s;
+        for x in &mut a[k * n + k + 1..k * n + n] {
+            *x *= inv;
+        }
+        // Right-looking update of the trailing lower triangle, one column at a time.
+        for j in k + 1..n {
+            let ljk = a[j + k * n];
+            if ljk != 0.0 {
+                let (left, right) = a.split_at_mut(j * n);
+                let col_k = &left[k * n + j..k * n + n];
+                axpy(-ljk, col_k, &mut right[j..n]);
+            }
+        }
+    }
+    true
+}
+
+/// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
+pub fn solve_lower(l: &[f64], n: usize, b: &mut [f64]) {
+    for j in 0..n {
+        let yj = b[j] / l[j + j * n];
+        b[j] = yj;
+        if yj != 0.0 {
+            axpy(-yj, &l[j * n + j + 1..j * n + n], &mut b[j + 1..n]);
+        }
+    }
+}
+
+/// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n).
+pub fn solve_lower_transposed(l: &[f64], n: usize, b: &mut [f64]) {
+    for j in (0..n).rev() {
+        let s = dot(&l[j * n + j + 1..j * n + n], &b[j + 1..n]);
+        b[j] = (b[j] - s) / l[j + j * n];
+    }
+}
+
+/// Solves (L L') x = b in place.
+pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) {
+    solve_lower(l, n, b);
+    solve_lower_transposed(l, n, b);
+}
+
+/// log det(L L') = 2 sum log L_ii.
+pub fn logdet_cholesky(l: &[f64], n: usize) -> f64 {
+    2.0 * (0..n).map(|i| l[i + i * n].ln()).sum::<f64>()
+}
+
+/// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through L^{-1} in `tmp`
+/// (n x n scratch).
+pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
+    // Columns of X = L^{-1}: column j is the forward solve of e_j, zero above row j.
+    for j in 0..n {
+        let col = &mut tmp[j * n..(j + 1) * n];
+        col.fill(0.0);
+        col[j] = 1.0;
+        for k in j..n {
+            let xk = col[k] / l[k + k * n];
+            col[k] = xk;
+            if xk != 0.0 {
+                axpy(-xk, &l[k * n + k + 1..k * n + n], &mut col[k + 1..n]);
+            }
+        }
+    }
+    // W = X' X: W_ij = sum_{k >= max(i, j)} X_ki X_kj, a dot of columns i and j.
+    for j in 0..n {
+        for i in j..n {
+            let w = dot(&tmp[i * n + i..(i + 1) * n], &tmp[j * n + i..(j + 1) * n]);
+            out[i + j * n] = w;
+            out[j + i * n] = w;
+        }
+    }
+}
+
+/// y = A x for A of `rows` x `cols` (column-major).
+pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    y[..rows].fill(0.0);
+    for (j, &xj) in x.iter().enumerate().take(cols) {
+        if xj != 0.0 {
+            axpy(xj, &a[j * rows..(j + 1) * rows], &mut y[..rows]);
+        }
+    }
+}
+
+/// y = A' x for A of `rows` x `cols` (column-major).
+pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    for (j, yj) in y.iter_mut().enumerate().take(cols) {
+        *yj = dot(&a[j * rows..(j + 1) * rows], &x[..rows]);
+    }
+}
+
+/// C = A B for A (m x k), B (k x p), C (m x p), all column-major.
+pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
+    for j in 0..p {
+        let cj = &mut c[j * m..(j + 1) * m];
+        cj.fill(0.0);
+        for l in 0..k {
+            let blj = b[l + j * k];
+            if blj != 0.0 {
+                axpy(blj, &a[l * m..(l + 1) * m], cj);
+            }
+        }
+    }
+}
+
+/// C = A' B for A (k x m), B (k x p), C (m x p), all column-major.
+pub fn gemm_tn(a: &[f64], k: usize, m: usize, b: &[f64], p: usize, c: &mut [f64]) {
+    for j in 0..p {
+        for i in 0..m {
+            c[i + j * m] = dot(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
+        }
+    }
+}
+
+/// A column-major copy of an nalgebra matrix.
+pub fn from_nalgebra(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+    m.as_slice().to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn spd(n: usize, seed: u64) -> DMatrix<f64> {
+        let mut s = seed;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let a = DMatrix::from_fn(n, n, |_, _| rnd());
+        &a * a.transpose() + DMatrix::identity(n, n) * 0.1
+    }
+
+    /// Against nalgebra's own factorisation, inverse and solves (an independent implementation).
+    #[test]
+    fn kernels_match_nalgebra() {
+        for n in [1usize, 2, 5, 17, 40] {
+            let a = spd(n, n as u64);
+            let mut l = from_nalgebra(&a);
+            assert!(cholesky(&mut l, n));
+            let want = a.clone().cholesky().unwrap();
+            let wl = want.l();
+            for j in 0..n {
+                for i in j..n {
+                    assert!(
+                        (l[i + j * n] - wl[(i, j)]).abs() < 1e-12 * wl.amax(),
+                        "L {n}"
+                    );
+                }
+            }
+            let b = DVector::from_fn(n, |i, _| (i as f64 * 0.7).sin());
+            let mut x = b.as_slice().to_vec();
+            solve_cholesky(&l, n, &mut x);
+            let xw = want.solve(&b);
+            let err = (DVector::from_vec(x) - &xw).amax();
+            assert!(
+                err <= 1e-9 * xw.amax().max(1.0),
+                "n {n}: solve error {err} of {}",
+                xw.amax()
+            );
+            let (mut tmp, mut inv) = (vec![0.0; n * n], vec![0.0; n * n]);
+            inverse_cholesky(&l, n, &mut tmp, &mut inv);
+            let iw = want.inverse();
+            assert!(
+                (DMatrix::from_column_slice(n, n, &inv) - &iw).amax() <= 1e-9 * iw.amax().max(1.0)
+            );
+            let ld = logdet_cholesky(&l, n);
+            let ldw: f64 = a
+                .clone()
+                .symmetric_eigenvalues()
+                .iter()
+                .map(|v| v.ln())
+                .sum();
+            assert!((ld - ldw).abs() < 1e-9 * ldw.abs().max(1.0));
+            // Products.
+            let c = spd(n, 99).columns(0, n.min(3)).into_owned();
+            let p = c.ncols();
+            let mut out = vec![0.0; n * p];
+            gemm(a.as_slice(), n, n, c.as_slice(), p, &mut out);
+            assert!((DMatrix::from_column_slice(n, p, &out) - &a * &c).amax() < 1e-12);
+            let mut out = vec![0.0; n * p];
+            gemm_tn(a.as_slice(), n, n, c.as_slice(), p, &mut out);
+            assert!((DMatrix::from_column_slice(n, p, &out) - a.transpose() * &c).amax() < 1e-12);
+            let mut y = vec![0.0; n];
+            gemv(a.as_slice(), n, n, b.as_slice(), &mut y);
+            assert!((DVector::from_vec(y.clone()) - &a * &b).amax() < 1e-12);
+            gemv_t(a.as_slice(), n, n, b.as_slice(), &mut y);
+            assert!((DVector::from_vec(y) - a.transpose() * &b).amax() < 1e-12);
+        }
+    }
+
+    /// Negative control: an indefinite or non-finite matrix is refused.
+    #[test]
+    fn cholesky_refuses_indefinite_and_nan() {
+        let mut a = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut a, 2));
+        let mut a = vec![1.0, 0.0, 0.0, f64::NAN];
+        assert!(!cholesky(&mut a, 2));
+    }
+}
