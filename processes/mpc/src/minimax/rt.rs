@@ -18,11 +18,27 @@
 //! and gamma = f at the solution satisfies the LMI with equality in its Schur complement, so every
 //! iterate is a valid certificate and the optimum is the SDP's. The robust input bound
 //! |u_ji| <= u_max for every admissible d is exact as |unom_ji(v)| <= u_max - t_ji, with t_ji the
-//! worst case of the disturbance's effect on u_ji computed offline. Each Newton step costs a
-//! Cholesky factorisation of the 4N x 4N matrix S and dense products of the same size.
+//! worst case of the disturbance's effect on u_ji computed offline.
+//!
+//! The solver works in the coordinates d_b = P_b^(-1/2) d~_b, where every block of D(tau) is
+//! tau_b I (a congruence: the same f, the same certificate). Each Newton step costs one Cholesky
+//! factorisation of the 4N x 4N matrix S, the inverse from that factor and dense products of the
+//! same size, all on preallocated column-major buffers ([`crate::dense`]). The barrier stops
+//! when its duality-gap bound is below `Settings::rel_gap` of gamma (1e-9: what the golden
+//! agreement of 1e-5 needs, with margin); gamma is a valid certificate at every iterate.
+//!
+//! The barrier follows the central path with an adaptive growth of t (faster while each stage
+//! centres in two Newton steps or fewer) and a predictor step along the path's tangent after
+//! each increase, computed from the factorisation of the last Newton step; centring between two
+//! increases stops loosely, the last one runs to rounding.
+//!
+//! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
+//! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
+//! point is far from the new problem's central path in the barrier's metric).
 
 use super::dare::lqr;
 use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
+use crate::dense;
 use crate::{MpcError, Solution};
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
@@ -41,8 +57,8 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            rel_gap: 1e-10,
-            mu: 12.0,
+            rel_gap: 1e-9,
+            mu: 20.0,
             max_newton: 400,
         }
     }
@@ -54,11 +70,22 @@ pub struct MinimaxRt {
     pred: FeedbackPrediction,
     /// Pre-stabilising gain K (LQR of the nominal model).
     pub k: DMatrix<f64>,
-    blocks: Vec<DMatrix<f64>>,
-    gtg: DMatrix<f64>,
-    /// G' Ev.
-    m: DMatrix<f64>,
-    evtev: DMatrix<f64>,
+    /// G~ = G blkdiag(P_b^(-1/2)): the disturbance map in normalised coordinates.
+    g_norm: DMatrix<f64>,
+    /// Number of multipliers (disturbance blocks of two).
+    nb: usize,
+    /// G~'G~ (4N x 4N), column-major.
+    h: Vec<f64>,
+    /// G~' Ev (4N x 2N), column-major.
+    m: Vec<f64>,
+    /// Ev' Ev (2N x 2N).
+    evtev: Vec<f64>,
+    /// Ev (4N x 2N), column-major.
+    ev: Vec<f64>,
+    /// The input map of v, Uv (2N x 2N), column-major.
+    uv: Vec<f64>,
+    /// lambda_max(G~'G~): the cold start's multipliers are 2 lambda + 1.
+    lambda_max: f64,
     /// Offline tightening t_ji of the input bound (stacked like u).
     pub tightening: DVector<f64>,
     u_max: f64,
@@ -74,6 +101,98 @@ pub struct RtDetail {
     pub v: DVector<f64>,
     /// Nominal cost |e(v)|^2.
     pub nominal_cost: f64,
+    /// The barrier parameter t at the end (the duality-gap bound is nu / t).
+    pub t: f64,
+}
+
+/// Centering between two increases of t stops below this Newton decrement (the last one runs to
+/// rounding).
+const CENTRE_LOOSE: f64 = 0.05;
+/// The end of a barrier run.
+struct Run {
+    tau: DVector<f64>,
+    v: DVector<f64>,
+    t: f64,
+    newton: u32,
+}
+
+/// Where a barrier run starts.
+struct Start {
+    tau: DVector<f64>,
+    v: DVector<f64>,
+    t: f64,
+    budget: u32,
+}
+
+/// The data of one step that do not change during its solve.
+struct StepData {
+    e0: Vec<f64>,
+    c0: Vec<f64>,
+    u0nom: Vec<f64>,
+    limit: Vec<f64>,
+}
+
+/// Preallocated buffers of one solve.
+struct Work {
+    /// S, then its Cholesky factor (m x m).
+    s: Vec<f64>,
+    /// S^{-1} (m x m).
+    w: Vec<f64>,
+    tmp: Vec<f64>,
+    /// S^{-1} G~'Ev (m x nv).
+    y: Vec<f64>,
+    e: Vec<f64>,
+    c: Vec<f64>,
+    g: Vec<f64>,
+    unom: Vec<f64>,
+    sp: Vec<f64>,
+    sm: Vec<f64>,
+    grad: Vec<f64>,
+    /// The gradient of f alone (grad = t gf + the barrier's).
+    gf: Vec<f64>,
+    /// The central path's tangent dx/dt = -H^{-1} gf.
+    tangent: Vec<f64>,
+    hess: Vec<f64>,
+    factor: Vec<f64>,
+    step: Vec<f64>,
+    /// nv x nv scratch.
+    vv: Vec<f64>,
+    /// 2N x nv scratch.
+    du: Vec<f64>,
+    nvec: Vec<f64>,
+}
+
+impl Work {
+    fn new(m: usize, nv: usize, nres: usize, nz: usize) -> Self {
+        Self {
+            s: vec![0.0; m * m],
+            w: vec![0.0; m * m],
+            tmp: vec![0.0; m * m],
+            y: vec![0.0; m * nv],
+            e: vec![0.0; nres],
+            c: vec![0.0; m],
+            g: vec![0.0; m],
+            unom: vec![0.0; nv],
+            sp: vec![0.0; nv],
+            sm: vec![0.0; nv],
+            grad: vec![0.0; nz],
+            gf: vec![0.0; nz],
+            tangent: vec![0.0; nz],
+            hess: vec![0.0; nz * nz],
+            factor: vec![0.0; nz * nz],
+            step: vec![0.0; nz],
+            vv: vec![0.0; nv * nv],
+            du: vec![0.0; nv * nv],
+            nvec: vec![0.0; nv],
+        }
+    }
+}
+
+/// f and the barrier function at a point.
+#[derive(Clone, Copy)]
+struct Value {
+    f: f64,
+    phi: f64,
 }
 
 impl MinimaxRt {
@@ -117,6 +236,11 @@ impl MinimaxRt {
         if let Some(pe) = p_e {
             blocks.push(pe.clone());
         }
+        if blocks.iter().any(|p| p.shape() != (2, 2)) {
+            return Err(MpcError::Setup(
+                "the disturbance bounds (P_w, P_eta, P_e) must be 2 x 2".into(),
+            ));
+        }
         let inv_sqrt = inverse_sqrt_blocks(&blocks)?;
         let tightening = DVector::from_iterator(
             2 * n,
@@ -127,16 +251,27 @@ impl MinimaxRt {
                 "the disturbance bound alone needs {t:.3} N m of the {u_max} N m input bound: no robust input is feasible"
             )));
         }
-        let gtg = pred.g.transpose() * &pred.g;
-        let m = pred.g.transpose() * &pred.ev;
+        let nb = blocks.len();
+        let mut g_norm = pred.g.clone();
+        for (i, s) in inv_sqrt.iter().enumerate() {
+            let cols = pred.g.columns(2 * i, 2) * s;
+            g_norm.columns_mut(2 * i, 2).copy_from(&cols);
+        }
+        let h = g_norm.transpose() * &g_norm;
+        let lambda_max = h.clone().symmetric_eigenvalues().max();
+        let m = g_norm.transpose() * &pred.ev;
         let evtev = pred.ev.transpose() * &pred.ev;
         Ok(Self {
-            pred,
             k,
-            blocks,
-            gtg,
-            m,
-            evtev,
+            nb,
+            h: dense::from_nalgebra(&h),
+            m: dense::from_nalgebra(&m),
+            evtev: dense::from_nalgebra(&evtev),
+            ev: dense::from_nalgebra(&pred.ev),
+            uv: dense::from_nalgebra(&pred.uv),
+            g_norm,
+            pred,
+            lambda_max,
             tightening,
             u_max,
             settings,
@@ -148,206 +283,355 @@ impl MinimaxRt {
         &self.pred
     }
 
-    fn s_matrix(&self, tau: &DVector<f64>) -> DMatrix<f64> {
-        let mut s = -self.gtg.clone();
-        for (i, p) in self.blocks.iter().enumerate() {
-            let mut v = s.view_mut((2 * i, 2 * i), (2, 2));
-            v += p * tau[i];
-        }
-        s
+    /// The solver's settings.
+    pub fn settings(&self) -> Settings {
+        self.settings
     }
 
-    /// Solves one step from the measured x0 with references `refs` (`refs[j]` for y_{j+1}).
-    pub fn solve_detailed(
-        &self,
-        x0: &[f64],
-        refs: &[Vec<f64>],
-    ) -> Result<(Solution, RtDetail), MpcError> {
-        let n = self.pred.n;
-        super::check_step_inputs(x0, refs, n)?;
-        let t_start = std::time::Instant::now();
+    fn step_data(&self, x0: &[f64], refs: &[Vec<f64>]) -> StepData {
         let e0 = self.pred.e0(x0, refs);
-        let c0 = self.pred.g.transpose() * &e0;
+        let c0 = self.g_norm.transpose() * &e0;
         let u0nom = &self.pred.ux * DVector::from_column_slice(x0);
-        let limit = self.tightening.map(|t| self.u_max - t);
-        let nb = self.blocks.len(); // multipliers
-        let nv = 2 * n; // feed-forward
-        let nu_barrier = (2 * nb + 4 * n) as f64; // logdet of order 2 nb plus 4N linear constraints
-
-        // Strictly feasible start: tau so that S > 0, v so that unom = 0.
-        let mut tau = DVector::from_element(nb, 1.0);
-        {
-            // lambda_max of P^{-1/2} G'G P^{-1/2} bounds the tau needed.
-            let lam = self.gtg.clone().symmetric_eigenvalues().max();
-            let pmin = self
-                .blocks
-                .iter()
-                .map(|p| p.clone().symmetric_eigenvalues().min())
-                .fold(f64::INFINITY, f64::min);
-            tau.fill(2.0 * lam / pmin + 1.0);
+        StepData {
+            e0: e0.as_slice().to_vec(),
+            c0: c0.as_slice().to_vec(),
+            u0nom: u0nom.as_slice().to_vec(),
+            limit: self.tightening.iter().map(|t| self.u_max - t).collect(),
         }
-        let mut v = self
-            .pred
-            .uv
-            .clone()
-            .lu()
-            .solve(&(-&u0nom))
-            .ok_or_else(|| MpcError::Setup("input map not invertible".into()))?;
+    }
 
-        struct Eval {
-            f: f64,
-            phi: f64,
-            grad: DVector<f64>,
-            hess: DMatrix<f64>,
+    fn nu_barrier(&self) -> f64 {
+        // logdet of order 2 nb plus 4N linear constraints.
+        (2 * self.nb + 2 * self.pred.uv.nrows()) as f64
+    }
+
+    /// f and phi_t at (tau, v), leaving S's Cholesky factor, e, c, g = S^{-1} c and the slacks in
+    /// `w`; None outside the strictly feasible set.
+    fn value(&self, k: &StepData, w: &mut Work, tau: &[f64], v: &[f64], t: f64) -> Option<Value> {
+        let m = 2 * self.nb;
+        let nv = v.len();
+        let nres = k.e0.len();
+        for (x, h) in w.s.iter_mut().zip(&self.h) {
+            *x = -h;
         }
-        let eval =
-            |tau: &DVector<f64>, v: &DVector<f64>, t: f64, need_derivs: bool| -> Option<Eval> {
-                let s = self.s_matrix(tau);
-                let chol = s.cholesky()?;
-                let unom = &u0nom + &self.pred.uv * v;
-                let sp = &limit - &unom;
-                let sm = &limit + &unom;
-                if sp.iter().chain(sm.iter()).any(|&x| x <= 0.0) {
-                    return None;
-                }
-                let e = &e0 + &self.pred.ev * v;
-                let c = &c0 + &self.m * v;
-                let g = chol.solve(&c);
-                let f = tau.sum() + e.norm_squared() + c.dot(&g);
-                let logdet: f64 = chol.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
-                let phi = t * f - logdet - sp.iter().chain(sm.iter()).map(|x| x.ln()).sum::<f64>();
-                if !need_derivs {
-                    return Some(Eval {
-                        f,
-                        phi,
-                        grad: DVector::zeros(0),
-                        hess: DMatrix::zeros(0, 0),
-                    });
-                }
-                let sinv = chol.inverse();
-                let p: Vec<DVector<f64>> = (0..nb)
-                    .map(|i| &self.blocks[i] * g.rows(2 * i, 2))
-                    .collect();
-                let mut grad = DVector::zeros(nb + nv);
-                let mut hess = DMatrix::zeros(nb + nv, nb + nv);
-                for i in 0..nb {
-                    let gi = g.rows(2 * i, 2);
-                    let sii = sinv.view((2 * i, 2 * i), (2, 2));
-                    grad[i] = t * (1.0 - gi.dot(&p[i])) - (sii * &self.blocks[i]).trace();
-                    for j in 0..=i {
-                        let sij = sinv.view((2 * i, 2 * j), (2, 2));
-                        let hf = 2.0 * p[i].dot(&(sij * &p[j]));
-                        let hb =
-                            (sij * &self.blocks[j] * sij.transpose() * &self.blocks[i]).trace();
-                        hess[(i, j)] = t * hf + hb;
-                        hess[(j, i)] = hess[(i, j)];
-                    }
-                }
-                let gv = (self.pred.ev.transpose() * &e + self.m.transpose() * &g) * (2.0 * t);
-                let wlin = sp.map(|x| 1.0 / x) - sm.map(|x| 1.0 / x);
-                let gv = gv + self.pred.uv.transpose() * wlin;
-                grad.rows_mut(nb, nv).copy_from(&gv);
-                let sinv_m = &sinv * &self.m;
-                let hvv = (&self.evtev + self.m.transpose() * &sinv_m) * (2.0 * t);
-                let d2 = DVector::from_iterator(
-                    2 * n,
-                    sp.iter()
-                        .zip(sm.iter())
-                        .map(|(a, b)| 1.0 / (a * a) + 1.0 / (b * b)),
+        for (i, ti) in tau.iter().enumerate() {
+            if !(*ti > 0.0) {
+                return None;
+            }
+            w.s[2 * i + 2 * i * m] += ti;
+            w.s[2 * i + 1 + (2 * i + 1) * m] += ti;
+        }
+        if !dense::cholesky(&mut w.s, m) {
+            return None;
+        }
+        dense::gemv(&self.uv, nv, nv, v, &mut w.unom);
+        let mut barrier_lin = 0.0;
+        for i in 0..nv {
+            let u = w.unom[i] + k.u0nom[i];
+            w.unom[i] = u;
+            w.sp[i] = k.limit[i] - u;
+            w.sm[i] = k.limit[i] + u;
+            if !(w.sp[i] > 0.0 && w.sm[i] > 0.0) {
+                return None;
+            }
+            barrier_lin += w.sp[i].ln() + w.sm[i].ln();
+        }
+        dense::gemv(&self.ev, nres, nv, v, &mut w.e);
+        dense::axpy(1.0, &k.e0, &mut w.e);
+        dense::gemv(&self.m, m, nv, v, &mut w.c);
+        dense::axpy(1.0, &k.c0, &mut w.c);
+        w.g.copy_from_slice(&w.c);
+        dense::solve_cholesky(&w.s, m, &mut w.g);
+        let f = tau.iter().sum::<f64>() + dense::dot(&w.e, &w.e) + dense::dot(&w.c, &w.g);
+        let phi = t * f - dense::logdet_cholesky(&w.s, m) - barrier_lin;
+        (f.is_finite() && phi.is_finite()).then_some(Value { f, phi })
+    }
+
+    /// Gradient and Hessian of phi_t at the point of the last [`Self::value`] call.
+    fn derivatives(&self, w: &mut Work, nv: usize, t: f64) {
+        let nb = self.nb;
+        let m = 2 * nb;
+        let nz = nb + nv;
+        let nres = w.e.len();
+        dense::inverse_cholesky(&w.s, m, &mut w.tmp, &mut w.w);
+        let (sinv, g) = (&w.w, &w.g);
+        for i in 0..nb {
+            let (a, b) = (2 * i, 2 * i + 1);
+            w.gf[i] = 1.0 - g[a] * g[a] - g[b] * g[b];
+            w.grad[i] = t * w.gf[i] - sinv[a + a * m] - sinv[b + b * m];
+            for j in 0..=i {
+                let (c, d) = (2 * j, 2 * j + 1);
+                let (w_ac, w_ad, w_bc, w_bd) = (
+                    sinv[a + c * m],
+                    sinv[a + d * m],
+                    sinv[b + c * m],
+                    sinv[b + d * m],
                 );
-                let hlin = self.pred.uv.transpose() * DMatrix::from_diagonal(&d2) * &self.pred.uv;
-                hess.view_mut((nb, nb), (nv, nv)).copy_from(&(hvv + hlin));
-                for j in 0..nb {
-                    // -2 t M' S^{-1}[:, block j] p_j
-                    let col = sinv_m.rows(2 * j, 2).transpose() * &p[j] * (-2.0 * t);
-                    hess.view_mut((nb, j), (nv, 1)).copy_from(&col);
-                    hess.view_mut((j, nb), (1, nv)).copy_from(&col.transpose());
-                }
-                Some(Eval { f, phi, grad, hess })
-            };
+                let hf = g[a] * (w_ac * g[c] + w_ad * g[d]) + g[b] * (w_bc * g[c] + w_bd * g[d]);
+                let hb = w_ac * w_ac + w_ad * w_ad + w_bc * w_bc + w_bd * w_bd;
+                let hij = 2.0 * t * hf + hb;
+                w.hess[i + j * nz] = hij;
+                w.hess[j + i * nz] = hij;
+            }
+        }
+        // Y = S^{-1} G~'Ev.
+        dense::gemm(&w.w, m, m, &self.m, nv, &mut w.y);
+        // Gradient in v: 2t (Ev'e + M'g) + Uv' (1/sp - 1/sm).
+        dense::gemv_t(&self.ev, nres, nv, &w.e, &mut w.nvec);
+        for i in 0..nv {
+            let mg = dense::dot(&self.m[i * m..(i + 1) * m], &w.g);
+            w.gf[nb + i] = 2.0 * (w.nvec[i] + mg);
+            w.grad[nb + i] = t * w.gf[nb + i];
+        }
+        for i in 0..nv {
+            w.nvec[i] = 1.0 / w.sp[i] - 1.0 / w.sm[i];
+        }
+        for i in 0..nv {
+            w.grad[nb + i] += dense::dot(&self.uv[i * nv..(i + 1) * nv], &w.nvec);
+        }
+        // Hessian in v: 2t (Ev'Ev + M'S^{-1}M) + Uv' diag(1/sp^2 + 1/sm^2) Uv.
+        dense::gemm_tn(&self.m, m, nv, &w.y, nv, &mut w.vv);
+        for j in 0..nv {
+            for i in 0..nv {
+                w.du[i + j * nv] =
+                    self.uv[i + j * nv] * (1.0 / (w.sp[i] * w.sp[i]) + 1.0 / (w.sm[i] * w.sm[i]));
+            }
+        }
+        for j in 0..nv {
+            for i in 0..=j {
+                let lin = dense::dot(&self.uv[i * nv..(i + 1) * nv], &w.du[j * nv..(j + 1) * nv]);
+                let hv = 2.0
+                    * t
+                    * (self.evtev[i + j * nv] + 0.5 * (w.vv[i + j * nv] + w.vv[j + i * nv]))
+                    + lin;
+                w.hess[(nb + i) + (nb + j) * nz] = hv;
+                w.hess[(nb + j) + (nb + i) * nz] = hv;
+            }
+        }
+        // Cross terms: -2t M' S^{-1}[:, block j] g_j = -2t (Y rows of block j)' g_j.
+        for j in 0..nb {
+            let (a, b) = (2 * j, 2 * j + 1);
+            for i in 0..nv {
+                let hvt = -2.0 * t * (w.y[a + i * m] * g[a] + w.y[b + i * m] * g[b]);
+                w.hess[(nb + i) + j * nz] = hvt;
+                w.hess[j + (nb + i) * nz] = hvt;
+            }
+        }
+    }
 
-        let mut t = {
-            let f0 = eval(&tau, &v, 1.0, false)
-                .ok_or_else(|| MpcError::Solver("no strictly feasible start".into()))?
-                .f;
-            nu_barrier / f0.abs().max(1.0)
-        };
+    /// The Newton step -H^{-1} grad into `w.step`, and the decrement grad' H^{-1} grad.
+    fn newton_step(w: &mut Work, nz: usize) -> Option<f64> {
+        let scale = (0..nz)
+            .map(|i| w.hess[i + i * nz].abs())
+            .fold(0.0, f64::max);
+        let mut shift = 0.0;
+        for _ in 0..4 {
+            w.factor.copy_from_slice(&w.hess);
+            for i in 0..nz {
+                w.factor[i + i * nz] += shift;
+            }
+            if dense::cholesky(&mut w.factor, nz) {
+                for i in 0..nz {
+                    w.step[i] = -w.grad[i];
+                }
+                dense::solve_cholesky(&w.factor, nz, &mut w.step);
+                let dec = -dense::dot(&w.grad, &w.step);
+                return dec.is_finite().then_some(dec);
+            }
+            // Rounding made H indefinite: regularise slightly.
+            shift = if shift == 0.0 {
+                1e-12 * scale
+            } else {
+                shift * 1e3
+            };
+        }
+        None
+    }
+
+    /// The barrier method from `start`, or None if the start is infeasible or the run does not
+    /// meet the gap within its budget.
+    ///
+    /// Path following: at each t, damped Newton centres phi_t loosely (decrement below
+    /// `CENTRE_LOOSE`), and tightly (to rounding) once nu / t meets the gap; then t grows by `mu`
+    /// and the point moves along the central path's tangent dx/dt = -H^{-1} grad f (from the
+    /// factorisation of the last Newton step) as far as it stays feasible and lowers phi at the
+    /// new t.
+    fn barrier(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
+        let nb = self.nb;
+        let nv = start.v.len();
+        let nz = nb + nv;
+        let nu = self.nu_barrier();
+        let mut x: Vec<f64> = start.tau.iter().chain(start.v.iter()).copied().collect();
+        let mut trial = x.clone();
+        let mut t = start.t;
         let mut newton = 0u32;
-        let mut f_last;
+        let mut value = self.value(k, w, &x[..nb], &x[nb..], t)?;
+        let mut tight = false;
+        let mut mu = self.settings.mu;
+        let mut stage_start = 0u32;
         loop {
             // Centering: damped Newton on phi_t.
             loop {
-                let ev = eval(&tau, &v, t, true)
-                    .ok_or_else(|| MpcError::Solver("left the feasible set".into()))?;
-                f_last = ev.f;
-                let step = match ev.hess.clone().cholesky() {
-                    Some(ch) => ch.solve(&(-&ev.grad)),
-                    None => ev
-                        .hess
-                        .clone()
-                        .lu()
-                        .solve(&(-&ev.grad))
-                        .ok_or_else(|| MpcError::Solver("singular Newton system".into()))?,
-                };
-                let decrement = -ev.grad.dot(&step);
+                self.derivatives(w, nv, t);
+                let decrement = Self::newton_step(w, nz)?;
                 newton += 1;
                 // Below this the decrement is rounding noise of phi (of size t f 1e-16).
-                let floor = 2e-10f64.max(1e-13 * t * ev.f.abs());
-                if decrement < floor || newton >= self.settings.max_newton {
+                let floor = 2e-10f64.max(1e-13 * t * value.f.abs());
+                if decrement
+                    < if tight {
+                        floor
+                    } else {
+                        CENTRE_LOOSE.max(floor)
+                    }
+                    || newton >= start.budget
+                {
                     break;
                 }
-                let (dt, dv) = (
-                    step.rows(0, nb).into_owned(),
-                    step.rows(nb, nv).into_owned(),
-                );
                 let mut alpha = 1.0;
-                loop {
-                    let (nt, nvv) = (&tau + &dt * alpha, &v + &dv * alpha);
-                    if let Some(trial) = eval(&nt, &nvv, t, false) {
-                        if trial.phi <= ev.phi - 0.25 * alpha * decrement {
-                            tau = nt;
-                            v = nvv;
-                            break;
+                let accepted = loop {
+                    for i in 0..nz {
+                        trial[i] = x[i] + alpha * w.step[i];
+                    }
+                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t) {
+                        if tv.phi <= value.phi - 0.25 * alpha * decrement {
+                            break Some(tv);
                         }
                     }
                     alpha *= 0.5;
                     if alpha < 1e-6 {
+                        break None;
+                    }
+                };
+                match accepted {
+                    Some(tv) => {
+                        std::mem::swap(&mut x, &mut trial);
+                        value = tv;
+                    }
+                    None => {
+                        // No progress possible at this t: numerically centred. Restore the
+                        // factorisation of the current point for the next derivatives.
+                        value = self.value(k, w, &x[..nb], &x[nb..], t)?;
+                        self.derivatives(w, nv, t);
+                        Self::newton_step(w, nz)?;
                         break;
                     }
                 }
-                if alpha < 1e-6 {
-                    // No progress possible at this t: numerically centred.
+            }
+            if nu / t <= self.settings.rel_gap * value.f.abs().max(1.0) {
+                if tight {
                     break;
                 }
+                tight = true;
+                continue;
             }
-            if nu_barrier / t <= self.settings.rel_gap * f_last.abs().max(1.0)
-                || newton >= self.settings.max_newton
+            if newton >= start.budget {
+                return None;
+            }
+            // Adaptive growth: a stage that centred in two Newton steps or fewer lets t grow
+            // faster; a slow one slows it down again.
+            let stage = newton - stage_start;
+            stage_start = newton;
+            if stage <= 2 {
+                mu = (mu * 4.0).min(1e4);
+            } else if stage >= 6 {
+                mu = (mu / 4.0).max(self.settings.mu.min(4.0));
+            }
+            let t_next = t * mu;
+            // Predictor along the tangent; w.factor holds H at x from the last Newton step.
+            let mut moved = false;
             {
-                break;
+                for i in 0..nz {
+                    w.tangent[i] = -w.gf[i];
+                }
+                dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
+                let phi_here = self.value(k, w, &x[..nb], &x[nb..], t_next)?.phi;
+                let mut s = t_next - t;
+                for _ in 0..8 {
+                    for i in 0..nz {
+                        trial[i] = x[i] + s * w.tangent[i];
+                    }
+                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t_next) {
+                        if tv.phi < phi_here {
+                            std::mem::swap(&mut x, &mut trial);
+                            value = tv;
+                            moved = true;
+                            break;
+                        }
+                    }
+                    s *= 0.5;
+                }
             }
-            t *= self.settings.mu;
+            t = t_next;
+            if !moved {
+                value = self.value(k, w, &x[..nb], &x[nb..], t)?;
+            }
         }
-        let final_eval = eval(&tau, &v, t, false)
-            .ok_or_else(|| MpcError::Solver("final point infeasible".into()))?;
-        let gap_ok = nu_barrier / t <= 1e-6 * final_eval.f.abs().max(1.0);
-        let status = if newton < self.settings.max_newton && gap_ok {
-            SolveStatus::Solved
-        } else if gap_ok {
-            SolveStatus::AlmostSolved
-        } else {
+        Some(Run {
+            tau: DVector::from_column_slice(&x[..nb]),
+            v: DVector::from_column_slice(&x[nb..]),
+            t,
+            newton,
+        })
+    }
+
+    /// The cold start: multipliers 2 lambda_max(G~'G~) + 1 (S > (lambda + 1) I), v with
+    /// unom(v) = 0.
+    fn cold_start(&self, k: &StepData, w: &mut Work) -> Result<Start, MpcError> {
+        let tau = DVector::from_element(self.nb, 2.0 * self.lambda_max + 1.0);
+        let v = self
+            .pred
+            .uv
+            .clone()
+            .lu()
+            .solve(&(-DVector::from_column_slice(&k.u0nom)))
+            .ok_or_else(|| MpcError::Setup("input map not invertible".into()))?;
+        let f0 = self
+            .value(k, w, tau.as_slice(), v.as_slice(), 1.0)
+            .ok_or_else(|| MpcError::Solver("no strictly feasible start".into()))?
+            .f;
+        Ok(Start {
+            tau,
+            v,
+            t: self.nu_barrier() / f0.abs().max(1.0),
+            budget: self.settings.max_newton,
+        })
+    }
+
+    fn run(&self, x0: &[f64], refs: &[Vec<f64>]) -> Result<(Solution, RtDetail), MpcError> {
+        let n = self.pred.n;
+        super::check_step_inputs(x0, refs, n)?;
+        let t_start = std::time::Instant::now();
+        let k = self.step_data(x0, refs);
+        let nv = 2 * n;
+        let mut w = Work::new(2 * self.nb, nv, k.e0.len(), self.nb + nv);
+        let cold = self.cold_start(&k, &mut w)?;
+        let run = self.barrier(&k, &mut w, cold).ok_or_else(|| {
+            MpcError::Solver(format!(
+                "no convergence in {} Newton steps",
+                self.settings.max_newton
+            ))
+        })?;
+        let (tau, v, t, newton) = (run.tau, run.v, run.t, run.newton);
+        // The certificate at the returned point, evaluated once more from scratch.
+        let gamma = self
+            .value(&k, &mut w, tau.as_slice(), v.as_slice(), t)
+            .ok_or_else(|| MpcError::Solver("final point infeasible".into()))?
+            .f;
+        let gap_ok = self.nu_barrier() / t <= 1e-6 * gamma.abs().max(1.0);
+        if !gap_ok {
             return Err(MpcError::Solver(format!(
                 "no convergence in {newton} Newton steps"
             )));
-        };
-        let unom = &u0nom + &self.pred.uv * &v;
+        }
+        let unom = &self.pred.ux * DVector::from_column_slice(x0) + &self.pred.uv * &v;
         let xs = &self.pred.xx * DVector::from_column_slice(x0) + &self.pred.xv * &v;
-        let e = &e0 + &self.pred.ev * &v;
+        let e = DVector::from_column_slice(&k.e0) + &self.pred.ev * &v;
         let sol = Solution {
             u: unom.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
             x: xs.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
             cost: e.norm_squared(),
-            gamma: final_eval.f,
-            status,
+            gamma,
+            status: SolveStatus::Solved,
             iterations: newton,
             solve_time_s: t_start.elapsed().as_secs_f64(),
         };
@@ -357,8 +641,18 @@ impl MinimaxRt {
                 tau,
                 v,
                 nominal_cost: e.norm_squared(),
+                t,
             },
         ))
+    }
+
+    /// Solves one step from the measured x0 with references `refs` (`refs[j]` for y_{j+1}).
+    pub fn solve_detailed(
+        &self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+    ) -> Result<(Solution, RtDetail), MpcError> {
+        self.run(x0, refs)
     }
 
     /// [`Self::solve_detailed`] without the extra outputs.
