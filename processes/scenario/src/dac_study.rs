@@ -24,32 +24,45 @@ pub struct Row {
 pub const ORDER_SETS: [&[u8]; 5] = [&[0], &[0, 1], &[0, 1, 2], &[1], &[2]];
 
 /// Runs the study on `cfg` for `duration_s`, for the nominal and the minimax-rt MPC (the latter
-/// only when the config has its `[mpc.minimax]` table).
+/// only when the config has its `[mpc.minimax]` table); the rows run in parallel on all cores.
 pub fn study(cfg: &WheelchairConfig, duration_s: f64) -> Result<Vec<Row>, MpcError> {
-    let mut rows = Vec::new();
+    study_on(cfg, duration_s, crate::parallel::workers())
+}
+
+/// [`study`] on `workers` threads (the result does not depend on them).
+pub fn study_on(
+    cfg: &WheelchairConfig,
+    duration_s: f64,
+    workers: usize,
+) -> Result<Vec<Row>, MpcError> {
     let controllers: &[Controller] = if cfg.mpc.minimax.is_some() {
         &[Controller::Nominal, Controller::MinimaxRt]
     } else {
         &[Controller::Nominal]
     };
+    let mut cases = Vec::new();
     for &controller in controllers {
         for boundary in [Boundary::Continuous, Boundary::Fresh] {
             for orders in ORDER_SETS {
-                let mut c = cfg.clone();
-                c.mpc.controller = controller;
-                c.dac.orders = orders.to_vec();
-                c.dac.boundary = boundary;
-                let report = run(&c, duration_s, true)?;
-                rows.push(Row {
-                    controller: format!("{controller:?}"),
-                    orders: orders.to_vec(),
-                    boundary,
-                    report,
-                });
+                cases.push((controller, boundary, orders));
             }
         }
     }
-    Ok(rows)
+    crate::parallel::map(&cases, workers, |&(controller, boundary, orders)| {
+        let mut c = cfg.clone();
+        c.mpc.controller = controller;
+        c.dac.orders = orders.to_vec();
+        c.dac.boundary = boundary;
+        let report = run(&c, duration_s, true)?;
+        Ok(Row {
+            controller: format!("{controller:?}"),
+            orders: orders.to_vec(),
+            boundary,
+            report,
+        })
+    })
+    .into_iter()
+    .collect()
 }
 
 /// The study as a Markdown table.

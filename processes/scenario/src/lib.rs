@@ -6,6 +6,7 @@
 pub mod arm_study;
 pub mod closed_loop;
 pub mod dac_study;
+pub mod parallel;
 pub mod robust_study;
 pub mod svg;
 

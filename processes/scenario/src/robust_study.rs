@@ -3,7 +3,7 @@
 //! scenario runner. The seed claims the nominal MPC collides under perturbation and minimax does
 //! not; this measures it.
 
-use crate::{ScenarioReport, run};
+use crate::{ScenarioReport, parallel, run};
 use stack_config::{Controller, WheelchairConfig};
 use stack_mpc::MpcError;
 
@@ -41,7 +41,7 @@ pub fn grid(l: [f64; 2], c: [f64; 2], n: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Runs `controller` (with `horizon`) over the grid.
+/// Runs `controller` (with `horizon`) over the grid, the grid points in parallel on all cores.
 pub fn study(
     cfg: &WheelchairConfig,
     controller: Controller,
@@ -49,15 +49,36 @@ pub fn study(
     points: &[(f64, f64)],
     duration_s: f64,
 ) -> Result<ControllerRow, MpcError> {
-    let mut c = cfg.clone();
-    c.mpc.controller = controller;
-    c.mpc.horizon = horizon;
-    let mut cases = Vec::new();
-    for &(l, f) in points {
+    study_on(
+        cfg,
+        controller,
+        horizon,
+        points,
+        duration_s,
+        parallel::workers(),
+    )
+}
+
+/// [`study`] on `workers` threads (the result does not depend on them).
+pub fn study_on(
+    cfg: &WheelchairConfig,
+    controller: Controller,
+    horizon: usize,
+    points: &[(f64, f64)],
+    duration_s: f64,
+    workers: usize,
+) -> Result<ControllerRow, MpcError> {
+    let mut base = cfg.clone();
+    base.mpc.controller = controller;
+    base.mpc.horizon = horizon;
+    let cases = parallel::map(points, workers, |&(l, f)| {
+        let mut c = base.clone();
         c.plant.true_half_track_m = l;
         c.plant.true_friction = f;
-        cases.push((l, f, run(&c, duration_s, false)?));
-    }
+        run(&c, duration_s, false).map(|r| (l, f, r))
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
     let fold = |f: &dyn Fn(&ScenarioReport) -> f64, init: f64, op: fn(f64, f64) -> f64| {
         cases.iter().map(|(_, _, r)| f(r)).fold(init, op)
     };
@@ -123,6 +144,18 @@ mod tests {
                 "{p:?}"
             );
         }
+    }
+
+    /// The grid points in parallel give the serial run's reports exactly, in the grid's order.
+    #[test]
+    fn parallel_cases_equal_serial_ones() {
+        let cfg = stack_config::default_wheelchair();
+        let pts = grid([0.08, 0.12], [0.03, 0.07], 2);
+        let serial = study_on(&cfg, Controller::MinimaxRt, 10, &pts, 4.0, 1).unwrap();
+        let parallel = study_on(&cfg, Controller::MinimaxRt, 10, &pts, 4.0, 3).unwrap();
+        assert_eq!(serial.cases, parallel.cases);
+        let order: Vec<(f64, f64)> = parallel.cases.iter().map(|(l, c, _)| (*l, *c)).collect();
+        assert_eq!(order, pts);
     }
 
     #[test]
