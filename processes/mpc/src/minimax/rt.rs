@@ -544,7 +544,8 @@ impl MinimaxRt {
                     w.tangent[i] = -w.gf[i];
                 }
                 dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
-                let phi_here = self.value(k, w, &x[..nb], &x[nb..], t_next)?.phi;
+                // phi_t is linear in t: its value at x for t_next needs no new factorisation.
+                let phi_here = value.phi + (t_next - t) * value.f;
                 let mut s = t_next - t;
                 for _ in 0..8 {
                     for i in 0..nz {
