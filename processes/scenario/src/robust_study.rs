@@ -151,8 +151,8 @@ mod tests {
     fn parallel_cases_equal_serial_ones() {
         let cfg = stack_config::default_wheelchair();
         let pts = grid([0.08, 0.12], [0.03, 0.07], 2);
-        let serial = study_on(&cfg, Controller::MinimaxRt, 10, &pts, 4.0, 1).unwrap();
-        let parallel = study_on(&cfg, Controller::MinimaxRt, 10, &pts, 4.0, 3).unwrap();
+        let serial = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 1).unwrap();
+        let parallel = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 3).unwrap();
         assert_eq!(serial.cases, parallel.cases);
         let order: Vec<(f64, f64)> = parallel.cases.iter().map(|(l, c, _)| (*l, *c)).collect();
         assert_eq!(order, pts);
