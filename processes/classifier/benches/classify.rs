@@ -56,7 +56,8 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-/// The online decision with a model trained on real EEG, on S001R08.
+/// The online decision with a model trained on real EEG, on S001R08 (a per-run model's running
+/// statistics updated with every window, as online).
 fn real_model(c: &mut Criterion, path: &std::path::Path) {
     use stack_classifier::edf::EdfFile;
     use stack_classifier::features::channels;
@@ -70,6 +71,8 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let needed = m.needed_channels();
     let sv: usize = m.svc.machines.iter().map(|(_, _, b)| b.support.len()).sum();
     let mut start = 0usize;
+    // The online path's standardisation state (updated with every window for a per-run model).
+    let mut session = m.session();
     c.bench_function(
         &format!(
             "bmi online decision, real model ({sv} support vectors, {} electrodes kept)",
@@ -79,7 +82,7 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
             b.iter(|| {
                 start = (start + 16) % (ch[0].len() - 400);
                 let x = ex.features_of(black_box(&ch), start, &needed).unwrap();
-                m.classify(&x).unwrap()
+                m.classify_in(&mut session, &x, start as u64).unwrap()
             })
         },
     );

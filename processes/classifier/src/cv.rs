@@ -60,6 +60,32 @@ pub fn cross_validate(
     fold: &[usize],
     c: f64,
 ) -> Result<Report, String> {
+    cross_validate_adapted(task, x, y, fold, c, None)
+}
+
+/// Where the windows of a per-run adaptive standardisation come from.
+#[derive(Debug, Clone, Copy)]
+pub struct AdaptContext<'a> {
+    /// Run of each window.
+    pub run: &'a [usize],
+    /// First sample of each window.
+    pub start: &'a [usize],
+    /// Sampling rate, Hz.
+    pub fs: f64,
+    /// Time constant, s.
+    pub tau_s: f64,
+}
+
+/// [`cross_validate`], with each run standardised by its running statistics
+/// ([`crate::adapt`]) started from the training fold's pooled statistics, when `adapt` is given.
+pub fn cross_validate_adapted(
+    task: Task,
+    x: &[Vec<f64>],
+    y: &[i8],
+    fold: &[usize],
+    c: f64,
+    adapt: Option<AdaptContext>,
+) -> Result<Report, String> {
     let keep: Vec<usize> = (0..x.len())
         .filter(|&i| task.relabel(y[i]).is_some())
         .collect();
@@ -76,6 +102,17 @@ pub fn cross_validate(
         if test.is_empty() {
             continue;
         }
+        // The adaptive statistics run over every window of a run (labels unused), started from
+        // the training fold's windows.
+        let adapted = adapt.map(|a| {
+            let tr: Vec<&[f64]> = (0..x.len())
+                .filter(|&i| fold[i] != f)
+                .map(|i| x[i].as_slice())
+                .collect();
+            let init = crate::adapt::RunningStats::pooled(&tr);
+            crate::adapt::normalise_runs(x, a.run, a.start, a.fs, &init, a.tau_s)
+        });
+        let x = adapted.as_deref().unwrap_or(x);
         let raw: Vec<Vec<f64>> = train.iter().map(|&k| x[keep[k]].clone()).collect();
         let scaler = Standardizer::fit(&raw);
         let xt: Vec<Vec<f64>> = raw.iter().map(|r| scaler.apply(r)).collect();

@@ -9,11 +9,13 @@
 //! the scripted commands of the experiments ([`script`]). [`replay`] drives the online core over
 //! a recording offline. The binaries `stack-classifier` and `stack-eeg-source` are thin shells.
 
+pub mod adapt;
 pub mod cued;
 pub mod cv;
 pub mod debounce;
 pub mod edf;
 pub mod features;
+pub mod held_out;
 pub mod model;
 pub mod online;
 pub mod probability;

@@ -4,7 +4,8 @@
 //! selection (seed 000 §2.1) evaluated with nested cross-validation (selection inside the training
 //! folds only).
 
-use crate::cv::{Report, Task, cross_validate};
+use crate::adapt::{Adaptation, RunningStats, alpha, normalise_runs};
+use crate::cv::{Report, Task, cross_validate_adapted};
 use crate::edf::EdfFile;
 use crate::features::{ELECTRODES, Extractor, FeatureSpec, Standardizer, channels, windows};
 use crate::svm::{Svc, gamma_scale};
@@ -31,9 +32,39 @@ pub struct Model {
     pub svc: Svc,
     /// Files it was trained on.
     pub trained_on: Vec<String>,
+    /// Standardisation that follows the recording (absent in older files: global).
+    #[serde(default)]
+    pub adaptation: Adaptation,
+    /// Starting statistics of the selected features for [`Adaptation::PerRun`].
+    #[serde(default)]
+    pub adapt_init: Option<RunningStats>,
+}
+
+/// The state of one recording's adaptive standardisation (nothing for a global model).
+#[derive(Debug, Clone)]
+pub struct Session {
+    stats: Option<(RunningStats, f64)>,
+    last_start: Option<u64>,
+    fs: f64,
+}
+
+impl Session {
+    /// Standardises the selected-feature `row` of the window starting at sample `start` (in
+    /// place): includes it in the running statistics first.
+    pub fn prepare(&mut self, row: &mut [f64], start: u64) {
+        if let Some((s, tau)) = &mut self.stats {
+            let dt = self
+                .last_start
+                .map(|l| (start as f64 - l as f64) / self.fs)
+                .unwrap_or(0.0);
+            s.update_and_apply(row, alpha(dt, *tau));
+            self.last_start = Some(start);
+        }
+    }
 }
 
 /// A labelled dataset of windows.
+#[derive(Debug, Clone)]
 pub struct Dataset {
     /// Full feature vectors.
     pub x: Vec<Vec<f64>>,
@@ -41,6 +72,10 @@ pub struct Dataset {
     pub y: Vec<i8>,
     /// Trial ids (unique across files).
     pub trial: Vec<usize>,
+    /// Run (file) index of each window.
+    pub run: Vec<usize>,
+    /// First sample of each window in its run.
+    pub start: Vec<usize>,
 }
 
 /// Windows and features of EDF files (trial ids numbered across files).
@@ -50,9 +85,11 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
         x: vec![],
         y: vec![],
         trial: vec![],
+        run: vec![],
+        start: vec![],
     };
     let mut base = 0;
-    for f in files {
+    for (run, f) in files.iter().enumerate() {
         let edf = EdfFile::read(f).map_err(|e| e.to_string())?;
         let ch = channels(&edf).map_err(|e| format!("{}: {e}", f.display()))?;
         if let Some(i) = edf.signal_index(ELECTRODES[0]) {
@@ -71,6 +108,8 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
             })?);
             d.y.push(w.label);
             d.trial.push(base + w.trial);
+            d.run.push(run);
+            d.start.push(w.start);
         }
         base += edf.annotations.len();
     }
@@ -112,29 +151,119 @@ fn features_of(groups: &[usize], per: usize) -> Vec<usize> {
         .collect()
 }
 
+/// How the folds of the cross-validations are formed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Grouping {
+    /// Leave one run (file) out: the held-out fold is a whole recording, so C and the electrodes
+    /// are chosen for what generalises to a run the model has not seen.
+    Runs,
+    /// Trial-grouped folds within the runs (one training run only).
+    Trials,
+}
+
+/// The folds of `run` / `trial`: one per run when there are at least two runs, else `k`
+/// trial-grouped folds.
+pub fn folds_of(run: &[usize], trial: &[usize], k: usize) -> (Vec<usize>, Grouping) {
+    let mut runs: Vec<usize> = run.to_vec();
+    runs.sort_unstable();
+    runs.dedup();
+    if runs.len() >= 2 {
+        let f = run
+            .iter()
+            .map(|r| runs.iter().position(|x| x == r).unwrap_or(0))
+            .collect();
+        (f, Grouping::Runs)
+    } else {
+        (grouped_folds(trial, k), Grouping::Trials)
+    }
+}
+
+/// The windows a training step sees: features, labels, trials, runs and window starts.
+struct Part {
+    x: Vec<Vec<f64>>,
+    y: Vec<i8>,
+    trial: Vec<usize>,
+    run: Vec<usize>,
+    start: Vec<usize>,
+    fs: f64,
+    adaptation: Adaptation,
+    grouping: Option<Grouping>,
+}
+
+impl Part {
+    fn of(d: &Dataset, idx: &[usize], o: &TrainOptions) -> Self {
+        let (fs, adaptation, grouping) = (o.spec.fs, o.adaptation, o.grouping);
+        Part {
+            grouping,
+            x: idx.iter().map(|&i| d.x[i].clone()).collect(),
+            y: idx.iter().map(|&i| d.y[i]).collect(),
+            trial: idx.iter().map(|&i| d.trial[i]).collect(),
+            run: idx.iter().map(|&i| d.run[i]).collect(),
+            start: idx.iter().map(|&i| d.start[i]).collect(),
+            fs,
+            adaptation,
+        }
+    }
+
+    /// The CV folds: as forced by the options, else by run when there are two runs or more.
+    fn folds(&self, k: usize) -> (Vec<usize>, Grouping) {
+        match self.grouping {
+            Some(Grouping::Trials) => (grouped_folds(&self.trial, k), Grouping::Trials),
+            _ => folds_of(&self.run, &self.trial, k),
+        }
+    }
+
+    fn adapt(&self) -> Option<crate::cv::AdaptContext<'_>> {
+        match self.adaptation {
+            Adaptation::Global => None,
+            Adaptation::PerRun { tau_s } => Some(crate::cv::AdaptContext {
+                run: &self.run,
+                start: &self.start,
+                fs: self.fs,
+                tau_s,
+            }),
+        }
+    }
+
+    fn cv(
+        &self,
+        task: Task,
+        cols: Option<&[usize]>,
+        fold: &[usize],
+        c: f64,
+    ) -> Result<Report, String> {
+        match cols {
+            Some(cols) => cross_validate_adapted(
+                task,
+                &columns(&self.x, cols),
+                &self.y,
+                fold,
+                c,
+                self.adapt(),
+            ),
+            None => cross_validate_adapted(task, &self.x, &self.y, fold, c, self.adapt()),
+        }
+    }
+}
+
 /// Backward stepwise selection over electrodes (groups of `per` features): starting from all,
 /// repeatedly drop the electrode whose removal scores best, while the score does not drop (seed
-/// 000 §2.1). The score is the trial-grouped CV accuracy on `x` (3 folds). Returns the kept
-/// electrodes and their score.
-pub fn backward_selection(
-    x: &[Vec<f64>],
-    y: &[i8],
-    trial: &[usize],
+/// 000 §2.1). The score is the 3-class CV accuracy over `folds` (leave-one-run-out with two runs
+/// or more, else 3 trial-grouped folds). Returns the kept electrodes and their score.
+fn backward_selection(
+    p: &Part,
     per: usize,
     c: f64,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Vec<usize>, f64), String> {
-    let groups = x.first().map(|r| r.len() / per).unwrap_or(0);
-    let folds = grouped_folds(trial, 3);
+    let groups = p.x.first().map(|r| r.len() / per).unwrap_or(0);
+    let (folds, _) = p.folds(3);
     let score = |keep: &[usize]| -> Result<f64, String> {
-        Ok(cross_validate(
-            Task::ThreeClass,
-            &columns(x, &features_of(keep, per)),
-            y,
-            &folds,
-            c,
-        )?
-        .accuracy)
+        Ok(
+            p.cv(Task::ThreeClass, Some(&features_of(keep, per)), &folds, c)?
+                .accuracy,
+        )
     };
     let mut keep: Vec<usize> = (0..groups).collect();
     let mut best = score(&keep)?;
@@ -174,14 +303,48 @@ pub fn backward_selection(
 pub struct TrainReport {
     /// Windows per class (0, 1, -1 sorted ascending: -1, 0, 1).
     pub class_counts: Vec<(i8, usize)>,
+    /// How the CV folds were formed.
+    pub grouping: Grouping,
     /// Chosen C.
     pub c: f64,
-    /// CV on all features with the chosen C (trial-grouped, 5 folds), per task.
+    /// CV on all features with the chosen C, per task.
     pub cv_all_features: Vec<Report>,
-    /// Nested CV of the whole selection procedure (3-class accuracy per outer fold, pooled).
-    pub nested_cv_accuracy: f64,
+    /// Nested CV of the whole selection procedure (3-class accuracy per outer fold, pooled);
+    /// None when not run.
+    pub nested_cv_accuracy: Option<f64>,
     /// Electrodes kept by the final selection.
     pub selected_electrodes: Vec<String>,
+}
+
+/// What a training does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOptions {
+    /// How features are computed.
+    pub spec: FeatureSpec,
+    /// Candidates for C (chosen by CV); one value: no search.
+    pub c_grid: Vec<f64>,
+    /// Backward electrode selection (seed 000 §2.1); false keeps all 13.
+    pub select: bool,
+    /// Nested CV of the selection (costs one selection per outer fold).
+    pub nested: bool,
+    /// Feature standardisation.
+    pub adaptation: Adaptation,
+    /// CV folds; None: by run with two training runs or more, else by trial.
+    pub grouping: Option<Grouping>,
+}
+
+impl Default for TrainOptions {
+    /// The shipped training: C in {0.5, 1, 2, 4}, selection with nested CV, global scaler.
+    fn default() -> Self {
+        Self {
+            spec: FeatureSpec::default(),
+            c_grid: vec![0.5, 1.0, 2.0, 4.0],
+            select: true,
+            nested: true,
+            adaptation: Adaptation::Global,
+            grouping: None,
+        }
+    }
 }
 
 /// Trains a model on `files` with the default features and C grid, reporting progress.
@@ -189,101 +352,211 @@ pub fn train(
     files: &[&Path],
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Model, TrainReport), String> {
-    train_with(
-        files,
-        FeatureSpec::default(),
-        &[0.5, 1.0, 2.0, 4.0],
-        progress,
-    )
+    train_opts(files, &TrainOptions::default(), progress)
 }
 
-/// Trains with an explicit feature specification and grid of C.
+/// Trains with an explicit feature specification and grid of C (selection, nested CV, global
+/// scaler).
 pub fn train_with(
     files: &[&Path],
     spec: FeatureSpec,
     c_grid: &[f64],
     progress: &mut dyn FnMut(&str),
 ) -> Result<(Model, TrainReport), String> {
+    let o = TrainOptions {
+        spec,
+        c_grid: c_grid.to_vec(),
+        ..TrainOptions::default()
+    };
+    train_opts(files, &o, progress)
+}
+
+/// Trains on `files` as `o` says.
+pub fn train_opts(
+    files: &[&Path],
+    o: &TrainOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Model, TrainReport), String> {
     progress(&format!(
         "reading {} file(s) and computing features",
         files.len()
     ));
-    let d = load(files, &spec)?;
-    let folds = grouped_folds(&d.trial, 5);
-    // C by trial-grouped CV (gamma = 'scale' on each training fold).
-    let mut best_c = (1.0, f64::NEG_INFINITY);
-    for &c in c_grid {
-        let r = cross_validate(Task::ThreeClass, &d.x, &d.y, &folds, c)?;
-        progress(&format!("C = {c}: 3-class CV accuracy {:.4}", r.accuracy));
-        if r.accuracy > best_c.1 {
-            best_c = (c, r.accuracy);
+    let d = load(files, &o.spec)?;
+    train_on(&d, o, files, progress)
+}
+
+/// The windows `idx` of `d` as a dataset of their own.
+pub fn subset(d: &Dataset, idx: &[usize]) -> Dataset {
+    Dataset {
+        x: idx.iter().map(|&i| d.x[i].clone()).collect(),
+        y: idx.iter().map(|&i| d.y[i]).collect(),
+        trial: idx.iter().map(|&i| d.trial[i]).collect(),
+        run: idx.iter().map(|&i| d.run[i]).collect(),
+        start: idx.iter().map(|&i| d.start[i]).collect(),
+    }
+}
+
+/// 3-class predictions of `m` on every window of `d`, each run standardised in window order.
+pub fn predict(m: &Model, d: &Dataset) -> Vec<i8> {
+    let all: Vec<usize> = (0..d.x.len()).collect();
+    predict_runs(m, d, &all)
+}
+
+/// Trains on the dataset `d` of `files`.
+pub fn train_on(
+    d: &Dataset,
+    o: &TrainOptions,
+    files: &[&Path],
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Model, TrainReport), String> {
+    let spec = o.spec;
+    if o.c_grid.is_empty() || o.c_grid.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+        return Err(format!(
+            "C grid: expected positive values, found {:?}",
+            o.c_grid
+        ));
+    }
+    let all: Vec<usize> = (0..d.x.len()).collect();
+    let p = Part::of(d, &all, o);
+    let (folds, grouping) = p.folds(5);
+    // C by grouped CV (gamma = 'scale' on each training fold).
+    let mut best_c = (o.c_grid[0], f64::NEG_INFINITY);
+    if o.c_grid.len() > 1 {
+        for &c in &o.c_grid {
+            let r = p.cv(Task::ThreeClass, None, &folds, c)?;
+            progress(&format!(
+                "C = {c}: 3-class CV accuracy {:.4} ({grouping:?})",
+                r.accuracy
+            ));
+            if r.accuracy > best_c.1 {
+                best_c = (c, r.accuracy);
+            }
         }
     }
     let c = best_c.0;
     let cv_all_features = [Task::ThreeClass, Task::LeftRight, Task::RestTask]
         .iter()
-        .map(|&t| cross_validate(t, &d.x, &d.y, &folds, c))
+        .map(|&t| p.cv(t, None, &folds, c))
         .collect::<Result<Vec<_>, _>>()?;
-    // Nested CV: the selection runs inside each outer training fold only.
     let per = spec.components;
-    let (mut right, mut total) = (0usize, 0usize);
-    for f in 0..5 {
-        let tr: Vec<usize> = (0..d.x.len()).filter(|&i| folds[i] != f).collect();
-        let te: Vec<usize> = (0..d.x.len()).filter(|&i| folds[i] == f).collect();
-        progress(&format!(
-            "nested CV, outer fold {}/5: selecting on {} windows",
-            f + 1,
-            tr.len()
-        ));
-        let sub = |idx: &[usize]| -> (Vec<Vec<f64>>, Vec<i8>, Vec<usize>) {
-            (
-                idx.iter().map(|&i| d.x[i].clone()).collect(),
-                idx.iter().map(|&i| d.y[i]).collect(),
-                idx.iter().map(|&i| d.trial[i]).collect(),
-            )
-        };
-        let (xtr, ytr, ttr) = sub(&tr);
-        let (keep, _) = backward_selection(&xtr, &ytr, &ttr, per, c, progress)?;
-        let cols = features_of(&keep, per);
-        let raw = columns(&xtr, &cols);
-        let sc = Standardizer::fit(&raw);
-        let xs: Vec<Vec<f64>> = raw.iter().map(|r| sc.apply(r)).collect();
-        let svc = Svc::train(&xs, &ytr, c, gamma_scale(&xs))?;
-        for &i in &te {
-            let row: Vec<f64> = cols.iter().map(|&k| d.x[i][k]).collect();
-            right += (svc.predict(&sc.apply(&row)) == d.y[i]) as usize;
-            total += 1;
+    let nested_cv_accuracy = if o.select && o.nested {
+        // Nested CV: the selection runs inside each outer training fold only.
+        let nf = folds.iter().copied().max().map_or(0, |m| m + 1);
+        let (mut right, mut total) = (0usize, 0usize);
+        for f in 0..nf {
+            let tr: Vec<usize> = (0..d.x.len()).filter(|&i| folds[i] != f).collect();
+            let te: Vec<usize> = (0..d.x.len()).filter(|&i| folds[i] == f).collect();
+            progress(&format!(
+                "nested CV, outer fold {}/{nf}: selecting on {} windows",
+                f + 1,
+                tr.len()
+            ));
+            let inner = Part::of(d, &tr, o);
+            let (keep, _) = backward_selection(&inner, per, c, progress)?;
+            let cols = features_of(&keep, per);
+            let m = fit(d, &tr, &cols, c, o.adaptation, spec.fs, false)?;
+            let pred = predict_runs(&m, d, &te);
+            right += te
+                .iter()
+                .zip(&pred)
+                .filter(|(i, p)| d.y[**i] == **p)
+                .count();
+            total += te.len();
         }
-    }
-    progress("final selection on all windows");
-    let (keep, _) = backward_selection(&d.x, &d.y, &d.trial, per, c, progress)?;
+        Some(right as f64 / total.max(1) as f64)
+    } else {
+        None
+    };
+    let keep: Vec<usize> = if o.select {
+        progress("final selection on all windows");
+        backward_selection(&p, per, c, progress)?.0
+    } else {
+        (0..ELECTRODES.len()).collect()
+    };
     let selected = features_of(&keep, per);
-    let raw = columns(&d.x, &selected);
-    let scaler = Standardizer::fit(&raw);
-    let xs: Vec<Vec<f64>> = raw.iter().map(|r| scaler.apply(r)).collect();
     progress("training the final model with calibrated probabilities");
-    let svc = Svc::train_with_probability(&xs, &d.y, c, gamma_scale(&xs))?;
+    let mut model = fit(d, &all, &selected, c, o.adaptation, spec.fs, true)?;
+    model.trained_on = files.iter().map(|f| f.display().to_string()).collect();
+    model.spec = spec;
     let mut counts: std::collections::BTreeMap<i8, usize> = Default::default();
     for &y in &d.y {
         *counts.entry(y).or_default() += 1;
     }
     let report = TrainReport {
         class_counts: counts.into_iter().collect(),
+        grouping,
         c,
         cv_all_features,
-        nested_cv_accuracy: right as f64 / total.max(1) as f64,
+        nested_cv_accuracy,
         selected_electrodes: keep.iter().map(|&g| ELECTRODES[g].to_string()).collect(),
     };
-    let model = Model {
+    Ok((model, report))
+}
+
+/// A model on the windows `idx` of `d` with features `cols`: adaptive statistics (if any) from
+/// those windows, the scaler on the standardised rows, the SVM (with probabilities if asked).
+fn fit(
+    d: &Dataset,
+    idx: &[usize],
+    cols: &[usize],
+    c: f64,
+    adaptation: Adaptation,
+    fs: f64,
+    probability: bool,
+) -> Result<Model, String> {
+    let raw: Vec<Vec<f64>> = idx
+        .iter()
+        .map(|&i| cols.iter().map(|&k| d.x[i][k]).collect())
+        .collect();
+    let (rows, adapt_init) = match adaptation {
+        Adaptation::Global => (raw, None),
+        Adaptation::PerRun { tau_s } => {
+            let refs: Vec<&[f64]> = raw.iter().map(|r| r.as_slice()).collect();
+            let init = RunningStats::pooled(&refs);
+            let run: Vec<usize> = idx.iter().map(|&i| d.run[i]).collect();
+            let start: Vec<usize> = idx.iter().map(|&i| d.start[i]).collect();
+            (
+                normalise_runs(&raw, &run, &start, fs, &init, tau_s),
+                Some(init),
+            )
+        }
+    };
+    let scaler = Standardizer::fit(&rows);
+    let xs: Vec<Vec<f64>> = rows.iter().map(|r| scaler.apply(r)).collect();
+    let y: Vec<i8> = idx.iter().map(|&i| d.y[i]).collect();
+    let svc = if probability {
+        Svc::train_with_probability(&xs, &y, c, gamma_scale(&xs))?
+    } else {
+        Svc::train(&xs, &y, c, gamma_scale(&xs))?
+    };
+    Ok(Model {
         version: MODEL_VERSION,
-        spec,
+        spec: FeatureSpec {
+            fs,
+            ..FeatureSpec::default()
+        },
         electrodes: ELECTRODES.iter().map(|e| e.to_string()).collect(),
-        selected,
+        selected: cols.to_vec(),
         scaler,
         svc,
-        trained_on: files.iter().map(|f| f.display().to_string()).collect(),
-    };
-    Ok((model, report))
+        trained_on: vec![],
+        adaptation,
+        adapt_init,
+    })
+}
+
+/// 3-class predictions of `m` for the windows `idx` of `d`, each run standardised in window
+/// order by its own session.
+fn predict_runs(m: &Model, d: &Dataset, idx: &[usize]) -> Vec<i8> {
+    let mut sessions: std::collections::BTreeMap<usize, Session> = Default::default();
+    idx.iter()
+        .map(|&i| {
+            let s = sessions.entry(d.run[i]).or_insert_with(|| m.session());
+            let mut row: Vec<f64> = m.selected.iter().map(|&k| d.x[i][k]).collect();
+            s.prepare(&mut row, d.start[i] as u64);
+            m.svc.predict(&m.scaler.apply(&row))
+        })
+        .collect()
 }
 
 impl Model {
@@ -295,13 +568,39 @@ impl Model {
             .collect()
     }
 
-    /// Class and class probabilities (in `svc.classes` order) for a full feature vector.
+    /// A recording's standardisation state (start it anew for every recording or stream).
+    pub fn session(&self) -> Session {
+        Session {
+            stats: match (self.adaptation, &self.adapt_init) {
+                (Adaptation::PerRun { tau_s }, Some(init)) => Some((init.clone(), tau_s)),
+                _ => None,
+            },
+            last_start: None,
+            fs: self.spec.fs,
+        }
+    }
+
+    /// Class and class probabilities (in `svc.classes` order) for a full feature vector, with
+    /// the model's fixed standardisation only (a per-run model: its starting statistics, not
+    /// updated; see [`Self::classify_in`]).
     pub fn classify(&self, features: &[f64]) -> Option<(i8, Vec<f64>)> {
-        let row: Vec<f64> = self
+        self.classify_in(&mut self.session(), features, 0)
+    }
+
+    /// Class and class probabilities for the full feature vector of the window starting at
+    /// sample `start` of the recording whose standardisation state is `session`.
+    pub fn classify_in(
+        &self,
+        session: &mut Session,
+        features: &[f64],
+        start: u64,
+    ) -> Option<(i8, Vec<f64>)> {
+        let mut row: Vec<f64> = self
             .selected
             .iter()
             .map(|&k| features.get(k).copied())
             .collect::<Option<_>>()?;
+        session.prepare(&mut row, start);
         let z = self.scaler.apply(&row);
         let d = self.svc.decisions(&z);
         Some((self.svc.vote(&d), self.svc.probabilities_from(&d)?))
@@ -330,6 +629,11 @@ impl Model {
             .iter()
             .any(|&k| k >= m.electrodes.len() * m.spec.components)
             || m.scaler.mean.len() != m.selected.len()
+            || m.adapt_init.as_ref().is_some_and(|s| {
+                s.mean.len() != m.selected.len() || s.var.len() != m.selected.len()
+            })
+            || (matches!(m.adaptation, Adaptation::PerRun { tau_s } if !(tau_s.is_finite() && tau_s > 0.0))
+                || matches!(m.adaptation, Adaptation::PerRun { .. }) && m.adapt_init.is_none())
         {
             return Err(format!(
                 "{}: inconsistent model (selected features and scaler disagree)",
@@ -344,19 +648,20 @@ impl Model {
 /// on the task windows, where a "rest" prediction counts as wrong; rest/task as class 0 vs not).
 pub fn evaluate(model: &Model, files: &[&Path]) -> Result<Vec<Report>, String> {
     let d = load(files, &model.spec)?;
-    let pred: Vec<i8> =
-        d.x.iter()
-            .map(|x| {
-                model
-                    .classify(x)
-                    .map(|p| p.0)
-                    .ok_or("model does not fit the features")
-            })
-            .collect::<Result<_, _>>()?;
-    Ok([Task::ThreeClass, Task::LeftRight, Task::RestTask]
+    if model.selected.iter().any(|&k| k >= d.x[0].len()) {
+        return Err("model does not fit the features".into());
+    }
+    let all: Vec<usize> = (0..d.x.len()).collect();
+    let pred = predict_runs(model, &d, &all);
+    Ok(scores(&d.y, &pred))
+}
+
+/// The three tasks' reports of 3-class predictions.
+pub fn scores(y: &[i8], pred: &[i8]) -> Vec<Report> {
+    [Task::ThreeClass, Task::LeftRight, Task::RestTask]
         .iter()
-        .map(|&t| crate::cv::score(t, &d.y, &pred))
-        .collect())
+        .map(|&t| crate::cv::score(t, y, pred))
+        .collect()
 }
 
 #[cfg(test)]
@@ -405,7 +710,12 @@ mod tests {
             log.push(m.to_string())
         })
         .unwrap();
-        assert!(report.nested_cv_accuracy >= 0.8, "{report:?}");
+        assert!(report.nested_cv_accuracy.unwrap() >= 0.8, "{report:?}");
+        assert_eq!(
+            report.grouping,
+            Grouping::Trials,
+            "one run: trial-grouped folds"
+        );
         assert!(report.cv_all_features[0].accuracy >= 0.8, "{report:?}");
         let motor = ["C3", "C4", "C1", "C2", "FC1", "FC2", "CP1", "CP2"];
         assert!(
@@ -462,5 +772,111 @@ mod tests {
             sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 7,
             "{sizes:?}"
         );
+    }
+
+    #[test]
+    fn folds_are_by_run_with_two_runs_or_more() {
+        let run = [3, 3, 7, 7, 7, 3];
+        let trial = [0, 0, 1, 2, 2, 3];
+        let (f, g) = folds_of(&run, &trial, 5);
+        assert_eq!(g, Grouping::Runs);
+        assert_eq!(f, vec![0, 0, 1, 1, 1, 0]);
+        // One run: trial-grouped folds.
+        let (f, g) = folds_of(&[0; 6], &trial, 2);
+        assert_eq!(g, Grouping::Trials);
+        assert_eq!(f[0], f[1]);
+        assert_eq!(f[3], f[4]);
+    }
+
+    /// A per-run model: the offline prediction of a recording (each run standardised in window
+    /// order) equals the online path's window by window, and the model file keeps the
+    /// adaptation; a run whose EEG is scaled by a constant gain (log-power shifted) is
+    /// classified as well as the unscaled one by the adaptive model, while the global one drops
+    /// (negative control).
+    #[test]
+    fn per_run_standardisation_follows_a_shifted_run() {
+        let dir = std::env::temp_dir().join(format!("stack-model-adapt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files: Vec<std::path::PathBuf> = (0..2)
+            .map(|k| {
+                let p = dir.join(format!("run{k}.edf"));
+                write_edf(
+                    &generate(&Settings {
+                        trials: 12,
+                        seed: 40 + k as u64,
+                        ..Settings::default()
+                    }),
+                    &p,
+                )
+                .unwrap();
+                p
+            })
+            .collect();
+        let spec = FeatureSpec {
+            step: 64,
+            ..FeatureSpec::default()
+        };
+        let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
+        let d = load(&paths, &spec).unwrap();
+        let o = |adaptation| TrainOptions {
+            spec,
+            c_grid: vec![1.0],
+            select: false,
+            nested: false,
+            adaptation,
+            grouping: None,
+        };
+        let train: Vec<usize> = (0..d.x.len()).filter(|&i| d.run[i] == 0).collect();
+        let test: Vec<usize> = (0..d.x.len()).filter(|&i| d.run[i] == 1).collect();
+        let (dtr, dte) = (subset(&d, &train), subset(&d, &test));
+        let adaptive = Adaptation::PerRun { tau_s: 10.0 };
+        let (m, _) = train_on(&dtr, &o(adaptive), &paths[..1], &mut |_| {}).unwrap();
+        assert_eq!(m.adaptation, adaptive);
+        let back = {
+            let f = dir.join("m.json");
+            m.save(&f).unwrap();
+            Model::load(&f).unwrap()
+        };
+        let (a, b) = (
+            back.adapt_init.as_ref().unwrap(),
+            m.adapt_init.as_ref().unwrap(),
+        );
+        for (x, y) in a.mean.iter().chain(&a.var).zip(b.mean.iter().chain(&b.var)) {
+            assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0), "{x} {y}");
+        }
+        // Offline = the session fed window by window.
+        let offline = predict(&back, &dte);
+        let mut s = back.session();
+        let online: Vec<i8> = (0..dte.x.len())
+            .map(|i| {
+                back.classify_in(&mut s, &dte.x[i], dte.start[i] as u64)
+                    .unwrap()
+                    .0
+            })
+            .collect();
+        assert_eq!(offline, online);
+        // A gain of 3 on every channel adds log10(9) to every log-power feature.
+        let mut shifted = dte.clone();
+        for r in &mut shifted.x {
+            for v in r.iter_mut() {
+                *v += 9f64.log10();
+            }
+        }
+        // Scored after the running statistics have settled (three time constants).
+        let acc = |m: &Model, d: &Dataset| {
+            let p = predict(m, d);
+            let late: Vec<usize> = (0..d.y.len())
+                .filter(|&i| d.start[i] as f64 >= 3.0 * 10.0 * spec.fs)
+                .collect();
+            let (y, p): (Vec<i8>, Vec<i8>) = late.iter().map(|&i| (d.y[i], p[i])).unzip();
+            scores(&y, &p)[0].accuracy
+        };
+        let (g, _) = train_on(&dtr, &o(Adaptation::Global), &paths[..1], &mut |_| {}).unwrap();
+        let (a_plain, a_shift) = (acc(&back, &dte), acc(&back, &shifted));
+        let (g_plain, g_shift) = (acc(&g, &dte), acc(&g, &shifted));
+        assert!(a_plain >= 0.7 && g_plain >= 0.7, "{a_plain} {g_plain}");
+        assert!(a_shift >= a_plain - 0.1, "adaptive: {a_plain} -> {a_shift}");
+        assert!(g_shift < g_plain - 0.2, "global: {g_plain} -> {g_shift}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::debounce::{DebounceSettings, Debouncer};
 use crate::features::Extractor;
-use crate::model::Model;
+use crate::model::{Model, Session};
 use stack_ipc::{BmiCommand, Header, bmi_flags};
 use std::collections::VecDeque;
 
@@ -18,6 +18,10 @@ pub struct Decision {
     pub probabilities: [f64; 3],
     /// The EEG stream is stale (or the window not yet full): never an evasion.
     pub no_signal: bool,
+    /// The SVM's vote on this window before debouncing (0 without a window).
+    pub raw_class: i8,
+    /// Index (in the stream) one past the window's last sample; None before any EEG.
+    pub window_end: Option<u64>,
 }
 
 impl Decision {
@@ -48,6 +52,8 @@ pub struct OnlineClassifier {
     stale_s: f64,
     last_chunk_t: Option<f64>,
     needed: Vec<bool>,
+    session: Session,
+    end_sample: Option<u64>,
     /// Decisions made.
     pub decisions: u64,
     /// Decisions flagged "no signal".
@@ -63,7 +69,10 @@ impl OnlineClassifier {
         let n = model.electrodes.len();
         let window = model.spec.window;
         let needed = model.needed_channels();
+        let session = model.session();
         Ok(Self {
+            session,
+            end_sample: None,
             model,
             extractor,
             buffers: vec![VecDeque::with_capacity(window + 64); n],
@@ -78,8 +87,18 @@ impl OnlineClassifier {
         })
     }
 
-    /// Appends samples (`channels[c]` for each electrode) received at time `t`.
+    /// Appends samples (`channels[c]` for each electrode) received at time `t`, following the
+    /// previous ones.
     pub fn push(&mut self, t: f64, channels: &[&[f64]]) {
+        let first = self.end_sample.unwrap_or(0);
+        self.push_at(t, first, channels);
+    }
+
+    /// Appends samples whose first has index `first_sample` in the stream (`channels[c]` for
+    /// each electrode), received at time `t`.
+    pub fn push_at(&mut self, t: f64, first_sample: u64, channels: &[&[f64]]) {
+        let n = channels.first().map_or(0, |c| c.len()) as u64;
+        self.end_sample = Some(first_sample + n);
         for (b, x) in self.buffers.iter_mut().zip(channels) {
             b.extend(x.iter().copied());
             while b.len() > self.window {
@@ -99,6 +118,8 @@ impl OnlineClassifier {
             value: 0.0,
             probabilities: [1.0, 0.0, 0.0],
             no_signal: true,
+            raw_class: 0,
+            window_end: self.end_sample,
         };
         if stale || !full {
             self.no_signal += 1;
@@ -111,10 +132,14 @@ impl OnlineClassifier {
             .iter()
             .map(|b| b.iter().copied().collect())
             .collect();
+        let start = self
+            .end_sample
+            .unwrap_or(0)
+            .saturating_sub(self.window as u64);
         let Some((class, probs)) = self
             .extractor
             .features_of(&channels, 0, &self.needed)
-            .and_then(|x| self.model.classify(&x))
+            .and_then(|x| self.model.classify_in(&mut self.session, &x, start))
         else {
             self.no_signal += 1;
             return none;
@@ -136,6 +161,8 @@ impl OnlineClassifier {
             value: if out != 0 { p_of(out) } else { 0.0 },
             probabilities,
             no_signal: false,
+            raw_class: class,
+            window_end: self.end_sample,
         }
     }
 }

@@ -32,12 +32,49 @@ pub struct ReplayReport {
     pub median_latency_s: Option<f64>,
 }
 
+/// One decision of the online path on a window.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WindowDecision {
+    /// Index one past the window's last sample.
+    pub window_end: u64,
+    /// The SVM's vote on the window.
+    pub raw_class: i8,
+    /// The debounced class published.
+    pub class: i8,
+    /// Probabilities of (0, 1, -1).
+    pub probabilities: [f64; 3],
+    /// No decision possible (the window not yet full).
+    pub no_signal: bool,
+}
+
+impl WindowDecision {
+    /// The record of decision `d` (None before any EEG).
+    pub fn of(d: &crate::online::Decision) -> Option<Self> {
+        Some(Self {
+            window_end: d.window_end?,
+            raw_class: d.raw_class,
+            class: d.class,
+            probabilities: d.probabilities,
+            no_signal: d.no_signal,
+        })
+    }
+}
+
 /// Replays `edf` through `model` with debouncer `settings`.
 pub fn replay(
     model: &Model,
     edf: &Path,
     settings: DebounceSettings,
 ) -> Result<ReplayReport, String> {
+    replay_decisions(model, edf, settings).map(|r| r.0)
+}
+
+/// [`replay`], with every decision of the online path.
+pub fn replay_decisions(
+    model: &Model,
+    edf: &Path,
+    settings: DebounceSettings,
+) -> Result<(ReplayReport, Vec<WindowDecision>), String> {
     let f = EdfFile::read(edf).map_err(|e| e.to_string())?;
     let ch = channels(&f).map_err(|e| format!("{}: {e}", edf.display()))?;
     let spec = model.spec;
@@ -55,12 +92,14 @@ pub fn replay(
         .collect();
     let segment_at = |t: f64| segments.iter().position(|s| t >= s.1 && t < s.2);
     let mut emitted: Vec<(f64, i8)> = Vec::new();
+    let mut decisions = Vec::new();
     let mut end = chunk;
     while end <= n {
         let t = end as f64 / spec.fs; // the decision is available at the chunk's end
         let part: Vec<&[f64]> = ch.iter().map(|c| &c[end - chunk..end]).collect();
         online.push(t, &part);
         let d = online.decide(t);
+        decisions.extend(WindowDecision::of(&d));
         if d.class != 0 {
             emitted.push((t, d.class));
         }
@@ -98,16 +137,19 @@ pub fn replay(
         }
     }
     latencies.sort_by(f64::total_cmp);
-    Ok(ReplayReport {
-        duration_s: n as f64 / spec.fs,
-        evasions: emitted.len(),
-        false_evasions_per_min: false_evasions as f64 / (rest_s / 60.0).max(1e-9),
-        rest_s,
-        task_segments: tasks.len(),
-        detected,
-        wrong_direction: wrong,
-        median_latency_s: latencies.get(latencies.len() / 2).copied(),
-    })
+    Ok((
+        ReplayReport {
+            duration_s: n as f64 / spec.fs,
+            evasions: emitted.len(),
+            false_evasions_per_min: false_evasions as f64 / (rest_s / 60.0).max(1e-9),
+            rest_s,
+            task_segments: tasks.len(),
+            detected,
+            wrong_direction: wrong,
+            median_latency_s: latencies.get(latencies.len() / 2).copied(),
+        },
+        decisions,
+    ))
 }
 
 #[cfg(test)]

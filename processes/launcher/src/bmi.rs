@@ -1,8 +1,10 @@
 //! `stack bmi train` and `stack bmi eval`: from EDF files to a model file and a report.
 
+use stack_classifier::adapt::Adaptation;
 use stack_classifier::cv::Report;
 use stack_classifier::features::FeatureSpec;
-use stack_classifier::model::{Model, evaluate, train_with};
+use stack_classifier::held_out::{Method, held_out};
+use stack_classifier::model::{Model, TrainOptions, evaluate, train_opts};
 use std::path::{Path, PathBuf};
 
 fn print_report(r: &Report) {
@@ -33,14 +35,15 @@ pub fn train_cmd(
     out: &Path,
     step_ms: u32,
     band_lo_hz: f64,
+    adapt_tau_s: Option<f64>,
 ) -> Result<i32, String> {
     let files = check_files(edf)?;
-    let mut spec = FeatureSpec::default();
-    let step = (step_ms as f64 * spec.fs / 1000.0).round() as usize;
-    if step == 0 || step > spec.window {
-        return Err(format!("--step-ms: expected 7..=2000 ms, found {step_ms}"));
-    }
-    spec.step = step;
+    let adaptation = match adapt_tau_s {
+        None => Adaptation::Global,
+        Some(t) if t.is_finite() && (1.0..=3600.0).contains(&t) => Adaptation::PerRun { tau_s: t },
+        Some(t) => return Err(format!("--adapt-tau-s: expected 1..=3600 s, found {t}")),
+    };
+    let mut spec = spec_of(step_ms)?;
     let top = band_lo_hz + spec.width_hz * spec.components as f64;
     if !(band_lo_hz.is_finite() && band_lo_hz >= 0.0 && top <= spec.fs / 2.0) {
         return Err(format!(
@@ -50,9 +53,12 @@ pub fn train_cmd(
     }
     spec.band_lo_hz = band_lo_hz;
     let started = std::time::Instant::now();
-    let (model, report) = train_with(&files, spec, &[0.5, 1.0, 2.0, 4.0], &mut |m| {
-        eprintln!("stack bmi: {m}")
-    })?;
+    let o = TrainOptions {
+        spec,
+        adaptation,
+        ..TrainOptions::default()
+    };
+    let (model, report) = train_opts(&files, &o, &mut |m| eprintln!("stack bmi: {m}"))?;
     model.save(out)?;
     println!(
         "== stack bmi train: {} file(s), {:.1} s ==",
@@ -64,22 +70,98 @@ pub fn train_cmd(
         report.class_counts
     );
     println!(
-        "C = {} (by trial-grouped 5-fold CV), gamma = 'scale'",
-        report.c
+        "C = {} (CV folds grouped by {}), gamma = 'scale', standardisation {:?}",
+        report.c,
+        match report.grouping {
+            stack_classifier::model::Grouping::Runs => "run: leave one run out",
+            stack_classifier::model::Grouping::Trials => "trial: 5 folds",
+        },
+        model.adaptation
     );
     println!("cross-validated on all 156 features:");
     for r in &report.cv_all_features {
         print_report(r);
     }
-    println!(
-        "nested CV accuracy of the whole selection procedure (3-class): {:.4}",
-        report.nested_cv_accuracy
-    );
+    if let Some(a) = report.nested_cv_accuracy {
+        println!("nested CV accuracy of the whole selection procedure (3-class): {a:.4}");
+    }
     println!(
         "selected electrodes: {}",
         report.selected_electrodes.join(", ")
     );
     println!("model written to {}", out.display());
+    Ok(0)
+}
+
+/// The feature specification with windows every `step_ms`.
+fn spec_of(step_ms: u32) -> Result<FeatureSpec, String> {
+    let mut spec = FeatureSpec::default();
+    let step = (step_ms as f64 * spec.fs / 1000.0).round() as usize;
+    if step == 0 || step > spec.window {
+        return Err(format!("--step-ms: expected 7..=2000 ms, found {step_ms}"));
+    }
+    spec.step = step;
+    Ok(spec)
+}
+
+/// `stack bmi eval --held-out --edf RUN... [--method M,...] [--step-ms 100] [--json]`.
+pub fn held_out_cmd(
+    edf: &[PathBuf],
+    methods: &[String],
+    step_ms: u32,
+    json: bool,
+) -> Result<i32, String> {
+    let files = check_files(edf)?;
+    let methods: Vec<Method> = methods
+        .iter()
+        .map(|m| Method::parse(m.trim()))
+        .collect::<Result<_, _>>()?;
+    let spec = spec_of(step_ms)?;
+    let started = std::time::Instant::now();
+    let splits = held_out(&files, &methods, spec, &mut |m| eprintln!("stack bmi: {m}"))?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "runs": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+                "step_ms": step_ms,
+                "splits": splits,
+            }))
+            .map_err(|e| e.to_string())?
+        );
+        return Ok(0);
+    }
+    println!(
+        "== stack bmi eval --held-out: {} runs, {} method(s), {:.1} s ==",
+        files.len(),
+        methods.len(),
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "| held-out run | method | C | electrodes | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for s in &splits {
+        let cell = |i: usize| {
+            format!(
+                "{:.3} / {:.3}",
+                s.reports[i].accuracy, s.reports[i].balanced_accuracy
+            )
+        };
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            Path::new(&s.test)
+                .file_stem()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_default(),
+            s.method.name(),
+            s.c,
+            s.electrodes.len(),
+            cell(0),
+            cell(1),
+            cell(2)
+        );
+    }
     Ok(0)
 }
 
@@ -136,6 +218,7 @@ pub fn replay_cmd(
     hold_ms: u32,
     threshold: f64,
     refractory_ms: u32,
+    decisions: Option<&Path>,
 ) -> Result<i32, String> {
     if !(0.0..=1.0).contains(&threshold) {
         return Err(format!(
@@ -148,7 +231,15 @@ pub fn replay_cmd(
         threshold,
         refractory_s: refractory_ms as f64 * 1e-3,
     };
-    let r = stack_classifier::replay::replay(&m, edf, settings)?;
+    let (r, windows) = stack_classifier::replay::replay_decisions(&m, edf, settings)?;
+    if let Some(p) = decisions {
+        let mut text = String::new();
+        for w in &windows {
+            text.push_str(&serde_json::to_string(w).map_err(|e| e.to_string())?);
+            text.push('\n');
+        }
+        std::fs::write(p, text).map_err(|e| format!("--decisions: {}: {e}", p.display()))?;
+    }
     println!("{}", serde_json::to_string_pretty(&serde_json::json!({"model": model.display().to_string(), "edf": edf.display().to_string(), "debounce": settings, "report": r})).map_err(|e| e.to_string())?);
     Ok(0)
 }

@@ -30,6 +30,10 @@ pub enum BmiCommand {
         /// Lower edge of the twelve 2 Hz components, Hz (default band 4-28 Hz).
         #[arg(long, default_value_t = 4.0)]
         band_lo_hz: f64,
+        /// Standardise each recording by running statistics with this time constant, s
+        /// (absent: one global standardisation, the seed's).
+        #[arg(long)]
+        adapt_tau_s: Option<f64>,
     },
     /// Replay a recording through the online path (2 s window, a decision every 100 ms,
     /// debouncing): false evasions per minute at rest, detection and latency in imagery.
@@ -49,6 +53,10 @@ pub enum BmiCommand {
         /// No new evasion within this time after one, ms.
         #[arg(long, default_value_t = 3000)]
         refractory_ms: u32,
+        /// Also write every decision (window end sample, SVM vote, debounced class,
+        /// probabilities) as JSON lines to this file.
+        #[arg(long)]
+        decisions: Option<PathBuf>,
     },
     /// The real EEG in the closed loop: N trials of the scenario on the runner, each with the
     /// cued replay of FILE (rest, then from the obstacle's appearance an imagery segment of the
@@ -73,14 +81,34 @@ pub enum BmiCommand {
         #[arg(long)]
         json: bool,
     },
-    /// Evaluate a model on EDF+ recordings: 3-class, left/right and rest/task.
+    /// Evaluate a model on EDF+ recordings (--model), or the training methods on held-out
+    /// runs (--held-out: for every run, train on the others and test on it): 3-class,
+    /// left/right and rest/task.
     Eval {
-        /// Model file.
-        #[arg(long)]
-        model: PathBuf,
-        /// EDF+ recordings.
+        /// Model file (without --held-out).
+        #[arg(
+            long,
+            required_unless_present = "held_out",
+            conflicts_with = "held_out"
+        )]
+        model: Option<PathBuf>,
+        /// EDF+ recordings (with --held-out: the runs, each held out once).
         #[arg(long, num_args = 1.., required = true)]
         edf: Vec<PathBuf>,
+        /// Leave-one-run-out evaluation of the training methods.
+        #[arg(long)]
+        held_out: bool,
+        /// Methods to evaluate with --held-out (comma-separated): plain, plain-adaptive,
+        /// seed-trials, seed-runs, adaptive-runs.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "plain,seed-trials,seed-runs,adaptive-runs"
+        )]
+        method: Vec<String>,
+        /// With --held-out: window step inside a segment, ms.
+        #[arg(long, default_value_t = 100)]
+        step_ms: u32,
         /// Print JSON.
         #[arg(long)]
         json: bool,

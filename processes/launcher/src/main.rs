@@ -112,8 +112,19 @@ fn run(command: Command) -> Result<i32, String> {
                 out,
                 step_ms,
                 band_lo_hz,
-            } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz),
-            BmiCommand::Eval { model, edf, json } => bmi::eval_cmd(&model, &edf, json),
+                adapt_tau_s,
+            } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz, adapt_tau_s),
+            BmiCommand::Eval {
+                model,
+                edf,
+                held_out,
+                method,
+                step_ms,
+                json,
+            } => match (model, held_out) {
+                (Some(model), false) => bmi::eval_cmd(&model, &edf, json),
+                _ => bmi::held_out_cmd(&edf, &method, step_ms, json),
+            },
             BmiCommand::ClosedLoop {
                 model,
                 edf,
@@ -128,7 +139,15 @@ fn run(command: Command) -> Result<i32, String> {
                 hold_ms,
                 threshold,
                 refractory_ms,
-            } => bmi::replay_cmd(&model, &edf, hold_ms, threshold, refractory_ms),
+                decisions,
+            } => bmi::replay_cmd(
+                &model,
+                &edf,
+                hold_ms,
+                threshold,
+                refractory_ms,
+                decisions.as_deref(),
+            ),
         },
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
