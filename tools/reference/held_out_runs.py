@@ -15,6 +15,10 @@ Nothing is read from the Rust code. Deterministic with the pinned versions
 
 Usage:
   python3 tools/reference/held_out_runs.py [EDF ...] [--json FILE]
+
+tests/golden/held_out_runs.json (read by processes/classifier/tests/reference_protocol.rs) is
+  python3 tools/reference/held_out_runs.py data/eegmmidb/S001/S001R04.edf \
+      data/eegmmidb/S001/S001R08.edf --json tests/golden/held_out_runs.json
 """
 
 import argparse
@@ -57,7 +61,8 @@ def score(task, t, p):
     classes = np.unique(t)
     recalls = [np.mean(p[t == c] == c) for c in classes]
     return {"task": task, "n_windows": int(len(t)), "accuracy": float(np.mean(t == p)),
-            "balanced_accuracy": float(np.mean(recalls))}
+            "balanced_accuracy": float(np.mean(recalls)),
+            "counts": [int(np.sum(t == c)) for c in classes]}
 
 
 def main():

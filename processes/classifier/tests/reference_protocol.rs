@@ -140,3 +140,56 @@ fn cross_validation_matches_sklearn_figures() {
         );
     }
 }
+
+/// The held-out-run evaluation's plain method (C = 1, all 156 features, one scaler) against
+/// scikit-learn's SVC on the same split (tests/golden/held_out_runs.json from
+/// tools/reference/held_out_runs.py): trained on one imagery run, scored on the other, every
+/// task's accuracy and balanced accuracy agree.
+#[test]
+fn plain_held_out_runs_match_scikit_learn() {
+    use stack_classifier::held_out::{Method, held_out};
+    let g: stack_golden::held_out::Golden = stack_golden::load("held_out_runs.json");
+    let dir = stack_golden::eeg_dir();
+    let files = [dir.join("S001R04.edf"), dir.join("S001R08.edf")];
+    let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
+    let splits = held_out(
+        &paths,
+        &[Method::Plain],
+        FeatureSpec::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(splits.len(), g.splits.len());
+    let stem = |p: &str| {
+        std::path::Path::new(p)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string()
+    };
+    for want in &g.splits {
+        let got = splits
+            .iter()
+            .find(|s| stem(&s.test) == want.test)
+            .unwrap_or_else(|| panic!("no split for {}", want.test));
+        assert_eq!(
+            got.train.iter().map(|t| stem(t)).collect::<Vec<_>>(),
+            want.train
+        );
+        for (r, w) in got.reports.iter().zip(&want.reports) {
+            assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
+            assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
+            assert!(
+                (r.accuracy - w.accuracy).abs() < 1e-12
+                    && (r.balanced_accuracy - w.balanced_accuracy).abs() < 1e-12,
+                "{} {}: Rust {} / {}, scikit-learn {} / {}",
+                want.test,
+                w.task,
+                r.accuracy,
+                r.balanced_accuracy,
+                w.accuracy,
+                w.balanced_accuracy
+            );
+        }
+    }
+}

@@ -483,3 +483,42 @@ pub mod bmi {
         pub predictions: Vec<i8>,
     }
 }
+
+/// `held_out_runs.json` (held_out_runs.py: scikit-learn's plain SVC trained on one S001 imagery
+/// run, tested on the other).
+pub mod held_out {
+    use super::*;
+
+    /// The file.
+    #[derive(Deserialize)]
+    pub struct Golden {
+        /// One per held-out run.
+        pub splits: Vec<Split>,
+    }
+    /// One held-out run.
+    #[derive(Deserialize)]
+    pub struct Split {
+        /// The held-out run (file stem).
+        pub test: String,
+        /// Training runs (file stems).
+        pub train: Vec<String>,
+        /// Training windows.
+        pub n_train: usize,
+        /// 3-class, left/right, rest/task on the held-out run.
+        pub reports: Vec<Report>,
+    }
+    /// One task's score.
+    #[derive(Deserialize)]
+    pub struct Report {
+        /// Task (snake case).
+        pub task: String,
+        /// Windows scored.
+        pub n_windows: usize,
+        /// Accuracy.
+        pub accuracy: f64,
+        /// Balanced accuracy.
+        pub balanced_accuracy: f64,
+        /// Windows per class, classes ascending.
+        pub counts: Vec<usize>,
+    }
+}
