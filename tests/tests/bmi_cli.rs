@@ -106,3 +106,81 @@ fn bad_bmi_inputs_are_one_line_errors() {
         );
     }
 }
+
+/// `stack bmi eval --held-out`: every run held out once per method, as JSON; a single run or an
+/// unknown method is a one-line error. `stack bmi replay --decisions` writes one JSON line per
+/// decision, windows in stream order.
+#[test]
+fn held_out_eval_and_replay_decisions() {
+    let g = TestGraph::new("bmiheld");
+    let (a, b) = (
+        g.synthetic_edf("a.edf", 8, 5),
+        g.synthetic_edf("b.edf", 8, 6),
+    );
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["bmi", "eval", "--held-out", "--step-ms", "400", "--edf"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let (sa, sb) = (a.display().to_string(), b.display().to_string());
+    let out = run_stack(
+        &args(&[&sa, &sb, "--method", "plain,plain-adaptive", "--json"]),
+        Duration::from_secs(300),
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    let splits = j["splits"].as_array().unwrap();
+    assert_eq!(splits.len(), 4, "{j}");
+    for s in splits {
+        assert_ne!(s["train"][0], s["test"], "{s}");
+        assert_eq!(s["reports"].as_array().unwrap().len(), 3, "{s}");
+    }
+    for (extra, needle) in [
+        (vec![sa.as_str()], "at least two runs"),
+        (
+            vec![sa.as_str(), sb.as_str(), "--method", "nope"],
+            "--method",
+        ),
+    ] {
+        let out = run_stack(&args(&extra), Duration::from_secs(60));
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {}", text(&out));
+        assert!(
+            e.lines()
+                .last()
+                .is_some_and(|l| l.starts_with("stack: error: ") && l.contains(needle)),
+            "{extra:?}: {e}"
+        );
+    }
+    let (_, model) = g.train_model(&a);
+    let decisions = g.root.join("decisions.jsonl");
+    let out = run_stack(
+        &[
+            "bmi".into(),
+            "replay".into(),
+            "--model".into(),
+            model.display().to_string(),
+            "--edf".into(),
+            sb.clone(),
+            "--decisions".into(),
+            decisions.display().to_string(),
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&decisions)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(lines.len() > 100, "{}", lines.len());
+    let ends: Vec<u64> = lines
+        .iter()
+        .map(|l| l["window_end"].as_u64().unwrap())
+        .collect();
+    assert!(ends.windows(2).all(|w| w[1] > w[0]), "stream order");
+    assert!(lines.iter().any(|l| !l["no_signal"].as_bool().unwrap()));
+}
