@@ -218,6 +218,21 @@ fn sleep_until_scenario(epoch_ns: u64, t_s: f64) {
     }
 }
 
+/// Sleeps until scenario time `t_s`; false if the launcher exited before.
+fn wait_until_scenario_or_exit(
+    launcher: &mut std::process::Child,
+    epoch_ns: u64,
+    t_s: f64,
+) -> bool {
+    while scenario_s(epoch_ns) < t_s {
+        if let Ok(Some(_)) = launcher.try_wait() {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    true
+}
+
 /// Tries to open a second publisher on `process`'s topic; if that succeeds (it must not), sends
 /// hostile samples for `for_s` s. Returns what happened and whether it was accepted.
 fn rogue(cfg: &WheelchairConfig, graph: &GraphId, process: &str, for_s: f64) -> (String, bool) {
@@ -396,8 +411,15 @@ pub fn run_one(cfg: &WheelchairConfig, plan: &Plan, opts: &RunOptions) -> Result
         ending.leftovers = stack_ipc::cleanup::leftover_files(&graph);
     } else {
         // The observer leaves before the launcher's own clean-up, which needs the graph idle.
-        sleep_until_scenario(epoch_ns, opts.duration_s - 0.3);
+        let early = !wait_until_scenario_or_exit(launcher, epoch_ns, opts.duration_s - 0.3);
         observed = observer.finish()?;
+        if early {
+            // The launcher ended (a failed graph) while the observer was still attached, so its
+            // final clean-up had to leave the shared segment: what remains is this tool's doing,
+            // and the clean-up the next launch does removes it.
+            let _ = launcher.wait();
+            supervisor::clean_up_after_a_crash(&graph);
+        }
         let deadline = Instant::now() + Duration::from_secs_f64(opts.duration_s + 120.0);
         let status = loop {
             match launcher.try_wait() {
