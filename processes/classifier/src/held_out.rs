@@ -157,29 +157,13 @@ pub fn held_out(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synthetic::{Settings, generate, write_edf};
 
     /// Every run is held out once for every method, never in its own training set, and on
     /// synthetic runs the held-out accuracy is above chance; one run is a clear error.
     #[test]
     fn every_run_is_held_out_once_per_method() {
-        let dir = std::env::temp_dir().join(format!("stack-held-out-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let files: Vec<std::path::PathBuf> = (0..2)
-            .map(|k| {
-                let p = dir.join(format!("run{k}.edf"));
-                write_edf(
-                    &generate(&Settings {
-                        trials: 10,
-                        seed: 60 + k as u64,
-                        ..Settings::default()
-                    }),
-                    &p,
-                )
-                .unwrap();
-                p
-            })
-            .collect();
+        let files = crate::synthetic::write_runs("held-out", 2, 10, 60);
+        let dir = files[0].parent().expect("the runs\' folder").to_path_buf();
         let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
         let spec = FeatureSpec {
             step: 64,

@@ -919,23 +919,8 @@ mod tests {
     /// (negative control).
     #[test]
     fn per_run_standardisation_follows_a_shifted_run() {
-        let dir = std::env::temp_dir().join(format!("stack-model-adapt-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let files: Vec<std::path::PathBuf> = (0..2)
-            .map(|k| {
-                let p = dir.join(format!("run{k}.edf"));
-                write_edf(
-                    &generate(&Settings {
-                        trials: 12,
-                        seed: 40 + k as u64,
-                        ..Settings::default()
-                    }),
-                    &p,
-                )
-                .unwrap();
-                p
-            })
-            .collect();
+        let files = crate::synthetic::write_runs("model-adapt", 2, 12, 40);
+        let dir = files[0].parent().expect("the runs\' folder").to_path_buf();
         let spec = FeatureSpec {
             step: 64,
             ..FeatureSpec::default()
