@@ -139,6 +139,18 @@ impl GraphId {
         config
     }
 
+    /// [`Self::iceoryx_config`] as an iceoryx2 config file (TOML): written as
+    /// `config/iceoryx2.toml` in the current folder, it lets the upstream `iox2` CLI see this
+    /// instance (`iox2 service list`, `iox2 service hz`).
+    pub fn iceoryx_config_file(&self) -> Result<String, String> {
+        let body = toml::to_string(&self.iceoryx_config()).map_err(|e| e.to_string())?;
+        Ok(format!(
+            "# iceoryx2 config of graph instance `{}` (root {}), written by `stack iox2-config`:\n\
+             # the upstream `iox2` CLI reads ./config/iceoryx2.toml.\n\n{body}",
+            self.instance, self.root
+        ))
+    }
+
     /// The full service name of `topic` in this graph: `<instance>/<topic>`.
     pub fn service(&self, topic: &str) -> String {
         format!("{}/{}", self.instance, topic)
@@ -197,6 +209,27 @@ mod tests {
         assert_eq!(g.root, "/tmp/x/");
         let c = g.iceoryx_config();
         assert_eq!(c.global.prefix.as_bytes(), b"t42-");
+    }
+
+    /// The file iceoryx2 itself reads back gives this graph's prefix and root.
+    #[test]
+    fn the_config_file_is_read_back_by_iceoryx2() {
+        let root = std::env::temp_dir().join(format!("stack-iox2cfg-{}", std::process::id()));
+        let g = GraphId::new("wc_cfg", &root.display().to_string()).unwrap();
+        let text = g.iceoryx_config_file().unwrap();
+        std::fs::create_dir_all(&root).unwrap();
+        let path = root.join("iceoryx2.toml");
+        std::fs::write(&path, text).unwrap();
+        let file = iceoryx2::prelude::FilePath::new(path.display().to_string().as_bytes()).unwrap();
+        let back = Config::from_file(&file).expect("iceoryx2 reads the file");
+        let want = g.iceoryx_config();
+        assert_eq!(back.global.prefix, want.global.prefix);
+        assert_eq!(back.global.root_path(), want.global.root_path());
+        assert_eq!(back.global.prefix.as_bytes(), b"wc_cfg-");
+        // Another instance's file differs (so the test can fail).
+        let other = GraphId::new("wc_other", &root.display().to_string()).unwrap();
+        assert_ne!(other.iceoryx_config().global.prefix, back.global.prefix);
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The one-shot commands checked from outside: `stack mpc-step`.
+//! The one-shot commands checked from outside: `stack mpc-step`, `stack iox2-config`.
 
 use stack_tests::*;
 use std::time::Duration;
@@ -54,4 +54,33 @@ fn mpc_step_rejects_bad_arguments() {
             "{args:?}: {e}"
         );
     }
+}
+
+/// `stack iox2-config` writes the iceoryx2 config of an instance (what the upstream `iox2` CLI
+/// reads from ./config/iceoryx2.toml); a bad instance name is a one-line error.
+#[test]
+fn iox2_config_names_the_instance_and_its_root() {
+    let g = TestGraph::new("iox2cfg");
+    let out = g.root.join("config/iceoryx2.toml");
+    let mut args = vec!["iox2-config".to_string()];
+    args.extend(g.ipc_args());
+    args.extend(["--out".into(), out.display().to_string()]);
+    let o = run_stack(&args, Duration::from_secs(30));
+    assert!(o.status.success(), "{}", text(&o));
+    let t = std::fs::read_to_string(&out).unwrap();
+    assert!(t.contains(&format!("prefix = \"{}-\"", g.instance)), "{t}");
+    assert!(t.contains(&format!("root-path = \"{}/\"", g.root.display())), "{t}");
+    let o = run_stack(
+        &[
+            "iox2-config".into(),
+            "--instance".into(),
+            "Bad Name".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ],
+        Duration::from_secs(30),
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
 }

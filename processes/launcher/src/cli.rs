@@ -283,6 +283,21 @@ pub enum Command {
         #[arg(long)]
         ipc_root: Option<String>,
     },
+    /// Write the iceoryx2 config file that lets the upstream `iox2` CLI see a graph instance
+    /// (`iox2 service list` / `iox2 service hz` read ./config/iceoryx2.toml).
+    Iox2Config {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Override ipc.instance.
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root.
+        #[arg(long)]
+        ipc_root: Option<String>,
+        /// Where to write it.
+        #[arg(long, default_value = "config/iceoryx2.toml")]
+        out: PathBuf,
+    },
     /// Validate a graph config (and that every process binary can be found).
     Check {
         /// Graph config.

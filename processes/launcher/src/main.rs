@@ -189,6 +189,36 @@ fn run(command: Command) -> Result<i32, String> {
                 fault_cmd::single(&cfg, common, process, fault, at, summary_json)
             }
         }
+        Command::Iox2Config {
+            config,
+            instance,
+            ipc_root,
+            out,
+        } => {
+            let (cfg, file) = load_any(&config)?;
+            let ipc = cfg.common().ipc;
+            let graph = stack_ipc::GraphId::new(
+                &instance.unwrap_or_else(|| ipc.instance.clone()),
+                &ipc_root
+                    .or_else(|| ipc.root.clone())
+                    .unwrap_or_else(stack_ipc::GraphId::default_root),
+            )
+            .map_err(|e| format!("{file}: {e}"))?;
+            let text = graph.iceoryx_config_file()?;
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| format!("--out {}: cannot create: {e}", dir.display()))?;
+            }
+            std::fs::write(&out, text)
+                .map_err(|e| format!("--out {}: cannot write: {e}", out.display()))?;
+            println!(
+                "{}: instance `{}`, root {}; run iox2 from the folder above config/",
+                out.display(),
+                graph.instance,
+                graph.root
+            );
+            Ok(0)
+        }
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {
