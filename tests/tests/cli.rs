@@ -69,7 +69,10 @@ fn iox2_config_names_the_instance_and_its_root() {
     assert!(o.status.success(), "{}", text(&o));
     let t = std::fs::read_to_string(&out).unwrap();
     assert!(t.contains(&format!("prefix = \"{}-\"", g.instance)), "{t}");
-    assert!(t.contains(&format!("root-path = \"{}/\"", g.root.display())), "{t}");
+    assert!(
+        t.contains(&format!("root-path = \"{}/\"", g.root.display())),
+        "{t}"
+    );
     let o = run_stack(
         &[
             "iox2-config".into(),
@@ -83,4 +86,53 @@ fn iox2_config_names_the_instance_and_its_root() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert_eq!(e.trim().lines().count(), 1, "{e}");
+}
+
+/// `stack top --once --json` on a running graph: every process from its heartbeat, the plant
+/// state and the actuator at about their 1 kHz, the plan at about 10 Hz; on an instance that is
+/// not running, a one-line error.
+#[test]
+fn top_sees_every_process_and_the_topic_rates() {
+    let g = TestGraph::new("top");
+    let (args, _json) = g.launch_args(None, Some("10"));
+    let run = Running::start(&args);
+    assert!(
+        wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()
+            == 1),
+        "graph did not start"
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    let mut top = vec!["top".to_string(), "--once".into(), "--json".into()];
+    top.extend(g.ipc_args());
+    let o = run_stack(&top, Duration::from_secs(60));
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("{}", text(&o)));
+    let names: Vec<&str> = v["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["classifier", "dac", "mpc", "plant"], "{v}");
+    let rate = |topic: &str| {
+        v["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["topic"] == topic)
+            .and_then(|t| t["rate_hz"].as_f64())
+            .unwrap_or(f64::NAN)
+    };
+    // Wide bands: a loaded machine slows the loops, but not by a factor of two.
+    assert!((500.0..1500.0).contains(&rate("plant/state")), "{v}");
+    assert!((500.0..1500.0).contains(&rate("plant/actuator")), "{v}");
+    assert!((5.0..15.0).contains(&rate("mpc/plan")), "{v}");
+    assert!(v["processes"][0]["state"] == "running", "{v}");
+    let out = run.wait(Duration::from_secs(60));
+    assert!(out.status.success(), "{}", text(&out));
+    // The graph is gone: nothing to watch.
+    let o = run_stack(&top, Duration::from_secs(30));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(e.contains("nothing of it"), "{e}");
 }

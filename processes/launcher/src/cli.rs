@@ -283,6 +283,27 @@ pub enum Command {
         #[arg(long)]
         ipc_root: Option<String>,
     },
+    /// The running graph, live: processes from their heartbeats, topics with rate, newest
+    /// sample's age and stamp-to-receipt latency.
+    Top {
+        /// Graph config whose ipc.instance / ipc.root to watch (default: the built-in one).
+        config: Option<PathBuf>,
+        /// Override ipc.instance.
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root.
+        #[arg(long)]
+        ipc_root: Option<String>,
+        /// One view, then exit (exit 1 if no process was seen).
+        #[arg(long)]
+        once: bool,
+        /// With --once: print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Seconds per view.
+        #[arg(long, default_value_t = 1.0)]
+        window: f64,
+    },
     /// Write the iceoryx2 config file that lets the upstream `iox2` CLI see a graph instance
     /// (`iox2 service list` / `iox2 service hz` read ./config/iceoryx2.toml).
     Iox2Config {

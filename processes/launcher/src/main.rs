@@ -16,6 +16,7 @@ mod output;
 mod studies;
 mod summary;
 mod supervisor;
+mod top;
 
 use clap::Parser;
 use cli::{BmiCommand, Cli, Command};
@@ -52,6 +53,23 @@ fn load_arm(config: &Path) -> Result<ArmConfig, String> {
             "{f}: key `graph.scenario`: expected \"flexible-arm\", found \"wheelchair\""
         )),
     }
+}
+
+/// The graph instance a config names, with the command line's overrides.
+fn graph_of(
+    config: &Option<PathBuf>,
+    instance: Option<String>,
+    ipc_root: Option<String>,
+) -> Result<stack_ipc::GraphId, String> {
+    let (cfg, file) = load_any(config)?;
+    let ipc = cfg.common().ipc;
+    stack_ipc::GraphId::new(
+        &instance.unwrap_or_else(|| ipc.instance.clone()),
+        &ipc_root
+            .or_else(|| ipc.root.clone())
+            .unwrap_or_else(stack_ipc::GraphId::default_root),
+    )
+    .map_err(|e| format!("{file}: {e}"))
 }
 
 fn run(command: Command) -> Result<i32, String> {
@@ -189,21 +207,21 @@ fn run(command: Command) -> Result<i32, String> {
                 fault_cmd::single(&cfg, common, process, fault, at, summary_json)
             }
         }
+        Command::Top {
+            config,
+            instance,
+            ipc_root,
+            once,
+            json,
+            window,
+        } => top::run(&graph_of(&config, instance, ipc_root)?, once, json, window),
         Command::Iox2Config {
             config,
             instance,
             ipc_root,
             out,
         } => {
-            let (cfg, file) = load_any(&config)?;
-            let ipc = cfg.common().ipc;
-            let graph = stack_ipc::GraphId::new(
-                &instance.unwrap_or_else(|| ipc.instance.clone()),
-                &ipc_root
-                    .or_else(|| ipc.root.clone())
-                    .unwrap_or_else(stack_ipc::GraphId::default_root),
-            )
-            .map_err(|e| format!("{file}: {e}"))?;
+            let graph = graph_of(&config, instance, ipc_root)?;
             let text = graph.iceoryx_config_file()?;
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)
