@@ -133,7 +133,9 @@ fn corpus(target: &str) -> Vec<(String, Vec<u8>)> {
                 .unwrap()
                 .flatten()
                 .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "toml")),
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                // The crate's manifest lives beside the graph configs.
+                .filter(|p| p.file_name().is_some_and(|n| n != "Cargo.toml")),
         );
     }
     files.sort();
@@ -200,6 +202,28 @@ fn numbers_in_range(v: &toml::Value, path: &str) -> Result<(), String> {
             .try_for_each(|(k, x)| numbers_in_range(x, &format!("{path}.{k}"))),
         _ => Ok(()),
     }
+}
+
+/// The corpus files themselves are accepted (a defect file is refused), so the mutants start
+/// from inputs that reach past the first check.
+fn corpus_is_valid(target: &str, accepts: impl Fn(&[u8], &str) -> bool) {
+    for (name, bytes) in corpus(target) {
+        let defect = name.contains("defect");
+        assert_eq!(accepts(&bytes, &name), !defect, "{name}");
+    }
+}
+
+#[test]
+fn corpus_files_are_read() {
+    corpus_is_valid("config", |b, n| {
+        stack_config::parse_any(&String::from_utf8_lossy(b), n).is_ok()
+    });
+    corpus_is_valid("edf", |b, n| {
+        stack_classifier::edf::EdfFile::parse(b, n).is_ok()
+    });
+    corpus_is_valid("model", |b, n| {
+        stack_classifier::model::Model::parse(&String::from_utf8_lossy(b), n).is_ok()
+    });
 }
 
 #[test]
