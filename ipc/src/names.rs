@@ -58,6 +58,27 @@ impl GraphId {
         })
     }
 
+    /// The root a graph uses: the command line's, else the config's, else
+    /// [`Self::default_root`].
+    pub fn root_from(cli: Option<&str>, config: Option<&str>) -> String {
+        cli.or(config)
+            .map(str::to_string)
+            .unwrap_or_else(Self::default_root)
+    }
+
+    /// The graph named by the command line's overrides over the config's `ipc` section.
+    pub fn resolve(
+        cli_instance: Option<&str>,
+        config_instance: &str,
+        cli_root: Option<&str>,
+        config_root: Option<&str>,
+    ) -> Result<Self, NameError> {
+        Self::new(
+            cli_instance.unwrap_or(config_instance),
+            &Self::root_from(cli_root, config_root),
+        )
+    }
+
     /// The default iceoryx2 root of this user: `$XDG_RUNTIME_DIR/stack-iceoryx2/` when that is
     /// a private directory of the user, else `/tmp/stack-iceoryx2-<uid>/`.
     pub fn default_root() -> String {

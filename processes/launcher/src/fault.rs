@@ -492,7 +492,5 @@ pub fn instance_base() -> String {
 
 /// The IPC root for the runs.
 pub fn root_of(cfg: &WheelchairConfig, ipc_root: Option<String>) -> String {
-    ipc_root
-        .or_else(|| cfg.ipc.root.clone())
-        .unwrap_or_else(GraphId::default_root)
+    GraphId::root_from(ipc_root.as_deref(), cfg.ipc.root.as_deref())
 }

@@ -63,11 +63,11 @@ fn graph_of(
 ) -> Result<stack_ipc::GraphId, String> {
     let (cfg, file) = load_any(config)?;
     let ipc = cfg.common().ipc;
-    stack_ipc::GraphId::new(
-        &instance.unwrap_or_else(|| ipc.instance.clone()),
-        &ipc_root
-            .or_else(|| ipc.root.clone())
-            .unwrap_or_else(stack_ipc::GraphId::default_root),
+    stack_ipc::GraphId::resolve(
+        instance.as_deref(),
+        &ipc.instance,
+        ipc_root.as_deref(),
+        ipc.root.as_deref(),
     )
     .map_err(|e| format!("{file}: {e}"))
 }

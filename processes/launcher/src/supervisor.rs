@@ -57,16 +57,13 @@ fn describe(status: &ExitStatus) -> String {
 pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     let cfg = any.common();
     signals::install();
-    let instance = opts
-        .instance
-        .clone()
-        .unwrap_or_else(|| cfg.ipc.instance.clone());
-    let root = opts
-        .ipc_root
-        .clone()
-        .or_else(|| cfg.ipc.root.clone())
-        .unwrap_or_else(GraphId::default_root);
-    let graph = GraphId::new(&instance, &root).map_err(|e| format!("{}: {e}", opts.file))?;
+    let graph = GraphId::resolve(
+        opts.instance.as_deref(),
+        &cfg.ipc.instance,
+        opts.ipc_root.as_deref(),
+        cfg.ipc.root.as_deref(),
+    )
+    .map_err(|e| format!("{}: {e}", opts.file))?;
     if let Some(d) = opts.duration_s {
         if !(d.is_finite() && d > 0.0 && d <= 86_400.0) {
             return Err(format!(

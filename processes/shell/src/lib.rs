@@ -128,16 +128,13 @@ fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> 
         None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
     };
     let config = scenario.common();
-    let instance = args
-        .instance
-        .clone()
-        .unwrap_or_else(|| config.ipc.instance.clone());
-    let root = args
-        .ipc_root
-        .clone()
-        .or_else(|| config.ipc.root.clone())
-        .unwrap_or_else(GraphId::default_root);
-    let graph = GraphId::new(&instance, &root).map_err(|e| e.to_string())?;
+    let graph = GraphId::resolve(
+        args.instance.as_deref(),
+        &config.ipc.instance,
+        args.ipc_root.as_deref(),
+        config.ipc.root.as_deref(),
+    )
+    .map_err(|e| e.to_string())?;
     if !config.processes.contains_key(&args.name) {
         return Err(format!(
             "--name {}: no [processes.{}] in the graph config",
