@@ -8,11 +8,13 @@
 
 mod arm;
 mod error;
+mod realtime;
 mod schema;
 mod validate;
 
 pub use arm::*;
 pub use error::ConfigError;
+pub use realtime::{MAX_CPU, RealtimeSpec, RtPolicy};
 pub use schema::*;
 
 /// The default scenario (`config/wheelchair.toml`), compiled into the binary.

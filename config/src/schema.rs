@@ -488,6 +488,9 @@ pub struct ProcessSpec {
     /// What the launcher does with a hung process.
     #[serde(default)]
     pub on_hang: HangPolicy,
+    /// Real-time settings of the process's loop thread (absent: none asked for).
+    #[serde(default)]
+    pub realtime: Option<crate::RealtimeSpec>,
 }
 
 /// What the launcher does with a process whose heartbeats stopped.

@@ -247,6 +247,9 @@ fn processes(
                 spec.max_restarts,
             ));
         }
+        if let Some(rt) = &spec.realtime {
+            rt.validate(file, &format!("processes.{name}.realtime"))?;
+        }
     }
     Ok(())
 }
