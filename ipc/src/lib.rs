@@ -26,6 +26,7 @@ pub mod clock;
 pub mod fault;
 pub mod names;
 pub mod ports;
+pub mod rt_report;
 pub mod safety;
 pub mod samples;
 pub mod signals;
@@ -33,6 +34,7 @@ pub mod stats;
 
 pub use names::GraphId;
 pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
+pub use rt_report::RealtimeGot;
 pub use safety::*;
 pub use samples::*;
 pub use stats::*;

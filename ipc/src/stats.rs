@@ -192,6 +192,8 @@ pub struct ProcessStats {
     pub rejected_samples: u64,
     /// Loop lateness quantiles p50, p99 and max, ns.
     pub lateness_ns: [u64; 3],
+    /// What the loop thread got of its real-time settings (zero until the loop starts).
+    pub realtime: crate::RealtimeGot,
     /// The role's counters; read and written through [`Counters`] views.
     slots: [u64; COUNTER_SLOTS],
 }
@@ -211,6 +213,7 @@ impl Default for ProcessStats {
             deadline_misses: 0,
             rejected_samples: 0,
             lateness_ns: [0; 3],
+            realtime: crate::RealtimeGot::default(),
             slots: [0; COUNTER_SLOTS],
         }
     }

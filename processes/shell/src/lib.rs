@@ -9,6 +9,8 @@
 //! takes the same arguments, so any process of a graph can be run, debugged or replaced (a real
 //! driver) on its own.
 
+pub mod realtime;
+
 use clap::Parser;
 use stack_config::AnyConfig;
 use stack_ipc::{
@@ -309,12 +311,30 @@ pub struct Loop {
 impl Loop {
     /// A loop at `rate_hz` (validated by the config) for process `j`; a wake-up later than one
     /// period is a deadline miss.
+    ///
+    /// The calling thread becomes the loop thread: it is named `NAME-loop` and gets the
+    /// process's `[processes.NAME.realtime]` settings here; a refused setting is a warning on
+    /// stderr, or under `required = true` ends the process (exit 2). What it got goes into
+    /// every stats sample.
     pub fn new(j: &Joined, rate_hz: f64) -> Self {
+        realtime::name_this_thread(&realtime::thread_name(&j.name));
+        let spec = j
+            .scenario
+            .common()
+            .processes
+            .get(&j.name)
+            .and_then(|p| p.realtime.as_ref());
+        let applied = realtime::apply(spec, &j.name).unwrap_or_else(|e| j.fail(&e));
+        for w in &applied.warnings {
+            eprintln!("{}: warning: {w}", j.binary);
+        }
+        let mut stats = StatsReporter::new(j);
+        stats.stats.realtime = applied.got;
         let period_ns = clock::period_ns(rate_hz);
         Self {
             ticker: clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns),
             period_ns,
-            stats: StatsReporter::new(j),
+            stats,
         }
     }
 
