@@ -11,6 +11,8 @@ need_deps() {
     local missing=()
     dpkg -s libopenblas-dev >/dev/null 2>&1 || missing+=(libopenblas-dev)
     dpkg -s pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
+    # systemd-analyze verify checks the units of `stack deploy` (tests/tests/deploy.rs).
+    command -v systemd-analyze >/dev/null 2>&1 || missing+=(systemd)
     if [ ${#missing[@]} -gt 0 ]; then
         echo "dev.sh: installing ${missing[*]}" >&2
         local sudo=""

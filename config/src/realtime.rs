@@ -44,6 +44,10 @@ pub struct RealtimeSpec {
     /// Lock every page of the process in memory (`mlockall(MCL_CURRENT | MCL_FUTURE)`).
     #[serde(default)]
     pub mlockall: bool,
+    /// Wake this many µs before each deadline and spin on the clock up to it (0..=500, at
+    /// most half the loop's period; 0: sleep to the deadline).
+    #[serde(default)]
+    pub spin_us: u32,
     /// A setting the system refuses ends the process at start (exit 2) instead of a warning.
     #[serde(default)]
     pub required: bool,
@@ -77,6 +81,14 @@ impl RealtimeSpec {
             }
             _ => {}
         }
+        if self.spin_us > 500 {
+            return Err(ConfigError::invalid(
+                file,
+                format!("{key}.spin_us"),
+                "an integer in 0..=500",
+                self.spin_us,
+            ));
+        }
         if self.cpus.len() > 64 {
             return Err(ConfigError::invalid(
                 file,
@@ -104,11 +116,6 @@ impl RealtimeSpec {
             }
         }
         Ok(())
-    }
-
-    /// True when the spec asks for nothing beyond the defaults.
-    pub fn is_default(&self) -> bool {
-        self.policy == RtPolicy::Other && self.cpus.is_empty() && !self.mlockall
     }
 }
 
@@ -167,6 +174,7 @@ mod tests {
             ),
             ("cpus = [1024]", "processes.dac.realtime.cpus", "0..=1023"),
             ("cpus = [1, 1]", "processes.dac.realtime.cpus", "distinct"),
+            ("spin_us = 501", "processes.dac.realtime.spin_us", "0..=500"),
             ("policy = \"deadline\"", "processes.dac.realtime.policy", ""),
             ("nice = 3", "processes.dac.realtime", "unknown field"),
         ] {
@@ -179,5 +187,25 @@ mod tests {
         }
         // Negative control: the same section in range is accepted.
         assert!(with_rt("policy = \"rr\", priority = 99, cpus = [0, 1023]").is_ok());
+    }
+
+    #[test]
+    fn the_shipped_rt_config_asks_for_fifo_on_both_fast_loops() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("wheelchair-rt.toml");
+        let c = crate::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        for (name, prio) in [("dac", 80), ("plant", 70)] {
+            let rt = c.processes[name].realtime.clone().unwrap();
+            assert_eq!((rt.policy, rt.priority), (RtPolicy::Fifo, prio), "{name}");
+            assert!(rt.mlockall && !rt.required, "{name}");
+        }
+        assert!(c.processes["mpc"].realtime.is_none());
+        // Apart from its settings, name and instance it is the default scenario.
+        let mut plain = c.clone();
+        for p in plain.processes.values_mut() {
+            p.realtime = None;
+        }
+        plain.graph.name = "wheelchair".into();
+        plain.ipc.instance = "wheelchair".into();
+        assert_eq!(plain, crate::default_wheelchair());
     }
 }

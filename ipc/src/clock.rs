@@ -51,6 +51,8 @@ pub struct Ticker {
     lateness_pos: usize,
     /// Largest lateness seen, ns.
     pub max_late_ns: u64,
+    /// Wake this long before each deadline and spin on the clock up to it (0: sleep only).
+    spin_ns: u64,
 }
 
 const LATENESS_WINDOW: usize = 8192;
@@ -68,13 +70,28 @@ impl Ticker {
             lateness: Vec::with_capacity(LATENESS_WINDOW),
             lateness_pos: 0,
             max_late_ns: 0,
+            spin_ns: 0,
         }
+    }
+
+    /// Wakes `spin_ns` (at most half a period) before each deadline and spins on the clock
+    /// until it: the wake-up latency of the sleep is then hidden, for `spin_ns` of CPU per
+    /// period. 0 (the default) sleeps to the deadline itself.
+    pub fn set_spin_ns(&mut self, spin_ns: u64) {
+        self.spin_ns = spin_ns.min(self.period_ns / 2);
     }
 
     /// Sleeps to the next deadline and returns (deadline, now). When the loop overran several
     /// periods, the schedule skips ahead instead of bursting to catch up.
     pub fn wait(&mut self) -> (u64, u64) {
-        sleep_until_ns(self.next_ns);
+        if self.spin_ns > 0 {
+            sleep_until_ns(self.next_ns.saturating_sub(self.spin_ns));
+            while monotonic_ns() < self.next_ns {
+                std::hint::spin_loop();
+            }
+        } else {
+            sleep_until_ns(self.next_ns);
+        }
         let now = monotonic_ns();
         let deadline = self.next_ns;
         let late = now.saturating_sub(deadline);
@@ -160,5 +177,18 @@ mod tests {
         }
         assert!(monotonic_ns() >= start + 4_000_000);
         assert_eq!(t.ticks, 3);
+    }
+
+    #[test]
+    fn a_spinning_ticker_never_wakes_before_its_deadline() {
+        let start = monotonic_ns();
+        let mut t = Ticker::new(1_000_000, start + 1_000_000, 1_000_000_000);
+        t.set_spin_ns(5_000_000);
+        assert_eq!(t.spin_ns, 500_000, "capped at half a period");
+        for _ in 0..5 {
+            let (deadline, now) = t.wait();
+            assert!(now >= deadline);
+        }
+        assert!(monotonic_ns() >= start + 5_000_000);
     }
 }

@@ -8,11 +8,13 @@ mod arm;
 mod binaries;
 mod bmi;
 mod cli;
+mod deploy;
 mod fault;
 mod fault_cmd;
 mod liveness;
 mod monitor;
 mod output;
+mod rt_check;
 mod studies;
 mod summary;
 mod supervisor;
@@ -247,6 +249,31 @@ fn run(command: Command) -> Result<i32, String> {
                 config.display(),
                 cfg.common().processes.len()
             );
+            Ok(0)
+        }
+        Command::RtCheck {
+            config,
+            stress,
+            seconds,
+            json,
+            instance,
+            ipc_root,
+        } => rt_check::run(&rt_check::Options {
+            config,
+            stress,
+            seconds,
+            json,
+            instance,
+            ipc_root,
+        }),
+        Command::Deploy {
+            config,
+            systemd,
+            instance,
+        } => {
+            let (cfg, _) = load_any(&Some(config.clone()))?;
+            let w = deploy::systemd(&cfg, &config, &systemd, instance.as_deref())?;
+            println!("{}\n{}", w.unit.display(), w.readme.display());
             Ok(0)
         }
     }

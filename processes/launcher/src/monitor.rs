@@ -199,4 +199,13 @@ impl Monitor {
             .filter(|s| s.counters::<C>().is_some())
             .max_by_key(|s| s.header.stamp_ns)
     }
+
+    /// The newest stats sample of process `name` (its current or last run).
+    pub fn newest_of(&self, name: &str) -> Option<&ProcessStats> {
+        self.stats
+            .iter()
+            .filter(|((n, _), _)| n == name)
+            .map(|(_, s)| s)
+            .max_by_key(|s| s.header.stamp_ns)
+    }
 }

@@ -59,6 +59,38 @@ pub struct OrderCounts {
     pub m2: u64,
 }
 
+/// What a process's loop thread got of its real-time settings (its newest run), as the
+/// kernel reported it to the process.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RealtimeEntry {
+    /// `fifo`, `rr`, `other` (or `another`).
+    pub policy: String,
+    /// Static priority (0 under `other`).
+    pub priority: u8,
+    /// CPUs the loop thread may run on (0..=63).
+    pub cpus: Vec<u32>,
+    /// The process's memory is locked (`mlockall`).
+    pub locked: bool,
+    /// Settings the system refused (`policy`, `cpus`, `mlockall`).
+    pub refused: Vec<String>,
+    /// The loop thread's id (for `chrt -p`, `taskset -p`).
+    pub tid: u32,
+}
+
+impl RealtimeEntry {
+    /// The entry of a stats sample; None when the process reported nothing yet.
+    pub fn of(g: &stack_ipc::RealtimeGot) -> Option<Self> {
+        Some(Self {
+            policy: g.policy_name()?.to_string(),
+            priority: g.priority,
+            cpus: g.cpu_list(),
+            locked: g.locked == 1,
+            refused: g.refused_names().iter().map(|s| s.to_string()).collect(),
+            tid: g.tid,
+        })
+    }
+}
+
 /// Everything a run reports.
 #[derive(Debug, Serialize)]
 pub struct Summary {
@@ -120,6 +152,8 @@ pub struct Summary {
     pub plant_resumed: u64,
     /// Hangs detected per process (no heartbeat for its `hang_timeout_ms`).
     pub hangs: BTreeMap<String, u32>,
+    /// What each process's loop thread got of its real-time settings (newest run).
+    pub realtime: BTreeMap<String, RealtimeEntry>,
     /// The graph failed (a process died under policy `never` or used up its restarts).
     pub failed: bool,
     /// Why the run ended degraded (a hang, the DAC in safe stop or the guard holding at the end).
@@ -204,6 +238,24 @@ impl Summary {
                     .get(name)
                     .map(|e| e.join(", "))
                     .unwrap_or_default()
+            );
+        }
+        for (name, r) in &self.realtime {
+            println!(
+                "realtime {name:<10} {} {}, cpus {:?}, {}{}",
+                r.policy,
+                r.priority,
+                r.cpus,
+                if r.locked {
+                    "memory locked"
+                } else {
+                    "not locked"
+                },
+                if r.refused.is_empty() {
+                    String::new()
+                } else {
+                    format!("; refused: {}", r.refused.join(", "))
+                }
             );
         }
         if !self.degraded.is_empty() {

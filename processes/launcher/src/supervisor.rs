@@ -505,6 +505,16 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .iter()
             .map(|p| (p.name.clone(), p.liveness.hangs))
             .collect(),
+        realtime: procs
+            .iter()
+            .filter_map(|p| {
+                let s = m.newest_of(&p.name)?;
+                Some((
+                    p.name.clone(),
+                    crate::summary::RealtimeEntry::of(&s.realtime)?,
+                ))
+            })
+            .collect(),
         failed,
         degraded,
         exits: procs

@@ -312,12 +312,11 @@ impl Loop {
     /// A loop at `rate_hz` (validated by the config) for process `j`; a wake-up later than one
     /// period is a deadline miss.
     ///
-    /// The calling thread becomes the loop thread: it is named `NAME-loop` and gets the
-    /// process's `[processes.NAME.realtime]` settings here; a refused setting is a warning on
+    /// The calling thread becomes the loop thread: it gets the process's
+    /// `[processes.NAME.realtime]` settings here, then the name `NAME-loop`; a refused setting is a warning on
     /// stderr, or under `required = true` ends the process (exit 2). What it got goes into
     /// every stats sample.
     pub fn new(j: &Joined, rate_hz: f64) -> Self {
-        realtime::name_this_thread(&realtime::thread_name(&j.name));
         let spec = j
             .scenario
             .common()
@@ -328,11 +327,15 @@ impl Loop {
         for w in &applied.warnings {
             eprintln!("{}: warning: {w}", j.binary);
         }
+        // Named after the settings are applied: a thread seen by its name has them.
+        realtime::name_this_thread(&realtime::thread_name(&j.name));
         let mut stats = StatsReporter::new(j);
         stats.stats.realtime = applied.got;
         let period_ns = clock::period_ns(rate_hz);
+        let mut ticker = clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns);
+        ticker.set_spin_ns(spec.map_or(0, |s| u64::from(s.spin_us) * 1000));
         Self {
-            ticker: clock::Ticker::new(period_ns, clock::monotonic_ns(), period_ns),
+            ticker,
             period_ns,
             stats,
         }

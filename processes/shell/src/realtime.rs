@@ -139,7 +139,8 @@ fn read_back(locked: bool, refused: u8) -> RealtimeGot {
     // SAFETY: an all-zero cpu_set_t is a valid buffer.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     // SAFETY: pid 0 is the calling thread; `set` is writable and of the size given.
-    let ok = unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+    let ok =
+        unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
     let mut cpus = 0u64;
     if ok == 0 {
         for i in 0..64 {
@@ -170,6 +171,7 @@ mod tests {
             priority,
             cpus,
             mlockall: false,
+            spin_us: 0,
             required,
         }
     }
@@ -202,8 +204,8 @@ mod tests {
             s.mlockall = true;
             let a = apply(Some(&s), "rtdac").expect("not required");
             let tid = a.got.tid;
-            let comm = std::fs::read_to_string(format!("/proc/self/task/{tid}/comm"))
-                .unwrap_or_default();
+            let comm =
+                std::fs::read_to_string(format!("/proc/self/task/{tid}/comm")).unwrap_or_default();
             let chrt = tool("chrt", tid);
             let taskset = tool("taskset", tid);
             let vmlck = std::fs::read_to_string("/proc/self/status")
@@ -269,7 +271,10 @@ mod tests {
             assert_eq!(a.got.cpus, before, "a refused affinity leaves the old one");
             let e = apply(Some(&spec(RtPolicy::Other, 0, vec![1000], true)), "dac").unwrap_err();
             assert!(e.starts_with("processes.dac.realtime.cpus: "), "{e}");
-            assert!(e.ends_with("(required = true in processes.dac.realtime)"), "{e}");
+            assert!(
+                e.ends_with("(required = true in processes.dac.realtime)"),
+                "{e}"
+            );
             // Negative control: CPU 0 exists, nothing is refused, required or not.
             let ok = apply(Some(&spec(RtPolicy::Other, 0, vec![0], true)), "dac").unwrap();
             assert!(ok.warnings.is_empty(), "{:?}", ok.warnings);

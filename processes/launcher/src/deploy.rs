@@ -1,0 +1,204 @@
+//! `stack deploy CONFIG --systemd DIR`: systemd unit files for a graph on a target PC. The
+//! launcher is one service that owns its children (they share its control group and die with
+//! it); systemd stops it with SIGTERM to the launcher alone (`KillMode=mixed`), so the launcher
+//! stops the graph in its order (the plant brakes to rest) before the rest of the group is
+//! killed. The unit carries the real-time limits the config's `[processes.NAME.realtime]` need
+//! (`LimitRTPRIO`, `LimitMEMLOCK`), absolute paths of the config, of `stack` and of every
+//! process binary, and the graph's instance and iceoryx2 root as its environment.
+
+use crate::binaries;
+use stack_config::AnyConfig;
+use std::path::{Path, PathBuf};
+
+/// What `deploy` wrote.
+pub struct Written {
+    /// The service unit.
+    pub unit: PathBuf,
+    /// The README beside it.
+    pub readme: PathBuf,
+}
+
+fn absolute(p: &Path, what: &str) -> Result<PathBuf, String> {
+    std::fs::canonicalize(p).map_err(|e| format!("{what} {}: {e}", p.display()))
+}
+
+/// A systemd value must not break its line or start an expansion.
+fn unit_safe(what: &str, s: &str) -> Result<(), String> {
+    if s.chars()
+        .any(|c| c.is_control() || c == '%' || c == '$' || c == '"' || c == '\\' || c == ' ')
+    {
+        return Err(format!(
+            "{what}: expected a path without spaces, quotes, '%', '$' or '\\' (systemd would split or expand it), found {s:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// Writes `stack-<instance>.service` and `README.md` into `dir` (created if missing).
+pub fn systemd(
+    cfg: &AnyConfig,
+    config: &Path,
+    dir: &Path,
+    instance: Option<&str>,
+) -> Result<Written, String> {
+    let file = config.display().to_string();
+    let common = cfg.common();
+    let instance = instance.unwrap_or(&common.ipc.instance).to_string();
+    let root = common
+        .ipc
+        .root
+        .clone()
+        .unwrap_or_else(|| format!("/run/stack-{instance}/"));
+    // The same checks a launch makes (instance characters, root absolute).
+    stack_ipc::GraphId::new(&instance, &root).map_err(|e| format!("{file}: {e}"))?;
+    let config_abs = absolute(config, "CONFIG")?;
+    let stack = absolute(
+        &std::env::current_exe().map_err(|e| format!("cannot find the stack binary: {e}"))?,
+        "the stack binary",
+    )?;
+    let workdir = absolute(Path::new("."), "the working directory")?;
+    let mut bins = Vec::new();
+    for (name, spec) in common.processes {
+        let b = absolute(&binaries::resolve(&file, name, spec)?, "a process binary")?;
+        bins.push((name.clone(), b));
+    }
+    for (what, p) in [
+        ("CONFIG", &config_abs),
+        ("the stack binary", &stack),
+        ("the working directory", &workdir),
+    ] {
+        unit_safe(what, &p.display().to_string())?;
+    }
+    for (name, b) in &bins {
+        unit_safe(
+            &format!("processes.{name}.binary"),
+            &b.display().to_string(),
+        )?;
+    }
+    unit_safe("ipc.root", &root)?;
+    let max_prio = common
+        .processes
+        .values()
+        .filter_map(|p| p.realtime.as_ref())
+        .map(|r| r.priority)
+        .max()
+        .unwrap_or(0);
+    let mut path_dirs: Vec<String> = Vec::new();
+    for d in std::iter::once(&stack)
+        .chain(bins.iter().map(|(_, b)| b))
+        .filter_map(|p| p.parent())
+    {
+        let d = d.display().to_string();
+        if !path_dirs.contains(&d) {
+            path_dirs.push(d);
+        }
+    }
+    path_dirs.extend(["/usr/local/bin", "/usr/bin", "/bin"].map(String::from));
+    let unit_name = format!("stack-{instance}.service");
+    let run_dir = root
+        .trim_end_matches('/')
+        .strip_prefix("/run/")
+        .map(str::to_string);
+
+    let mut u = String::new();
+    u += &format!(
+        "# Written by `stack deploy` from {}; edit the config and deploy again.\n",
+        config_abs.display()
+    );
+    u += "# Process binaries, resolved now (the launcher finds them the same way through PATH):\n";
+    for (name, b) in &bins {
+        u += &format!("#   {name} = {}\n", b.display());
+    }
+    if let Some(d) = common.graph.duration_s {
+        u += &format!(
+            "# graph.duration_s = {d}: the service ends (exit 0, not restarted) after {d} s;\n# remove it from the config for a graph that runs until stopped.\n"
+        );
+    }
+    u += "# No CPUSchedulingPolicy: every process applies its own [processes.NAME.realtime] to its\n";
+    u += "# loop thread; the launcher and the other processes stay SCHED_OTHER (children would\n";
+    u += "# inherit the launcher's policy).\n\n";
+    u += "[Unit]\n";
+    u += &format!(
+        "Description=stack control graph {} (instance {instance})\n",
+        common.graph.name.replace(['%', '\n'], " ")
+    );
+    u += &format!(
+        "Documentation=file://{}/README.md\n",
+        absolute(dir_or_create(dir)?, "DIR")?.display()
+    );
+    u += "After=local-fs.target\n";
+    u += "StartLimitIntervalSec=60\nStartLimitBurst=5\n\n";
+    u += "[Service]\n";
+    u += "Type=exec\n";
+    u += &format!("Environment=STACK_INSTANCE={instance}\n");
+    u += &format!("Environment=STACK_IPC_ROOT={root}\n");
+    u += &format!("Environment=PATH={}\n", path_dirs.join(":"));
+    if let Some(rd) = &run_dir {
+        // systemd creates the root (0700) before the start and removes it after the stop.
+        u += &format!("RuntimeDirectory={rd}\nRuntimeDirectoryMode=0700\n");
+    }
+    u += &format!("WorkingDirectory={}\n", workdir.display());
+    u += "UMask=0077\n";
+    u += &format!(
+        "ExecStartPre={} check {}\n",
+        stack.display(),
+        config_abs.display()
+    );
+    u += &format!(
+        "ExecStart={} launch {} --instance ${{STACK_INSTANCE}} --ipc-root ${{STACK_IPC_ROOT}}\n",
+        stack.display(),
+        config_abs.display()
+    );
+    u += "KillMode=mixed\nKillSignal=SIGTERM\nTimeoutStopSec=15\n";
+    u += "Restart=on-failure\nRestartSec=2\n";
+    u += "# Exit 2 is bad input (config, arguments, a required real-time setting refused).\n";
+    u += "RestartPreventExitStatus=2\n";
+    u += &format!("LimitRTPRIO={max_prio}\nLimitMEMLOCK=infinity\n\n");
+    u += "[Install]\nWantedBy=multi-user.target\n";
+
+    let unit = dir.join(&unit_name);
+    std::fs::write(&unit, u).map_err(|e| format!("{}: cannot write: {e}", unit.display()))?;
+    let readme = dir.join("README.md");
+    std::fs::write(
+        &readme,
+        readme_text(&unit_name, &instance, &root, &config_abs),
+    )
+    .map_err(|e| format!("{}: cannot write: {e}", readme.display()))?;
+    Ok(Written { unit, readme })
+}
+
+fn dir_or_create(dir: &Path) -> Result<&Path, String> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("--systemd {}: cannot create: {e}", dir.display()))?;
+    Ok(dir)
+}
+
+fn readme_text(unit: &str, instance: &str, root: &str, config: &Path) -> String {
+    format!(
+        "# {unit}\n\n\
+         Written by `stack deploy` for the graph of `{config}` (instance `{instance}`, iceoryx2\n\
+         root `{root}`).\n\n\
+         ```sh\n\
+         sudo cp {unit} /etc/systemd/system/\n\
+         sudo systemctl daemon-reload\n\
+         sudo systemctl enable --now {unit}\n\
+         journalctl -u {unit} -f                 # the launcher's and every process's output\n\
+         stack top {config} --instance {instance} --ipc-root {root}\n\
+         sudo systemctl stop {unit}              # SIGTERM to the launcher: the graph stops in order\n\
+         ```\n\n\
+         - The launcher owns the graph: every process is its child in the unit's control group and\n  \
+           dies with it. `KillMode=mixed` sends the stop's SIGTERM to the launcher alone, which stops\n  \
+           the processes (the plant brakes to rest first); whatever is left after `TimeoutStopSec`\n  \
+           is killed.\n\
+         - `Restart=on-failure`: a graph that failed (exit 1) or ended degraded (exit 3) starts\n  \
+           again; exit 2 (bad config, a required real-time setting refused) does not.\n\
+         - `LimitRTPRIO` is the highest `priority` of the config's `[processes.NAME.realtime]` and\n  \
+           `LimitMEMLOCK=infinity` lets `mlockall = true` succeed, also under a `User=` you add.\n\
+           No `CPUSchedulingPolicy`: each process sets its own loop thread; the rest stays\n  \
+           SCHED_OTHER.\n\
+         - `ExecStartPre` runs `stack check`, so a broken config or a missing binary fails the start\n  \
+           with a one-line error in the journal.\n\
+         - Edit the config, not the unit, and run `stack deploy` again.\n",
+        config = config.display()
+    )
+}

@@ -1,0 +1,113 @@
+//! `stack deploy CONFIG --systemd DIR`: the unit it writes names the absolute paths and the
+//! real-time limits the config needs, and `systemd-analyze verify` (where installed) prints
+//! nothing about it. That tool exits 0 on a parse error and only prints it, so any message
+//! fails the test; a deliberately broken copy of the unit shows that messages are seen.
+
+use stack_tests::*;
+use std::path::Path;
+use std::time::Duration;
+
+/// Every line `systemd-analyze verify UNIT` prints; None where the tool is not installed.
+fn verify(unit: &Path) -> Option<String> {
+    let out = std::process::Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(unit)
+        .output()
+        .ok()?;
+    Some(format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    ))
+}
+
+#[test]
+fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
+    let g = TestGraph::new("deploy");
+    let dir = g.root.join("units");
+    let config = workspace().join("config/wheelchair-rt.toml");
+    let args: Vec<String> = [
+        "deploy",
+        &config.display().to_string(),
+        "--systemd",
+        &dir.display().to_string(),
+        "--instance",
+        &g.instance,
+    ]
+    .map(String::from)
+    .to_vec();
+    let out = run_stack(&args, Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let unit_path = dir.join(format!("stack-{}.service", g.instance));
+    let unit = std::fs::read_to_string(&unit_path).expect("the unit");
+    assert!(dir.join("README.md").is_file());
+    let stack = std::fs::canonicalize(stack()).unwrap();
+    let config = std::fs::canonicalize(config).unwrap();
+    for line in [
+        format!(
+            "ExecStart={} launch {} --instance ${{STACK_INSTANCE}} --ipc-root ${{STACK_IPC_ROOT}}",
+            stack.display(),
+            config.display()
+        ),
+        format!("Environment=STACK_INSTANCE={}", g.instance),
+        format!("Environment=STACK_IPC_ROOT=/run/stack-{}/", g.instance),
+        format!("RuntimeDirectory=stack-{}", g.instance),
+        "KillMode=mixed".into(),
+        "Restart=on-failure".into(),
+        "RestartPreventExitStatus=2".into(),
+        // The highest priority of config/wheelchair-rt.toml (the dac's).
+        "LimitRTPRIO=80".into(),
+        "LimitMEMLOCK=infinity".into(),
+    ] {
+        assert!(unit.lines().any(|l| l == line), "no `{line}` in\n{unit}");
+    }
+    let bin_dir = stack.parent().unwrap().display().to_string();
+    assert!(
+        unit.contains(&format!("#   dac = {bin_dir}/stack-dac")),
+        "{unit}"
+    );
+
+    match verify(&unit_path) {
+        None => eprintln!("skipped systemd-analyze verify: not installed (./dev.sh installs it)"),
+        Some(msg) => {
+            assert!(msg.trim().is_empty(), "systemd-analyze verify said:\n{msg}");
+            // Negative control: the same unit with an invalid kill mode is reported.
+            let broken = dir.join(format!("stack-{}-broken.service", g.instance));
+            std::fs::write(
+                &broken,
+                unit.replace("KillMode=mixed", "KillMode=sometimes"),
+            )
+            .unwrap();
+            let msg = verify(&broken).unwrap();
+            assert!(
+                msg.contains("kill mode"),
+                "no message for a broken unit: {msg:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_path_systemd_would_split_is_refused_with_one_line() {
+    let g = TestGraph::new("deploysp");
+    let spaced = g.root.join("a b");
+    std::fs::create_dir_all(&spaced).unwrap();
+    let config = spaced.join("rt.toml");
+    std::fs::copy(workspace().join("config/wheelchair-rt.toml"), &config).unwrap();
+    let dir = g.root.join("units");
+    let args: Vec<String> = vec![
+        "deploy".into(),
+        config.display().to_string(),
+        "--systemd".into(),
+        dir.display().to_string(),
+    ];
+    let out = run_stack(&args, Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("stack: error: CONFIG: expected a path without spaces"),
+        "{err}"
+    );
+    assert!(!dir.join("stack-wheelchair_rt.service").exists());
+}
