@@ -147,3 +147,63 @@ fn a_cpu_that_does_not_exist_warns_or_fails_the_start_when_required() {
     assert_eq!(s["exits"]["dac"], serde_json::json!(["exit 2"]), "{s}");
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
+
+#[test]
+fn rt_check_launches_the_graph_without_and_with_the_settings() {
+    let g = TestGraph::new("rtchk");
+    let config = workspace().join("config/wheelchair-rt.toml");
+    let args: Vec<String> = vec![
+        "rt-check".into(),
+        config.display().to_string(),
+        "--stress".into(),
+        "0".into(),
+        "--seconds".into(),
+        "1".into(),
+        "--json".into(),
+        "--instance".into(),
+        g.instance.clone(),
+        "--ipc-root".into(),
+        format!("{}/", g.root.display()),
+    ];
+    let out = run_stack(&args, Duration::from_secs(120));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let runs = r["runs"].as_array().expect("runs");
+    assert_eq!(runs.len(), 2, "{r}");
+    assert_eq!(runs[0]["settings"], "off");
+    assert_eq!(runs[1]["settings"], "on");
+    // Off: the DAC got SCHED_OTHER; on: what the config asks, unless this machine refuses it.
+    let off = runs[0]["dac_got"].as_str().unwrap();
+    let on = runs[1]["dac_got"].as_str().unwrap();
+    assert!(off.starts_with("other 0"), "{off}");
+    assert!(on.starts_with("fifo 80") || on.starts_with("other 0"), "{on}");
+    assert_ne!(off, on, "the two runs must differ in their settings");
+    for run in runs {
+        assert_eq!(run["exit_code"], 0, "{run}");
+        let p50 = run["p50_us"].as_f64().unwrap();
+        let p99 = run["p99_us"].as_f64().unwrap();
+        let max = run["max_us"].as_f64().unwrap();
+        assert!(p50 <= p99 && p99 <= max, "{run}");
+        assert!(run["actuator_rate_hz"].as_f64().unwrap() > 100.0, "{run}");
+    }
+    // A config without settings has nothing to compare: a one-line error, exit 2.
+    let mut plain = args.clone();
+    plain[1] = workspace().join("config/wheelchair.toml").display().to_string();
+    let out = run_stack(&plain, Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("expected at least one [processes.NAME.realtime] to compare"),
+        "{}",
+        text(&out)
+    );
+    for run in ["off", "on"] {
+        let id = stack_ipc::GraphId::new(
+            &format!("{}_{run}", g.instance),
+            &format!("{}/", g.root.display()),
+        )
+        .unwrap();
+        let left = stack_ipc::cleanup::leftover_files(&id);
+        assert!(left.is_empty(), "{run}: {left:?}");
+    }
+}
