@@ -176,7 +176,10 @@ fn rt_check_launches_the_graph_without_and_with_the_settings() {
     let off = runs[0]["dac_got"].as_str().unwrap();
     let on = runs[1]["dac_got"].as_str().unwrap();
     assert!(off.starts_with("other 0"), "{off}");
-    assert!(on.starts_with("fifo 80") || on.starts_with("other 0"), "{on}");
+    assert!(
+        on.starts_with("fifo 80") || on.starts_with("other 0"),
+        "{on}"
+    );
     assert_ne!(off, on, "the two runs must differ in their settings");
     for run in runs {
         assert_eq!(run["exit_code"], 0, "{run}");
@@ -188,7 +191,10 @@ fn rt_check_launches_the_graph_without_and_with_the_settings() {
     }
     // A config without settings has nothing to compare: a one-line error, exit 2.
     let mut plain = args.clone();
-    plain[1] = workspace().join("config/wheelchair.toml").display().to_string();
+    plain[1] = workspace()
+        .join("config/wheelchair.toml")
+        .display()
+        .to_string();
     let out = run_stack(&plain, Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(
