@@ -76,6 +76,8 @@ pub fn systemd(
         )?;
     }
     unit_safe("ipc.root", &root)?;
+    let dir_abs = absolute(dir_or_create(dir)?, "--systemd")?;
+    unit_safe("--systemd", &dir_abs.display().to_string())?;
     let max_prio = common
         .processes
         .values()
@@ -122,10 +124,7 @@ pub fn systemd(
         "Description=stack control graph {} (instance {instance})\n",
         common.graph.name.replace(['%', '\n'], " ")
     );
-    u += &format!(
-        "Documentation=file://{}/README.md\n",
-        absolute(dir_or_create(dir)?, "DIR")?.display()
-    );
+    u += &format!("Documentation=file://{}/README.md\n", dir_abs.display());
     u += "After=local-fs.target\n";
     u += "StartLimitIntervalSec=60\nStartLimitBurst=5\n\n";
     u += "[Service]\n";
