@@ -194,6 +194,9 @@ pub struct ProcessStats {
     pub lateness_ns: [u64; 3],
     /// What the loop thread got of its real-time settings (zero until the loop starts).
     pub realtime: crate::RealtimeGot,
+    /// Longest loop body (wake-up to end of the tick's work), ns: tells a late wake-up from an
+    /// overrun of the tick before.
+    pub max_body_ns: u64,
     /// The role's counters; read and written through [`Counters`] views.
     slots: [u64; COUNTER_SLOTS],
 }
@@ -214,6 +217,7 @@ impl Default for ProcessStats {
             rejected_samples: 0,
             lateness_ns: [0; 3],
             realtime: crate::RealtimeGot::default(),
+            max_body_ns: 0,
             slots: [0; COUNTER_SLOTS],
         }
     }

@@ -187,6 +187,8 @@ fn rt_check_launches_the_graph_without_and_with_the_settings() {
         let p99 = run["p99_us"].as_f64().unwrap();
         let max = run["max_us"].as_f64().unwrap();
         assert!(p50 <= p99 && p99 <= max, "{run}");
+        let body = run["max_body_us"].as_f64().unwrap();
+        assert!(body > 0.0 && body < 1e6, "{run}");
         assert!(run["actuator_rate_hz"].as_f64().unwrap() > 100.0, "{run}");
     }
     // A config without settings has nothing to compare: a one-line error, exit 2.

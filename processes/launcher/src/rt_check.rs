@@ -40,6 +40,8 @@ pub struct Row {
     pub p99_us: f64,
     /// Largest lateness, µs.
     pub max_us: f64,
+    /// Longest tick body of the DAC, µs (a late wake-up needs no long body).
+    pub max_body_us: f64,
     /// Ticks that woke more than one period late.
     pub deadline_misses: u64,
     /// Actuator commands per second.
@@ -207,6 +209,7 @@ fn one_run(o: &Options, dir: &Path, settings: &'static str, cfg: &Path) -> Resul
         p50_us: lat(0),
         p99_us: lat(1),
         max_us: lat(2),
+        max_body_us: s["dac_max_body_us"].as_f64().unwrap_or(f64::NAN),
         deadline_misses: s["deadline_misses"]["dac"].as_u64().unwrap_or(0),
         actuator_rate_hz: s["actuator_rate_hz"].as_f64().unwrap_or(f64::NAN),
         exit_code: code,
@@ -221,17 +224,18 @@ fn print_table(r: &Report) {
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
     println!(
-        "| settings | dac loop thread got | p50 µs | p99 µs | max µs | deadline misses | actuator Hz | exit |"
+        "| settings | dac loop thread got | p50 µs | p99 µs | max µs | longest body µs | deadline misses | actuator Hz | exit |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for x in &r.runs {
         println!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {} | {:.0} | {} |",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.0} | {} |",
             x.settings,
             x.dac_got,
             x.p50_us,
             x.p99_us,
             x.max_us,
+            x.max_body_us,
             x.deadline_misses,
             x.actuator_rate_hz,
             x.exit_code

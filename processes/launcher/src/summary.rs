@@ -128,6 +128,8 @@ pub struct Summary {
     pub dac_order_counts: OrderCounts,
     /// The DAC loop's lateness (p50, p99, max over its recent ticks), µs.
     pub dac_lateness_us: Option<[f64; 3]>,
+    /// The DAC loop's longest body (one tick's work), µs.
+    pub dac_max_body_us: Option<f64>,
     /// Last plant state: `{v, omega, x, y, theta}` (wheelchair) or `{q_m, qdd, truth}` (arm).
     pub final_state: Option<FinalState>,
     /// The plant state after the shutdown brought it to rest.
@@ -215,7 +217,10 @@ impl Summary {
             self.dac_order_counts.m0, self.dac_order_counts.m1, self.dac_order_counts.m2
         );
         if let Some([p50, p99, max]) = self.dac_lateness_us {
-            println!("dac lateness    p50 {p50:.1} us, p99 {p99:.1} us, max {max:.1} us");
+            println!(
+                "dac lateness    p50 {p50:.1} us, p99 {p99:.1} us, max {max:.1} us; longest tick body {:.1} us",
+                self.dac_max_body_us.unwrap_or(0.0)
+            );
         }
         match &self.final_state {
             Some(FinalState::Wheelchair(s)) => println!(

@@ -481,6 +481,9 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         dac_lateness_us: m
             .newest::<DacCounters>()
             .map(|s| s.lateness_ns.map(|x| x as f64 * 1e-3)),
+        dac_max_body_us: m
+            .newest::<DacCounters>()
+            .map(|s| s.max_body_ns as f64 * 1e-3),
         final_state: at_stop.state,
         stopped_state: m.last_state,
         shutdown_s,

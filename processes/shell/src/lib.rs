@@ -375,6 +375,8 @@ impl Loop {
             let (counters, go_on) = body(tick, &mut self.stats);
             self.stats.set(&counters);
             let after = clock::monotonic_ns();
+            let body = &mut self.stats.stats.max_body_ns;
+            *body = (*body).max(after.saturating_sub(now_ns));
             if self.stats.due(after) {
                 self.stats.record_ticker(&self.ticker);
                 self.stats.publish(after);
