@@ -313,9 +313,9 @@ impl Loop {
     /// period is a deadline miss.
     ///
     /// The calling thread becomes the loop thread: it gets the process's
-    /// `[processes.NAME.realtime]` settings here, then the name `NAME-loop`; a refused setting is a warning on
-    /// stderr, or under `required = true` ends the process (exit 2). What it got goes into
-    /// every stats sample.
+    /// `[processes.NAME.realtime]` settings here, then the name `NAME-loop`; a refused setting
+    /// is a warning on stderr, or under `required = true` ends the process (exit 2). What it
+    /// got goes into every stats sample.
     pub fn new(j: &Joined, rate_hz: f64) -> Self {
         let spec = j
             .scenario
