@@ -377,7 +377,9 @@ fn draw_chart<DB: DrawingBackend>(
         let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
         for &(x, y) in &l.points {
             if x.is_finite() && y.is_finite() {
-                segments.last_mut().map(|s| s.push((x, y)));
+                if let Some(s) = segments.last_mut() {
+                    s.push((x, y));
+                }
             } else if segments.last().is_some_and(|s| !s.is_empty()) {
                 segments.push(Vec::new());
             }
