@@ -319,6 +319,63 @@ pub enum Command {
         #[arg(long, default_value = "config/iceoryx2.toml")]
         out: PathBuf,
     },
+    /// The scenario runner over a grid of config keys (`l` and `c` are the true plant's
+    /// half-track and friction; any numeric key by dotted path, `world.obstacles.0.y_m`), every
+    /// case for every controller, in parallel; writes sweep.md, sweep.csv and figures.
+    Sweep {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// KEY=LO:HI:N[,KEY=LO:HI:N...] (N values, ends included) or KEY=V.
+        #[arg(long, default_value = "l=0.08:0.12:5,c=0.03:0.07:5")]
+        grid: String,
+        /// KEY=VALUE written into every case (a TOML value; `world.obstacles.1={x_m = 11.0,
+        /// y_m = 0.3, radius_m = 0.4}` appends an obstacle).
+        #[arg(long = "set")]
+        sets: Vec<String>,
+        /// Controllers, comma-separated: nominal, minimax-rt, minimax-exact.
+        #[arg(long, value_delimiter = ',', default_value = "nominal,minimax-rt")]
+        controller: Vec<String>,
+        /// Simulated seconds per run (default: graph.duration_s, else 20).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Output directory.
+        #[arg(long, default_value = "target/sweep")]
+        out: PathBuf,
+        /// Runs at once (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
+    /// Seed 000 Figs. 7-10 on this model: one obstacle of two sizes and two obstacles, nominal
+    /// and minimax-rt MPC over the (l, c) box; figures and the table into --out.
+    Figures {
+        /// Graph config (default: the built-in config/wheelchair.toml).
+        config: Option<PathBuf>,
+        /// Grid points per axis of the (l, c) box.
+        #[arg(long, default_value_t = 5)]
+        grid: usize,
+        /// Simulated seconds per run.
+        #[arg(long, default_value_t = 20.0)]
+        duration: f64,
+        /// Output directory.
+        #[arg(long, default_value = "target/figures/seed000")]
+        out: PathBuf,
+        /// Runs at once (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
+    /// Figures of a recording (`stack launch --record RUN.mcap`): the C.G. trajectory with the
+    /// obstacles, the reference path and the guard's stops; v, ω, torques, the DAC's order and
+    /// mode; the BMI decisions; the solver's time per plan; for the arm q, set-point, torques.
+    Plot {
+        /// The MCAP file.
+        run: PathBuf,
+        /// Graph config for the obstacles and the reference path (default: the recording's).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output directory (SVG and PNG of every figure).
+        #[arg(long, default_value = "target/plots")]
+        out: PathBuf,
+    },
     /// Validate a graph config (and that every process binary can be found).
     Check {
         /// Graph config.

@@ -13,9 +13,11 @@ mod fault_cmd;
 mod liveness;
 mod monitor;
 mod output;
+mod plot_run;
 mod studies;
 mod summary;
 mod supervisor;
+mod sweep_cmd;
 mod top;
 
 use clap::Parser;
@@ -237,6 +239,44 @@ fn run(command: Command) -> Result<i32, String> {
             );
             Ok(0)
         }
+        Command::Sweep {
+            config,
+            grid,
+            sets,
+            controller,
+            duration,
+            out,
+            jobs,
+        } => {
+            let (any, file) = load_any(&config)?;
+            let cfg = load(&config)?;
+            let duration_s = duration.or(any.common().graph.duration_s).unwrap_or(20.0);
+            if !(duration_s.is_finite() && duration_s > 0.0) {
+                return Err(format!(
+                    "--duration: expected a number > 0, found {duration_s}"
+                ));
+            }
+            let o = sweep_cmd::Options {
+                grid,
+                sets,
+                controllers: controller,
+                duration_s,
+                out,
+                jobs,
+            };
+            sweep_cmd::run(&cfg, &file, o)
+        }
+        Command::Figures {
+            config,
+            grid,
+            duration,
+            out,
+            jobs,
+        } => {
+            let file = load_any(&config)?.1;
+            sweep_cmd::figures(&load(&config)?, &file, grid, duration, &out, jobs)
+        }
+        Command::Plot { run, config, out } => plot_run::run(&run, config, &out),
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {

@@ -9,6 +9,8 @@ pub mod dac_study;
 pub mod parallel;
 pub mod robust_study;
 pub mod svg;
+pub mod sweep;
+pub mod sweep_figures;
 
 use serde::Serialize;
 use stack_classifier::debounce::DebounceSettings;
