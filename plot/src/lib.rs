@@ -341,7 +341,8 @@ fn draw_chart<DB: DrawingBackend>(
         .y_desc(chart.y_label.as_str())
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 14))
-        .light_line_style(RGBColor(235, 235, 235))
+        .light_line_style(WHITE)
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     let mut legend = false;
     for c in &chart.circles {
@@ -356,19 +357,24 @@ fn draw_chart<DB: DrawingBackend>(
                 )
             })
             .collect();
-        let style = if c.filled {
-            col.mix(0.35).filled()
-        } else {
-            col.stroke_width(1)
-        };
-        let s = ctx.draw_series(std::iter::once(Polygon::new(pts.clone(), style)))?;
-        if !c.label.is_empty() {
+        let outline = ctx.draw_series(std::iter::once(PathElement::new(
+            pts.clone(),
+            col.stroke_width(1),
+        )))?;
+        if c.filled {
+            let s = ctx.draw_series(std::iter::once(Polygon::new(pts, col.mix(0.35).filled())))?;
+            if !c.label.is_empty() {
+                legend = true;
+                s.label(c.label.as_str()).legend(move |(x, y)| {
+                    plotters::element::Circle::new((x + 10, y), 5, col.mix(0.35).filled())
+                });
+            }
+        } else if !c.label.is_empty() {
             legend = true;
-            s.label(c.label.as_str()).legend(move |(x, y)| {
-                plotters::element::Circle::new((x + 10, y), 5, col.mix(0.35).filled())
+            outline.label(c.label.as_str()).legend(move |(x, y)| {
+                plotters::element::Circle::new((x + 10, y), 5, col.stroke_width(1))
             });
         }
-        ctx.draw_series(std::iter::once(PathElement::new(pts, col.stroke_width(1))))?;
     }
     for l in &chart.lines {
         let col = l.colour.rgb();

@@ -60,6 +60,21 @@ pub fn trajectories(
             for (i, &(x, y, r)) in first.obstacles.iter().enumerate() {
                 let name = if i == 0 { "obstacle" } else { "" };
                 chart = chart.circle(name, Colour::GREY, (x, y), r);
+                // Where the C.G. may not go: the obstacle grown by the chair's radius.
+                chart.circles.push(stack_plot::Circle {
+                    label: if i == 0 {
+                        format!(
+                            "+ chair radius {:.2} m (C.G. inside = collision)",
+                            first.chair_radius_m
+                        )
+                    } else {
+                        String::new()
+                    },
+                    centre: (x, y),
+                    radius: r + first.chair_radius_m,
+                    colour: Colour::GREY,
+                    filled: false,
+                });
             }
         }
         for c in &mine {
