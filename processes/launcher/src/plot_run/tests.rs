@@ -186,7 +186,9 @@ fn a_small_recording_plots_every_figure() {
     let peak = path.iter().map(|p| p.1).fold(f64::MIN, f64::max);
     assert!((peak - 1.5).abs() < 1e-3, "{peak}");
     assert!(path.iter().filter(|p| p.0 < 3.0).all(|p| p.1 == 0.0));
-    std::fs::remove_dir_all(&dir).ok();
+    if std::env::var_os("STACK_PLOT_KEEP").is_none() {
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
 
 /// A recording cut short (a killed recorder: no summary, the last chunk unfinished) is read up
