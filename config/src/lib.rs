@@ -8,11 +8,13 @@
 
 mod arm;
 mod error;
+mod odrive;
 mod schema;
 mod validate;
 
 pub use arm::*;
 pub use error::ConfigError;
+pub use odrive::*;
 pub use schema::*;
 
 /// The default scenario (`config/wheelchair.toml`), compiled into the binary.

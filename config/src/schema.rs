@@ -34,6 +34,9 @@ pub struct WheelchairConfig {
     pub launcher: LauncherSection,
     /// The processes of the graph, by name.
     pub processes: BTreeMap<String, ProcessSpec>,
+    /// The ODrive driver and its simulated drive (the HIL graph, `config/wheelchair-hil.toml`).
+    #[serde(default)]
+    pub odrive: Option<crate::OdriveSection>,
 }
 
 /// `[graph]`.

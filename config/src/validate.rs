@@ -263,6 +263,9 @@ impl WheelchairConfig {
         reference(file, &self.reference)?;
         mpc(file, &self.mpc, &self.model, &self.plant)?;
         dac(file, &self.dac, &self.mpc)?;
+        if let Some(o) = &self.odrive {
+            crate::odrive::validate(file, o)?;
+        }
         bmi(file, &self.bmi)
     }
 }

@@ -29,6 +29,8 @@ pub enum Role {
     Classifier = 4,
     /// The EEG source (publishes `bmi/eeg`).
     EegSource = 5,
+    /// A drive driver behind the plant topics (its link to the drive: `DriverCounters`).
+    Driver = 6,
 }
 
 impl Role {
@@ -40,6 +42,7 @@ impl Role {
             3 => Self::Mpc,
             4 => Self::Classifier,
             5 => Self::EegSource,
+            6 => Self::Driver,
             _ => Self::Unknown,
         }
     }
@@ -97,6 +100,47 @@ counters! {
         scans,
         /// 1 if this run resumed from the retained state of an earlier one.
         resumed,
+        /// Simulated drives: the longest a non-zero torque stayed applied without a command or
+        /// watchdog feed from the host, ms (the drive's watchdog bounds it).
+        unfed_torque_max_ms,
+        /// Simulated drives: times the drive's watchdog expired.
+        drive_watchdog_trips,
+    }
+}
+
+counters! {
+    /// A drive driver's counters: its serial link and the drive's state.
+    DriverCounters = Role::Driver; {
+        /// Bytes written to the port.
+        tx_bytes,
+        /// Bytes read from the port.
+        rx_bytes,
+        /// Lines written.
+        tx_lines,
+        /// Lines read.
+        rx_lines,
+        /// Lines that failed to parse (garbled, partial, over-long, bad checksum, unexpected).
+        line_errors,
+        /// Cycles whose replies did not all arrive within the reply timeout.
+        timeouts,
+        /// Times the port was (re)opened after it dropped.
+        reconnects,
+        /// The cycle rate in use, mHz.
+        rate_mhz,
+        /// Line rate, baud.
+        baud,
+        /// Drive faults latched (an axis error other than the watchdog, or a frozen encoder).
+        faults,
+        /// The latched fault's axis error bits (0: none).
+        fault_code,
+        /// Times the driver's own command watchdog set the axes idle.
+        command_watchdog_stops,
+        /// Times the drive's watchdog had expired and was cleared on recovery.
+        drive_watchdog_recoveries,
+        /// Plant states published.
+        states,
+        /// 1 while the port is open.
+        connected,
     }
 }
 

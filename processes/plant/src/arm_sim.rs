@@ -166,6 +166,7 @@ impl SimulatedPlant for ArmSim {
             watchdog_brakes: self.watchdog_brakes,
             scans: 0,
             resumed: self.resumed as u64,
+            ..PlantCounters::default()
         }
     }
 

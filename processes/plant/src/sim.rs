@@ -206,6 +206,7 @@ impl SimulatedPlant for PlantSim {
             watchdog_brakes: self.watchdog_brakes,
             scans: self.sensor.scans - self.sensor.lost,
             resumed: self.resumed as u64,
+            ..PlantCounters::default()
         }
     }
 
