@@ -141,24 +141,28 @@ pub const LINK_UTILISATION: f64 = 0.8;
 
 /// The link budget of `o`: worst-case bytes per cycle in each direction (two torque lines, two
 /// feedback requests and replies, and `error_poll_hz / rate_hz` of a poll of both axes' error and
-/// state), against baud / 10 bytes/s.
+/// state), against baud / 10 bytes/s; the highest rate is where the busier direction reaches
+/// [`LINK_UTILISATION`] of the line with the polls at `error_poll_hz`.
 pub fn link_budget(o: &OdriveSection) -> LinkBudget {
     let ck = if o.checksum { CHECKSUM_MAX } else { 0 };
-    let polls_per_cycle = (o.error_poll_hz / o.rate_hz).min(1.0);
-    // A poll reads error and current_state of both axes: four requests, four replies.
-    let tx = 2.0 * (TORQUE_LINE_MAX + ck) as f64
-        + 2.0 * (FEEDBACK_REQUEST + ck) as f64
-        + polls_per_cycle * 4.0 * (READ_REQUEST_MAX + ck) as f64;
-    let rx = 2.0 * (FEEDBACK_REPLY_MAX + ck) as f64
-        + polls_per_cycle * 4.0 * (READ_REPLY_MAX + ck) as f64;
+    // Per cycle: two torque lines, two feedback requests; back: two feedback replies.
+    let tx_cycle = (2 * (TORQUE_LINE_MAX + ck) + 2 * (FEEDBACK_REQUEST + ck)) as f64;
+    let rx_cycle = (2 * (FEEDBACK_REPLY_MAX + ck)) as f64;
+    // Per poll: error and current_state of both axes, four requests and four replies.
+    let tx_poll = (4 * (READ_REQUEST_MAX + ck)) as f64;
+    let rx_poll = (4 * (READ_REPLY_MAX + ck)) as f64;
+    let polls_per_s = o.error_poll_hz.min(o.rate_hz);
+    let per_cycle = |cycle: f64, poll: f64| cycle + poll * polls_per_s / o.rate_hz;
     let capacity = o.baud as f64 / 10.0;
-    let busier = tx.max(rx);
+    let usable = LINK_UTILISATION * capacity;
+    // The highest rate at which the busier direction fits: rate * cycle + polls * poll <= usable.
+    let fit = |cycle: f64, poll: f64| (usable - o.error_poll_hz * poll) / cycle;
     LinkBudget {
-        tx_bytes_per_cycle: tx,
-        rx_bytes_per_cycle: rx,
+        tx_bytes_per_cycle: per_cycle(tx_cycle, tx_poll),
+        rx_bytes_per_cycle: per_cycle(rx_cycle, rx_poll),
         capacity_bytes_per_s: capacity,
-        needed_bytes_per_s: busier * o.rate_hz,
-        max_rate_hz: (LINK_UTILISATION * capacity / busier).floor(),
+        needed_bytes_per_s: o.rate_hz * per_cycle(tx_cycle, tx_poll).max(per_cycle(rx_cycle, rx_poll)),
+        max_rate_hz: fit(tx_cycle, tx_poll).min(fit(rx_cycle, rx_poll)).floor().max(0.0),
     }
 }
 
@@ -214,7 +218,6 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
     c.in_range("odrive.command_watchdog_ms", o.command_watchdog_ms, 1.0, 10000.0)?;
     c.in_range("odrive.drive_watchdog_ms", o.drive_watchdog_ms, 1.0, 10000.0)?;
     let period_ms = 1e3 / o.rate_hz;
-    c.in_range("odrive.reply_timeout_ms", o.reply_timeout_ms, 0.1, period_ms)?;
     c.in_range("odrive.error_poll_hz", o.error_poll_hz, 0.1, o.rate_hz)?;
     c.in_range("odrive.reconnect_ms", o.reconnect_ms, 1.0, 60000.0)?;
     let b = link_budget(o);
@@ -234,6 +237,7 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
             format!("{} Hz (needs {:.0} bytes/s)", o.rate_hz, b.needed_bytes_per_s),
         ));
     }
+    c.in_range("odrive.reply_timeout_ms", o.reply_timeout_ms, 0.1, period_ms)?;
     let s = &o.sim;
     c.in_range("odrive.sim.reply_delay_ms", s.reply_delay_ms, 0.0, 10000.0)?;
     if let Some(t) = s.disconnect_at_s {
@@ -247,4 +251,71 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
         c.in_range("odrive.sim.freeze_encoder_at_s", t, 0.0, 1e6)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{ConfigError, parse};
+
+    const HIL: &str = include_str!("../wheelchair-hil.toml");
+
+    fn with(edit: &str, by: &str) -> Result<crate::WheelchairConfig, ConfigError> {
+        assert!(HIL.contains(edit), "{edit} not in the HIL config");
+        parse(&HIL.replacen(edit, by, 1), "hil.toml")
+    }
+
+    /// The arithmetic by hand (8N1: baud / 10 bytes/s): out `c 0 -9999.9999*NNN\n` 19 x 2, `f 0*NNN\n`
+    /// 8 x 2, a tenth of four `r axis0.current_state*NNN\n` (26); in `"%f %f*NNN\r\n"` 35 x 2, a
+    /// tenth of four 9-character values with `*NNN\r\n` (15).
+    #[test]
+    fn the_budget_is_the_protocols_arithmetic() {
+        let cfg = parse(HIL, "hil.toml").expect("the shipped HIL config loads");
+        let o = cfg.odrive.expect("[odrive]");
+        let b = super::link_budget(&o);
+        let tx = 2.0 * 19.0 + 2.0 * 8.0 + 0.1 * 4.0 * 26.0;
+        let rx = 2.0 * 35.0 + 0.1 * 4.0 * 15.0;
+        assert!((b.tx_bytes_per_cycle - tx).abs() < 1e-9, "{b:?}");
+        assert!((b.rx_bytes_per_cycle - rx).abs() < 1e-9, "{b:?}");
+        assert_eq!(b.capacity_bytes_per_s, 11520.0);
+        assert_eq!(b.max_rate_hz, ((0.8 * 11520.0 - 10.0 * 4.0 * 15.0) / 70.0f64).floor());
+        assert!(o.rate_hz <= b.max_rate_hz);
+    }
+
+    #[test]
+    fn a_rate_the_line_cannot_carry_is_refused_naming_the_keys() {
+        let e = with("rate_hz = 100.0\nright_axis", "rate_hz = 1000.0\nright_axis")
+            .expect_err("1 kHz at 115200 baud does not fit")
+            .to_string();
+        assert!(e.starts_with("hil.toml: key `odrive.rate_hz`"), "{e}");
+        assert!(e.contains("odrive.baud = 115200") && e.contains("at most 123 Hz"), "{e}");
+        // The same rate fits at 921600 baud.
+        let ok = parse(
+            &HIL.replacen("rate_hz = 100.0\nright_axis", "rate_hz = 1000.0\nright_axis", 1)
+                .replacen("baud = 115200", "baud = 921600", 1)
+                .replacen("reply_timeout_ms = 5.0", "reply_timeout_ms = 0.5", 1),
+            "hil.toml",
+        );
+        assert!(ok.is_ok(), "{ok:?}");
+        // Without checksums the lines are shorter and more cycles fit.
+        let cfg = with("checksum = true", "checksum = false").expect("loads");
+        let b = super::link_budget(cfg.odrive.as_ref().expect("[odrive]"));
+        assert_eq!(b.max_rate_hz, ((0.8 * 11520.0 - 10.0 * 4.0 * 11.0) / 62.0f64).floor());
+    }
+
+    #[test]
+    fn odrive_keys_are_range_checked() {
+        for (from, to, key) in [
+            ("right_axis = 0", "right_axis = 2", "odrive.right_axis"),
+            ("left_axis = 1", "left_axis = 0", "odrive.left_axis"),
+            ("left_sign = -1", "left_sign = 0", "odrive.left_sign"),
+            ("baud = 115200", "baud = 100", "odrive.baud"),
+            ("reply_timeout_ms = 5.0", "reply_timeout_ms = 20.0", "odrive.reply_timeout_ms"),
+            ("gear_ratio = 1.0", "gear_ratio = 0.0", "odrive.gear_ratio"),
+            ("port = \"/tmp/stack-odrive-hil.pty\"", "port = \"\"", "odrive.port"),
+            ("reply_delay_ms = 0.0", "reply_delay_ms = -1.0", "odrive.sim.reply_delay_ms"),
+        ] {
+            let e = with(from, to).expect_err(to);
+            assert_eq!(e.key(), key, "{e}");
+        }
+    }
 }

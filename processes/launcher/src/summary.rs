@@ -59,6 +59,39 @@ pub struct OrderCounts {
     pub m2: u64,
 }
 
+/// A drive driver's serial link over the run (summed over the process's runs).
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct DriverLink {
+    /// The cycle rate it ran at, Hz.
+    pub rate_hz: f64,
+    /// Line rate, baud.
+    pub baud: u64,
+    /// Bytes written.
+    pub tx_bytes: u64,
+    /// Bytes read.
+    pub rx_bytes: u64,
+    /// Lines written.
+    pub tx_lines: u64,
+    /// Lines read.
+    pub rx_lines: u64,
+    /// Lines that failed to parse.
+    pub line_errors: u64,
+    /// Cycles whose replies did not all arrive in time.
+    pub timeouts: u64,
+    /// Reopenings of the port after it dropped.
+    pub reconnects: u64,
+    /// Drive faults latched.
+    pub faults: u64,
+    /// The last latched fault's code (axis error bits; 2^32: a frozen encoder).
+    pub fault_code: u64,
+    /// Times the driver's command watchdog set the axes idle.
+    pub command_watchdog_stops: u64,
+    /// Times the drive's expired watchdog was cleared on recovery.
+    pub drive_watchdog_recoveries: u64,
+    /// Plant states published.
+    pub states: u64,
+}
+
 /// Everything a run reports.
 #[derive(Debug, Serialize)]
 pub struct Summary {
@@ -124,6 +157,12 @@ pub struct Summary {
     pub failed: bool,
     /// Why the run ended degraded (a hang, the DAC in safe stop or the guard holding at the end).
     pub degraded: Vec<String>,
+    /// Drive drivers by process name, with their link statistics.
+    pub drivers: BTreeMap<String, DriverLink>,
+    /// Simulated drives: times the drive's own watchdog expired.
+    pub drive_watchdog_trips: u64,
+    /// Simulated drives: the longest a torque stayed on without the host feeding it, ms.
+    pub unfed_torque_max_ms: u64,
 }
 
 impl Summary {
@@ -193,6 +232,29 @@ impl Summary {
                 a.q_m[0], a.q_m[1], a.qdd[0], a.qdd[1]
             ),
             None => println!("final state     -"),
+        }
+        for (name, d) in &self.drivers {
+            println!(
+                "driver {name:<12} {:.0} Hz at {} baud: out {} lines / {} bytes, in {} lines / {} bytes; \
+                 {} line errors, {} timeouts, {} reconnects, {} faults{}",
+                d.rate_hz,
+                d.baud,
+                d.tx_lines,
+                d.tx_bytes,
+                d.rx_lines,
+                d.rx_bytes,
+                d.line_errors,
+                d.timeouts,
+                d.reconnects,
+                d.faults,
+                if d.fault_code != 0 { format!(" (code 0x{:x})", d.fault_code) } else { String::new() }
+            );
+        }
+        if self.drive_watchdog_trips > 0 || !self.drivers.is_empty() {
+            println!(
+                "drive watchdog  {} trips; longest unfed torque {} ms",
+                self.drive_watchdog_trips, self.unfed_torque_max_ms
+            );
         }
         for (name, r) in &self.restarts {
             println!(

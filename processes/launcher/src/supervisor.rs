@@ -449,6 +449,15 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .collect()
     };
     let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
+    let drivers = driver_links(m);
+    for (name, d) in &drivers {
+        if d.faults > 0 {
+            degraded.push(format!(
+                "driver {name} latched a drive fault (code 0x{:x})",
+                d.fault_code
+            ));
+        }
+    }
     Summary {
         instance: graph.instance.clone(),
         duration_s,
@@ -507,11 +516,46 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .collect(),
         failed,
         degraded,
+        drivers,
+        drive_watchdog_trips: m.total::<PlantCounters>(|c| c.drive_watchdog_trips),
+        unfed_torque_max_ms: m
+            .stats
+            .values()
+            .filter_map(|s| s.counters::<PlantCounters>())
+            .map(|c| c.unfed_torque_max_ms)
+            .max()
+            .unwrap_or(0),
         exits: procs
             .iter()
             .map(|p| (p.name.clone(), p.exits.clone()))
             .collect(),
     }
+}
+
+/// The link statistics of every process with the driver role, summed over its runs (pids).
+fn driver_links(m: &Monitor) -> BTreeMap<String, crate::summary::DriverLink> {
+    let mut out: BTreeMap<String, crate::summary::DriverLink> = BTreeMap::new();
+    for ((name, _), s) in &m.stats {
+        let Some(c) = s.counters::<stack_ipc::DriverCounters>() else {
+            continue;
+        };
+        let d = out.entry(name.clone()).or_default();
+        d.rate_hz = c.rate_mhz as f64 * 1e-3;
+        d.baud = c.baud;
+        d.tx_bytes += c.tx_bytes;
+        d.rx_bytes += c.rx_bytes;
+        d.tx_lines += c.tx_lines;
+        d.rx_lines += c.rx_lines;
+        d.line_errors += c.line_errors;
+        d.timeouts += c.timeouts;
+        d.reconnects += c.reconnects;
+        d.faults += c.faults;
+        d.fault_code = d.fault_code.max(c.fault_code);
+        d.command_watchdog_stops += c.command_watchdog_stops;
+        d.drive_watchdog_recoveries += c.drive_watchdog_recoveries;
+        d.states += c.states;
+    }
+    out
 }
 
 /// What a launch does first, so that a crashed earlier run of this instance (a launcher killed
