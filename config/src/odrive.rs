@@ -161,8 +161,12 @@ pub fn link_budget(o: &OdriveSection) -> LinkBudget {
         tx_bytes_per_cycle: per_cycle(tx_cycle, tx_poll),
         rx_bytes_per_cycle: per_cycle(rx_cycle, rx_poll),
         capacity_bytes_per_s: capacity,
-        needed_bytes_per_s: o.rate_hz * per_cycle(tx_cycle, tx_poll).max(per_cycle(rx_cycle, rx_poll)),
-        max_rate_hz: fit(tx_cycle, tx_poll).min(fit(rx_cycle, rx_poll)).floor().max(0.0),
+        needed_bytes_per_s: o.rate_hz
+            * per_cycle(tx_cycle, tx_poll).max(per_cycle(rx_cycle, rx_poll)),
+        max_rate_hz: fit(tx_cycle, tx_poll)
+            .min(fit(rx_cycle, rx_poll))
+            .floor()
+            .max(0.0),
     }
 }
 
@@ -186,7 +190,10 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
         ));
     }
     c.in_range("odrive.rate_hz", o.rate_hz, 1.0, 2000.0)?;
-    for (key, axis) in [("odrive.right_axis", o.right_axis), ("odrive.left_axis", o.left_axis)] {
+    for (key, axis) in [
+        ("odrive.right_axis", o.right_axis),
+        ("odrive.left_axis", o.left_axis),
+    ] {
         if axis > 1 {
             return Err(ConfigError::invalid(file, key, "0 or 1", axis));
         }
@@ -199,7 +206,10 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
             o.left_axis,
         ));
     }
-    for (key, s) in [("odrive.right_sign", o.right_sign), ("odrive.left_sign", o.left_sign)] {
+    for (key, s) in [
+        ("odrive.right_sign", o.right_sign),
+        ("odrive.left_sign", o.left_sign),
+    ] {
         if s != 1 && s != -1 {
             return Err(ConfigError::invalid(file, key, "1 or -1", s));
         }
@@ -215,8 +225,18 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
             o.torque_limit_nm,
         ));
     }
-    c.in_range("odrive.command_watchdog_ms", o.command_watchdog_ms, 1.0, 10000.0)?;
-    c.in_range("odrive.drive_watchdog_ms", o.drive_watchdog_ms, 1.0, 10000.0)?;
+    c.in_range(
+        "odrive.command_watchdog_ms",
+        o.command_watchdog_ms,
+        1.0,
+        10000.0,
+    )?;
+    c.in_range(
+        "odrive.drive_watchdog_ms",
+        o.drive_watchdog_ms,
+        1.0,
+        10000.0,
+    )?;
     let period_ms = 1e3 / o.rate_hz;
     c.in_range("odrive.error_poll_hz", o.error_poll_hz, 0.1, o.rate_hz)?;
     c.in_range("odrive.reconnect_ms", o.reconnect_ms, 1.0, 60000.0)?;
@@ -234,16 +254,29 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
                 LINK_UTILISATION * b.capacity_bytes_per_s,
                 b.capacity_bytes_per_s,
             ),
-            format!("{} Hz (needs {:.0} bytes/s)", o.rate_hz, b.needed_bytes_per_s),
+            format!(
+                "{} Hz (needs {:.0} bytes/s)",
+                o.rate_hz, b.needed_bytes_per_s
+            ),
         ));
     }
-    c.in_range("odrive.reply_timeout_ms", o.reply_timeout_ms, 0.1, period_ms)?;
+    c.in_range(
+        "odrive.reply_timeout_ms",
+        o.reply_timeout_ms,
+        0.1,
+        period_ms,
+    )?;
     let s = &o.sim;
     c.in_range("odrive.sim.reply_delay_ms", s.reply_delay_ms, 0.0, 10000.0)?;
     if let Some(t) = s.disconnect_at_s {
         c.in_range("odrive.sim.disconnect_at_s", t, 0.0, 1e6)?;
     }
-    c.in_range("odrive.sim.disconnect_for_s", s.disconnect_for_s, 0.01, 3600.0)?;
+    c.in_range(
+        "odrive.sim.disconnect_for_s",
+        s.disconnect_for_s,
+        0.01,
+        3600.0,
+    )?;
     if let Some(t) = s.error_at_s {
         c.in_range("odrive.sim.error_at_s", t, 0.0, 1e6)?;
     }
@@ -277,29 +310,45 @@ mod tests {
         assert!((b.tx_bytes_per_cycle - tx).abs() < 1e-9, "{b:?}");
         assert!((b.rx_bytes_per_cycle - rx).abs() < 1e-9, "{b:?}");
         assert_eq!(b.capacity_bytes_per_s, 11520.0);
-        assert_eq!(b.max_rate_hz, ((0.8 * 11520.0 - 10.0 * 4.0 * 15.0) / 70.0f64).floor());
+        assert_eq!(
+            b.max_rate_hz,
+            ((0.8 * 11520.0 - 10.0 * 4.0 * 15.0) / 70.0f64).floor()
+        );
         assert!(o.rate_hz <= b.max_rate_hz);
     }
 
     #[test]
     fn a_rate_the_line_cannot_carry_is_refused_naming_the_keys() {
-        let e = with("rate_hz = 100.0\nright_axis", "rate_hz = 1000.0\nright_axis")
-            .expect_err("1 kHz at 115200 baud does not fit")
-            .to_string();
+        let e = with(
+            "rate_hz = 100.0\nright_axis",
+            "rate_hz = 1000.0\nright_axis",
+        )
+        .expect_err("1 kHz at 115200 baud does not fit")
+        .to_string();
         assert!(e.starts_with("hil.toml: key `odrive.rate_hz`"), "{e}");
-        assert!(e.contains("odrive.baud = 115200") && e.contains("at most 123 Hz"), "{e}");
+        assert!(
+            e.contains("odrive.baud = 115200") && e.contains("at most 123 Hz"),
+            "{e}"
+        );
         // The same rate fits at 921600 baud.
         let ok = parse(
-            &HIL.replacen("rate_hz = 100.0\nright_axis", "rate_hz = 1000.0\nright_axis", 1)
-                .replacen("baud = 115200", "baud = 921600", 1)
-                .replacen("reply_timeout_ms = 5.0", "reply_timeout_ms = 0.5", 1),
+            &HIL.replacen(
+                "rate_hz = 100.0\nright_axis",
+                "rate_hz = 1000.0\nright_axis",
+                1,
+            )
+            .replacen("baud = 115200", "baud = 921600", 1)
+            .replacen("reply_timeout_ms = 5.0", "reply_timeout_ms = 0.5", 1),
             "hil.toml",
         );
         assert!(ok.is_ok(), "{ok:?}");
         // Without checksums the lines are shorter and more cycles fit.
         let cfg = with("checksum = true", "checksum = false").expect("loads");
         let b = super::link_budget(cfg.odrive.as_ref().expect("[odrive]"));
-        assert_eq!(b.max_rate_hz, ((0.8 * 11520.0 - 10.0 * 4.0 * 11.0) / 62.0f64).floor());
+        assert_eq!(
+            b.max_rate_hz,
+            ((0.8 * 11520.0 - 10.0 * 4.0 * 11.0) / 62.0f64).floor()
+        );
     }
 
     #[test]
@@ -309,10 +358,22 @@ mod tests {
             ("left_axis = 1", "left_axis = 0", "odrive.left_axis"),
             ("left_sign = -1", "left_sign = 0", "odrive.left_sign"),
             ("baud = 115200", "baud = 100", "odrive.baud"),
-            ("reply_timeout_ms = 5.0", "reply_timeout_ms = 20.0", "odrive.reply_timeout_ms"),
+            (
+                "reply_timeout_ms = 5.0",
+                "reply_timeout_ms = 20.0",
+                "odrive.reply_timeout_ms",
+            ),
             ("gear_ratio = 1.0", "gear_ratio = 0.0", "odrive.gear_ratio"),
-            ("port = \"/tmp/stack-odrive-hil.pty\"", "port = \"\"", "odrive.port"),
-            ("reply_delay_ms = 0.0", "reply_delay_ms = -1.0", "odrive.sim.reply_delay_ms"),
+            (
+                "port = \"/tmp/stack-odrive-hil.pty\"",
+                "port = \"\"",
+                "odrive.port",
+            ),
+            (
+                "reply_delay_ms = 0.0",
+                "reply_delay_ms = -1.0",
+                "odrive.sim.reply_delay_ms",
+            ),
         ] {
             let e = with(from, to).expect_err(to);
             assert_eq!(e.key(), key, "{e}");

@@ -198,6 +198,8 @@ impl Drop for TestGraph {
             "stack-eeg-source",
             "plant_driver",
             "bmi_source",
+            "stack-odrive-driver",
+            "stack-odrive-sim",
             "stack",
         ] {
             for pid in self.pids_of(b) {

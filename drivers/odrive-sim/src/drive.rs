@@ -6,7 +6,9 @@
 //! unfed for longer than the timeout in closed loop, the axis sets `WATCHDOG_TIMER_EXPIRED` and
 //! goes idle (zero torque).
 
-use stack_odrive::axis::{CONTROL_MODE_TORQUE, ERROR_WATCHDOG_TIMER_EXPIRED, STATE_CLOSED_LOOP, STATE_IDLE};
+use stack_odrive::axis::{
+    CONTROL_MODE_TORQUE, ERROR_WATCHDOG_TIMER_EXPIRED, STATE_CLOSED_LOOP, STATE_IDLE,
+};
 use stack_odrive::codec;
 
 /// One axis.
@@ -148,7 +150,11 @@ impl Drive {
                 None
             }
             'f' => match axis_arg(&words) {
-                Ok(a) => reply(&format!("{} {}", pf(self.axes[a].pos), pf(self.axes[a].vel))),
+                Ok(a) => reply(&format!(
+                    "{} {}",
+                    pf(self.axes[a].pos),
+                    pf(self.axes[a].vel)
+                )),
                 Err(e) => reply(&e),
             },
             'u' => match axis_arg(&words) {
@@ -309,16 +315,41 @@ mod tests {
         let mut d = Drive::default();
         d.axes[1].pos = 1.5;
         d.axes[1].vel = -0.25;
-        assert_eq!(d.handle(b"f 1", 0.0).as_deref(), Some("1.500000 -0.250000\r\n"));
+        assert_eq!(
+            d.handle(b"f 1", 0.0).as_deref(),
+            Some("1.500000 -0.250000\r\n")
+        );
         // "f 1" with its checksum (Python: reduce(xor, b"f 1") = 119, of the reply 14).
-        assert_eq!(d.handle(b"f 1*119", 0.0).as_deref(), Some("1.500000 -0.250000*14\r\n"));
-        assert_eq!(d.handle(b"f 1*120", 0.0), None, "a wrong checksum is dropped");
-        assert_eq!(d.handle(b"f 2", 0.0).as_deref(), Some("invalid motor 2\r\n"));
-        assert_eq!(d.handle(b"c 0", 0.0).as_deref(), Some("invalid command format\r\n"));
+        assert_eq!(
+            d.handle(b"f 1*119", 0.0).as_deref(),
+            Some("1.500000 -0.250000*14\r\n")
+        );
+        assert_eq!(
+            d.handle(b"f 1*120", 0.0),
+            None,
+            "a wrong checksum is dropped"
+        );
+        assert_eq!(
+            d.handle(b"f 2", 0.0).as_deref(),
+            Some("invalid motor 2\r\n")
+        );
+        assert_eq!(
+            d.handle(b"c 0", 0.0).as_deref(),
+            Some("invalid command format\r\n")
+        );
         assert_eq!(d.handle(b"x", 0.0).as_deref(), Some("unknown command\r\n"));
-        assert_eq!(d.handle(b"r axis0.nothing", 0.0).as_deref(), Some("invalid property\r\n"));
-        assert_eq!(d.handle(b"r axis0.error ; a comment", 0.0).as_deref(), Some("0\r\n"));
-        assert_eq!(d.handle(b"r axis1.current_state", 0.0).as_deref(), Some("1\r\n"));
+        assert_eq!(
+            d.handle(b"r axis0.nothing", 0.0).as_deref(),
+            Some("invalid property\r\n")
+        );
+        assert_eq!(
+            d.handle(b"r axis0.error ; a comment", 0.0).as_deref(),
+            Some("0\r\n")
+        );
+        assert_eq!(
+            d.handle(b"r axis1.current_state", 0.0).as_deref(),
+            Some("1\r\n")
+        );
     }
 
     #[test]
@@ -332,10 +363,18 @@ mod tests {
             d.handle(b"c 0 2.5", 0.0);
             assert_eq!(d.axes[0].torque(), Some(2.5));
             d.tick(0.1);
-            assert_eq!(d.axes[0].torque(), Some(2.5), "fed 0.1 s ago: within the timeout");
+            assert_eq!(
+                d.axes[0].torque(),
+                Some(2.5),
+                "fed 0.1 s ago: within the timeout"
+            );
             d.tick(0.1011);
             if broken {
-                assert_eq!(d.axes[0].torque(), Some(2.5), "negative control: torque stays on");
+                assert_eq!(
+                    d.axes[0].torque(),
+                    Some(2.5),
+                    "negative control: torque stays on"
+                );
                 assert_eq!(d.watchdog_trips, 0);
             } else {
                 assert_eq!(d.axes[0].torque(), None);
@@ -354,12 +393,18 @@ mod tests {
     #[test]
     fn garbage_never_panics() {
         let mut d = Drive::default();
-        let junk: Vec<u8> = (0..5000u32).map(|i| (i.wrapping_mul(2654435761) >> 7) as u8).collect();
+        let junk: Vec<u8> = (0..5000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 7) as u8)
+            .collect();
         for chunk in junk.chunks(13) {
             let _ = d.handle(chunk, 0.0);
         }
         let _ = d.handle(b"c 0 nan", 0.0);
         let _ = d.handle(b"w axis0.config.watchdog_timeout inf", 0.0);
-        assert!(d.axes.iter().all(|a| a.input_torque.is_finite() && a.watchdog_timeout.is_finite()));
+        assert!(
+            d.axes
+                .iter()
+                .all(|a| a.input_torque.is_finite() && a.watchdog_timeout.is_finite())
+        );
     }
 }

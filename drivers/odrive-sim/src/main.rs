@@ -34,7 +34,11 @@ fn main() {
 fn open(link: &Path, j: &Joined) -> Pty {
     match Pty::open(link) {
         Ok(p) => {
-            eprintln!("{BIN}: serving the ODrive protocol on {} -> {}", link.display(), p.slave_path.display());
+            eprintln!(
+                "{BIN}: serving the ODrive protocol on {} -> {}",
+                link.display(),
+                p.slave_path.display()
+            );
             p
         }
         Err(e) => j.fail(&format!("odrive.port: {e}")),
@@ -81,18 +85,28 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
                 faults.clear();
                 splitter.reset();
                 reopen_at = Some(t + s.disconnect_for_s);
-                eprintln!("{BIN}: port dropped at t = {t:.2} s for {:.2} s", s.disconnect_for_s);
+                eprintln!(
+                    "{BIN}: port dropped at t = {t:.2} s for {:.2} s",
+                    s.disconnect_for_s
+                );
             }
         }
         if reopen_at.is_some_and(|r| t >= r) {
             reopen_at = None;
             pty = Some(open(link, j));
+            eprintln!(
+                "{BIN}: port back at t = {t:.2} s; chair at v {:.3} m/s, omega {:.3} rad/s",
+                plant.state[0], plant.state[1]
+            );
         }
         if let (Some(at), false) = (s.error_at_s, error_raised) {
             if t >= at {
                 error_raised = true;
                 drive.raise(axes[0], s.error_flags);
-                eprintln!("{BIN}: raised axis{} error 0x{:x} at t = {t:.2} s", axes[0], s.error_flags);
+                eprintln!(
+                    "{BIN}: raised axis{} error 0x{:x} at t = {t:.2} s",
+                    axes[0], s.error_flags
+                );
             }
         }
         // Lines in, replies out.
@@ -100,7 +114,10 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
             let mut buf = [0u8; 4096];
             while let Some(n) = p.read(&mut buf) {
                 // The firmware also ends a line at '!'.
-                let bytes: Vec<u8> = buf[..n].iter().map(|&b| if b == b'!' { b'\n' } else { b }).collect();
+                let bytes: Vec<u8> = buf[..n]
+                    .iter()
+                    .map(|&b| if b == b'!' { b'\n' } else { b })
+                    .collect();
                 for line in splitter.push(&bytes).into_iter().flatten() {
                     if let Some(r) = drive.handle(&line, t) {
                         faults.push(r, t);
@@ -112,8 +129,9 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
                 p.write(&out);
             }
         }
+        // A drive does not see its host go away: only its watchdog stops the motors.
         drive.tick(t);
-        if pty.is_none() || stop_at.is_some() {
+        if stop_at.is_some() {
             drive.idle_all();
         }
         // Torques: both axes in closed loop, or the fail-safe brake.
@@ -129,7 +147,10 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
         };
         for mut ev in plant.advance(t, dt, u.as_ref().map(|u| (u, 0.0))) {
             ev.header.stamp_ns = tick.now_ns;
-            eprintln!("{BIN}: collision #{} with obstacle {} at t = {t:.2} s", ev.count, ev.obstacle);
+            eprintln!(
+                "{BIN}: collision #{} with obstacle {} at t = {t:.2} s",
+                ev.count, ev.obstacle
+            );
             let _ = collision_out.publish(ev);
         }
         // The encoders: wheel rates from the true (v, omega), integrated.

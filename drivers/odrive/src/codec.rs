@@ -154,7 +154,8 @@ fn is_plain_float(s: &str) -> bool {
 /// An integer property's value (`axis0.error`, `axis0.current_state`).
 pub fn parse_uint(body: &str) -> Result<u32, LineError> {
     if !body.is_empty() && body.len() <= 10 && body.bytes().all(|b| b.is_ascii_digit()) {
-        body.parse().map_err(|_| unexpected("an unsigned integer", body))
+        body.parse()
+            .map_err(|_| unexpected("an unsigned integer", body))
     } else {
         Err(unexpected("an unsigned integer", body))
     }
@@ -229,13 +230,22 @@ mod tests {
 
     #[test]
     fn good_replies_parse() {
-        assert_eq!(unframe(b"0.000000 0.000000", false), Ok("0.000000 0.000000"));
-        assert_eq!(unframe(b"0.000000 0.000000*32", true), Ok("0.000000 0.000000"));
+        assert_eq!(
+            unframe(b"0.000000 0.000000", false),
+            Ok("0.000000 0.000000")
+        );
+        assert_eq!(
+            unframe(b"0.000000 0.000000*32", true),
+            Ok("0.000000 0.000000")
+        );
         assert_eq!(
             parse_feedback(unframe(b"12.345678 -0.500000*48", true).unwrap()),
             Ok((12.345678, -0.5))
         );
-        assert_eq!(parse_feedback("-999999.999999 3.000000"), Ok((-999999.999999, 3.0)));
+        assert_eq!(
+            parse_feedback("-999999.999999 3.000000"),
+            Ok((-999999.999999, 3.0))
+        );
         assert_eq!(parse_uint("2048"), Ok(2048));
         assert_eq!(parse_uint("8"), Ok(8));
     }
@@ -269,12 +279,21 @@ mod tests {
             unframe(b"0.000000 0.000000*33", true),
             Err(LineError::Checksum { computed: 32, .. })
         ));
-        assert_eq!(unframe(b"0.000000 0.000000", true), Err(LineError::NoChecksum));
+        assert_eq!(
+            unframe(b"0.000000 0.000000", true),
+            Err(LineError::NoChecksum)
+        );
         assert!(unframe(b"0.000000 0.000000*", true).is_err());
         assert!(unframe(b"0.000000 0.000000*288", true).is_err());
         assert!(unframe(b"0.000000 0.000000*+32", true).is_err());
-        assert_eq!(unframe(b"1.0 \xff2.0", false), Err(LineError::NotText(0xff)));
-        assert_eq!(unframe(&[b'1'; MAX_LINE + 1], false), Err(LineError::TooLong));
+        assert_eq!(
+            unframe(b"1.0 \xff2.0", false),
+            Err(LineError::NotText(0xff))
+        );
+        assert_eq!(
+            unframe(&[b'1'; MAX_LINE + 1], false),
+            Err(LineError::TooLong)
+        );
     }
 
     #[test]
@@ -308,7 +327,10 @@ mod tests {
     fn the_budget_covers_the_longest_lines() {
         let longest_torque = frame(&torque(1, -9999.9999), false);
         assert_eq!(longest_torque.len(), stack_config::TORQUE_LINE_MAX);
-        assert_eq!(frame(&feedback(1), false).len(), stack_config::FEEDBACK_REQUEST);
+        assert_eq!(
+            frame(&feedback(1), false).len(),
+            stack_config::FEEDBACK_REQUEST
+        );
         assert!(frame(&read("axis1.current_state"), false).len() <= stack_config::READ_REQUEST_MAX);
         assert!(frame(&read("axis1.error"), false).len() <= stack_config::READ_REQUEST_MAX);
         // The firmware's "%f %f\r\n" at the largest magnitudes the budget allows.

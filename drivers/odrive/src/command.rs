@@ -68,7 +68,11 @@ mod tests {
         assert_eq!(g.stops, 0, "never ran, so nothing was stopped");
         g.receive([40.0, -5.0], 1_000_000);
         assert_eq!(g.torques(2_000_000), Some([30.0, -5.0]));
-        assert_eq!(g.torques(51_000_000), Some([30.0, -5.0]), "50 ms old: still fresh");
+        assert_eq!(
+            g.torques(51_000_000),
+            Some([30.0, -5.0]),
+            "50 ms old: still fresh"
+        );
         assert_eq!(g.torques(51_000_001), None, "older than the watchdog");
         assert_eq!(g.torques(60_000_000), None);
         assert_eq!(g.stops, 1, "one stop, counted once");

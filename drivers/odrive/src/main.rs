@@ -70,6 +70,9 @@ struct Driver {
     last_open_error: Option<String>,
     /// The last cycle lost replies: late ones may still come, so this cycle asks nothing.
     resync: bool,
+    /// The error each axis reported at the last poll: a fault is latched when two polls in a
+    /// row agree (the drive has already idled the axis itself; this is the driver's record).
+    last_error: [Option<u32>; 2],
 }
 
 impl Driver {
@@ -119,6 +122,7 @@ impl Driver {
             expect: Default::default(),
             last_open_error: None,
             resync: false,
+            last_error: [None; 2],
         }
     }
 
@@ -146,7 +150,10 @@ impl Driver {
 
     fn drop_port(&mut self, why: &str) {
         if self.port.take().is_some() {
-            eprintln!("{BIN}: {}: link lost ({why}); the state goes stale until it is back", self.o.port);
+            eprintln!(
+                "{BIN}: {}: link lost ({why}); the state goes stale until it is back",
+                self.o.port
+            );
         }
         self.armed = false;
         self.c.connected = 0;
@@ -156,6 +163,7 @@ impl Driver {
         self.expect.clear();
         self.out.clear();
         self.resync = false;
+        self.last_error = [None; 2];
     }
 
     /// Opens the port and configures the axes (watchdog, torque mode, torque limit); idle.
@@ -174,7 +182,9 @@ impl Driver {
                 eprintln!("{BIN}: {}: connected", self.o.port);
                 let wd = format!("{}", self.o.drive_watchdog_ms * 1e-3);
                 let lim = format!("{}", self.o.torque_limit_nm / self.o.gear_ratio);
-                self.both(|a| codec::write(&format!("axis{a}.requested_state"), &STATE_IDLE.to_string()));
+                self.both(|a| {
+                    codec::write(&format!("axis{a}.requested_state"), &STATE_IDLE.to_string())
+                });
                 self.both(|a| codec::write(&format!("axis{a}.config.watchdog_timeout"), &wd));
                 self.both(|a| codec::write(&format!("axis{a}.config.enable_watchdog"), "1"));
                 self.both(|a| {
@@ -210,7 +220,11 @@ impl Driver {
     }
 
     /// One cycle on an open port; Err when the port failed.
-    fn cycle(&mut self, now_ns: u64, publish: &mut impl FnMut(PlantState)) -> Result<(), PortError> {
+    fn cycle(
+        &mut self,
+        now_ns: u64,
+        publish: &mut impl FnMut(PlantState),
+    ) -> Result<(), PortError> {
         // Late bytes of an earlier cycle would be taken for this cycle's replies: drop them.
         let mut buf = [0u8; 1024];
         if let Some(p) = self.port.as_mut() {
@@ -226,12 +240,19 @@ impl Driver {
         let want = self.gate.torques(now_ns).filter(|_| self.fault.is_none());
         match (want, self.armed) {
             (Some(_), false) => {
-                self.both(|a| codec::write(&format!("axis{a}.requested_state"), &STATE_CLOSED_LOOP.to_string()));
+                self.both(|a| {
+                    codec::write(
+                        &format!("axis{a}.requested_state"),
+                        &STATE_CLOSED_LOOP.to_string(),
+                    )
+                });
                 self.armed = true;
             }
             (None, true) => {
                 self.both(|a| codec::torque(a, 0.0));
-                self.both(|a| codec::write(&format!("axis{a}.requested_state"), &STATE_IDLE.to_string()));
+                self.both(|a| {
+                    codec::write(&format!("axis{a}.requested_state"), &STATE_IDLE.to_string())
+                });
                 self.armed = false;
             }
             _ => {}
@@ -265,7 +286,9 @@ impl Driver {
         let mut fb: [Option<(f64, f64)>; 2] = [None; 2];
         let mut regs: [(Option<u32>, Option<u32>); 2] = [(None, None); 2];
         while !self.expect.is_empty() {
-            let left_ms = until.saturating_sub(clock::monotonic_ns()).div_ceil(1_000_000);
+            let left_ms = until
+                .saturating_sub(clock::monotonic_ns())
+                .div_ceil(1_000_000);
             if left_ms == 0 {
                 self.c.timeouts += 1;
                 self.expect.clear();
@@ -281,18 +304,32 @@ impl Driver {
                     self.c.line_errors += 1;
                     continue;
                 };
-                let parsed = line
-                    .map_err(|e| e.to_string())
-                    .and_then(|l| codec::unframe(&l, self.o.checksum).map(str::to_owned).map_err(|e| e.to_string()));
+                let parsed = line.map_err(|e| e.to_string()).and_then(|l| {
+                    codec::unframe(&l, self.o.checksum)
+                        .map(str::to_owned)
+                        .map_err(|e| e.to_string())
+                });
                 let ok = match (e, parsed) {
-                    (Expect::Feedback(i), Ok(b)) => codec::parse_feedback(&b).map(|v| fb[i] = Some(v)).is_ok(),
-                    (Expect::Error(i), Ok(b)) => codec::parse_uint(&b).map(|v| regs[i].0 = Some(v)).is_ok(),
-                    (Expect::State(i), Ok(b)) => codec::parse_uint(&b).map(|v| regs[i].1 = Some(v)).is_ok(),
+                    (Expect::Feedback(i), Ok(b)) => {
+                        codec::parse_feedback(&b).map(|v| fb[i] = Some(v)).is_ok()
+                    }
+                    (Expect::Error(i), Ok(b)) => {
+                        codec::parse_uint(&b).map(|v| regs[i].0 = Some(v)).is_ok()
+                    }
+                    (Expect::State(i), Ok(b)) => {
+                        codec::parse_uint(&b).map(|v| regs[i].1 = Some(v)).is_ok()
+                    }
                     (_, Err(_)) => false,
                 };
                 if !ok {
+                    // Every later reply of this cycle may now answer another request than the
+                    // one it seems to: ignore them (the next cycle drains them and asks nothing).
                     self.c.line_errors += 1;
                     self.resync = true;
+                    self.expect.clear();
+                    fb = [None; 2];
+                    regs = [(None, None); 2];
+                    break;
                 }
             }
         }
@@ -324,7 +361,11 @@ impl Driver {
         let mut expired = false;
         for (i, (err, state)) in regs.into_iter().enumerate() {
             let a = self.axes[i];
-            match err.map(axis::health) {
+            let confirmed = err.filter(|e| self.last_error[i] == Some(*e));
+            if err.is_some() {
+                self.last_error[i] = err;
+            }
+            match confirmed.map(axis::health) {
                 Some(Health::Fault(e)) => self.latch(
                     e as u64,
                     format!("axis{a}.error = 0x{e:x} ({})", axis::error_names(e)),
@@ -357,7 +398,10 @@ impl Driver {
             if n >= self.frozen_cycles {
                 self.latch(
                     FAULT_ENCODER_FROZEN,
-                    format!("axis{} encoder frozen for {FROZEN_S} s under torque", self.axes[i]),
+                    format!(
+                        "axis{} encoder frozen for {FROZEN_S} s under torque",
+                        self.axes[i]
+                    ),
                 );
             }
         }
@@ -372,7 +416,8 @@ impl Driver {
         let report = lp.run_until(|tick, stats| {
             let check = |c: &ActuatorCommand| {
                 c.check(2)?;
-                c.header.check_stamp("ActuatorCommand", tick.now_ns, max_age)?;
+                c.header
+                    .check_stamp("ActuatorCommand", tick.now_ns, max_age)?;
                 Ok::<_, stack_ipc::SampleError>([c.u[0], c.u[1]])
             };
             if let Some(u) = newest_valid(&actuator, stats, check) {

@@ -160,10 +160,16 @@ mod tests {
             }
         }
         let o = odo.state;
-        assert!((o[0] - s[0]).abs() < 1e-9 && (o[1] - s[1]).abs() < 1e-9, "{o:?} vs {s:?}");
+        assert!(
+            (o[0] - s[0]).abs() < 1e-9 && (o[1] - s[1]).abs() < 1e-9,
+            "{o:?} vs {s:?}"
+        );
         let pos_err = ((o[2] - s[2]).powi(2) + (o[3] - s[3]).powi(2)).sqrt();
         assert!(s[3] > 0.2 && s[4] > 0.3, "the chair turned left: {s:?}");
-        assert!(pos_err < 2e-3 && (o[4] - s[4]).abs() < 1e-5, "{o:?} vs {s:?}");
+        assert!(
+            pos_err < 2e-3 && (o[4] - s[4]).abs() < 1e-5,
+            "{o:?} vs {s:?}"
+        );
     }
 
     #[test]
@@ -172,10 +178,16 @@ mod tests {
         odo.update([0.0, 0.0], [0.0, 0.0]);
         odo.update([1.0, -1.0], [0.0, 0.0]);
         let x = odo.state[2];
-        assert!((x - (1.0 + 0.2 * std::f64::consts::PI)).abs() < 1e-12, "{x}");
+        assert!(
+            (x - (1.0 + 0.2 * std::f64::consts::PI)).abs() < 1e-12,
+            "{x}"
+        );
         odo.rebase();
         odo.update([500.0, 7.0], [0.0, 0.0]);
-        assert_eq!(odo.state[2], x, "the first reading after a rebase moves nothing");
+        assert_eq!(
+            odo.state[2], x,
+            "the first reading after a rebase moves nothing"
+        );
     }
 
     #[test]

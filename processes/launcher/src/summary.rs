@@ -247,7 +247,11 @@ impl Summary {
                 d.timeouts,
                 d.reconnects,
                 d.faults,
-                if d.fault_code != 0 { format!(" (code 0x{:x})", d.fault_code) } else { String::new() }
+                if d.fault_code != 0 {
+                    format!(" (code 0x{:x})", d.fault_code)
+                } else {
+                    String::new()
+                }
             );
         }
         if self.drive_watchdog_trips > 0 || !self.drivers.is_empty() {
