@@ -71,7 +71,7 @@ fn violations(g: &Graph) -> Vec<String> {
             .collect()
     };
     // Who may depend on whom, directly, among the stack's crates.
-    let allowed: [(&str, &[&str]); 8] = [
+    let allowed: [(&str, &[&str]); 9] = [
         ("stack-config", &[]),
         ("stack-ipc", &[]),
         ("stack-model", &["stack-config"]),
@@ -88,6 +88,12 @@ fn violations(g: &Graph) -> Vec<String> {
                 "stack-synth",
                 "stack-shell",
             ],
+        ),
+        // A real driver is at the simulator's level: the model, the wire, the shell; no
+        // controller, no simulator.
+        (
+            "stack-odrive",
+            &["stack-model", "stack-config", "stack-ipc", "stack-shell"],
         ),
         (
             "stack-dac",
@@ -115,9 +121,15 @@ fn violations(g: &Graph) -> Vec<String> {
             }
         }
     }
-    // Nothing but the runner, the launcher and the tests depends on the simulator.
+    // Nothing but the runner, the launcher, the tests and the simulated ODrive (a simulator
+    // itself: the chair behind a simulated drive) depends on the simulator.
     for (p, deps) in g {
-        let may = ["stack-scenario", "stack-launcher", "stack-tests"];
+        let may = [
+            "stack-scenario",
+            "stack-launcher",
+            "stack-tests",
+            "stack-odrive-sim",
+        ];
         if deps.contains("stack-plant") && !may.contains(&p.as_str()) {
             v.push(format!("{p} depends on the simulator stack-plant"));
         }
