@@ -70,6 +70,7 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
     let mut reopen_at: Option<f64> = None;
     let mut disconnected = false;
     let mut unfed_max_s = 0.0f64;
+    let mut armed_before = [false; 2];
     let mut stop_at: Option<u64> = None;
     let mut collision_out = j.publisher::<CollisionEvent>();
     let mut scans_out = j.publisher::<RangeScan>();
@@ -130,7 +131,21 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
             }
         }
         // A drive does not see its host go away: only its watchdog stops the motors.
+        let before = drive.watchdog_trips;
         drive.tick(t);
+        if drive.watchdog_trips > before {
+            eprintln!("{BIN}: watchdog expired at t = {t:.3} s: axes idle (zero torque)");
+        }
+        for (i, a) in drive.axes.iter().enumerate() {
+            let on = a.torque().is_some();
+            if on != armed_before[i] {
+                armed_before[i] = on;
+                eprintln!(
+                    "{BIN}: axis{i} {} at t = {t:.3} s",
+                    if on { "in closed loop" } else { "idle" }
+                );
+            }
+        }
         if stop_at.is_some() {
             drive.idle_all();
         }
