@@ -163,7 +163,7 @@ pub fn parse_uint(body: &str) -> Result<u32, LineError> {
 
 /// Splits a byte stream into lines at `\r` or `\n` (empty lines skipped); a line that grows past
 /// [`MAX_LINE`] is reported once and its bytes dropped up to the next end of line.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 pub struct LineSplitter {
     buf: Vec<u8>,
     overflow: bool,
