@@ -116,8 +116,19 @@ fn kill_driver(g: &TestGraph, watchdog_works: bool) -> (serde_json::Value, Strin
             == 1),
         "the driver did not start"
     );
-    // At 3.5 s the chair drives at cruise speed under torque.
-    std::thread::sleep(Duration::from_secs_f64(3.5).saturating_sub(started.elapsed()));
+    // Kill during the evasion (after 3.2 s) once the driver reports the chair at speed.
+    {
+        let node = stack_ipc::GraphNode::new(&g.id(), &format!("{}_obs", g.instance))
+            .expect("observer node");
+        let states = node
+            .subscriber::<stack_ipc::PlantState>()
+            .expect("plant/state");
+        let moving = wait_for(Duration::from_secs(30), || {
+            let v = states.latest().ok().flatten().map_or(0.0, |x| x.x[0]);
+            started.elapsed() > Duration::from_secs_f64(3.2) && v > 0.5
+        });
+        assert!(moving, "the chair never drove");
+    }
     for p in g.pids_of("stack-odrive-driver") {
         // SAFETY: signalling this test's driver.
         unsafe { libc::kill(p, libc::SIGKILL) };
