@@ -317,3 +317,50 @@ fn an_axis_error_and_a_frozen_encoder_latch_a_drive_fault() {
         assert_eq!(u(&s["collisions"]), 0, "{t}");
     }
 }
+
+/// Started by hand on a graph without `[odrive]`, or with a port path that is not the simulated
+/// drive's to replace, each binary ends with one line naming the key (exit 2), not a panic.
+#[test]
+fn the_driver_and_the_sim_refuse_what_they_cannot_serve() {
+    let g = TestGraph::new("hilbad");
+    let run = |bin: &str, cfg: &std::path::Path, name: &str| {
+        let mut args = vec![
+            "--config".to_string(),
+            cfg.display().to_string(),
+            "--name".into(),
+            name.into(),
+        ];
+        args.extend(g.ipc_args());
+        let out = std::process::Command::new(bin_dir().join(bin))
+            .args(&args)
+            .output()
+            .expect("run");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let plain = workspace().join("config/wheelchair.toml");
+    for bin in ["stack-odrive-driver", "stack-odrive-sim"] {
+        let (code, err) = run(bin, &plain, "plant");
+        assert_eq!(code, Some(2), "{bin}: {err}");
+        assert!(
+            err.trim().lines().count() == 1 && err.contains("odrive.port"),
+            "{bin}: {err}"
+        );
+    }
+    // A regular file at odrive.port is not replaced by the simulated drive.
+    let cfg = hil_config(&g, &[]);
+    let port = g.root.join("odrive.pty");
+    std::fs::write(&port, "not a link").expect("write");
+    let (code, err) = run("stack-odrive-sim", &cfg, "odrive_sim");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("not a symlink") && err.contains("odrive.port"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&port).ok().as_deref(),
+        Some("not a link")
+    );
+}

@@ -120,9 +120,7 @@ impl Drive {
         let text = String::from_utf8_lossy(body);
         let words: Vec<&str> = text.split_whitespace().collect();
         let reply = |s: &str| Some(respond(s, ck));
-        let Some(first) = text.chars().next() else {
-            return None;
-        };
+        let first = text.chars().next()?;
         let axis_arg = |w: &[&str]| -> Result<usize, String> {
             let n: u32 = w
                 .get(1)

@@ -33,7 +33,7 @@ impl ReplyFaults {
     pub fn push(&mut self, reply: String, now: f64) {
         self.count += 1;
         let mut bytes = reply.into_bytes();
-        let every = |n: u32| n > 0 && self.count % n as u64 == 0;
+        let every = |n: u32| n > 0 && self.count.is_multiple_of(n as u64);
         if every(self.garble_every) {
             // Flip bits in the middle of the line: still a line, no longer a valid reply.
             let mid = bytes.len() / 2;

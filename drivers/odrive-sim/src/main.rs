@@ -79,18 +79,18 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
     let report = lp.run_until(|tick, _stats| {
         let t = j.scenario_time(tick.now_ns);
         // The disconnect: close the pty (the driver's reads hang up), reopen it later.
-        if let (Some(at), false) = (s.disconnect_at_s, disconnected) {
-            if t >= at {
-                disconnected = true;
-                pty = None;
-                faults.clear();
-                splitter.reset();
-                reopen_at = Some(t + s.disconnect_for_s);
-                eprintln!(
-                    "{BIN}: port dropped at t = {t:.2} s for {:.2} s",
-                    s.disconnect_for_s
-                );
-            }
+        if let (Some(at), false) = (s.disconnect_at_s, disconnected)
+            && t >= at
+        {
+            disconnected = true;
+            pty = None;
+            faults.clear();
+            splitter.reset();
+            reopen_at = Some(t + s.disconnect_for_s);
+            eprintln!(
+                "{BIN}: port dropped at t = {t:.2} s for {:.2} s",
+                s.disconnect_for_s
+            );
         }
         if reopen_at.is_some_and(|r| t >= r) {
             reopen_at = None;
@@ -100,15 +100,15 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
                 plant.state[0], plant.state[1]
             );
         }
-        if let (Some(at), false) = (s.error_at_s, error_raised) {
-            if t >= at {
-                error_raised = true;
-                drive.raise(axes[0], s.error_flags);
-                eprintln!(
-                    "{BIN}: raised axis{} error 0x{:x} at t = {t:.2} s",
-                    axes[0], s.error_flags
-                );
-            }
+        if let (Some(at), false) = (s.error_at_s, error_raised)
+            && t >= at
+        {
+            error_raised = true;
+            drive.raise(axes[0], s.error_flags);
+            eprintln!(
+                "{BIN}: raised axis{} error 0x{:x} at t = {t:.2} s",
+                axes[0], s.error_flags
+            );
         }
         // Lines in, replies out.
         if let Some(p) = pty.as_mut() {

@@ -186,7 +186,7 @@ impl Session {
                 self.line(&codec::feedback(a));
                 self.expect.push_back(Expect::Feedback(i));
             }
-            if self.cycle % self.poll_every == 0 {
+            if self.cycle.is_multiple_of(self.poll_every) {
                 for (i, a) in self.axes.into_iter().enumerate() {
                     self.line(&codec::read(&format!("axis{a}.error")));
                     self.expect.push_back(Expect::Error(i));
