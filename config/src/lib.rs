@@ -8,12 +8,14 @@
 
 mod arm;
 mod error;
+mod odrive;
 mod realtime;
 mod schema;
 mod validate;
 
 pub use arm::*;
 pub use error::ConfigError;
+pub use odrive::*;
 pub use realtime::{MAX_CPU, RealtimeSpec, RtPolicy};
 pub use schema::*;
 
