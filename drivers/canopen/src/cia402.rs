@@ -248,14 +248,15 @@ impl Machine {
 /// controlword it sent last, for the fault reset's rising edge); `None` where only waiting
 /// helps (Not ready to switch on, Fault reaction active) or the goal is reached.
 ///
-/// Quick stop active goes through Switch on disabled (disable voltage), as the Python
-/// `canopen` package's `BaseNode402` does.
+/// From Quick stop active it sends enable operation (transition 16, taken by a drive whose
+/// quick stop option code keeps it there; one that goes to Switch on disabled by itself ignores
+/// it), as the Python `canopen` package's `BaseNode402` does.
 pub fn towards_operation_enabled(state: State, last_controlword: u16) -> Option<u16> {
     Some(match state {
         State::SwitchOnDisabled => Command::Shutdown.controlword(),
         State::ReadyToSwitchOn => Command::SwitchOn.controlword(),
         State::SwitchedOn => Command::EnableOperation.controlword(),
-        State::QuickStopActive => Command::DisableVoltage.controlword(),
+        State::QuickStopActive => Command::EnableOperation.controlword(),
         State::Fault if last_controlword & 0x80 != 0 => Command::DisableVoltage.controlword(),
         State::Fault => Command::FaultReset.controlword(),
         State::NotReadyToSwitchOn | State::FaultReactionActive | State::OperationEnabled => {

@@ -9,7 +9,10 @@
 
 pub mod bus;
 pub mod cia402;
+pub mod drive;
 pub mod frame;
+pub mod master;
 pub mod nmt;
 pub mod pdo;
+pub mod plant;
 pub mod sdo;
