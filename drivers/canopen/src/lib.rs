@@ -16,3 +16,4 @@ pub mod nmt;
 pub mod pdo;
 pub mod plant;
 pub mod sdo;
+pub mod socketcan;
