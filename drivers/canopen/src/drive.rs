@@ -25,6 +25,9 @@ pub const ERROR_RPDO_TIMEOUT: u16 = 0x8250;
 /// EMCY error code of an injected fault: generic error (0x1000).
 pub const ERROR_INJECTED: u16 = 0x1000;
 
+/// Position, velocity and link acceleration of an axis.
+type Kinematics = (f64, f64, f64);
+
 /// One axis's drive parameters.
 #[derive(Debug, Clone)]
 pub struct AxisConfig {
@@ -44,6 +47,9 @@ pub struct AxisConfig {
     pub brake_gain: f64,
     /// Below this speed, rad/s, the motor counts as stopped.
     pub stopped_below: f64,
+    /// A holding brake that holds the motor wherever the drive gives no torque (outside
+    /// Operation enabled, quick stop and fault reaction).
+    pub holding_brake: bool,
 }
 
 impl AxisConfig {
@@ -60,6 +66,7 @@ impl AxisConfig {
             quick_stop: QuickStopOption::ToSwitchOnDisabled,
             brake_gain: 2.0,
             stopped_below: 0.05,
+            holding_brake: false,
         }
     }
 }
@@ -191,7 +198,7 @@ impl Node {
         }
     }
 
-    fn read(&self, a: Address, pos: f64, vel: f64) -> Result<Value, AbortCode> {
+    fn read(&self, a: Address, (pos, vel, acc): Kinematics) -> Result<Value, AbortCode> {
         let counts = |x: f64| (x * self.cfg.counts_per_rad).round() as i64 as i32 as u32;
         let comm = |s: &PdoSlot, sub: u8| match sub {
             0 => Ok(Value::u8(2)),
@@ -230,13 +237,16 @@ impl Node {
             0x606C => sub0(Value::u32(counts(vel))),
             0x6071 => sub0(Value::u16(self.target_torque as u16)),
             0x6076 => sub0(Value::u32(self.rated_torque)),
+            0x2100 => sub0(Value::u32(
+                (acc * 1e6).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32 as u32,
+            )),
             _ => Err(AbortCode::NO_OBJECT),
         }
     }
 
     /// Writes an object: it must exist (`read`), have the value's length and be writable.
-    fn write(&mut self, a: Address, v: Value, pos: f64, vel: f64) -> Result<(), AbortCode> {
-        let current = self.read(a, pos, vel)?;
+    fn write(&mut self, a: Address, v: Value, k: Kinematics) -> Result<(), AbortCode> {
+        let current = self.read(a, k)?;
         if current.bytes().len() != v.bytes().len() {
             return Err(AbortCode::LENGTH_MISMATCH);
         }
@@ -317,7 +327,7 @@ impl Node {
         }
     }
 
-    fn tpdo_frames(&self, pos: f64, vel: f64, out: &mut Vec<Frame>) {
+    fn tpdo_frames(&self, k: Kinematics, out: &mut Vec<Frame>) {
         for s in &self.tpdo {
             if !s.valid() || s.count == 0 || self.syncs % s.transmission.max(1) as u32 != 0 {
                 continue;
@@ -328,7 +338,7 @@ impl Node {
             let values: Vec<u32> = mapping
                 .entries()
                 .iter()
-                .map(|e| self.read(e.object, pos, vel).map_or(0, |v| v.as_u32()))
+                .map(|e| self.read(e.object, k).map_or(0, |v| v.as_u32()))
                 .collect();
             out.push(mapping.pack((s.cob & 0x7FF) as u16, &values));
         }
@@ -354,6 +364,7 @@ fn mappable(e: Entry, direction: pdo::Direction) -> bool {
         (pdo::POSITION_ACTUAL, 32),
         (pdo::VELOCITY_ACTUAL, 32),
         (pdo::ERROR_CODE, 16),
+        (pdo::LINK_ACCELERATION, 32),
     ];
     let list: &[_] = match direction {
         pdo::Direction::Receive => &rx,
@@ -455,7 +466,22 @@ impl<P: Plant> SimDrive<P> {
             self.receive(f, now, &mut out);
         }
         let torques: Vec<f64> = (0..self.nodes.len()).map(|i| self.torque(i)).collect();
+        let held: Vec<Option<f64>> = (0..self.nodes.len())
+            .map(|i| {
+                let n = &self.nodes[i];
+                let free = matches!(
+                    n.machine.state(),
+                    State::OperationEnabled | State::QuickStopActive | State::FaultReactionActive
+                );
+                (n.cfg.holding_brake && !free).then(|| self.plant.position(i))
+            })
+            .collect();
         self.plant.step(&torques, dt);
+        for (i, h) in held.into_iter().enumerate() {
+            if let Some(p) = h {
+                self.plant.hold(i, p);
+            }
+        }
         for (i, n) in self.nodes.iter_mut().enumerate() {
             let vel = self.plant.velocity(i);
             n.machine.on_tick(vel.abs() < n.cfg.stopped_below);
@@ -514,7 +540,11 @@ impl<P: Plant> SimDrive<P> {
             return;
         }
         for (i, n) in self.nodes.iter_mut().enumerate() {
-            let (pos, vel) = (self.plant.position(i), self.plant.velocity(i));
+            let k = (
+                self.plant.position(i),
+                self.plant.velocity(i),
+                self.plant.link_acceleration(i),
+            );
             let node = n.cfg.node.get() as u16;
             let state = n.nmt;
             if id == cob::SYNC && f.data().is_empty() && state == Some(NmtState::Operational) {
@@ -522,7 +552,7 @@ impl<P: Plant> SimDrive<P> {
                 if let Some(rp) = n.pending_rpdo.take() {
                     n.apply_rpdo(&rp, now);
                 }
-                n.tpdo_frames(pos, vel, out);
+                n.tpdo_frames(k, out);
             } else if id == cob::SDO_RX + node
                 && matches!(
                     state,
@@ -531,11 +561,11 @@ impl<P: Plant> SimDrive<P> {
                 && !n.inject.silent_sdo
             {
                 let response = match Request::decode(f) {
-                    Ok(Request::Upload(a)) => match n.read(a, pos, vel) {
+                    Ok(Request::Upload(a)) => match n.read(a, k) {
                         Ok(v) => Response::Uploaded(a, v),
                         Err(code) => Response::Abort(a, code),
                     },
-                    Ok(Request::Download(a, v)) => match n.write(a, v, pos, vel) {
+                    Ok(Request::Download(a, v)) => match n.write(a, v, k) {
                         Ok(()) => Response::Downloaded(a),
                         Err(code) => Response::Abort(a, code),
                     },

@@ -27,6 +27,8 @@ pub struct AxisSetup {
     pub counts_per_rad: f64,
     /// Torque limit, N m (commands are clamped to it and to the rated torque's i16 range).
     pub torque_limit: f64,
+    /// Map the link acceleration 0x2100 into TPDO2 (the flexible arm's drives).
+    pub link_acceleration: bool,
 }
 
 /// Timeouts of the bring-up and of the running bus.
@@ -133,6 +135,8 @@ pub struct Feedback {
     pub position: f64,
     /// Motor velocity, rad/s.
     pub velocity: f64,
+    /// Link acceleration, rad/s² (0 unless mapped).
+    pub link_acceleration: f64,
     /// When TPDO1 last arrived.
     pub at: Duration,
 }
@@ -186,7 +190,7 @@ impl Master {
                 sdo: SdoClient::new(setup.node, timing.sdo_timeout),
                 heartbeat: HeartbeatMonitor::new(setup.node, timing.heartbeat_timeout, now),
                 script: VecDeque::new(),
-                pdos: pdo::drive_profile(),
+                pdos: pdo::drive_profile_with(setup.link_acceleration),
                 phase: Phase::Booting,
                 since: now,
                 rated_nm: 0.0,
@@ -364,6 +368,7 @@ impl Axis {
                 statusword: 0,
                 position: 0.0,
                 velocity: 0.0,
+                link_acceleration: 0.0,
                 at: now,
             });
             for (a, v) in values {
@@ -375,6 +380,9 @@ impl Axis {
                     }
                     pdo::POSITION_ACTUAL => fb.position = v.as_u32() as i32 as f64 / cpr,
                     pdo::VELOCITY_ACTUAL => fb.velocity = v.as_u32() as i32 as f64 / cpr,
+                    pdo::LINK_ACCELERATION => {
+                        fb.link_acceleration = v.as_u32() as i32 as f64 * 1e-6
+                    }
                     _ => {}
                 }
             }

@@ -34,6 +34,9 @@ pub const FOLLOWING_ERROR_WINDOW: Address = addr(0x6065, 0);
 pub const ERROR_CODE: Address = addr(0x603F, 0);
 /// Producer heartbeat time (UNSIGNED16, ms).
 pub const PRODUCER_HEARTBEAT: Address = addr(0x1017, 0);
+/// Link acceleration (manufacturer-specific, INTEGER32, µrad/s²): the load-side accelerometer
+/// of seed 001's arm, z = [q_m; q̈], read by the drive's analog input.
+pub const LINK_ACCELERATION: Address = addr(0x2100, 0);
 /// Cyclic synchronous torque mode (CiA 402 mode 10).
 pub const MODE_CST: i8 = 10;
 
@@ -220,6 +223,12 @@ impl Pdo {
 
 /// The drive-profile PDOs this stack configures and expects.
 pub fn drive_profile() -> [Pdo; 3] {
+    drive_profile_with(false)
+}
+
+/// The drive-profile PDOs, with the link acceleration 0x2100 after the velocity in TPDO2 when
+/// `link_acceleration` (the flexible arm's drives).
+pub fn drive_profile_with(link_acceleration: bool) -> [Pdo; 3] {
     let e = |object, bits| Entry { object, bits };
     let m = |v| Mapping::new(v).expect("the profile mapping fits");
     [
@@ -238,7 +247,11 @@ pub fn drive_profile() -> [Pdo; 3] {
         Pdo {
             direction: Direction::Transmit,
             number: 2,
-            mapping: m(vec![e(VELOCITY_ACTUAL, 32)]),
+            mapping: m(if link_acceleration {
+                vec![e(VELOCITY_ACTUAL, 32), e(LINK_ACCELERATION, 32)]
+            } else {
+                vec![e(VELOCITY_ACTUAL, 32)]
+            }),
             transmission: 1,
         },
     ]

@@ -1,7 +1,7 @@
 //! What the simulated drive's motors move: a simple per-axis motor model, or the flexible arm
 //! of seed 001 (stack-model's eqs. (1)-(2), motor side: the drive's encoder is on the motor).
 
-use stack_model::arm::{ArmParams, NX, rk4_step};
+use stack_model::arm::{ArmParams, NX, measure, rk4_step};
 
 /// The mechanics behind a set of drive axes.
 pub trait Plant {
@@ -13,6 +13,13 @@ pub trait Plant {
     fn position(&self, axis: usize) -> f64;
     /// Motor velocity of an axis, rad/s.
     fn velocity(&self, axis: usize) -> f64;
+    /// Link acceleration of an axis, rad/s² (an accelerometer on the load; 0 where there is
+    /// none).
+    fn link_acceleration(&self, _axis: usize) -> f64 {
+        0.0
+    }
+    /// The holding brake: the motor of `axis` stands at `position` (called after `step`).
+    fn hold(&mut self, axis: usize, position: f64);
 }
 
 /// Independent rigid motors: J ω̇ = τ - F ω per axis (semi-implicit Euler).
@@ -55,6 +62,11 @@ impl Plant for Motors {
     fn velocity(&self, axis: usize) -> f64 {
         self.vel.get(axis).copied().unwrap_or(0.0)
     }
+    fn hold(&mut self, axis: usize, position: f64) {
+        if axis < self.pos.len() {
+            (self.pos[axis], self.vel[axis]) = (position, 0.0);
+        }
+    }
 }
 
 /// The flexible two-axis arm (axis 0 = pivot, 1 = C-arc), integrated by RK4; the drives see
@@ -65,14 +77,18 @@ pub struct Arm {
     pub params: ArmParams,
     /// x = [q̇; q̇_m; q; q_m].
     pub x: [f64; NX],
+    /// The torque of the last step, N m.
+    pub applied: [f64; 2],
 }
 
 impl Arm {
     /// The arm at rest at its equilibrium for link angles `q`.
     pub fn at_rest(params: ArmParams, q: [f64; 2]) -> Self {
+        let (x, _) = params.equilibrium(q);
         Self {
             params,
-            x: params.equilibrium(q).0,
+            x,
+            applied: [0.0; 2],
         }
     }
 }
@@ -87,11 +103,19 @@ impl Plant for Arm {
             torque.get(1).copied().unwrap_or(0.0),
         ];
         self.x = rk4_step(&self.params, &self.x, &u, dt);
+        self.applied = u;
     }
     fn position(&self, axis: usize) -> f64 {
         self.x[6 + axis.min(1)]
     }
     fn velocity(&self, axis: usize) -> f64 {
         self.x[2 + axis.min(1)]
+    }
+    fn link_acceleration(&self, axis: usize) -> f64 {
+        measure(&self.params, &self.x, &self.applied)[2 + axis.min(1)]
+    }
+    fn hold(&mut self, axis: usize, position: f64) {
+        let i = axis.min(1);
+        (self.x[6 + i], self.x[2 + i]) = (position, 0.0);
     }
 }

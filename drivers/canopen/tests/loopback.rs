@@ -237,6 +237,7 @@ fn setup() -> AxisSetup {
         node: node(1),
         counts_per_rad: AxisConfig::new(node(1)).counts_per_rad,
         torque_limit: 5.0,
+        link_acceleration: false,
     }
 }
 
@@ -398,36 +399,76 @@ fn a_drive_fault_while_running_drops_the_axis_and_recover_brings_it_back() {
     assert!(matches!(m.phase(0), Some(Phase::Dropped(_))));
 }
 
-#[test]
-fn two_axes_of_the_flexible_arm_come_up_together() {
+/// Brings up both axes of the flexible arm (gravity on the C-arc), with or without the
+/// holding brake, and then holds zero torque for `hold_ms`; returns the rig's parts.
+fn arm_bring_up(brake: bool) -> (Master, SimDrive<stack_canopen::plant::Arm>, f64) {
     use stack_canopen::plant::Arm;
     use stack_model::arm::ArmParams;
     let bus = stack_canopen::bus::LoopbackBus::new();
     let (mut me, mut de) = (bus.endpoint(), bus.endpoint());
-    let cfgs = vec![AxisConfig::new(node(1)), AxisConfig::new(node(2))];
-    let mut drive = SimDrive::new(Arm::at_rest(ArmParams::ASSUMED, [0.0, 0.0]), cfgs);
-    let setups = vec![
-        setup(),
-        AxisSetup {
-            node: node(2),
-            ..setup()
-        },
-    ];
-    let mut m = Master::new(setups, Timing::default(), Duration::ZERO);
-    let mut up = None;
-    for t in 0..2000u64 {
+    let cfg = |id| AxisConfig {
+        holding_brake: brake,
+        rated_torque_mnm: 400_000,
+        max_velocity: 1e3,
+        ..AxisConfig::new(node(id))
+    };
+    let mut drive = SimDrive::new(
+        Arm::at_rest(ArmParams::ASSUMED, [0.0, 0.0]),
+        vec![cfg(1), cfg(2)],
+    );
+    let q0 = drive.plant().position(1);
+    let arm = |id| AxisSetup {
+        node: node(id),
+        link_acceleration: true,
+        torque_limit: 4000.0,
+        ..setup()
+    };
+    let mut m = Master::new(vec![arm(1), arm(2)], Timing::default(), Duration::ZERO);
+    let mut moved = 0.0f64;
+    let mut t = 0u64;
+    while t < 2000 {
+        t += 1;
         let now = Duration::from_millis(t);
         m.step_on(&mut me, now).unwrap();
         drive.step_on(&mut de, now, 0.001).unwrap();
+        moved = moved.max((drive.plant().position(1) - q0).abs());
         if m.all_running() {
-            up = Some(t);
             break;
         }
     }
-    assert!(up.is_some(), "{:?} {:?}", m.phase(0), m.phase(1));
+    assert!(m.all_running(), "{:?} {:?}", m.phase(0), m.phase(1));
+    // Hold the gravity torque a few ticks so the feedback is of a steady state.
+    let g = ArmParams::ASSUMED.equilibrium([0.0, 0.0]).1;
+    m.set_torque(0, g[0]);
+    m.set_torque(1, g[1]);
+    for k in 1..=5u64 {
+        let now = Duration::from_millis(t + k);
+        m.step_on(&mut me, now).unwrap();
+        drive.step_on(&mut de, now, 0.001).unwrap();
+    }
+    (m, drive, moved)
+}
+
+#[test]
+fn two_axes_of_the_flexible_arm_come_up_together_held_by_their_brakes() {
+    let (m, drive, moved) = arm_bring_up(true);
     assert_eq!(
         (drive.state(0), drive.state(1)),
         (Some(OperationEnabled), Some(OperationEnabled))
     );
-    assert!(m.feedback(1).is_some());
+    assert!(
+        moved < 1e-4,
+        "the holding brake holds the C-arc's motor: moved {moved}"
+    );
+    // The link acceleration travels in TPDO2 (µrad/s² resolution, one tick old).
+    let fb = m.feedback(1).unwrap();
+    let acc = drive.plant().link_acceleration(1);
+    assert!(
+        (fb.link_acceleration - acc).abs() < 0.05 + 0.2 * acc.abs(),
+        "{} vs {acc}",
+        fb.link_acceleration
+    );
+    // Negative control: without the brake, gravity moves the C-arc during the bring-up.
+    let (_, _, moved) = arm_bring_up(false);
+    assert!(moved > 1e-3, "moved {moved}");
 }

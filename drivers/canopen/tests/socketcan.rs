@@ -57,6 +57,7 @@ fn frames_and_a_drive_bring_up_over_vcan0_where_the_kernel_has_it() {
         node,
         counts_per_rad: AxisConfig::new(node).counts_per_rad,
         torque_limit: 1.0,
+        link_acceleration: false,
     };
     let start = Instant::now();
     let mut m = Master::new(vec![setup], Timing::default(), Duration::ZERO);
