@@ -47,8 +47,8 @@ pub struct AxisConfig {
     pub brake_gain: f64,
     /// Below this speed, rad/s, the motor counts as stopped.
     pub stopped_below: f64,
-    /// A holding brake that holds the motor wherever the drive gives no torque (outside
-    /// Operation enabled, quick stop and fault reaction).
+    /// A holding brake that holds the motor wherever the drive gives no torque: outside
+    /// Operation enabled, the quick stop ramp and the fault reaction.
     pub holding_brake: bool,
 }
 
@@ -121,6 +121,7 @@ struct Node {
     last_heartbeat: Duration,
     last_rpdo: Option<Duration>,
     syncs: u32,
+    sync_seen: bool,
     inject: Injection,
 }
 
@@ -160,6 +161,7 @@ impl Node {
             last_heartbeat: Duration::ZERO,
             last_rpdo: None,
             syncs: 0,
+            sync_seen: false,
             inject: Injection::default(),
         };
         n.reset_communication(id);
@@ -428,6 +430,11 @@ impl<P: Plant> SimDrive<P> {
         &self.plant
     }
 
+    /// The plant, mutable (a simulator sets its scenario time, a test disturbs it).
+    pub fn plant_mut(&mut self) -> &mut P {
+        &mut self.plant
+    }
+
     /// The CiA 402 state of an axis.
     pub fn state(&self, axis: usize) -> Option<State> {
         self.nodes.get(axis).map(|n| n.machine.state())
@@ -469,10 +476,14 @@ impl<P: Plant> SimDrive<P> {
         let held: Vec<Option<f64>> = (0..self.nodes.len())
             .map(|i| {
                 let n = &self.nodes[i];
-                let free = matches!(
-                    n.machine.state(),
-                    State::OperationEnabled | State::QuickStopActive | State::FaultReactionActive
-                );
+                // Released while the drive gives torque; engaged again in a quick stop that
+                // keeps its state (option codes 5-8) once the motor stands.
+                let stopped = self.plant.velocity(i).abs() < n.cfg.stopped_below;
+                let free = match n.machine.state() {
+                    State::OperationEnabled | State::FaultReactionActive => true,
+                    State::QuickStopActive => !stopped,
+                    _ => false,
+                };
                 (n.cfg.holding_brake && !free).then(|| self.plant.position(i))
             })
             .collect();
@@ -497,6 +508,12 @@ impl<P: Plant> SimDrive<P> {
                 if now.saturating_sub(last) > limit {
                     n.raise(ERROR_RPDO_TIMEOUT, &mut out);
                 }
+            }
+            // The TPDOs of a SYNC received in this tick carry the state at its end (the
+            // sample the master would otherwise get a tick later).
+            if std::mem::take(&mut n.sync_seen) {
+                let k = (self.plant.position(i), vel, self.plant.link_acceleration(i));
+                n.tpdo_frames(k, &mut out);
             }
             let period = Duration::from_millis(n.heartbeat_ms as u64);
             if n.heartbeat_ms > 0
@@ -552,7 +569,7 @@ impl<P: Plant> SimDrive<P> {
                 if let Some(rp) = n.pending_rpdo.take() {
                     n.apply_rpdo(&rp, now);
                 }
-                n.tpdo_frames(k, out);
+                n.sync_seen = true;
             } else if id == cob::SDO_RX + node
                 && matches!(
                     state,

@@ -9,6 +9,7 @@
 
 pub mod bus;
 pub mod cia402;
+pub mod datagram;
 pub mod drive;
 pub mod frame;
 pub mod master;

@@ -157,7 +157,11 @@ struct Axis {
     state_since: (Option<State>, Duration),
     resets: u32,
     emcy: Option<u16>,
+    last_reset: Option<Duration>,
 }
+
+/// While booting, reset communication is sent again this often.
+pub const BOOT_RETRY: Duration = Duration::from_millis(100);
 
 /// The master of a set of axes on one bus.
 pub struct Master {
@@ -200,6 +204,7 @@ impl Master {
                 state_since: (None, now),
                 resets: 0,
                 emcy: None,
+                last_reset: None,
                 timing,
                 setup,
             })
@@ -213,6 +218,7 @@ impl Master {
         for a in &mut self.axes {
             a.phase = Phase::Booting;
             a.since = now;
+            a.last_reset = None;
         }
     }
 
@@ -260,6 +266,7 @@ impl Master {
     pub fn recover(&mut self, axis: usize, now: Duration) {
         if let Some(a) = self.axes.get_mut(axis) {
             a.resets = 0;
+            a.last_reset = None;
             a.state_since = (None, now);
             a.phase = match a.phase {
                 Phase::Dropped(_) | Phase::Running => Phase::Enabling,
@@ -324,6 +331,7 @@ impl Axis {
                     && nmt::decode_heartbeat(f) == Ok(Some((self.setup.node, NmtState::BootUp)))
                 {
                     self.phase = Phase::Configuring;
+                    self.last_reset = None;
                     self.script = configuration(self.setup.node, &self.timing, &self.pdos);
                     self.since = now;
                 }
@@ -435,13 +443,20 @@ impl Axis {
         }
         match self.phase.clone() {
             Phase::Booting => {
-                if now == self.since {
-                    out.push(NmtCommand::ResetCommunication.frame(Some(self.setup.node)));
-                } else if now.saturating_sub(self.since) > t.boot_timeout {
+                // Reset communication, again every BOOT_RETRY (a drive that powers up later
+                // than the master, or a boot-up lost on the way) until the boot-up arrives.
+                let resend = self
+                    .last_reset
+                    .is_none_or(|at| now.saturating_sub(at) >= BOOT_RETRY);
+                if now.saturating_sub(self.since) > t.boot_timeout {
+                    self.last_reset = None;
                     self.fail(MasterError::NoBootUp {
                         node,
                         timeout: t.boot_timeout,
                     });
+                } else if resend {
+                    self.last_reset = Some(now);
+                    out.push(NmtCommand::ResetCommunication.frame(Some(self.setup.node)));
                 }
             }
             Phase::Configuring => {

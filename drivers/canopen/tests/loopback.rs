@@ -7,6 +7,7 @@ mod common;
 use std::time::Duration;
 
 use common::{Rig, node, raw_rig};
+use stack_canopen::bus::Bus;
 use stack_canopen::cia402::State::{self, *};
 use stack_canopen::drive::{
     AxisConfig, ERROR_INJECTED, ERROR_OVERSPEED, ERROR_RPDO_TIMEOUT, SimDrive,
@@ -471,4 +472,21 @@ fn two_axes_of_the_flexible_arm_come_up_together_held_by_their_brakes() {
     // Negative control: without the brake, gravity moves the C-arc during the bring-up.
     let (_, _, moved) = arm_bring_up(false);
     assert!(moved > 1e-3, "moved {moved}");
+}
+
+#[test]
+fn a_drive_that_powers_up_after_the_master_is_found_by_the_repeated_reset() {
+    // The drive joins the bus 350 ms after the master sent its first reset communication.
+    let mut rig = Rig::new(|_| {});
+    let mut m = Master::new(vec![setup()], Timing::default(), rig.now);
+    for t in 0..350u64 {
+        m.step_on(&mut rig.master_end, Duration::from_millis(t))
+            .unwrap();
+    }
+    while rig.drive_end.recv(Duration::ZERO).unwrap().is_some() {}
+    rig.now = Duration::from_millis(350);
+    // Its own boot-up at power-on is lost too (sent before the master listens again).
+    rig.drive.step(rig.now, 0.001, &[]);
+    let used = rig.run(&mut m, 1000, |m, _| m.all_running());
+    assert!(used.is_some(), "{:?}", m.phase(0));
 }

@@ -104,13 +104,18 @@ impl Joined {
 /// Parses the command line, loads the config and joins the graph. On any error prints one line
 /// `stack-<what>: error: ...` and exits with code 2 (never a panic).
 pub fn join(binary: &'static str) -> Joined {
+    join_with(binary, &ProcessArgs::parse())
+}
+
+/// [`join`] with arguments the process parsed itself (a binary with options of its own
+/// flattens [`ProcessArgs`] into its parser, e.g. a driver's `--bus`).
+pub fn join_with(binary: &'static str, args: &ProcessArgs) -> Joined {
     // Nothing this process creates is readable or writable by other users.
     // SAFETY: umask(2) only sets the process's file mode creation mask.
     unsafe { libc::umask(0o077) };
     stack_ipc::signals::install();
     stack_ipc::signals::die_with_parent();
-    let args = ProcessArgs::parse();
-    match try_join(binary, &args) {
+    match try_join(binary, args) {
         Ok(j) => j,
         Err(e) => fail(binary, &e),
     }

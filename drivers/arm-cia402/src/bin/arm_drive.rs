@@ -1,0 +1,154 @@
+//! `stack-arm-drive`: the flexible arm's driver over CANopen CiA 402, in the plant's place in
+//! the graph (`[processes.plant] binary = "stack-arm-drive"`): subscribes to `plant/actuator`,
+//! masters the two drives (node ids `--nodes`, default 1,2) on `--bus` (default: the graph's
+//! datagram bus), publishes `plant/state` with z = [q_m; q̈] from their TPDOs (no true state:
+//! this is a driver). Its own watchdog quick-stops the drives when commands stop.
+
+use std::time::Duration;
+
+use clap::Parser;
+use stack_arm_cia402::driver::{ArmDriver, DriverSetup};
+use stack_arm_cia402::transport::{BusSpec, parse_nodes};
+use stack_canopen::frame::NodeId;
+use stack_canopen::master::Timing;
+use stack_config::AnyConfig;
+use stack_ipc::{
+    ActuatorCommand, ArmState, PlantCounters, PlantState, SampleError, clock, signals,
+};
+use stack_shell::{Loop, ProcessArgs, join_with, newest_valid};
+
+const BIN: &str = "stack-arm-drive";
+
+/// How long the driver keeps quick-stopping after a stop request before it ends.
+const SHUTDOWN: Duration = Duration::from_millis(50);
+
+#[derive(Debug, Parser)]
+struct Args {
+    #[command(flatten)]
+    process: ProcessArgs,
+    /// The bus: socketcan:<interface> or dgram:<directory> (default: dgram:<ipc root>/<instance>-can0).
+    #[arg(long)]
+    bus: Option<String>,
+    /// Node ids of the pivot's and the C-arc's drive.
+    #[arg(long, default_value = "1,2")]
+    nodes: String,
+    /// Encoder increments per motor revolution (the drives' 0x6064 unit).
+    #[arg(long, default_value_t = 1 << 20)]
+    counts_per_rev: u32,
+}
+
+fn main() {
+    let a = Args::parse();
+    let j = join_with(BIN, &a.process);
+    let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
+        j.not_in("wheelchair")
+    };
+    let spec = match &a.bus {
+        Some(s) => BusSpec::parse(s).unwrap_or_else(|e| j.fail(&e)),
+        None => BusSpec::default_for(&j.graph.root, &j.graph.instance),
+    };
+    let nodes = parse_nodes(&a.nodes).unwrap_or_else(|e| j.fail(&e));
+    if a.counts_per_rev == 0 {
+        j.fail("--counts-per-rev: expected a positive count, found 0");
+    }
+    let node = |id| NodeId::new(id).unwrap_or_else(|| j.fail("--nodes: expected 1..=127"));
+    let watchdog = Duration::from_secs_f64(cfg.plant.watchdog_ms * 1e-3);
+    let setup = DriverSetup {
+        nodes: [node(nodes[0]), node(nodes[1])],
+        counts_per_rad: a.counts_per_rev as f64 / std::f64::consts::TAU,
+        torque_limit: cfg.plant.torque_limit_nm,
+        watchdog,
+        // Process scheduling on a loaded machine: a heartbeat consumer of 300 ms, a boot-up
+        // wait of 2 s (the simulated drives may start after the driver).
+        timing: Timing {
+            heartbeat_timeout: Duration::from_millis(300),
+            boot_timeout: Duration::from_secs(2),
+            ..Timing::default()
+        },
+    };
+    let mut bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
+    let actuator = j.subscriber::<ActuatorCommand>();
+    let mut state_out = j.publisher::<PlantState>();
+    let mut lp = Loop::new(&j, cfg.plant.rate_hz);
+    let start_ns = clock::monotonic_ns();
+    let mut driver = ArmDriver::new(&setup, Duration::ZERO);
+    let watchdog_ns = watchdog.as_nanos() as u64;
+    let (mut bus_errors, mut last_error) = (0u64, None::<String>);
+    let mut stop_at: Option<Duration> = None;
+    let report = lp.run_until(|tick, stats| {
+        let now = Duration::from_nanos(tick.now_ns.saturating_sub(start_ns));
+        let check = |c: &ActuatorCommand| {
+            c.check(2)?;
+            c.header
+                .check_stamp("ActuatorCommand", tick.now_ns, watchdog_ns)?;
+            Ok::<_, SampleError>([c.u[0], c.u[1]])
+        };
+        if let Some(u) = newest_valid(&actuator, stats, check) {
+            driver.command(u, now);
+        }
+        if signals::stop_requested() && stop_at.is_none() {
+            stop_at = Some(now);
+            driver.shutdown();
+        }
+        let mut inbox = Vec::new();
+        loop {
+            match bus.recv(Duration::ZERO) {
+                Ok(Some(f)) => inbox.push(f),
+                Ok(None) => break,
+                Err(e) => {
+                    bus_errors += 1;
+                    let e = e.to_string();
+                    if last_error.as_ref() != Some(&e) {
+                        eprintln!("{BIN}: {e}");
+                        last_error = Some(e);
+                    }
+                    if inbox.len() > 4096 {
+                        break;
+                    }
+                }
+            }
+        }
+        for f in driver.step(now, &inbox) {
+            if let Err(e) = bus.send(&f) {
+                bus_errors += 1;
+                let e = e.to_string();
+                if last_error.as_ref() != Some(&e) {
+                    eprintln!("{BIN}: {e}");
+                    last_error = Some(e);
+                }
+            }
+        }
+        for e in driver.events() {
+            eprintln!("{BIN}: {e}");
+        }
+        if let Some(m) = driver.measurement(now) {
+            let mut s = PlantState {
+                watchdog_braking: m.braking as u8,
+                ..PlantState::default()
+            };
+            ArmState {
+                q_m: m.q_m,
+                qdd: m.qdd,
+                truth: None,
+            }
+            .write(&mut s);
+            // Stamped when the TPDO arrived: the controllers see the measurement's true age.
+            s.header.stamp_ns = start_ns + m.at.as_nanos() as u64;
+            if let Err(e) = state_out.publish(s) {
+                eprintln!("{BIN}: {e}");
+            }
+        }
+        let counters = PlantCounters {
+            watchdog_ticks: driver.stats.watchdog_ticks,
+            watchdog_brakes: driver.stats.watchdog_stops,
+            ..PlantCounters::default()
+        };
+        let go_on = stop_at.is_none_or(|at| now.saturating_sub(at) < SHUTDOWN);
+        (counters, go_on)
+    });
+    let s = driver.stats;
+    eprintln!(
+        "{BIN}: bus {spec}: {} frames sent, {} received, {bus_errors} bus errors; {} enables, {} drops, {} failed bring-ups, {} watchdog stops; {report}",
+        s.sent, s.received, s.enables, s.drops, s.failures, s.watchdog_stops
+    );
+}

@@ -1,0 +1,174 @@
+//! `stack-sim-cia402`: the flexible arm's two CiA 402 drives, simulated, on `--bus` (default:
+//! the graph's datagram bus): the arm of seed 001 (the config's model with `plant.k_factor`,
+//! `plant.jm_factor`, at rest at the operating point, the scenario's load disturbance) behind
+//! two CANopen nodes (`--nodes`, default 1,2) with holding brakes, quick stop option code 6,
+//! an RPDO timeout (`--rpdo-timeout-ms`) and the link acceleration in TPDO2.
+
+use std::time::Duration;
+
+use clap::Parser;
+use stack_arm_cia402::transport::{BusSpec, parse_nodes};
+use stack_canopen::cia402::QuickStopOption;
+use stack_canopen::drive::{AxisConfig, SimDrive};
+use stack_canopen::frame::NodeId;
+use stack_canopen::plant::{Arm, Plant};
+use stack_config::AnyConfig;
+use stack_ipc::PlantCounters;
+use stack_model::arm::ArmParams;
+use stack_shell::{Loop, ProcessArgs, join_with};
+
+const BIN: &str = "stack-sim-cia402";
+
+#[derive(Debug, Parser)]
+struct Args {
+    #[command(flatten)]
+    process: ProcessArgs,
+    /// The bus: socketcan:<interface> or dgram:<directory> (default: dgram:<ipc root>/<instance>-can0).
+    #[arg(long)]
+    bus: Option<String>,
+    /// Node ids of the pivot's and the C-arc's drive.
+    #[arg(long, default_value = "1,2")]
+    nodes: String,
+    /// Encoder increments per motor revolution.
+    #[arg(long, default_value_t = 1 << 20)]
+    counts_per_rev: u32,
+    /// Fault when no RPDO arrives for this long in Operation enabled, ms.
+    #[arg(long, default_value_t = 200.0)]
+    rpdo_timeout_ms: f64,
+    /// Motor rated torque 0x6076 (the unit of the torque set point is 1/1000 of it), N m.
+    #[arg(long, default_value_t = 400.0)]
+    rated_torque_nm: f64,
+}
+
+/// The arm with the scenario's load disturbance from `at_s` on.
+struct Loaded {
+    arm: Arm,
+    t: f64,
+    disturbance: [f64; 2],
+    at_s: f64,
+}
+
+impl Plant for Loaded {
+    fn axes(&self) -> usize {
+        2
+    }
+    fn step(&mut self, torque: &[f64], dt: f64) {
+        let mut u = [torque[0], torque[1]];
+        if self.t >= self.at_s {
+            u[0] += self.disturbance[0];
+            u[1] += self.disturbance[1];
+        }
+        self.arm.step(&u, dt);
+    }
+    fn position(&self, axis: usize) -> f64 {
+        self.arm.position(axis)
+    }
+    fn velocity(&self, axis: usize) -> f64 {
+        self.arm.velocity(axis)
+    }
+    fn link_acceleration(&self, axis: usize) -> f64 {
+        self.arm.link_acceleration(axis)
+    }
+    fn hold(&mut self, axis: usize, position: f64) {
+        self.arm.hold(axis, position)
+    }
+}
+
+fn main() {
+    let a = Args::parse();
+    let j = join_with(BIN, &a.process);
+    let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
+        j.not_in("wheelchair")
+    };
+    let spec = match &a.bus {
+        Some(s) => BusSpec::parse(s).unwrap_or_else(|e| j.fail(&e)),
+        None => BusSpec::default_for(&j.graph.root, &j.graph.instance),
+    };
+    let nodes = parse_nodes(&a.nodes).unwrap_or_else(|e| j.fail(&e));
+    if a.counts_per_rev == 0 {
+        j.fail("--counts-per-rev: expected a positive count, found 0");
+    }
+    if !(a.rpdo_timeout_ms.is_finite() && (1.0..=60_000.0).contains(&a.rpdo_timeout_ms)) {
+        j.fail(&format!(
+            "--rpdo-timeout-ms: expected 1..=60000, found {}",
+            a.rpdo_timeout_ms
+        ));
+    }
+    if !(a.rated_torque_nm.is_finite() && (0.001..=4.0e6).contains(&a.rated_torque_nm)) {
+        j.fail(&format!(
+            "--rated-torque-nm: expected 0.001..=4e6, found {}",
+            a.rated_torque_nm
+        ));
+    }
+    let params = ArmParams::from(&cfg.arm).scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
+    let plant = Loaded {
+        arm: Arm::at_rest(params, cfg.arm.operating_point_rad),
+        t: 0.0,
+        disturbance: cfg.scenario.disturbance_nm,
+        at_s: cfg.scenario.disturbance_at_s,
+    };
+    let axis = |id: u8| AxisConfig {
+        counts_per_rad: a.counts_per_rev as f64 / std::f64::consts::TAU,
+        rated_torque_mnm: (a.rated_torque_nm * 1000.0).round() as u32,
+        max_velocity: 50.0,
+        rpdo_timeout: Some(Duration::from_secs_f64(a.rpdo_timeout_ms * 1e-3)),
+        quick_stop: QuickStopOption::Stay,
+        brake_gain: cfg.plant.brake_damping,
+        holding_brake: true,
+        ..AxisConfig::new(NodeId::new(id).unwrap_or_else(|| j.fail("--nodes: expected 1..=127")))
+    };
+    let mut drive = SimDrive::new(plant, vec![axis(nodes[0]), axis(nodes[1])]);
+    let mut bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
+    let mut lp = Loop::new(&j, cfg.plant.rate_hz);
+    let dt = lp.period_ns() as f64 * 1e-9;
+    let period_ns = lp.period_ns();
+    let (mut start_ns, mut sim_ns) = (None::<u64>, None::<u64>);
+    let mut bus_errors = 0u64;
+    let report = lp.run(|tick, _| {
+        let mut inbox = Vec::new();
+        loop {
+            match bus.recv(Duration::ZERO) {
+                Ok(Some(f)) => inbox.push(f),
+                Ok(None) => break,
+                Err(e) => {
+                    bus_errors += 1;
+                    if bus_errors == 1 {
+                        eprintln!("{BIN}: {e}");
+                    }
+                    if inbox.len() > 4096 {
+                        break;
+                    }
+                }
+            }
+        }
+        // One step per tick in nominal periods; after an overrun, catch up to this deadline
+        // first (with the torques held) and answer the frames at the last step, so a TPDO
+        // reports the newest state.
+        let start = *start_ns.get_or_insert(tick.deadline_ns);
+        let mut at = sim_ns.unwrap_or(start);
+        loop {
+            let last = at + period_ns > tick.deadline_ns;
+            drive.plant_mut().t = j.scenario_time(at);
+            let now = Duration::from_nanos(at - start);
+            let frames = drive.step(now, dt, if last { &inbox } else { &[] });
+            for f in frames {
+                if bus.send(&f).is_err() {
+                    bus_errors += 1;
+                }
+            }
+            at += period_ns;
+            if last {
+                break;
+            }
+        }
+        sim_ns = Some(at);
+        PlantCounters::default()
+    });
+    eprintln!(
+        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {bus_errors} bus errors; {report}",
+        drive.state(0).map(|s| s.name()),
+        drive.state(1).map(|s| s.name()),
+        drive.error_code(0).unwrap_or(0),
+        drive.error_code(1).unwrap_or(0),
+    );
+}

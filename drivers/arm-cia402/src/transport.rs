@@ -1,0 +1,98 @@
+//! Which bus a process opens: `--bus socketcan:can0` (a real or vcan interface) or
+//! `--bus dgram:/some/dir` (the datagram bus between processes of one machine; the default is
+//! `dgram:<ipc root>/<instance>-can0`, so a graph's processes meet without configuration).
+
+use std::path::PathBuf;
+
+use stack_canopen::bus::{Bus, BusError};
+use stack_canopen::datagram::DatagramBus;
+use stack_canopen::socketcan::SocketCanBus;
+
+/// A parsed `--bus` value.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BusSpec {
+    /// A SocketCAN interface.
+    SocketCan(String),
+    /// A datagram bus directory.
+    Datagram(PathBuf),
+}
+
+impl BusSpec {
+    /// Parses `socketcan:IF` or `dgram:DIR`; the error names the option and what it expects.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let bad =
+            || format!("--bus: expected socketcan:<interface> or dgram:<directory>, found {s:?}");
+        match s.split_once(':') {
+            Some(("socketcan", i)) if !i.is_empty() => Ok(BusSpec::SocketCan(i.to_string())),
+            Some(("dgram", d)) if !d.is_empty() => Ok(BusSpec::Datagram(PathBuf::from(d))),
+            _ => Err(bad()),
+        }
+    }
+
+    /// The default bus of a graph: a datagram directory beside its iceoryx2 files.
+    pub fn default_for(root: &str, instance: &str) -> Self {
+        BusSpec::Datagram(PathBuf::from(root).join(format!("{instance}-can0")))
+    }
+
+    /// Opens it.
+    pub fn open(&self) -> Result<Box<dyn Bus>, BusError> {
+        Ok(match self {
+            BusSpec::SocketCan(i) => Box::new(SocketCanBus::open(i)?),
+            BusSpec::Datagram(d) => Box::new(DatagramBus::open(d)?),
+        })
+    }
+}
+
+impl std::fmt::Display for BusSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BusSpec::SocketCan(i) => write!(f, "socketcan:{i}"),
+            BusSpec::Datagram(d) => write!(f, "dgram:{}", d.display()),
+        }
+    }
+}
+
+/// Parses `--nodes 1,2`: two distinct node ids in 1..=127.
+pub fn parse_nodes(s: &str) -> Result<[u8; 2], String> {
+    let bad =
+        || format!("--nodes: expected two distinct node ids in 1..=127 like 1,2, found {s:?}");
+    let v: Vec<u8> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u8>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    match v[..] {
+        [a, b] if a != b && (1..=127).contains(&a) && (1..=127).contains(&b) => Ok([a, b]),
+        _ => Err(bad()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bus_and_node_options_parse_or_name_what_they_expect() {
+        assert_eq!(
+            BusSpec::parse("socketcan:can0"),
+            Ok(BusSpec::SocketCan("can0".into()))
+        );
+        assert_eq!(
+            BusSpec::parse("dgram:/tmp/x"),
+            Ok(BusSpec::Datagram("/tmp/x".into()))
+        );
+        for bad in ["can0", "socketcan:", "udp:x", ""] {
+            assert!(
+                BusSpec::parse(bad)
+                    .unwrap_err()
+                    .starts_with("--bus: expected"),
+                "{bad}"
+            );
+        }
+        assert_eq!(parse_nodes("1,2"), Ok([1, 2]));
+        assert_eq!(parse_nodes(" 5, 6"), Ok([5, 6]));
+        for bad in ["1", "1,1", "0,2", "1,128", "a,b", "1,2,3"] {
+            assert!(parse_nodes(bad).is_err(), "{bad}");
+        }
+    }
+}
