@@ -3,7 +3,9 @@
 //! every other socket in it (a broadcast medium, like CAN; not the sender itself, like
 //! SocketCAN's default). A frame is 16 bytes in SocketCAN's `struct can_frame` layout: the id
 //! (u32, little endian), the length, 3 pad bytes, 8 data bytes. A socket file nobody has bound
-//! any more (a peer that died) refuses the write and is removed.
+//! any more (a peer that died) refuses the write and is removed. Peers are listed from the
+//! directory every [`PEER_REFRESH`], and a sender not yet listed is added when its first frame
+//! arrives.
 
 use std::os::unix::fs::PermissionsExt;
 use std::os::unix::net::UnixDatagram;
@@ -154,8 +156,16 @@ impl Bus for DatagramBus {
         let deadline = Instant::now() + timeout;
         let mut buf = [0u8; 64];
         loop {
-            match self.socket.recv(&mut buf) {
-                Ok(n) => {
+            match self.socket.recv_from(&mut buf) {
+                Ok((n, from)) => {
+                    // A sender this endpoint has not listed yet (it joined after the last
+                    // refresh) is a peer from now on: its requests are answered at once.
+                    if let Some(p) = from.as_pathname()
+                        && !self.peers.iter().any(|q| q == p)
+                        && p != self.own
+                    {
+                        self.peers.push(p.to_path_buf());
+                    }
                     return decode(&buf[..n])
                         .map(Some)
                         .map_err(|found| BusError::NotCanOpen {
@@ -220,6 +230,22 @@ mod tests {
         assert_eq!(b.recv(Duration::from_millis(100)).unwrap(), Some(f));
         assert_eq!(c.recv(Duration::from_millis(100)).unwrap(), Some(f));
         drop((a, b, c));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_peer_that_joins_later_is_heard_and_answered_at_once() {
+        let d = dir("late");
+        let mut a = DatagramBus::open(&d).unwrap();
+        let f = Frame::new(0x080, &[]).unwrap();
+        a.send(&f).unwrap(); // lists the directory now: no peer yet
+        let mut b = DatagramBus::open(&d).unwrap();
+        b.send(&f).unwrap();
+        assert_eq!(a.recv(Duration::from_millis(100)).unwrap(), Some(f));
+        // Within PEER_REFRESH of a's last listing, a still reaches b: learnt from its frame.
+        a.send(&f).unwrap();
+        assert_eq!(b.recv(Duration::from_millis(100)).unwrap(), Some(f));
+        drop((a, b));
         let _ = std::fs::remove_dir_all(&d);
     }
 

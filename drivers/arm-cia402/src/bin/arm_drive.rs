@@ -17,6 +17,15 @@ use stack_ipc::{
 };
 use stack_shell::{Loop, ProcessArgs, join_with, newest_valid};
 
+/// One line to stderr in one write (lines of the graph's processes share the launcher's
+/// stderr and must not interleave mid-line).
+macro_rules! say {
+    ($($a:tt)*) => {{
+        use std::io::Write as _;
+        let _ = std::io::stderr().write_all(format!("{}\n", format_args!($($a)*)).as_bytes());
+    }};
+}
+
 const BIN: &str = "stack-arm-drive";
 
 /// How long the driver keeps quick-stopping after a stop request before it ends.
@@ -58,10 +67,11 @@ fn main() {
         counts_per_rad: a.counts_per_rev as f64 / std::f64::consts::TAU,
         torque_limit: cfg.plant.torque_limit_nm,
         watchdog,
-        // Process scheduling on a loaded machine: a heartbeat consumer of 300 ms, a boot-up
-        // wait of 2 s (the simulated drives may start after the driver).
+        // Process scheduling on a loaded machine: a heartbeat consumer of 300 ms, SDO
+        // responses within 200 ms, a boot-up wait of 2 s (the drives may start later).
         timing: Timing {
             heartbeat_timeout: Duration::from_millis(300),
+            sdo_timeout: Duration::from_millis(200),
             boot_timeout: Duration::from_secs(2),
             ..Timing::default()
         },
@@ -99,7 +109,7 @@ fn main() {
                     bus_errors += 1;
                     let e = e.to_string();
                     if last_error.as_ref() != Some(&e) {
-                        eprintln!("{BIN}: {e}");
+                        say!("{BIN}: {e}");
                         last_error = Some(e);
                     }
                     if inbox.len() > 4096 {
@@ -113,13 +123,13 @@ fn main() {
                 bus_errors += 1;
                 let e = e.to_string();
                 if last_error.as_ref() != Some(&e) {
-                    eprintln!("{BIN}: {e}");
+                    say!("{BIN}: {e}");
                     last_error = Some(e);
                 }
             }
         }
         for e in driver.events() {
-            eprintln!("{BIN}: {e}");
+            say!("{BIN}: {e}");
         }
         if let Some(m) = driver.measurement(now) {
             let mut s = PlantState {
@@ -135,7 +145,7 @@ fn main() {
             // Stamped when the TPDO arrived: the controllers see the measurement's true age.
             s.header.stamp_ns = start_ns + m.at.as_nanos() as u64;
             if let Err(e) = state_out.publish(s) {
-                eprintln!("{BIN}: {e}");
+                say!("{BIN}: {e}");
             }
         }
         let counters = PlantCounters {
@@ -147,8 +157,13 @@ fn main() {
         (counters, go_on)
     });
     let s = driver.stats;
-    eprintln!(
+    say!(
         "{BIN}: bus {spec}: {} frames sent, {} received, {bus_errors} bus errors; {} enables, {} drops, {} failed bring-ups, {} watchdog stops; {report}",
-        s.sent, s.received, s.enables, s.drops, s.failures, s.watchdog_stops
+        s.sent,
+        s.received,
+        s.enables,
+        s.drops,
+        s.failures,
+        s.watchdog_stops
     );
 }

@@ -17,6 +17,15 @@ use stack_ipc::PlantCounters;
 use stack_model::arm::ArmParams;
 use stack_shell::{Loop, ProcessArgs, join_with};
 
+/// One line to stderr in one write (lines of the graph's processes share the launcher's
+/// stderr and must not interleave mid-line).
+macro_rules! say {
+    ($($a:tt)*) => {{
+        use std::io::Write as _;
+        let _ = std::io::stderr().write_all(format!("{}\n", format_args!($($a)*)).as_bytes());
+    }};
+}
+
 const BIN: &str = "stack-sim-cia402";
 
 #[derive(Debug, Parser)]
@@ -133,7 +142,7 @@ fn main() {
                 Err(e) => {
                     bus_errors += 1;
                     if bus_errors == 1 {
-                        eprintln!("{BIN}: {e}");
+                        say!("{BIN}: {e}");
                     }
                     if inbox.len() > 4096 {
                         break;
@@ -164,7 +173,7 @@ fn main() {
         sim_ns = Some(at);
         PlantCounters::default()
     });
-    eprintln!(
+    say!(
         "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {bus_errors} bus errors; {report}",
         drive.state(0).map(|s| s.name()),
         drive.state(1).map(|s| s.name()),
