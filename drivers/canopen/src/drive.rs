@@ -564,7 +564,7 @@ impl<P: Plant> SimDrive<P> {
             );
             let node = n.cfg.node.get() as u16;
             let state = n.nmt;
-            if id == cob::SYNC && f.data().is_empty() && state == Some(NmtState::Operational) {
+            if id == cob::SYNC && f.data().len() <= 1 && state == Some(NmtState::Operational) {
                 n.syncs = n.syncs.wrapping_add(1);
                 if let Some(rp) = n.pending_rpdo.take() {
                     n.apply_rpdo(&rp, now);

@@ -158,6 +158,7 @@ struct Axis {
     resets: u32,
     emcy: Option<u16>,
     last_reset: Option<Duration>,
+    bad_frames: u64,
 }
 
 /// While booting, reset communication is sent again this often.
@@ -205,6 +206,7 @@ impl Master {
                 resets: 0,
                 emcy: None,
                 last_reset: None,
+                bad_frames: 0,
                 timing,
                 setup,
             })
@@ -235,6 +237,11 @@ impl Master {
     /// An axis's newest feedback.
     pub fn feedback(&self, axis: usize) -> Option<Feedback> {
         self.axes.get(axis).and_then(|a| a.feedback)
+    }
+
+    /// Malformed heartbeat frames an axis has seen (ignored).
+    pub fn bad_frames(&self, axis: usize) -> u64 {
+        self.axes.get(axis).map_or(0, |a| a.bad_frames)
     }
 
     /// The last EMCY error code an axis sent (0 = error reset).
@@ -338,11 +345,11 @@ impl Axis {
                 return;
             }
             Ok(false) => {}
-            Err(e) => {
-                return self.fail(MasterError::BadFrame {
-                    node,
-                    what: e.to_string(),
-                });
+            // A malformed heartbeat is counted, not fatal (another node's is none of this
+            // axis's business; this node's own silence is caught by the consumer time).
+            Err(_) => {
+                self.bad_frames += 1;
+                return;
             }
         }
         if f.id() == cob::EMCY + node as u16 && f.data().len() >= 2 {

@@ -490,3 +490,32 @@ fn a_drive_that_powers_up_after_the_master_is_found_by_the_repeated_reset() {
     let used = rig.run(&mut m, 1000, |m, _| m.all_running());
     assert!(used.is_some(), "{:?}", m.phase(0));
 }
+
+#[test]
+fn malformed_frames_on_the_bus_are_counted_or_refused_never_fatal_to_a_running_axis() {
+    use stack_canopen::frame::Frame;
+    let mut rig = Rig::new(|_| {});
+    let mut m = Master::new(vec![setup()], Timing::default(), rig.now);
+    assert!(rig.run(&mut m, 2000, |m, _| m.all_running()).is_some());
+    // A stranger's broken heartbeat, one of our node with a bad state byte, a short SDO
+    // response nobody asked for, an EMCY of another node, a SYNC with its counter byte (CiA
+    // 301 allows one; it is a SYNC like any other).
+    let junk = [
+        Frame::new(0x705, &[1, 2]).unwrap(),
+        Frame::new(0x701, &[0x42]).unwrap(),
+        Frame::new(0x581, &[0x60]).unwrap(),
+        Frame::new(0x085, &[0x10, 0x00]).unwrap(),
+        Frame::new(0x080, &[1]).unwrap(),
+    ];
+    for f in &junk {
+        rig.drive_end.send(f).unwrap();
+        rig.master_end.send(f).unwrap();
+    }
+    assert!(
+        rig.run(&mut m, 200, |m, _| !m.all_running()).is_none(),
+        "{:?}",
+        m.phase(0)
+    );
+    assert_eq!(m.bad_frames(0), 2);
+    assert_eq!(rig.drive.state(0), Some(OperationEnabled));
+}
