@@ -149,12 +149,11 @@ impl ArmDriver {
                 }
                 // Our watchdog's quick stop: resume (transition 16, or a fault reset if the
                 // drive faulted meanwhile) when commands are fresh again.
-                Some(Phase::Dropped(_)) if self.ours[i] => {
-                    if fresh.is_some() {
-                        self.ours[i] = false;
-                        self.master.recover(i, now);
-                    }
+                Some(Phase::Dropped(_)) if self.ours[i] && fresh.is_some() => {
+                    self.ours[i] = false;
+                    self.master.recover(i, now);
                 }
+                Some(Phase::Dropped(_)) if self.ours[i] => {}
                 Some(Phase::Dropped(state)) => {
                     if self.running[i] {
                         self.running[i] = false;
@@ -254,7 +253,7 @@ impl ArmDriver {
 mod tests {
     use super::*;
     use stack_canopen::bus::LoopbackBus;
-    use stack_canopen::cia402::QuickStopOption;
+    use stack_canopen::cia402::{QuickStopOption, State};
     use stack_canopen::drive::{AxisConfig, SimDrive};
     use stack_canopen::plant::{Arm, Plant};
     use stack_model::arm::ArmParams;
