@@ -331,7 +331,10 @@ impl Node {
 
     fn tpdo_frames(&self, k: Kinematics, out: &mut Vec<Frame>) {
         for s in &self.tpdo {
-            if !s.valid() || s.count == 0 || !self.syncs.is_multiple_of(s.transmission.max(1) as u32) {
+            if !s.valid()
+                || s.count == 0
+                || !self.syncs.is_multiple_of(s.transmission.max(1) as u32)
+            {
                 continue;
             }
             let Ok(mapping) = pdo::Mapping::new(s.mapping()) else {
