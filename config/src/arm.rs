@@ -1,7 +1,7 @@
 //! The flexible-arm scenario of seed 001: the schema of `config/flexible_arm.toml`.
 
 use crate::ConfigError;
-use crate::schema::{GraphSection, IpcSection, LauncherSection, ProcessSpec};
+use crate::schema::{GraphSection, IpcSection, LauncherSection, ProcessSpec, RecorderSection};
 use crate::validate::{Checker, validate_common};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -29,6 +29,9 @@ pub struct ArmConfig {
     /// Supervisor settings.
     #[serde(default)]
     pub launcher: LauncherSection,
+    /// Recording every topic to an MCAP file.
+    #[serde(default)]
+    pub recorder: RecorderSection,
     /// The processes of the graph.
     pub processes: BTreeMap<String, ProcessSpec>,
 }

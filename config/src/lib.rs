@@ -14,6 +14,7 @@ mod validate;
 pub use arm::*;
 pub use error::ConfigError;
 pub use schema::*;
+pub use validate::RECORDER_PROCESS;
 
 /// The default scenario (`config/wheelchair.toml`), compiled into the binary.
 pub const DEFAULT_WHEELCHAIR: &str = include_str!("../wheelchair.toml");
@@ -57,6 +58,8 @@ pub struct Common<'a> {
     pub ipc: &'a IpcSection,
     /// `[launcher]`.
     pub launcher: &'a LauncherSection,
+    /// `[recorder]`.
+    pub recorder: &'a RecorderSection,
     /// `[processes]`.
     pub processes: &'a std::collections::BTreeMap<String, ProcessSpec>,
 }
@@ -71,6 +74,7 @@ macro_rules! common_sections {
                     graph: &self.graph,
                     ipc: &self.ipc,
                     launcher: &self.launcher,
+                    recorder: &self.recorder,
                     processes: &self.processes,
                 }
             }

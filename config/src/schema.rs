@@ -32,6 +32,9 @@ pub struct WheelchairConfig {
     /// Supervisor settings of the launcher.
     #[serde(default)]
     pub launcher: LauncherSection,
+    /// Recording every topic to an MCAP file.
+    #[serde(default)]
+    pub recorder: RecorderSection,
     /// The processes of the graph, by name.
     pub processes: BTreeMap<String, ProcessSpec>,
 }
@@ -434,6 +437,19 @@ pub struct ScriptedCommand {
     pub value: f64,
     /// How long it is held, s.
     pub hold_s: f64,
+}
+
+/// `[recorder]`: the launcher adds the process `recorder` (binary `stack-recorder`), which
+/// writes every topic of the run to one MCAP file (README "Recording a run").
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecorderSection {
+    /// Record this graph's runs.
+    #[serde(default)]
+    pub enabled: bool,
+    /// The MCAP file (overwritten by each run; `stack launch --record` overrides it).
+    #[serde(default)]
+    pub path: Option<String>,
 }
 
 /// `[launcher]`.

@@ -143,8 +143,46 @@ pub(crate) fn validate_common(file: &str, common: &crate::Common<'_>) -> Result<
     graph(file, common.graph)?;
     ipc(file, common.ipc)?;
     launcher(file, common.launcher)?;
+    recorder(file, common.recorder, common.processes)?;
     processes(file, common.processes)
 }
+
+/// `[recorder]`: a file when enabled; the name `recorder` is the launcher's.
+fn recorder(
+    file: &str,
+    r: &crate::RecorderSection,
+    processes: &std::collections::BTreeMap<String, crate::ProcessSpec>,
+) -> Result<(), ConfigError> {
+    if let Some(p) = &r.path {
+        if p.is_empty() || p.len() > 4096 || p.contains('\0') {
+            return Err(ConfigError::invalid(
+                file,
+                "recorder.path",
+                "a file path (1..=4096 bytes)",
+                format!("{p:?}"),
+            ));
+        }
+    } else if r.enabled {
+        return Err(ConfigError::invalid(
+            file,
+            "recorder.path",
+            "a file path when recorder.enabled = true",
+            "nothing",
+        ));
+    }
+    if r.enabled && processes.contains_key(RECORDER_PROCESS) {
+        return Err(ConfigError::invalid(
+            file,
+            "processes.recorder",
+            "no process named `recorder` when recorder.enabled = true (the launcher adds it)",
+            "one",
+        ));
+    }
+    Ok(())
+}
+
+/// The name of the process the launcher adds for `[recorder]` / `stack launch --record`.
+pub const RECORDER_PROCESS: &str = "recorder";
 
 /// `[graph]`.
 fn graph(file: &str, g: &crate::GraphSection) -> Result<(), ConfigError> {

@@ -22,6 +22,9 @@ pub trait Topic: ZeroCopySend + Copy + Debug + Default + Stamped + 'static {
     const NAME: &'static str;
     /// Subscriber buffer: small, latest value wins.
     const BUFFER: usize = 2;
+    /// The recorder's subscriber buffer (and so the service's largest subscriber buffer): deep
+    /// enough that a recorder draining every few ms loses nothing at the topic's rate.
+    const RECORD_BUFFER: usize = 32;
     /// Samples delivered to a late-joining subscriber.
     const HISTORY: usize = 1;
     /// Publishers allowed at once: one, the process that owns the topic (the launcher removes a
@@ -36,6 +39,8 @@ pub trait Topic: ZeroCopySend + Copy + Debug + Default + Stamped + 'static {
 
 impl Topic for PlantState {
     const INJECTABLE: bool = true;
+    // 1 kHz: 256 ms of samples.
+    const RECORD_BUFFER: usize = 256;
     fn poison(&mut self) {
         self.x = [f64::NAN; MAX_STATE];
     }
@@ -43,6 +48,8 @@ impl Topic for PlantState {
 }
 impl Topic for ActuatorCommand {
     const INJECTABLE: bool = true;
+    // 1 kHz: 256 ms of samples.
+    const RECORD_BUFFER: usize = 256;
     fn poison(&mut self) {
         self.u = [f64::NAN; MAX_INPUT];
     }
@@ -77,6 +84,7 @@ impl Topic for EegChunk {
     const NAME: &'static str = topic::BMI_EEG;
     // A stream, not a latest value: every chunk must reach the classifier.
     const BUFFER: usize = 64;
+    const RECORD_BUFFER: usize = 64;
     const HISTORY: usize = 0;
 }
 impl Topic for RangeScan {
@@ -101,6 +109,7 @@ impl Topic for ProcessStats {
     const NAME: &'static str = topic::STATS;
     // Every process publishes here; the launcher must see each one's last sample.
     const BUFFER: usize = 64;
+    const RECORD_BUFFER: usize = 64;
     const HISTORY: usize = 0;
     const MAX_PUBLISHERS: usize = 16;
 }
@@ -190,7 +199,7 @@ impl GraphNode {
             .service_builder(&name)
             .publish_subscribe::<T>()
             .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(T::BUFFER)
+            .subscriber_max_buffer_size(T::BUFFER.max(T::RECORD_BUFFER))
             .history_size(T::HISTORY)
             .max_publishers(T::MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
@@ -220,10 +229,20 @@ impl GraphNode {
 
     /// A subscriber of `T` on its topic.
     pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        self.subscriber_with_buffer::<T>(T::BUFFER)
+    }
+
+    /// A subscriber of `T` that keeps the topic's [`Topic::RECORD_BUFFER`] samples (the
+    /// recorder: every sample, not the latest value).
+    pub fn recording_subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        self.subscriber_with_buffer::<T>(T::BUFFER.max(T::RECORD_BUFFER))
+    }
+
+    fn subscriber_with_buffer<T: Topic>(&self, buffer: usize) -> Result<Subscriber<T>, IpcError> {
         let (service, factory) = self.service::<T>()?;
         let port = factory
             .subscriber_builder()
-            .buffer_size(T::BUFFER)
+            .buffer_size(buffer)
             .create()
             .map_err(|e| IpcError::Service {
                 service: service.clone(),
@@ -305,8 +324,14 @@ impl<T: Topic> Subscriber<T> {
 
     /// The next buffered sample (oldest first), copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>, IpcError> {
+        Ok(self.receive_with_origin()?.map(|(s, _)| s))
+    }
+
+    /// Like [`Subscriber::receive`], with the id of the publisher port that sent it (each
+    /// publisher numbers its own samples; a restarted process has a new id).
+    pub fn receive_with_origin(&self) -> Result<Option<(T, u128)>, IpcError> {
         match self.port.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(Some(sample)) => Ok(Some((*sample, sample.header().publisher_id().value()))),
             Ok(None) => Ok(None),
             Err(e) => Err(IpcError::Transfer {
                 service: self.service.clone(),

@@ -29,6 +29,8 @@ pub enum Role {
     Classifier = 4,
     /// The EEG source (publishes `bmi/eeg`).
     EegSource = 5,
+    /// The recorder (subscribes to every topic, writes an MCAP file).
+    Recorder = 6,
 }
 
 impl Role {
@@ -40,6 +42,7 @@ impl Role {
             3 => Self::Mpc,
             4 => Self::Classifier,
             5 => Self::EegSource,
+            6 => Self::Recorder,
             _ => Self::Unknown,
         }
     }
@@ -168,6 +171,20 @@ counters! {
     }
 }
 
+counters! {
+    /// The recorder's counters.
+    RecorderCounters = Role::Recorder; {
+        /// Samples written, all topics.
+        samples,
+        /// Samples lost: gaps in the publishers' sequence numbers, all topics.
+        dropped,
+        /// Chunks written.
+        chunks,
+        /// Bytes written so far.
+        bytes,
+    }
+}
+
 /// Statistics and heartbeat of one process, published a few times a second and once at exit.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -233,6 +250,16 @@ impl ProcessStats {
     pub fn process_name(&self) -> String {
         let end = self.name.iter().position(|&b| b == 0).unwrap_or(NAME_LEN);
         String::from_utf8_lossy(&self.name[..end]).into_owned()
+    }
+
+    /// The raw counter slots (for a recorder that writes every sample as it is).
+    pub fn slots(&self) -> &[u64; COUNTER_SLOTS] {
+        &self.slots
+    }
+
+    /// Sets the raw counter slots (for a replay of recorded samples).
+    pub fn set_slots(&mut self, slots: [u64; COUNTER_SLOTS]) {
+        self.slots = slots;
     }
 
     /// The declared role.

@@ -133,6 +133,10 @@ pub enum Command {
         /// Override ipc.root (iceoryx2 root directory).
         #[arg(long)]
         ipc_root: Option<String>,
+        /// Record every topic to this MCAP file (adds the process `recorder`; over
+        /// `[recorder] path`).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Run the scenario in-process on a simulated clock (no IPC) and print its report as JSON.
     Simulate {

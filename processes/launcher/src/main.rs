@@ -80,6 +80,7 @@ fn run(command: Command) -> Result<i32, String> {
             summary_json,
             instance,
             ipc_root,
+            record,
         } => {
             let (cfg, file) = load_any(&config)?;
             let opts = supervisor::Options {
@@ -89,6 +90,7 @@ fn run(command: Command) -> Result<i32, String> {
                 summary_json,
                 instance,
                 ipc_root,
+                record,
             };
             supervisor::launch(cfg, opts)
         }

@@ -59,6 +59,20 @@ pub struct OrderCounts {
     pub m2: u64,
 }
 
+/// What the recorder wrote (its final stats).
+#[derive(Debug, Default, Serialize)]
+pub struct RecorderCounts {
+    /// The MCAP file.
+    pub file: String,
+    /// Samples written.
+    pub samples: u64,
+    /// Samples lost (gaps in the publishers' sequence numbers), all topics; per topic in the
+    /// file's `stack.recorder` metadata.
+    pub dropped: u64,
+    /// Chunks written before the summary.
+    pub chunks: u64,
+}
+
 /// Everything a run reports.
 #[derive(Debug, Serialize)]
 pub struct Summary {
@@ -106,6 +120,8 @@ pub struct Summary {
     pub min_y_m: Option<f64>,
     /// How each process instance ended, per process (e.g. "exit 0", "signal 9").
     pub exits: BTreeMap<String, Vec<String>>,
+    /// The recorder's counts, when the run was recorded.
+    pub recorder: Option<RecorderCounts>,
     /// The evasions the mpc started or renewed: scenario time and side (+1 left, -1 right).
     pub evasion_starts: Vec<EvasionStart>,
     /// Guard interventions (stops that began).
@@ -204,6 +220,12 @@ impl Summary {
                     .get(name)
                     .map(|e| e.join(", "))
                     .unwrap_or_default()
+            );
+        }
+        if let Some(r) = &self.recorder {
+            println!(
+                "recorder        {}: {} samples, {} dropped, {} chunks",
+                r.file, r.samples, r.dropped, r.chunks
             );
         }
         if !self.degraded.is_empty() {

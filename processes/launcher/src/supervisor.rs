@@ -9,7 +9,7 @@ use crate::summary::{BmiCounts, FinalState, ModeTicks, OrderCounts, Summary};
 use stack_config::{AnyConfig, HangPolicy, ProcessSpec, RestartPolicy};
 use stack_ipc::{
     ClassifierCounters, DacCounters, DacMode, GraphId, GraphNode, Header, MpcCounters,
-    PlantCounters, Retained, cleanup, clock, signals,
+    PlantCounters, RecorderCounters, Retained, cleanup, clock, signals,
 };
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -31,6 +31,8 @@ pub struct Options {
     pub instance: Option<String>,
     /// Root override.
     pub ipc_root: Option<String>,
+    /// Record the run to this MCAP file (over `[recorder] path`).
+    pub record: Option<PathBuf>,
 }
 
 struct Proc {
@@ -76,6 +78,44 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         crate::output::check_writable("--summary-json", path)?;
     }
     let mut procs = Vec::new();
+    // The recorder first, so it subscribes before the others publish.
+    let record = opts.record.clone().or_else(|| {
+        cfg.recorder
+            .enabled
+            .then(|| cfg.recorder.path.clone().map(PathBuf::from))
+            .flatten()
+    });
+    if let Some(out) = &record {
+        if cfg.processes.contains_key(stack_config::RECORDER_PROCESS) {
+            return Err(format!(
+                "{}: key `processes.{}`: expected no process of that name with --record (the launcher adds it), found one",
+                opts.file,
+                stack_config::RECORDER_PROCESS
+            ));
+        }
+        crate::output::check_writable("--record", out)?;
+        let spec = ProcessSpec {
+            binary: "stack-recorder".into(),
+            args: vec!["--out".into(), out.display().to_string()],
+            // A restart would overwrite the file: a dead recorder ends the run.
+            restart: RestartPolicy::Never,
+            max_restarts: 0,
+            backoff_ms: 100.0,
+            hang_timeout_ms: 2000.0,
+            on_hang: HangPolicy::Wait,
+        };
+        let path = binaries::resolve(&opts.file, stack_config::RECORDER_PROCESS, &spec)?;
+        procs.push(Proc {
+            name: stack_config::RECORDER_PROCESS.into(),
+            liveness: Liveness::new(secs(spec.hang_timeout_ms * 1e-3)),
+            spec,
+            path,
+            child: None,
+            restarts: 0,
+            restart_at: None,
+            exits: Vec::new(),
+        });
+    }
     for (name, spec) in cfg.processes {
         let path = binaries::resolve(&opts.file, name, spec)?;
         procs.push(Proc {
@@ -234,7 +274,13 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         failed,
         at_stop,
     };
-    let summary = summarize(&graph, &procs, &monitor, ended);
+    let mut summary = summarize(&graph, &procs, &monitor, ended);
+    summary.recorder = record.map(|file| crate::summary::RecorderCounts {
+        file: file.display().to_string(),
+        samples: monitor.total::<RecorderCounters>(|c| c.samples),
+        dropped: monitor.total::<RecorderCounters>(|c| c.dropped),
+        chunks: monitor.total::<RecorderCounters>(|c| c.chunks),
+    });
     drop(retained);
     drop(monitor);
     drop(node);
@@ -511,6 +557,7 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .iter()
             .map(|p| (p.name.clone(), p.exits.clone()))
             .collect(),
+        recorder: None,
     }
 }
 

@@ -1,0 +1,160 @@
+//! A sample as a JSON message and its JSON Schema (the format in README "Recording a run").
+//!
+//! Every field of a sample type is a [`Field`]: integers as JSON integers, floats as numbers
+//! with the non-finite ones as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (serde_json
+//! would write `null` and lose them), fixed arrays at full length, nested samples as objects.
+//! [`record!`](crate::record) lists a type's fields once; the message, the decoder and the
+//! schema all come from that list, so they cannot disagree. Padding fields are not listed and
+//! decode as zero.
+
+use serde_json::{Map, Value, json};
+
+/// A value that has a JSON form, a decoder and a schema.
+pub trait Field: Sized {
+    /// The JSON form.
+    fn to_json(&self) -> Value;
+    /// Decodes `v`; `path` names the field for the error.
+    fn from_json(v: &Value, path: &str) -> Result<Self, String>;
+    /// The JSON Schema of the JSON form.
+    fn schema() -> Value;
+}
+
+macro_rules! int_field {
+    ($($t:ty),*) => {$(
+        impl Field for $t {
+            fn to_json(&self) -> Value {
+                json!(*self)
+            }
+            fn from_json(v: &Value, path: &str) -> Result<Self, String> {
+                let n = if let Some(n) = v.as_u64() {
+                    <$t>::try_from(n).ok()
+                } else {
+                    v.as_i64().and_then(|n| <$t>::try_from(n).ok())
+                };
+                n.ok_or_else(|| {
+                    format!("field `{path}`: expected an integer in {}..={}, found {v}", <$t>::MIN, <$t>::MAX)
+                })
+            }
+            fn schema() -> Value {
+                json!({"type": "integer", "minimum": <$t>::MIN, "maximum": <$t>::MAX})
+            }
+        }
+    )*};
+}
+int_field!(u8, i8, u32, u64);
+
+impl Field for f64 {
+    fn to_json(&self) -> Value {
+        if self.is_finite() {
+            json!(*self)
+        } else if self.is_nan() {
+            json!("NaN")
+        } else if *self > 0.0 {
+            json!("Infinity")
+        } else {
+            json!("-Infinity")
+        }
+    }
+    fn from_json(v: &Value, path: &str) -> Result<Self, String> {
+        match v {
+            Value::Number(n) => n
+                .as_f64()
+                .ok_or_else(|| format!("field `{path}`: expected a float, found {v}")),
+            Value::String(s) if s == "NaN" => Ok(f64::NAN),
+            Value::String(s) if s == "Infinity" => Ok(f64::INFINITY),
+            Value::String(s) if s == "-Infinity" => Ok(f64::NEG_INFINITY),
+            _ => Err(format!(
+                "field `{path}`: expected a number or \"NaN\" / \"Infinity\" / \"-Infinity\", found {v}"
+            )),
+        }
+    }
+    fn schema() -> Value {
+        json!({"type": ["number", "string"], "pattern": "^(NaN|-?Infinity)$"})
+    }
+}
+
+impl<T: Field + Copy + Default, const N: usize> Field for [T; N] {
+    fn to_json(&self) -> Value {
+        Value::Array(self.iter().map(Field::to_json).collect())
+    }
+    fn from_json(v: &Value, path: &str) -> Result<Self, String> {
+        let a = v.as_array().filter(|a| a.len() == N).ok_or_else(|| {
+            format!(
+                "field `{path}`: expected an array of {N}, found {}",
+                kind(v)
+            )
+        })?;
+        let mut out = [T::default(); N];
+        for (i, (o, x)) in out.iter_mut().zip(a).enumerate() {
+            *o = T::from_json(x, &format!("{path}[{i}]"))?;
+        }
+        Ok(out)
+    }
+    fn schema() -> Value {
+        json!({"type": "array", "items": T::schema(), "minItems": N, "maxItems": N})
+    }
+}
+
+/// What `v` is, for an error message (an array's length, not its content).
+pub fn kind(v: &Value) -> String {
+    match v {
+        Value::Array(a) => format!("an array of {}", a.len()),
+        Value::Object(_) => "an object".into(),
+        other => other.to_string(),
+    }
+}
+
+/// The member `name` of object `v`, or an error naming `path`.
+pub fn member<'a>(v: &'a Value, path: &str, name: &str) -> Result<&'a Value, String> {
+    let obj: &Map<String, Value> = v
+        .as_object()
+        .ok_or_else(|| format!("field `{path}`: expected an object, found {}", kind(v)))?;
+    obj.get(name)
+        .ok_or_else(|| format!("field `{path}`: missing member `{name}`"))
+}
+
+/// Joins a path and a member name.
+pub fn join(path: &str, name: &str) -> String {
+    if path.is_empty() {
+        name.to_string()
+    } else {
+        format!("{path}.{name}")
+    }
+}
+
+/// Implements [`Field`] for a struct by listing its fields (not its padding).
+#[macro_export]
+macro_rules! record {
+    ($t:ty { $($f:ident),* $(,)? }) => {
+        impl $crate::json::Field for $t {
+            fn to_json(&self) -> serde_json::Value {
+                let mut m = serde_json::Map::new();
+                $(m.insert(stringify!($f).to_string(), $crate::json::Field::to_json(&self.$f));)*
+                serde_json::Value::Object(m)
+            }
+            fn from_json(v: &serde_json::Value, path: &str) -> Result<Self, String> {
+                let mut s = <$t>::default();
+                $(s.$f = $crate::json::Field::from_json(
+                    $crate::json::member(v, path, stringify!($f))?,
+                    &$crate::json::join(path, stringify!($f)),
+                )?;)*
+                Ok(s)
+            }
+            fn schema() -> serde_json::Value {
+                let mut props = serde_json::Map::new();
+                $(props.insert(stringify!($f).to_string(), $crate::json::schema_of(|s: &$t| &s.$f));)*
+                serde_json::json!({
+                    "type": "object",
+                    "properties": props,
+                    "required": [$(stringify!($f)),*],
+                    "additionalProperties": false,
+                })
+            }
+        }
+    };
+}
+
+/// The schema of the field an accessor returns (so [`record!`](crate::record) needs no types).
+pub fn schema_of<S, F: Field>(_: fn(&S) -> &F) -> Value {
+    F::schema()
+}
