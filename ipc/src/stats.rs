@@ -31,6 +31,8 @@ pub enum Role {
     EegSource = 5,
     /// The recorder (subscribes to every topic, writes an MCAP file).
     Recorder = 6,
+    /// A replay of a recording (publishes the recorded topics again).
+    Replay = 7,
 }
 
 impl Role {
@@ -43,6 +45,7 @@ impl Role {
             4 => Self::Classifier,
             5 => Self::EegSource,
             6 => Self::Recorder,
+            7 => Self::Replay,
             _ => Self::Unknown,
         }
     }
@@ -182,6 +185,18 @@ counters! {
         chunks,
         /// Bytes written so far.
         bytes,
+    }
+}
+
+counters! {
+    /// The replay's counters.
+    ReplayCounters = Role::Replay; {
+        /// Samples published.
+        published,
+        /// Recorded messages that did not decode (not published).
+        rejected,
+        /// Messages still to publish.
+        remaining,
     }
 }
 

@@ -196,6 +196,8 @@ impl Drop for TestGraph {
             "stack-mpc",
             "stack-classifier",
             "stack-eeg-source",
+            "stack-recorder",
+            "stack-replay",
             "plant_driver",
             "bmi_source",
             "stack",

@@ -323,6 +323,27 @@ pub enum Command {
         #[arg(long, default_value = "config/iceoryx2.toml")]
         out: PathBuf,
     },
+    /// Publish a recording's topics (stack launch --record) again into a graph instance at their
+    /// recorded times, e.g. a recorded plan stream into a graph without the MPC.
+    Replay {
+        /// The MCAP file.
+        file: PathBuf,
+        /// Only these topics, comma-separated (e.g. mpc/plan,bmi/command); default all.
+        #[arg(long, value_delimiter = ',')]
+        topics: Vec<String>,
+        /// Playback speed (times inside the samples move with it; durations do not).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Graph config whose ipc.instance / ipc.root to publish into (default: the built-in one).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override ipc.instance.
+        #[arg(long)]
+        instance: Option<String>,
+        /// Override ipc.root.
+        #[arg(long)]
+        ipc_root: Option<String>,
+    },
     /// Validate a graph config (and that every process binary can be found).
     Check {
         /// Graph config.

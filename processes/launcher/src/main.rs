@@ -13,6 +13,7 @@ mod fault_cmd;
 mod liveness;
 mod monitor;
 mod output;
+mod replay;
 mod studies;
 mod summary;
 mod supervisor;
@@ -239,6 +240,19 @@ fn run(command: Command) -> Result<i32, String> {
             );
             Ok(0)
         }
+        Command::Replay {
+            file,
+            topics,
+            speed,
+            config,
+            instance,
+            ipc_root,
+        } => replay::run(
+            &graph_of(&config, instance, ipc_root)?,
+            &file,
+            &topics,
+            speed,
+        ),
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {

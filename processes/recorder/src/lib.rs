@@ -9,7 +9,9 @@
 
 pub mod accounting;
 pub mod chunks;
+pub mod join;
 pub mod json;
+pub mod player;
 pub mod replay;
 pub mod topics;
 pub mod writer;

@@ -4,8 +4,7 @@
 //! stats, and on SIGTERM / SIGINT write the drop metadata and the summary section.
 
 use clap::Parser;
-use stack_config::AnyConfig;
-use stack_ipc::{GraphId, GraphNode, RecorderCounters, Subscriber, clock, signals};
+use stack_ipc::{GraphNode, RecorderCounters, Subscriber, clock, signals};
 use stack_recorder::accounting::SeqAccount;
 use stack_recorder::chunks::ChunkPolicy;
 use stack_recorder::topics::{Recorded, TopicVisitor, for_each_topic};
@@ -110,39 +109,13 @@ fn realtime_minus_monotonic_ns() -> i128 {
 }
 
 fn join(args: &Args) -> Result<(Joined, PathBuf), String> {
-    let p = &args.process;
-    let scenario = match &p.config {
-        Some(c) => stack_config::load_any(c).map_err(|e| e.to_string())?,
-        None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
-    };
-    let out = match (&args.out, &scenario.common().recorder.path) {
+    let joined = stack_recorder::join::join(BINARY, &args.process)?;
+    let out = match (&args.out, &joined.scenario.common().recorder.path) {
         (Some(o), _) => o.clone(),
         (None, Some(p)) => PathBuf::from(p),
         (None, None) => {
             return Err("--out: no file given and no `recorder.path` in the config".into());
         }
-    };
-    let ipc = scenario.common().ipc;
-    let graph = GraphId::resolve(
-        p.instance.as_deref(),
-        &ipc.instance,
-        p.ipc_root.as_deref(),
-        ipc.root.as_deref(),
-    )
-    .map_err(|e| e.to_string())?;
-    graph.prepare_root().map_err(|e| e.to_string())?;
-    // The launcher adds the recorder itself (`--record`), so its name need not be a
-    // `[processes]` entry of the config.
-    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, p.name))
-        .map_err(|e| e.to_string())?;
-    stack_ipc::cleanup::restrict_permissions(&graph);
-    let joined = Joined {
-        binary: BINARY,
-        scenario,
-        graph,
-        node,
-        epoch_ns: p.epoch_ns.unwrap_or_else(clock::monotonic_ns),
-        name: p.name.clone(),
     };
     Ok((joined, out))
 }

@@ -1,0 +1,34 @@
+//! Joining a graph for the recorder and the replay process, which take arguments beyond
+//! [`ProcessArgs`] and may be added by the launcher without a `[processes]` entry (`--record`).
+
+use stack_config::AnyConfig;
+use stack_ipc::{GraphId, GraphNode, clock};
+use stack_shell::{Joined, ProcessArgs};
+
+/// Loads the config, resolves the instance and root and creates the node `<instance>_<name>`.
+pub fn join(binary: &'static str, p: &ProcessArgs) -> Result<Joined, String> {
+    let scenario = match &p.config {
+        Some(c) => stack_config::load_any(c).map_err(|e| e.to_string())?,
+        None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
+    };
+    let ipc = scenario.common().ipc;
+    let graph = GraphId::resolve(
+        p.instance.as_deref(),
+        &ipc.instance,
+        p.ipc_root.as_deref(),
+        ipc.root.as_deref(),
+    )
+    .map_err(|e| e.to_string())?;
+    graph.prepare_root().map_err(|e| e.to_string())?;
+    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, p.name))
+        .map_err(|e| e.to_string())?;
+    stack_ipc::cleanup::restrict_permissions(&graph);
+    Ok(Joined {
+        binary,
+        scenario,
+        graph,
+        node,
+        epoch_ns: p.epoch_ns.unwrap_or_else(clock::monotonic_ns),
+        name: p.name.clone(),
+    })
+}
