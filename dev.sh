@@ -21,6 +21,20 @@ need_deps() {
     command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
 }
 
+# The independent MCAP reader of tests/tests/recorder.rs (pinned in tools/mcap_check/
+# requirements.txt) in a venv under target/; without python3 / venv / pip those checks skip.
+need_mcap_python() {
+    local venv=target/py-mcap req=tools/mcap_check/requirements.txt
+    if [ -x "$venv/bin/python" ] && cmp -s "$req" "$venv/requirements.txt"; then return 0; fi
+    if ! python3 -m venv "$venv" >/dev/null 2>&1 \
+        || ! "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" >/dev/null 2>&1; then
+        echo "dev.sh: no Python venv with $req: the recorder's Python reader checks will skip" >&2
+        rm -rf "$venv"
+        return 0
+    fi
+    cp "$req" "$venv/requirements.txt"
+}
+
 case "${1:-}" in
     demo)
         need_deps
@@ -36,6 +50,7 @@ case "${1:-}" in
         ;;
     test)
         need_deps
+        need_mcap_python
         cargo build --workspace --bins
         cargo test --workspace --all-targets
         ;;
