@@ -9,7 +9,6 @@
 
 pub mod accounting;
 pub mod chunks;
-pub mod join;
 pub mod json;
 pub mod player;
 pub mod replay;

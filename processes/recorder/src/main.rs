@@ -15,6 +15,8 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
 
+mod joining;
+
 const BINARY: &str = "stack-recorder";
 /// Drain period, Hz: 2 ms, so a 1 kHz topic needs 2 of its 256 buffered samples.
 const RATE_HZ: f64 = 500.0;
@@ -109,7 +111,7 @@ fn realtime_minus_monotonic_ns() -> i128 {
 }
 
 fn join(args: &Args) -> Result<(Joined, PathBuf), String> {
-    let joined = stack_recorder::join::join(BINARY, &args.process)?;
+    let joined = joining::join(BINARY, &args.process)?;
     let out = match (&args.out, &joined.scenario.common().recorder.path) {
         (Some(o), _) => o.clone(),
         (None, Some(p)) => PathBuf::from(p),

@@ -10,6 +10,9 @@ use stack_recorder::replay::{self, Clock};
 use stack_shell::{Loop, ProcessArgs, fail};
 use std::path::PathBuf;
 
+#[path = "../joining.rs"]
+mod joining;
+
 const BINARY: &str = "stack-replay";
 
 #[derive(Parser)]
@@ -34,7 +37,7 @@ fn main() {
     signals::install();
     signals::die_with_parent();
     let args = Args::parse();
-    let j = stack_recorder::join::join(BINARY, &args.process).unwrap_or_else(|e| fail(BINARY, &e));
+    let j = joining::join(BINARY, &args.process).unwrap_or_else(|e| fail(BINARY, &e));
     let speed = replay::check_speed(args.speed).unwrap_or_else(|e| fail(BINARY, &e));
     let name = args.file.display().to_string();
     let buf = std::fs::read(&args.file)

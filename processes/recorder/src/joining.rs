@@ -1,5 +1,6 @@
 //! Joining a graph for the recorder and the replay process, which take arguments beyond
 //! [`ProcessArgs`] and may be added by the launcher without a `[processes]` entry (`--record`).
+//! Shared by the two binaries, not part of the library: the core does not use the shell.
 
 use stack_config::AnyConfig;
 use stack_ipc::{GraphId, GraphNode, clock};
