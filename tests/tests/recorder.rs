@@ -300,3 +300,56 @@ fn a_replayed_plan_stream_drives_dac_and_plant_along_the_recorded_path() {
         "a perturbed replay stayed within the tolerance ({dp:.3} m)"
     );
 }
+
+#[test]
+fn the_recorder_section_is_checked_and_its_errors_name_the_key() {
+    let with = |extra: &str| {
+        stack_config::parse_any(
+            &format!("{}\n{extra}", stack_config::DEFAULT_WHEELCHAIR),
+            "g.toml",
+        )
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+    };
+    assert!(with("[recorder]\nenabled = true\npath = \"run.mcap\"").is_ok());
+    let e = with("[recorder]\nenabled = true").unwrap_err();
+    assert!(e.contains("g.toml") && e.contains("recorder.path"), "{e}");
+    let e = with("[recorder]\npath = \"\"").unwrap_err();
+    assert!(e.contains("recorder.path"), "{e}");
+    let e = with("[recorder]\nenabled = true\npath = \"a\"\n[processes.recorder]\nbinary = \"x\"\nrestart = \"never\"")
+        .unwrap_err();
+    assert!(e.contains("processes.recorder"), "{e}");
+    assert!(
+        with("[recorder]\nenable = true").is_err(),
+        "unknown keys are refused"
+    );
+}
+
+#[test]
+fn bad_replay_input_is_a_one_line_error() {
+    let g = TestGraph::new("repbad");
+    let junk = g.root.join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    let mut args = vec!["replay".to_string(), junk.display().to_string()];
+    args.extend(g.ipc_args());
+    let o = run_stack(&args, Duration::from_secs(30));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        e.contains("junk.mcap") && e.trim().lines().count() == 1,
+        "{e}"
+    );
+    let mut args = vec![
+        "replay".to_string(),
+        junk.display().to_string(),
+        "--speed".into(),
+        "0".into(),
+    ];
+    args.extend(g.ipc_args());
+    let o = run_stack(&args, Duration::from_secs(30));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--speed"),
+        "{}",
+        text(&o)
+    );
+}
