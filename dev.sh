@@ -51,6 +51,8 @@ case "${1:-}" in
     test)
         need_deps
         need_mcap_python
+        # Every platform's crate files: tests/tests/layout.rs runs `cargo metadata --offline`.
+        cargo fetch
         cargo build --workspace --bins
         cargo test --workspace --all-targets
         ;;
