@@ -189,6 +189,31 @@ mod tests {
     }
 
     #[test]
+    fn a_damaged_file_is_an_error_or_less_never_a_panic() {
+        use crate::json::Field;
+        // Every truncation and a byte flip at every position of a small recording: the reader
+        // and the sample decoder return (Ok or Err) without panicking.
+        let good = file(true);
+        for n in 0..good.len() {
+            let _ = read(&good[..n], "f", &[]);
+        }
+        for i in 0..good.len() {
+            for flip in [0x01u8, 0x80, 0xff] {
+                let mut bad = good.clone();
+                bad[i] ^= flip;
+                if let Ok(rec) = read(&bad, "f", &[]) {
+                    for item in &rec.items {
+                        if let Ok(v) = serde_json::from_slice::<serde_json::Value>(&item.data) {
+                            let _ = MpcPlan::from_json(&v, "");
+                            let _ = ActuatorCommand::from_json(&v, "");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn the_clock_moves_and_scales_scenario_time() {
         let c = Clock {
             recorded_epoch_ns: 1_000,
