@@ -32,7 +32,19 @@ pub struct Recording {
 }
 
 /// Reads `buf` (an MCAP file named `file` for errors); `topics` empty: every topic.
+///
+/// The `mcap` crate (0.26.0) can panic on a damaged file (an arithmetic underflow in its linear
+/// reader, `sans_io/linear_reader.rs:745`, for a chunk whose inner record overruns the chunk):
+/// that is caught here and becomes the same one-line error as any unreadable file.
 pub fn read(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, String> {
+    std::panic::catch_unwind(|| read_checked(buf, file, topics)).unwrap_or_else(|_| {
+        Err(format!(
+            "{file}: not a readable MCAP file (its records are inconsistent)"
+        ))
+    })
+}
+
+fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, String> {
     use mcap::records::Record;
     let err = |e: mcap::McapError| format!("{file}: not a readable MCAP file: {e}");
     let mut epoch_ns = None;
