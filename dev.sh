@@ -13,6 +13,9 @@ need_deps() {
     dpkg -s pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
     # systemd-analyze verify checks the units of `stack deploy` (tests/tests/deploy.rs).
     command -v systemd-analyze >/dev/null 2>&1 || missing+=(systemd)
+    # The independent MCAP reader (need_mcap_python) needs a Python with venv and ensurepip.
+    if ! command -v python3 >/dev/null 2>&1; then missing+=(python3 python3-venv)
+    elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then missing+=(python3-venv); fi
     if [ ${#missing[@]} -gt 0 ]; then
         echo "dev.sh: installing ${missing[*]}" >&2
         local sudo=""
@@ -21,6 +24,20 @@ need_deps() {
         DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
     fi
     command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
+}
+
+# The independent MCAP reader of tests/tests/recorder.rs (pinned in tools/mcap_check/
+# requirements.txt) in a venv under target/; without python3 / venv / pip those checks skip.
+need_mcap_python() {
+    local venv=target/py-mcap req=tools/mcap_check/requirements.txt
+    if [ -x "$venv/bin/python" ] && cmp -s "$req" "$venv/requirements.txt"; then return 0; fi
+    if ! python3 -m venv "$venv" >/dev/null 2>&1 \
+        || ! "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" >/dev/null 2>&1; then
+        echo "dev.sh: no Python venv with $req: the recorder's Python reader checks will skip" >&2
+        rm -rf "$venv"
+        return 0
+    fi
+    cp "$req" "$venv/requirements.txt"
 }
 
 case "${1:-}" in
@@ -38,6 +55,9 @@ case "${1:-}" in
         ;;
     test)
         need_deps
+        need_mcap_python
+        # Every platform's crate files: tests/tests/layout.rs runs `cargo metadata --offline`.
+        cargo fetch
         cargo build --workspace --bins
         cargo test --workspace --all-targets
         ;;

@@ -31,6 +31,10 @@ pub enum Role {
     EegSource = 5,
     /// A drive driver behind the plant topics (its link to the drive: `DriverCounters`).
     Driver = 6,
+    /// The recorder (subscribes to every topic, writes an MCAP file).
+    Recorder = 7,
+    /// A replay of a recording (publishes the recorded topics again).
+    Replay = 8,
 }
 
 impl Role {
@@ -43,6 +47,8 @@ impl Role {
             4 => Self::Classifier,
             5 => Self::EegSource,
             6 => Self::Driver,
+            7 => Self::Recorder,
+            8 => Self::Replay,
             _ => Self::Unknown,
         }
     }
@@ -212,6 +218,32 @@ counters! {
     }
 }
 
+counters! {
+    /// The recorder's counters.
+    RecorderCounters = Role::Recorder; {
+        /// Samples written, all topics.
+        samples,
+        /// Samples lost: gaps in the publishers' sequence numbers, all topics.
+        dropped,
+        /// Chunks written.
+        chunks,
+        /// Bytes written so far.
+        bytes,
+    }
+}
+
+counters! {
+    /// The replay's counters.
+    ReplayCounters = Role::Replay; {
+        /// Samples published.
+        published,
+        /// Recorded messages that did not decode (not published).
+        rejected,
+        /// Messages still to publish.
+        remaining,
+    }
+}
+
 /// Statistics and heartbeat of one process, published a few times a second and once at exit.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -284,6 +316,16 @@ impl ProcessStats {
     pub fn process_name(&self) -> String {
         let end = self.name.iter().position(|&b| b == 0).unwrap_or(NAME_LEN);
         String::from_utf8_lossy(&self.name[..end]).into_owned()
+    }
+
+    /// The raw counter slots (for a recorder that writes every sample as it is).
+    pub fn slots(&self) -> &[u64; COUNTER_SLOTS] {
+        &self.slots
+    }
+
+    /// Sets the raw counter slots (for a replay of recorded samples).
+    pub fn set_slots(&mut self, slots: [u64; COUNTER_SLOTS]) {
+        self.slots = slots;
     }
 
     /// The declared role.

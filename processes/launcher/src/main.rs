@@ -15,6 +15,7 @@ mod liveness;
 mod monitor;
 mod output;
 mod plot_run;
+mod replay;
 mod rt_check;
 mod studies;
 mod summary;
@@ -84,6 +85,7 @@ fn run(command: Command) -> Result<i32, String> {
             summary_json,
             instance,
             ipc_root,
+            record,
         } => {
             let (cfg, file) = load_any(&config)?;
             let opts = supervisor::Options {
@@ -93,6 +95,7 @@ fn run(command: Command) -> Result<i32, String> {
                 summary_json,
                 instance,
                 ipc_root,
+                record,
             };
             supervisor::launch(cfg, opts)
         }
@@ -279,6 +282,19 @@ fn run(command: Command) -> Result<i32, String> {
             sweep_cmd::figures(&load(&config)?, &file, grid, duration, &out, jobs)
         }
         Command::Plot { run, config, out } => plot_run::run(&run, config, &out),
+        Command::Replay {
+            file,
+            topics,
+            speed,
+            config,
+            instance,
+            ipc_root,
+        } => replay::run(
+            &graph_of(&config, instance, ipc_root)?,
+            &file,
+            &topics,
+            speed,
+        ),
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {
