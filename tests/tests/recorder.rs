@@ -82,6 +82,30 @@ fn a_recorded_run_reads_back_with_an_independent_reader() {
         .expect("summary section");
     assert_eq!(summ.channels.len(), 11, "one channel per topic");
 
+    // `stack plot` reads the recording as written, world included (the config's text is in the
+    // `stack.run` metadata: before it was, the plot drew no obstacles and said so).
+    let plots = g.root.join("plots");
+    let p = run_stack(
+        &[
+            "plot".into(),
+            file.display().to_string(),
+            "--out".into(),
+            plots.display().to_string(),
+        ],
+        Duration::from_secs(60),
+    );
+    let pt = text(&p);
+    assert!(p.status.success(), "{pt}");
+    assert!(!pt.contains("no readable config"), "{pt}");
+    for f in [
+        "trajectory.svg",
+        "trajectory.png",
+        "inputs.svg",
+        "solver.svg",
+    ] {
+        assert!(plots.join(f).is_file(), "{f} missing: {pt}");
+    }
+
     let Some(py) = python() else { return };
     let report = check(
         &py,

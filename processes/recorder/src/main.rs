@@ -134,6 +134,15 @@ fn main() {
     }
 }
 
+/// The text of the graph config the recorder joined with (the built-in default without one).
+fn config_text(config: Option<&std::path::Path>) -> Result<String, String> {
+    match config {
+        None => Ok(stack_config::DEFAULT_WHEELCHAIR.to_string()),
+        Some(c) => std::fs::read_to_string(c)
+            .map_err(|e| format!("{}: cannot read the config to record it: {e}", c.display())),
+    }
+}
+
 fn run(j: &Joined, out: &std::path::Path, config: Option<&std::path::Path>) -> Result<(), String> {
     let file =
         File::create(out).map_err(|e| format!("--out {}: cannot create: {e}", out.display()))?;
@@ -146,9 +155,15 @@ fn run(j: &Joined, out: &std::path::Path, config: Option<&std::path::Path>) -> R
             realtime_minus_monotonic_ns().to_string(),
         ),
         (
-            "config".to_string(),
-            config.map_or_else(|| "built-in".into(), |c| c.display().to_string()),
+            "config_file".to_string(),
+            config.map_or_else(
+                || stack_config::DEFAULT_NAME.into(),
+                |c| c.display().to_string(),
+            ),
         ),
+        // The config's text, so `stack plot` draws the obstacles and the reference path of the
+        // run it was recorded with (the file may have changed or be elsewhere).
+        ("config".to_string(), config_text(config)?),
     ]);
     let mut rec = Recording::create(
         BufWriter::new(file),
