@@ -114,7 +114,11 @@ fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
         assert_eq!(r["verdict"]["safe"], false, "{r}");
         let reasons = r["verdict"]["reasons"].to_string();
         assert!(reasons.contains("no braking"), "{reasons}");
-        assert_eq!(r["observed"]["brake_onsets"].as_u64(), Some(0), "{r}");
+        // Nothing braked the moving chair for most of a second after the fault. (Counting brake
+        // onsets is not this: on a loaded machine a 1 s SIGSTOP can outlast the hang timeout,
+        // and the restarted DAC's start-up safe stop then brakes, after the window.)
+        let unbraked = r["observed"]["unbraked_ms"].as_f64().unwrap_or(0.0);
+        assert!(unbraked >= 500.0, "unbraked {unbraked} ms: {r}");
     }
     assert!(t.contains("**UNSAFE 1/1**"), "{t}");
 }

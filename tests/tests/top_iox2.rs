@@ -3,39 +3,30 @@
 //! `cargo install iceoryx2-cli --version 0.10.0` (slow, so not part of `./dev.sh test`); without
 //! it the test says so and skips.
 //!
-//! The parse of `iox2 service hz` takes the last number written before "Hz"; it was written on
-//! a machine without iox2, so a format it does not understand fails the test with the output.
+//! `iox2 service hz` writes one RON record per second (`rate_hz: 997.0,` among others); the
+//! parse takes the last `rate_hz`, checked against output of the real iceoryx2-cli 0.10.0, and a
+//! format it does not understand fails the test with the output.
 
 use stack_tests::*;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 fn last_hz(text: &str) -> Option<f64> {
-    let lower = text.to_lowercase();
-    let mut found = None;
-    let mut rest = lower.as_str();
-    while let Some(i) = rest.find("hz") {
-        let before = rest[..i].trim_end();
-        let num: String = before
-            .chars()
-            .rev()
-            .take_while(|c| c.is_ascii_digit() || *c == '.')
-            .collect::<Vec<_>>()
-            .into_iter()
-            .rev()
-            .collect();
-        if let Ok(v) = num.parse::<f64>() {
-            found = Some(v);
-        }
-        rest = &rest[i + 2..];
-    }
-    found
+    text.lines()
+        .filter_map(|l| l.trim().strip_prefix("rate_hz:"))
+        .filter_map(|v| v.trim().trim_end_matches(',').parse::<f64>().ok())
+        .last()
 }
 
 #[test]
 fn the_hz_parser_reads_the_last_rate() {
-    assert_eq!(last_hz("rate: 997.5 Hz\nrate: 1000.1 Hz\n"), Some(1000.1));
-    assert_eq!(last_hz("frequency 12hz"), Some(12.0));
+    // Verbatim from iceoryx2-cli 0.10.0 (`iox2 service hz`, one RON record per second).
+    let real = "(\n    rate_hz: 995.9235218736806,\n    avg_s: 0.0010040931638190956,\n    \
+                min_s: 0.00000036400000000000003,\n    max_s: 0.00503562,\n    \
+                std_dev_s: 0.0002569467206245193,\n    window: 995,\n)\n(\n    \
+                rate_hz: 997.0021670604986,\n    avg_s: 0.0010030068469643754,\n";
+    assert_eq!(last_hz(real), Some(997.0021670604986));
+    assert_eq!(last_hz("window: 995,\n"), None);
     assert_eq!(last_hz("no rate"), None);
 }
 
