@@ -157,6 +157,19 @@ impl TestGraph {
         stack_ipc::cleanup::leftover_files(&self.id())
     }
 
+    /// Starts `stack` with `args` (a launch of this graph), waits up to 30 s for its DAC to be
+    /// up, then lets the graph settle for `settle`; panics with "graph did not start" otherwise.
+    pub fn start_running(&self, args: &[String], settle: Duration) -> Running {
+        let run = Running::start(args);
+        assert!(
+            wait_for(Duration::from_secs(30), || self.pids_of("stack-dac").len()
+                == 1),
+            "graph did not start"
+        );
+        std::thread::sleep(settle);
+        run
+    }
+
     /// PIDs of processes whose command line has `--instance <this>` (children of the graph).
     pub fn pids_of(&self, binary: &str) -> Vec<i32> {
         let mut out = Vec::new();

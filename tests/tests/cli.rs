@@ -95,13 +95,7 @@ fn iox2_config_names_the_instance_and_its_root() {
 fn top_sees_every_process_and_the_topic_rates() {
     let g = TestGraph::new("top");
     let (args, _json) = g.launch_args(None, Some("10"));
-    let run = Running::start(&args);
-    assert!(
-        wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()
-            == 1),
-        "graph did not start"
-    );
-    std::thread::sleep(Duration::from_secs(2));
+    let run = g.start_running(&args, Duration::from_secs(2));
     let mut top = vec!["top".to_string(), "--once".into(), "--json".into()];
     top.extend(g.ipc_args());
     let o = run_stack(&top, Duration::from_secs(60));

@@ -57,13 +57,7 @@ fn default_graph_runs_end_to_end_and_leaves_nothing_behind() {
 fn sigterm_stops_the_graph_cleanly() {
     let g = TestGraph::new("term");
     let (args, json) = g.launch_args(None, None);
-    let run = Running::start(&args);
-    assert!(
-        wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()
-            == 1),
-        "graph did not start"
-    );
-    std::thread::sleep(Duration::from_millis(1500));
+    let run = g.start_running(&args, Duration::from_millis(1500));
     // SAFETY: signalling the launcher we started.
     unsafe { libc::kill(run.pid(), libc::SIGTERM) };
     let out = run.wait(Duration::from_secs(30));

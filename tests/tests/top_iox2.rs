@@ -47,13 +47,7 @@ fn top_agrees_with_iox2_service_hz_on_the_actuator_rate() {
     }
     let g = TestGraph::new("iox2");
     let (args, _) = g.launch_args(None, Some("25"));
-    let run = Running::start(&args);
-    assert!(
-        wait_for(Duration::from_secs(30), || g.pids_of("stack-dac").len()
-            == 1),
-        "graph did not start"
-    );
-    std::thread::sleep(Duration::from_secs(2));
+    let run = g.start_running(&args, Duration::from_secs(2));
     let work = g.root.join("iox2");
     let mut cfg = vec!["iox2-config".to_string()];
     cfg.extend(g.ipc_args());

@@ -52,6 +52,51 @@ impl std::fmt::Display for BusSpec {
     }
 }
 
+/// The bus options both arm processes take (the driver and the simulated drives must agree).
+#[derive(Debug, Clone, clap::Args)]
+pub struct BusArgs {
+    /// The bus: socketcan:<interface> or dgram:<directory> (default: dgram:<ipc root>/<instance>-can0).
+    #[arg(long)]
+    pub bus: Option<String>,
+    /// Node ids of the pivot's and the C-arc's drive.
+    #[arg(long, default_value = "1,2")]
+    pub nodes: String,
+    /// Encoder increments per motor revolution (the drives' 0x6064 unit).
+    #[arg(long, default_value_t = 1 << 20)]
+    pub counts_per_rev: u32,
+}
+
+/// What [`BusArgs`] resolve to for one graph.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BusLink {
+    /// The bus to open.
+    pub spec: BusSpec,
+    /// Node ids of the pivot's and the C-arc's drive.
+    pub nodes: [u8; 2],
+    /// Encoder increments per radian of the motor.
+    pub counts_per_rad: f64,
+}
+
+impl BusArgs {
+    /// The bus (the graph's datagram bus by default), the nodes and the encoder scale, or an
+    /// error naming the option.
+    pub fn resolve(&self, root: &str, instance: &str) -> Result<BusLink, String> {
+        let spec = match &self.bus {
+            Some(s) => BusSpec::parse(s)?,
+            None => BusSpec::default_for(root, instance),
+        };
+        let nodes = parse_nodes(&self.nodes)?;
+        if self.counts_per_rev == 0 {
+            return Err("--counts-per-rev: expected a positive count, found 0".into());
+        }
+        Ok(BusLink {
+            spec,
+            nodes,
+            counts_per_rad: self.counts_per_rev as f64 / std::f64::consts::TAU,
+        })
+    }
+}
+
 /// Parses `--nodes 1,2`: two distinct node ids in 1..=127.
 pub fn parse_nodes(s: &str) -> Result<[u8; 2], String> {
     let bad =

@@ -408,25 +408,7 @@ pub enum Command {
     },
     /// The DAC loop's lateness with and without the config's real-time settings, the graph
     /// launched twice under the same CPU stress.
-    RtCheck {
-        /// Graph config with [processes.NAME.realtime] settings.
-        config: PathBuf,
-        /// Busy loops competing for the CPUs during both runs.
-        #[arg(long, default_value_t = 2)]
-        stress: u32,
-        /// Seconds per run.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-        /// Instance prefix of the two runs (`_off`, `_on` appended).
-        #[arg(long, default_value = "rtcheck")]
-        instance: String,
-        /// iceoryx2 root of the runs.
-        #[arg(long)]
-        ipc_root: Option<String>,
-    },
+    RtCheck(crate::rt_check::Options),
     /// Write deployment files for a graph: `--systemd DIR` writes its service unit and a README.
     Deploy {
         /// Graph config.

@@ -307,21 +307,7 @@ fn run(command: Command) -> Result<i32, String> {
             );
             Ok(0)
         }
-        Command::RtCheck {
-            config,
-            stress,
-            seconds,
-            json,
-            instance,
-            ipc_root,
-        } => rt_check::run(&rt_check::Options {
-            config,
-            stress,
-            seconds,
-            json,
-            instance,
-            ipc_root,
-        }),
+        Command::RtCheck(o) => rt_check::run(&o),
         Command::Deploy {
             config,
             systemd,

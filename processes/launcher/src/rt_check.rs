@@ -11,19 +11,25 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The arguments of one check.
+/// The arguments of one check (`stack rt-check`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct Options {
-    /// The config with the real-time settings.
+    /// Graph config with [processes.NAME.realtime] settings.
     pub config: PathBuf,
     /// Busy loops competing for the CPUs during both runs.
+    #[arg(long, default_value_t = 2)]
     pub stress: u32,
     /// Seconds per run.
+    #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// Print JSON instead of the table.
+    #[arg(long)]
     pub json: bool,
-    /// Instance prefix of the runs (`_off` / `_on` appended).
+    /// Instance prefix of the two runs (`_off`, `_on` appended).
+    #[arg(long, default_value = "rtcheck")]
     pub instance: String,
     /// iceoryx2 root of the runs.
+    #[arg(long)]
     pub ipc_root: Option<String>,
 }
 

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use stack_arm_cia402::driver::{ArmDriver, DriverSetup};
-use stack_arm_cia402::transport::{BusSpec, parse_nodes};
+use stack_arm_cia402::transport::{BusArgs, BusLink};
 use stack_canopen::frame::NodeId;
 use stack_canopen::master::Timing;
 use stack_config::AnyConfig;
@@ -35,15 +35,8 @@ const SHUTDOWN: Duration = Duration::from_millis(50);
 struct Args {
     #[command(flatten)]
     process: ProcessArgs,
-    /// The bus: socketcan:<interface> or dgram:<directory> (default: dgram:<ipc root>/<instance>-can0).
-    #[arg(long)]
-    bus: Option<String>,
-    /// Node ids of the pivot's and the C-arc's drive.
-    #[arg(long, default_value = "1,2")]
-    nodes: String,
-    /// Encoder increments per motor revolution (the drives' 0x6064 unit).
-    #[arg(long, default_value_t = 1 << 20)]
-    counts_per_rev: u32,
+    #[command(flatten)]
+    link: BusArgs,
 }
 
 fn main() {
@@ -52,19 +45,19 @@ fn main() {
     let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
         j.not_in("wheelchair")
     };
-    let spec = match &a.bus {
-        Some(s) => BusSpec::parse(s).unwrap_or_else(|e| j.fail(&e)),
-        None => BusSpec::default_for(&j.graph.root, &j.graph.instance),
-    };
-    let nodes = parse_nodes(&a.nodes).unwrap_or_else(|e| j.fail(&e));
-    if a.counts_per_rev == 0 {
-        j.fail("--counts-per-rev: expected a positive count, found 0");
-    }
+    let BusLink {
+        spec,
+        nodes,
+        counts_per_rad,
+    } = a
+        .link
+        .resolve(&j.graph.root, &j.graph.instance)
+        .unwrap_or_else(|e| j.fail(&e));
     let node = |id| NodeId::new(id).unwrap_or_else(|| j.fail("--nodes: expected 1..=127"));
     let watchdog = Duration::from_secs_f64(cfg.plant.watchdog_ms * 1e-3);
     let setup = DriverSetup {
         nodes: [node(nodes[0]), node(nodes[1])],
-        counts_per_rad: a.counts_per_rev as f64 / std::f64::consts::TAU,
+        counts_per_rad: counts_per_rad,
         torque_limit: cfg.plant.torque_limit_nm,
         watchdog,
         // Process scheduling on a loaded machine: a heartbeat consumer of 300 ms, SDO

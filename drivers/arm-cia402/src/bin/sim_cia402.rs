@@ -7,7 +7,7 @@
 use std::time::Duration;
 
 use clap::Parser;
-use stack_arm_cia402::transport::{BusSpec, parse_nodes};
+use stack_arm_cia402::transport::{BusArgs, BusLink};
 use stack_canopen::cia402::QuickStopOption;
 use stack_canopen::drive::{AxisConfig, SimDrive};
 use stack_canopen::frame::NodeId;
@@ -32,15 +32,8 @@ const BIN: &str = "stack-sim-cia402";
 struct Args {
     #[command(flatten)]
     process: ProcessArgs,
-    /// The bus: socketcan:<interface> or dgram:<directory> (default: dgram:<ipc root>/<instance>-can0).
-    #[arg(long)]
-    bus: Option<String>,
-    /// Node ids of the pivot's and the C-arc's drive.
-    #[arg(long, default_value = "1,2")]
-    nodes: String,
-    /// Encoder increments per motor revolution.
-    #[arg(long, default_value_t = 1 << 20)]
-    counts_per_rev: u32,
+    #[command(flatten)]
+    link: BusArgs,
     /// Fault when no RPDO arrives for this long in Operation enabled, ms.
     #[arg(long, default_value_t = 200.0)]
     rpdo_timeout_ms: f64,
@@ -89,14 +82,14 @@ fn main() {
     let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
         j.not_in("wheelchair")
     };
-    let spec = match &a.bus {
-        Some(s) => BusSpec::parse(s).unwrap_or_else(|e| j.fail(&e)),
-        None => BusSpec::default_for(&j.graph.root, &j.graph.instance),
-    };
-    let nodes = parse_nodes(&a.nodes).unwrap_or_else(|e| j.fail(&e));
-    if a.counts_per_rev == 0 {
-        j.fail("--counts-per-rev: expected a positive count, found 0");
-    }
+    let BusLink {
+        spec,
+        nodes,
+        counts_per_rad,
+    } = a
+        .link
+        .resolve(&j.graph.root, &j.graph.instance)
+        .unwrap_or_else(|e| j.fail(&e));
     if !(a.rpdo_timeout_ms.is_finite() && (1.0..=60_000.0).contains(&a.rpdo_timeout_ms)) {
         j.fail(&format!(
             "--rpdo-timeout-ms: expected 1..=60000, found {}",
@@ -117,7 +110,7 @@ fn main() {
         at_s: cfg.scenario.disturbance_at_s,
     };
     let axis = |id: u8| AxisConfig {
-        counts_per_rad: a.counts_per_rev as f64 / std::f64::consts::TAU,
+        counts_per_rad: counts_per_rad,
         rated_torque_mnm: (a.rated_torque_nm * 1000.0).round() as u32,
         max_velocity: 50.0,
         rpdo_timeout: Some(Duration::from_secs_f64(a.rpdo_timeout_ms * 1e-3)),
