@@ -215,6 +215,8 @@ impl Drop for TestGraph {
             "bmi_source",
             "stack-odrive-driver",
             "stack-odrive-sim",
+            "stack-arm-drive",
+            "stack-sim-cia402",
             "stack",
         ] {
             for pid in self.pids_of(b) {

@@ -3,18 +3,20 @@
 //! plant's place masters the two drives that `stack-sim-cia402` simulates, over the datagram
 //! bus between the two processes; the synthesised controller must bring the arm to the
 //! set-point through the disturbance as it does with the plant simulator (arm_graph.rs).
-//! n_Q = 2 keeps the debug-build synthesis short.
+//! A driver killed with SIGKILL leaves the drives at zero torque within their RPDO timeout,
+//! and the restarted driver brings them back (negative control: with a 60 s timeout the last
+//! torque stays on while the driver is away). n_Q = 2 keeps the debug-build synthesis short.
 
 use stack_tests::*;
 use std::time::Duration;
 
-#[test]
-fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
-    let g = TestGraph::new("arm402");
+/// The CiA 402 arm config for this test (its own controller file, n_Q = 2, then `edits`: each
+/// `from` must be in the file), with its controllers synthesised.
+fn arm402_config(g: &TestGraph, edits: &[(&str, &str)]) -> std::path::PathBuf {
     let src = workspace().join("config/flexible_arm-cia402.toml");
     let base = std::fs::read_to_string(&src).expect("config/flexible_arm-cia402.toml");
     let file = g.root.join("controllers.json");
-    let edited = base
+    let mut edited = base
         .replace(
             "controller_file = \"target/flexible_arm.controllers.json\"",
             &format!("controller_file = \"{}\"", file.display()),
@@ -22,6 +24,10 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
         .replace("nq = 10", "nq = 2");
     assert!(edited.contains("nq = 2") && edited.contains(&file.display().to_string()));
     assert!(edited.contains("binary = \"stack-arm-drive\"") && edited.contains("stack-sim-cia402"));
+    for (from, to) in edits {
+        assert!(edited.contains(from), "{from:?} not in the CiA 402 config");
+        edited = edited.replacen(from, to, 1);
+    }
     let cfg = g.root.join("arm402.toml");
     std::fs::write(&cfg, edited).expect("write config");
     let out = run_stack(
@@ -29,6 +35,13 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
         Duration::from_secs(900),
     );
     assert!(out.status.success(), "{}", text(&out));
+    cfg
+}
+
+#[test]
+fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
+    let g = TestGraph::new("arm402");
+    let cfg = arm402_config(&g, &[]);
     let (args, json) = g.launch_args(Some(&cfg), Some("4"));
     let out = run_stack(&args, Duration::from_secs(120));
     let t = text(&out);
@@ -71,4 +84,104 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
         .map(|d| d.flatten().map(|e| e.path()).collect())
         .unwrap_or_default();
     assert!(left.is_empty(), "bus sockets left behind: {left:?}");
+}
+
+/// The driver restarts after 2 s, so a torque left on by the drive would stay on that long.
+const RESTART_LATER: (&str, &str) = (
+    "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"never\"",
+    "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 2000.0",
+);
+
+/// Launches `cfg` for 7 s, SIGKILLs the driver 3 s after it started (the drives are enabled
+/// and hold the arm against the set-point step with a non-zero torque), returns the summary
+/// and the output.
+fn kill_arm_driver(g: &TestGraph, cfg: &std::path::Path) -> (serde_json::Value, String) {
+    let (args, json) = g.launch_args(Some(cfg), Some("7"));
+    let run = Running::start(&args);
+    assert!(
+        wait_for(Duration::from_secs(30), || g
+            .pids_of("stack-arm-drive")
+            .len()
+            == 1),
+        "the driver did not start"
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let pids = g.pids_of("stack-arm-drive");
+    assert_eq!(pids.len(), 1, "one driver");
+    // SAFETY: signalling this test's driver.
+    unsafe { libc::kill(pids[0], libc::SIGKILL) };
+    let out = run.wait(Duration::from_secs(120));
+    (summary(&json), text(&out))
+}
+
+fn count(t: &str, pat: &str) -> usize {
+    t.lines().filter(|l| l.contains(pat)).count()
+}
+
+#[test]
+fn a_killed_cia402_driver_leaves_the_drives_at_zero_torque_within_their_rpdo_timeout() {
+    let g = TestGraph::new("arm402k");
+    let cfg = arm402_config(&g, &[RESTART_LATER]);
+    let (s, t) = kill_arm_driver(&g, &cfg);
+    assert!(t.contains("signal 9"), "the driver was killed: {t}");
+    // --rpdo-timeout-ms 200; the simulated drives check every 1 ms tick, which a loaded
+    // machine delays by tens of ms at worst.
+    let unfed = s["unfed_torque_max_ms"]
+        .as_u64()
+        .expect("unfed_torque_max_ms");
+    eprintln!(
+        "figure: CiA 402, RPDO timeout 200 ms: longest unfed torque {unfed} ms, {} trips",
+        s["drive_watchdog_trips"]
+    );
+    assert!(
+        unfed <= 200 + 60,
+        "torque stayed on {unfed} ms without the host: {t}"
+    );
+    // Both drives faulted on the RPDO timeout (0x8250) out of Operation enabled: the fault
+    // reaction brakes the motor, then Fault with zero torque and the holding brake on.
+    assert_eq!(s["drive_watchdog_trips"].as_u64(), Some(2), "{t}");
+    for node in [1, 2] {
+        let faulted =
+            format!("stack-sim-cia402: node {node}: OPERATION ENABLED -> FAULT REACTION ACTIVE");
+        assert_eq!(count(&t, &faulted), 1, "node {node} faulted once: {t}");
+        assert!(
+            t.lines()
+                .any(|l| l.contains(&faulted) && l.contains("error code 0x8250")),
+            "node {node}: the RPDO timeout's code: {t}"
+        );
+        // The restarted driver reset the fault and enabled the drive again.
+        let reset = format!("stack-sim-cia402: node {node}: FAULT -> SWITCH ON DISABLED");
+        assert_eq!(count(&t, &reset), 1, "node {node}: one fault reset: {t}");
+        let enabled = format!("stack-sim-cia402: node {node}: SWITCHED ON -> OPERATION ENABLED");
+        assert_eq!(count(&t, &enabled), 2, "node {node} enabled twice: {t}");
+    }
+    assert_eq!(s["restarts"]["plant"].as_u64(), Some(1), "{t}");
+    assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
+}
+
+#[test]
+fn without_the_rpdo_timeout_a_killed_cia402_driver_leaves_the_torque_on() {
+    let g = TestGraph::new("arm402kn");
+    let cfg = arm402_config(
+        &g,
+        &[
+            RESTART_LATER,
+            (
+                "\"--rpdo-timeout-ms\", \"200\"",
+                "\"--rpdo-timeout-ms\", \"60000\"",
+            ),
+        ],
+    );
+    let (s, t) = kill_arm_driver(&g, &cfg);
+    assert!(t.contains("signal 9"), "the driver was killed: {t}");
+    assert_eq!(s["drive_watchdog_trips"].as_u64(), Some(0), "{t}");
+    // The driver is away for its 2 s restart backoff: the last torque stays applied.
+    let unfed = s["unfed_torque_max_ms"]
+        .as_u64()
+        .expect("unfed_torque_max_ms");
+    eprintln!("figure: CiA 402, RPDO timeout 60 s: longest unfed torque {unfed} ms");
+    assert!(
+        unfed >= 1500,
+        "negative control: the torque went off after {unfed} ms: {t}"
+    );
 }

@@ -448,6 +448,11 @@ impl<P: Plant> SimDrive<P> {
         self.nodes.get(axis).map(|n| n.error_code)
     }
 
+    /// When an axis last received an RPDO (None: never since its last reset).
+    pub fn last_rpdo(&self, axis: usize) -> Option<Duration> {
+        self.nodes.get(axis).and_then(|n| n.last_rpdo)
+    }
+
     /// The torque an axis applies now, N m.
     pub fn torque(&self, axis: usize) -> f64 {
         self.nodes

@@ -9,7 +9,8 @@ use std::time::Duration;
 use clap::Parser;
 use stack_arm_cia402::transport::{BusArgs, BusLink};
 use stack_canopen::cia402::QuickStopOption;
-use stack_canopen::drive::{AxisConfig, SimDrive};
+use stack_canopen::cia402::State;
+use stack_canopen::drive::{AxisConfig, ERROR_RPDO_TIMEOUT, SimDrive};
 use stack_canopen::frame::NodeId;
 use stack_canopen::plant::{Arm, Plant};
 use stack_config::AnyConfig;
@@ -126,6 +127,7 @@ fn main() {
     let period_ns = lp.period_ns();
     let (mut start_ns, mut sim_ns) = (None::<u64>, None::<u64>);
     let mut bus_errors = 0u64;
+    let mut watch = Watch::new([nodes[0], nodes[1]]);
     let report = lp.run(|tick, _| {
         let mut inbox = Vec::new();
         loop {
@@ -153,6 +155,7 @@ fn main() {
             drive.plant_mut().t = j.scenario_time(at);
             let now = Duration::from_nanos(at - start);
             let frames = drive.step(now, dt, if last { &inbox } else { &[] });
+            watch.observe(&drive, now);
             for f in frames {
                 if bus.send(&f).is_err() {
                     bus_errors += 1;
@@ -164,13 +167,69 @@ fn main() {
             }
         }
         sim_ns = Some(at);
-        PlantCounters::default()
+        PlantCounters {
+            unfed_torque_max_ms: watch.unfed_max.as_millis() as u64,
+            drive_watchdog_trips: watch.trips,
+            ..PlantCounters::default()
+        }
     });
     say!(
-        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {bus_errors} bus errors; {report}",
+        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {bus_errors} bus errors; RPDO timeouts {}, longest unfed torque {} ms; {report}",
         drive.state(0).map(|s| s.name()),
         drive.state(1).map(|s| s.name()),
         drive.error_code(0).unwrap_or(0),
         drive.error_code(1).unwrap_or(0),
+        watch.trips,
+        watch.unfed_max.as_millis(),
     );
+}
+
+/// What the drives did, seen from outside them: every state change as a log line, the RPDO
+/// timeouts (the drive's watchdog on its host), and the longest a commanded torque stayed on
+/// without an RPDO.
+struct Watch {
+    nodes: [u8; 2],
+    state: [Option<State>; 2],
+    trips: u64,
+    unfed_max: Duration,
+}
+
+impl Watch {
+    fn new(nodes: [u8; 2]) -> Self {
+        Self {
+            nodes,
+            state: [None; 2],
+            trips: 0,
+            unfed_max: Duration::ZERO,
+        }
+    }
+
+    fn observe<P: Plant>(&mut self, drive: &SimDrive<P>, now: Duration) {
+        for i in 0..2 {
+            let st = drive.state(i);
+            if st != self.state[i] {
+                let code = drive.error_code(i).unwrap_or(0);
+                say!(
+                    "{BIN}: node {}: {} -> {} at t = {:.3} s, error code {code:#06x}",
+                    self.nodes[i],
+                    self.state[i].map_or("-", |s| s.name()),
+                    st.map_or("-", |s| s.name()),
+                    now.as_secs_f64()
+                );
+                let faulted = matches!(st, Some(State::FaultReactionActive | State::Fault));
+                if faulted
+                    && self.state[i] == Some(State::OperationEnabled)
+                    && code == ERROR_RPDO_TIMEOUT
+                {
+                    self.trips += 1;
+                }
+                self.state[i] = st;
+            }
+            if st == Some(State::OperationEnabled) && drive.torque(i).abs() > 1e-9 {
+                if let Some(last) = drive.last_rpdo(i) {
+                    self.unfed_max = self.unfed_max.max(now.saturating_sub(last));
+                }
+            }
+        }
+    }
 }
