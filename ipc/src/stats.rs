@@ -35,6 +35,8 @@ pub enum Role {
     Recorder = 7,
     /// A replay of a recording (publishes the recorded topics again).
     Replay = 8,
+    /// A CANopen drive driver behind the plant topics (its bus: `CanDriverCounters`).
+    CanDriver = 9,
 }
 
 impl Role {
@@ -49,6 +51,7 @@ impl Role {
             6 => Self::Driver,
             7 => Self::Recorder,
             8 => Self::Replay,
+            9 => Self::CanDriver,
             _ => Self::Unknown,
         }
     }
@@ -147,6 +150,33 @@ counters! {
         states,
         /// 1 while the port is open.
         connected,
+    }
+}
+
+counters! {
+    /// A CANopen driver's counters: its bus and the drives it masters.
+    CanDriverCounters = Role::CanDriver; {
+        /// Frames sent.
+        frames_tx,
+        /// Frames received.
+        frames_rx,
+        /// Frames that could not be sent or received (the transport's errors).
+        bus_errors,
+        /// Times an axis reached Operation enabled.
+        enables,
+        /// Times an axis left Operation enabled on its own (a drive fault, disabled, a lost
+        /// heartbeat).
+        drops,
+        /// Bring-ups that failed (no boot-up, an SDO abort or timeout).
+        failed_bringups,
+        /// Quick stops begun by the driver's own command watchdog.
+        watchdog_stops,
+        /// Ticks without a fresh command while running.
+        watchdog_ticks,
+        /// Plant states published.
+        states,
+        /// The cycle rate, mHz.
+        rate_mhz,
     }
 }
 

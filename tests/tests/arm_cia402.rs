@@ -73,6 +73,22 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
         let q = s["final_state"]["q_m"][a].as_f64().unwrap();
         assert!((q - r).abs() < 5e-3, "axis {a}: q_m {q} vs {r}\n{t}");
     }
+    // The run summary names the driver with its bus statistics: at 1 kHz one RPDO per axis
+    // and a SYNC each cycle, two TPDOs per axis back, for the 4 s run (start-up included).
+    let can = &s["can_drivers"]["plant"];
+    assert_eq!(can["enables"].as_u64(), Some(2), "{can}");
+    assert_eq!(can["failed_bringups"].as_u64(), Some(0), "{can}");
+    assert_eq!(can["bus_errors"].as_u64(), Some(0), "{can}");
+    let (tx, rx) = (
+        can["frames_tx"].as_u64().unwrap(),
+        can["frames_rx"].as_u64().unwrap(),
+    );
+    assert!(tx >= 3 * 2000 && rx >= 4 * 2000, "{can}");
+    assert!(can["states"].as_u64().unwrap() >= 2000, "{can}");
+    assert!(
+        t.contains("driver plant        CANopen 1000 Hz: out "),
+        "{t}"
+    );
     // A driver publishes no true state.
     assert!(s["final_state"]["truth"].is_null(), "{}", s["final_state"]);
     for p in ["plant", "drivesim", "dac", "mpc"] {

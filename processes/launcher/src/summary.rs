@@ -124,6 +124,29 @@ pub struct DriverLink {
     pub states: u64,
 }
 
+/// A CANopen driver's bus over the run (summed over the process's runs).
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct CanLink {
+    /// The cycle rate it ran at, Hz.
+    pub rate_hz: f64,
+    /// Frames sent.
+    pub frames_tx: u64,
+    /// Frames received.
+    pub frames_rx: u64,
+    /// Frames the transport could not send or receive.
+    pub bus_errors: u64,
+    /// Times an axis reached Operation enabled.
+    pub enables: u64,
+    /// Times an axis left Operation enabled on its own.
+    pub drops: u64,
+    /// Bring-ups that failed.
+    pub failed_bringups: u64,
+    /// Quick stops begun by the driver's command watchdog.
+    pub watchdog_stops: u64,
+    /// Plant states published.
+    pub states: u64,
+}
+
 /// What the recorder wrote (its final stats).
 #[derive(Debug, Default, Serialize)]
 pub struct RecorderCounts {
@@ -211,6 +234,8 @@ pub struct Summary {
     pub degraded: Vec<String>,
     /// Drive drivers by process name, with their link statistics.
     pub drivers: BTreeMap<String, DriverLink>,
+    /// CANopen drive drivers by process name, with their bus statistics.
+    pub can_drivers: BTreeMap<String, CanLink>,
     /// Simulated drives: times the drive's own watchdog expired.
     pub drive_watchdog_trips: u64,
     /// Simulated drives: the longest a torque stayed on without the host feeding it, ms.
@@ -309,7 +334,22 @@ impl Summary {
                 }
             );
         }
-        if self.drive_watchdog_trips > 0 || !self.drivers.is_empty() {
+        for (name, d) in &self.can_drivers {
+            println!(
+                "driver {name:<12} CANopen {:.0} Hz: out {} frames, in {} frames, {} bus errors; \
+                 {} enables, {} drops, {} failed bring-ups, {} watchdog stops",
+                d.rate_hz,
+                d.frames_tx,
+                d.frames_rx,
+                d.bus_errors,
+                d.enables,
+                d.drops,
+                d.failed_bringups,
+                d.watchdog_stops
+            );
+        }
+        if self.drive_watchdog_trips > 0 || !self.drivers.is_empty() || !self.can_drivers.is_empty()
+        {
             println!(
                 "drive watchdog  {} trips; longest unfed torque {} ms",
                 self.drive_watchdog_trips, self.unfed_torque_max_ms

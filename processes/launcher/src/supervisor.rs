@@ -497,6 +497,7 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
     };
     let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
     let drivers = driver_links(m);
+    let can_drivers = can_links(m);
     for (name, d) in &drivers {
         if d.faults > 0 {
             degraded.push(format!(
@@ -577,6 +578,7 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         failed,
         degraded,
         drivers,
+        can_drivers,
         drive_watchdog_trips: m.total::<PlantCounters>(|c| c.drive_watchdog_trips),
         unfed_torque_max_ms: m
             .stats
@@ -591,6 +593,27 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             .collect(),
         recorder: None,
     }
+}
+
+/// The bus statistics of every process with the CANopen driver role, summed over its runs.
+fn can_links(m: &Monitor) -> BTreeMap<String, crate::summary::CanLink> {
+    let mut out: BTreeMap<String, crate::summary::CanLink> = BTreeMap::new();
+    for ((name, _), s) in &m.stats {
+        let Some(c) = s.counters::<stack_ipc::CanDriverCounters>() else {
+            continue;
+        };
+        let d = out.entry(name.clone()).or_default();
+        d.rate_hz = c.rate_mhz as f64 * 1e-3;
+        d.frames_tx += c.frames_tx;
+        d.frames_rx += c.frames_rx;
+        d.bus_errors += c.bus_errors;
+        d.enables += c.enables;
+        d.drops += c.drops;
+        d.failed_bringups += c.failed_bringups;
+        d.watchdog_stops += c.watchdog_stops;
+        d.states += c.states;
+    }
+    out
 }
 
 /// The link statistics of every process with the driver role, summed over its runs (pids).

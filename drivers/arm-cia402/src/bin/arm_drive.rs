@@ -13,7 +13,7 @@ use stack_canopen::frame::NodeId;
 use stack_canopen::master::Timing;
 use stack_config::AnyConfig;
 use stack_ipc::{
-    ActuatorCommand, ArmState, PlantCounters, PlantState, SampleError, clock, signals,
+    ActuatorCommand, ArmState, CanDriverCounters, PlantState, SampleError, clock, signals,
 };
 use stack_shell::{Loop, ProcessArgs, join_with, newest_valid};
 
@@ -78,6 +78,7 @@ fn main() {
     let watchdog_ns = watchdog.as_nanos() as u64;
     let (mut bus_errors, mut last_error) = (0u64, None::<String>);
     let mut stop_at: Option<Duration> = None;
+    let (mut states, rate_mhz) = (0u64, (cfg.plant.rate_hz * 1e3).round() as u64);
     let report = lp.run_until(|tick, stats| {
         let now = Duration::from_nanos(tick.now_ns.saturating_sub(start_ns));
         let check = |c: &ActuatorCommand| {
@@ -137,14 +138,23 @@ fn main() {
             .write(&mut s);
             // Stamped when the TPDO arrived: the controllers see the measurement's true age.
             s.header.stamp_ns = start_ns + m.at.as_nanos() as u64;
-            if let Err(e) = state_out.publish(s) {
-                say!("{BIN}: {e}");
+            match state_out.publish(s) {
+                Ok(_) => states += 1,
+                Err(e) => say!("{BIN}: {e}"),
             }
         }
-        let counters = PlantCounters {
-            watchdog_ticks: driver.stats.watchdog_ticks,
-            watchdog_brakes: driver.stats.watchdog_stops,
-            ..PlantCounters::default()
+        let d = driver.stats;
+        let counters = CanDriverCounters {
+            frames_tx: d.sent,
+            frames_rx: d.received,
+            bus_errors,
+            enables: d.enables,
+            drops: d.drops,
+            failed_bringups: d.failures,
+            watchdog_stops: d.watchdog_stops,
+            watchdog_ticks: d.watchdog_ticks,
+            states,
+            rate_mhz,
         };
         let go_on = stop_at.is_none_or(|at| now.saturating_sub(at) < SHUTDOWN);
         (counters, go_on)
