@@ -595,51 +595,60 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
     }
 }
 
-/// The bus statistics of every process with the CANopen driver role, summed over its runs.
-fn can_links(m: &Monitor) -> BTreeMap<String, crate::summary::CanLink> {
-    let mut out: BTreeMap<String, crate::summary::CanLink> = BTreeMap::new();
+/// Folds the counters of role `C` of every process into one `T` per process name (summed over
+/// its runs, i.e. its pids).
+fn per_process<C: stack_ipc::Counters, T: Default>(
+    m: &Monitor,
+    mut add: impl FnMut(&mut T, &C),
+) -> BTreeMap<String, T> {
+    let mut out: BTreeMap<String, T> = BTreeMap::new();
     for ((name, _), s) in &m.stats {
-        let Some(c) = s.counters::<stack_ipc::CanDriverCounters>() else {
-            continue;
-        };
-        let d = out.entry(name.clone()).or_default();
-        d.rate_hz = c.rate_mhz as f64 * 1e-3;
-        d.frames_tx += c.frames_tx;
-        d.frames_rx += c.frames_rx;
-        d.bus_errors += c.bus_errors;
-        d.enables += c.enables;
-        d.drops += c.drops;
-        d.failed_bringups += c.failed_bringups;
-        d.watchdog_stops += c.watchdog_stops;
-        d.states += c.states;
+        if let Some(c) = s.counters::<C>() {
+            add(out.entry(name.clone()).or_default(), &c);
+        }
     }
     out
 }
 
-/// The link statistics of every process with the driver role, summed over its runs (pids).
+/// The bus statistics of every process with the CANopen driver role.
+fn can_links(m: &Monitor) -> BTreeMap<String, crate::summary::CanLink> {
+    per_process(
+        m,
+        |d: &mut crate::summary::CanLink, c: &stack_ipc::CanDriverCounters| {
+            d.rate_hz = c.rate_mhz as f64 * 1e-3;
+            d.frames_tx += c.frames_tx;
+            d.frames_rx += c.frames_rx;
+            d.bus_errors += c.bus_errors;
+            d.enables += c.enables;
+            d.drops += c.drops;
+            d.failed_bringups += c.failed_bringups;
+            d.watchdog_stops += c.watchdog_stops;
+            d.states += c.states;
+        },
+    )
+}
+
+/// The link statistics of every process with the driver role.
 fn driver_links(m: &Monitor) -> BTreeMap<String, crate::summary::DriverLink> {
-    let mut out: BTreeMap<String, crate::summary::DriverLink> = BTreeMap::new();
-    for ((name, _), s) in &m.stats {
-        let Some(c) = s.counters::<stack_ipc::DriverCounters>() else {
-            continue;
-        };
-        let d = out.entry(name.clone()).or_default();
-        d.rate_hz = c.rate_mhz as f64 * 1e-3;
-        d.baud = c.baud;
-        d.tx_bytes += c.tx_bytes;
-        d.rx_bytes += c.rx_bytes;
-        d.tx_lines += c.tx_lines;
-        d.rx_lines += c.rx_lines;
-        d.line_errors += c.line_errors;
-        d.timeouts += c.timeouts;
-        d.reconnects += c.reconnects;
-        d.faults += c.faults;
-        d.fault_code = d.fault_code.max(c.fault_code);
-        d.command_watchdog_stops += c.command_watchdog_stops;
-        d.drive_watchdog_recoveries += c.drive_watchdog_recoveries;
-        d.states += c.states;
-    }
-    out
+    per_process(
+        m,
+        |d: &mut crate::summary::DriverLink, c: &stack_ipc::DriverCounters| {
+            d.rate_hz = c.rate_mhz as f64 * 1e-3;
+            d.baud = c.baud;
+            d.tx_bytes += c.tx_bytes;
+            d.rx_bytes += c.rx_bytes;
+            d.tx_lines += c.tx_lines;
+            d.rx_lines += c.rx_lines;
+            d.line_errors += c.line_errors;
+            d.timeouts += c.timeouts;
+            d.reconnects += c.reconnects;
+            d.faults += c.faults;
+            d.fault_code = d.fault_code.max(c.fault_code);
+            d.command_watchdog_stops += c.command_watchdog_stops;
+            d.drive_watchdog_recoveries += c.drive_watchdog_recoveries;
+            d.states += c.states;
+        },
+    )
 }
 
 /// What a launch does first, so that a crashed earlier run of this instance (a launcher killed
