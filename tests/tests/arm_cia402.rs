@@ -55,6 +55,12 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
             ),
         "{t}"
     );
+    // The bring-up read each drive's 29-byte device name 0x1008 by segmented upload.
+    for axis in [0, 1] {
+        let line =
+            format!("stack-arm-drive: axis {axis}: device \"stack-sim-cia402 torque drive\"");
+        assert!(t.contains(&line), "{line}\n{t}");
+    }
     // The simulated drives end without an error code: in Operation enabled, or in the quick
     // stop of the driver's shutdown, whichever process the launcher stopped first.
     let sim = t

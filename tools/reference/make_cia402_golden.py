@@ -10,10 +10,12 @@ Output: tests/golden/cia402_canopen.json with
   path_to_operation_enabled -- the (state, controlword) steps BaseNode402's state setter takes
                        from each state to OPERATION ENABLED, assuming each step succeeds
   nmt               -- NMT_COMMANDS and NMT_STATES (heartbeat bytes)
-  sdo               -- request and response frames of expedited transfers between canopen's
-                       SdoClient and canopen's SdoServer (a LocalNode), wired back to back
-                       without a bus: downloads of 1, 2 and 4 bytes, an upload, a download to
-                       a read-only object and an upload of a missing object (aborts)
+  sdo               -- request and response frames of transfers between canopen's SdoClient
+                       and canopen's SdoServer (a LocalNode), wired back to back without a
+                       bus: expedited downloads of 1, 2 and 4 bytes, an upload, a download to
+                       a read-only object and an upload of a missing object (aborts); then
+                       segmented: an upload of the 29-byte device name 0x1008, a download of
+                       a 12-byte axis label 0x2001 and its upload
   abort_codes       -- canopen.sdo.exceptions.SdoAbortedError.CODES
 
 Usage:  python3 tools/reference/make_cia402_golden.py [--out DIR]
@@ -64,6 +66,9 @@ class Wire:
         self.deliver(can_id, bytes(data), 0.0)
 
 
+DEVICE_NAME = "stack-sim-cia402 torque drive"
+
+
 def sdo_exchanges():
     od = canopen.ObjectDictionary()
     for name, index, dtype, access in [
@@ -74,6 +79,15 @@ def sdo_exchanges():
     ]:
         v = ODVariable(name, index, 0)
         v.data_type, v.access_type, v.default = dtype, access, 0
+        od.add_object(v)
+    # String objects, read and written by segmented transfers (more than 4 bytes): the
+    # simulated drive's device name (stack_canopen::drive::DEVICE_NAME) and its axis label.
+    for name, index, access, default in [
+        ("Manufacturer device name", 0x1008, "const", DEVICE_NAME),
+        ("Axis label", 0x2001, "rw", "axis 1"),
+    ]:
+        v = ODVariable(name, index, 0)
+        v.data_type, v.access_type, v.default = datatypes.VISIBLE_STRING, access, default
         od.add_object(v)
     server = canopen.LocalNode(5, od)
     client = SdoClient(0x605, 0x585, od)
@@ -100,6 +114,11 @@ def sdo_exchanges():
     run("upload_u16_6040", lambda: client.upload(0x6040, 0))
     run("download_read_only_6041", lambda: client.download(0x6041, 0, bytes([1, 0])))
     run("upload_missing_6099", lambda: client.upload(0x6099, 0))
+    run("upload_segmented_1008", lambda: client.upload(0x1008, 0))
+    run("download_segmented_2001", lambda: client.download(0x2001, 0, b"left wheel 1"))
+    run("upload_segmented_2001", lambda: client.upload(0x2001, 0))
+    assert bytes(out[6]["result"]) == DEVICE_NAME.encode(), out[6]
+    assert bytes(out[8]["result"]) == b"left wheel 1", out[8]
     assert out[3]["result"] == [0x0F, 0x00], out[3]
     assert out[4]["result"] == {"abort": 0x06010002}, out[4]
     assert out[5]["result"] == {"abort": 0x06020000}, out[5]

@@ -137,6 +137,12 @@ impl ArmDriver {
                     if !self.running[i] {
                         self.running[i] = true;
                         self.stats.enables += 1;
+                        if self.stats.enables <= 2 {
+                            self.events.push(format!(
+                                "axis {i}: device {:?}",
+                                self.master.device_name(i).unwrap_or("(no 0x1008)")
+                            ));
+                        }
                     }
                     match fresh {
                         Some(u) => self.master.set_torque(i, u[i]),

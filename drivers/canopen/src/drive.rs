@@ -16,7 +16,7 @@ use crate::frame::{Frame, NodeId, cob};
 use crate::nmt::{self, NmtCommand, NmtState};
 use crate::pdo::{self, Entry};
 use crate::plant::Plant;
-use crate::sdo::{AbortCode, Address, Request, Response, Value};
+use crate::sdo::{AbortCode, Address, Request, Response, Segment, Value};
 
 /// EMCY / 0x603F error code: velocity too high (CiA 402 0x8400, velocity speed controller).
 pub const ERROR_OVERSPEED: u16 = 0x8400;
@@ -50,6 +50,9 @@ pub struct AxisConfig {
     /// A holding brake that holds the motor wherever the drive gives no torque: outside
     /// Operation enabled, the quick stop ramp and the fault reaction.
     pub holding_brake: bool,
+    /// Manufacturer device name 0x1008 (VISIBLE_STRING, read by segmented upload when longer
+    /// than 4 bytes); empty: the drive has no 0x1008 (it is optional in CiA 301).
+    pub device_name: String,
 }
 
 impl AxisConfig {
@@ -67,6 +70,7 @@ impl AxisConfig {
             brake_gain: 2.0,
             stopped_below: 0.05,
             holding_brake: false,
+            device_name: DEVICE_NAME.to_string(),
         }
     }
 }
@@ -123,7 +127,37 @@ struct Node {
     syncs: u32,
     sync_seen: bool,
     inject: Injection,
+    /// The axis label 0x2001 (VISIBLE_STRING, read-write).
+    label: Vec<u8>,
+    /// The segmented SDO transfer in progress, if any.
+    server: Option<ServerTransfer>,
 }
+
+/// A segmented SDO transfer the drive serves (CiA 301 §7.2.4.3.4-7).
+#[derive(Debug, Clone)]
+enum ServerTransfer {
+    /// An upload of `data`, `sent` bytes so far; the next request must carry `toggle`.
+    Up {
+        address: Address,
+        data: Vec<u8>,
+        sent: usize,
+        toggle: bool,
+    },
+    /// A download of `size` bytes, `data` so far; the next segment must carry `toggle`.
+    Down {
+        address: Address,
+        size: usize,
+        data: Vec<u8>,
+        toggle: bool,
+    },
+}
+
+/// The simulated drive's device name 0x1008.
+pub const DEVICE_NAME: &str = "stack-sim-cia402 torque drive";
+/// Its manufacturer software version 0x100A.
+pub const SOFTWARE_VERSION: &str = concat!("stack-canopen ", env!("CARGO_PKG_VERSION"));
+/// The axis label 0x2001, manufacturer-specific: a VISIBLE_STRING of up to this many bytes.
+pub const LABEL_MAX: usize = 64;
 
 fn slot(cob: u32, direction: pdo::Direction, transmission: u8, entries: &[u32]) -> PdoSlot {
     let mut e = [0u32; 8];
@@ -163,6 +197,8 @@ impl Node {
             syncs: 0,
             sync_seen: false,
             inject: Injection::default(),
+            label: format!("axis {id}").into_bytes(),
+            server: None,
         };
         n.reset_communication(id);
         n
@@ -301,6 +337,163 @@ impl Node {
             _ => return Err(AbortCode::READ_ONLY),
         }
         Ok(())
+    }
+
+    /// A string object (0x1008 device name, 0x100A software version, 0x2001 axis label):
+    /// `None` for another object.
+    fn string_object(&self, a: Address) -> Option<Result<Vec<u8>, AbortCode>> {
+        let bytes = match a.index {
+            0x1008 if self.cfg.device_name.is_empty() => return None,
+            0x1008 => self.cfg.device_name.as_bytes().to_vec(),
+            0x100A => SOFTWARE_VERSION.as_bytes().to_vec(),
+            0x2001 => self.label.clone(),
+            _ => return None,
+        };
+        Some(if a.sub == 0 {
+            Ok(bytes)
+        } else {
+            Err(AbortCode::NO_SUBINDEX)
+        })
+    }
+
+    /// Writes a string object (only the label is writable).
+    fn write_string(&mut self, a: Address, data: &[u8]) -> Result<(), AbortCode> {
+        self.string_object(a).expect("a string object")?;
+        if a.index != 0x2001 {
+            return Err(AbortCode::READ_ONLY);
+        }
+        if data.len() > LABEL_MAX {
+            return Err(AbortCode(0x0607_0012));
+        }
+        self.label = data.to_vec();
+        Ok(())
+    }
+
+    /// Answers one SDO request (`None`: no answer, for an abort), expedited or segmented.
+    fn serve(&mut self, r: Request, k: Kinematics) -> Option<Response> {
+        let toggle_error = AbortCode(0x0503_0000);
+        Some(match (r, self.server.take()) {
+            (Request::Abort(..), _) => return None,
+            (Request::Upload(a), _) => match self.string_object(a) {
+                Some(Ok(bytes)) => match Value::new(&bytes) {
+                    Some(v) => Response::Uploaded(a, v),
+                    None => {
+                        let size = bytes.len() as u32;
+                        self.server = Some(ServerTransfer::Up {
+                            address: a,
+                            data: bytes,
+                            sent: 0,
+                            toggle: false,
+                        });
+                        Response::UploadInitiated(a, Some(size))
+                    }
+                },
+                Some(Err(code)) => Response::Abort(a, code),
+                None => match self.read(a, k) {
+                    Ok(v) => Response::Uploaded(a, v),
+                    Err(code) => Response::Abort(a, code),
+                },
+            },
+            (Request::Download(a, v), _) => {
+                let written = if self.string_object(a).is_some() {
+                    self.write_string(a, v.bytes())
+                } else {
+                    self.write(a, v, k)
+                };
+                match written {
+                    Ok(()) => Response::Downloaded(a),
+                    Err(code) => Response::Abort(a, code),
+                }
+            }
+            (Request::DownloadInitiate(a, size), _) => {
+                let check = match self.string_object(a) {
+                    Some(Err(code)) => Err(code),
+                    Some(Ok(_)) if a.index != 0x2001 => Err(AbortCode::READ_ONLY),
+                    Some(Ok(_)) if size as usize > LABEL_MAX => Err(AbortCode(0x0607_0012)),
+                    Some(Ok(_)) => Ok(()),
+                    // Every other object is at most 4 bytes: a segmented download to it has
+                    // the wrong length.
+                    None => self.read(a, k).and(Err(AbortCode::LENGTH_MISMATCH)),
+                };
+                match check {
+                    Ok(()) => {
+                        self.server = Some(ServerTransfer::Down {
+                            address: a,
+                            size: size as usize,
+                            data: Vec::new(),
+                            toggle: false,
+                        });
+                        Response::Downloaded(a)
+                    }
+                    Err(code) => Response::Abort(a, code),
+                }
+            }
+            (
+                Request::UploadSegment(t),
+                Some(ServerTransfer::Up {
+                    address,
+                    data,
+                    sent,
+                    toggle,
+                }),
+            ) => {
+                if t != toggle {
+                    return Some(Response::Abort(address, toggle_error));
+                }
+                let n = (data.len() - sent).min(7);
+                let last = sent + n == data.len();
+                let g = Segment::new(t, last, &data[sent..sent + n]).expect("<= 7 bytes");
+                if !last {
+                    self.server = Some(ServerTransfer::Up {
+                        address,
+                        data,
+                        sent: sent + n,
+                        toggle: !t,
+                    });
+                }
+                Response::UploadSegment(g)
+            }
+            (
+                Request::DownloadSegment(g),
+                Some(ServerTransfer::Down {
+                    address,
+                    size,
+                    mut data,
+                    toggle,
+                }),
+            ) => {
+                if g.toggle != toggle {
+                    return Some(Response::Abort(address, toggle_error));
+                }
+                data.extend_from_slice(g.data());
+                if data.len() > size || (g.last && data.len() != size) {
+                    return Some(Response::Abort(address, AbortCode::LENGTH_MISMATCH));
+                }
+                if g.last {
+                    if let Err(code) = self.write_string(address, &data) {
+                        return Some(Response::Abort(address, code));
+                    }
+                } else {
+                    self.server = Some(ServerTransfer::Down {
+                        address,
+                        size,
+                        data,
+                        toggle: !toggle,
+                    });
+                }
+                Response::DownloadSegmentAck(g.toggle)
+            }
+            // A segment outside its transfer.
+            (Request::UploadSegment(_) | Request::DownloadSegment(_), other) => {
+                let a = match other {
+                    Some(
+                        ServerTransfer::Up { address, .. } | ServerTransfer::Down { address, .. },
+                    ) => address,
+                    None => crate::sdo::addr(0, 0),
+                };
+                Response::Abort(a, AbortCode::INVALID_COMMAND)
+            }
+        })
     }
 
     fn apply_controlword(&mut self, cw: u16) {
@@ -586,15 +779,10 @@ impl<P: Plant> SimDrive<P> {
                 && !n.inject.silent_sdo
             {
                 let response = match Request::decode(f) {
-                    Ok(Request::Upload(a)) => match n.read(a, k) {
-                        Ok(v) => Response::Uploaded(a, v),
-                        Err(code) => Response::Abort(a, code),
+                    Ok(r) => match n.serve(r, k) {
+                        Some(r) => r,
+                        None => continue,
                     },
-                    Ok(Request::Download(a, v)) => match n.write(a, v, k) {
-                        Ok(()) => Response::Downloaded(a),
-                        Err(code) => Response::Abort(a, code),
-                    },
-                    Ok(Request::Abort(..)) => continue,
                     Err(_) => {
                         let d = f.data();
                         let a = if d.len() == 8 {
@@ -602,6 +790,7 @@ impl<P: Plant> SimDrive<P> {
                         } else {
                             crate::sdo::addr(0, 0)
                         };
+                        n.server = None;
                         Response::Abort(a, AbortCode::INVALID_COMMAND)
                     }
                 };

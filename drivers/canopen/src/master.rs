@@ -16,7 +16,7 @@ use crate::cia402::{self, Command, State};
 use crate::frame::{Frame, NodeId, cob};
 use crate::nmt::{self, HeartbeatMonitor, Liveness, NmtCommand, NmtState};
 use crate::pdo::{self, Pdo};
-use crate::sdo::{Done, Request, SdoClient, SdoError, Value};
+use crate::sdo::{AbortCode, Done, Request, SdoClient, SdoError, Value};
 
 /// What the master needs to know about one axis.
 #[derive(Debug, Clone)]
@@ -159,6 +159,7 @@ struct Axis {
     emcy: Option<u16>,
     last_reset: Option<Duration>,
     bad_frames: u64,
+    device_name: Option<String>,
 }
 
 /// While booting, reset communication is sent again this often.
@@ -173,6 +174,8 @@ pub struct Master {
 fn configuration(node: NodeId, timing: &Timing, pdos: &[Pdo; 3]) -> VecDeque<Request> {
     let ms = timing.heartbeat.as_millis().min(u16::MAX as u128) as u16;
     let mut s = VecDeque::new();
+    // Which drive this is, for the log (optional in CiA 301; a long name is a segmented upload).
+    s.push_back(Request::Upload(pdo::DEVICE_NAME));
     s.push_back(Request::Download(pdo::PRODUCER_HEARTBEAT, Value::u16(ms)));
     for p in pdos {
         s.extend(p.configuration(node));
@@ -207,6 +210,7 @@ impl Master {
                 emcy: None,
                 last_reset: None,
                 bad_frames: 0,
+                device_name: None,
                 timing,
                 setup,
             })
@@ -237,6 +241,12 @@ impl Master {
     /// An axis's newest feedback.
     pub fn feedback(&self, axis: usize) -> Option<Feedback> {
         self.axes.get(axis).and_then(|a| a.feedback)
+    }
+
+    /// The device name 0x1008 an axis's drive reported at bring-up (`None`: it has none, or
+    /// the bring-up has not read it yet).
+    pub fn device_name(&self, axis: usize) -> Option<&str> {
+        self.axes.get(axis).and_then(|a| a.device_name.as_deref())
     }
 
     /// Malformed heartbeat frames an axis has seen (ignored).
@@ -356,7 +366,7 @@ impl Axis {
             self.emcy = Some(u16::from_le_bytes([f.data()[0], f.data()[1]]));
             return;
         }
-        if let Some(result) = self.sdo.on_frame(f) {
+        if let Some(result) = self.sdo.on_frame(f, now) {
             return self.on_sdo(result, now);
         }
         let cpr = self.setup.counts_per_rad;
@@ -407,7 +417,19 @@ impl Axis {
     fn on_sdo(&mut self, result: Result<Done, SdoError>, now: Duration) {
         let node = self.node();
         match result {
+            // 0x1008 is optional: a drive without it answers with an abort.
+            Err(SdoError::Aborted {
+                address: pdo::DEVICE_NAME,
+                code: AbortCode::NO_OBJECT | AbortCode::NO_SUBINDEX,
+                ..
+            }) => self.device_name = None,
             Err(error) => self.fail(MasterError::Sdo { node, error }),
+            Ok(Done::Uploaded(pdo::DEVICE_NAME, v)) => {
+                self.device_name = Some(printable(v.bytes()));
+            }
+            Ok(Done::UploadedBytes(pdo::DEVICE_NAME, b)) => {
+                self.device_name = Some(printable(&b));
+            }
             Ok(Done::Uploaded(pdo::MODES_OF_OPERATION_DISPLAY, v)) => {
                 let found = v.as_u32() as u8 as i8;
                 if found != pdo::MODE_CST {
@@ -432,6 +454,9 @@ impl Axis {
 
     fn advance(&mut self, now: Duration, t: &Timing, out: &mut Vec<Frame>) {
         let node = self.node();
+        if let Some(f) = self.sdo.take_outgoing() {
+            out.push(f);
+        }
         if let Phase::Failed(_) = self.phase {
             return;
         }
@@ -580,4 +605,15 @@ impl Axis {
             &[self.controlword as u32, permille as u16 as u32],
         ));
     }
+}
+
+/// A drive's string as one printable line: UTF-8 (lossy), without trailing NULs, control
+/// characters replaced, at most 64 characters.
+fn printable(b: &[u8]) -> String {
+    String::from_utf8_lossy(b)
+        .trim_end_matches('\0')
+        .chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .take(64)
+        .collect()
 }

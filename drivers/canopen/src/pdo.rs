@@ -34,6 +34,8 @@ pub const FOLLOWING_ERROR_WINDOW: Address = addr(0x6065, 0);
 pub const ERROR_CODE: Address = addr(0x603F, 0);
 /// Producer heartbeat time (UNSIGNED16, ms).
 pub const PRODUCER_HEARTBEAT: Address = addr(0x1017, 0);
+/// Manufacturer device name (CiA 301 0x1008, VISIBLE_STRING, optional).
+pub const DEVICE_NAME: Address = addr(0x1008, 0);
 /// Link acceleration (manufacturer-specific, INTEGER32, µrad/s²): the load-side accelerometer
 /// of seed 001's arm, z = [q_m; q̈], read by the drive's analog input.
 pub const LINK_ACCELERATION: Address = addr(0x2100, 0);

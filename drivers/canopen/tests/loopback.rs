@@ -277,6 +277,104 @@ fn the_master_brings_the_drive_to_operation_enabled_and_streams_torque() {
 }
 
 #[test]
+fn the_bring_up_reads_the_device_name_by_segmented_upload_and_a_drive_without_one_runs() {
+    // 29 bytes: an initiate and five segments.
+    let mut rig = Rig::new(|_| {});
+    let mut m = Master::new(vec![setup()], Timing::default(), rig.now);
+    assert!(
+        rig.run(&mut m, 2000, |m, _| m.all_running()).is_some(),
+        "{:?}",
+        m.phase(0)
+    );
+    assert_eq!(m.device_name(0), Some(stack_canopen::drive::DEVICE_NAME));
+    // 0x1008 is optional: a drive without it answers with abort 0x06020000, and the
+    // bring-up goes on (any other object's abort fails it, as before).
+    let mut rig = Rig::new(|c| c.device_name.clear());
+    let mut m = Master::new(vec![setup()], Timing::default(), rig.now);
+    assert!(
+        rig.run(&mut m, 2000, |m, _| m.all_running()).is_some(),
+        "{:?}",
+        m.phase(0)
+    );
+    assert_eq!(m.device_name(0), None);
+    // A name of up to 4 bytes comes expedited.
+    let mut rig = Rig::new(|c| c.device_name = "ax1".into());
+    let mut m = Master::new(vec![setup()], Timing::default(), rig.now);
+    assert!(
+        rig.run(&mut m, 2000, |m, _| m.all_running()).is_some(),
+        "{:?}",
+        m.phase(0)
+    );
+    assert_eq!(m.device_name(0), Some("ax1"));
+}
+
+#[test]
+fn segmented_downloads_write_the_axis_label_and_are_refused_where_cia_301_says() {
+    use stack_canopen::sdo::{AbortCode, Done, Request, addr};
+    let mut rig = raw_rig(false);
+    rig.tick(&[]);
+    let label = addr(0x2001, 0);
+    assert_eq!(
+        rig.download(label, b"left wheel 1"),
+        Ok(Done::Downloaded(label))
+    );
+    assert_eq!(
+        rig.sdo(Request::Upload(label)),
+        Ok(Done::UploadedBytes(label, b"left wheel 1".to_vec()))
+    );
+    assert_eq!(rig.download(label, b"L"), Ok(Done::Downloaded(label)));
+    assert!(
+        matches!(rig.sdo(Request::Upload(label)), Ok(Done::Uploaded(_, v)) if v.bytes() == b"L")
+    );
+    let aborted = |r: Result<Done, stack_canopen::sdo::SdoError>| match r {
+        Err(stack_canopen::sdo::SdoError::Aborted { code, .. }) => code,
+        other => panic!("expected an abort, found {other:?}"),
+    };
+    // The device name is read-only; a label over 64 bytes is too long; a segmented
+    // download to a 2-byte object has the wrong length; a missing object is missing.
+    assert_eq!(
+        aborted(rig.download(addr(0x1008, 0), b"renamed drive")),
+        AbortCode::READ_ONLY
+    );
+    assert_eq!(
+        aborted(rig.download(label, &[b'x'; 65])),
+        AbortCode(0x0607_0012)
+    );
+    assert_eq!(
+        aborted(rig.download(addr(0x6040, 0), b"123456")),
+        AbortCode::LENGTH_MISMATCH
+    );
+    assert_eq!(
+        aborted(rig.download(addr(0x6099, 0), b"123456")),
+        AbortCode::NO_OBJECT
+    );
+    assert_eq!(
+        aborted(rig.sdo(Request::Upload(addr(0x1008, 1)))),
+        AbortCode::NO_SUBINDEX
+    );
+    // A segment with no transfer open, and one with the wrong toggle, are aborted.
+    use stack_canopen::sdo::Segment;
+    let node1 = stack_canopen::frame::NodeId::new(1).unwrap();
+    let stray = Request::UploadSegment(false).frame(node1);
+    let got = rig.tick(&[stray]);
+    let resp = got.iter().find(|f| f.id() == 0x581).expect("a response");
+    assert_eq!(&resp.data()[..1], &[0x80]);
+    assert_eq!(
+        &resp.data()[4..],
+        &AbortCode::INVALID_COMMAND.0.to_le_bytes()
+    );
+    rig.tick(&[Request::DownloadInitiate(label, 10).frame(node1)]);
+    let wrong = Segment::new(true, false, b"1234567").unwrap();
+    let got = rig.tick(&[Request::DownloadSegment(wrong).frame(node1)]);
+    let resp = got.iter().find(|f| f.id() == 0x581).expect("a response");
+    assert_eq!(
+        &resp.data()[4..],
+        &0x0503_0000u32.to_le_bytes(),
+        "toggle not alternated"
+    );
+}
+
+#[test]
 fn the_master_fault_resets_once_during_bring_up_and_reports_a_fault_that_stays() {
     // A drive faulted before the master starts: one reset brings it up.
     let mut rig = Rig::new(|_| {});

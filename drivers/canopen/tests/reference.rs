@@ -2,7 +2,8 @@
 //! by tools/reference/make_cia402_golden.py): its statusword masks and their decoding of every
 //! low byte, its transition table driven into the simulated drive over the loopback bus, its
 //! path to Operation enabled against the master's next command, its NMT bytes, and the SDO
-//! frames between its client and its server against this codec and the simulated drive.
+//! frames between its client and its server (expedited and segmented transfers) against this
+//! codec, the client and the simulated drive.
 
 mod common;
 
@@ -13,7 +14,8 @@ use serde_json::Value as Json;
 use stack_canopen::cia402::{self, STATES, State};
 use stack_canopen::frame::{Frame, NodeId};
 use stack_canopen::nmt::{NmtCommand, NmtState};
-use stack_canopen::sdo::{AbortCode, Request, Response};
+use stack_canopen::sdo::{AbortCode, Done, Request, Response, SdoClient};
+use std::time::Duration;
 
 fn golden() -> Json {
     let path = concat!(
@@ -142,6 +144,21 @@ fn frame(j: &Json) -> Frame {
     Frame::new(id, &data).unwrap()
 }
 
+/// The request (to 0x600 + node) and response (from 0x580 + node) frames of one exchange,
+/// in order.
+fn exchange_frames(x: &Json) -> (Vec<Frame>, Vec<Frame>) {
+    let frames: Vec<Frame> = x["frames"].as_array().unwrap().iter().map(frame).collect();
+    let (req, resp): (Vec<Frame>, Vec<Frame>) = frames.iter().partition(|f| f.id() == 0x605);
+    assert_eq!(req.len(), resp.len(), "{}", x["name"]);
+    assert!(frames.iter().step_by(2).all(|f| f.id() == 0x605));
+    (req, resp)
+}
+
+/// `f` with its COB-ID moved from node 5 to node 1 (the simulated drive of the rig).
+fn to_node1(f: &Frame) -> Frame {
+    Frame::new(f.id() as u32 - 4, f.data()).unwrap()
+}
+
 #[test]
 fn sdo_frames_agree_with_canopens_client_and_server() {
     let g = golden();
@@ -149,33 +166,92 @@ fn sdo_frames_agree_with_canopens_client_and_server() {
     let mut seen = BTreeMap::new();
     for x in g["sdo"].as_array().unwrap() {
         let name = x["name"].as_str().unwrap();
-        let frames = x["frames"].as_array().unwrap();
-        assert_eq!(frames.len(), 2, "{name}");
-        let (req, resp) = (frame(&frames[0]), frame(&frames[1]));
-        // canopen's client request: our server decodes it and our client encodes the same.
-        let r = Request::decode(&req).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(r.frame(node), req, "{name}");
-        // canopen's server response: our client decodes it and our server encodes the same.
-        let p = Response::decode(&resp).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(p.frame(node), resp, "{name}");
+        let (reqs, resps) = exchange_frames(x);
+        // canopen's client requests: our server decodes them and our client encodes the same;
+        // canopen's server responses: our client decodes them and our server encodes the same.
+        for req in &reqs {
+            let r = Request::decode(req).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(r.frame(node), *req, "{name}");
+        }
+        for resp in &resps {
+            let p = Response::decode(resp).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(p.frame(node), *resp, "{name}");
+        }
+        let (r, p) = (
+            Request::decode(&reqs[0]).unwrap(),
+            Response::decode(&resps[resps.len() - 1]).unwrap(),
+        );
         if let Some(code) = x["result"].get("abort") {
             let code = AbortCode(code.as_u64().unwrap() as u32);
-            assert_eq!(p, Response::Abort(r.address(), code), "{name}");
+            assert_eq!(p, Response::Abort(r.address().unwrap(), code), "{name}");
             assert!(code.describe().is_some());
         }
-        seen.insert(name.to_string(), (r, p));
+        seen.insert(name.to_string(), (reqs, resps));
     }
-    assert_eq!(seen.len(), 6);
-    // The simulated drive answers canopen's read-only and missing-object requests as
-    // canopen's own server does.
+    assert_eq!(seen.len(), 9);
+    // The simulated drive answers every request of canopen's client as canopen's own server
+    // does: the aborts, and the segmented upload of its device name, the segmented download
+    // of an axis label and its read-back (the golden's server holds the same objects).
     let mut rig = raw_rig(false);
     rig.tick(&[]);
-    for name in ["download_read_only_6041", "upload_missing_6099"] {
-        let (r, expected) = seen[name];
-        let req = r.frame(NodeId::new(1).unwrap());
-        let got = rig.tick(&[req]);
-        let resp = got.iter().find(|f| f.id() == 0x581).expect("a response");
-        assert_eq!(Response::decode(resp).unwrap(), expected, "{name}");
+    for name in [
+        "download_read_only_6041",
+        "upload_missing_6099",
+        "upload_segmented_1008",
+        "download_segmented_2001",
+        "upload_segmented_2001",
+    ] {
+        let (reqs, resps) = &seen[name];
+        for (req, expected) in reqs.iter().zip(resps) {
+            let got = rig.tick(&[to_node1(req)]);
+            let resp = got.iter().find(|f| f.id() == 0x581).expect("a response");
+            assert_eq!(resp.data(), expected.data(), "{name}");
+        }
+    }
+}
+
+#[test]
+fn the_sdo_client_runs_segmented_transfers_as_canopens_client_does() {
+    let g = golden();
+    let node = NodeId::new(5).unwrap();
+    let sdo = g["sdo"].as_array().unwrap();
+    let find = |n: &str| sdo.iter().find(|x| x["name"] == n).unwrap();
+    for (name, download) in [
+        ("upload_segmented_1008", None),
+        ("download_segmented_2001", Some(&b"left wheel 1"[..])),
+        ("upload_segmented_2001", None),
+    ] {
+        let x = find(name);
+        let (reqs, resps) = exchange_frames(x);
+        let a = Request::decode(&reqs[0]).unwrap().address().unwrap();
+        let mut c = SdoClient::new(node, Duration::from_millis(50));
+        let first = match download {
+            Some(data) => c.start_download(a, data, Duration::ZERO).unwrap(),
+            None => c.start(Request::Upload(a), Duration::ZERO).unwrap(),
+        };
+        // Fed canopen's server's responses, our client sends what canopen's client sent.
+        let mut sent = vec![first];
+        let mut result = None;
+        for resp in &resps {
+            if let Some(r) = c.on_frame(resp, Duration::ZERO) {
+                result = Some(r);
+            }
+            sent.extend(c.take_outgoing());
+        }
+        assert_eq!(sent, reqs, "{name}");
+        let expected = match &x["result"] {
+            Json::Null => Done::Downloaded(a),
+            r => Done::UploadedBytes(
+                a,
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|b| b.as_u64().unwrap() as u8)
+                    .collect(),
+            ),
+        };
+        assert_eq!(result, Some(Ok(expected)), "{name}");
+        assert!(!c.busy());
     }
 }
 

@@ -88,10 +88,29 @@ impl Rig {
     pub fn sdo(&mut self, request: Request) -> Result<Done, SdoError> {
         let mut c = SdoClient::new(node(1), Duration::from_millis(50));
         let f = c.start(request, self.now).unwrap();
-        let mut inbox = self.tick(&[f]);
-        for _ in 0..100 {
+        self.sdo_with(&mut c, f)
+    }
+
+    /// A download of `data` to node 1 (segmented for more than 4 bytes).
+    pub fn download(
+        &mut self,
+        a: stack_canopen::sdo::Address,
+        data: &[u8],
+    ) -> Result<Done, SdoError> {
+        let mut c = SdoClient::new(node(1), Duration::from_millis(50));
+        let f = c.start_download(a, data, self.now)?;
+        self.sdo_with(&mut c, f)
+    }
+
+    /// Runs the transfer `c` started with `first` to its end, a segment per tick.
+    pub fn sdo_with(&mut self, c: &mut SdoClient, first: Frame) -> Result<Done, SdoError> {
+        let mut inbox = self.tick(&[first]);
+        for _ in 0..200 {
             for f in &inbox {
-                if let Some(r) = c.on_frame(f) {
+                if let Some(r) = c.on_frame(f, self.now) {
+                    if let Some(abort) = c.take_outgoing() {
+                        self.tick(&[abort]);
+                    }
                     return r;
                 }
             }
@@ -99,7 +118,8 @@ impl Rig {
                 self.tick(&[abort]);
                 return Err(e);
             }
-            inbox = self.tick(&[]);
+            let next: Vec<Frame> = c.take_outgoing().into_iter().collect();
+            inbox = self.tick(&next);
         }
         panic!("sdo client neither finished nor timed out");
     }
