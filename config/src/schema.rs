@@ -370,6 +370,9 @@ pub enum BmiSource {
     Scripted,
     /// The EEG classifier: `bmi/eeg` from the EEG source, a trained model, debouncing.
     Eeg,
+    /// The EEG classifier as `eeg`, the EEG source reading a Lab Streaming Layer stream
+    /// (`[bmi.lsl]`: an amplifier's LSL outlet) instead of a recording.
+    Lsl,
 }
 
 /// `[bmi.eeg]`: the EEG pipeline.
@@ -423,9 +426,50 @@ pub struct BmiSection {
     /// Scripted commands.
     #[serde(default)]
     pub script: Vec<ScriptedCommand>,
-    /// The EEG pipeline (required when `source = "eeg"`).
+    /// The EEG pipeline (required when `source = "eeg"` or `"lsl"`).
     #[serde(default)]
     pub eeg: Option<EegSection>,
+    /// The LSL stream the EEG source reads (required when `source = "lsl"`).
+    #[serde(default)]
+    pub lsl: Option<LslInletSection>,
+    /// Publish every BMI decision as an LSL marker stream (optional, any EEG source).
+    #[serde(default)]
+    pub decisions_outlet: Option<LslOutletSection>,
+}
+
+/// `[bmi.lsl]`: the Lab Streaming Layer stream the EEG source reads (README "EEG over the Lab
+/// Streaming Layer"). The stream is found by name, by type, or both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LslInletSection {
+    /// The stream's name (`StreamInfo.name`, e.g. "OpenBCI_EEG"); absent: any name.
+    #[serde(default)]
+    pub stream_name: Option<String>,
+    /// The stream's content type (`StreamInfo.type`, e.g. "EEG"); absent: any type.
+    #[serde(default)]
+    pub stream_type: Option<String>,
+    /// How long one resolve (discovery) waits for the stream before trying again, ms.
+    pub resolve_timeout_ms: f64,
+    /// No sample for this long: the stream has stalled; the source drops it and resolves it
+    /// again, ms. (The classifier says "no signal" after its own `bmi.eeg.stale_ms`.)
+    pub stall_ms: f64,
+    /// Hosts queried directly as well as by multicast (LSL's `lab.KnownPeers`), for networks
+    /// without multicast discovery; e.g. ["127.0.0.1"].
+    #[serde(default)]
+    pub known_peers: Vec<String>,
+}
+
+/// `[bmi.decisions_outlet]`: the classifier's decisions as an LSL marker stream (irregular rate,
+/// one string channel, a JSON object per decision), recorded by LabRecorder beside the EEG.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LslOutletSection {
+    /// The marker stream's name.
+    pub name: String,
+    /// Its source id (kept across restarts, so recorders and inlets find it again); absent:
+    /// "stack-" + the name.
+    #[serde(default)]
+    pub source_id: Option<String>,
 }
 
 /// One scripted BMI command.

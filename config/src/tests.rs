@@ -18,6 +18,7 @@ fn shipped_files_are_valid() {
         "wheelchair.toml",
         "wheelchair-nominal.toml",
         "wheelchair-eeg.toml",
+        "wheelchair-lsl.toml",
     ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
         let c = load(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -30,6 +31,11 @@ fn shipped_files_are_valid() {
         assert_eq!(
             c.bmi.source == BmiSource::Eeg,
             f == "wheelchair-eeg.toml",
+            "{f}"
+        );
+        assert_eq!(
+            c.bmi.source == BmiSource::Lsl,
+            f == "wheelchair-lsl.toml",
             "{f}"
         );
     }
@@ -306,4 +312,79 @@ fn numbers_that_no_loop_can_honour_are_refused() {
         assert_eq!(e.key(), key, "{e}");
         assert!(e.to_string().contains("expected"), "{e}");
     }
+}
+
+/// `config/wheelchair-lsl.toml` with `edit` applied to its text.
+fn lsl_with(edit: impl Fn(&str) -> String) -> Result<WheelchairConfig, ConfigError> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("wheelchair-lsl.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    parse(&edit(&text), "lsl.toml")
+}
+
+#[test]
+fn lsl_input_and_outlet_are_checked() {
+    assert!(lsl_with(|s| s.to_string()).is_ok());
+    let key = |edit: &dyn Fn(&str) -> String| lsl_with(edit).unwrap_err().key().to_string();
+    // The stream table is required for source = "lsl", and read only then.
+    let cut = |s: &str, from: &str, to: &str| {
+        let a = s.find(from).unwrap();
+        let b = s[a..].find(to).unwrap() + a;
+        format!("{}{}", &s[..a], &s[b..])
+    };
+    assert_eq!(
+        key(&|s| cut(s, "\n[bmi.lsl]\n", "\n[bmi.decisions_outlet]")),
+        "bmi.lsl"
+    );
+    assert_eq!(
+        key(&|s| s.replace("source = \"lsl\"", "source = \"eeg\"")),
+        "bmi.lsl"
+    );
+    assert_eq!(
+        key(&|s| cut(s, "\n[bmi.eeg]\n", "# The stream to read")),
+        "bmi.eeg"
+    );
+    assert_eq!(
+        key(&|s| s
+            .replace("stream_name = \"S001R08\"\n", "")
+            .replace("stream_type = \"EEG\"\n", "")),
+        "bmi.lsl"
+    );
+    assert_eq!(
+        key(&|s| s.replace("stream_name = \"S001R08\"", "stream_name = \" \"")),
+        "bmi.lsl.stream_name"
+    );
+    assert_eq!(
+        key(&|s| s.replace("resolve_timeout_ms = 2000.0", "resolve_timeout_ms = 0.0")),
+        "bmi.lsl.resolve_timeout_ms"
+    );
+    assert_eq!(
+        key(&|s| s.replace("stall_ms = 500.0", "stall_ms = 1e9")),
+        "bmi.lsl.stall_ms"
+    );
+    assert_eq!(
+        key(&|s| s.replace("known_peers = []", "known_peers = [\"a, b\"]")),
+        "bmi.lsl.known_peers[0]"
+    );
+    assert!(lsl_with(|s| s.replace("known_peers = []", "known_peers = [\"127.0.0.1\"]")).is_ok());
+    assert_eq!(
+        key(&|s| s.replace(
+            "stale_ms = 300.0",
+            "stale_ms = 300.0\nrecording = \"x.edf\""
+        )),
+        "bmi.eeg.recording"
+    );
+    assert_eq!(
+        // A cued replay needs a recording, which source = "lsl" has not.
+        key(&|s| s.replace("stale_ms = 300.0", "stale_ms = 300.0\nreplay = \"cued\"")),
+        "bmi.eeg.recording"
+    );
+    assert_eq!(
+        key(&|s| s.replace("name = \"stack-bmi-decisions\"", "name = \"\"")),
+        "bmi.decisions_outlet.name"
+    );
+    // The outlet carries the classifier's decisions: none with scripted commands.
+    let scripted = with(|s| format!("{s}\n[bmi.decisions_outlet]\nname = \"d\"\n"));
+    assert_eq!(scripted.unwrap_err().key(), "bmi.decisions_outlet");
+    let e = key(&|s| s.replace("stall_ms = 500.0", "stall_ms = -1.0"));
+    assert_eq!(e, "bmi.lsl.stall_ms");
 }

@@ -582,11 +582,11 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
     let c = Checker { file };
     c.in_range("bmi.rate_hz", b.rate_hz, 0.1, 1000.0)?;
     match (&b.eeg, b.source) {
-        (None, crate::BmiSource::Eeg) => {
+        (None, crate::BmiSource::Eeg | crate::BmiSource::Lsl) => {
             return Err(ConfigError::invalid(
                 file,
                 "bmi.eeg",
-                "a [bmi.eeg] table for source = \"eeg\"",
+                format!("a [bmi.eeg] table for source = {}", source_name(b.source)),
                 "none",
             ));
         }
@@ -617,6 +617,7 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
         }
         (None, _) => {}
     }
+    lsl(file, b)?;
     for (i, s) in b.script.iter().enumerate() {
         c.in_range(&format!("bmi.script[{i}].at_s"), s.at_s, 0.0, 86_400.0)?;
         if !matches!(s.class, -1..=1) {
@@ -634,6 +635,118 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
             0.001,
             86_400.0,
         )?;
+    }
+    Ok(())
+}
+
+fn source_name(s: crate::BmiSource) -> &'static str {
+    match s {
+        crate::BmiSource::Scripted => "\"scripted\"",
+        crate::BmiSource::Eeg => "\"eeg\"",
+        crate::BmiSource::Lsl => "\"lsl\"",
+    }
+}
+
+/// A name or address that goes into an LSL query or `lsl_api.cfg` set: 1..=200 printable
+/// characters; `extra` are further characters it may not hold.
+fn lsl_text(file: &str, key: &str, v: &str, extra: &[char]) -> Result<(), ConfigError> {
+    let bad = v.chars().find(|ch| ch.is_control() || extra.contains(ch));
+    if v.trim().is_empty() || v.chars().count() > 200 || bad.is_some() {
+        let what = if extra.is_empty() {
+            "1 to 200 printable characters"
+        } else {
+            "1 to 200 printable characters without spaces, commas or braces"
+        };
+        return Err(ConfigError::invalid(file, key, what, format!("{v:?}")));
+    }
+    Ok(())
+}
+
+/// `[bmi.lsl]` (the EEG source's LSL stream, only with source = "lsl") and
+/// `[bmi.decisions_outlet]` (only with a classifier, source = "eeg" or "lsl").
+fn lsl(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
+    match (&b.lsl, b.source) {
+        (None, crate::BmiSource::Lsl) => {
+            return Err(ConfigError::invalid(
+                file,
+                "bmi.lsl",
+                "a [bmi.lsl] table (the stream to read) for source = \"lsl\"",
+                "none",
+            ));
+        }
+        (Some(_), crate::BmiSource::Scripted | crate::BmiSource::Eeg) => {
+            return Err(ConfigError::invalid(
+                file,
+                "bmi.lsl",
+                "no [bmi.lsl] table unless source = \"lsl\"",
+                format!("a table with source = {}", source_name(b.source)),
+            ));
+        }
+        (Some(l), _) => {
+            if l.stream_name.is_none() && l.stream_type.is_none() {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.lsl",
+                    "stream_name, stream_type or both",
+                    "neither",
+                ));
+            }
+            if let Some(n) = &l.stream_name {
+                lsl_text(file, "bmi.lsl.stream_name", n, &[])?;
+            }
+            if let Some(t) = &l.stream_type {
+                lsl_text(file, "bmi.lsl.stream_type", t, &[])?;
+            }
+            c.in_range(
+                "bmi.lsl.resolve_timeout_ms",
+                l.resolve_timeout_ms,
+                100.0,
+                60000.0,
+            )?;
+            c.in_range("bmi.lsl.stall_ms", l.stall_ms, 10.0, 60000.0)?;
+            if l.known_peers.len() > 64 {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.lsl.known_peers",
+                    "at most 64 hosts",
+                    l.known_peers.len(),
+                ));
+            }
+            for (i, p) in l.known_peers.iter().enumerate() {
+                lsl_text(
+                    file,
+                    &format!("bmi.lsl.known_peers[{i}]"),
+                    p,
+                    &[' ', ',', '{', '}'],
+                )?;
+            }
+            if let Some(e) = &b.eeg {
+                if e.recording.is_some() {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "bmi.eeg.recording",
+                        "no recording with source = \"lsl\" (the EEG comes from [bmi.lsl])",
+                        "a recording",
+                    ));
+                }
+            }
+        }
+        (None, _) => {}
+    }
+    if let Some(o) = &b.decisions_outlet {
+        if b.source == crate::BmiSource::Scripted {
+            return Err(ConfigError::invalid(
+                file,
+                "bmi.decisions_outlet",
+                "source = \"eeg\" or \"lsl\" (the classifier's decisions)",
+                "source = \"scripted\"",
+            ));
+        }
+        lsl_text(file, "bmi.decisions_outlet.name", &o.name, &[])?;
+        if let Some(id) = &o.source_id {
+            lsl_text(file, "bmi.decisions_outlet.source_id", id, &[])?;
+        }
     }
     Ok(())
 }

@@ -124,6 +124,10 @@ impl BmiFeed {
             (stack_config::BmiSource::Scripted, _) => {
                 Ok(Self::Scripted(Script::new(cfg.bmi.script.clone())))
             }
+            (stack_config::BmiSource::Lsl, _) => Err(
+                "bmi.source: expected \"scripted\" or \"eeg\" on the runner, found \"lsl\" (a live LSL stream runs only in the graph: stack launch)"
+                    .into(),
+            ),
             (stack_config::BmiSource::Eeg, None) => {
                 Err("bmi.eeg: required for source = \"eeg\"".into())
             }
