@@ -5,8 +5,9 @@
 //! LIBSVM's SMO with one-vs-one voting ([`svm`]) and calibrated probabilities ([`probability`]),
 //! grouped cross-validation ([`cv`]), training with backward electrode selection and the model
 //! file ([`model`]), synthetic EEG ([`synthetic`]). Online: the sliding-window decision every
-//! 100 ms with debouncing ([`online`], [`debounce`]), the EEG stream's source ([`source`]) and
-//! the scripted commands of the experiments ([`script`]). [`replay`] drives the online core over
+//! 100 ms with debouncing ([`online`], [`debounce`]), the EEG stream's source ([`source`]), EEG
+//! over the Lab Streaming Layer and the decisions as LSL markers ([`lsl`]), and the scripted
+//! commands of the experiments ([`script`]). [`replay`] drives the online core over
 //! a recording offline. The binaries `stack-classifier` and `stack-eeg-source` are thin shells.
 
 pub mod adapt;
@@ -16,6 +17,7 @@ pub mod debounce;
 pub mod edf;
 pub mod features;
 pub mod held_out;
+pub mod lsl;
 pub mod model;
 pub mod online;
 pub mod probability;

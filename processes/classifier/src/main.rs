@@ -1,8 +1,11 @@
 //! `stack-classifier`: publishes `bmi/command` every 1 / `bmi.rate_hz` s. Source `scripted`: the
 //! commands of `[[bmi.script]]`; source `eeg`: the EEG classifier on `bmi/eeg` (sliding 2 s
-//! window, the model of `bmi.eeg.model`, debouncing, "no signal" when the stream is stale).
+//! window, the model of `bmi.eeg.model`, debouncing, "no signal" when the stream is stale); source
+//! `lsl`: the same, the EEG source reading an LSL stream. With `[bmi.decisions_outlet]` every
+//! decision also goes out as an LSL marker (`stack_classifier::lsl::marker`).
 
 use stack_classifier::debounce::DebounceSettings;
+use stack_classifier::lsl::marker::DecisionOutlet;
 use stack_classifier::model::Model;
 use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
@@ -20,7 +23,7 @@ fn main() {
     };
     match cfg.bmi.source {
         BmiSource::Scripted => scripted(&j, &cfg),
-        BmiSource::Eeg => online(&j, &cfg),
+        BmiSource::Eeg | BmiSource::Lsl => online(&j, &cfg),
     }
 }
 
@@ -55,6 +58,24 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
     let chunks = j.subscriber::<EegChunk>();
     let mut out = j.publisher::<BmiCommand>();
     let max_age = (eeg.stale_ms * 1e6) as u64;
+    // The decisions as LSL markers: a recorder's outlet that cannot be opened is logged, and
+    // the BMI runs on without it.
+    let outlet = cfg.bmi.decisions_outlet.as_ref().and_then(|o| {
+        let id = o
+            .source_id
+            .clone()
+            .unwrap_or_else(|| format!("stack-{}", o.name));
+        DecisionOutlet::new(&o.name, &id)
+            .inspect(|_| {
+                eprintln!(
+                    "{BIN}: LSL outlet {:?} (Markers, source id {id:?}): publishing decisions",
+                    o.name
+                )
+            })
+            .map_err(|e| eprintln!("{BIN}: {e}; running without it"))
+            .ok()
+    });
+    let mut outlet_failed = false;
     Loop::new(j, cfg.bmi.rate_hz).run(|tick, stats| {
         let t = j.scenario_time(tick.now_ns);
         let now = tick.now_ns;
@@ -70,12 +91,19 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
                 let chans: Vec<&[f64]> = (0..c.channels as usize)
                     .map(|ch| &c.data[ch * EEG_CHUNK..ch * EEG_CHUNK + n])
                     .collect();
-                core.push(t, &chans);
+                core.push_at(t, c.first_sample, &chans);
             },
         );
         let d = core.decide(t);
         if let Err(e) = out.publish(d.command(tick.now_ns)) {
             eprintln!("{BIN}: {e}");
+        }
+        if let Some(o) = &outlet
+            && let Err(e) = o.push(&d, t, tick.now_ns)
+            && !outlet_failed
+        {
+            eprintln!("{BIN}: {e}");
+            outlet_failed = true;
         }
         if d.class != 0 {
             eprintln!(

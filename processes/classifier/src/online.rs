@@ -95,9 +95,13 @@ impl OnlineClassifier {
     }
 
     /// Appends samples whose first has index `first_sample` in the stream (`channels[c]` for
-    /// each electrode), received at time `t`.
+    /// each electrode), received at time `t`. Samples that do not follow the previous ones (a
+    /// gap: a dropout, a lost chunk) start the window anew: no window spans a gap.
     pub fn push_at(&mut self, t: f64, first_sample: u64, channels: &[&[f64]]) {
         let n = channels.first().map_or(0, |c| c.len()) as u64;
+        if self.end_sample.is_some_and(|e| e != first_sample) {
+            self.buffers.iter_mut().for_each(VecDeque::clear);
+        }
         self.end_sample = Some(first_sample + n);
         for (b, x) in self.buffers.iter_mut().zip(channels) {
             b.extend(x.iter().copied());
@@ -224,6 +228,21 @@ mod tests {
         }
         // Imagery segments produce evasions (synthetic ERD is strong).
         assert!(evasions.len() >= 4, "{evasions:?}");
+        // A gap in the sample indices: no decision until a whole window follows the gap.
+        let mut g =
+            OnlineClassifier::new(o.model.clone(), DebounceSettings::default(), 0.3).unwrap();
+        let part =
+            |k: usize| -> Vec<&[f64]> { rec.channels.iter().map(|c| &c[k..k + 16]).collect() };
+        for i in 0..20u64 {
+            g.push_at(0.1 * i as f64, 16 * i, &part(16 * i as usize));
+        }
+        assert!(!g.decide(1.95).no_signal);
+        g.push_at(2.0, 16 * 21, &part(0));
+        assert!(g.decide(2.0).no_signal, "a window across the gap");
+        for i in 22..41u64 {
+            g.push_at(0.1 * i as f64, 16 * i, &part(16 * (i - 21) as usize));
+        }
+        assert!(!g.decide(4.0).no_signal);
         // The stream stops: after the stale time every decision is "no signal", never an evasion.
         let t_end = n as f64 / 160.0;
         for i in 1..20 {
