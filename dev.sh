@@ -40,6 +40,20 @@ need_mcap_python() {
     cp "$req" "$venv/requirements.txt"
 }
 
+# The independent LSL client of tests/tests/lsl_graph.rs (pylsl with its bundled liblsl, pinned in
+# tools/lsl/requirements.txt) in a venv under target/; without it those tests skip.
+need_lsl_python() {
+    local venv=target/py-lsl req=tools/lsl/requirements.txt
+    if [ -x "$venv/bin/python" ] && cmp -s "$req" "$venv/requirements.txt"; then return 0; fi
+    if ! python3 -m venv "$venv" >/dev/null 2>&1 \
+        || ! "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" >/dev/null 2>&1; then
+        echo "dev.sh: no Python venv with $req: the LSL tests will skip" >&2
+        rm -rf "$venv"
+        return 0
+    fi
+    cp "$req" "$venv/requirements.txt"
+}
+
 case "${1:-}" in
     demo)
         need_deps
@@ -56,6 +70,7 @@ case "${1:-}" in
     test)
         need_deps
         need_mcap_python
+        need_lsl_python
         # Every platform's crate files: tests/tests/layout.rs runs `cargo metadata --offline`.
         cargo fetch
         cargo build --workspace --bins

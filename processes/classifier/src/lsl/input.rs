@@ -15,7 +15,9 @@ pub struct LslInput {
     fs: f64,
     last_stamp: Option<f64>,
     reconnected: bool,
-    last_line: Option<String>,
+    /// Lines logged since samples last flowed (a stream that keeps stalling and coming back
+    /// logs its pair of lines once).
+    recent: Vec<String>,
     /// Samples left out (dropped by the inlet, lost in a dropout, not finite).
     pub lost: u64,
     /// Connections made.
@@ -31,7 +33,7 @@ impl LslInput {
             fs,
             last_stamp: None,
             reconnected: false,
-            last_line: None,
+            recent: Vec::new(),
             lost: 0,
             connections: 0,
         }
@@ -62,6 +64,9 @@ impl LslInput {
                     lost = lost.max(away.clamp(1.0, 1e12) as u64);
                 }
                 self.reconnected = false;
+                if !stamps.is_empty() {
+                    self.recent.clear();
+                }
                 if lost > 0 {
                     self.lost += lost;
                     out.extend(self.chunker.gap(lost));
@@ -82,10 +87,13 @@ impl LslInput {
     }
 
     fn line(&mut self, line: String) -> Option<String> {
-        if self.last_line.as_deref() == Some(line.as_str()) {
+        if self.recent.contains(&line) {
             return None;
         }
-        self.last_line = Some(line.clone());
+        if self.recent.len() >= 16 {
+            self.recent.remove(0);
+        }
+        self.recent.push(line.clone());
         Some(line)
     }
 }
@@ -126,13 +134,24 @@ mod tests {
             inp.handle(Event::Waiting("none".into()), &mut out)
                 .is_none()
         );
+        // A stream that stalls and comes back without samples logs its lines once.
+        assert!(
+            inp.handle(Event::Connected("up".into()), &mut out)
+                .is_some()
+        );
+        assert!(inp.handle(Event::Lost("gone".into()), &mut out).is_none());
+        assert!(
+            inp.handle(Event::Connected("up".into()), &mut out)
+                .is_none()
+        );
         // Back 2 s after its last sample (stamp 10.24375): 319 samples were not sent.
         out.clear();
-        inp.handle(Event::Connected("up".into()), &mut out);
         inp.handle(samples(10.24375 + 2.0, 16, 160.0), &mut out);
         assert_eq!(inp.lost, 319);
         assert_eq!(out.len(), 1);
         assert_eq!(out[0].first_sample, 40 + 319);
+        // Samples flowed: the lines are logged again.
+        assert!(inp.handle(Event::Lost("gone".into()), &mut out).is_some());
         // Samples the inlet dropped count too.
         out.clear();
         inp.handle(
