@@ -398,3 +398,40 @@ fn a_dropout_says_no_signal_in_time_and_the_source_recovers() {
     );
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
+
+/// A stream at another rate than the model's is refused in one line naming the stream and both
+/// rates, and the classifier never decides on it (every decision "no signal").
+#[test]
+fn a_stream_at_another_rate_is_refused() {
+    let Some(py) = python() else { return };
+    let g = TestGraph::new("lslrate");
+    let model = model(&g);
+    let (stream, outlet) = (unique("eeg"), unique("dec"));
+    let cfg = lsl_config(&g, &model, &stream, &outlet);
+    let _streamer = Py::start(
+        &py,
+        "stream_edf.py",
+        &[
+            R04.into(),
+            "--name".into(),
+            stream.clone(),
+            "--rate-hz".into(),
+            "250".into(),
+        ],
+        &g.root.join("streamer.log"),
+    );
+    let (args, json) = g.launch_args(Some(&cfg), Some("6"));
+    let out = run_stack(&args, Duration::from_secs(90));
+    let t = text(&out);
+    let line =
+        format!("LSL stream {stream:?}: nominal rate: expected 160 Hz (the model's), found 250 Hz");
+    assert!(t.contains(&line), "{t}");
+    let s = summary(&json);
+    let (commands, no_signal) = (
+        s["bmi"]["commands"].as_u64().unwrap(),
+        s["bmi"]["no_signal"].as_u64().unwrap(),
+    );
+    assert!(commands >= 30, "{commands}: {t}");
+    assert_eq!(no_signal, commands, "{t}");
+    assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
+}

@@ -150,8 +150,6 @@ mod tests {
         assert_eq!(inp.lost, 319);
         assert_eq!(out.len(), 1);
         assert_eq!(out[0].first_sample, 40 + 319);
-        // Samples flowed: the lines are logged again.
-        assert!(inp.handle(Event::Lost("gone".into()), &mut out).is_some());
         // Samples the inlet dropped count too.
         out.clear();
         inp.handle(
@@ -163,5 +161,7 @@ mod tests {
             &mut out,
         );
         assert_eq!(inp.lost, 324);
+        // Samples flowed: the lines are logged again.
+        assert!(inp.handle(Event::Lost("gone".into()), &mut out).is_some());
     }
 }
