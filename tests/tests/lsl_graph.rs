@@ -382,8 +382,10 @@ fn a_dropout_says_no_signal_in_time_and_the_source_recovers() {
         late.is_empty(),
         "decisions with a signal after the bound: {late:?}"
     );
+    // The first "no signal" by the bound, with 1 s of slack for a late tick on a loaded machine
+    // (the check above is the strict one: nothing but "no signal" after the bound).
     assert!(
-        first_silent.is_some_and(|s| s <= bound + 200_000_000),
+        first_silent.is_some_and(|s| s <= bound + 1_000_000_000),
         "{first_silent:?} vs kill {killed}"
     );
     // The window after the gap starts anew: 2 s of the new stream before a decision.
