@@ -100,9 +100,19 @@ fn from_lsl(j: &Joined, eeg: &EegSection, lsl: &LslInletSection) {
         let stopped = eeg
             .source_stops_after_s
             .is_some_and(|s| j.scenario_time(tick.now_ns) >= s);
-        while let Ok(ev) = rx.try_recv() {
-            if let Some(line) = input.handle(ev, &mut chunks) {
-                eprintln!("{BIN}: {line}");
+        loop {
+            match rx.try_recv() {
+                Ok(ev) => {
+                    if let Some(line) = input.handle(ev, &mut chunks) {
+                        eprintln!("{BIN}: {line}");
+                    }
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                // The reader never returns while the loop runs: it ended by a panic in the LSL
+                // library. Exit, so that the launcher restarts the source.
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    j.fail("LSL reader thread: expected it to run, found it ended")
+                }
             }
         }
         for chunk in chunks.drain(..) {
