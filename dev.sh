@@ -26,32 +26,29 @@ need_deps() {
     command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
 }
 
-# The independent MCAP reader of tests/tests/recorder.rs (pinned in tools/mcap_check/
-# requirements.txt) in a venv under target/; without python3 / venv / pip those checks skip.
-need_mcap_python() {
-    local venv=target/py-mcap req=tools/mcap_check/requirements.txt
+# A venv under target/ with the pinned requirements `req`; without python3 / venv / pip the
+# tests that need it say they skip (`what`).
+need_python_venv() {
+    local venv=$1 req=$2 what=$3
     if [ -x "$venv/bin/python" ] && cmp -s "$req" "$venv/requirements.txt"; then return 0; fi
     if ! python3 -m venv "$venv" >/dev/null 2>&1 \
         || ! "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" >/dev/null 2>&1; then
-        echo "dev.sh: no Python venv with $req: the recorder's Python reader checks will skip" >&2
+        echo "dev.sh: no Python venv with $req: $what will skip" >&2
         rm -rf "$venv"
         return 0
     fi
     cp "$req" "$venv/requirements.txt"
 }
 
-# The independent LSL client of tests/tests/lsl_graph.rs (pylsl with its bundled liblsl, pinned in
-# tools/lsl/requirements.txt) in a venv under target/; without it those tests skip.
+# The independent MCAP reader of tests/tests/recorder.rs (tools/mcap_check/requirements.txt).
+need_mcap_python() {
+    need_python_venv target/py-mcap tools/mcap_check/requirements.txt "the recorder's Python reader checks"
+}
+
+# The independent LSL client of tests/tests/lsl_graph.rs (pylsl with its bundled liblsl,
+# tools/lsl/requirements.txt).
 need_lsl_python() {
-    local venv=target/py-lsl req=tools/lsl/requirements.txt
-    if [ -x "$venv/bin/python" ] && cmp -s "$req" "$venv/requirements.txt"; then return 0; fi
-    if ! python3 -m venv "$venv" >/dev/null 2>&1 \
-        || ! "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" >/dev/null 2>&1; then
-        echo "dev.sh: no Python venv with $req: the LSL tests will skip" >&2
-        rm -rf "$venv"
-        return 0
-    fi
-    cp "$req" "$venv/requirements.txt"
+    need_python_venv target/py-lsl tools/lsl/requirements.txt "the LSL tests"
 }
 
 case "${1:-}" in
