@@ -107,11 +107,36 @@ fn main() {
                 .take(take)
                 .cloned()
                 .collect();
-            let r = measure(&picks, |s| exact.solve(&s.x0, &s.refs).expect("exact"));
+            let ControllerImpl::MinimaxExact(exact) = &mut exact else {
+                unreachable!()
+            };
+            let r = measure(&picks, |s| {
+                exact.solve_clarabel(&s.x0, &s.refs).expect("exact")
+            });
             print(
                 &format!("minimax-exact, Clarabel PSD {side} x {side}"),
                 n,
                 &r,
+                clarabel.median,
+            );
+            // The specialised IPM on the same problem (same tie-break), on the same steps and on
+            // the whole closed loop; its ratio to the Clarabel path of this run.
+            let ipm = measure(&picks, |s| exact.solve(&s.x0, &s.refs).expect("exact ipm"));
+            print(
+                "minimax-exact, specialised IPM (same steps)",
+                n,
+                &ipm,
+                clarabel.median,
+            );
+            println!(
+                "| minimax-exact IPM / Clarabel PSD | {n} | {:.4} | | | |",
+                ipm.median / r.median
+            );
+            let all = measure(&seq_rt, |s| exact.solve(&s.x0, &s.refs).expect("exact ipm"));
+            print(
+                "minimax-exact, specialised IPM (closed loop)",
+                n,
+                &all,
                 clarabel.median,
             );
         } else {

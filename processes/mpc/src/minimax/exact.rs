@@ -17,6 +17,7 @@
 //! admissible d exactly: |v_a| + sum_b |P_b^{-1/2} h_ab| <= u_max with h_a the row of Mbar Gz, as
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
+use super::exact_ipm::{self, ExactIpm, Settings as IpmSettings};
 use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks};
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
@@ -26,6 +27,16 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector};
 use stack_ipc::SolveStatus;
 use stack_synth::conic::svec;
+use std::time::Instant;
+
+/// blkdiag of 2 x 2 blocks.
+fn block_diagonal(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
+    let mut s = DMatrix::zeros(2 * blocks.len(), 2 * blocks.len());
+    for (bi, sb) in blocks.iter().enumerate() {
+        s.view_mut((2 * bi, 2 * bi), (2, 2)).copy_from(sb);
+    }
+    s
+}
 
 /// The minimax-exact controller of one horizon.
 pub struct MinimaxExact {
@@ -37,6 +48,8 @@ pub struct MinimaxExact {
     time_limit_s: f64,
     /// The conic problem without its x0/r-dependent column, built once.
     problem: Option<Problem>,
+    /// The specialised interior-point solver (the default path).
+    ipm: ExactIpm,
 }
 
 /// Where the variables sit, and the constant problem data.
@@ -106,6 +119,13 @@ impl MinimaxExact {
             }
         }
         let s_blocks = inverse_sqrt_blocks(&disturbance_blocks(n, p_w, p_eta))?;
+        let ipm = ExactIpm::new(
+            &pred,
+            &block_diagonal(&s_blocks),
+            &gz,
+            u_max,
+            IpmSettings::default(),
+        );
         Ok(Self {
             pred,
             gz,
@@ -114,6 +134,7 @@ impl MinimaxExact {
             u_max,
             time_limit_s,
             problem: None,
+            ipm,
         })
     }
 
@@ -126,10 +147,7 @@ impl MinimaxExact {
         let scalar = nr;
         let dblock = nr + 1;
         // Scaled maps: G0 S and Gz S.
-        let mut s_mat = DMatrix::zeros(nd, nd);
-        for (bi, sb) in self.s_blocks.iter().enumerate() {
-            s_mat.view_mut((2 * bi, 2 * bi), (2, 2)).copy_from(sb);
-        }
+        let s_mat = block_diagonal(&self.s_blocks);
         let g0s = &self.pred.g * &s_mat;
         let gzs = &self.gz * &s_mat;
         let h = &self.pred.ev; // 4N x 2N
@@ -246,7 +264,28 @@ impl MinimaxExact {
             }
         }
         let a_csc = CscMatrix::new_from_triplets(row, nvar, tri.rows, tri.cols, tri.vals);
-        let p = CscMatrix::new(nvar, nvar, vec![0; nvar + 1], vec![], vec![]);
+        // The tie-break eps (|e(v)|^2 + |H Mbar Gz S|_F^2) of the specialised solver, the same
+        // problem: 0.5 x'Px with P_vv = 2 eps H'H, P_MM = 2 eps (H'H)_aa' (GzS GzS')_cc' (upper
+        // triangle); its linear part 2 eps H'e0 depends on the step (see `q_of`).
+        let eps = self.ipm.tie_break();
+        let hth = h.transpose() * h;
+        let ggt = &gzs * gzs.transpose();
+        let mut pt = Triplets {
+            rows: vec![],
+            cols: vec![],
+            vals: vec![],
+        };
+        for j in 0..2 * n {
+            for i in 0..=j {
+                pt.push(iv + i, iv + j, 2.0 * eps * hth[(i, j)]);
+            }
+        }
+        for (m2, &(a2, c2)) in mbar_index.iter().enumerate() {
+            for (m1, &(a1, c1)) in mbar_index.iter().enumerate().take(m2 + 1) {
+                pt.push(im + m1, im + m2, 2.0 * eps * hth[(a1, a2)] * ggt[(c1, c2)]);
+            }
+        }
+        let p = CscMatrix::new_from_triplets(nvar, nvar, pt.rows, pt.cols, pt.vals);
         let mut q = vec![0.0; nvar];
         q[ig] = 1.0;
         let mut cones = vec![
@@ -270,9 +309,42 @@ impl MinimaxExact {
         }
     }
 
-    /// Solves one step. The problem data are built at the first step; later steps only refill b
-    /// (x0 and the references enter the LMI's e(v) column alone).
+    /// Solves one step with the specialised interior-point solver ([`super::exact_ipm`]); if it
+    /// does not converge, on Clarabel (status `AlmostSolved` marks that fallback).
     pub fn solve_detailed(
+        &mut self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+    ) -> Result<(Solution, ExactDetail), MpcError> {
+        let started = Instant::now();
+        super::check_step_inputs(x0, refs, self.n)?;
+        let e0 = self.pred.e0(x0, refs);
+        let r = match self.ipm.solve(&e0) {
+            Ok(r) => r,
+            // The IPM does not converge on every problem yet (an active input bound at N = 10
+            // stalls in its damped phase): the reference path answers, and says so in its status.
+            Err(_) => {
+                let (mut sol, det) = self.solve_clarabel_detailed(x0, refs)?;
+                sol.status = SolveStatus::AlmostSolved;
+                sol.solve_time_s = started.elapsed().as_secs_f64();
+                return Ok((sol, det));
+            }
+        };
+        let sol = exact_ipm::solution(&self.pred, x0, &e0, &r, started);
+        Ok((
+            sol,
+            ExactDetail {
+                v: r.v,
+                mbar: r.mbar,
+                tau: r.tau,
+            },
+        ))
+    }
+
+    /// Solves one step on Clarabel's PSD cone (the reference path, the same problem with the same
+    /// tie-break). The problem data are built at the first step; later steps only refill b and
+    /// the tie-break's linear term (x0 and the references enter the LMI's e(v) column alone).
+    pub fn solve_clarabel_detailed(
         &mut self,
         x0: &[f64],
         refs: &[Vec<f64>],
@@ -302,7 +374,12 @@ impl MinimaxExact {
             .max_iter(200)
             .build()
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
-        let mut solver = DefaultSolver::new(&pr.p, &pr.q, &pr.a, &b, &pr.cones, settings)
+        let mut q = pr.q.clone();
+        let hte = self.pred.ev.transpose() * &e0;
+        for k in 0..2 * n {
+            q[pr.iv + k] = 2.0 * self.ipm.tie_break() * hte[k];
+        }
+        let mut solver = DefaultSolver::new(&pr.p, &q, &pr.a, &b, &pr.cones, settings)
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
         solver.solve();
         let sol = &solver.solution;
@@ -340,6 +417,26 @@ impl MinimaxExact {
         self.solve_detailed(x0, refs).map(|(s, _)| s)
     }
 
+    /// [`Self::solve_clarabel_detailed`] without the extras.
+    pub fn solve_clarabel(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+        self.solve_clarabel_detailed(x0, refs).map(|(s, _)| s)
+    }
+
+    /// The prediction maps (open loop).
+    pub fn prediction(&self) -> &FeedbackPrediction {
+        &self.pred
+    }
+
+    /// P_b^(-1/2) of every disturbance block.
+    pub fn inverse_sqrt_blocks(&self) -> &[DMatrix<f64>] {
+        &self.s_blocks
+    }
+
+    /// S = blkdiag(P_b^(-1/2)).
+    pub fn s_matrix(&self) -> DMatrix<f64> {
+        block_diagonal(&self.s_blocks)
+    }
+
     /// d -> residuals with u = v (G0), v -> residuals (H), d -> innovations (Gz).
     pub fn maps(&self) -> (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) {
         (&self.pred.g, &self.pred.ev, &self.gz)
@@ -357,7 +454,7 @@ mod tests {
     #[test]
     fn matches_cvxpy() {
         let g: Golden = stack_golden::load("minimax_exact.json");
-        let (mut small, mut active) = (0, 0);
+        let (mut small, mut active, mut ipm_converged) = (0, 0, 0);
         for c in &g.cases {
             let mut ctl = MinimaxExact::new(
                 &mat(&g.model.A),
@@ -383,30 +480,41 @@ mod tests {
                 c.label
             );
             assert!((gz - mat(&c.Gzeta)).amax() < 1e-9, "{}: Gzeta", c.label);
-            let s = ctl.solve(&c.x0, &c.r).unwrap();
-            assert!(
-                (s.gamma - c.gamma).abs() <= 1e-5 * c.gamma,
-                "{}: gamma {} vs {}",
-                c.label,
-                s.gamma,
-                c.gamma
-            );
-            let scale = c.u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            for i in 0..2 {
-                // Beyond v_0 the policy is not unique, but u0 and gamma are (the script pins u0
-                // across its solvers to ~4e-4; this solve agrees with the recorded one to 1e-5).
+            // Both paths: the specialised IPM (the default) and Clarabel (the reference).
+            let e0 = ctl.prediction().e0(&c.x0, &c.r);
+            ipm_converged += ctl.ipm.solve(&e0).is_ok() as usize;
+            let ipm = ctl.solve(&c.x0, &c.r).unwrap();
+            let clarabel = ctl.solve_clarabel(&c.x0, &c.r).unwrap();
+            for (path, s) in [("ipm", &ipm), ("clarabel", &clarabel)] {
                 assert!(
-                    (s.u[0][i] - c.u0[i]).abs() <= 1e-5 * scale,
-                    "{}: u0[{i}] {} vs {}",
+                    (s.gamma - c.gamma).abs() <= 1e-5 * c.gamma,
+                    "{} {path}: gamma {} vs {}",
                     c.label,
-                    s.u[0][i],
-                    c.u0[i]
+                    s.gamma,
+                    c.gamma
                 );
+                let scale = c.u0.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for i in 0..2 {
+                    // u0 and gamma are unique without the tie-break (the script pins u0 across its
+                    // solvers to ~4e-4; these solves agree with the recorded one to 1e-5).
+                    assert!(
+                        (s.u[0][i] - c.u0[i]).abs() <= 1e-5 * scale,
+                        "{} {path}: u0[{i}] {} vs {}",
+                        c.label,
+                        s.u[0][i],
+                        c.u0[i]
+                    );
+                }
             }
             small += (c.N <= 5) as usize;
             active += c.any_active as usize;
         }
         assert!(small >= 5 && active >= 2);
+        // The IPM itself converges on all but the N = 10 active case (which falls back).
+        assert!(
+            ipm_converged >= g.cases.len() - 1,
+            "IPM converged on {ipm_converged}"
+        );
     }
 
     /// Reusing the cached problem across steps (only b refilled) gives the same answers as fresh
@@ -430,8 +538,8 @@ mod tests {
             ([1.0, 0.0], [0.5, 0.9]),
         ] {
             let refs = vec![rf.to_vec(); 4];
-            let a = reused.solve(&x0, &refs).unwrap();
-            let b = make().solve(&x0, &refs).unwrap();
+            let a = reused.solve_clarabel(&x0, &refs).unwrap();
+            let b = make().solve_clarabel(&x0, &refs).unwrap();
             assert!(
                 (a.gamma - b.gamma).abs() <= 1e-7 * b.gamma,
                 "{} vs {}",

@@ -5,13 +5,14 @@
 //! x(k) is measured, so it sits in the constant column of the problem, not among the free
 //! variables. [`prediction`] builds the affine maps from (x0, v, d) to the cost residuals and the
 //! inputs; [`rt`] solves the S-procedure SDP with a pre-stabilising output feedback
-//! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`exact`] solves the
-//! free causal disturbance-feedback policy on Clarabel's PSD cone (`minimax-exact`, the
-//! reference); [`uncertainty`] derives
+//! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`exact`] states the
+//! free causal disturbance-feedback policy (`minimax-exact`) and solves it by [`exact_ipm`], a
+//! barrier method specialised to its LMI, with Clarabel's PSD cone as the reference path; [`uncertainty`] derives
 //! P_w from the parameter box of l and c.
 
 pub mod dare;
 pub mod exact;
+pub mod exact_ipm;
 pub mod prediction;
 pub mod rt;
 pub mod uncertainty;

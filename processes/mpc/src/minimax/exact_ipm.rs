@@ -1,0 +1,679 @@
+//! The specialised interior-point solver of `minimax-exact`: a barrier Newton method on the one
+//! LMI of [`super::exact`] (side 8N + 1), its robust input box and its second-order cones.
+//!
+//! Every decision variable enters the LMI Z(y) = Z0 + sum_i y_i A_i through a rank-two or a
+//! diagonal pattern, which is what makes the Newton (Schur-complement) matrix
+//! H_ij = tr(W A_i W A_j), W = Z^{-1}, cheap to form:
+//!
+//! - v_k enters the e(v) column: A = h_k e_s' + e_s h_k' (h_k = column k of H in the residual rows,
+//!   e_s the scalar row);
+//! - Mbar_ac enters F S: A = h_a g_c' + g_c h_a' (g_c = row c of Gz S in the disturbance rows);
+//! - tau_b and gamma enter the diagonal (tau_b: -1 at the scalar, +1 on its block of two).
+//!
+//! With X = [h_k] and Y = [g_c, e_s], P = X'WX, Q = Y'WY and R = X'WY, the pair variables (a, c)
+//! (c = 2N for v_a) have tr(W A W A') = 2 (R_ac' R_a'c + P_aa' Q_cc'), a diagonal pattern against a
+//! pair 2 sum_p sigma_p (WX)_pa (WY)_pc, two diagonal patterns sum_pq sigma_p sigma'_q W_pq^2: one
+//! Cholesky factorisation of Z and a few products of the LMI's side per Newton step. The robust
+//! input box |v_a| + sum_b t_ab <= u_max with t_ab >= |S_b' (Mbar Gz)_a,b| (the exact worst case
+//! over the product of ellipsoids) keeps its own barriers; its auxiliary t of each input row form
+//! one small block of the Newton matrix, eliminated row by row (a Schur complement), so the system
+//! factorised has only the LMI's variables (v, Mbar, tau, gamma).
+//!
+//! The objective is gamma plus a tie-breaking term eps (|e(v)|^2 + |H Mbar Gz S|_F^2): the
+//! nominal cost of the plan and the size of the feedback's effect on the residuals. Without it
+//! the policy beyond v_0 is not unique (the README's old note); with it the minimiser is unique
+//! (H has full column rank, Gz S full row rank), and gamma moves by at most eps (1 + 2) gamma*:
+//! |e(v)|^2 <= gamma (d = 0 is admissible), |F S|_F^2 <= 2 sum tau <= 2 gamma (each block
+//! tau_b I >= S_b F_b' F_b S_b). The default eps = 1e-6 moves gamma by less than 3e-6 of itself
+//! (measured: ~1e-9 on the wheelchair), inside the golden tolerance of 1e-5.
+//!
+//! The barrier follows the central path (Boyd & Vandenberghe, *Convex Optimization*, §11.3):
+//! minimise t f + phi by damped Newton steps, t grows by `Settings::mu` when centred, stop when
+//! the duality-gap bound nu / t is below `Settings::rel_gap` of gamma. Before each Newton step
+//! gamma takes its exact coordinate minimum (it enters Z only at the scalar entry, whose Schur
+//! slack is 1 / W_ss). Every iterate is strictly feasible, so the gamma returned is a certificate
+//! (Z(y) > 0).
+//!
+//! Not reached yet: the goal of 100 ms at N = 10. The method is a primal barrier method and needs
+//! ~40 Newton steps at N = 5 but ~110-125 at N = 10 (the damped phase after each increase of t
+//! is long: nu is ~850, most of it the 2 (2N - 2) 2N second-order cones of the input bound); a
+//! primal-dual method with Mehrotra's predictor-corrector on the same Newton matrix is the next
+//! step.
+
+use super::prediction::FeedbackPrediction;
+use crate::dense;
+use crate::{MpcError, Solution};
+use nalgebra::{DMatrix, DVector};
+use stack_ipc::SolveStatus;
+use std::time::Instant;
+
+/// Solver tuning.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Stop when nu / t is below `rel_gap * max(1, gamma)`.
+    pub rel_gap: f64,
+    /// Growth of t per outer iteration.
+    pub mu: f64,
+    /// Newton steps allowed in total.
+    pub max_newton: u32,
+    /// The tie-breaking weight eps (relative to gamma's own scale, see the module doc).
+    pub tie_break: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            rel_gap: 1e-9,
+            mu: 10.0,
+            max_newton: 600,
+            tie_break: 1e-6,
+        }
+    }
+}
+
+/// Centring stops at this lambda^2 / 2 (late on the path, t f + phi is ~1e12 and rounding keeps
+/// lambda^2 near 1e-3: a tighter stop only stalls).
+const CENTRE_LOOSE: f64 = 1e-2;
+
+/// The constant data of the specialised solver.
+#[derive(Debug, Clone)]
+pub struct ExactIpm {
+    n: usize,
+    /// H = Ev (4N x 2N): v -> residuals.
+    h: DMatrix<f64>,
+    /// G0 S (4N x 4N).
+    g0s: DMatrix<f64>,
+    /// Gz S (2N x 4N).
+    gzs: DMatrix<f64>,
+    /// H'H (2N x 2N) and (Gz S)(Gz S)' (2N x 2N): the tie-break's Hessian factors.
+    hth: DMatrix<f64>,
+    ggt: DMatrix<f64>,
+    /// Pair variables (a, c): c < 2N is Mbar_ac, c = 2N is v_a. The first 2N are v.
+    pairs: Vec<(usize, usize)>,
+    /// Per input row a >= 2 (one with feedback): the indices of its Mbar pairs in `pairs`.
+    row_pairs: Vec<Vec<usize>>,
+    u_max: f64,
+    settings: Settings,
+}
+
+/// A point of the solver: y = (pairs, tau, gamma), aux t (rows 2..2N, 2N each).
+#[derive(Debug, Clone)]
+struct Point {
+    y: DVector<f64>,
+    t: DVector<f64>,
+}
+
+/// The solver's result.
+#[derive(Debug, Clone)]
+pub struct IpmResult {
+    /// v (2N).
+    pub v: DVector<f64>,
+    /// Mbar (2N x 2N, strictly block lower triangular).
+    pub mbar: DMatrix<f64>,
+    /// tau (2N).
+    pub tau: DVector<f64>,
+    /// gamma (a certificate: Z > 0 at this point).
+    pub gamma: f64,
+    /// Newton steps.
+    pub newton: u32,
+    /// The final barrier parameter.
+    pub t: f64,
+    /// The objective gamma + eps (|e(v)|^2 + |H Mbar Gz S|^2) at the end.
+    pub objective: f64,
+}
+
+/// Values at a point: objective f, barrier phi, and intermediate products.
+struct Eval {
+    f: f64,
+    phi: f64,
+    /// W = Z^{-1}.
+    w: DMatrix<f64>,
+    /// e(v) (4N).
+    e: DVector<f64>,
+    /// Mbar Gz S (2N x 4N).
+    mg: DMatrix<f64>,
+    /// H Mbar Gz S (4N x 4N).
+    hmg: DMatrix<f64>,
+    /// Box slacks: u_max - v_a - sum t, u_max + v_a - sum t (2N each).
+    sp: Vec<f64>,
+    sm: Vec<f64>,
+    /// SOC slacks t_ab^2 - |g_ab|^2 (per aux entry).
+    soc: Vec<f64>,
+}
+
+impl ExactIpm {
+    /// The solver for the maps of [`super::exact::MinimaxExact`]: prediction (K = 0), S =
+    /// blkdiag(P_b^{-1/2}) as a 4N x 4N matrix, Gz (2N x 4N).
+    pub fn new(
+        pred: &FeedbackPrediction,
+        s_mat: &DMatrix<f64>,
+        gz: &DMatrix<f64>,
+        u_max: f64,
+        settings: Settings,
+    ) -> Self {
+        let n = pred.n;
+        let h = pred.ev.clone();
+        let g0s = &pred.g * s_mat;
+        let gzs = gz * s_mat;
+        let hth = h.transpose() * &h;
+        let ggt = &gzs * gzs.transpose();
+        let mut pairs: Vec<(usize, usize)> = (0..2 * n).map(|k| (k, 2 * n)).collect();
+        let mut row_pairs = vec![Vec::new(); 2 * n];
+        for (a, rp) in row_pairs.iter_mut().enumerate() {
+            for c in 0..2 * (a / 2) {
+                rp.push(pairs.len());
+                pairs.push((a, c));
+            }
+        }
+        Self {
+            n,
+            h,
+            g0s,
+            gzs,
+            hth,
+            ggt,
+            pairs,
+            row_pairs,
+            u_max,
+            settings,
+        }
+    }
+
+    /// The tie-breaking weight eps.
+    pub fn tie_break(&self) -> f64 {
+        self.settings.tie_break
+    }
+
+    /// The pair variables, in the order of y ((a, 2N) = v_a, then Mbar_ac).
+    pub fn pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
+    fn n_pairs(&self) -> usize {
+        self.pairs.len()
+    }
+
+    fn n_y(&self) -> usize {
+        self.n_pairs() + 2 * self.n + 1
+    }
+
+    /// Input rows with feedback (aux t): 2..2N.
+    fn aux_rows(&self) -> std::ops::Range<usize> {
+        2..2 * self.n
+    }
+
+    fn side(&self) -> usize {
+        8 * self.n + 1
+    }
+
+    /// The barrier's parameter nu: the LMI's side, two per box row, two per second-order cone.
+    fn nu(&self) -> f64 {
+        let n = self.n;
+        (self.side() + 4 * n + 2 * (2 * n - 2) * 2 * n) as f64
+    }
+
+    fn mbar(&self, y: &DVector<f64>) -> DMatrix<f64> {
+        let n2 = 2 * self.n;
+        let mut m = DMatrix::zeros(n2, n2);
+        for (p, &(a, c)) in self.pairs.iter().enumerate().skip(n2) {
+            m[(a, c)] = y[p];
+        }
+        m
+    }
+
+    /// Objective, barrier and products at `x`; None outside the barrier's domain.
+    fn eval(&self, x: &Point, e0: &DVector<f64>) -> Option<Eval> {
+        self.eval_with(x, e0, true)
+    }
+
+    /// [`Self::eval`]; W only `with_inverse`.
+    fn eval_with(&self, x: &Point, e0: &DVector<f64>, with_inverse: bool) -> Option<Eval> {
+        let n = self.n;
+        let (n2, nr, side) = (2 * n, 4 * n, self.side());
+        let (s, dblock) = (nr, nr + 1);
+        let np = self.n_pairs();
+        let v = x.y.rows(0, n2);
+        let tau = x.y.rows(np, n2);
+        let gamma = x.y[np + n2];
+        let e = e0 + &self.h * v;
+        let mbar = self.mbar(&x.y);
+        let mg = &mbar * &self.gzs;
+        let hmg = &self.h * &mg;
+        // Box and cones first (cheap rejections).
+        let mut sp = vec![0.0; n2];
+        let mut sm = vec![0.0; n2];
+        let mut soc = vec![0.0; (n2 - 2) * n2];
+        let mut phi = 0.0;
+        for a in 0..n2 {
+            let sum_t = if a >= 2 {
+                x.t.rows((a - 2) * n2, n2).sum()
+            } else {
+                0.0
+            };
+            sp[a] = self.u_max - v[a] - sum_t;
+            sm[a] = self.u_max + v[a] - sum_t;
+            if !(sp[a] > 0.0 && sm[a] > 0.0) {
+                return None;
+            }
+            phi -= sp[a].ln() + sm[a].ln();
+        }
+        for a in self.aux_rows() {
+            for b in 0..n2 {
+                let i = (a - 2) * n2 + b;
+                let t = x.t[i];
+                let g2 = mg[(a, 2 * b)].powi(2) + mg[(a, 2 * b + 1)].powi(2);
+                let sl = t * t - g2;
+                if !(t > 0.0 && sl > 0.0) {
+                    return None;
+                }
+                soc[i] = sl;
+                phi -= sl.ln();
+            }
+        }
+        let mut z = DMatrix::<f64>::zeros(side, side);
+        for i in 0..nr {
+            z[(i, i)] = 1.0;
+            z[(i, s)] = e[i];
+            z[(s, i)] = e[i];
+            for c in 0..nr {
+                let fs = self.g0s[(i, c)] + hmg[(i, c)];
+                z[(i, dblock + c)] = fs;
+                z[(dblock + c, i)] = fs;
+            }
+        }
+        z[(s, s)] = gamma - tau.sum();
+        for b in 0..n2 {
+            z[(dblock + 2 * b, dblock + 2 * b)] = tau[b];
+            z[(dblock + 2 * b + 1, dblock + 2 * b + 1)] = tau[b];
+        }
+        let mut zs = z.as_slice().to_vec();
+        if !dense::cholesky(&mut zs, side) {
+            return None;
+        }
+        phi -= dense::logdet_cholesky(&zs, side);
+        let mut w = DMatrix::<f64>::zeros(side, side);
+        if with_inverse {
+            let mut tmp = vec![0.0; side * side];
+            dense::inverse_cholesky(&zs, side, &mut tmp, w.as_mut_slice());
+        }
+        let eps = self.settings.tie_break;
+        let f = gamma + eps * (e.norm_squared() + hmg.norm_squared());
+        if !(phi.is_finite() && f.is_finite()) {
+            return None;
+        }
+        Some(Eval {
+            f,
+            phi,
+            w,
+            e,
+            mg,
+            hmg,
+            sp,
+            sm,
+            soc,
+        })
+    }
+
+    /// The merit t f + phi only (the line search), None outside the domain.
+    /// The barrier phi alone at `x` (the line search), None outside the domain.
+    fn barrier(&self, x: &Point, e0: &DVector<f64>) -> Option<f64> {
+        self.eval_with(x, e0, false).map(|ev| ev.phi)
+    }
+
+    #[cfg(test)]
+    fn merit(&self, x: &Point, e0: &DVector<f64>, tb: f64) -> Option<f64> {
+        self.eval(x, e0).map(|ev| tb * ev.f + ev.phi)
+    }
+
+    /// f(x + alpha s) - f(x) = alpha lin + alpha^2 quad, exactly (f is quadratic): the line
+    /// search differences f analytically, since t f reaches ~1e12 late on the path and the
+    /// difference of two such values is lost to rounding.
+    fn objective_change(&self, ev: &Eval, step: &Point) -> (f64, f64) {
+        let n2 = 2 * self.n;
+        let eps = self.settings.tie_break;
+        let hdv = &self.h * step.y.rows(0, n2);
+        let hdmg = &self.h * self.mbar(&step.y) * &self.gzs;
+        let lin = step.y[self.n_pairs() + n2] + eps * 2.0 * (ev.e.dot(&hdv) + ev.hmg.dot(&hdmg));
+        let quad = eps * (hdv.norm_squared() + hdmg.norm_squared());
+        (lin, quad)
+    }
+
+    /// Gradient and Hessian of t f + phi in y with the aux t eliminated: returns the Newton
+    /// step (dy, dt) and the Newton decrement squared.
+    fn newton_step(&self, x: &Point, ev: &Eval, tb: f64) -> Option<(Point, f64)> {
+        let n = self.n;
+        let (n2, nr) = (2 * n, 4 * n);
+        let (s, dblock) = (nr, nr + 1);
+        let np = self.n_pairs();
+        let ny = self.n_y();
+        let eps = self.settings.tie_break;
+        let w = &ev.w;
+        // X = H in the residual rows, Y = [Gz S' in the disturbance rows, e_s].
+        let wx = w.columns(0, nr) * &self.h; // side x 2N
+        let mut wy = DMatrix::<f64>::zeros(w.nrows(), n2 + 1);
+        wy.columns_mut(0, n2)
+            .copy_from(&(w.columns(dblock, nr) * self.gzs.transpose()));
+        wy.column_mut(n2).copy_from(&w.column(s));
+        let p = self.h.transpose() * wx.rows(0, nr);
+        let r = self.h.transpose() * wy.rows(0, nr);
+        let mut q = DMatrix::<f64>::zeros(n2 + 1, n2 + 1);
+        q.rows_mut(0, n2)
+            .copy_from(&(&self.gzs * wy.rows(dblock, nr)));
+        q.row_mut(n2).copy_from(&wy.row(s));
+
+        let mut grad = DVector::<f64>::zeros(ny);
+        let mut hess = DMatrix::<f64>::zeros(ny, ny);
+        // Pairs against pairs.
+        for (i, &(a, c)) in self.pairs.iter().enumerate() {
+            grad[i] = -2.0 * r[(a, c)];
+            for (j, &(a2, c2)) in self.pairs.iter().enumerate().take(i + 1) {
+                let hij = 2.0 * (r[(a, c2)] * r[(a2, c)] + p[(a, a2)] * q[(c, c2)]);
+                hess[(i, j)] = hij;
+            }
+        }
+        // Diagonal patterns: tau_b (-1 at s, +1 at its two rows), gamma (+1 at s).
+        let pattern = |k: usize| -> Vec<(usize, f64)> {
+            if k < n2 {
+                vec![(s, -1.0), (dblock + 2 * k, 1.0), (dblock + 2 * k + 1, 1.0)]
+            } else {
+                vec![(s, 1.0)]
+            }
+        };
+        let patterns: Vec<Vec<(usize, f64)>> = (0..=n2).map(pattern).collect();
+        for (k, pk) in patterns.iter().enumerate() {
+            let i = np + k;
+            grad[i] = -pk.iter().map(|&(pt, sg)| sg * w[(pt, pt)]).sum::<f64>();
+            for (l, pl) in patterns.iter().enumerate().take(k + 1) {
+                let mut hv = 0.0;
+                for &(p1, s1) in pk {
+                    for &(p2, s2) in pl {
+                        hv += s1 * s2 * w[(p1, p2)].powi(2);
+                    }
+                }
+                hess[(i, np + l)] = hv;
+            }
+            for (j, &(a, c)) in self.pairs.iter().enumerate() {
+                let hv: f64 = pk
+                    .iter()
+                    .map(|&(pt, sg)| 2.0 * sg * wx[(pt, a)] * wy[(pt, c)])
+                    .sum();
+                hess[(i, j)] = hv;
+            }
+        }
+        // The objective: gamma, and the tie-break eps (|e|^2 + |H Mbar Gz S|^2).
+        grad[np + n2] += tb;
+        let hte = self.h.transpose() * &ev.e;
+        let hthmg = self.h.transpose() * &ev.hmg * self.gzs.transpose(); // H'H Mbar GG'
+        for (i, &(a, c)) in self.pairs.iter().enumerate() {
+            let (gi, hi) = if c == n2 {
+                (hte[a], None)
+            } else {
+                (hthmg[(a, c)], Some(()))
+            };
+            grad[i] += tb * eps * 2.0 * gi;
+            for (j, &(a2, c2)) in self.pairs.iter().enumerate().take(i + 1) {
+                let hv = match (hi, c2 == n2) {
+                    (None, true) => self.hth[(a, a2)],
+                    (Some(()), false) => self.hth[(a, a2)] * self.ggt[(c, c2)],
+                    _ => 0.0,
+                };
+                hess[(i, j)] += tb * eps * 2.0 * hv;
+            }
+        }
+        // Box rows without aux (a = 0, 1): barriers in v_a alone.
+        for a in 0..n2 {
+            let (sp, sm) = (ev.sp[a], ev.sm[a]);
+            grad[a] += 1.0 / sp - 1.0 / sm;
+            hess[(a, a)] += 1.0 / (sp * sp) + 1.0 / (sm * sm);
+        }
+        // Aux rows: local variables [v_a, Mbar row a pairs] against the row's t; the SOC barriers'
+        // Mbar-Mbar part goes straight into hess.
+        let mut decrement_t = 0.0;
+        let mut dt_data = Vec::new(); // (row a, ktt^-1 factor, kyt, gt) for the back-substitution
+        for a in self.aux_rows() {
+            let rp = &self.row_pairs[a];
+            let nl = 1 + rp.len();
+            let local = |k: usize| if k == 0 { a } else { rp[k - 1] };
+            let mut ktt = DMatrix::<f64>::zeros(n2, n2);
+            let mut klt = DMatrix::<f64>::zeros(nl, n2);
+            let mut gt = DVector::<f64>::zeros(n2);
+            let (sp, sm) = (ev.sp[a], ev.sm[a]);
+            // Box: s+ = u - v_a - sum t, s- = u + v_a - sum t; -log s: grad = -ds / s,
+            // hess = ds ds' / s^2.
+            // d s+/d v = -1, d s+/d t = -1; d s-/d v = +1, d s-/d t = -1.
+            let bsum = 1.0 / (sp * sp) + 1.0 / (sm * sm);
+            for b in 0..n2 {
+                gt[b] += 1.0 / sp + 1.0 / sm;
+                for b2 in 0..n2 {
+                    ktt[(b, b2)] += bsum;
+                }
+                klt[(0, b)] = 1.0 / (sp * sp) - 1.0 / (sm * sm);
+            }
+            // Cones: s = t^2 - |g|^2, g_l = sum_c Mbar_ac GzS_{c, 2b+l}.
+            for b in 0..n2 {
+                let i = (a - 2) * n2 + b;
+                let t = x.t[i];
+                let sl = ev.soc[i];
+                let g = [ev.mg[(a, 2 * b)], ev.mg[(a, 2 * b + 1)]];
+                // ds/dt = 2t, ds/dM_c = -2 sum_l g_l GzS_{c,2b+l}.
+                let dsm: Vec<f64> = rp
+                    .iter()
+                    .map(|&pi| {
+                        let c = self.pairs[pi].1;
+                        -2.0 * (g[0] * self.gzs[(c, 2 * b)] + g[1] * self.gzs[(c, 2 * b + 1)])
+                    })
+                    .collect();
+                let dst = 2.0 * t;
+                gt[b] += -dst / sl;
+                ktt[(b, b)] += dst * dst / (sl * sl) - 2.0 / sl;
+                for (k, &pi) in rp.iter().enumerate() {
+                    grad[pi] += -dsm[k] / sl;
+                    klt[(1 + k, b)] += dsm[k] * dst / (sl * sl);
+                    let ck = self.pairs[pi].1;
+                    for (k2, &pj) in rp.iter().enumerate().take(k + 1) {
+                        let c2 = self.pairs[pj].1;
+                        let jj = self.gzs[(ck, 2 * b)] * self.gzs[(c2, 2 * b)]
+                            + self.gzs[(ck, 2 * b + 1)] * self.gzs[(c2, 2 * b + 1)];
+                        // hess of -log s = ds ds'/s^2 - d2s/s, d2s/dMdM = -2 J'J.
+                        let hv = dsm[k] * dsm[k2] / (sl * sl) + 2.0 * jj / sl;
+                        let (r0, c0) = if pi >= pj { (pi, pj) } else { (pj, pi) };
+                        hess[(r0, c0)] += hv;
+                    }
+                }
+            }
+            // Eliminate t: hess_ll -= klt ktt^-1 klt', grad_l -= klt ktt^-1 gt.
+            let chol = ktt.cholesky()?;
+            let x_lt = chol.solve(&klt.transpose()); // n2 x nl
+            let x_gt = chol.solve(&gt);
+            let schur = &klt * &x_lt;
+            let gcorr = &klt * &x_gt;
+            decrement_t += gt.dot(&x_gt);
+            for k in 0..nl {
+                let i = local(k);
+                grad[i] -= gcorr[k];
+                for k2 in 0..nl {
+                    let j = local(k2);
+                    if i >= j {
+                        hess[(i, j)] -= schur[(k, k2)];
+                    }
+                }
+            }
+            dt_data.push((a, chol, klt, gt));
+        }
+        // Factorise the reduced system (lower triangle), Jacobi-scaled (the variables' scales
+        // differ by orders of magnitude late on the path); if rounding still leaves a pivot
+        // non-positive, with a small multiple of the diagonal added (a damped Newton step).
+        let scale: Vec<f64> = (0..ny)
+            .map(|i| 1.0 / hess[(i, i)].max(f64::MIN_POSITIVE).sqrt())
+            .collect();
+        let mut hs = vec![0.0; ny * ny];
+        for j in 0..ny {
+            for i in j..ny {
+                hs[i + j * ny] = hess[(i, j)] * scale[i] * scale[j];
+            }
+        }
+        let base = hs.clone();
+        let mut damping = 0.0;
+        while !dense::cholesky(&mut hs, ny) {
+            damping = if damping == 0.0 {
+                1e-12
+            } else {
+                damping * 100.0
+            };
+            if damping > 1e-4 {
+                return None;
+            }
+            hs.copy_from_slice(&base);
+            for i in 0..ny {
+                hs[i + i * ny] += damping;
+            }
+        }
+        let mut dy: Vec<f64> = (0..ny).map(|i| grad[i] * scale[i]).collect();
+        dense::solve_cholesky(&hs, ny, &mut dy);
+        let dy = -DVector::from_iterator(ny, dy.iter().zip(&scale).map(|(d, s)| d * s));
+        let mut dtv = DVector::<f64>::zeros(x.t.len());
+        for (a, chol, klt, gt) in dt_data {
+            let rp = &self.row_pairs[a];
+            let dyl = DVector::from_iterator(
+                1 + rp.len(),
+                std::iter::once(dy[a]).chain(rp.iter().map(|&pi| dy[pi])),
+            );
+            let rhs = gt + klt.transpose() * dyl;
+            let dta = -chol.solve(&rhs);
+            dtv.rows_mut((a - 2) * n2, n2).copy_from(&dta);
+        }
+        // Newton decrement^2 = -(gy' dy + gt' dt) = -(reduced gradient)' dy + sum gt' Ktt^-1 gt.
+        let lambda2 = -grad.dot(&dy) + decrement_t;
+        Some((Point { y: dy, t: dtv }, lambda2))
+    }
+
+    /// Damped Newton steps on t f + phi until the decrement lambda^2 / 2 is below `tol`.
+    fn centre(
+        &self,
+        x: &mut Point,
+        e0: &DVector<f64>,
+        tb: f64,
+        tol: f64,
+        newton: &mut u32,
+    ) -> Result<(), MpcError> {
+        let domain = || MpcError::Solver("minimax-exact IPM: left the domain".into());
+        let ig = self.n_pairs() + 2 * self.n;
+        loop {
+            let mut ev = self.eval(x, e0).ok_or_else(domain)?;
+            // gamma enters Z only at (s, s), so det Z = det(Z without s) * sigma with the
+            // slack sigma = 1 / W_ss, affine in gamma with slope 1: t gamma - log sigma is
+            // minimised exactly at sigma = 1 / t. Taking that coordinate step first keeps gamma
+            // on its part of the central path (without it the damped Newton phase crawls).
+            let sigma = 1.0 / ev.w[(4 * self.n, 4 * self.n)];
+            if (sigma * tb - 1.0).abs() > 0.1 {
+                x.y[ig] += 1.0 / tb - sigma;
+                ev = self.eval(x, e0).ok_or_else(domain)?;
+            }
+            let Some((step, lambda2)) = self.newton_step(x, &ev, tb) else {
+                return Err(MpcError::Solver(
+                    "minimax-exact IPM: Newton matrix not positive definite".into(),
+                ));
+            };
+            if !(lambda2 / 2.0 >= tol) {
+                return Ok(());
+            }
+            *newton += 1;
+            if *newton > self.settings.max_newton {
+                return Err(MpcError::Solver(format!(
+                    "minimax-exact IPM: no convergence in {} Newton steps",
+                    self.settings.max_newton
+                )));
+            }
+            // Backtracking line search (Armijo 0.25, halving), inside the domain.
+            let (lin, quad) = self.objective_change(&ev, &step);
+            let mut alpha = 1.0;
+            let mut moved = false;
+            for _ in 0..60 {
+                let cand = Point {
+                    y: &x.y + alpha * &step.y,
+                    t: &x.t + alpha * &step.t,
+                };
+                if let Some(phi) = self.barrier(&cand, e0)
+                    && tb * (alpha * lin + alpha * alpha * quad) + (phi - ev.phi)
+                        <= -0.25 * alpha * lambda2
+                {
+                    *x = cand;
+                    moved = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !moved {
+                // No decrease representable in floating point: centred as far as rounding allows.
+                return Ok(());
+            }
+        }
+    }
+
+    /// Solves one step for e0 = e0(x0, r).
+    pub fn solve(&self, e0: &DVector<f64>) -> Result<IpmResult, MpcError> {
+        let n = self.n;
+        let n2 = 2 * n;
+        let np = self.n_pairs();
+        // Cold start: v = 0, Mbar = 0, tau_b = 2 lambda_max(S G0' G0 S) + 1, gamma above the
+        // Schur complement's need, t_ab = u_max / (4N) (box slack u_max / 2).
+        let lam = (self.g0s.transpose() * &self.g0s)
+            .symmetric_eigenvalues()
+            .max()
+            .max(0.0);
+        let mut y = DVector::<f64>::zeros(self.n_y());
+        for b in 0..n2 {
+            y[np + b] = 2.0 * lam + 1.0;
+        }
+        y[np + n2] = n2 as f64 * (2.0 * lam + 1.0) + 2.0 * e0.norm_squared() + 1.0;
+        let mut x = Point {
+            y,
+            t: DVector::from_element((n2 - 2) * n2, self.u_max / (4.0 * n as f64)),
+        };
+        let nu = self.nu();
+        let mut tb = nu / x.y[np + n2].max(1.0);
+        let mut newton = 0u32;
+        loop {
+            self.centre(&mut x, e0, tb, CENTRE_LOOSE, &mut newton)?;
+            if nu / tb <= self.settings.rel_gap * x.y[np + n2].max(1.0) {
+                break;
+            }
+            tb *= self.settings.mu;
+        }
+        let v = DVector::from_iterator(n2, x.y.rows(0, n2).iter().copied());
+        let objective = self.eval_with(&x, e0, false).map_or(f64::NAN, |ev| ev.f);
+        Ok(IpmResult {
+            objective,
+            v,
+            mbar: self.mbar(&x.y),
+            tau: DVector::from_iterator(n2, x.y.rows(np, n2).iter().copied()),
+            gamma: x.y[np + n2],
+            newton,
+            t: tb,
+        })
+    }
+}
+
+/// Builds a [`Solution`] from the solver's result (u = v, the disturbance-free prediction).
+pub(crate) fn solution(
+    pred: &FeedbackPrediction,
+    x0: &[f64],
+    e0: &DVector<f64>,
+    r: &IpmResult,
+    started: Instant,
+) -> Solution {
+    let xs = &pred.xx * DVector::from_column_slice(x0) + &pred.xv * &r.v;
+    let e = e0 + &pred.ev * &r.v;
+    Solution {
+        u: r.v.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
+        x: xs.as_slice().chunks(2).map(|c| c.to_vec()).collect(),
+        cost: e.norm_squared(),
+        gamma: r.gamma,
+        status: SolveStatus::Solved,
+        iterations: r.newton,
+        solve_time_s: started.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests;
