@@ -10,6 +10,39 @@ pub const ELECTRODES: [&str; 13] = [
     "Fz", "FCz", "FC1", "FC2", "Cz", "C1", "C2", "C3", "C4", "CPz", "CP1", "CP2", "Pz",
 ];
 
+/// Which features a model uses; stored in the model file (absent in version 1 files: Welch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Family {
+    /// The seed's: Welch log-power, `components` per channel (the default).
+    #[default]
+    Welch,
+    /// The 8-30 Hz band-passed window's covariance in the log-Euclidean tangent space,
+    /// n (n + 1) / 2 features ([`crate::tangent`]); needs every electrode.
+    Tangent,
+}
+
+impl Family {
+    /// The family's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Welch => "welch",
+            Family::Tangent => "tangent",
+        }
+    }
+
+    /// The family named `s`.
+    pub fn parse(s: &str) -> Result<Family, String> {
+        match s {
+            "welch" => Ok(Family::Welch),
+            "tangent" => Ok(Family::Tangent),
+            _ => Err(format!(
+                "--features: expected one of welch, tangent, found {s:?}"
+            )),
+        }
+    }
+}
+
 /// How features are computed; stored in the model file.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FeatureSpec {
@@ -29,6 +62,49 @@ pub struct FeatureSpec {
     pub width_hz: f64,
     /// Components per channel.
     pub components: usize,
+    /// Feature family (Welch unless a model file says otherwise).
+    #[serde(default)]
+    pub family: Family,
+}
+
+impl FeatureSpec {
+    /// Length of the full feature vector of `n_channels` channels.
+    pub fn n_features(&self, n_channels: usize) -> usize {
+        match self.family {
+            Family::Welch => n_channels * self.components,
+            Family::Tangent => crate::tangent::dimension(n_channels),
+        }
+    }
+
+    /// The band-pass the family applies to the stream before windowing (None: raw samples).
+    pub fn prefilter(&self) -> Result<Option<Vec<f64>>, String> {
+        match self.family {
+            Family::Welch => Ok(None),
+            Family::Tangent => {
+                let (lo, hi) = crate::bandpass::BAND_HZ;
+                crate::bandpass::firwin_bandpass(crate::bandpass::TAPS, lo, hi, self.fs)
+                    .map(Some)
+                    .ok_or_else(|| {
+                        format!(
+                            "tangent features: the {lo}-{hi} Hz band-pass needs a rate above {} Hz, found {} Hz",
+                            2.0 * hi,
+                            self.fs
+                        )
+                    })
+            }
+        }
+    }
+
+    /// `channels` through the family's band-pass (a copy when there is none).
+    pub fn prefiltered(&self, channels: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, String> {
+        Ok(match self.prefilter()? {
+            None => channels.to_vec(),
+            Some(h) => channels
+                .iter()
+                .map(|c| crate::bandpass::filter(&h, c))
+                .collect(),
+        })
+    }
 }
 
 impl Default for FeatureSpec {
@@ -42,6 +118,7 @@ impl Default for FeatureSpec {
             band_lo_hz: 4.0,
             width_hz: 2.0,
             components: 12,
+            family: Family::Welch,
         }
     }
 }
@@ -125,6 +202,9 @@ impl Extractor {
         start: usize,
         needed: &[bool],
     ) -> Option<Vec<f64>> {
+        if self.spec.family == Family::Tangent {
+            return self.features(channels, start);
+        }
         let mut out = Vec::with_capacity(channels.len() * self.spec.components);
         for (c, ch) in channels.iter().enumerate() {
             if !needed.get(c).copied().unwrap_or(true) {
@@ -144,9 +224,13 @@ impl Extractor {
         Some(out)
     }
 
-    /// Features of the window starting at `start` of `channels`: channel-major, `components`
-    /// per channel.
+    /// Features of the window starting at `start` of `channels`: Welch: channel-major,
+    /// `components` per channel; tangent: the tangent vector of the window of `channels`, which
+    /// must be the band-passed stream ([`FeatureSpec::prefiltered`]).
     pub fn features(&self, channels: &[Vec<f64>], start: usize) -> Option<Vec<f64>> {
+        if self.spec.family == Family::Tangent {
+            return crate::tangent::features(channels, start, self.spec.window);
+        }
         let mut out = Vec::with_capacity(channels.len() * self.spec.components);
         for ch in channels {
             let seg = ch.get(start..start + self.spec.window)?;

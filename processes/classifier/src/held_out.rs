@@ -5,7 +5,7 @@
 
 use crate::adapt::Adaptation;
 use crate::cv::Report;
-use crate::features::FeatureSpec;
+use crate::features::{Family, FeatureSpec};
 use crate::model::{Grouping, TrainOptions, load, predict, scores, subset, train_on};
 use std::path::Path;
 
@@ -26,16 +26,22 @@ pub enum Method {
     SeedRuns,
     /// As `SeedRuns`, each run standardised by its running statistics.
     AdaptiveRuns,
+    /// C = 1, the tangent features of every electrode ([`crate::tangent`]), one global scaler.
+    Tangent,
+    /// As `Tangent`, each run re-centred and standardised by its running statistics.
+    TangentAdaptive,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 7] = [
         Method::Plain,
         Method::PlainAdaptive,
         Method::SeedTrials,
         Method::SeedRuns,
         Method::AdaptiveRuns,
+        Method::Tangent,
+        Method::TangentAdaptive,
     ];
 
     /// The method's name on the command line.
@@ -46,6 +52,8 @@ impl Method {
             Method::SeedTrials => "seed-trials",
             Method::SeedRuns => "seed-runs",
             Method::AdaptiveRuns => "adaptive-runs",
+            Method::Tangent => "tangent",
+            Method::TangentAdaptive => "tangent-adaptive",
         }
     }
 
@@ -64,6 +72,10 @@ impl Method {
 
     /// The training options of the method.
     pub fn options(self, spec: FeatureSpec) -> TrainOptions {
+        let spec = FeatureSpec {
+            family: self.family(),
+            ..spec
+        };
         let adaptive = Adaptation::PerRun { tau_s: ADAPT_TAU_S };
         let base = TrainOptions {
             spec,
@@ -71,16 +83,18 @@ impl Method {
             ..TrainOptions::default()
         };
         match self {
-            Method::Plain | Method::PlainAdaptive => TrainOptions {
-                c_grid: vec![1.0],
-                select: false,
-                adaptation: if self == Method::Plain {
-                    Adaptation::Global
-                } else {
-                    adaptive
-                },
-                ..base
-            },
+            Method::Plain | Method::PlainAdaptive | Method::Tangent | Method::TangentAdaptive => {
+                TrainOptions {
+                    c_grid: vec![1.0],
+                    select: false,
+                    adaptation: if matches!(self, Method::Plain | Method::Tangent) {
+                        Adaptation::Global
+                    } else {
+                        adaptive
+                    },
+                    ..base
+                }
+            }
             Method::SeedTrials => TrainOptions {
                 grouping: Some(Grouping::Trials),
                 ..base
@@ -90,6 +104,16 @@ impl Method {
                 adaptation: adaptive,
                 ..base
             },
+        }
+    }
+}
+
+impl Method {
+    /// The feature family the method trains on.
+    pub fn family(self) -> Family {
+        match self {
+            Method::Tangent | Method::TangentAdaptive => Family::Tangent,
+            _ => Family::Welch,
         }
     }
 }
@@ -121,20 +145,37 @@ pub fn held_out(
     if files.len() < 2 {
         return Err("--edf: expected at least two runs for a held-out evaluation".into());
     }
-    progress(&format!("computing features of {} runs", files.len()));
-    let d = load(files, &spec)?;
+    let mut data: Vec<(Family, crate::model::Dataset)> = Vec::new();
+    for f in [Family::Welch, Family::Tangent] {
+        if methods.iter().any(|m| m.family() == f) {
+            progress(&format!(
+                "computing {} features of {} runs",
+                f.name(),
+                files.len()
+            ));
+            data.push((f, load(files, &FeatureSpec { family: f, ..spec })?));
+        }
+    }
+    let Some((_, d0)) = data.first() else {
+        return Err("--method: expected at least one method".into());
+    };
+    let (n_windows, runs) = (d0.x.len(), d0.run.clone());
     let name = |r: usize| files[r].display().to_string();
     let mut out = Vec::new();
     for test in 0..files.len() {
-        let tr: Vec<usize> = (0..d.x.len()).filter(|&i| d.run[i] != test).collect();
-        let te: Vec<usize> = (0..d.x.len()).filter(|&i| d.run[i] == test).collect();
-        let (dtr, dte) = (subset(&d, &tr), subset(&d, &te));
+        let tr: Vec<usize> = (0..n_windows).filter(|&i| runs[i] != test).collect();
+        let te: Vec<usize> = (0..n_windows).filter(|&i| runs[i] == test).collect();
         let train_files: Vec<&Path> = (0..files.len())
             .filter(|&r| r != test)
             .map(|r| files[r])
             .collect();
         for &m in methods {
             progress(&format!("{}: held out {}", m.name(), name(test)));
+            let Some((_, d)) = data.iter().find(|(f, _)| *f == m.family()) else {
+                continue;
+            };
+            // Both families have the same windows (same spec but the family), in the same order.
+            let (dtr, dte) = (subset(d, &tr), subset(d, &te));
             let (model, report) =
                 train_on(&dtr, &m.options(spec), &train_files, &mut |l| progress(l))?;
             let pred = predict(&model, &dte);

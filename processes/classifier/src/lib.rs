@@ -10,6 +10,7 @@
 //! a recording offline. The binaries `stack-classifier` and `stack-eeg-source` are thin shells.
 
 pub mod adapt;
+pub mod bandpass;
 pub mod cued;
 pub mod cv;
 pub mod debounce;
@@ -24,4 +25,5 @@ pub mod script;
 pub mod source;
 pub mod svm;
 pub mod synthetic;
+pub mod tangent;
 pub mod welch;

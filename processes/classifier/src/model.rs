@@ -7,13 +7,16 @@
 use crate::adapt::{Adaptation, RunningStats, alpha, normalise_runs};
 use crate::cv::{Report, Task, cross_validate_adapted};
 use crate::edf::EdfFile;
-use crate::features::{ELECTRODES, Extractor, FeatureSpec, Standardizer, channels, windows};
+use crate::features::{
+    ELECTRODES, Extractor, Family, FeatureSpec, Standardizer, channels, windows,
+};
 use crate::svm::{Svc, gamma_scale};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Version of the model file format.
-pub const MODEL_VERSION: u32 = 1;
+/// Version of the model file format written (2: `spec.family`, the tangent features; version 1
+/// files, Welch only, are still read).
+pub const MODEL_VERSION: u32 = 2;
 
 /// A trained 3-class model (0 rest, 1 left, -1 right).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -92,6 +95,7 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
     for (run, f) in files.iter().enumerate() {
         let edf = EdfFile::read(f).map_err(|e| e.to_string())?;
         let ch = channels(&edf).map_err(|e| format!("{}: {e}", f.display()))?;
+        let ch = spec.prefiltered(&ch)?;
         if let Some(i) = edf.signal_index(ELECTRODES[0]) {
             if edf.sample_rate(i) != Some(spec.fs) {
                 return Err(format!(
@@ -439,7 +443,12 @@ pub fn train_on(
         .map(|&t| p.cv(t, None, &folds, c))
         .collect::<Result<Vec<_>, _>>()?;
     let per = spec.components;
-    let nested_cv_accuracy = if o.select && o.nested {
+    // The covariance features need every electrode: no electrode selection for them.
+    let select = o.select && spec.family == Family::Welch;
+    if o.select && !select {
+        progress("tangent features: every electrode is kept (no backward selection)");
+    }
+    let nested_cv_accuracy = if select && o.nested {
         // Nested CV: the selection runs inside each outer training fold only.
         let nf = folds.iter().copied().max().map_or(0, |m| m + 1);
         let (mut right, mut total) = (0usize, 0usize);
@@ -467,13 +476,16 @@ pub fn train_on(
     } else {
         None
     };
-    let keep: Vec<usize> = if o.select {
+    let keep: Vec<usize> = if select {
         progress("final selection on all windows");
         backward_selection(&p, per, c, progress)?.0
     } else {
         (0..ELECTRODES.len()).collect()
     };
-    let selected = features_of(&keep, per);
+    let selected = match spec.family {
+        Family::Welch => features_of(&keep, per),
+        Family::Tangent => (0..spec.n_features(ELECTRODES.len())).collect(),
+    };
     progress("training the final model with calibrated probabilities");
     let mut model = fit(d, &all, &selected, c, o.adaptation, spec.fs, true)?;
     model.trained_on = files.iter().map(|f| f.display().to_string()).collect();
@@ -562,6 +574,9 @@ fn predict_runs(m: &Model, d: &Dataset, idx: &[usize]) -> Vec<i8> {
 impl Model {
     /// Which electrodes the selected features need (in feature order).
     pub fn needed_channels(&self) -> Vec<bool> {
+        if self.spec.family == Family::Tangent {
+            return vec![true; self.electrodes.len()];
+        }
         let per = self.spec.components.max(1);
         (0..self.electrodes.len())
             .map(|c| self.selected.iter().any(|&k| k / per == c))
@@ -623,10 +638,16 @@ impl Model {
     pub fn parse(text: &str, file: &str) -> Result<Self, String> {
         let m: Model =
             serde_json::from_str(text).map_err(|e| format!("{file}: not a model file: {e}"))?;
-        if m.version != MODEL_VERSION {
+        if !(1..=MODEL_VERSION).contains(&m.version) {
             return Err(format!(
-                "{file}: model version {}, this build reads version {MODEL_VERSION}",
+                "{file}: model version {}, this build reads versions 1..={MODEL_VERSION}",
                 m.version
+            ));
+        }
+        if m.version == 1 && m.spec.family != Family::Welch {
+            return Err(format!(
+                "{file}: field `spec.family`: expected welch in a version 1 model, found {}",
+                m.spec.family.name()
             ));
         }
         m.validate().map_err(|e| format!("{file}: {e}"))?;
@@ -683,7 +704,10 @@ impl Model {
                 self.electrodes.len().to_string(),
             );
         }
-        let n_features = self.electrodes.len() * sp.components;
+        if let Err(e) = sp.prefilter() {
+            return bad("spec.family", "a family this rate supports", e);
+        }
+        let n_features = sp.n_features(self.electrodes.len());
         let sorted = self.selected.windows(2).all(|w| w[0] < w[1]);
         if self.selected.is_empty() || !sorted || self.selected.iter().any(|&k| k >= n_features) {
             return bad(
@@ -841,7 +865,7 @@ mod tests {
         assert_eq!(r.len(), 3);
         // A model file from another version, or not a model at all, is a clear error.
         let text = std::fs::read_to_string(&model_file).unwrap().replacen(
-            "\"version\":1",
+            &format!("\"version\":{MODEL_VERSION}"),
             "\"version\":99",
             1,
         );

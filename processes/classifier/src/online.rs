@@ -1,6 +1,7 @@
 //! The classifier's online core: a sliding 2 s window over the incoming EEG, a decision every
 //! 100 ms (seed 000 §6), debouncing, and "no signal" when the stream is stale or still filling.
 
+use crate::bandpass::Fir;
 use crate::debounce::{DebounceSettings, Debouncer};
 use crate::features::Extractor;
 use crate::model::{Model, Session};
@@ -52,6 +53,9 @@ pub struct OnlineClassifier {
     stale_s: f64,
     last_chunk_t: Option<f64>,
     needed: Vec<bool>,
+    /// The feature family's band-pass per electrode, fed every sample as it arrives (the
+    /// window then holds filtered samples, as the evaluation's whole-recording filter gives).
+    filters: Option<Vec<Fir>>,
     session: Session,
     end_sample: Option<u64>,
     /// Decisions made.
@@ -70,7 +74,9 @@ impl OnlineClassifier {
         let window = model.spec.window;
         let needed = model.needed_channels();
         let session = model.session();
+        let filters = model.spec.prefilter()?.map(|h| vec![Fir::new(h); n]);
         Ok(Self {
+            filters,
             session,
             end_sample: None,
             model,
@@ -99,8 +105,11 @@ impl OnlineClassifier {
     pub fn push_at(&mut self, t: f64, first_sample: u64, channels: &[&[f64]]) {
         let n = channels.first().map_or(0, |c| c.len()) as u64;
         self.end_sample = Some(first_sample + n);
-        for (b, x) in self.buffers.iter_mut().zip(channels) {
-            b.extend(x.iter().copied());
+        for (c, (b, x)) in self.buffers.iter_mut().zip(channels).enumerate() {
+            match self.filters.as_mut().and_then(|f| f.get_mut(c)) {
+                Some(f) => b.extend(x.iter().map(|&v| f.step(v))),
+                None => b.extend(x.iter().copied()),
+            }
             while b.len() > self.window {
                 b.pop_front();
             }
@@ -231,6 +240,100 @@ mod tests {
             assert_eq!(d.class, 0);
             assert_eq!(d.no_signal, 0.1 * i as f64 > 0.3 + 1e-9, "{i}");
         }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The tangent family online: each sample band-passed as it arrives, the window's tangent
+    /// vector and the SVM's decision equal the offline evaluation's (the whole recording
+    /// filtered, then windowed) for every window the two share; the model file keeps the family;
+    /// a version 1 file claiming the tangent family is refused. Negative control: the same
+    /// window without the band-pass gives other features.
+    #[test]
+    fn tangent_online_equals_the_evaluation() {
+        use crate::features::Family;
+        use crate::model::{TrainOptions, load, train_opts};
+        let dir = std::env::temp_dir().join(format!("stack-online-tangent-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (f_train, f_test) = (dir.join("train.edf"), dir.join("test.edf"));
+        for (f, seed) in [(&f_train, 51), (&f_test, 52)] {
+            write_edf(
+                &generate(&Settings {
+                    trials: 10,
+                    seed,
+                    ..Settings::default()
+                }),
+                f,
+            )
+            .unwrap();
+        }
+        let spec = FeatureSpec {
+            step: 16,
+            family: Family::Tangent,
+            ..FeatureSpec::default()
+        };
+        let o = TrainOptions {
+            spec: FeatureSpec { step: 64, ..spec },
+            c_grid: vec![1.0],
+            nested: false,
+            ..TrainOptions::default()
+        };
+        // Selection asked for: the tangent features keep every electrode.
+        let (model, report) = train_opts(&[f_train.as_path()], &o, &mut |_| {}).unwrap();
+        assert_eq!(report.selected_electrodes.len(), 13);
+        assert_eq!(model.selected.len(), 91);
+        let file = dir.join("m.json");
+        model.save(&file).unwrap();
+        let model = Model::load(&file).unwrap();
+        assert_eq!(model.spec.family, Family::Tangent);
+        let text = std::fs::read_to_string(&file).unwrap();
+        let v1 = text.replacen("\"version\":2", "\"version\":1", 1);
+        assert!(
+            Model::parse(&v1, "m.json")
+                .unwrap_err()
+                .contains("spec.family")
+        );
+        let d = load(&[f_test.as_path()], &spec).unwrap();
+        // The stream: the recording's samples as the EDF+ file holds them.
+        let edf = crate::edf::EdfFile::read(&f_test).unwrap();
+        let rec_channels = crate::features::channels(&edf).unwrap();
+        let mut o = OnlineClassifier::new(model.clone(), DebounceSettings::default(), 1.0).unwrap();
+        let n = rec_channels[0].len();
+        let (mut k, mut shared) = (0, 0);
+        while k + 16 <= n {
+            let t = (k + 16) as f64 / 160.0;
+            let chunk: Vec<&[f64]> = rec_channels.iter().map(|c| &c[k..k + 16]).collect();
+            o.push(t, &chunk);
+            let dec = o.decide(t);
+            k += 16;
+            let Some(start) = (k as u64).checked_sub(320) else {
+                continue;
+            };
+            let Some(i) = d.start.iter().position(|&s| s as u64 == start) else {
+                continue;
+            };
+            let (class, p) = model.classify(&d.x[i]).unwrap();
+            assert!(!dec.no_signal);
+            assert_eq!(dec.raw_class, class, "window at {start}");
+            for (c, q) in model.svc.classes.iter().zip(&p) {
+                let j = [0i8, 1, -1].iter().position(|x| x == c).unwrap();
+                assert!(
+                    (dec.probabilities[j] - q).abs() < 1e-12,
+                    "window at {start}: {:?} {p:?}",
+                    dec.probabilities
+                );
+            }
+            shared += 1;
+        }
+        assert!(shared > d.x.len() / 2, "{shared} of {}", d.x.len());
+        // Negative control: the unfiltered window.
+        let i = d.x.len() / 2;
+        let raw = crate::tangent::features(&rec_channels, d.start[i], 320).unwrap();
+        let diff = raw
+            .iter()
+            .zip(&d.x[i])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff > 0.1, "{diff}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

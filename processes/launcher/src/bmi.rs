@@ -2,7 +2,7 @@
 
 use stack_classifier::adapt::Adaptation;
 use stack_classifier::cv::Report;
-use stack_classifier::features::FeatureSpec;
+use stack_classifier::features::{Family, FeatureSpec};
 use stack_classifier::held_out::{Method, held_out};
 use stack_classifier::model::{Model, TrainOptions, evaluate, train_opts};
 use std::path::{Path, PathBuf};
@@ -36,8 +36,10 @@ pub fn train_cmd(
     step_ms: u32,
     band_lo_hz: f64,
     adapt_tau_s: Option<f64>,
+    features: &str,
 ) -> Result<i32, String> {
     let files = check_files(edf)?;
+    let family = Family::parse(features)?;
     let adaptation = match adapt_tau_s {
         None => Adaptation::Global,
         Some(t) if t.is_finite() && (1.0..=3600.0).contains(&t) => Adaptation::PerRun { tau_s: t },
@@ -52,6 +54,7 @@ pub fn train_cmd(
         ));
     }
     spec.band_lo_hz = band_lo_hz;
+    spec.family = family;
     let started = std::time::Instant::now();
     let o = TrainOptions {
         spec,
@@ -78,7 +81,11 @@ pub fn train_cmd(
         },
         model.adaptation
     );
-    println!("cross-validated on all 156 features:");
+    println!(
+        "cross-validated on all {} {} features:",
+        spec.n_features(model.electrodes.len()),
+        family.name()
+    );
     for r in &report.cv_all_features {
         print_report(r);
     }

@@ -34,6 +34,10 @@ pub enum BmiCommand {
         /// (absent: one global standardisation, the seed's).
         #[arg(long)]
         adapt_tau_s: Option<f64>,
+        /// Feature family: `welch` (the seed's 156 log-power features, electrode selection) or
+        /// `tangent` (8-30 Hz covariance in the log-Euclidean tangent space, every electrode).
+        #[arg(long, default_value = "welch")]
+        features: String,
     },
     /// Replay a recording through the online path (2 s window, a decision every 100 ms,
     /// debouncing): false evasions per minute at rest, detection and latency in imagery.
@@ -99,7 +103,7 @@ pub enum BmiCommand {
         #[arg(long)]
         held_out: bool,
         /// Methods to evaluate with --held-out (comma-separated): plain, plain-adaptive,
-        /// seed-trials, seed-runs, adaptive-runs.
+        /// seed-trials, seed-runs, adaptive-runs, tangent, tangent-adaptive.
         #[arg(
             long,
             value_delimiter = ',',

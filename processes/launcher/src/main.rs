@@ -141,7 +141,8 @@ fn run(command: Command) -> Result<i32, String> {
                 step_ms,
                 band_lo_hz,
                 adapt_tau_s,
-            } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz, adapt_tau_s),
+                features,
+            } => bmi::train_cmd(&edf, &out, step_ms, band_lo_hz, adapt_tau_s, &features),
             BmiCommand::Eval {
                 model,
                 edf,

@@ -522,3 +522,48 @@ pub mod held_out {
         pub counts: Vec<usize>,
     }
 }
+
+/// tests/golden/tangent_s001.json (tools/reference/held_out_tangent.py): the band-pass, a few
+/// windows' tangent vectors by pyRiemann, and the tangent methods' held-out splits.
+pub mod tangent {
+    use super::*;
+
+    /// The file.
+    #[derive(Deserialize)]
+    pub struct Golden {
+        /// Window step, samples.
+        pub step: usize,
+        /// `scipy.signal.firwin` taps.
+        pub taps: Vec<f64>,
+        /// Pass band, Hz.
+        pub band_hz: [f64; 2],
+        /// Windows of the first run.
+        pub windows: Windows,
+        /// One per method and held-out run.
+        pub splits: Vec<Split>,
+    }
+    /// Windows and their tangent vectors.
+    #[derive(Deserialize)]
+    pub struct Windows {
+        /// Run (file stem).
+        pub run: String,
+        /// First samples.
+        pub starts: Vec<usize>,
+        /// Labels.
+        pub labels: Vec<i8>,
+        /// `upper(log C)` per window.
+        pub features: Vec<Vec<f64>>,
+    }
+    /// One held-out run of one method.
+    #[derive(Deserialize)]
+    pub struct Split {
+        /// `tangent` or `tangent-adaptive`.
+        pub method: String,
+        /// The held-out run (file stem).
+        pub test: String,
+        /// Training runs (file stems).
+        pub train: Vec<String>,
+        /// 3-class, left/right, rest/task on the held-out run.
+        pub reports: Vec<held_out::Report>,
+    }
+}

@@ -1,0 +1,129 @@
+//! The tangent-space feature family against pyRiemann and scikit-learn on real S001 windows
+//! (tests/golden/tangent_s001.json from tools/reference/held_out_tangent.py): the band-pass
+//! taps, the tangent vectors of windows of S001R04, and the held-out runs of the `tangent` and
+//! `tangent-adaptive` methods (R04 <-> R08, windows every 400 ms to keep the test short).
+
+use stack_classifier::bandpass::{TAPS, firwin_bandpass};
+use stack_classifier::features::{Family, FeatureSpec};
+use stack_classifier::held_out::{Method, held_out};
+use stack_classifier::model::load;
+
+fn golden() -> stack_golden::tangent::Golden {
+    stack_golden::load("tangent_s001.json")
+}
+
+fn spec(g: &stack_golden::tangent::Golden) -> FeatureSpec {
+    FeatureSpec {
+        step: g.step,
+        family: Family::Tangent,
+        ..FeatureSpec::default()
+    }
+}
+
+#[test]
+fn band_pass_taps_match_scipy_firwin() {
+    let g = golden();
+    let h = firwin_bandpass(TAPS, g.band_hz[0], g.band_hz[1], 160.0).unwrap();
+    assert_eq!(h.len(), g.taps.len());
+    for (k, (a, b)) in h.iter().zip(&g.taps).enumerate() {
+        assert!((a - b).abs() < 1e-15, "tap {k}: Rust {a}, scipy {b}");
+    }
+}
+
+/// Every golden window's tangent vector (band-pass, covariance, matrix log, upper) agrees
+/// with pyRiemann's to 1e-9 relative; the Welch features of the same window are a different
+/// vector (the family is really switched).
+#[test]
+fn tangent_vectors_match_pyriemann() {
+    let g = golden();
+    let f = stack_golden::eeg_dir().join(format!("{}.edf", g.windows.run));
+    let d = load(&[f.as_path()], &spec(&g)).unwrap();
+    let welch = load(
+        &[f.as_path()],
+        &FeatureSpec {
+            step: g.step,
+            ..FeatureSpec::default()
+        },
+    )
+    .unwrap();
+    for ((start, label), want) in g
+        .windows
+        .starts
+        .iter()
+        .zip(&g.windows.labels)
+        .zip(&g.windows.features)
+    {
+        let i = d
+            .start
+            .iter()
+            .position(|s| s == start)
+            .unwrap_or_else(|| panic!("no window at sample {start}"));
+        assert_eq!(d.y[i], *label);
+        let got = &d.x[i];
+        assert_eq!(got.len(), 91);
+        assert_eq!(got.len(), want.len());
+        let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (k, (a, b)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * scale,
+                "window {start}, feature {k}: Rust {a}, pyRiemann {b}"
+            );
+        }
+        assert_eq!(welch.x[i].len(), 156);
+    }
+}
+
+/// Held-out runs of the two tangent methods: accuracy and balanced accuracy of every task as
+/// pyRiemann + scikit-learn's on the same split, to within one window of the scored ones
+/// (features agree to ~1e-12, so a window on the SVM's boundary may fall either way).
+#[test]
+fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
+    let g = golden();
+    let dir = stack_golden::eeg_dir();
+    let files = [dir.join("S001R04.edf"), dir.join("S001R08.edf")];
+    let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
+    let splits = held_out(
+        &paths,
+        &[Method::Tangent, Method::TangentAdaptive],
+        spec(&g),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(splits.len(), g.splits.len());
+    let stem = |p: &str| {
+        std::path::Path::new(p)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string()
+    };
+    for want in &g.splits {
+        let got = splits
+            .iter()
+            .find(|s| s.method.name() == want.method && stem(&s.test) == want.test)
+            .unwrap_or_else(|| panic!("no split {} {}", want.method, want.test));
+        assert_eq!(
+            got.train.iter().map(|t| stem(t)).collect::<Vec<_>>(),
+            want.train
+        );
+        assert_eq!(got.electrodes.len(), 13);
+        for (r, w) in got.reports.iter().zip(&want.reports) {
+            assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
+            assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
+            let tol = 1.0 / w.n_windows as f64 + 1e-12;
+            let min_count = *w.counts.iter().min().unwrap() as f64;
+            assert!(
+                (r.accuracy - w.accuracy).abs() <= tol
+                    && (r.balanced_accuracy - w.balanced_accuracy).abs() <= 1.0 / min_count + 1e-12,
+                "{} {} {}: Rust {} / {}, reference {} / {}",
+                want.method,
+                want.test,
+                w.task,
+                r.accuracy,
+                r.balanced_accuracy,
+                w.accuracy,
+                w.balanced_accuracy
+            );
+        }
+    }
+}

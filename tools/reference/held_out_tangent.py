@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""pyRiemann's tangent-space features on held-out runs: the reference of the `tangent` and
+`tangent-adaptive` methods of `stack bmi eval --held-out`.
+
+The same windows and labels as held_out_runs.py (2 s windows every STEP inside each T0/T1/T2
+annotation, the 13 electrodes of the seed). Each recording is band-passed causally as a whole
+by scipy.signal.firwin(81, [8, 30], pass_zero=False, fs=160) and scipy.signal.lfilter (zero
+initial state); each window's covariance is pyriemann.geometry.covariance.covariances(...,
+estimator="scm"), mapped by pyriemann.geometry.tangentspace.tangent_space(C, I,
+metric="riemann") = upper(log C). Methods, for every run held out and trained on the others:
+
+  tangent           StandardScaler on the training runs, SVC(kernel='rbf', C=1, gamma='scale')
+  tangent-adaptive  each run first standardised causally by its running mean and variance
+                    (time constant 30 s, started from the training windows' pooled statistics,
+                    updated with every window in time order, no labels), then as `tangent`
+
+The running statistics are written out here from their definition (README "Held-out runs"):
+for a window dt seconds after the previous one of its run, a = min(dt / tau, 1),
+d = x - m, m += a d, v = max((1 - a)(v + a d^2), 1e-12), z = (x - m) / sqrt(v).
+Nothing is read from the Rust code. Versions pinned in tools/reference/requirements.txt.
+
+Usage:
+  python3 tools/reference/held_out_tangent.py [EDF ...] [--step-ms 100] [--json FILE]
+
+tests/golden/tangent_s001.json (read by processes/classifier/tests/tangent_reference.rs) is
+  python3 tools/reference/held_out_tangent.py data/eegmmidb/S001/S001R04.edf \\
+      data/eegmmidb/S001/S001R08.edf --step-ms 400 --json tests/golden/tangent_s001.json
+"""
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+import pyriemann
+import scipy
+import scipy.signal
+import sklearn
+from pyriemann.geometry.covariance import covariances
+from pyriemann.geometry.tangentspace import tangent_space
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from held_out_runs import DEFAULT_RUNS, score  # noqa: E402
+from make_bmi_reference import FS, LABEL_OF, WIN, read_run, round_checked  # noqa: E402
+
+TAPS = 81
+BAND = [8.0, 30.0]
+TAU_S = 30.0
+H = scipy.signal.firwin(TAPS, BAND, pass_zero=False, fs=FS)
+
+
+def tangent_windows(path, step):
+    data, _, ann = read_run(path)
+    filtered = scipy.signal.lfilter(H, 1.0, data, axis=1)
+    segs, y, starts = [], [], []
+    for onset, dur, text in ann:
+        s0, s_end = round_checked(onset * FS), round_checked((onset + dur) * FS)
+        while s0 + WIN <= s_end and s0 + WIN <= data.shape[1]:
+            segs.append(filtered[:, s0:s0 + WIN])
+            y.append(LABEL_OF[text])
+            starts.append(s0)
+            s0 += step
+    C = covariances(np.asarray(segs), estimator="scm")
+    T = tangent_space(C, np.eye(C.shape[-1]), metric="riemann")
+    return T, np.asarray(y, dtype=np.int64), np.asarray(starts)
+
+
+def running_standardised(X, starts, m0, v0):
+    m, v = m0.copy(), v0.copy()
+    out = np.empty_like(X)
+    last = starts[0]
+    for i in range(len(X)):
+        a = min(max((starts[i] - last) / FS, 0.0) / TAU_S, 1.0)
+        d = X[i] - m
+        m = m + a * d
+        v = np.maximum((1.0 - a) * (v + a * d * d), 1e-12)
+        out[i] = (X[i] - m) / np.sqrt(v)
+        last = starts[i]
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("edf", nargs="*", default=DEFAULT_RUNS)
+    ap.add_argument("--step-ms", type=int, default=100)
+    ap.add_argument("--json", help="also write the splits (and a few windows' features) here")
+    args = ap.parse_args()
+    step = round_checked(args.step_ms * FS / 1000)
+    runs = [tangent_windows(p, step) for p in args.edf]
+    stem = [os.path.splitext(os.path.basename(p))[0] for p in args.edf]
+    splits = []
+    print("| held-out run | method | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |")
+    print("|---|---|---|---|---|")
+    for k in range(len(args.edf)):
+        tr = [r for i, r in enumerate(runs) if i != k]
+        Xtr = np.concatenate([r[0] for r in tr])
+        ytr = np.concatenate([r[1] for r in tr])
+        Xte, yte, ste = runs[k]
+        for method in ("tangent", "tangent-adaptive"):
+            if method == "tangent":
+                a, b = Xtr, Xte
+            else:
+                m0, v0 = Xtr.mean(axis=0), np.maximum(Xtr.var(axis=0), 1e-12)
+                a = np.concatenate([running_standardised(r[0], r[2], m0, v0) for r in tr])
+                b = running_standardised(Xte, ste, m0, v0)
+            sc = StandardScaler().fit(a)
+            clf = SVC(kernel="rbf", C=1.0, gamma="scale").fit(sc.transform(a), ytr)
+            pred = clf.predict(sc.transform(b))
+            reports = [score(t, yte, pred) for t in ("three_class", "left_right", "rest_task")]
+            splits.append({"method": method, "test": stem[k],
+                           "train": [s for i, s in enumerate(stem) if i != k],
+                           "n_train": int(len(ytr)), "reports": reports})
+            cells = " | ".join(f"{r['accuracy']:.3f} / {r['balanced_accuracy']:.3f}"
+                               for r in reports)
+            print(f"| {stem[k]} | pyRiemann + scikit-learn {method} | {cells} |", flush=True)
+    if args.json:
+        # A few windows of the first run: start sample and tangent vector.
+        T, y, starts = runs[0]
+        pick = sorted({0, 1, len(T) // 3, len(T) // 2, len(T) - 1})
+        with open(args.json, "w") as fh:
+            json.dump({"pyriemann": pyriemann.__version__, "scipy": scipy.__version__,
+                       "sklearn": sklearn.__version__, "numpy": np.__version__,
+                       "step": int(step), "taps": H.tolist(), "band_hz": BAND,
+                       "windows": {"run": stem[0],
+                                   "starts": [int(starts[i]) for i in pick],
+                                   "labels": [int(y[i]) for i in pick],
+                                   "features": [T[i].tolist() for i in pick]},
+                       "splits": splits}, fh, indent=1)
+            fh.write("\n")
+
+
+if __name__ == "__main__":
+    main()
