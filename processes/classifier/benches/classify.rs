@@ -43,6 +43,7 @@ fn bench(c: &mut Criterion) {
             ex.features(black_box(&rec.channels), start).unwrap()
         })
     });
+    tangent(c, &rec.channels, &file);
     let mut g = c.benchmark_group("bmi training");
     g.sample_size(10);
     g.bench_function(
@@ -66,7 +67,9 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let edf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../data/eegmmidb/S001/S001R08.edf");
     let f = EdfFile::read(&edf).unwrap_or_else(|e| panic!("{e}"));
-    let ch = channels(&f).unwrap();
+    // A tangent model's windows hold band-passed samples (online: filtered as they arrive; the
+    // per-window cost of that filter is timed on its own in `bench`).
+    let ch = m.spec.prefiltered(&channels(&f).unwrap()).unwrap();
     let ex = Extractor::new(m.spec).unwrap();
     let needed = m.needed_channels();
     let sv: usize = m.svc.machines.iter().map(|(_, _, b)| b.support.len()).sum();
@@ -75,14 +78,86 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let mut session = m.session();
     c.bench_function(
         &format!(
-            "bmi online decision, real model ({sv} support vectors, {} electrodes kept)",
-            needed.iter().filter(|&&n| n).count()
+            "bmi online decision, real {} model ({sv} support vectors, {} electrodes kept, {:?})",
+            m.spec.family.name(),
+            needed.iter().filter(|&&n| n).count(),
+            m.adaptation
         ),
         |b| {
             b.iter(|| {
                 start = (start + 16) % (ch[0].len() - 400);
                 let x = ex.features_of(black_box(&ch), start, &needed).unwrap();
                 m.classify_in(&mut session, &x, start as u64).unwrap()
+            })
+        },
+    );
+}
+
+/// The tangent family online: the band-pass of the 16 samples a decision brings (13 channels,
+/// streaming), the window's covariance and matrix log, and the decision with a tangent model
+/// trained on the synthetic recording.
+fn tangent(c: &mut Criterion, raw: &[Vec<f64>], file: &std::path::Path) {
+    use stack_classifier::bandpass::Fir;
+    use stack_classifier::features::Family;
+    use stack_classifier::model::{TrainOptions, train_opts};
+    let spec = FeatureSpec {
+        step: 32,
+        family: Family::Tangent,
+        ..FeatureSpec::default()
+    };
+    let h = spec.prefilter().unwrap().unwrap();
+    let mut firs: Vec<Fir> = (0..raw.len()).map(|_| Fir::new(h.clone())).collect();
+    let mut k = 0usize;
+    c.bench_function(
+        "bmi tangent band-pass of 16 new samples x 13 channels",
+        |b| {
+            b.iter(|| {
+                k = (k + 16) % (raw[0].len() - 16);
+                let mut acc = 0.0;
+                for (f, ch) in firs.iter_mut().zip(raw) {
+                    for &v in &ch[k..k + 16] {
+                        acc += f.step(black_box(v));
+                    }
+                }
+                acc
+            })
+        },
+    );
+    let filtered = spec.prefiltered(raw).unwrap();
+    let ex = Extractor::new(spec).unwrap();
+    let mut start = 0usize;
+    c.bench_function(
+        "bmi tangent features (13 x 13 covariance, log), one 2 s window",
+        |b| {
+            b.iter(|| {
+                start = (start + 16) % (filtered[0].len() - 400);
+                ex.features(black_box(&filtered), start).unwrap()
+            })
+        },
+    );
+    let o = TrainOptions {
+        spec,
+        c_grid: vec![1.0],
+        select: false,
+        nested: false,
+        ..TrainOptions::default()
+    };
+    let (model, _) = train_opts(&[file], &o, &mut |_| {}).unwrap();
+    let sv: usize = model
+        .svc
+        .machines
+        .iter()
+        .map(|(_, _, b)| b.support.len())
+        .sum();
+    c.bench_function(
+        &format!(
+            "bmi tangent features + SVM decision with probabilities, synthetic model ({sv} support vectors)"
+        ),
+        |b| {
+            b.iter(|| {
+                start = (start + 16) % (filtered[0].len() - 400);
+                let x = ex.features(black_box(&filtered), start).unwrap();
+                model.classify(&x).unwrap()
             })
         },
     );

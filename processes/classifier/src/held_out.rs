@@ -6,14 +6,14 @@
 use crate::adapt::Adaptation;
 use crate::cv::Report;
 use crate::features::{Family, FeatureSpec};
-use crate::model::{Grouping, TrainOptions, load, predict, scores, subset, train_on};
+use crate::model::{Grouping, TrainOptions, TrainReport, load, predict, scores, subset, train_on};
 use std::path::Path;
 
 /// Time constant of the adaptive methods' running statistics, s.
 pub const ADAPT_TAU_S: f64 = 30.0;
 
 /// A training method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// C = 1, all 156 features, one global scaler: scikit-learn's plain SVC.
@@ -30,11 +30,22 @@ pub enum Method {
     Tangent,
     /// As `Tangent`, each run re-centred and standardised by its running statistics.
     TangentAdaptive,
+    /// One of [`Method::CANDIDATES`], chosen on the training runs only: the best 3-class
+    /// accuracy of leave-one-run-out CV (trial-grouped 5-fold CV with one training run).
+    Chosen,
 }
 
 impl Method {
+    /// What [`Method::Chosen`] chooses from (ties: the earlier).
+    pub const CANDIDATES: [Method; 4] = [
+        Method::Plain,
+        Method::PlainAdaptive,
+        Method::Tangent,
+        Method::TangentAdaptive,
+    ];
+
     /// Every method, in table order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::Plain,
         Method::PlainAdaptive,
         Method::SeedTrials,
@@ -42,6 +53,7 @@ impl Method {
         Method::AdaptiveRuns,
         Method::Tangent,
         Method::TangentAdaptive,
+        Method::Chosen,
     ];
 
     /// The method's name on the command line.
@@ -54,6 +66,7 @@ impl Method {
             Method::AdaptiveRuns => "adaptive-runs",
             Method::Tangent => "tangent",
             Method::TangentAdaptive => "tangent-adaptive",
+            Method::Chosen => "chosen",
         }
     }
 
@@ -83,18 +96,20 @@ impl Method {
             ..TrainOptions::default()
         };
         match self {
-            Method::Plain | Method::PlainAdaptive | Method::Tangent | Method::TangentAdaptive => {
-                TrainOptions {
-                    c_grid: vec![1.0],
-                    select: false,
-                    adaptation: if matches!(self, Method::Plain | Method::Tangent) {
-                        Adaptation::Global
-                    } else {
-                        adaptive
-                    },
-                    ..base
-                }
-            }
+            Method::Plain
+            | Method::PlainAdaptive
+            | Method::Tangent
+            | Method::TangentAdaptive
+            | Method::Chosen => TrainOptions {
+                c_grid: vec![1.0],
+                select: false,
+                adaptation: if matches!(self, Method::Plain | Method::Tangent) {
+                    Adaptation::Global
+                } else {
+                    adaptive
+                },
+                ..base
+            },
             Method::SeedTrials => TrainOptions {
                 grouping: Some(Grouping::Trials),
                 ..base
@@ -109,11 +124,19 @@ impl Method {
 }
 
 impl Method {
-    /// The feature family the method trains on.
+    /// The feature family the method trains on (`Chosen`: see [`Split::trained`]).
     pub fn family(self) -> Family {
         match self {
             Method::Tangent | Method::TangentAdaptive => Family::Tangent,
             _ => Family::Welch,
+        }
+    }
+
+    /// The methods that train for this one's split.
+    fn trains(self) -> Vec<Method> {
+        match self {
+            Method::Chosen => Method::CANDIDATES.to_vec(),
+            m => vec![m],
         }
     }
 }
@@ -133,6 +156,10 @@ pub struct Split {
     pub electrodes: Vec<String>,
     /// 3-class, left/right, rest/task on the held-out run.
     pub reports: Vec<Report>,
+    /// The method that was trained (the choice of `chosen`, else `method`).
+    pub trained: Method,
+    /// 3-class CV accuracy on the training runs (leave one run out with two or more).
+    pub cv_accuracy: f64,
 }
 
 /// For every file: each method trained on the other files, tested on it.
@@ -147,7 +174,10 @@ pub fn held_out(
     }
     let mut data: Vec<(Family, crate::model::Dataset)> = Vec::new();
     for f in [Family::Welch, Family::Tangent] {
-        if methods.iter().any(|m| m.family() == f) {
+        if methods
+            .iter()
+            .any(|m| m.trains().iter().any(|t| t.family() == f))
+        {
             progress(&format!(
                 "computing {} features of {} runs",
                 f.name(),
@@ -169,17 +199,46 @@ pub fn held_out(
             .filter(|&r| r != test)
             .map(|r| files[r])
             .collect();
+        // Each method trained once per split (`chosen` reuses its candidates' models).
+        let mut trained: std::collections::HashMap<Method, (Vec<i8>, TrainReport)> =
+            Default::default();
         for &m in methods {
-            progress(&format!("{}: held out {}", m.name(), name(test)));
-            let Some((_, d)) = data.iter().find(|(f, _)| *f == m.family()) else {
+            for t in m.trains() {
+                if trained.contains_key(&t) {
+                    continue;
+                }
+                progress(&format!("{}: held out {}", t.name(), name(test)));
+                let Some((_, d)) = data.iter().find(|(f, _)| *f == t.family()) else {
+                    continue;
+                };
+                // Both families have the same windows (the spec but the family), in one order.
+                let (dtr, dte) = (subset(d, &tr), subset(d, &te));
+                let (model, report) =
+                    train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))?;
+                trained.insert(t, (predict(&model, &dte), report));
+            }
+            // The best training-runs CV among what the method trains (ties: the earlier).
+            let mut best: Option<(Method, f64)> = None;
+            for t in m.trains() {
+                let cv = trained
+                    .get(&t)
+                    .and_then(|(_, r)| r.cv_all_features.first())
+                    .map_or(f64::NEG_INFINITY, |r| r.accuracy);
+                if best.is_none_or(|(_, b)| cv > b) {
+                    best = Some((t, cv));
+                }
+            }
+            let Some((pick, cv_accuracy)) = best else {
                 continue;
             };
-            // Both families have the same windows (same spec but the family), in the same order.
-            let (dtr, dte) = (subset(d, &tr), subset(d, &te));
-            let (model, report) =
-                train_on(&dtr, &m.options(spec), &train_files, &mut |l| progress(l))?;
-            let pred = predict(&model, &dte);
+            let Some((pred, report)) = trained.get(&pick) else {
+                continue;
+            };
+            let report = report.clone();
+            let y: Vec<i8> = te.iter().map(|&i| d0.y[i]).collect();
             out.push(Split {
+                trained: pick,
+                cv_accuracy,
                 method: m,
                 train: train_files
                     .iter()
@@ -188,7 +247,7 @@ pub fn held_out(
                 test: name(test),
                 c: report.c,
                 electrodes: report.selected_electrodes,
-                reports: scores(&dte.y, &pred),
+                reports: scores(&y, pred),
             });
         }
     }
@@ -229,6 +288,39 @@ mod tests {
         assert!(held_out(&paths[..1], &methods, spec, &mut |_| {}).is_err());
         assert!(Method::parse("nope").unwrap_err().contains("--method"));
         assert_eq!(Method::parse("seed-runs").unwrap(), Method::SeedRuns);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `chosen` trains on the training runs only and reports exactly the candidate with the best
+    /// training-runs CV: its held-out scores are that candidate's split's, and no candidate had a
+    /// better CV.
+    #[test]
+    fn chosen_is_the_best_candidate_by_training_runs_cv() {
+        let files = crate::synthetic::write_runs("held-out-chosen", 2, 16, 60);
+        let dir = files[0].parent().expect("the runs\' folder").to_path_buf();
+        let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
+        let spec = FeatureSpec {
+            step: 64,
+            ..FeatureSpec::default()
+        };
+        let mut methods = Method::CANDIDATES.to_vec();
+        methods.push(Method::Chosen);
+        let splits = held_out(&paths, &methods, spec, &mut |_| {}).unwrap();
+        assert_eq!(splits.len(), 10);
+        for c in splits.iter().filter(|s| s.method == Method::Chosen) {
+            let same: Vec<&Split> = splits
+                .iter()
+                .filter(|s| s.test == c.test && s.method != Method::Chosen)
+                .collect();
+            assert!(Method::CANDIDATES.contains(&c.trained));
+            let picked = same.iter().find(|s| s.method == c.trained).unwrap();
+            assert_eq!(picked.cv_accuracy, c.cv_accuracy);
+            for (a, b) in picked.reports.iter().zip(&c.reports) {
+                assert_eq!(a.accuracy, b.accuracy);
+            }
+            assert!(same.iter().all(|s| s.cv_accuracy <= c.cv_accuracy));
+            assert!(same.iter().any(|s| s.method.family() == Family::Tangent));
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
