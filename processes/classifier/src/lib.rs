@@ -1,7 +1,9 @@
 //! The BMI side of seed 000 (§2.1): from EEG to the 0 / left / right evasion command.
 //!
 //! Offline: a strict EDF+ reader and writer ([`edf`]), Welch's periodogram with the seed's 2 Hz
-//! components ([`welch`]), windows and standardised features ([`features`]), an RBF C-SVC by
+//! components ([`welch`]), windows and standardised features ([`features`]), the optional
+//! second family: an 8-30 Hz causal band-pass ([`bandpass`]) and the window covariance's
+//! log-Euclidean tangent vector ([`tangent`]), an RBF C-SVC by
 //! LIBSVM's SMO with one-vs-one voting ([`svm`]) and calibrated probabilities ([`probability`]),
 //! grouped cross-validation ([`cv`]), training with backward electrode selection and the model
 //! file ([`model`]), synthetic EEG ([`synthetic`]). Online: the sliding-window decision every
