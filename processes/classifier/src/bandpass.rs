@@ -56,7 +56,8 @@ pub fn filter(h: &[f64], x: &[f64]) -> Vec<f64> {
     x.iter().map(|&v| f.step(v)).collect()
 }
 
-/// A streaming FIR: the last `taps` inputs in a ring, one output per input.
+/// A streaming FIR: the last `taps` inputs, newest first, twice over in a ring of 2 × taps so
+/// that they are always one contiguous slice (one dot product per output, no wrap-around).
 #[derive(Debug, Clone)]
 pub struct Fir {
     h: Vec<f64>,
@@ -70,23 +71,23 @@ impl Fir {
         let n = h.len().max(1);
         Self {
             h,
-            ring: vec![0.0; n],
+            ring: vec![0.0; 2 * n],
             pos: 0,
         }
     }
 
-    /// Filters one sample: `sum_k h[k] x[n - k]`, in the order lfilter sums.
+    /// Filters one sample: `sum_k h[k] x[n - k]`, k ascending.
     pub fn step(&mut self, x: f64) -> f64 {
-        let n = self.ring.len();
+        let n = self.ring.len() / 2;
         self.pos = (self.pos + n - 1) % n;
         self.ring[self.pos] = x;
+        self.ring[self.pos + n] = x;
         // ring[pos + k] holds x[n - k].
-        let (newer, older) = self.ring.split_at(self.pos);
-        let mut y = 0.0;
-        for (k, v) in older.iter().chain(newer).enumerate() {
-            y += self.h.get(k).copied().unwrap_or(0.0) * v;
-        }
-        y
+        self.ring[self.pos..self.pos + n]
+            .iter()
+            .zip(&self.h)
+            .map(|(v, h)| v * h)
+            .sum()
     }
 }
 
