@@ -48,8 +48,19 @@ pub struct MinimaxExact {
     time_limit_s: f64,
     /// The conic problem without its x0/r-dependent column, built once.
     problem: Option<Problem>,
-    /// The specialised interior-point solver (the default path).
+    /// The specialised interior-point solver.
     ipm: ExactIpm,
+    /// Which solver [`MinimaxExact::solve`] uses.
+    path: ExactPath,
+}
+
+/// The solver of a minimax-exact step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExactPath {
+    /// The specialised barrier method ([`super::exact_ipm`]), Clarabel its fallback.
+    Barrier,
+    /// Clarabel's PSD cone.
+    Clarabel,
 }
 
 /// Where the variables sit, and the constant problem data.
@@ -134,6 +145,7 @@ impl MinimaxExact {
             u_max,
             time_limit_s,
             problem: None,
+            path: ExactPath::Barrier,
             ipm,
         })
     }
@@ -309,13 +321,28 @@ impl MinimaxExact {
         }
     }
 
-    /// Solves one step with the specialised interior-point solver ([`super::exact_ipm`]); if it
-    /// does not converge, on Clarabel (status `AlmostSolved` marks that fallback).
+    /// The solver of [`MinimaxExact::solve`] and the tie-breaking weight eps of both paths (0:
+    /// none), set before the first step. The loop uses Clarabel without a tie-break: both the
+    /// barrier method's plans and the tie-broken ones, equal in gamma and u(k|k), track far worse
+    /// with the interpolating DAC (README, "The minimax robust MPC").
+    pub fn with_path(mut self, path: ExactPath, tie_break: f64) -> Self {
+        self.path = path;
+        self.ipm.set_tie_break(tie_break);
+        self.problem = None;
+        self
+    }
+
+    /// Solves one step on the configured path; on [`ExactPath::Barrier`] with the specialised
+    /// interior-point solver ([`super::exact_ipm`]) and, if it does not converge, on Clarabel
+    /// (status `AlmostSolved` marks that fallback).
     pub fn solve_detailed(
         &mut self,
         x0: &[f64],
         refs: &[Vec<f64>],
     ) -> Result<(Solution, ExactDetail), MpcError> {
+        if self.path == ExactPath::Clarabel {
+            return self.solve_clarabel_detailed(x0, refs);
+        }
         let started = Instant::now();
         super::check_step_inputs(x0, refs, self.n)?;
         let e0 = self.pred.e0(x0, refs);

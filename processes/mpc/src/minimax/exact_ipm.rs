@@ -184,6 +184,11 @@ impl ExactIpm {
         self.settings.tie_break
     }
 
+    /// Sets the tie-breaking weight eps (0: none).
+    pub fn set_tie_break(&mut self, eps: f64) {
+        self.settings.tie_break = eps;
+    }
+
     /// The pair variables, in the order of y ((a, 2N) = v_a, then Mbar_ac).
     pub fn pairs(&self) -> &[(usize, usize)] {
         &self.pairs
