@@ -1,9 +1,12 @@
 //! One MPC step of each formulation at N = 5, 10, 20 along the closed loop of the default
 //! scenario (`stack_mpc::trajectory`: cruise, the left evasion at 2.5 s, 200 steps, run by the
 //! controller measured): median and p99 of the solve time, mean iterations, and the ratio to the
-//! nominal QP on Clarabel measured in the same run. The steps are solved in order, as in the
+//! nominal QP on Clarabel measured in the same run; also the median of the thread's CPU time
+//! (CLOCK_THREAD_CPUTIME_ID), which a loaded machine's preemption does not inflate. The steps are solved in order, as in the
 //! loop (the nominal QP's active set warm-starts from the previous step's solution).
-//! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs a few steps).
+//! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs a few steps);
+//! `cargo bench -p stack-mpc --bench minimax -- minimax-rt` runs only the rows whose name contains
+//! the filter (the Clarabel baseline always runs, for the ratios).
 
 use stack_config::Controller;
 use stack_mpc::Solution;
@@ -13,26 +16,43 @@ use std::time::Instant;
 
 struct Row {
     median: f64,
+    /// Median thread CPU time.
+    cpu: f64,
     p99: f64,
     iterations: f64,
 }
 
 fn measure(steps: &[Step], mut solve: impl FnMut(&Step) -> Solution) -> Row {
     let mut times = Vec::with_capacity(steps.len());
+    let mut cpu = Vec::with_capacity(steps.len());
     let mut iterations = 0u64;
     for s in steps {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), thread_cpu_s());
         let sol = solve(s);
+        cpu.push(thread_cpu_s() - c);
         times.push(t.elapsed().as_secs_f64());
         iterations += sol.iterations as u64;
     }
     times.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
     let q = |p: f64| times[((p * times.len() as f64).ceil() as usize).clamp(1, times.len()) - 1];
     Row {
         median: q(0.5),
+        cpu: cpu[(cpu.len() - 1) / 2],
         p99: q(0.99),
         iterations: iterations as f64 / steps.len() as f64,
     }
+}
+
+/// The calling thread's CPU time in seconds.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a pointer to a live timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 fn config(n: usize, c: Controller) -> stack_config::WheelchairConfig {
@@ -45,15 +65,24 @@ fn config(n: usize, c: Controller) -> stack_config::WheelchairConfig {
 fn main() {
     let quick = !std::env::args().any(|a| a == "--bench");
     let count = if quick { 4 } else { 200 };
-    println!("| formulation | N | median | p99 | mean iterations | median / Clarabel QP |");
-    println!("|---|---|---|---|---|---|");
-    let print = |name: &str, n: usize, r: &Row, base: f64| {
+    let filter = std::env::args()
+        .skip(1)
+        .find(|a| !a.starts_with("--"))
+        .unwrap_or_default();
+    let wanted = |name: &str| name.contains(filter.as_str());
+    println!(
+        "| formulation | N | median | p99 | median CPU | mean iterations | median / Clarabel QP | CPU / Clarabel QP CPU |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let print = |name: &str, n: usize, r: &Row, base: &Row| {
         println!(
-            "| {name} | {n} | {:.4} ms | {:.4} ms | {:.1} | {:.2} |",
+            "| {name} | {n} | {:.4} ms | {:.4} ms | {:.4} ms | {:.1} | {:.2} | {:.2} |",
             r.median * 1e3,
             r.p99 * 1e3,
+            r.cpu * 1e3,
             r.iterations,
-            r.median / base
+            r.median / base.median,
+            r.cpu / base.cpu
         );
     };
     for n in [5usize, 10, 20] {
@@ -73,25 +102,24 @@ fn main() {
         let clarabel = measure(&seq_nominal, |s| {
             nominal.solve_clarabel(&s.x0, &s.refs).expect("clarabel")
         });
-        print(
-            "nominal QP, Clarabel (baseline)",
-            n,
-            &clarabel,
-            clarabel.median,
-        );
-        let warm = measure(&seq_nominal, |s| nominal.solve(&s.x0, &s.refs).expect("qp"));
-        print("nominal QP, active set warm", n, &warm, clarabel.median);
+        print("nominal QP, Clarabel (baseline)", n, &clarabel, &clarabel);
+        if wanted("nominal QP, active set warm") {
+            let warm = measure(&seq_nominal, |s| nominal.solve(&s.x0, &s.refs).expect("qp"));
+            print("nominal QP, active set warm", n, &warm, &clarabel);
+        }
         let ControllerImpl::MinimaxRt(rt) =
             ControllerImpl::from_config(&config(n, Controller::MinimaxRt)).expect("rt")
         else {
             unreachable!()
         };
-        let r = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
-        print("minimax-rt, barrier Newton", n, &r, clarabel.median);
+        if wanted("minimax-rt, barrier Newton") {
+            let r = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
+            print("minimax-rt, barrier Newton", n, &r, &clarabel);
+        }
         // The reference formulation on Clarabel's PSD cone (side 8N + 1): seconds at N = 10; at
         // N = 20 (side 161) one solve takes minutes, so it is not run here.
         let side = 8 * n + 1;
-        if n <= 10 {
+        if n <= 10 && wanted("minimax-exact") {
             let mut exact =
                 ControllerImpl::from_config(&config(n, Controller::MinimaxExact)).expect("exact");
             let take = if quick {
@@ -112,9 +140,9 @@ fn main() {
                 &format!("minimax-exact, Clarabel PSD {side} x {side}"),
                 n,
                 &r,
-                clarabel.median,
+                &clarabel,
             );
-        } else {
+        } else if wanted("minimax-exact") {
             println!(
                 "| minimax-exact, Clarabel PSD {side} x {side} | {n} | not run (minutes per solve) | | | |"
             );

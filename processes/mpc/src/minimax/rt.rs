@@ -29,8 +29,11 @@
 //!
 //! The barrier follows the central path with an adaptive growth of t (faster while each stage
 //! centres in two Newton steps or fewer) and a predictor step along the path's tangent after
-//! each increase, computed from the factorisation of the last Newton step; centring between two
-//! increases stops loosely, the last one runs to rounding.
+//! each increase, computed from the factorisation of the last Newton step and scaled for a path
+//! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
+//! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
+//! On x86-64 CPUs with AVX2 the whole barrier loop runs as a copy compiled for AVX2 (detected at
+//! run time; the dense kernels are inlined into it), the same arithmetic on wider vectors.
 //!
 //! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
 //! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
@@ -107,7 +110,14 @@ pub struct RtDetail {
 
 /// Centering between two increases of t stops below this Newton decrement (the last one runs to
 /// rounding).
-const CENTRE_LOOSE: f64 = 0.05;
+const CENTRE_LOOSE: f64 = 0.25;
+/// The first damped Newton trial is `DAMPING / (1 + sqrt(decrement))` (capped at 1): the
+/// self-concordant step 1 / (1 + lambda) lengthened twofold; starting at 1 and halving needed
+/// about four evaluations of phi per Newton step far from the path.
+const DAMPING: f64 = 2.0;
+/// The cold start's t is this multiple of nu / f0 (fewer slow early stages where f still falls
+/// steeply).
+const T0_SCALE: f64 = 10.0;
 /// The end of a barrier run.
 struct Run {
     tau: DVector<f64>,
@@ -307,6 +317,7 @@ impl MinimaxRt {
 
     /// f and phi_t at (tau, v), leaving S's Cholesky factor, e, c, g = S^{-1} c and the slacks in
     /// `w`; None outside the strictly feasible set.
+    #[inline(always)]
     fn value(&self, k: &StepData, w: &mut Work, tau: &[f64], v: &[f64], t: f64) -> Option<Value> {
         let m = 2 * self.nb;
         let nv = v.len();
@@ -348,6 +359,7 @@ impl MinimaxRt {
     }
 
     /// Gradient and Hessian of phi_t at the point of the last [`Self::value`] call.
+    #[inline(always)]
     fn derivatives(&self, w: &mut Work, nv: usize, t: f64) {
         let nb = self.nb;
         let m = 2 * nb;
@@ -420,6 +432,7 @@ impl MinimaxRt {
     }
 
     /// The Newton step -H^{-1} grad into `w.step`, and the decrement grad' H^{-1} grad.
+    #[inline(always)]
     fn newton_step(w: &mut Work, nz: usize) -> Option<f64> {
         let scale = (0..nz)
             .map(|i| w.hess[i + i * nz].abs())
@@ -456,7 +469,26 @@ impl MinimaxRt {
     /// and the point moves along the central path's tangent dx/dt = -H^{-1} grad f (from the
     /// factorisation of the last Newton step) as far as it stays feasible and lowers phi at the
     /// new t.
-    fn barrier(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
+    fn barrier(&self, k: &StepData, w: &mut Work, start: Start, simd: bool) -> Option<Run> {
+        #[cfg(target_arch = "x86_64")]
+        if simd && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (detected just above).
+            return unsafe { self.barrier_avx2(k, w, start) };
+        }
+        self.barrier_generic(k, w, start)
+    }
+
+    /// [`Self::barrier`] compiled for AVX2: the same code with the dense kernels inlined, so
+    /// their loops run on 256-bit vectors (the default x86-64 target has only 128-bit SSE2).
+    /// No fused multiply-add is enabled: the arithmetic is the same operation for operation.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn barrier_avx2(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
+        self.barrier_generic(k, w, start)
+    }
+
+    #[inline(always)]
+    fn barrier_generic(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
         let nb = self.nb;
         let nv = start.v.len();
         let nz = nb + nv;
@@ -487,7 +519,7 @@ impl MinimaxRt {
                 {
                     break;
                 }
-                let mut alpha = 1.0;
+                let mut alpha = (DAMPING / (1.0 + decrement.sqrt())).min(1.0);
                 let accepted = loop {
                     for i in 0..nz {
                         trial[i] = x[i] + alpha * w.step[i];
@@ -546,7 +578,9 @@ impl MinimaxRt {
                 dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
                 // phi_t is linear in t: its value at x for t_next needs no new factorisation.
                 let phi_here = value.phi + (t_next - t) * value.f;
-                let mut s = t_next - t;
+                // Along the path x(t) ~ x* + C / t, so the tangent's step to t_next is
+                // t (1 - 1 / mu), not t_next - t (which overshoots by a factor of about mu).
+                let mut s = t * (1.0 - 1.0 / mu);
                 for _ in 0..8 {
                     for i in 0..nz {
                         trial[i] = x[i] + s * w.tangent[i];
@@ -593,12 +627,19 @@ impl MinimaxRt {
         Ok(Start {
             tau,
             v,
-            t: self.nu_barrier() / f0.abs().max(1.0),
+            t: T0_SCALE * self.nu_barrier() / f0.abs().max(1.0),
             budget: self.settings.max_newton,
         })
     }
 
-    fn run(&self, x0: &[f64], refs: &[Vec<f64>]) -> Result<(Solution, RtDetail), MpcError> {
+    /// One step; `simd` = false keeps the portable build of the barrier loop (tests compare the
+    /// two).
+    fn run(
+        &self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+        simd: bool,
+    ) -> Result<(Solution, RtDetail), MpcError> {
         let n = self.pred.n;
         super::check_step_inputs(x0, refs, n)?;
         let t_start = std::time::Instant::now();
@@ -606,7 +647,7 @@ impl MinimaxRt {
         let nv = 2 * n;
         let mut w = Work::new(2 * self.nb, nv, k.e0.len(), self.nb + nv);
         let cold = self.cold_start(&k, &mut w)?;
-        let run = self.barrier(&k, &mut w, cold).ok_or_else(|| {
+        let run = self.barrier(&k, &mut w, cold, simd).ok_or_else(|| {
             MpcError::Solver(format!(
                 "no convergence in {} Newton steps",
                 self.settings.max_newton
@@ -653,7 +694,7 @@ impl MinimaxRt {
         x0: &[f64],
         refs: &[Vec<f64>],
     ) -> Result<(Solution, RtDetail), MpcError> {
-        self.run(x0, refs)
+        self.run(x0, refs, true)
     }
 
     /// [`Self::solve_detailed`] without the extra outputs.
