@@ -3,12 +3,10 @@
 //! whose matrices are a few dozen rows and are factorised many times per MPC step.
 //!
 //! A matrix of n rows is a slice with element (i, j) at `i + j * n`. Loops run over contiguous
-//! columns (axpy) or use several accumulators (dot), so the compiler vectorises them. The kernels
-//! are `#[inline(always)]` so that a caller compiled for a wider instruction set (minimax-rt's
-//! AVX2 copy of its barrier loop) runs them on its vectors.
+//! columns (axpy) or use several accumulators (dot), so the compiler vectorises them.
 
 /// Dot product of two equally long slices (four accumulators).
-#[inline(always)]
+#[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -31,7 +29,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// y += alpha x.
-#[inline(always)]
+#[inline]
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * xi;
@@ -42,7 +40,6 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 /// read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle is left
 /// as it was. False if a pivot is not positive (the matrix is not positive definite, or not
 /// finite).
-#[inline(always)]
 pub fn cholesky(a: &mut [f64], n: usize) -> bool {
     debug_assert!(a.len() >= n * n);
     for k in 0..n {
@@ -70,7 +67,6 @@ pub fn cholesky(a: &mut [f64], n: usize) -> bool {
 }
 
 /// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
-#[inline(always)]
 pub fn solve_lower(l: &[f64], n: usize, b: &mut [f64]) {
     for j in 0..n {
         let yj = b[j] / l[j + j * n];
@@ -82,7 +78,6 @@ pub fn solve_lower(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n).
-#[inline(always)]
 pub fn solve_lower_transposed(l: &[f64], n: usize, b: &mut [f64]) {
     for j in (0..n).rev() {
         let s = dot(&l[j * n + j + 1..j * n + n], &b[j + 1..n]);
@@ -91,7 +86,6 @@ pub fn solve_lower_transposed(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// Solves (L L') x = b in place.
-#[inline(always)]
 pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) {
     solve_lower(l, n, b);
     solve_lower_transposed(l, n, b);
@@ -104,7 +98,6 @@ pub fn logdet_cholesky(l: &[f64], n: usize) -> f64 {
 
 /// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through L^{-1} in `tmp`
 /// (n x n scratch).
-#[inline(always)]
 pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
     // Columns of X = L^{-1}: column j is the forward solve of e_j, zero above row j.
     for j in 0..n {
@@ -130,7 +123,6 @@ pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
 }
 
 /// y = A x for A of `rows` x `cols` (column-major).
-#[inline(always)]
 pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     y[..rows].fill(0.0);
     for (j, &xj) in x.iter().enumerate().take(cols) {
@@ -141,7 +133,6 @@ pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
 }
 
 /// y = A' x for A of `rows` x `cols` (column-major).
-#[inline(always)]
 pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     for (j, yj) in y.iter_mut().enumerate().take(cols) {
         *yj = dot(&a[j * rows..(j + 1) * rows], &x[..rows]);
@@ -149,7 +140,6 @@ pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
 }
 
 /// C = A B for A (m x k), B (k x p), C (m x p), all column-major.
-#[inline(always)]
 pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
     for j in 0..p {
         let cj = &mut c[j * m..(j + 1) * m];
@@ -164,7 +154,6 @@ pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
 }
 
 /// C = A' B for A (k x m), B (k x p), C (m x p), all column-major.
-#[inline(always)]
 pub fn gemm_tn(a: &[f64], k: usize, m: usize, b: &[f64], p: usize, c: &mut [f64]) {
     for j in 0..p {
         for i in 0..m {

@@ -32,8 +32,9 @@
 //! each increase, computed from the factorisation of the last Newton step and scaled for a path
 //! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
 //! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
-//! On x86-64 CPUs with AVX2 the whole barrier loop runs as a copy compiled for AVX2 (detected at
-//! run time; the dense kernels are inlined into it), the same arithmetic on wider vectors.
+//! (A copy of the barrier loop compiled for AVX2, dispatched at run time, was measured against
+//! this portable build in the same bench run and left out: no faster at N = 5, 10 or 20; the
+//! kernels' short column loops do not gain from wider vectors.)
 //!
 //! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
 //! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
@@ -317,7 +318,6 @@ impl MinimaxRt {
 
     /// f and phi_t at (tau, v), leaving S's Cholesky factor, e, c, g = S^{-1} c and the slacks in
     /// `w`; None outside the strictly feasible set.
-    #[inline(always)]
     fn value(&self, k: &StepData, w: &mut Work, tau: &[f64], v: &[f64], t: f64) -> Option<Value> {
         let m = 2 * self.nb;
         let nv = v.len();
@@ -359,7 +359,6 @@ impl MinimaxRt {
     }
 
     /// Gradient and Hessian of phi_t at the point of the last [`Self::value`] call.
-    #[inline(always)]
     fn derivatives(&self, w: &mut Work, nv: usize, t: f64) {
         let nb = self.nb;
         let m = 2 * nb;
@@ -432,7 +431,6 @@ impl MinimaxRt {
     }
 
     /// The Newton step -H^{-1} grad into `w.step`, and the decrement grad' H^{-1} grad.
-    #[inline(always)]
     fn newton_step(w: &mut Work, nz: usize) -> Option<f64> {
         let scale = (0..nz)
             .map(|i| w.hess[i + i * nz].abs())
@@ -469,26 +467,7 @@ impl MinimaxRt {
     /// and the point moves along the central path's tangent dx/dt = -H^{-1} grad f (from the
     /// factorisation of the last Newton step) as far as it stays feasible and lowers phi at the
     /// new t.
-    fn barrier(&self, k: &StepData, w: &mut Work, start: Start, simd: bool) -> Option<Run> {
-        #[cfg(target_arch = "x86_64")]
-        if simd && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (detected just above).
-            return unsafe { self.barrier_avx2(k, w, start) };
-        }
-        self.barrier_generic(k, w, start)
-    }
-
-    /// [`Self::barrier`] compiled for AVX2: the same code with the dense kernels inlined, so
-    /// their loops run on 256-bit vectors (the default x86-64 target has only 128-bit SSE2).
-    /// No fused multiply-add is enabled: the arithmetic is the same operation for operation.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn barrier_avx2(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
-        self.barrier_generic(k, w, start)
-    }
-
-    #[inline(always)]
-    fn barrier_generic(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
+    fn barrier(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
         let nb = self.nb;
         let nv = start.v.len();
         let nz = nb + nv;
@@ -632,14 +611,7 @@ impl MinimaxRt {
         })
     }
 
-    /// One step; `simd` = false keeps the portable build of the barrier loop (tests compare the
-    /// two).
-    fn run(
-        &self,
-        x0: &[f64],
-        refs: &[Vec<f64>],
-        simd: bool,
-    ) -> Result<(Solution, RtDetail), MpcError> {
+    fn run(&self, x0: &[f64], refs: &[Vec<f64>]) -> Result<(Solution, RtDetail), MpcError> {
         let n = self.pred.n;
         super::check_step_inputs(x0, refs, n)?;
         let t_start = std::time::Instant::now();
@@ -647,7 +619,7 @@ impl MinimaxRt {
         let nv = 2 * n;
         let mut w = Work::new(2 * self.nb, nv, k.e0.len(), self.nb + nv);
         let cold = self.cold_start(&k, &mut w)?;
-        let run = self.barrier(&k, &mut w, cold, simd).ok_or_else(|| {
+        let run = self.barrier(&k, &mut w, cold).ok_or_else(|| {
             MpcError::Solver(format!(
                 "no convergence in {} Newton steps",
                 self.settings.max_newton
@@ -694,7 +666,7 @@ impl MinimaxRt {
         x0: &[f64],
         refs: &[Vec<f64>],
     ) -> Result<(Solution, RtDetail), MpcError> {
-        self.run(x0, refs, true)
+        self.run(x0, refs)
     }
 
     /// [`Self::solve_detailed`] without the extra outputs.

@@ -105,38 +105,6 @@ fn gamma_and_first_input_match_cvxpy() {
     );
 }
 
-/// The AVX2 build of the barrier loop and the portable one give the same answer (the same
-/// arithmetic on wider vectors; summation order may differ in the last bits), and the same number
-/// of Newton steps give or take a few.
-#[test]
-fn simd_and_portable_builds_agree() {
-    let g = golden();
-    for c in &g.cases {
-        let ctl = controller(&g.model, c);
-        let (a, da) = ctl.run(&c.x0, &c.r, true).unwrap();
-        let (b, db) = ctl.run(&c.x0, &c.r, false).unwrap();
-        assert!(
-            (a.gamma - b.gamma).abs() <= 1e-9 * b.gamma.abs(),
-            "{}: gamma {} vs {}",
-            c.label,
-            a.gamma,
-            b.gamma
-        );
-        assert!(
-            (&da.v - &db.v).amax() <= 1e-6 * db.v.amax().max(1.0),
-            "{}: v",
-            c.label
-        );
-        assert!(
-            a.iterations.abs_diff(b.iterations) <= 5,
-            "{}: {} vs {} Newton steps",
-            c.label,
-            a.iterations,
-            b.iterations
-        );
-    }
-}
-
 /// The returned gamma certifies the worst case: random admissible disturbances (inside and on the
 /// ellipsoids) never realise a larger cost, and the robust input bound holds for them.
 #[test]
