@@ -340,9 +340,19 @@ impl MinimaxExact {
         x0: &[f64],
         refs: &[Vec<f64>],
     ) -> Result<(Solution, ExactDetail), MpcError> {
-        if self.path == ExactPath::Clarabel {
-            return self.solve_clarabel_detailed(x0, refs);
+        match self.path {
+            ExactPath::Clarabel => self.solve_clarabel_detailed(x0, refs),
+            ExactPath::Barrier => self.solve_barrier_detailed(x0, refs),
         }
+    }
+
+    /// Solves one step with the specialised interior-point solver ([`super::exact_ipm`]); if it
+    /// does not converge, on Clarabel (status `AlmostSolved` marks that fallback).
+    pub fn solve_barrier_detailed(
+        &mut self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+    ) -> Result<(Solution, ExactDetail), MpcError> {
         let started = Instant::now();
         super::check_step_inputs(x0, refs, self.n)?;
         let e0 = self.pred.e0(x0, refs);
@@ -442,6 +452,11 @@ impl MinimaxExact {
     /// [`Self::solve_detailed`] without the extras.
     pub fn solve(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
         self.solve_detailed(x0, refs).map(|(s, _)| s)
+    }
+
+    /// [`Self::solve_barrier_detailed`] without the extras.
+    pub fn solve_barrier(&mut self, x0: &[f64], refs: &[Vec<f64>]) -> Result<Solution, MpcError> {
+        self.solve_barrier_detailed(x0, refs).map(|(s, _)| s)
     }
 
     /// [`Self::solve_clarabel_detailed`] without the extras.

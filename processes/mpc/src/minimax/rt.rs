@@ -29,8 +29,12 @@
 //!
 //! The barrier follows the central path with an adaptive growth of t (faster while each stage
 //! centres in two Newton steps or fewer) and a predictor step along the path's tangent after
-//! each increase, computed from the factorisation of the last Newton step; centring between two
-//! increases stops loosely, the last one runs to rounding.
+//! each increase, computed from the factorisation of the last Newton step and scaled for a path
+//! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
+//! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
+//! (A copy of the barrier loop compiled for AVX2, dispatched at run time, was measured against
+//! this portable build in the same bench run and left out: no faster at N = 5, 10 or 20; the
+//! kernels' short column loops do not gain from wider vectors.)
 //!
 //! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
 //! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
@@ -107,7 +111,14 @@ pub struct RtDetail {
 
 /// Centering between two increases of t stops below this Newton decrement (the last one runs to
 /// rounding).
-const CENTRE_LOOSE: f64 = 0.05;
+const CENTRE_LOOSE: f64 = 0.25;
+/// The first damped Newton trial is `DAMPING / (1 + sqrt(decrement))` (capped at 1): the
+/// self-concordant step 1 / (1 + lambda) lengthened twofold; starting at 1 and halving needed
+/// about four evaluations of phi per Newton step far from the path.
+const DAMPING: f64 = 2.0;
+/// The cold start's t is this multiple of nu / f0 (fewer slow early stages where f still falls
+/// steeply).
+const T0_SCALE: f64 = 10.0;
 /// The end of a barrier run.
 struct Run {
     tau: DVector<f64>,
@@ -487,7 +498,7 @@ impl MinimaxRt {
                 {
                     break;
                 }
-                let mut alpha = 1.0;
+                let mut alpha = (DAMPING / (1.0 + decrement.sqrt())).min(1.0);
                 let accepted = loop {
                     for i in 0..nz {
                         trial[i] = x[i] + alpha * w.step[i];
@@ -546,7 +557,9 @@ impl MinimaxRt {
                 dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
                 // phi_t is linear in t: its value at x for t_next needs no new factorisation.
                 let phi_here = value.phi + (t_next - t) * value.f;
-                let mut s = t_next - t;
+                // Along the path x(t) ~ x* + C / t, so the tangent's step to t_next is
+                // t (1 - 1 / mu), not t_next - t (which overshoots by a factor of about mu).
+                let mut s = t * (1.0 - 1.0 / mu);
                 for _ in 0..8 {
                     for i in 0..nz {
                         trial[i] = x[i] + s * w.tangent[i];
@@ -593,7 +606,7 @@ impl MinimaxRt {
         Ok(Start {
             tau,
             v,
-            t: self.nu_barrier() / f0.abs().max(1.0),
+            t: T0_SCALE * self.nu_barrier() / f0.abs().max(1.0),
             budget: self.settings.max_newton,
         })
     }
