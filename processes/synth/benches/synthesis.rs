@@ -1,14 +1,19 @@
 //! Synthesis time of RMPC0 (eq. 20) and RMPC1 (eq. 22) at the config's n_Q (config/flexible_arm.toml:
-//! n_Q = 10, 948 and 1852 variables), with Clarabel's faer solver; the baseline in the same run is
-//! RMPC0 with Clarabel's default QDLDL solver. Prints medians and ratios.
+//! n_Q = 10, 948 and 1852 variables) with the Schur-reduced LMI ([`Formulation::Reduced`], PSD
+//! side 46 + 12 + 30 per objective); the baseline in the same run is youla.md's LMI as written
+//! ([`Formulation::Full`], PSD side 88), both on Clarabel's faer solver. Prints medians, ratios
+//! and the γ of both formulations with the design objective by the independent H∞ norm (the
+//! reduced one's must be no worse than the full one's by 1e-6; the full LMI's γ sits ~5e-6 above
+//! the reduced one's at n_Q = 10, by its margin δ I on more rows).
 //!
-//! `cargo bench -p stack-synth --bench synthesis` (STACK_BENCH_RUNS = runs of RMPC0, default 3;
-//! STACK_BENCH_NO_BASELINE=1 skips the ~3 min QDLDL baseline). Under `cargo test` it runs once
-//! at n_Q = 2.
+//! `cargo bench -p stack-synth --bench synthesis` (STACK_BENCH_RUNS = runs of each reduced
+//! synthesis, default 3; STACK_BENCH_NO_BASELINE=1 skips the ~3 min full-LMI baseline;
+//! STACK_BENCH_VERBOSE=1 prints Clarabel's iteration logs; STACK_BENCH_ONLY=rmpc0 or rmpc1 runs one). Under `cargo test` it runs once at
+//! n_Q = 2 and checks the two formulations against each other.
 
 use stack_synth::design::{linearized, objectives, weights};
 use stack_synth::predictive::Mpc;
-use stack_synth::youla::synthesize_with;
+use stack_synth::youla::{Formulation, Objective, YoulaResult, synthesize_with};
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -38,37 +43,79 @@ fn main() {
             .and_then(|v| v.parse().ok())
             .unwrap_or(3)
     };
+    let verbose = std::env::var("STACK_BENCH_VERBOSE").is_ok();
     let lin = linearized(&cfg).expect("linearisation");
     let (_, mw) = weights(&cfg);
     let mpc = Mpc::design(&lin, &mw).expect("MPC design");
     let objs = objectives(&cfg);
     let nq = if quick { 2 } else { cfg.synth.youla.nq };
-    let time = |objs: &[stack_synth::youla::Objective], solver: &'static str| {
+    let time = |objs: &[Objective], f: Formulation| -> (f64, YoulaResult) {
         let t = Instant::now();
-        let r = synthesize_with(&lin, &mpc, nq, objs, false, solver).expect("synthesis");
+        let r = synthesize_with(&lin, &mpc, nq, objs, verbose, "faer", f).expect("synthesis");
         let s = t.elapsed().as_secs_f64();
         eprintln!(
-            "  {solver}: {s:.1} s, gamma {:?}, verified {:?}, {} variables, {} iterations",
-            r.gamma, r.verified, r.variables, r.iterations
+            "  {f:?}: {s:.2} s (solver {:.2} s, {} iterations, {}), gamma {:?}, verified {:?}, \
+             sides {:?}",
+            r.solve_time_s, r.iterations, r.status, r.gamma, r.verified, r.lmi_sides
         );
-        s
+        (s, r)
     };
-    eprintln!("RMPC0 (faer) x {runs}");
-    let r0: Vec<f64> = (0..runs).map(|_| time(&objs[..1], "faer")).collect();
-    eprintln!("RMPC1 (faer) x 1");
-    let r1 = time(&objs, "faer");
-    let m0 = median(r0);
-    println!("synthesis/rmpc0 (n_Q = {nq}, faer)  median {m0:.2} s");
-    println!(
-        "synthesis/rmpc1 (n_Q = {nq}, faer)  {r1:.2} s  ({:.2}x RMPC0)",
-        r1 / m0
-    );
-    if !quick && std::env::var("STACK_BENCH_NO_BASELINE").is_err() {
-        eprintln!("baseline: RMPC0 with QDLDL x 1");
-        let b = time(&objs[..1], "qdldl");
+    let mut reduced = Vec::new();
+    let only = std::env::var("STACK_BENCH_ONLY").ok();
+    for (name, o) in [("rmpc0", &objs[..1]), ("rmpc1", &objs[..])] {
+        if only.as_deref().is_some_and(|n| n != name) {
+            continue;
+        }
+        eprintln!("{name} (reduced) x {runs}");
+        let rs: Vec<(f64, YoulaResult)> =
+            (0..runs).map(|_| time(o, Formulation::Reduced)).collect();
+        let m = median(rs.iter().map(|r| r.0).collect());
+        println!("synthesis/{name} (n_Q = {nq}, reduced)  median {m:.2} s");
+        reduced.push((name, o, m, rs.into_iter().next().map(|r| r.1)));
+    }
+    if let [a, b] = &reduced[..] {
         println!(
-            "synthesis/rmpc0 (n_Q = {nq}, qdldl) {b:.2} s  (faer is {:.2}x faster)",
-            b / m0
+            "synthesis/rmpc0 + rmpc1 (n_Q = {nq}, reduced)  {:.2} s",
+            a.2 + b.2
         );
+    }
+    if quick || std::env::var("STACK_BENCH_NO_BASELINE").is_err() {
+        for (name, o, m, r) in &reduced {
+            eprintln!("baseline: {name} with the full LMI x 1");
+            let (b, full) = time(o, Formulation::Full);
+            let r = r.as_ref().expect("one run");
+            let dg = r
+                .gamma
+                .iter()
+                .zip(&full.gamma)
+                .map(|(a, b)| ((a - b) / b).abs())
+                .fold(0.0, f64::max);
+            // The design objective Σ c_i ‖·‖∞ by the independent H∞ norm: the smaller is the
+            // better controller, whatever the LMI's margin did to its γ.
+            let cost = |x: &YoulaResult| {
+                x.verified
+                    .iter()
+                    .zip(o.iter())
+                    .map(|(v, ob)| v * ob.coefficient)
+                    .sum::<f64>()
+            };
+            let (cr, cf) = (cost(r), cost(&full));
+            println!(
+                "synthesis/{name} (n_Q = {nq}, full)  {b:.2} s  (reduced is {:.1}x faster; gamma \
+                 reduced {:?} vs full {:?}, max rel diff {dg:.1e}; verified objective reduced \
+                 {cr:.9} vs full {cf:.9}, rel {:.1e})",
+                b / m,
+                r.gamma,
+                full.gamma,
+                (cr - cf) / cf
+            );
+            if cr > cf * (1.0 + 1e-6) {
+                eprintln!(
+                    "synthesis bench: {name}: the reduced LMI's design is worse than the full \
+                     one's ({cr} vs {cf})"
+                );
+                std::process::exit(1);
+            }
+        }
     }
 }

@@ -239,6 +239,26 @@ struct Unknowns {
     gamma: Block,
 }
 
+/// How the bounded real lemma is posed as cones (both are exact: the same feasible set of
+/// (X1, S, Z, Θ, γ) for strict inequalities, so the same optimal γ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// The LMI of youla.md as written: one PSD cone of side 2 n1 + 2 n2 + n_w + n_z per
+    /// objective (88 at n_Q = 10; svec length 3916, a dense 3916² block in Clarabel's KKT).
+    Full,
+    /// The Schur complements on youla.md's third (x1⁺: X1, X1 C1ᵀ) and second (x2: S, S A2,
+    /// S Bw2) block rows taken first. Both are linear (A1 X1 X1⁻¹ X1 A1ᵀ = A1 X1 A1ᵀ, and
+    /// likewise for S), so the LMI is, exactly, X1 ≻ 0, S ≻ 0 and
+    /// ```text
+    /// [[X1 − A1 X1 A1ᵀ, Ã12,          B̃1,             −A1 X1 C1ᵀ     ],
+    ///  [*,              S − A2ᵀ S A2, −A2ᵀ S Bw2,      C̃2ᵀ            ],
+    ///  [*,              *,            γI − Bw2ᵀ S Bw2, D̃ᵀ             ],
+    ///  [*,              *,            *,               γI − C1 X1 C1ᵀ ]] ≻ 0,
+    /// ```
+    /// side n1 + n2 + n_w + n_z (46 at n_Q = 10; svec 1081) plus cones of side n1 and n2.
+    Reduced,
+}
+
 /// The SDP of youla.md for these split data (Θ' = Θ / s_u with B1, D1 scaled by s_u).
 fn program(
     splits: &[Split],
@@ -246,6 +266,7 @@ fn program(
     objectives: &[Objective],
     margin: f64,
     direct_solver: &'static str,
+    formulation: Formulation,
 ) -> (Sdp, Block, Vec<Unknowns>) {
     let mut vars = Variables::default();
     let theta = vars.full(NU, NY * (nq + 1));
@@ -277,22 +298,60 @@ fn program(
             .plus(&d1_th.right(&sp.c2))
             .minus(&ze.left(&sp.c1));
         let dt = Affine::constant(&sp.d0).plus(&d1_th.right(&sp.d2));
-        let mut m = BlockLmi::new(vec![n1, n2, n1, n2, nw, nz]);
-        m.set(0, 0, x1e.clone());
-        m.set(0, 2, x1e.left(&sp.a1));
-        m.set(0, 3, a12t);
-        m.set(0, 4, b1t);
-        m.set(1, 1, se.clone());
-        m.set(1, 3, se.right(&sp.a2));
-        m.set(1, 4, se.right(&sp.bw2));
-        m.set(2, 2, x1e.clone());
-        m.set(2, 5, x1e.right(&sp.c1.transpose()));
-        m.set(3, 3, se);
-        m.set(3, 5, c2t.transpose());
-        m.set(4, 4, gamma.times_identity(nw));
-        m.set(4, 5, dt.transpose());
-        m.set(5, 5, gamma.times_identity(nz));
-        lmis.push(m);
+        match formulation {
+            Formulation::Full => {
+                let mut m = BlockLmi::new(vec![n1, n2, n1, n2, nw, nz]);
+                m.set(0, 0, x1e.clone());
+                m.set(0, 2, x1e.left(&sp.a1));
+                m.set(0, 3, a12t);
+                m.set(0, 4, b1t);
+                m.set(1, 1, se.clone());
+                m.set(1, 3, se.right(&sp.a2));
+                m.set(1, 4, se.right(&sp.bw2));
+                m.set(2, 2, x1e.clone());
+                m.set(2, 5, x1e.right(&sp.c1.transpose()));
+                m.set(3, 3, se);
+                m.set(3, 5, c2t.transpose());
+                m.set(4, 4, gamma.times_identity(nw));
+                m.set(4, 5, dt.transpose());
+                m.set(5, 5, gamma.times_identity(nz));
+                lmis.push(m);
+            }
+            Formulation::Reduced => {
+                let a1x1 = x1e.left(&sp.a1);
+                let a2s = se.left(&sp.a2.transpose());
+                let mut m = BlockLmi::new(vec![n1, n2, nw, nz]);
+                m.set(0, 0, x1e.minus(&a1x1.right(&sp.a1.transpose())));
+                m.set(0, 1, a12t);
+                m.set(0, 2, b1t);
+                m.set(0, 3, a1x1.right(&sp.c1.transpose()).scaled(-1.0));
+                m.set(1, 1, se.minus(&a2s.right(&sp.a2)));
+                m.set(1, 2, a2s.right(&sp.bw2).scaled(-1.0));
+                m.set(1, 3, c2t.transpose());
+                m.set(
+                    2,
+                    2,
+                    gamma
+                        .times_identity(nw)
+                        .minus(&se.left(&sp.bw2.transpose()).right(&sp.bw2)),
+                );
+                m.set(2, 3, dt.transpose());
+                m.set(
+                    3,
+                    3,
+                    gamma
+                        .times_identity(nz)
+                        .minus(&x1e.left(&sp.c1).right(&sp.c1.transpose())),
+                );
+                lmis.push(m);
+                let mut mx = BlockLmi::new(vec![n1]);
+                mx.set(0, 0, x1e);
+                lmis.push(mx);
+                let mut ms = BlockLmi::new(vec![n2]);
+                ms.set(0, 0, se);
+                lmis.push(ms);
+            }
+        }
     }
     let mut cost = vec![0.0; vars.count()];
     for (u, obj) in unknowns.iter().zip(objectives) {
@@ -311,16 +370,46 @@ fn program(
     )
 }
 
-/// X^{1/2} and X^{-1/2} of a symmetric positive definite X (eigenvalues clamped).
+/// The re-centring transforms' eigenvalue floor, relative to the largest: X^{1/2} then has a
+/// condition number of at most 1e4. At 1e-12, RMPC1's stalled second iterate of the reduced LMI
+/// gave coordinates Clarabel could not start from (dual residual 7e7 at iteration 0); at 1e-8
+/// its second solve ends `Solved` (RMPC0's floor does not bind).
+const EIGEN_FLOOR: f64 = 1e-8;
+
+/// X^{1/2} and X^{-1/2} of a symmetric positive definite X (eigenvalues floored at
+/// [`EIGEN_FLOOR`]).
 fn sqrt_pair(x: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
     let e = x.clone().symmetric_eigen();
     let top = e.eigenvalues.amax();
-    let d = e.eigenvalues.map(|v| v.max(1e-12 * top).sqrt());
+    let d = e.eigenvalues.map(|v| v.max(EIGEN_FLOOR * top).sqrt());
     let v = &e.eigenvectors;
     (
         v * DMatrix::from_diagonal(&d) * v.transpose(),
         v * DMatrix::from_diagonal(&d.map(|x| 1.0 / x)) * v.transpose(),
     )
+}
+
+/// The balanced split data of each objective, with B1 and D1 scaled by s_u (returned) so that
+/// the solver sees Θ' = Θ / s_u: Θ maps rad to N m.
+fn prepared(
+    lin: &Linearized,
+    mpc: &Mpc,
+    nq: usize,
+    objectives: &[Objective],
+) -> Result<(Vec<Split>, f64), SynthError> {
+    if objectives.is_empty() {
+        return Err(SynthError::Config("youla: no objective".into()));
+    }
+    let mut splits = objectives
+        .iter()
+        .map(|o| Split::new(lin, mpc, nq, o).balanced(mpc, lin))
+        .collect::<Result<Vec<_>, _>>()?;
+    let u_scale = 1.0 / splits[0].b1.amax().max(splits[0].d1.amax()).max(1e-300);
+    for sp in &mut splits {
+        sp.b1 *= u_scale;
+        sp.d1 *= u_scale;
+    }
+    Ok((splits, u_scale))
 }
 
 /// Minimises Σ c_i γ_i over Θ subject to one BRL LMI per objective (youla.md).
@@ -336,10 +425,19 @@ pub fn synthesize(
     objectives: &[Objective],
     verbose: bool,
 ) -> Result<YoulaResult, SynthError> {
-    synthesize_with(lin, mpc, nq, objectives, verbose, "faer")
+    synthesize_with(
+        lin,
+        mpc,
+        nq,
+        objectives,
+        verbose,
+        "faer",
+        Formulation::Reduced,
+    )
 }
 
-/// [`synthesize`] with Clarabel's direct solver chosen ("faer" or "qdldl"; for benchmarks).
+/// [`synthesize`] with Clarabel's direct solver ("faer" or "qdldl") and the formulation chosen
+/// (for benchmarks and the cross-check of the two formulations).
 pub fn synthesize_with(
     lin: &Linearized,
     mpc: &Mpc,
@@ -347,21 +445,17 @@ pub fn synthesize_with(
     objectives: &[Objective],
     verbose: bool,
     direct_solver: &'static str,
+    formulation: Formulation,
 ) -> Result<YoulaResult, SynthError> {
-    if objectives.is_empty() {
-        return Err(SynthError::Config("youla: no objective".into()));
-    }
-    let mut splits = objectives
-        .iter()
-        .map(|o| Split::new(lin, mpc, nq, o).balanced(mpc, lin))
-        .collect::<Result<Vec<_>, _>>()?;
-    // Θ maps rad to N m: solve for Θ' = Θ / s_u with B1, D1 scaled by s_u.
-    let u_scale = 1.0 / splits[0].b1.amax().max(splits[0].d1.amax()).max(1e-300);
-    for sp in &mut splits {
-        sp.b1 *= u_scale;
-        sp.d1 *= u_scale;
-    }
-    let margin = 1e-7;
+    let (mut splits, u_scale) = prepared(lin, mpc, nq, objectives)?;
+    // The strictness margin δ (M ⪰ δ I). The reduced form has X1 and S in cones of their own, so
+    // its δ only keeps them invertible: 1e-9 in coordinates where both are near I. At 1e-7 the
+    // margin on the Schur complement (whose S − A2ᵀ S A2 block is small where A2's poles are slow)
+    // cost RMPC1 3e-5 of its objective at n_Q = 2.
+    let margin = match formulation {
+        Formulation::Full => 1e-7,
+        Formulation::Reduced => 1e-9,
+    };
     let mut total_time = 0.0;
     let mut total_iter = 0;
     // Up to four solves: each re-centres the data on the previous solve's X1 and S, until one
@@ -369,7 +463,8 @@ pub fn synthesize_with(
     let mut statuses = Vec::new();
     let mut pass = 0;
     let (sdp, theta, unknowns, sol) = loop {
-        let (sdp, theta, unknowns) = program(&splits, nq, objectives, margin, direct_solver);
+        let (sdp, theta, unknowns) =
+            program(&splits, nq, objectives, margin, direct_solver, formulation);
         let sol = sdp.solve(verbose)?;
         total_time += sol.solve_time_s;
         total_iter += sol.iterations;

@@ -38,3 +38,76 @@ fn split_data_equal_the_assembled_closed_loop() {
         }
     }
 }
+
+/// The Schur-reduced LMI is exact: at its optimum (n_Q = 2; the second solve, in the first one's coordinates, as
+/// `synthesize_with` does) the LMI of youla.md as
+/// written, evaluated at the same (X1, S, Z, Θ, γ), is positive definite; and with γ lowered by
+/// 1e-4 (relative) it is not (the negative control: the point is at the optimum, so the full LMI
+/// does bind there). Then, both solved to the end by `synthesize_with`, the reduced LMI's γ is its
+/// design's H∞ norm to 1e-5 and that design is no worse than the full LMI's (whose γ sits above:
+/// 5e-6 at n_Q = 10, 6e-5 at n_Q = 2, by its margin δ I on 88 rather than 46 + 12 + 30 rows).
+#[test]
+fn reduced_lmi_is_the_full_lmi_at_its_optimum() {
+    let (lin, mpc) = setup();
+    let objs = objectives();
+    let nq = 2;
+    let (mut splits, _) = prepared(&lin, &mpc, nq, &objs[..1]).unwrap();
+    // The two solves of `synthesize_with`: the second in the first one's coordinates.
+    let first = program(&splits, nq, &objs[..1], 1e-7, "faer", Formulation::Reduced);
+    let x = first.0.solve(false).unwrap().x;
+    let u = &first.2[0];
+    splits[0] = splits[0]
+        .transformed(&sqrt_pair(&u.x1.value(&x)).0, &sqrt_pair(&u.s.value(&x)).1)
+        .unwrap();
+    let (reduced, _, unknowns) =
+        program(&splits, nq, &objs[..1], 1e-7, "faer", Formulation::Reduced);
+    let (full, _, _) = program(&splits, nq, &objs[..1], 1e-7, "faer", Formulation::Full);
+    assert_eq!(reduced.nvar, full.nvar, "the same variables");
+    assert_eq!(
+        reduced.lmis.iter().map(BlockLmi::side).collect::<Vec<_>>(),
+        vec![12 + 14 + 2 + 2, 12, 14]
+    );
+    assert_eq!(full.lmis[0].side(), 2 * 12 + 2 * 14 + 2 + 2);
+    let sol = reduced.solve(false).unwrap();
+    assert_eq!(sol.status, "Solved");
+    let min_rel = |x: &[f64]| {
+        let e = full.lmis[0].value(x).symmetric_eigen().eigenvalues;
+        e.min() / e.amax()
+    };
+    let at_opt = min_rel(&sol.x);
+    eprintln!("full LMI's smallest eigenvalue / largest: {at_opt:e} at the reduced optimum");
+    assert!(at_opt > 0.0, "full LMI at the reduced optimum: {at_opt:e}");
+    let mut lower = sol.x.clone();
+    lower[unknowns[0].gamma.value_index()] *= 1.0 - 1e-4;
+    let below = min_rel(&lower);
+    eprintln!("  {below:e} with gamma lowered by 1e-4");
+    assert!(below < 0.0, "full LMI with gamma lowered: {below:e}");
+    // Both formulations solved to the end (RMPC0; RMPC1 is the integration test's, against
+    // cvxpy): the reduced one's certificate is tight and its design no worse by the H∞ norm.
+    let r = synthesize_with(
+        &lin,
+        &mpc,
+        nq,
+        &objs[..1],
+        false,
+        "faer",
+        Formulation::Reduced,
+    )
+    .unwrap();
+    let f = synthesize_with(&lin, &mpc, nq, &objs[..1], false, "faer", Formulation::Full).unwrap();
+    eprintln!(
+        "gamma reduced {:?} ({}), full {:?} ({}); H-inf {:?} vs {:?}",
+        r.gamma, r.status, f.gamma, f.status, r.verified, f.verified
+    );
+    let (g, h) = (r.gamma[0], r.verified[0]);
+    assert!(
+        (g - h).abs() <= 1e-5 * h,
+        "reduced gamma {g} vs its H-inf norm {h}"
+    );
+    assert!(
+        r.verified[0] <= f.verified[0] * (1.0 + 1e-6),
+        "reduced {:?} vs full {:?}",
+        r.verified,
+        f.verified
+    );
+}
