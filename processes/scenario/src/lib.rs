@@ -183,14 +183,70 @@ pub fn run(
     run_with(cfg, feed, duration_s, keep_trace)
 }
 
+/// Wall time the runner spent in each part of its loop (for the runner bench: where the time
+/// goes outside the MPC solve), s.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Phases {
+    /// The BMI feed (script or EEG stream + classifier) and the mpc core's latch.
+    pub bmi: f64,
+    /// The mpc core around the solve: observe, job (references), finish, plan sample, DAC offer.
+    pub mpc_core: f64,
+    /// The controller's solve.
+    pub solve: f64,
+    /// The plant's range sensor and the guard's scan intake.
+    pub scan: f64,
+    /// The DAC behind the guard at its rate.
+    pub dac: f64,
+    /// The plant's RK4 step and contact check at its rate.
+    pub plant: f64,
+    /// The report's per-tick metrics (costs, variation, jerk).
+    pub metrics: f64,
+}
+
+impl Phases {
+    /// Their sum.
+    pub fn total(&self) -> f64 {
+        self.bmi + self.mpc_core + self.solve + self.scan + self.dac + self.plant + self.metrics
+    }
+}
+
+/// A stopwatch that only reads the clock when profiling.
+struct Stopwatch(Option<std::time::Instant>);
+
+impl Stopwatch {
+    /// Seconds since the last lap (0 when not profiling).
+    fn lap(&mut self) -> f64 {
+        match &mut self.0 {
+            Some(t) => {
+                let now = std::time::Instant::now();
+                let d = (now - *t).as_secs_f64();
+                *t = now;
+                d
+            }
+            None => 0.0,
+        }
+    }
+}
+
 /// Runs the graph of `cfg` for `duration_s` of simulated time: the BMI feed's commands, the mpc
 /// process's core (latch, references, controller, plan sample), the DAC's converter behind the
 /// guard fed with the same plan samples and range scans, the simulated plant.
 pub fn run_with(
     cfg: &WheelchairConfig,
+    feed: BmiFeed,
+    duration_s: f64,
+    keep_trace: bool,
+) -> Result<ScenarioReport, MpcError> {
+    run_profiled(cfg, feed, duration_s, keep_trace, None)
+}
+
+/// [`run_with`], adding the wall time of each part of the loop to `phases` if given.
+pub fn run_profiled(
+    cfg: &WheelchairConfig,
     mut feed: BmiFeed,
     duration_s: f64,
     keep_trace: bool,
+    phases: Option<&mut Phases>,
 ) -> Result<ScenarioReport, MpcError> {
     let mut plant = PlantSim::from_config(cfg);
     let mut planning = WheelchairPlanning::new(cfg);
@@ -238,6 +294,8 @@ pub fn run_with(
     let mut last_cmd_ns: Option<u64> = None;
     let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
     let mut now = 0u64;
+    let mut ph = Phases::default();
+    let mut clock = Stopwatch(phases.is_some().then(std::time::Instant::now));
     while now < end_ns {
         if now >= next_bmi {
             let cmd = feed.command(now as f64 / NS as f64, now);
@@ -249,6 +307,7 @@ pub fn run_with(
             }
             planning.command(&cmd, now);
             next_bmi += bmi_ns;
+            ph.bmi += clock.lap();
         }
         if now >= next_mpc {
             planning.observe(WheelchairState::from_array(&plant.state), now);
@@ -280,7 +339,9 @@ pub fn run_with(
                         reference: current_ref,
                     });
                 }
+                ph.mpc_core += clock.lap();
                 let result = solver.solve(&job.x0, &job.refs);
+                ph.solve += clock.lap();
                 // The simulated clock: a solve takes no time, so none is ever late.
                 let done = Done {
                     job,
@@ -298,10 +359,12 @@ pub fn run_with(
                 }
             }
             next_mpc += mpc_ns;
+            ph.mpc_core += clock.lap();
         }
         if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {
             dac.observe_scan(&scan);
         }
+        ph.scan += clock.lap();
         if now >= next_dac {
             dac.observe([plant.state[V], plant.state[OMEGA]], now);
             if let Some(o) = dac.output(now, dac_ns as f64 / NS as f64) {
@@ -318,6 +381,7 @@ pub fn run_with(
                     .get_or_insert(e.header.stamp_ns as f64 / NS as f64);
             }
             next_dac += dac_ns;
+            ph.dac += clock.lap();
         }
         let age = last_cmd_ns.map(|at| (now - at) as f64 / NS as f64);
         let out = plant.tick(
@@ -325,6 +389,7 @@ pub fn run_with(
             plant_ns as f64 / NS as f64,
             age.map(|a| (&u, a)),
         );
+        ph.plant += clock.lap();
         report.max_abs_input_nm = report
             .max_abs_input_nm
             .max(out.applied[0].abs())
@@ -352,6 +417,10 @@ pub fn run_with(
         report.tracking_cost_integral += quad(q, &e) * dt;
         report.max_y_m = report.max_y_m.max(plant.state[Y]);
         report.min_y_m = report.min_y_m.min(plant.state[Y]);
+        ph.metrics += clock.lap();
+    }
+    if let Some(p) = phases {
+        *p = ph;
     }
     report.evasions = planning.counters().evasions_started as u32;
     report.collisions = plant.world.collisions;

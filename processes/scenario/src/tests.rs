@@ -117,3 +117,17 @@ fn a_second_decision_during_an_early_evasion_keeps_the_chair_out() {
     let r = run(&cfg, 14.0, false).unwrap();
     assert!(r.guard_stops >= 1 || r.collisions >= 1, "{r:?}");
 }
+
+/// Profiling only reads the clock: the report is the unprofiled one, and the phases add up to
+/// a non-zero loop time with a solve in it.
+#[test]
+fn profiling_does_not_change_the_run() {
+    let cfg = stack_config::default_wheelchair();
+    let plain = run(&cfg, 3.0, true).unwrap();
+    let mut ph = Phases::default();
+    let feed = BmiFeed::from_config(&cfg).unwrap();
+    let profiled = run_profiled(&cfg, feed, 3.0, true, Some(&mut ph)).unwrap();
+    assert_eq!(plain, profiled);
+    assert!(ph.solve > 0.0 && ph.dac > 0.0 && ph.plant > 0.0, "{ph:?}");
+    assert!(ph.total() > ph.solve);
+}
