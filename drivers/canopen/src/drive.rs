@@ -358,7 +358,7 @@ impl Node {
 
     /// Writes a string object (only the label is writable).
     fn write_string(&mut self, a: Address, data: &[u8]) -> Result<(), AbortCode> {
-        self.string_object(a).expect("a string object")?;
+        self.string_object(a).unwrap_or(Err(AbortCode::NO_OBJECT))?;
         if a.index != 0x2001 {
             return Err(AbortCode::READ_ONLY);
         }
