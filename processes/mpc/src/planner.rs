@@ -4,7 +4,7 @@
 //! loop thread, the solve on the worker); [`Planner`] ties both for one-shot use (`stack
 //! mpc-step`, benchmarks).
 
-use crate::minimax::exact::{ExactPath, MinimaxExact};
+use crate::minimax::exact::MinimaxExact;
 use crate::minimax::rt::{MinimaxRt, Settings};
 use crate::minimax::uncertainty::derive;
 use crate::nominal::NominalMpc;
@@ -194,8 +194,7 @@ impl ControllerImpl {
                     &p_eta,
                     cfg.mpc.u_max_nm,
                     60.0,
-                )?
-                .with_path(ExactPath::Clarabel, 0.0);
+                )?;
                 Ok(Self::MinimaxExact(Box::new(c)))
             }
         }

@@ -322,9 +322,8 @@ impl MinimaxExact {
     }
 
     /// The solver of [`MinimaxExact::solve`] and the tie-breaking weight eps of both paths (0:
-    /// none), set before the first step. The loop uses Clarabel without a tie-break: both the
-    /// barrier method's plans and the tie-broken ones, equal in gamma and u(k|k), track far worse
-    /// with the interpolating DAC (README, "The minimax robust MPC").
+    /// none), set before the first step. The default, which the loop uses, is the barrier path
+    /// with eps = 1e-6 (`exact_ipm::Settings`).
     pub fn with_path(mut self, path: ExactPath, tie_break: f64) -> Self {
         self.path = path;
         self.ipm.set_tie_break(tie_break);
