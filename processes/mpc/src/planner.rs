@@ -167,19 +167,7 @@ impl ControllerImpl {
             )?)),
             Controller::MinimaxRt => {
                 let (p_w, p_eta) = uncertainty(cfg)?;
-                let p_e = state_estimate_bound(cfg);
-                let c = MinimaxRt::with_state_estimate(
-                    &model.a,
-                    &model.b,
-                    &q,
-                    &r,
-                    cfg.mpc.horizon,
-                    &p_w,
-                    &p_eta,
-                    p_e.as_ref(),
-                    cfg.mpc.u_max_nm,
-                    Settings::default(),
-                )?;
+                let c = minimax_rt(cfg, &model.a, &model.b, &q, &r, &p_w, &p_eta)?;
                 Ok(Self::MinimaxRt(Box::new(c)))
             }
             Controller::MinimaxExact => {
@@ -194,7 +182,10 @@ impl ControllerImpl {
                     &p_eta,
                     cfg.mpc.u_max_nm,
                     60.0,
-                )?;
+                )?
+                // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
+                // interpolates (README, "minimax-exact in closed loop").
+                .with_guide(minimax_rt(cfg, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
                 Ok(Self::MinimaxExact(Box::new(c)))
             }
         }
@@ -208,6 +199,30 @@ impl ControllerImpl {
             Self::MinimaxExact(m) => m.solve(x0, refs),
         }
     }
+}
+
+/// The fixed-gain minimax controller of `cfg` (also `minimax-exact`'s tie-break guide).
+fn minimax_rt(
+    cfg: &WheelchairConfig,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p_w: &DMatrix<f64>,
+    p_eta: &DMatrix<f64>,
+) -> Result<MinimaxRt, MpcError> {
+    MinimaxRt::with_state_estimate(
+        a,
+        b,
+        q,
+        r,
+        cfg.mpc.horizon,
+        p_w,
+        p_eta,
+        state_estimate_bound(cfg).as_ref(),
+        cfg.mpc.u_max_nm,
+        Settings::default(),
+    )
 }
 
 /// A dense matrix from nested rows (config weights, golden files).

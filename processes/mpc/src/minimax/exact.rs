@@ -19,6 +19,7 @@
 
 use super::exact_ipm::{self, ExactIpm, Settings as IpmSettings};
 use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks};
+use super::rt::MinimaxRt;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -52,6 +53,9 @@ pub struct MinimaxExact {
     ipm: ExactIpm,
     /// Which solver [`MinimaxExact::solve`] uses.
     path: ExactPath,
+    /// The fixed-gain controller whose plan the tie-break pulls toward, if any
+    /// ([`MinimaxExact::with_guide`]).
+    guide: Option<Box<MinimaxRt>>,
 }
 
 /// The solver of a minimax-exact step.
@@ -147,6 +151,7 @@ impl MinimaxExact {
             problem: None,
             path: ExactPath::Barrier,
             ipm,
+            guide: None,
         })
     }
 
@@ -280,6 +285,11 @@ impl MinimaxExact {
         // problem: 0.5 x'Px with P_vv = 2 eps H'H, P_MM = 2 eps (H'H)_aa' (GzS GzS')_cc' (upper
         // triangle); its linear part 2 eps H'e0 depends on the step (see `q_of`).
         let eps = self.ipm.tie_break();
+        let kappa = if self.guide.is_some() {
+            exact_ipm::GUIDE_FEEDBACK_WEIGHT
+        } else {
+            1.0
+        };
         let hth = h.transpose() * h;
         let ggt = &gzs * gzs.transpose();
         let mut pt = Triplets {
@@ -294,7 +304,11 @@ impl MinimaxExact {
         }
         for (m2, &(a2, c2)) in mbar_index.iter().enumerate() {
             for (m1, &(a1, c1)) in mbar_index.iter().enumerate().take(m2 + 1) {
-                pt.push(im + m1, im + m2, 2.0 * eps * hth[(a1, a2)] * ggt[(c1, c2)]);
+                pt.push(
+                    im + m1,
+                    im + m2,
+                    2.0 * eps * kappa * hth[(a1, a2)] * ggt[(c1, c2)],
+                );
             }
         }
         let p = CscMatrix::new_from_triplets(nvar, nvar, pt.rows, pt.cols, pt.vals);
@@ -331,6 +345,35 @@ impl MinimaxExact {
         self
     }
 
+    /// Breaks the tie toward the plan of `guide`, the fixed-gain minimax controller (`minimax-rt`)
+    /// of the same problem: the tie-break becomes eps (|H (v - v_rt)|^2 + |H Mbar Gz S|_F^2), so
+    /// among the minimax-optimal policies the one whose plan is nearest the fixed-gain plan. Where
+    /// the fixed-gain policy is itself optimal (the input bound inactive: it lies inside the
+    /// disturbance-feedback family), that is its plan; where the bound is active the plan departs
+    /// from it only as far as the lower gamma needs. This is what makes the predicted inputs good
+    /// virtual samples for the interpolating DAC (README, "minimax-exact in closed loop"): the
+    /// nominal-cost tie-break's tails do not match the next step's first input. Without a guide,
+    /// or when the guide fails, the tie-break is the plan's nominal cost.
+    pub fn with_guide(mut self, guide: MinimaxRt) -> Self {
+        self.guide = Some(Box::new(guide));
+        self.problem = None;
+        self
+    }
+
+    /// The tie-break's residual offset o (module doc of [`super::exact_ipm`]): -H v_rt with the
+    /// guide's plan v_rt, else e0.
+    fn tie_offset(&self, x0: &[f64], refs: &[Vec<f64>], e0: &DVector<f64>) -> DVector<f64> {
+        self.guide_plan(x0, refs)
+            .map_or_else(|| e0.clone(), |v_ref| -(&self.pred.ev * v_ref))
+    }
+
+    /// The guide's plan (2N), if there is a guide and it solves.
+    fn guide_plan(&self, x0: &[f64], refs: &[Vec<f64>]) -> Option<DVector<f64>> {
+        let sol = self.guide.as_ref()?.solve(x0, refs).ok()?;
+        let flat: Vec<f64> = sol.u.iter().flatten().copied().collect();
+        (flat.len() == 2 * self.n).then(|| DVector::from_vec(flat))
+    }
+
     /// Solves one step on the configured path; on [`ExactPath::Barrier`] with the specialised
     /// interior-point solver ([`super::exact_ipm`]) and, if it does not converge, on Clarabel
     /// (status `AlmostSolved` marks that fallback).
@@ -355,7 +398,11 @@ impl MinimaxExact {
         let started = Instant::now();
         super::check_step_inputs(x0, refs, self.n)?;
         let e0 = self.pred.e0(x0, refs);
-        let r = match self.ipm.solve(&e0) {
+        let ipm_result = match self.guide_plan(x0, refs) {
+            Some(v_ref) => self.ipm.solve_toward(&e0, &v_ref),
+            None => self.ipm.solve(&e0),
+        };
+        let r = match ipm_result {
             Ok(r) => r,
             // The IPM does not converge on every problem yet (an active input bound at N = 10
             // stalls in its damped phase): the reference path answers, and says so in its status.
@@ -411,7 +458,7 @@ impl MinimaxExact {
             .build()
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
         let mut q = pr.q.clone();
-        let hte = self.pred.ev.transpose() * &e0;
+        let hte = self.pred.ev.transpose() * self.tie_offset(x0, refs, &e0);
         for k in 0..2 * n {
             q[pr.iv + k] = 2.0 * self.ipm.tie_break() * hte[k];
         }

@@ -25,7 +25,10 @@
 //! (H has full column rank, Gz S full row rank), and gamma moves by at most eps (1 + 2) gamma*:
 //! |e(v)|^2 <= gamma (d = 0 is admissible), |F S|_F^2 <= 2 sum tau <= 2 gamma (each block
 //! tau_b I >= S_b F_b' F_b S_b). The default eps = 1e-6 moves gamma by less than 3e-6 of itself
-//! (measured: ~1e-9 on the wheelchair), inside the golden tolerance of 1e-5.
+//! (measured: ~1e-9 on the wheelchair), inside the golden tolerance of 1e-5. The loop's tie-break
+//! ([`ExactIpm::solve_toward`]) is instead eps (|H (v - v_ref)|^2 + kappa |H Mbar Gz S|_F^2),
+//! toward the fixed-gain controller's plan v_ref, with kappa = [`GUIDE_FEEDBACK_WEIGHT`]: the same
+//! Hessian pattern, another linear term (the residual offset of [`Step`]).
 //!
 //! The barrier follows the central path (Boyd & Vandenberghe, *Convex Optimization*, §11.3):
 //! minimise t f + phi by damped Newton steps, t grows by `Settings::mu` when centred, stop when
@@ -96,6 +99,22 @@ pub struct ExactIpm {
     settings: Settings,
 }
 
+/// The data of one step: the LMI's e0 = e0(x0, r) and the tie-break's residual offset: the
+/// tie-break term is eps (|o + H v|^2 + |H Mbar Gz S|^2) with o = e0 (the plan's nominal cost,
+/// [`ExactIpm::solve`]) or o = -H v_ref (the distance to a guide plan, [`ExactIpm::solve_toward`]).
+struct Step<'a> {
+    e0: &'a DVector<f64>,
+    offset: DVector<f64>,
+    /// kappa, the weight of the feedback term |H Mbar Gz S|^2 against the plan's.
+    kappa: f64,
+    /// eps, the tie-break's weight.
+    eps: f64,
+}
+
+/// kappa toward a guide plan: the plan is what the loop uses (u = v when d = 0), the feedback
+/// term only keeps the minimiser unique, so it weighs little.
+pub const GUIDE_FEEDBACK_WEIGHT: f64 = 1e-3;
+
 /// A point of the solver: y = (pairs, tau, gamma), aux t (rows 2..2N, 2N each).
 #[derive(Debug, Clone)]
 struct Point {
@@ -128,8 +147,11 @@ struct Eval {
     phi: f64,
     /// W = Z^{-1}.
     w: DMatrix<f64>,
-    /// e(v) (4N).
-    e: DVector<f64>,
+    /// The tie-break's residual o + H v (4N; [`Step`]).
+    etb: DVector<f64>,
+    /// The tie-break's feedback weight and its weight ([`Step`]).
+    kappa: f64,
+    eps: f64,
     /// Mbar Gz S (2N x 4N).
     mg: DMatrix<f64>,
     /// H Mbar Gz S (4N x 4N).
@@ -227,12 +249,12 @@ impl ExactIpm {
     }
 
     /// Objective, barrier and products at `x`; None outside the barrier's domain.
-    fn eval(&self, x: &Point, e0: &DVector<f64>) -> Option<Eval> {
-        self.eval_with(x, e0, true)
+    fn eval(&self, x: &Point, d: &Step) -> Option<Eval> {
+        self.eval_with(x, d, true)
     }
 
     /// [`Self::eval`]; W only `with_inverse`.
-    fn eval_with(&self, x: &Point, e0: &DVector<f64>, with_inverse: bool) -> Option<Eval> {
+    fn eval_with(&self, x: &Point, d: &Step, with_inverse: bool) -> Option<Eval> {
         let n = self.n;
         let (n2, nr, side) = (2 * n, 4 * n, self.side());
         let (s, dblock) = (nr, nr + 1);
@@ -240,7 +262,9 @@ impl ExactIpm {
         let v = x.y.rows(0, n2);
         let tau = x.y.rows(np, n2);
         let gamma = x.y[np + n2];
-        let e = e0 + &self.h * v;
+        let hv = &self.h * v;
+        let e = d.e0 + &hv;
+        let etb = &d.offset + &hv;
         let mbar = self.mbar(&x.y);
         let mg = &mbar * &self.gzs;
         let hmg = &self.h * &mg;
@@ -301,8 +325,8 @@ impl ExactIpm {
             let mut tmp = vec![0.0; side * side];
             dense::inverse_cholesky(&zs, side, &mut tmp, w.as_mut_slice());
         }
-        let eps = self.settings.tie_break;
-        let f = gamma + eps * (e.norm_squared() + hmg.norm_squared());
+        let eps = d.eps;
+        let f = gamma + eps * (etb.norm_squared() + d.kappa * hmg.norm_squared());
         if !(phi.is_finite() && f.is_finite()) {
             return None;
         }
@@ -310,7 +334,9 @@ impl ExactIpm {
             f,
             phi,
             w,
-            e,
+            etb,
+            kappa: d.kappa,
+            eps: d.eps,
             mg,
             hmg,
             sp,
@@ -321,13 +347,13 @@ impl ExactIpm {
 
     /// The merit t f + phi only (the line search), None outside the domain.
     /// The barrier phi alone at `x` (the line search), None outside the domain.
-    fn barrier(&self, x: &Point, e0: &DVector<f64>) -> Option<f64> {
-        self.eval_with(x, e0, false).map(|ev| ev.phi)
+    fn barrier(&self, x: &Point, d: &Step) -> Option<f64> {
+        self.eval_with(x, d, false).map(|ev| ev.phi)
     }
 
     #[cfg(test)]
-    fn merit(&self, x: &Point, e0: &DVector<f64>, tb: f64) -> Option<f64> {
-        self.eval(x, e0).map(|ev| tb * ev.f + ev.phi)
+    fn merit(&self, x: &Point, d: &Step, tb: f64) -> Option<f64> {
+        self.eval(x, d).map(|ev| tb * ev.f + ev.phi)
     }
 
     /// f(x + alpha s) - f(x) = alpha lin + alpha^2 quad, exactly (f is quadratic): the line
@@ -335,11 +361,12 @@ impl ExactIpm {
     /// difference of two such values is lost to rounding.
     fn objective_change(&self, ev: &Eval, step: &Point) -> (f64, f64) {
         let n2 = 2 * self.n;
-        let eps = self.settings.tie_break;
+        let eps = ev.eps;
         let hdv = &self.h * step.y.rows(0, n2);
         let hdmg = &self.h * self.mbar(&step.y) * &self.gzs;
-        let lin = step.y[self.n_pairs() + n2] + eps * 2.0 * (ev.e.dot(&hdv) + ev.hmg.dot(&hdmg));
-        let quad = eps * (hdv.norm_squared() + hdmg.norm_squared());
+        let lin = step.y[self.n_pairs() + n2]
+            + eps * 2.0 * (ev.etb.dot(&hdv) + ev.kappa * ev.hmg.dot(&hdmg));
+        let quad = eps * (hdv.norm_squared() + ev.kappa * hdmg.norm_squared());
         (lin, quad)
     }
 
@@ -351,7 +378,7 @@ impl ExactIpm {
         let (s, dblock) = (nr, nr + 1);
         let np = self.n_pairs();
         let ny = self.n_y();
-        let eps = self.settings.tie_break;
+        let eps = ev.eps;
         let w = &ev.w;
         // X = H in the residual rows, Y = [Gz S' in the disturbance rows, e_s].
         let wx = w.columns(0, nr) * &self.h; // side x 2N
@@ -407,19 +434,19 @@ impl ExactIpm {
         }
         // The objective: gamma, and the tie-break eps (|e|^2 + |H Mbar Gz S|^2).
         grad[np + n2] += tb;
-        let hte = self.h.transpose() * &ev.e;
+        let hte = self.h.transpose() * &ev.etb;
         let hthmg = self.h.transpose() * &ev.hmg * self.gzs.transpose(); // H'H Mbar GG'
         for (i, &(a, c)) in self.pairs.iter().enumerate() {
             let (gi, hi) = if c == n2 {
                 (hte[a], None)
             } else {
-                (hthmg[(a, c)], Some(()))
+                (ev.kappa * hthmg[(a, c)], Some(()))
             };
             grad[i] += tb * eps * 2.0 * gi;
             for (j, &(a2, c2)) in self.pairs.iter().enumerate().take(i + 1) {
                 let hv = match (hi, c2 == n2) {
                     (None, true) => self.hth[(a, a2)],
-                    (Some(()), false) => self.hth[(a, a2)] * self.ggt[(c, c2)],
+                    (Some(()), false) => ev.kappa * self.hth[(a, a2)] * self.ggt[(c, c2)],
                     _ => 0.0,
                 };
                 hess[(i, j)] += tb * eps * 2.0 * hv;
@@ -556,7 +583,7 @@ impl ExactIpm {
     fn centre(
         &self,
         x: &mut Point,
-        e0: &DVector<f64>,
+        d: &Step,
         tb: f64,
         tol: f64,
         newton: &mut u32,
@@ -564,7 +591,7 @@ impl ExactIpm {
         let domain = || MpcError::Solver("minimax-exact IPM: left the domain".into());
         let ig = self.n_pairs() + 2 * self.n;
         loop {
-            let mut ev = self.eval(x, e0).ok_or_else(domain)?;
+            let mut ev = self.eval(x, d).ok_or_else(domain)?;
             // gamma enters Z only at (s, s), so det Z = det(Z without s) * sigma with the
             // slack sigma = 1 / W_ss, affine in gamma with slope 1: t gamma - log sigma is
             // minimised exactly at sigma = 1 / t. Taking that coordinate step first keeps gamma
@@ -572,7 +599,7 @@ impl ExactIpm {
             let sigma = 1.0 / ev.w[(4 * self.n, 4 * self.n)];
             if (sigma * tb - 1.0).abs() > 0.1 {
                 x.y[ig] += 1.0 / tb - sigma;
-                ev = self.eval(x, e0).ok_or_else(domain)?;
+                ev = self.eval(x, d).ok_or_else(domain)?;
             }
             let Some((step, lambda2)) = self.newton_step(x, &ev, tb) else {
                 return Err(MpcError::Solver(
@@ -598,7 +625,7 @@ impl ExactIpm {
                     y: &x.y + alpha * &step.y,
                     t: &x.t + alpha * &step.t,
                 };
-                if let Some(phi) = self.barrier(&cand, e0)
+                if let Some(phi) = self.barrier(&cand, d)
                     && tb * (alpha * lin + alpha * alpha * quad) + (phi - ev.phi)
                         <= -0.25 * alpha * lambda2
                 {
@@ -615,8 +642,34 @@ impl ExactIpm {
         }
     }
 
-    /// Solves one step for e0 = e0(x0, r).
+    /// Solves one step for e0 = e0(x0, r), the tie-break the plan's nominal cost |e(v)|^2.
     pub fn solve(&self, e0: &DVector<f64>) -> Result<IpmResult, MpcError> {
+        self.solve_step(&Step {
+            e0,
+            offset: e0.clone(),
+            kappa: 1.0,
+            eps: self.settings.tie_break,
+        })
+    }
+
+    /// Solves one step for e0 = e0(x0, r), the tie-break the distance |H (v - v_ref)|^2 to a
+    /// guide plan v_ref (2N): among the minimax-optimal policies the one whose plan is nearest
+    /// v_ref (`MinimaxExact::with_guide`).
+    pub fn solve_toward(
+        &self,
+        e0: &DVector<f64>,
+        v_ref: &DVector<f64>,
+    ) -> Result<IpmResult, MpcError> {
+        self.solve_step(&Step {
+            e0,
+            offset: -(&self.h * v_ref),
+            kappa: GUIDE_FEEDBACK_WEIGHT,
+            eps: self.settings.tie_break,
+        })
+    }
+
+    fn solve_step(&self, d: &Step) -> Result<IpmResult, MpcError> {
+        let e0 = d.e0;
         let n = self.n;
         let n2 = 2 * n;
         let np = self.n_pairs();
@@ -639,14 +692,14 @@ impl ExactIpm {
         let mut tb = nu / x.y[np + n2].max(1.0);
         let mut newton = 0u32;
         loop {
-            self.centre(&mut x, e0, tb, CENTRE_LOOSE, &mut newton)?;
+            self.centre(&mut x, d, tb, CENTRE_LOOSE, &mut newton)?;
             if nu / tb <= self.settings.rel_gap * x.y[np + n2].max(1.0) {
                 break;
             }
             tb *= self.settings.mu;
         }
         let v = DVector::from_iterator(n2, x.y.rows(0, n2).iter().copied());
-        let objective = self.eval_with(&x, e0, false).map_or(f64::NAN, |ev| ev.f);
+        let objective = self.eval_with(&x, d, false).map_or(f64::NAN, |ev| ev.f);
         Ok(IpmResult {
             objective,
             v,

@@ -2,9 +2,11 @@
 //! checked by sampling the disturbance set.
 
 use super::*;
-use crate::minimax::exact::MinimaxExact;
+use crate::minimax::exact::{ExactPath, MinimaxExact};
+use crate::minimax::rt::{self, MinimaxRt};
 
-fn controller(n: usize, u_max: f64) -> MinimaxExact {
+/// The default wheelchair's model, weights and bounds: (A, B, Q, R, P_w, P_eta).
+fn problem() -> [DMatrix<f64>; 6] {
     let cfg = stack_config::default_wheelchair();
     let model = stack_model::linear::wheelchair_zoh(
         &stack_model::wheelchair::Params::from(&cfg.model),
@@ -13,7 +15,111 @@ fn controller(n: usize, u_max: f64) -> MinimaxExact {
     let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
     let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
     let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
-    MinimaxExact::new(&model.a, &model.b, &q, &r, n, &p_w, &p_eta, u_max, 60.0).unwrap()
+    [model.a, model.b, q, r, p_w, p_eta]
+}
+
+fn controller(n: usize, u_max: f64) -> MinimaxExact {
+    let [a, b, q, r, p_w, p_eta] = problem();
+    MinimaxExact::new(&a, &b, &q, &r, n, &p_w, &p_eta, u_max, 60.0).unwrap()
+}
+
+/// The fixed-gain controller of the same problem (the guide of `MinimaxExact::with_guide`).
+fn fixed_gain(n: usize, u_max: f64) -> MinimaxRt {
+    let [a, b, q, r, p_w, p_eta] = problem();
+    MinimaxRt::with_state_estimate(
+        &a,
+        &b,
+        &q,
+        &r,
+        n,
+        &p_w,
+        &p_eta,
+        None,
+        u_max,
+        rt::Settings::default(),
+    )
+    .unwrap()
+}
+
+fn flat(u: &[Vec<f64>]) -> DVector<f64> {
+    DVector::from_vec(u.iter().flatten().copied().collect())
+}
+
+/// At rest (x0 = 0, r = (1, 0), bound inactive) the fixed-gain policy is minimax-optimal (the
+/// same gamma to 1e-9), so the guided tie-break returns the fixed-gain plan itself, while the
+/// nominal-cost tie-break picks another optimal plan (its u(k+1|k) 0.45 / 2.0 N m away: the
+/// negative control). Both barrier and Clarabel, on the same guided problem, agree.
+#[test]
+fn the_guide_picks_the_fixed_gain_plan_where_it_is_optimal() {
+    let n = 5;
+    let (x0, refs) = ([0.0, 0.0], vec![vec![1.0, 0.0]; n]);
+    let rt_sol = fixed_gain(n, 30.0).solve(&x0, &refs).unwrap();
+    let plan_rt = flat(&rt_sol.u);
+    let mut plain = controller(n, 30.0);
+    let unguided = plain.solve(&x0, &refs).unwrap();
+    let mut guided = controller(n, 30.0).with_guide(fixed_gain(n, 30.0));
+    let a = guided.solve(&x0, &refs).unwrap();
+    let mut guided_c = controller(n, 30.0)
+        .with_path(ExactPath::Clarabel, 1e-6)
+        .with_guide(fixed_gain(n, 30.0));
+    let c = guided_c.solve(&x0, &refs).unwrap();
+    for g in [a.gamma, c.gamma, unguided.gamma] {
+        assert!(
+            (g - rt_sol.gamma).abs() <= 1e-8 * rt_sol.gamma,
+            "{g} vs {}",
+            rt_sol.gamma
+        );
+    }
+    let scale = plan_rt.amax();
+    for (name, sol) in [("barrier", &a), ("clarabel", &c)] {
+        let d = (flat(&sol.u) - &plan_rt).amax();
+        assert!(
+            d <= 5e-3 * scale,
+            "{name}: guided plan {d} from the fixed-gain plan"
+        );
+    }
+    let d_plain = (flat(&unguided.u) - &plan_rt).amax();
+    assert!(
+        d_plain > 0.3,
+        "nominal-cost tie-break: {d_plain} from the fixed-gain plan"
+    );
+}
+
+/// Where disturbance feedback beats the fixed gain (a moving chair: gamma 8 % lower), the guided
+/// solve keeps the exact problem's gamma (the tie-break only picks among its minimisers) and its
+/// first input; a guide that does not fit (another horizon) falls back to the nominal-cost
+/// tie-break, the same answer as without a guide.
+#[test]
+fn the_guide_keeps_gamma_and_falls_back_when_it_does_not_fit() {
+    let n = 5;
+    let (x0, refs) = ([0.95, -0.07], vec![vec![1.0, 0.02]; n]);
+    let rt_gamma = fixed_gain(n, 30.0).solve(&x0, &refs).unwrap().gamma;
+    let unguided = controller(n, 30.0).solve(&x0, &refs).unwrap();
+    assert!(
+        unguided.gamma < 0.97 * rt_gamma,
+        "{} vs {rt_gamma}",
+        unguided.gamma
+    );
+    let guided = controller(n, 30.0)
+        .with_guide(fixed_gain(n, 30.0))
+        .solve(&x0, &refs)
+        .unwrap();
+    assert!(
+        (guided.gamma - unguided.gamma).abs() <= 1e-6 * unguided.gamma,
+        "{} vs {}",
+        guided.gamma,
+        unguided.gamma
+    );
+    for i in 0..2 {
+        assert!(
+            (guided.u[0][i] - unguided.u[0][i]).abs() <= 1e-3 * unguided.u[0][i].abs().max(1.0)
+        );
+    }
+    let misfit = controller(n, 30.0)
+        .with_guide(fixed_gain(n - 1, 30.0))
+        .solve(&x0, &refs)
+        .unwrap();
+    assert!((flat(&misfit.u) - flat(&unguided.u)).amax() <= 1e-9 * flat(&unguided.u).amax());
 }
 
 /// With the tie-break the whole policy (v and Mbar, not only v_0) is unique: the IPM and
@@ -152,9 +258,22 @@ fn bad_inputs_are_errors() {
 
 /// The Newton model is the merit's own: along the computed step, finite differences of t f + phi
 /// give the slope -lambda^2 and the curvature lambda^2 (gradient, Hessian and the elimination of
-/// the auxiliary t all enter the step).
+/// the auxiliary t all enter the step). Twice: with the default tie-break (the plan's nominal
+/// cost) and with a large one toward a guide plan, so the tie-break's own terms are visible.
 #[test]
 fn newton_step_matches_finite_differences() {
+    newton_step_matches_finite_differences_with(Settings::default(), None);
+    let guide = DVector::from_fn(6, |i, _| 2.0 - 0.7 * i as f64);
+    newton_step_matches_finite_differences_with(
+        Settings {
+            tie_break: 0.1,
+            ..Settings::default()
+        },
+        Some(guide),
+    );
+}
+
+fn newton_step_matches_finite_differences_with(settings: Settings, guide: Option<DVector<f64>>) {
     let ctl = controller(3, 30.0);
     let x0 = [0.7, 0.2];
     let refs = vec![vec![1.0, -0.4]; 3];
@@ -164,8 +283,19 @@ fn newton_step_matches_finite_differences() {
         &ctl.s_matrix(),
         ctl.maps().2,
         30.0,
-        Settings::default(),
+        settings,
     );
+    let offset = match &guide {
+        Some(v_ref) => -(ctl.prediction().ev.clone() * v_ref),
+        None => e0.clone(),
+    };
+    let kappa = if guide.is_some() { 0.3 } else { 1.0 };
+    let d = Step {
+        e0: &e0,
+        offset,
+        kappa,
+        eps: settings.tie_break,
+    };
     let n2 = 6;
     let np = ipm.n_pairs();
     let mut y = DVector::<f64>::zeros(ipm.n_y());
@@ -181,7 +311,7 @@ fn newton_step_matches_finite_differences() {
         t: DVector::from_fn((n2 - 2) * n2, |i, _| 1.0 + 0.1 * (i % 3) as f64),
     };
     let tb = 0.3;
-    let ev = ipm.eval(&x, &e0).unwrap();
+    let ev = ipm.eval(&x, &d).unwrap();
     let m0 = tb * ev.f + ev.phi;
     let (step, l2) = ipm.newton_step(&x, &ev, tb).expect("positive definite");
     let at = |h: f64| {
@@ -189,7 +319,7 @@ fn newton_step_matches_finite_differences() {
             y: &x.y + h * &step.y,
             t: &x.t + h * &step.t,
         };
-        ipm.merit(&c, &e0, tb).unwrap()
+        ipm.merit(&c, &d, tb).unwrap()
     };
     let h = 1e-5;
     let slope = (at(h) - at(-h)) / (2.0 * h);
@@ -208,7 +338,7 @@ fn newton_step_matches_finite_differences() {
                 y: &x.y + h * &bad.y,
                 t: &x.t + h * &bad.t,
             },
-            &e0,
+            &d,
             tb,
         )
         .unwrap()
