@@ -3,6 +3,7 @@
 
 use stack_config::{AnyConfig, Controller, WheelchairConfig};
 use stack_scenario::robust_study;
+use std::io::Write;
 use std::path::Path;
 
 fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
@@ -92,7 +93,22 @@ pub fn robust(
             "stack: robust study: {ctl:?}, N = {horizon}, {} runs of {d} s",
             points.len()
         );
-        rows.push(robust_study::study(cfg, ctl, horizon, &points, d).map_err(|e| e.to_string())?);
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let total = points.len();
+        let progress = |l: f64, c: f64, r: &stack_scenario::ScenarioReport, wall_s: f64| {
+            // stderr locked first, so the counts come out in order.
+            let mut err = std::io::stderr().lock();
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            let _ = writeln!(
+                err,
+                "stack: robust study:   {k}/{total} (l, c) = ({l:.3}, {c:.3}): J {:.2}, {} guard stops, {:.1} s",
+                r.tracking_cost_integral, r.guard_stops, wall_s
+            );
+        };
+        rows.push(
+            robust_study::study(cfg, ctl, horizon, &points, d, &progress)
+                .map_err(|e| e.to_string())?,
+        );
     }
     let table = robust_study::table(&rows, points.len());
     std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;

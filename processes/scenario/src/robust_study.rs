@@ -48,6 +48,7 @@ pub fn study(
     horizon: usize,
     points: &[(f64, f64)],
     duration_s: f64,
+    progress: Progress,
 ) -> Result<ControllerRow, MpcError> {
     study_on(
         cfg,
@@ -56,8 +57,12 @@ pub fn study(
         points,
         duration_s,
         parallel::workers(),
+        progress,
     )
 }
+
+/// Called as each case ends (in any order): (l, c), its report, its wall time in s.
+pub type Progress<'a> = &'a (dyn Fn(f64, f64, &ScenarioReport, f64) + Sync);
 
 /// [`study`] on `workers` threads (the result does not depend on them).
 pub fn study_on(
@@ -67,6 +72,7 @@ pub fn study_on(
     points: &[(f64, f64)],
     duration_s: f64,
     workers: usize,
+    progress: Progress,
 ) -> Result<ControllerRow, MpcError> {
     let mut base = cfg.clone();
     base.mpc.controller = controller;
@@ -75,7 +81,10 @@ pub fn study_on(
         let mut c = base.clone();
         c.plant.true_half_track_m = l;
         c.plant.true_friction = f;
-        run(&c, duration_s, false).map(|r| (l, f, r))
+        let started = std::time::Instant::now();
+        let r = run(&c, duration_s, false)?;
+        progress(l, f, &r, started.elapsed().as_secs_f64());
+        Ok((l, f, r))
     })
     .into_iter()
     .collect::<Result<Vec<_>, _>>()?;
@@ -151,8 +160,17 @@ mod tests {
     fn parallel_cases_equal_serial_ones() {
         let cfg = stack_config::default_wheelchair();
         let pts = grid([0.08, 0.12], [0.03, 0.07], 2);
-        let serial = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 1).unwrap();
-        let parallel = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 3).unwrap();
+        let seen = std::sync::atomic::AtomicUsize::new(0);
+        let count = |_: f64, _: f64, _: &ScenarioReport, _: f64| {
+            seen.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let serial = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 1, &count).unwrap();
+        let parallel = study_on(&cfg, Controller::Nominal, 10, &pts, 4.0, 3, &count).unwrap();
+        assert_eq!(
+            seen.into_inner(),
+            2 * pts.len(),
+            "one progress call per case"
+        );
         assert_eq!(serial.cases, parallel.cases);
         let order: Vec<(f64, f64)> = parallel.cases.iter().map(|(l, c, _)| (*l, *c)).collect();
         assert_eq!(order, pts);
@@ -163,7 +181,7 @@ mod tests {
         let cfg = stack_config::default_wheelchair();
         let pts = grid([0.08, 0.12], [0.03, 0.07], 2);
         for ctl in [Controller::Nominal, Controller::MinimaxRt] {
-            let row = study(&cfg, ctl, 10, &pts, 10.0).unwrap();
+            let row = study(&cfg, ctl, 10, &pts, 10.0, &|_, _, _, _| {}).unwrap();
             assert_eq!(row.cases.len(), 4);
             assert_eq!(row.solve_failures, 0, "{ctl:?}");
             assert!(row.max_abs_input_nm <= cfg.mpc.u_max_nm + 1e-9);
