@@ -352,8 +352,9 @@ impl MinimaxExact {
     /// disturbance-feedback family), that is its plan; where the bound is active the plan departs
     /// from it only as far as the lower gamma needs. This is what makes the predicted inputs good
     /// virtual samples for the interpolating DAC (README, "minimax-exact in closed loop"): the
-    /// nominal-cost tie-break's tails do not match the next step's first input. Without a guide,
-    /// or when the guide fails, the tie-break is the plan's nominal cost.
+    /// nominal-cost tie-break's tails do not match the next step's first input. Without a guide
+    /// the tie-break is the plan's nominal cost; when the guide fails (or does not fit the
+    /// horizon), the plan's nominal cost with the guide's feedback weight, on both paths.
     pub fn with_guide(mut self, guide: MinimaxRt) -> Self {
         self.guide = Some(Box::new(guide));
         self.problem = None;
@@ -398,9 +399,11 @@ impl MinimaxExact {
         let started = Instant::now();
         super::check_step_inputs(x0, refs, self.n)?;
         let e0 = self.pred.e0(x0, refs);
-        let ipm_result = match self.guide_plan(x0, refs) {
-            Some(v_ref) => self.ipm.solve_toward(&e0, &v_ref),
-            None => self.ipm.solve(&e0),
+        let ipm_result = if self.guide.is_some() {
+            self.ipm
+                .solve_toward(&e0, self.guide_plan(x0, refs).as_ref())
+        } else {
+            self.ipm.solve(&e0)
         };
         let r = match ipm_result {
             Ok(r) => r,

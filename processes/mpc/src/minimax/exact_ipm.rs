@@ -654,15 +654,16 @@ impl ExactIpm {
 
     /// Solves one step for e0 = e0(x0, r), the tie-break the distance |H (v - v_ref)|^2 to a
     /// guide plan v_ref (2N): among the minimax-optimal policies the one whose plan is nearest
-    /// v_ref (`MinimaxExact::with_guide`).
+    /// v_ref (`MinimaxExact::with_guide`). Without a plan (the guide failed) the plan's nominal
+    /// cost, with the same feedback weight.
     pub fn solve_toward(
         &self,
         e0: &DVector<f64>,
-        v_ref: &DVector<f64>,
+        v_ref: Option<&DVector<f64>>,
     ) -> Result<IpmResult, MpcError> {
         self.solve_step(&Step {
             e0,
-            offset: -(&self.h * v_ref),
+            offset: v_ref.map_or_else(|| e0.clone(), |v| -(&self.h * v)),
             kappa: GUIDE_FEEDBACK_WEIGHT,
             eps: self.settings.tie_break,
         })

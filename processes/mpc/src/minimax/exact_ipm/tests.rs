@@ -115,11 +115,26 @@ fn the_guide_keeps_gamma_and_falls_back_when_it_does_not_fit() {
             (guided.u[0][i] - unguided.u[0][i]).abs() <= 1e-3 * unguided.u[0][i].abs().max(1.0)
         );
     }
-    let misfit = controller(n, 30.0)
-        .with_guide(fixed_gain(n - 1, 30.0))
-        .solve(&x0, &refs)
-        .unwrap();
-    assert!((flat(&misfit.u) - flat(&unguided.u)).amax() <= 1e-9 * flat(&unguided.u).amax());
+    let mut misfit = controller(n, 30.0).with_guide(fixed_gain(n - 1, 30.0));
+    let (b, c) = (
+        misfit.solve(&x0, &refs).unwrap(),
+        misfit.solve_clarabel(&x0, &refs).unwrap(),
+    );
+    for sol in [&b, &c] {
+        assert!((sol.gamma - unguided.gamma).abs() <= 1e-6 * unguided.gamma);
+        for i in 0..2 {
+            assert!(
+                (sol.u[0][i] - unguided.u[0][i]).abs() <= 1e-3 * unguided.u[0][i].abs().max(1.0)
+            );
+        }
+    }
+    // Both paths fall back to the same tie-break, so they agree on the plan.
+    assert!(
+        (flat(&b.u) - flat(&c.u)).amax() <= 1e-2 * flat(&c.u).amax(),
+        "{:?} vs {:?}",
+        b.u,
+        c.u
+    );
 }
 
 /// With the tie-break the whole policy (v and Mbar, not only v_0) is unique: the IPM and
