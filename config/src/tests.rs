@@ -231,7 +231,7 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
     )
     .unwrap();
     let extra = |spec: &str| format!("\n[processes.extra]\nrestart = \"never\"\n{spec}\n");
-    let cases: [(String, &str, &str); 5] = [
+    let cases: [(String, &str, &str); 6] = [
         (
             extra("binary = \"\""),
             "processes.extra.binary",
@@ -246,6 +246,11 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
             extra("binary = \"x\"\nbackoff_ms = -5.0"),
             "processes.extra.backoff_ms",
             "a negative backoff",
+        ),
+        (
+            extra("binary = \"x\"\nhang_timeout_ms = nan"),
+            "processes.extra.hang_timeout_ms",
+            "a NaN hang timeout",
         ),
         (
             "\n[launcher]\nstop_timeout_ms = 0.0\nstatus_interval_ms = 1000.0\n".into(),

@@ -277,6 +277,12 @@ fn processes(
             0.0,
             60_000.0,
         )?;
+        c.in_range(
+            &format!("processes.{name}.hang_timeout_ms"),
+            spec.hang_timeout_ms,
+            50.0,
+            3_600_000.0,
+        )?;
         if spec.max_restarts > 1000 {
             return Err(ConfigError::invalid(
                 file,
