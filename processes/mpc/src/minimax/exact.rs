@@ -361,13 +361,6 @@ impl MinimaxExact {
         self
     }
 
-    /// The tie-break's residual offset o (module doc of [`super::exact_ipm`]): -H v_rt with the
-    /// guide's plan v_rt, else e0.
-    fn tie_offset(&self, x0: &[f64], refs: &[Vec<f64>], e0: &DVector<f64>) -> DVector<f64> {
-        self.guide_plan(x0, refs)
-            .map_or_else(|| e0.clone(), |v_ref| -(&self.pred.ev * v_ref))
-    }
-
     /// The guide's plan (2N), if there is a guide and it solves.
     fn guide_plan(&self, x0: &[f64], refs: &[Vec<f64>]) -> Option<DVector<f64>> {
         let sol = self.guide.as_ref()?.solve(x0, refs).ok()?;
@@ -399,9 +392,9 @@ impl MinimaxExact {
         let started = Instant::now();
         super::check_step_inputs(x0, refs, self.n)?;
         let e0 = self.pred.e0(x0, refs);
+        let plan = self.guide_plan(x0, refs);
         let ipm_result = if self.guide.is_some() {
-            self.ipm
-                .solve_toward(&e0, self.guide_plan(x0, refs).as_ref())
+            self.ipm.solve_toward(&e0, plan.as_ref())
         } else {
             self.ipm.solve(&e0)
         };
@@ -410,7 +403,7 @@ impl MinimaxExact {
             // The IPM does not converge on every problem yet (an active input bound at N = 10
             // stalls in its damped phase): the reference path answers, and says so in its status.
             Err(_) => {
-                let (mut sol, det) = self.solve_clarabel_detailed(x0, refs)?;
+                let (mut sol, det) = self.clarabel_step(x0, refs, plan.as_ref())?;
                 sol.status = SolveStatus::AlmostSolved;
                 sol.solve_time_s = started.elapsed().as_secs_f64();
                 return Ok((sol, det));
@@ -434,6 +427,17 @@ impl MinimaxExact {
         &mut self,
         x0: &[f64],
         refs: &[Vec<f64>],
+    ) -> Result<(Solution, ExactDetail), MpcError> {
+        let plan = self.guide_plan(x0, refs);
+        self.clarabel_step(x0, refs, plan.as_ref())
+    }
+
+    /// [`Self::solve_clarabel_detailed`] with the guide's plan of this step already solved.
+    fn clarabel_step(
+        &mut self,
+        x0: &[f64],
+        refs: &[Vec<f64>],
+        plan: Option<&DVector<f64>>,
     ) -> Result<(Solution, ExactDetail), MpcError> {
         let n = self.n;
         super::check_step_inputs(x0, refs, n)?;
@@ -461,7 +465,7 @@ impl MinimaxExact {
             .build()
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
         let mut q = pr.q.clone();
-        let hte = self.pred.ev.transpose() * self.tie_offset(x0, refs, &e0);
+        let hte = self.pred.ev.transpose() * self.ipm.tie_offset(&e0, plan);
         for k in 0..2 * n {
             q[pr.iv + k] = 2.0 * self.ipm.tie_break() * hte[k];
         }
@@ -532,6 +536,21 @@ impl MinimaxExact {
     pub fn maps(&self) -> (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>) {
         (&self.pred.g, &self.pred.ev, &self.gz)
     }
+}
+
+/// The default wheelchair's model (ZOH at 0.1 s), weights and bounds: (A, B, Q, R, P_w, P_eta),
+/// for the tests of both solver paths.
+#[cfg(test)]
+pub(crate) fn default_problem() -> [DMatrix<f64>; 6] {
+    let cfg = stack_config::default_wheelchair();
+    let model = stack_model::linear::wheelchair_zoh(
+        &stack_model::wheelchair::Params::from(&cfg.model),
+        0.1,
+    );
+    let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
+    let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
+    let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
+    [model.a, model.b, q, r, p_w, p_eta]
 }
 
 #[cfg(test)]
@@ -612,16 +631,8 @@ mod tests {
     /// controllers.
     #[test]
     fn reused_solver_equals_fresh_solves() {
-        let cfg = stack_config::default_wheelchair();
-        let model = stack_model::linear::wheelchair_zoh(
-            &stack_model::wheelchair::Params::from(&cfg.model),
-            0.1,
-        );
-        let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
-        let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
-        let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
-        let make =
-            || MinimaxExact::new(&model.a, &model.b, &q, &r, 4, &p_w, &p_eta, 30.0, 60.0).unwrap();
+        let [a, b, q, r, p_w, p_eta] = default_problem();
+        let make = || MinimaxExact::new(&a, &b, &q, &r, 4, &p_w, &p_eta, 30.0, 60.0).unwrap();
         let mut reused = make();
         for (x0, rf) in [
             ([0.0, 0.0], [1.0, 0.0]),

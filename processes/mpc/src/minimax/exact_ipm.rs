@@ -107,8 +107,6 @@ struct Step<'a> {
     offset: DVector<f64>,
     /// kappa, the weight of the feedback term |H Mbar Gz S|^2 against the plan's.
     kappa: f64,
-    /// eps, the tie-break's weight.
-    eps: f64,
 }
 
 /// kappa toward a guide plan: the plan is what the loop uses (u = v when d = 0), the feedback
@@ -149,9 +147,8 @@ struct Eval {
     w: DMatrix<f64>,
     /// The tie-break's residual o + H v (4N; [`Step`]).
     etb: DVector<f64>,
-    /// The tie-break's feedback weight and its weight ([`Step`]).
+    /// The tie-break's feedback weight ([`Step`]).
     kappa: f64,
-    eps: f64,
     /// Mbar Gz S (2N x 4N).
     mg: DMatrix<f64>,
     /// H Mbar Gz S (4N x 4N).
@@ -325,7 +322,7 @@ impl ExactIpm {
             let mut tmp = vec![0.0; side * side];
             dense::inverse_cholesky(&zs, side, &mut tmp, w.as_mut_slice());
         }
-        let eps = d.eps;
+        let eps = self.settings.tie_break;
         let f = gamma + eps * (etb.norm_squared() + d.kappa * hmg.norm_squared());
         if !(phi.is_finite() && f.is_finite()) {
             return None;
@@ -336,7 +333,6 @@ impl ExactIpm {
             w,
             etb,
             kappa: d.kappa,
-            eps: d.eps,
             mg,
             hmg,
             sp,
@@ -361,7 +357,7 @@ impl ExactIpm {
     /// difference of two such values is lost to rounding.
     fn objective_change(&self, ev: &Eval, step: &Point) -> (f64, f64) {
         let n2 = 2 * self.n;
-        let eps = ev.eps;
+        let eps = self.settings.tie_break;
         let hdv = &self.h * step.y.rows(0, n2);
         let hdmg = &self.h * self.mbar(&step.y) * &self.gzs;
         let lin = step.y[self.n_pairs() + n2]
@@ -378,7 +374,7 @@ impl ExactIpm {
         let (s, dblock) = (nr, nr + 1);
         let np = self.n_pairs();
         let ny = self.n_y();
-        let eps = ev.eps;
+        let eps = self.settings.tie_break;
         let w = &ev.w;
         // X = H in the residual rows, Y = [Gz S' in the disturbance rows, e_s].
         let wx = w.columns(0, nr) * &self.h; // side x 2N
@@ -648,7 +644,6 @@ impl ExactIpm {
             e0,
             offset: e0.clone(),
             kappa: 1.0,
-            eps: self.settings.tie_break,
         })
     }
 
@@ -663,10 +658,18 @@ impl ExactIpm {
     ) -> Result<IpmResult, MpcError> {
         self.solve_step(&Step {
             e0,
-            offset: v_ref.map_or_else(|| e0.clone(), |v| -(&self.h * v)),
+            offset: self.tie_offset(e0, v_ref),
             kappa: GUIDE_FEEDBACK_WEIGHT,
-            eps: self.settings.tie_break,
         })
+    }
+
+    /// The tie-break's residual offset o ([`Step`]): -H v_ref toward a guide plan, else e0.
+    pub(crate) fn tie_offset(
+        &self,
+        e0: &DVector<f64>,
+        v_ref: Option<&DVector<f64>>,
+    ) -> DVector<f64> {
+        v_ref.map_or_else(|| e0.clone(), |v| -(&self.h * v))
     }
 
     fn solve_step(&self, d: &Step) -> Result<IpmResult, MpcError> {

@@ -2,21 +2,8 @@
 //! checked by sampling the disturbance set.
 
 use super::*;
-use crate::minimax::exact::{ExactPath, MinimaxExact};
+use crate::minimax::exact::{ExactPath, MinimaxExact, default_problem as problem};
 use crate::minimax::rt::{self, MinimaxRt};
-
-/// The default wheelchair's model, weights and bounds: (A, B, Q, R, P_w, P_eta).
-fn problem() -> [DMatrix<f64>; 6] {
-    let cfg = stack_config::default_wheelchair();
-    let model = stack_model::linear::wheelchair_zoh(
-        &stack_model::wheelchair::Params::from(&cfg.model),
-        0.1,
-    );
-    let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
-    let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
-    let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
-    [model.a, model.b, q, r, p_w, p_eta]
-}
 
 fn controller(n: usize, u_max: f64) -> MinimaxExact {
     let [a, b, q, r, p_w, p_eta] = problem();
@@ -309,7 +296,6 @@ fn newton_step_matches_finite_differences_with(settings: Settings, guide: Option
         e0: &e0,
         offset,
         kappa,
-        eps: settings.tie_break,
     };
     let n2 = 6;
     let np = ipm.n_pairs();
