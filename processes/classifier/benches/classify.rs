@@ -2,10 +2,12 @@
 //! 100 ms), and training time on a synthetic recording.
 //! Run: `cargo bench -p stack-classifier --bench classify`. With `STACK_BENCH_MODEL=MODEL` (a
 //! model file of `stack bmi train`, e.g. trained on S001R04) it also times the online decision
-//! with that model on S001R08 of `data/eegmmidb/`, computing only the electrodes it kept.
+//! with that model on S001R08 of `data/eegmmidb/`, computing only the electrodes it kept. The
+//! decisions go through a session (as online): its kernel table is built once, not per window.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stack_classifier::features::{Extractor, FeatureSpec};
+use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::model::train_with;
 use stack_classifier::synthetic::{Settings, generate, write_edf};
 use std::hint::black_box;
@@ -27,13 +29,14 @@ fn bench(c: &mut Criterion) {
     let (model, _) = train_with(&[file.as_path()], spec, &[1.0], &mut |_| {}).unwrap();
     let ex = Extractor::new(model.spec).unwrap();
     let mut start = 0usize;
+    let mut session = model.session();
     c.bench_function(
         "bmi features (13 ch x Welch) + SVM decision with probabilities, one 2 s window",
         |b| {
             b.iter(|| {
                 start = (start + 16) % (rec.channels[0].len() - 400);
                 let x = ex.features(black_box(&rec.channels), start).unwrap();
-                model.classify(&x).unwrap()
+                model.classify_in(&mut session, &x, 0).unwrap()
             })
         },
     );
@@ -73,12 +76,13 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let ex = Extractor::new(m.spec).unwrap();
     let needed = m.needed_channels();
     let sv: usize = m.svc.machines.iter().map(|(_, _, b)| b.support.len()).sum();
+    let distinct = KernelTable::new(&m.svc, m.selected.len()).rows();
     let mut start = 0usize;
     // The online path's standardisation state (updated with every window for a per-run model).
     let mut session = m.session();
     c.bench_function(
         &format!(
-            "bmi online decision, real {} model ({sv} support vectors, {} electrodes kept, {:?})",
+            "bmi online decision, real {} model ({sv} support vectors, {distinct} distinct, {} electrodes kept, {:?})",
             m.spec.family.name(),
             needed.iter().filter(|&&n| n).count(),
             m.adaptation
@@ -88,6 +92,22 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
                 start = (start + 16) % (ch[0].len() - 400);
                 let x = ex.features_of(black_box(&ch), start, &needed).unwrap();
                 m.classify_in(&mut session, &x, start as u64).unwrap()
+            })
+        },
+    );
+    // The baseline in the same run: the same windows through each machine's own list of
+    // support vectors (`Svc::decisions`, the path training and the golden tests use).
+    let mut session = m.session();
+    c.bench_function(
+        "bmi online decision, same model, baseline: each machine's own support vectors",
+        |b| {
+            b.iter(|| {
+                start = (start + 16) % (ch[0].len() - 400);
+                let x = ex.features_of(black_box(&ch), start, &needed).unwrap();
+                let mut row: Vec<f64> = m.selected.iter().map(|&k| x[k]).collect();
+                session.prepare(&mut row, start as u64);
+                let d = m.svc.decisions(&m.scaler.apply(&row));
+                (m.svc.vote(&d), m.svc.probabilities_from(&d).unwrap())
             })
         },
     );
@@ -149,6 +169,7 @@ fn tangent(c: &mut Criterion, raw: &[Vec<f64>], file: &std::path::Path) {
         .iter()
         .map(|(_, _, b)| b.support.len())
         .sum();
+    let mut session = model.session();
     c.bench_function(
         &format!(
             "bmi tangent features + SVM decision with probabilities, synthetic model ({sv} support vectors)"
@@ -157,7 +178,7 @@ fn tangent(c: &mut Criterion, raw: &[Vec<f64>], file: &std::path::Path) {
             b.iter(|| {
                 start = (start + 16) % (filtered[0].len() - 400);
                 let x = ex.features(black_box(&filtered), start).unwrap();
-                model.classify(&x).unwrap()
+                model.classify_in(&mut session, &x, 0).unwrap()
             })
         },
     );

@@ -4,7 +4,8 @@
 //! components ([`welch`]), windows and standardised features ([`features`]), the optional
 //! second family: an 8-30 Hz causal band-pass ([`bandpass`]) and the window covariance's
 //! log-Euclidean tangent vector ([`tangent`]), an RBF C-SVC by
-//! LIBSVM's SMO with one-vs-one voting ([`svm`]) and calibrated probabilities ([`probability`]),
+//! LIBSVM's SMO with one-vs-one voting ([`svm`]), its online form with each support vector once
+//! ([`kernel_table`], its sums in [`lanes`]), and calibrated probabilities ([`probability`]),
 //! grouped cross-validation ([`cv`]), training with backward electrode selection and the model
 //! file ([`model`]), synthetic EEG ([`synthetic`]). Online: the sliding-window decision every
 //! 100 ms with debouncing ([`online`], [`debounce`]), the EEG stream's source ([`source`]), EEG
@@ -20,6 +21,8 @@ pub mod debounce;
 pub mod edf;
 pub mod features;
 pub mod held_out;
+pub mod kernel_table;
+pub mod lanes;
 pub mod lsl;
 pub mod model;
 pub mod online;

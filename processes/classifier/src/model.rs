@@ -10,6 +10,7 @@ use crate::edf::EdfFile;
 use crate::features::{
     ELECTRODES, Extractor, Family, FeatureSpec, Standardizer, channels, windows,
 };
+use crate::kernel_table::KernelTable;
 use crate::svm::{Svc, gamma_scale};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -43,12 +44,15 @@ pub struct Model {
     pub adapt_init: Option<RunningStats>,
 }
 
-/// The state of one recording's adaptive standardisation (nothing for a global model).
+/// One recording's decision state: its adaptive standardisation (nothing for a global model)
+/// and the machines' [`KernelTable`] with the last decision values.
 #[derive(Debug, Clone)]
 pub struct Session {
     stats: Option<(RunningStats, f64)>,
     last_start: Option<u64>,
     fs: f64,
+    table: KernelTable,
+    decisions: Vec<f64>,
 }
 
 impl Session {
@@ -583,7 +587,8 @@ impl Model {
             .collect()
     }
 
-    /// A recording's standardisation state (start it anew for every recording or stream).
+    /// A recording's decision state (start it anew for every recording or stream): its
+    /// standardisation and the machines' kernel table, built here once.
     pub fn session(&self) -> Session {
         Session {
             stats: match (self.adaptation, &self.adapt_init) {
@@ -592,12 +597,15 @@ impl Model {
             },
             last_start: None,
             fs: self.spec.fs,
+            table: KernelTable::new(&self.svc, self.selected.len()),
+            decisions: Vec::with_capacity(self.svc.machines.len()),
         }
     }
 
     /// Class and class probabilities (in `svc.classes` order) for a full feature vector, with
     /// the model's fixed standardisation only (a per-run model: its starting statistics, not
-    /// updated; see [`Self::classify_in`]).
+    /// updated; see [`Self::classify_in`]). Builds a session each call: a stream keeps one and
+    /// calls [`Self::classify_in`].
     pub fn classify(&self, features: &[f64]) -> Option<(i8, Vec<f64>)> {
         self.classify_in(&mut self.session(), features, 0)
     }
@@ -617,8 +625,14 @@ impl Model {
             .collect::<Option<_>>()?;
         session.prepare(&mut row, start);
         let z = self.scaler.apply(&row);
-        let d = self.svc.decisions(&z);
-        Some((self.svc.vote(&d), self.svc.probabilities_from(&d)?))
+        let Session {
+            table, decisions, ..
+        } = session;
+        table.decisions_into(&z, decisions)?;
+        Some((
+            self.svc.vote(decisions),
+            self.svc.probabilities_from(decisions)?,
+        ))
     }
 
     /// Writes the model as JSON.

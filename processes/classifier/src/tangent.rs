@@ -12,6 +12,7 @@
 //! per-run running standardisation of [`crate::adapt`] applied to these features: causal, from
 //! the windows seen so far.
 
+use crate::lanes::dot;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Features of `n` channels: n (n + 1) / 2.
@@ -35,12 +36,7 @@ pub fn covariance(x: &[Vec<f64>], start: usize, len: usize) -> Option<Vec<f64>> 
     let mut c = vec![0.0; n * n];
     for i in 0..n {
         for j in i..n {
-            let v = centred[i]
-                .iter()
-                .zip(&centred[j])
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / len as f64;
+            let v = dot(&centred[i], &centred[j]) / len as f64;
             c[i * n + j] = v;
             c[j * n + i] = v;
         }

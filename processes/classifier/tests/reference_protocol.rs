@@ -6,6 +6,7 @@
 use stack_classifier::cv::{Task, cross_validate};
 use stack_classifier::edf::EdfFile;
 use stack_classifier::features::{Extractor, FeatureSpec, Standardizer, channels, windows};
+use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::svm::{Svc, gamma_scale};
 use stack_golden::bmi::Golden;
 
@@ -84,10 +85,16 @@ fn svm_matches_sklearn_on_one_fold() {
     assert!((gamma - f.gamma).abs() <= 1e-12 * f.gamma);
     let yt: Vec<i8> = f.train_windows.iter().map(|&i| d.y[i]).collect();
     let svc = Svc::train(&xt, &yt, 1.0, gamma).unwrap();
+    // The online path's table (each support vector once) against the same golden values.
+    let mut table = KernelTable::new(&svc, xt[0].len());
+    let mut online = Vec::new();
     for (k, want) in f.decision_ovo_first40.iter().enumerate() {
-        let got = svc.decisions(&scaler.apply(&d.x[f.test_windows[k]]));
-        for (a, b) in got.iter().zip(want) {
+        let z = scaler.apply(&d.x[f.test_windows[k]]);
+        let got = svc.decisions(&z);
+        table.decisions_into(&z, &mut online).unwrap();
+        for ((a, o), b) in got.iter().zip(&online).zip(want) {
             assert!((a - b).abs() <= 5e-3, "test window {k}: {a} vs {b}");
+            assert!((o - b).abs() <= 5e-3, "test window {k}, table: {o} vs {b}");
         }
     }
     let agree = f
