@@ -40,30 +40,78 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 /// read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle is left
 /// as it was. False if a pivot is not positive (the matrix is not positive definite, or not
 /// finite).
+///
+/// Blocked by panels of eight columns: a panel is factorised left-looking within itself, then
+/// the trailing lower triangle takes the panel's rank-8 update in one pass per column
+/// ([`axpy_columns`]), which reads and writes each trailing column once per panel instead of
+/// once per column.
 pub fn cholesky(a: &mut [f64], n: usize) -> bool {
+    const PANEL: usize = 8;
     debug_assert!(a.len() >= n * n);
-    for k in 0..n {
-        let d = a[k + k * n];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let s = d.sqrt();
-        a[k + k * n] = s;
-        let inv = 1.0 / s;
-        for x in &mut a[k * n + k + 1..k * n + n] {
-            *x *= inv;
-        }
-        // Right-looking update of the trailing lower triangle, one column at a time.
-        for j in k + 1..n {
-            let ljk = a[j + k * n];
-            if ljk != 0.0 {
-                let (left, right) = a.split_at_mut(j * n);
-                let col_k = &left[k * n + j..k * n + n];
-                axpy(-ljk, col_k, &mut right[j..n]);
+    let mut kb = 0;
+    while kb < n {
+        let w = (n - kb).min(PANEL);
+        for k in kb..kb + w {
+            // The updates of this panel's earlier columns to column k (rows k..n).
+            for q in kb..k {
+                let lkq = a[k + q * n];
+                if lkq != 0.0 {
+                    let (left, right) = a.split_at_mut(k * n);
+                    axpy(-lkq, &left[q * n + k..q * n + n], &mut right[k..n]);
+                }
+            }
+            let d = a[k + k * n];
+            if !(d > 0.0 && d.is_finite()) {
+                return false;
+            }
+            let s = d.sqrt();
+            a[k + k * n] = s;
+            let inv = 1.0 / s;
+            for x in &mut a[k * n + k + 1..k * n + n] {
+                *x *= inv;
             }
         }
+        // Rank-w update of the trailing lower triangle, one column at a time.
+        for j in kb + w..n {
+            let (left, right) = a.split_at_mut(j * n);
+            let col = |q: usize| &left[q * n + j..q * n + n];
+            let coef = |q: usize| left[j + q * n];
+            let y = &mut right[j..n];
+            if w == PANEL {
+                axpy_columns::<PANEL>(
+                    std::array::from_fn(|q| -coef(kb + q)),
+                    std::array::from_fn(|q| col(kb + q)),
+                    y,
+                );
+            } else {
+                for q in kb..kb + w {
+                    axpy(-coef(q), col(q), y);
+                }
+            }
+        }
+        kb += w;
     }
     true
+}
+
+/// y += c0 x0 + c1 x1 + c2 x2 + c3 x3 (the four columns of one pass).
+#[inline]
+pub fn axpy4(c: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
+    axpy_columns(c, x, y)
+}
+
+/// y += sum_q c_q x_q over W columns in one pass over y.
+#[inline]
+pub fn axpy_columns<const W: usize>(c: [f64; W], x: [&[f64]; W], y: &mut [f64]) {
+    let n = y.len();
+    let x: [&[f64]; W] = std::array::from_fn(|q| &x[q][..n]);
+    for i in 0..n {
+        let mut s = 0.0;
+        for q in 0..W {
+            s += c[q] * x[q][i];
+        }
+        y[i] += s;
+    }
 }
 
 /// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
@@ -96,28 +144,73 @@ pub fn logdet_cholesky(l: &[f64], n: usize) -> f64 {
     2.0 * (0..n).map(|i| l[i + i * n].ln()).sum::<f64>()
 }
 
-/// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through L^{-1} in `tmp`
-/// (n x n scratch).
+/// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through U = L^{-T} in
+/// `tmp` (n x n scratch).
+///
+/// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, four
+/// earlier columns at a time ([`axpy4`]); then (L L')^{-1} = U U', whose 4 x 4 blocks are
+/// accumulated in registers over the columns where both block rows of U can be nonzero.
 pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
-    // Columns of X = L^{-1}: column j is the forward solve of e_j, zero above row j.
-    for j in 0..n {
-        let col = &mut tmp[j * n..(j + 1) * n];
+    for i in 0..n {
+        let (done, rest) = tmp.split_at_mut(i * n);
+        let col = &mut rest[..n];
         col.fill(0.0);
-        col[j] = 1.0;
-        for k in j..n {
-            let xk = col[k] / l[k + k * n];
-            col[k] = xk;
-            if xk != 0.0 {
-                axpy(-xk, &l[k * n + k + 1..k * n + n], &mut col[k + 1..n]);
+        col[i] = 1.0;
+        // U[:, k] is zero below row k: column k contributes to rows 0..=k only.
+        let mut k = 0;
+        while k + 4 <= i {
+            let u = |q: usize| &done[(k + q) * n..(k + q) * n + k + 4];
+            axpy4(
+                [
+                    -l[i + k * n],
+                    -l[i + (k + 1) * n],
+                    -l[i + (k + 2) * n],
+                    -l[i + (k + 3) * n],
+                ],
+                [u(0), u(1), u(2), u(3)],
+                &mut col[..k + 4],
+            );
+            k += 4;
+        }
+        for k in k..i {
+            axpy(
+                -l[i + k * n],
+                &done[k * n..k * n + k + 1],
+                &mut col[..k + 1],
+            );
+        }
+        let inv = 1.0 / l[i + i * n];
+        for x in &mut col[..=i] {
+            *x *= inv;
+        }
+    }
+    let u = &*tmp;
+    let n4 = n - n % 4;
+    for jb in (0..n4).step_by(4) {
+        for ib in (0..=jb).step_by(4) {
+            let mut acc = [[0.0f64; 4]; 4];
+            for c in jb..n {
+                let ui = &u[c * n + ib..c * n + ib + 4];
+                let uj = &u[c * n + jb..c * n + jb + 4];
+                for (q, accq) in acc.iter_mut().enumerate() {
+                    for r in 0..4 {
+                        accq[r] += ui[r] * uj[q];
+                    }
+                }
+            }
+            for (q, accq) in acc.iter().enumerate() {
+                for (r, &v) in accq.iter().enumerate() {
+                    out[ib + r + (jb + q) * n] = v;
+                    out[jb + q + (ib + r) * n] = v;
+                }
             }
         }
     }
-    // W = X' X: W_ij = sum_{k >= max(i, j)} X_ki X_kj, a dot of columns i and j.
-    for j in 0..n {
-        for i in j..n {
-            let w = dot(&tmp[i * n + i..(i + 1) * n], &tmp[j * n + i..(j + 1) * n]);
-            out[i + j * n] = w;
-            out[j + i * n] = w;
+    for j in n4..n {
+        for i in 0..=j {
+            let v: f64 = (j..n).map(|c| u[i + c * n] * u[j + c * n]).sum();
+            out[i + j * n] = v;
+            out[j + i * n] = v;
         }
     }
 }
@@ -139,9 +232,35 @@ pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// C = A B for A (m x k), B (k x p), C (m x p), all column-major.
+/// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Blocks of 4 x 4 of C are
+/// accumulated in registers over the whole inner dimension (four loads of A and four of B per
+/// sixteen products); the rows and columns beyond a multiple of four column by column.
 pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
-    for j in 0..p {
+    let (m4, p4) = (m - m % 4, p - p % 4);
+    for j in (0..p4).step_by(4) {
+        let bj: [&[f64]; 4] = std::array::from_fn(|q| &b[(j + q) * k..(j + q + 1) * k]);
+        for i in (0..m4).step_by(4) {
+            let mut acc = [[0.0f64; 4]; 4];
+            for l in 0..k {
+                let al = &a[l * m + i..l * m + i + 4];
+                for (q, accq) in acc.iter_mut().enumerate() {
+                    let blq = bj[q][l];
+                    for r in 0..4 {
+                        accq[r] += al[r] * blq;
+                    }
+                }
+            }
+            for (q, accq) in acc.iter().enumerate() {
+                c[i + (j + q) * m..i + (j + q) * m + 4].copy_from_slice(accq);
+            }
+        }
+        for (q, bq) in bj.iter().enumerate() {
+            for i in m4..m {
+                c[i + (j + q) * m] = (0..k).map(|l| a[i + l * m] * bq[l]).sum();
+            }
+        }
+    }
+    for j in p4..p {
         let cj = &mut c[j * m..(j + 1) * m];
         cj.fill(0.0);
         for l in 0..k {
@@ -158,6 +277,18 @@ pub fn gemm_tn(a: &[f64], k: usize, m: usize, b: &[f64], p: usize, c: &mut [f64]
     for j in 0..p {
         for i in 0..m {
             c[i + j * m] = dot(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
+        }
+    }
+}
+
+/// C = A' B for A and B of k x m where A' B is known to be symmetric (B = S A, S symmetric):
+/// the upper triangle's dot products, mirrored (half the work of [`gemm_tn`]).
+pub fn gemm_tn_symmetric(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) {
+    for j in 0..m {
+        for i in 0..=j {
+            let v = dot(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
+            c[i + j * m] = v;
+            c[j + i * m] = v;
         }
     }
 }
@@ -187,7 +318,7 @@ mod tests {
     /// Against nalgebra's own factorisation, inverse and solves (an independent implementation).
     #[test]
     fn kernels_match_nalgebra() {
-        for n in [1usize, 2, 5, 17, 40] {
+        for n in [1usize, 2, 4, 5, 8, 17, 40, 81] {
             let a = spd(n, n as u64);
             let mut l = from_nalgebra(&a);
             assert!(cholesky(&mut l, n));
@@ -226,7 +357,7 @@ mod tests {
                 .sum();
             assert!((ld - ldw).abs() < 1e-9 * ldw.abs().max(1.0));
             // Products.
-            let c = spd(n, 99).columns(0, n.min(3)).into_owned();
+            let c = spd(n, 99).columns(0, n.min(9)).into_owned();
             let p = c.ncols();
             let mut out = vec![0.0; n * p];
             gemm(a.as_slice(), n, n, c.as_slice(), p, &mut out);
@@ -234,6 +365,15 @@ mod tests {
             let mut out = vec![0.0; n * p];
             gemm_tn(a.as_slice(), n, n, c.as_slice(), p, &mut out);
             assert!((DMatrix::from_column_slice(n, p, &out) - a.transpose() * &c).amax() < 1e-12);
+            // C' A C with A symmetric, from C and A C.
+            let ac = &a * &c;
+            let mut out = vec![0.0; p * p];
+            gemm_tn_symmetric(c.as_slice(), n, p, ac.as_slice(), &mut out);
+            let want = c.transpose() * &ac;
+            assert!(
+                (DMatrix::from_column_slice(p, p, &out) - &want).amax()
+                    < 1e-12 * want.amax().max(1.0)
+            );
             let mut y = vec![0.0; n];
             gemv(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y.clone()) - &a * &b).amax() < 1e-12);

@@ -401,11 +401,13 @@ impl MinimaxRt {
             w.grad[nb + i] += dense::dot(&self.uv[i * nv..(i + 1) * nv], &w.nvec);
         }
         // Hessian in v: 2t (Ev'Ev + M'S^{-1}M) + Uv' diag(1/sp^2 + 1/sm^2) Uv.
-        dense::gemm_tn(&self.m, m, nv, &w.y, nv, &mut w.vv);
+        dense::gemm_tn_symmetric(&self.m, m, nv, &w.y, &mut w.vv);
+        for i in 0..nv {
+            w.nvec[i] = 1.0 / (w.sp[i] * w.sp[i]) + 1.0 / (w.sm[i] * w.sm[i]);
+        }
         for j in 0..nv {
             for i in 0..nv {
-                w.du[i + j * nv] =
-                    self.uv[i + j * nv] * (1.0 / (w.sp[i] * w.sp[i]) + 1.0 / (w.sm[i] * w.sm[i]));
+                w.du[i + j * nv] = self.uv[i + j * nv] * w.nvec[i];
             }
         }
         for j in 0..nv {
