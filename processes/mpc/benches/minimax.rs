@@ -6,7 +6,8 @@
 //! loop (the nominal QP's active set warm-starts from the previous step's solution).
 //! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs a few steps);
 //! `cargo bench -p stack-mpc --bench minimax -- minimax-rt` runs only the rows whose name contains
-//! the filter (the Clarabel baseline always runs, for the ratios).
+//! the filter (the Clarabel baseline always runs, for the ratios). Where the CPU has AVX2 and
+//! FMA, minimax-rt also runs with the portable build of the dense kernels (`dense::force_portable`).
 
 use stack_config::Controller;
 use stack_mpc::Solution;
@@ -115,6 +116,23 @@ fn main() {
         if wanted("minimax-rt, barrier Newton") {
             let r = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
             print("minimax-rt, barrier Newton", n, &r, &clarabel);
+            if stack_mpc::dense::wide() {
+                // The same solves with the portable kernels (SSE2, no FMA), for the ratio.
+                stack_mpc::dense::force_portable(true);
+                let p = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
+                stack_mpc::dense::force_portable(false);
+                print(
+                    "minimax-rt, barrier Newton, portable kernels",
+                    n,
+                    &p,
+                    &clarabel,
+                );
+                println!(
+                    "| minimax-rt AVX2 + FMA kernels / portable | {n} | {:.3} | | {:.3} | | | |",
+                    r.median / p.median,
+                    r.cpu / p.cpu
+                );
+            }
         }
         // The reference formulation on Clarabel's PSD cone (side 8N + 1): seconds at N = 10; at
         // N = 20 (side 161) one solve takes minutes, so it is not run here.

@@ -1,51 +1,155 @@
 //! Small dense linear algebra on column-major slices, without allocation: the kernels of the
-//! specialised solvers (minimax-rt's barrier Newton steps, the nominal QP's active-set steps),
-//! whose matrices are a few dozen rows and are factorised many times per MPC step.
+//! specialised solvers (minimax-rt's and minimax-exact's barrier Newton steps, the nominal QP's
+//! active-set steps), whose matrices are a few dozen rows and are factorised many times per MPC
+//! step.
 //!
-//! A matrix of n rows is a slice with element (i, j) at `i + j * n`. Loops run over contiguous
-//! columns (axpy) or use several accumulators (dot), so the compiler vectorises them.
+//! A matrix of n rows is a slice with element (i, j) at `i + j * n`. The products accumulate
+//! 4 x 4 blocks in registers and the Cholesky factorisation updates in panels, so the compiler
+//! vectorises them. Each public kernel is one generic body compiled twice: portable (SSE2
+//! multiply and add), and with AVX2 and fused multiply-add, taken at run time when the CPU has
+//! them ([`wide`]). Fused products round once instead of twice, so the two differ in the last
+//! bits only; the tests check both against nalgebra.
 
-/// Dot product of two equally long slices (four accumulators).
+/// One multiply-add, a b + c: two roundings ([`Plain`]) or one ([`Fused`]).
+trait MulAdd {
+    fn mul_add(a: f64, b: f64, c: f64) -> f64;
+}
+
+/// a b + c as a multiply and an add (every x86-64 CPU).
+struct Plain;
+
+/// a b + c as one fused instruction (with `target_feature = "fma"`; elsewhere a slow call).
+struct Fused;
+
+impl MulAdd for Plain {
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+}
+
+impl MulAdd for Fused {
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+}
+
+/// Set by [`force_portable`]: the kernels run their portable build even where the CPU has AVX2.
+static PORTABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// True when the kernels run their AVX2 + FMA build (the CPU's features are checked once, then
+/// a load).
+pub fn wide() -> bool {
+    if PORTABLE.load(std::sync::atomic::Ordering::Relaxed) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Runs every kernel of this process in its portable build from now on (`true`), or lets them
+/// take the AVX2 + FMA build again where the CPU has it (`false`): for the benchmark, which
+/// times both in one run. Results differ in the last bits only.
+pub fn force_portable(on: bool) {
+    PORTABLE.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// A public kernel that runs its generic body `$body` as the AVX2 + FMA build when the CPU has
+/// it, else the portable one.
+macro_rules! dispatched {
+    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:ident;) => {
+        $(#[$doc])*
+        pub fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                fn build($($arg: $ty),*) $(-> $ret)? {
+                    $body::<Fused>($($arg),*)
+                }
+                if wide() {
+                    // SAFETY: `wide` checked that this CPU has AVX2 and FMA.
+                    return unsafe { build($($arg),*) };
+                }
+            }
+            $body::<Plain>($($arg),*)
+        }
+    };
+}
+
+/// Dot product of two equally long slices (four accumulators; portable, for the short loops
+/// of the callers).
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    dot_in::<Plain>(a, b)
+}
+
+#[inline(always)]
+fn dot_in<A: MulAdd>(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+    let (ha, ta) = a.as_chunks::<4>();
+    let (hb, tb) = b.as_chunks::<4>();
+    for (x, y) in ha.iter().zip(hb) {
+        for l in 0..4 {
+            acc[l] = A::mul_add(x[l], y[l], acc[l]);
+        }
     }
-    let tail: f64 = ca
-        .remainder()
+    let tail = ta
         .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
+        .zip(tb)
+        .fold(0.0, |s, (x, y)| A::mul_add(*x, *y, s));
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// y += alpha x.
+/// y += alpha x (portable, for the short loops of the callers).
 #[inline]
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    axpy_in::<Plain>(alpha, x, y)
+}
+
+#[inline(always)]
+fn axpy_in<A: MulAdd>(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
+        *yi = A::mul_add(alpha, *xi, *yi);
     }
 }
 
-/// In-place Cholesky factorisation of the n x n symmetric matrix in `a` (its lower triangle is
-/// read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle is left
-/// as it was. False if a pivot is not positive (the matrix is not positive definite, or not
-/// finite).
-///
-/// Blocked by panels of eight columns: a panel is factorised left-looking within itself, then
-/// the trailing lower triangle takes the panel's rank-8 update in one pass per column
-/// ([`axpy_columns`]), which reads and writes each trailing column once per panel instead of
-/// once per column.
-pub fn cholesky(a: &mut [f64], n: usize) -> bool {
+/// y += sum_q c_q x_q over W columns in one pass over y.
+#[inline(always)]
+fn axpy_columns<A: MulAdd, const W: usize>(c: [f64; W], x: [&[f64]; W], y: &mut [f64]) {
+    let n = y.len();
+    let x: [&[f64]; W] = std::array::from_fn(|q| &x[q][..n]);
+    for i in 0..n {
+        let mut s = y[i];
+        for q in 0..W {
+            s = A::mul_add(c[q], x[q][i], s);
+        }
+        y[i] = s;
+    }
+}
+
+dispatched! {
+    /// In-place Cholesky factorisation of the n x n symmetric matrix in `a` (its lower triangle
+    /// is read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle
+    /// is left as it was. False if a pivot is not positive (the matrix is not positive
+    /// definite, or not finite).
+    ///
+    /// Blocked by panels of eight columns: a panel is factorised left-looking within itself,
+    /// then the trailing lower triangle takes the panel's rank-8 update in one pass per column,
+    /// which reads and writes each trailing column once per panel instead of once per column.
+    pub fn cholesky(a: &mut [f64], n: usize) -> bool = cholesky_in;
+}
+
+#[inline(always)]
+fn cholesky_in<A: MulAdd>(a: &mut [f64], n: usize) -> bool {
     const PANEL: usize = 8;
     debug_assert!(a.len() >= n * n);
     let mut kb = 0;
@@ -57,7 +161,7 @@ pub fn cholesky(a: &mut [f64], n: usize) -> bool {
                 let lkq = a[k + q * n];
                 if lkq != 0.0 {
                     let (left, right) = a.split_at_mut(k * n);
-                    axpy(-lkq, &left[q * n + k..q * n + n], &mut right[k..n]);
+                    axpy_in::<A>(-lkq, &left[q * n + k..q * n + n], &mut right[k..n]);
                 }
             }
             let d = a[k + k * n];
@@ -78,14 +182,14 @@ pub fn cholesky(a: &mut [f64], n: usize) -> bool {
             let coef = |q: usize| left[j + q * n];
             let y = &mut right[j..n];
             if w == PANEL {
-                axpy_columns::<PANEL>(
+                axpy_columns::<A, PANEL>(
                     std::array::from_fn(|q| -coef(kb + q)),
                     std::array::from_fn(|q| col(kb + q)),
                     y,
                 );
             } else {
                 for q in kb..kb + w {
-                    axpy(-coef(q), col(q), y);
+                    axpy_in::<A>(-coef(q), col(q), y);
                 }
             }
         }
@@ -94,49 +198,44 @@ pub fn cholesky(a: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// y += c0 x0 + c1 x1 + c2 x2 + c3 x3 (the four columns of one pass).
-#[inline]
-pub fn axpy4(c: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
-    axpy_columns(c, x, y)
-}
-
-/// y += sum_q c_q x_q over W columns in one pass over y.
-#[inline]
-pub fn axpy_columns<const W: usize>(c: [f64; W], x: [&[f64]; W], y: &mut [f64]) {
-    let n = y.len();
-    let x: [&[f64]; W] = std::array::from_fn(|q| &x[q][..n]);
-    for i in 0..n {
-        let mut s = 0.0;
-        for q in 0..W {
-            s += c[q] * x[q][i];
-        }
-        y[i] += s;
-    }
-}
-
 /// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
 pub fn solve_lower(l: &[f64], n: usize, b: &mut [f64]) {
+    solve_lower_in::<Plain>(l, n, b)
+}
+
+#[inline(always)]
+fn solve_lower_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
     for j in 0..n {
         let yj = b[j] / l[j + j * n];
         b[j] = yj;
         if yj != 0.0 {
-            axpy(-yj, &l[j * n + j + 1..j * n + n], &mut b[j + 1..n]);
+            axpy_in::<A>(-yj, &l[j * n + j + 1..j * n + n], &mut b[j + 1..n]);
         }
     }
 }
 
 /// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n).
 pub fn solve_lower_transposed(l: &[f64], n: usize, b: &mut [f64]) {
+    solve_lower_transposed_in::<Plain>(l, n, b)
+}
+
+#[inline(always)]
+fn solve_lower_transposed_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
     for j in (0..n).rev() {
-        let s = dot(&l[j * n + j + 1..j * n + n], &b[j + 1..n]);
+        let s = dot_in::<A>(&l[j * n + j + 1..j * n + n], &b[j + 1..n]);
         b[j] = (b[j] - s) / l[j + j * n];
     }
 }
 
-/// Solves (L L') x = b in place.
-pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) {
-    solve_lower(l, n, b);
-    solve_lower_transposed(l, n, b);
+dispatched! {
+    /// Solves (L L') x = b in place.
+    pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) = solve_cholesky_in;
+}
+
+#[inline(always)]
+fn solve_cholesky_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
+    solve_lower_in::<A>(l, n, b);
+    solve_lower_transposed_in::<A>(l, n, b);
 }
 
 /// log det(L L') = 2 sum log L_ii.
@@ -144,36 +243,36 @@ pub fn logdet_cholesky(l: &[f64], n: usize) -> f64 {
     2.0 * (0..n).map(|i| l[i + i * n].ln()).sum::<f64>()
 }
 
-/// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through U = L^{-T} in
-/// `tmp` (n x n scratch).
-///
-/// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, four
-/// earlier columns at a time ([`axpy4`]); then (L L')^{-1} = U U', whose 4 x 4 blocks are
-/// accumulated in registers over the columns where both block rows of U can be nonzero.
-pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
+dispatched! {
+    /// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through U = L^{-T} in
+    /// `tmp` (n x n scratch).
+    ///
+    /// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, eight
+    /// earlier columns at a time; then (L L')^{-1} = U U', whose 4 x 4 blocks are accumulated
+    /// in registers over the columns where both block rows of U can be nonzero.
+    pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) = inverse_cholesky_in;
+}
+
+#[inline(always)]
+fn inverse_cholesky_in<A: MulAdd>(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
     for i in 0..n {
         let (done, rest) = tmp.split_at_mut(i * n);
         let col = &mut rest[..n];
         col.fill(0.0);
         col[i] = 1.0;
         // U[:, k] is zero below row k: column k contributes to rows 0..=k only.
+        const W: usize = 8;
         let mut k = 0;
-        while k + 4 <= i {
-            let u = |q: usize| &done[(k + q) * n..(k + q) * n + k + 4];
-            axpy4(
-                [
-                    -l[i + k * n],
-                    -l[i + (k + 1) * n],
-                    -l[i + (k + 2) * n],
-                    -l[i + (k + 3) * n],
-                ],
-                [u(0), u(1), u(2), u(3)],
-                &mut col[..k + 4],
+        while k + W <= i {
+            axpy_columns::<A, W>(
+                std::array::from_fn(|q| -l[i + (k + q) * n]),
+                std::array::from_fn(|q| &done[(k + q) * n..(k + q) * n + k + W]),
+                &mut col[..k + W],
             );
-            k += 4;
+            k += W;
         }
         for k in k..i {
-            axpy(
+            axpy_in::<A>(
                 -l[i + k * n],
                 &done[k * n..k * n + k + 1],
                 &mut col[..k + 1],
@@ -194,33 +293,39 @@ pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
                 let uj = &u[c * n + jb..c * n + jb + 4];
                 for (q, accq) in acc.iter_mut().enumerate() {
                     for r in 0..4 {
-                        accq[r] += ui[r] * uj[q];
+                        accq[r] = A::mul_add(ui[r], uj[q], accq[r]);
                     }
                 }
             }
             for (q, accq) in acc.iter().enumerate() {
-                for (r, &v) in accq.iter().enumerate() {
-                    out[ib + r + (jb + q) * n] = v;
-                    out[jb + q + (ib + r) * n] = v;
-                }
+                out[ib + (jb + q) * n..ib + (jb + q) * n + 4].copy_from_slice(accq);
             }
         }
     }
     for j in n4..n {
         for i in 0..=j {
-            let v: f64 = (j..n).map(|c| u[i + c * n] * u[j + c * n]).sum();
-            out[i + j * n] = v;
-            out[j + i * n] = v;
+            out[i + j * n] = (j..n).fold(0.0, |s, c| A::mul_add(u[i + c * n], u[j + c * n], s));
+        }
+    }
+    // The lower triangle from the upper.
+    for j in 0..n {
+        for i in j + 1..n {
+            out[i + j * n] = out[j + i * n];
         }
     }
 }
 
-/// y = A x for A of `rows` x `cols` (column-major).
-pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+dispatched! {
+    /// y = A x for A of `rows` x `cols` (column-major).
+    pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) = gemv_in;
+}
+
+#[inline(always)]
+fn gemv_in<A: MulAdd>(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     y[..rows].fill(0.0);
     for (j, &xj) in x.iter().enumerate().take(cols) {
         if xj != 0.0 {
-            axpy(xj, &a[j * rows..(j + 1) * rows], &mut y[..rows]);
+            axpy_in::<A>(xj, &a[j * rows..(j + 1) * rows], &mut y[..rows]);
         }
     }
 }
@@ -232,10 +337,15 @@ pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Blocks of 4 x 4 of C are
-/// accumulated in registers over the whole inner dimension (four loads of A and four of B per
-/// sixteen products); the rows and columns beyond a multiple of four column by column.
-pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
+dispatched! {
+    /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Blocks of 4 x 4 of C are
+    /// accumulated in registers over the whole inner dimension (four loads of A and four of B
+    /// per sixteen products); the rows and columns beyond a multiple of four one by one.
+    pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
+}
+
+#[inline(always)]
+fn gemm_in<A: MulAdd>(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
     let (m4, p4) = (m - m % 4, p - p % 4);
     for j in (0..p4).step_by(4) {
         let bj: [&[f64]; 4] = std::array::from_fn(|q| &b[(j + q) * k..(j + q + 1) * k]);
@@ -246,7 +356,7 @@ pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
                 for (q, accq) in acc.iter_mut().enumerate() {
                     let blq = bj[q][l];
                     for r in 0..4 {
-                        accq[r] += al[r] * blq;
+                        accq[r] = A::mul_add(al[r], blq, accq[r]);
                     }
                 }
             }
@@ -256,7 +366,7 @@ pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
         }
         for (q, bq) in bj.iter().enumerate() {
             for i in m4..m {
-                c[i + (j + q) * m] = (0..k).map(|l| a[i + l * m] * bq[l]).sum();
+                c[i + (j + q) * m] = (0..k).fold(0.0, |s, l| A::mul_add(a[i + l * m], bq[l], s));
             }
         }
     }
@@ -266,7 +376,7 @@ pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
         for l in 0..k {
             let blj = b[l + j * k];
             if blj != 0.0 {
-                axpy(blj, &a[l * m..(l + 1) * m], cj);
+                axpy_in::<A>(blj, &a[l * m..(l + 1) * m], cj);
             }
         }
     }
@@ -281,12 +391,17 @@ pub fn gemm_tn(a: &[f64], k: usize, m: usize, b: &[f64], p: usize, c: &mut [f64]
     }
 }
 
-/// C = A' B for A and B of k x m where A' B is known to be symmetric (B = S A, S symmetric):
-/// the upper triangle's dot products, mirrored (half the work of [`gemm_tn`]).
-pub fn gemm_tn_symmetric(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) {
+dispatched! {
+    /// C = A' B for A and B of k x m where A' B is known to be symmetric (B = S A, S
+    /// symmetric): the upper triangle's dot products, mirrored (half the work of [`gemm_tn`]).
+    pub fn gemm_tn_symmetric(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) = gemm_tn_symmetric_in;
+}
+
+#[inline(always)]
+fn gemm_tn_symmetric_in<A: MulAdd>(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) {
     for j in 0..m {
         for i in 0..=j {
-            let v = dot(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
+            let v = dot_in::<A>(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
             c[i + j * m] = v;
             c[j + i * m] = v;
         }
@@ -315,13 +430,31 @@ mod tests {
         &a * a.transpose() + DMatrix::identity(n, n) * 0.1
     }
 
-    /// Against nalgebra's own factorisation, inverse and solves (an independent implementation).
+    /// Against nalgebra's own factorisation, inverse and solves (an independent implementation),
+    /// both builds: portable and fused (the fused one runs here as `f64::mul_add` calls where the
+    /// CPU lacks FMA, so both are checked on any machine), and the public dispatch.
     #[test]
     fn kernels_match_nalgebra() {
+        check::<Plain>();
+        check::<Fused>();
+        let a = spd(17, 3);
+        let mut l = from_nalgebra(&a);
+        assert!(cholesky(&mut l, 17));
+        let mut p = from_nalgebra(&a);
+        assert!(cholesky_in::<Plain>(&mut p, 17));
+        let d = l
+            .iter()
+            .zip(&p)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-12, "dispatched vs portable: {d}");
+    }
+
+    fn check<A: MulAdd>() {
         for n in [1usize, 2, 4, 5, 8, 17, 40, 81] {
             let a = spd(n, n as u64);
             let mut l = from_nalgebra(&a);
-            assert!(cholesky(&mut l, n));
+            assert!(cholesky_in::<A>(&mut l, n));
             let want = a.clone().cholesky().unwrap();
             let wl = want.l();
             for j in 0..n {
@@ -334,7 +467,7 @@ mod tests {
             }
             let b = DVector::from_fn(n, |i, _| (i as f64 * 0.7).sin());
             let mut x = b.as_slice().to_vec();
-            solve_cholesky(&l, n, &mut x);
+            solve_cholesky_in::<A>(&l, n, &mut x);
             let xw = want.solve(&b);
             let err = (DVector::from_vec(x) - &xw).amax();
             assert!(
@@ -343,7 +476,7 @@ mod tests {
                 xw.amax()
             );
             let (mut tmp, mut inv) = (vec![0.0; n * n], vec![0.0; n * n]);
-            inverse_cholesky(&l, n, &mut tmp, &mut inv);
+            inverse_cholesky_in::<A>(&l, n, &mut tmp, &mut inv);
             let iw = want.inverse();
             assert!(
                 (DMatrix::from_column_slice(n, n, &inv) - &iw).amax() <= 1e-9 * iw.amax().max(1.0)
@@ -360,7 +493,7 @@ mod tests {
             let c = spd(n, 99).columns(0, n.min(9)).into_owned();
             let p = c.ncols();
             let mut out = vec![0.0; n * p];
-            gemm(a.as_slice(), n, n, c.as_slice(), p, &mut out);
+            gemm_in::<A>(a.as_slice(), n, n, c.as_slice(), p, &mut out);
             assert!((DMatrix::from_column_slice(n, p, &out) - &a * &c).amax() < 1e-12);
             let mut out = vec![0.0; n * p];
             gemm_tn(a.as_slice(), n, n, c.as_slice(), p, &mut out);
@@ -368,14 +501,14 @@ mod tests {
             // C' A C with A symmetric, from C and A C.
             let ac = &a * &c;
             let mut out = vec![0.0; p * p];
-            gemm_tn_symmetric(c.as_slice(), n, p, ac.as_slice(), &mut out);
+            gemm_tn_symmetric_in::<A>(c.as_slice(), n, p, ac.as_slice(), &mut out);
             let want = c.transpose() * &ac;
             assert!(
                 (DMatrix::from_column_slice(p, p, &out) - &want).amax()
                     < 1e-12 * want.amax().max(1.0)
             );
             let mut y = vec![0.0; n];
-            gemv(a.as_slice(), n, n, b.as_slice(), &mut y);
+            gemv_in::<A>(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y.clone()) - &a * &b).amax() < 1e-12);
             gemv_t(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y) - a.transpose() * &b).amax() < 1e-12);

@@ -170,6 +170,8 @@ struct Work {
     vv: Vec<f64>,
     /// 2N x nv scratch.
     du: Vec<f64>,
+    /// Uv' diag(1/sp^2 + 1/sm^2) Uv (nv x nv).
+    lin: Vec<f64>,
     nvec: Vec<f64>,
 }
 
@@ -194,6 +196,7 @@ impl Work {
             step: vec![0.0; nz],
             vv: vec![0.0; nv * nv],
             du: vec![0.0; nv * nv],
+            lin: vec![0.0; nv * nv],
             nvec: vec![0.0; nv],
         }
     }
@@ -410,9 +413,10 @@ impl MinimaxRt {
                 w.du[i + j * nv] = self.uv[i + j * nv] * w.nvec[i];
             }
         }
+        dense::gemm_tn_symmetric(&self.uv, nv, nv, &w.du, &mut w.lin);
         for j in 0..nv {
             for i in 0..=j {
-                let lin = dense::dot(&self.uv[i * nv..(i + 1) * nv], &w.du[j * nv..(j + 1) * nv]);
+                let lin = w.lin[i + j * nv];
                 let hv = 2.0
                     * t
                     * (self.evtev[i + j * nv] + 0.5 * (w.vv[i + j * nv] + w.vv[j + i * nv]))
