@@ -32,9 +32,9 @@
 //! each increase, computed from the factorisation of the last Newton step and scaled for a path
 //! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
 //! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
-//! (A copy of the barrier loop compiled for AVX2, dispatched at run time, was measured against
-//! this portable build in the same bench run and left out: no faster at N = 5, 10 or 20; the
-//! kernels' short column loops do not gain from wider vectors.)
+//! The kernels accumulate 4 x 4 blocks in registers and run an AVX2 + FMA build where the CPU
+//! has it ([`crate::dense`]); an earlier AVX2 copy of the unblocked (axpy) kernels gained
+//! nothing, as their loads and stores, not their arithmetic, bounded them.
 //!
 //! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
 //! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
