@@ -318,7 +318,7 @@ fn newton_step_matches_finite_differences_with(settings: Settings, guide: Option
     let tb = 0.3;
     let ev = ipm.eval(&x, &d).unwrap();
     let m0 = tb * ev.f + ev.phi;
-    let (step, l2) = ipm.newton_step(&x, &ev, tb).expect("positive definite");
+    let (step, l2, _) = ipm.newton_step(&x, &ev, tb).expect("positive definite");
     let at = |h: f64| {
         let c = Point {
             y: &x.y + h * &step.y,
@@ -350,4 +350,39 @@ fn newton_step_matches_finite_differences_with(settings: Settings, guide: Option
     };
     let bad_slope = (c(h) - c(-h)) / (2.0 * h);
     assert!((bad_slope + l2).abs() > 1e-2 * l2, "{bad_slope} vs {}", -l2);
+    tangent_solves_the_path_equation(&ipm, &x, &d, tb);
+}
+
+/// The predictor's tangent T = -H^{-1} grad f (from the Newton step's factorisation): along T
+/// the merit's curvature T'HT (finite differences) equals -T' grad f (f's exact slope along T,
+/// `objective_change`); a tangent with its largest component doubled does not (the negative
+/// control).
+fn tangent_solves_the_path_equation(ipm: &ExactIpm, x: &Point, d: &Step, tb: f64) {
+    let ev = ipm.eval(x, d).unwrap();
+    let (_, _, tangent) = ipm.newton_step(x, &ev, tb).expect("positive definite");
+    // Steps of 1e-4 of the point's own size along T.
+    let size = |p: &Point| (p.y.norm_squared() + p.t.norm_squared()).sqrt();
+    let h = 1e-4 * size(x) / size(&tangent);
+    let mismatch = |dir: &Point| {
+        let at = |h: f64| {
+            let c = Point {
+                y: &x.y + h * &dir.y,
+                t: &x.t + h * &dir.t,
+            };
+            ipm.merit(&c, d, tb).unwrap()
+        };
+        let curvature = (at(h) - 2.0 * at(0.0) + at(-h)) / (h * h);
+        let (f_slope, _) = ipm.objective_change(&ev, dir);
+        (curvature + f_slope).abs() / f_slope.abs()
+    };
+    let m = mismatch(&tangent);
+    assert!(
+        m <= 1e-2,
+        "tangent: curvature vs -slope of f, relative mismatch {m}"
+    );
+    let mut bad = tangent.clone();
+    let big = bad.y.iamax();
+    bad.y[big] *= 2.0;
+    let mb = mismatch(&bad);
+    assert!(mb > 5e-2, "perturbed tangent still matches: {mb}");
 }
