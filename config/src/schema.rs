@@ -548,6 +548,11 @@ pub struct ProcessSpec {
     /// No heartbeat (stats sample) for longer than this: the process hangs, ms.
     #[serde(default = "default_hang_timeout_ms")]
     pub hang_timeout_ms: f64,
+    /// No first heartbeat this long after the spawn: the process hangs while starting, ms (its
+    /// start-up: loading models and controller files, bringing up a bus, is slower than a
+    /// period; `hang_timeout_ms` applies from the first heartbeat on).
+    #[serde(default = "default_startup_timeout_ms")]
+    pub startup_timeout_ms: f64,
     /// What the launcher does with a hung process.
     #[serde(default)]
     pub on_hang: HangPolicy,
@@ -579,6 +584,9 @@ fn default_backoff_ms() -> f64 {
 }
 fn default_hang_timeout_ms() -> f64 {
     1000.0
+}
+fn default_startup_timeout_ms() -> f64 {
+    10_000.0
 }
 
 impl WheelchairConfig {

@@ -231,7 +231,7 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
     )
     .unwrap();
     let extra = |spec: &str| format!("\n[processes.extra]\nrestart = \"never\"\n{spec}\n");
-    let cases: [(String, &str, &str); 6] = [
+    let cases: [(String, &str, &str); 7] = [
         (
             extra("binary = \"\""),
             "processes.extra.binary",
@@ -251,6 +251,11 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
             extra("binary = \"x\"\nhang_timeout_ms = nan"),
             "processes.extra.hang_timeout_ms",
             "a NaN hang timeout",
+        ),
+        (
+            extra("binary = \"x\"\nstartup_timeout_ms = 10.0"),
+            "processes.extra.startup_timeout_ms",
+            "a start-up timeout below 50 ms",
         ),
         (
             "\n[launcher]\nstop_timeout_ms = 0.0\nstatus_interval_ms = 1000.0\n".into(),

@@ -283,6 +283,12 @@ fn processes(
             50.0,
             3_600_000.0,
         )?;
+        c.in_range(
+            &format!("processes.{name}.startup_timeout_ms"),
+            spec.startup_timeout_ms,
+            50.0,
+            3_600_000.0,
+        )?;
         if spec.max_restarts > 1000 {
             return Err(ConfigError::invalid(
                 file,

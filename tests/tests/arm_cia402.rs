@@ -108,13 +108,13 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
     assert!(left.is_empty(), "bus sockets left behind: {left:?}");
 }
 
-/// The driver restarts after 2 s, so a torque left on by the drive would stay on that long. Its
-/// hang timeout is 5 s, not the default 1 s: on a loaded 2-core machine the restarted driver once
-/// sent no heartbeat for over 1 s after its start (the launcher then killed it as hung and the
-/// counts below were off); this test is about the drives' RPDO timeout, not hang detection.
+/// The driver restarts after 2 s, so a torque left on by the drive would stay on that long. (On a
+/// loaded 2-core machine the restarted driver once sent its first heartbeat over 1 s after its
+/// start; the launcher, which then counted the hang timeout from the spawn, killed it as hung.
+/// The first heartbeat now has `startup_timeout_ms`, 10 s by default.)
 const RESTART_LATER: (&str, &str) = (
     "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"never\"",
-    "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 2000.0\nhang_timeout_ms = 5000.0",
+    "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 2000.0",
 );
 
 /// Launches `cfg` for 7 s, SIGKILLs the driver 3 s after it started (the drives are enabled

@@ -1,6 +1,7 @@
 //! Liveness: a process that is alive but stopped publishing heartbeats (its stats samples) for
-//! longer than its `hang_timeout_ms` hangs (SIGSTOP, a deadlock, a livelock). Pure bookkeeping:
-//! the supervisor feeds it the heartbeats it saw and acts on what it reports.
+//! longer than its `hang_timeout_ms` hangs (SIGSTOP, a deadlock, a livelock); before its first
+//! heartbeat it has `startup_timeout_ms` from the spawn (loading a model, bringing up a bus).
+//! Pure bookkeeping: the supervisor feeds it the heartbeats it saw and acts on what it reports.
 
 use std::time::{Duration, Instant};
 
@@ -8,6 +9,8 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone)]
 pub struct Liveness {
     timeout: Duration,
+    /// From the spawn to the first heartbeat.
+    startup: Duration,
     /// When the current run was spawned or last seen alive.
     last: Option<Instant>,
     /// Since when it hangs.
@@ -28,17 +31,28 @@ pub enum Change {
 }
 
 impl Liveness {
-    /// A process whose hang timeout is `timeout`.
-    pub fn new(timeout: Duration) -> Self {
+    /// A process whose hang timeout is `timeout` and whose first heartbeat is due `startup`
+    /// after its spawn.
+    pub fn new(timeout: Duration, startup: Duration) -> Self {
         Self {
             timeout,
+            startup,
             last: None,
             hung_since: None,
             hangs: 0,
         }
     }
 
-    /// A new run started at `at` (the timeout counts from there until its first heartbeat).
+    /// The liveness of a process with these settings.
+    pub fn of(spec: &stack_config::ProcessSpec) -> Self {
+        Self::new(
+            Duration::from_secs_f64(spec.hang_timeout_ms * 1e-3),
+            Duration::from_secs_f64(spec.startup_timeout_ms * 1e-3),
+        )
+    }
+
+    /// A new run started at `at` (the start-up timeout counts from there until its first
+    /// heartbeat).
     pub fn spawned(&mut self, at: Instant) {
         self.last = Some(at);
         self.hung_since = None;
@@ -56,8 +70,12 @@ impl Liveness {
         let Some(spawned) = self.last else {
             return Change::None;
         };
-        let last = seen.map_or(spawned, |s| s.max(spawned));
-        let silent = now.saturating_duration_since(last) > self.timeout;
+        // A heartbeat older than the spawn is the previous run's.
+        let (last, timeout) = match seen.filter(|&s| s >= spawned) {
+            Some(s) => (s, self.timeout),
+            None => (spawned, self.startup),
+        };
+        let silent = now.saturating_duration_since(last) > timeout;
         match (silent, self.hung_since) {
             (true, None) => {
                 self.hung_since = Some(last);
@@ -81,7 +99,7 @@ mod tests {
     fn silence_beyond_the_timeout_is_a_hang_and_heartbeats_end_it() {
         let t0 = Instant::now();
         let ms = Duration::from_millis;
-        let mut l = Liveness::new(ms(1000));
+        let mut l = Liveness::new(ms(1000), ms(1000));
         assert_eq!(
             l.check(None, t0),
             Change::None,
@@ -107,5 +125,34 @@ mod tests {
             Change::None,
             "ended: not watched"
         );
+    }
+
+    /// Before the first heartbeat the start-up timeout applies (a slow start is not a hang,
+    /// a start that never heartbeats is); from the first heartbeat on, the hang timeout.
+    #[test]
+    fn the_first_heartbeat_has_the_start_up_timeout() {
+        let t0 = Instant::now();
+        let ms = Duration::from_millis;
+        let mut l = Liveness::new(ms(1000), ms(5000));
+        l.spawned(t0);
+        assert_eq!(l.check(None, t0 + ms(3000)), Change::None, "still starting");
+        assert_eq!(l.check(Some(t0 + ms(3500)), t0 + ms(4000)), Change::None);
+        assert_eq!(
+            l.check(Some(t0 + ms(3500)), t0 + ms(4600)),
+            Change::Hung,
+            "after the first heartbeat, 1 s of silence is a hang"
+        );
+        let mut l = Liveness::new(ms(1000), ms(5000));
+        l.spawned(t0);
+        assert_eq!(l.check(None, t0 + ms(4900)), Change::None);
+        assert_eq!(
+            l.check(None, t0 + ms(5100)),
+            Change::Hung,
+            "no first heartbeat within the start-up timeout"
+        );
+        // A restart starts the start-up timeout again; the old run's heartbeat does not count.
+        l.spawned(t0 + ms(6000));
+        assert_eq!(l.check(Some(t0 + ms(5500)), t0 + ms(9000)), Change::None);
+        assert_eq!(l.check(Some(t0 + ms(5500)), t0 + ms(11_100)), Change::Hung);
     }
 }

@@ -102,13 +102,14 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             max_restarts: 0,
             backoff_ms: 100.0,
             hang_timeout_ms: 2000.0,
+            startup_timeout_ms: 10_000.0,
             on_hang: HangPolicy::Wait,
             realtime: None,
         };
         let path = binaries::resolve(&opts.file, stack_config::RECORDER_PROCESS, &spec)?;
         procs.push(Proc {
             name: stack_config::RECORDER_PROCESS.into(),
-            liveness: Liveness::new(secs(spec.hang_timeout_ms * 1e-3)),
+            liveness: Liveness::of(&spec),
             spec,
             path,
             child: None,
@@ -127,7 +128,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             restarts: 0,
             restart_at: None,
             exits: Vec::new(),
-            liveness: Liveness::new(secs(spec.hang_timeout_ms * 1e-3)),
+            liveness: Liveness::of(spec),
         });
     }
     // SAFETY: umask(2) only sets the file mode creation mask (children inherit it).
@@ -344,9 +345,14 @@ fn watch_heartbeats(procs: &mut [Proc], m: &Monitor, started: Instant) {
                     HangPolicy::Wait => "waiting for it",
                     HangPolicy::Restart => "killing it",
                 };
+                let (what, ms) = if m.heartbeats.contains_key(&pid) {
+                    ("no heartbeat for", p.spec.hang_timeout_ms)
+                } else {
+                    ("no first heartbeat", p.spec.startup_timeout_ms)
+                };
                 eprintln!(
-                    "stack: [{t:6.1}s] process {} hangs: no heartbeat for {:.0} ms; {action}",
-                    p.name, p.spec.hang_timeout_ms
+                    "stack: [{t:6.1}s] process {} hangs: {what} for {ms:.0} ms; {action}",
+                    p.name
                 );
                 if p.spec.on_hang == HangPolicy::Restart {
                     // SAFETY: kill(2) on a child we own and have not reaped yet.
