@@ -95,6 +95,14 @@ impl AnyConfig {
             Self::FlexibleArm(c) => c.common(),
         }
     }
+
+    /// Combinations that load but are known to work badly ([`WheelchairConfig::advisories`]).
+    pub fn advisories(&self) -> Vec<String> {
+        match self {
+            Self::Wheelchair(c) => c.advisories(),
+            Self::FlexibleArm(_) => Vec::new(),
+        }
+    }
 }
 
 /// Only `[graph] scenario`, to pick the schema.

@@ -602,4 +602,20 @@ impl WheelchairConfig {
             .map(|ms| ms * 1e-3)
             .unwrap_or_else(|| self.mpc_period_s())
     }
+
+    /// Valid combinations that are known to work badly, one line each naming the keys (`stack
+    /// check` and `stack launch` print them as warnings; the config still loads).
+    pub fn advisories(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let interpolating = self.dac.orders.iter().any(|&m| m >= 1);
+        if self.mpc.controller == Controller::MinimaxExact
+            && self.dac.boundary == Boundary::Continuous
+            && interpolating
+        {
+            out.push(
+                "mpc.controller = \"minimax-exact\" with dac.boundary = \"continuous\": an interval of order >= 1 starts from the previous plan's u(k|k-1), so minimax-exact's u(k|k) (not consistent from step to step) is never applied and the chair may be stopped by the guard; use dac.boundary = \"fresh\"".into(),
+            );
+        }
+        out
+    }
 }

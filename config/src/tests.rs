@@ -398,3 +398,27 @@ fn lsl_input_and_outlet_are_checked() {
     let e = key(&|s| s.replace("stall_ms = 500.0", "stall_ms = -1.0"));
     assert_eq!(e, "bmi.lsl.stall_ms");
 }
+
+/// minimax-exact under the continuous boundary is flagged (it never applies u(k|k)); with the
+/// fresh boundary, with orders = [0] (no interpolation) or with another controller it is not.
+#[test]
+fn minimax_exact_with_the_continuous_boundary_is_an_advisory() {
+    let mut c = crate::default_wheelchair();
+    assert!(c.advisories().is_empty(), "{:?}", c.advisories());
+    c.mpc.controller = crate::Controller::MinimaxExact;
+    c.dac.boundary = crate::Boundary::Continuous;
+    let a = c.advisories();
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains("dac.boundary") && a[0].contains("mpc.controller"),
+        "{a:?}"
+    );
+    c.dac.boundary = crate::Boundary::Fresh;
+    assert!(c.advisories().is_empty());
+    c.dac.boundary = crate::Boundary::Continuous;
+    c.dac.orders = vec![0];
+    assert!(c.advisories().is_empty());
+    c.dac.orders = vec![0, 1, 2];
+    c.mpc.controller = crate::Controller::MinimaxRt;
+    assert!(c.advisories().is_empty());
+}

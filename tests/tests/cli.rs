@@ -1,4 +1,5 @@
-//! The one-shot commands checked from outside: `stack mpc-step`, `stack iox2-config`.
+//! The one-shot commands checked from outside: `stack mpc-step`, `stack iox2-config`, `stack
+//! check`'s advisories.
 
 use stack_tests::*;
 use std::time::Duration;
@@ -129,4 +130,36 @@ fn top_sees_every_process_and_the_topic_rates() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(e.contains("nothing of it"), "{e}");
+}
+
+/// `stack check` warns (and still passes) on minimax-exact under the continuous DAC boundary,
+/// naming the keys; the same config with `boundary = "fresh"` gets no warning (the control).
+#[test]
+fn check_warns_on_minimax_exact_with_the_continuous_boundary() {
+    let g = TestGraph::new("chkadv");
+    let exact = |s: &str| {
+        s.replacen(
+            "controller = \"minimax-rt\"",
+            "controller = \"minimax-exact\"",
+            1,
+        )
+    };
+    let continuous = g.config("exact-continuous.toml", exact);
+    let fresh = g.config("exact-fresh.toml", |s| {
+        exact(s).replacen("boundary = \"continuous\"", "boundary = \"fresh\"", 1)
+    });
+    for (cfg, warned) in [(continuous, true), (fresh, false)] {
+        let out = run_stack(
+            &["check".to_string(), cfg.display().to_string()],
+            Duration::from_secs(30),
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{}: {e}", cfg.display());
+        assert_eq!(
+            e.contains("warning") && e.contains("dac.boundary") && e.contains("minimax-exact"),
+            warned,
+            "{}: {e}",
+            cfg.display()
+        );
+    }
 }

@@ -88,6 +88,9 @@ fn run(command: Command) -> Result<i32, String> {
             record,
         } => {
             let (cfg, file) = load_any(&config)?;
+            for a in cfg.advisories() {
+                eprintln!("stack: warning: {}: {a}", file);
+            }
             let opts = supervisor::Options {
                 config_path: config,
                 file,
@@ -300,6 +303,9 @@ fn run(command: Command) -> Result<i32, String> {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {
                 binaries::resolve(&file, name, spec)?;
+            }
+            for a in cfg.advisories() {
+                eprintln!("stack: warning: {}: {a}", config.display());
             }
             println!(
                 "{}: ok ({} processes)",
