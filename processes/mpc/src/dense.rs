@@ -19,6 +19,7 @@ trait MulAdd {
 struct Plain;
 
 /// a b + c as one fused instruction (with `target_feature = "fma"`; elsewhere a slow call).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 struct Fused;
 
 impl MulAdd for Plain {
