@@ -482,36 +482,38 @@ impl ExactIpm {
                 }
                 klt[(0, b)] = 1.0 / (sp * sp) - 1.0 / (sm * sm);
             }
-            // Cones: s = t^2 - |g|^2, g_l = sum_c Mbar_ac GzS_{c, 2b+l}.
+            // Cones: s = t^2 - |g|^2, g_l = sum_c Mbar_ac GzS_{c, 2b+l}, with ds/dt = 2t and
+            // ds/dMbar_ac = -2 sum_l g_l GzS_{c,2b+l}. The row's pairs are c = 0..nc in order
+            // (`row_pairs`), so their Hessian block sum_b [ds ds' / s^2 + 2 J'J / s] (the
+            // Hessian of -log s, d2s/dMdM = -2 J'J) is D D' + E E' with D[c, b] = ds_b/dM_c / s_b
+            // and E[c, 2b + l] = GzS_{c, 2b+l} sqrt(2 / s_b): two products instead of a loop
+            // over (c, c2, b).
+            let nc = rp.len();
+            let mut dmat = DMatrix::<f64>::zeros(nc, n2);
+            let mut emat = DMatrix::<f64>::zeros(nc, 2 * n2);
             for b in 0..n2 {
                 let i = (a - 2) * n2 + b;
                 let t = x.t[i];
                 let sl = ev.soc[i];
                 let g = [ev.mg[(a, 2 * b)], ev.mg[(a, 2 * b + 1)]];
-                // ds/dt = 2t, ds/dM_c = -2 sum_l g_l GzS_{c,2b+l}.
-                let dsm: Vec<f64> = rp
-                    .iter()
-                    .map(|&pi| {
-                        let c = self.pairs[pi].1;
-                        -2.0 * (g[0] * self.gzs[(c, 2 * b)] + g[1] * self.gzs[(c, 2 * b + 1)])
-                    })
-                    .collect();
                 let dst = 2.0 * t;
                 gt[b] += -dst / sl;
                 ktt[(b, b)] += dst * dst / (sl * sl) - 2.0 / sl;
-                for (k, &pi) in rp.iter().enumerate() {
-                    grad[pi] += -dsm[k] / sl;
-                    klt[(1 + k, b)] += dsm[k] * dst / (sl * sl);
-                    let ck = self.pairs[pi].1;
-                    for (k2, &pj) in rp.iter().enumerate().take(k + 1) {
-                        let c2 = self.pairs[pj].1;
-                        let jj = self.gzs[(ck, 2 * b)] * self.gzs[(c2, 2 * b)]
-                            + self.gzs[(ck, 2 * b + 1)] * self.gzs[(c2, 2 * b + 1)];
-                        // hess of -log s = ds ds'/s^2 - d2s/s, d2s/dMdM = -2 J'J.
-                        let hv = dsm[k] * dsm[k2] / (sl * sl) + 2.0 * jj / sl;
-                        let (r0, c0) = if pi >= pj { (pi, pj) } else { (pj, pi) };
-                        hess[(r0, c0)] += hv;
-                    }
+                let root = (2.0 / sl).sqrt();
+                for c in 0..nc {
+                    let (g0, g1) = (self.gzs[(c, 2 * b)], self.gzs[(c, 2 * b + 1)]);
+                    let d = -2.0 * (g[0] * g0 + g[1] * g1) / sl;
+                    dmat[(c, b)] = d;
+                    emat[(c, 2 * b)] = g0 * root;
+                    emat[(c, 2 * b + 1)] = g1 * root;
+                    klt[(1 + c, b)] += d * dst / sl;
+                }
+            }
+            let block = &dmat * dmat.transpose() + &emat * emat.transpose();
+            for (k, &pi) in rp.iter().enumerate() {
+                grad[pi] -= dmat.row(k).sum();
+                for (k2, &pj) in rp.iter().enumerate().take(k + 1) {
+                    hess[(pi, pj)] += block[(k, k2)];
                 }
             }
             // Eliminate t: hess_ll -= klt ktt^-1 klt', grad_l -= klt ktt^-1 gt.
