@@ -93,13 +93,8 @@ mod tests {
     /// Three overlapping classes in 7 features (so most training points are support vectors
     /// of two machines, and the 7 features leave a tail after the four lanes).
     fn blobs() -> (Vec<Vec<f64>>, Vec<i8>) {
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = crate::synthetic::Rng(11);
+        let mut rnd = || rng.signed();
         let (mut x, mut y) = (Vec::new(), Vec::new());
         for i in 0..90 {
             let c = [-1i8, 0, 1][i % 3];

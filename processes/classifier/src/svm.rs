@@ -448,13 +448,8 @@ mod tests {
 
     #[test]
     fn separable_blobs_are_learnt() {
-        let mut seed = 3u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = crate::synthetic::Rng(3);
+        let mut rnd = || rng.signed();
         let centres = [(-1i8, [-3.0, 0.0]), (0, [0.0, 3.0]), (1, [3.0, 0.0])];
         let (mut x, mut y) = (Vec::new(), Vec::new());
         for _ in 0..40 {

@@ -46,15 +46,26 @@ impl Default for Settings {
     }
 }
 
-struct Rng(u64);
+/// The crate's one pseudo-random generator (a 64-bit LCG): synthetic EEG, and the tests' data.
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
-    fn uniform(&mut self) -> f64 {
+    /// The next state's top 53 bits.
+    fn next53(&mut self) -> f64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        (self.0 >> 11) as f64
+    }
+    /// Uniform in (0, 1).
+    fn uniform(&mut self) -> f64 {
+        (self.next53() + 0.5) / (1u64 << 53) as f64
+    }
+    /// Uniform in [-1, 1) (the tests' noise).
+    #[cfg(test)]
+    pub(crate) fn signed(&mut self) -> f64 {
+        self.next53() / (1u64 << 53) as f64 * 2.0 - 1.0
     }
     fn gauss(&mut self) -> f64 {
         let (u, v) = (self.uniform(), self.uniform());

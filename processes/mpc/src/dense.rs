@@ -200,10 +200,6 @@ fn cholesky_in<A: MulAdd>(a: &mut [f64], n: usize) -> bool {
 }
 
 /// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
-pub fn solve_lower(l: &[f64], n: usize, b: &mut [f64]) {
-    solve_lower_in::<Plain>(l, n, b)
-}
-
 #[inline(always)]
 fn solve_lower_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
     for j in 0..n {
@@ -216,10 +212,6 @@ fn solve_lower_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n).
-pub fn solve_lower_transposed(l: &[f64], n: usize, b: &mut [f64]) {
-    solve_lower_transposed_in::<Plain>(l, n, b)
-}
-
 #[inline(always)]
 fn solve_lower_transposed_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
     for j in (0..n).rev() {
@@ -383,18 +375,9 @@ fn gemm_in<A: MulAdd>(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mu
     }
 }
 
-/// C = A' B for A (k x m), B (k x p), C (m x p), all column-major.
-pub fn gemm_tn(a: &[f64], k: usize, m: usize, b: &[f64], p: usize, c: &mut [f64]) {
-    for j in 0..p {
-        for i in 0..m {
-            c[i + j * m] = dot(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
-        }
-    }
-}
-
 dispatched! {
     /// C = A' B for A and B of k x m where A' B is known to be symmetric (B = S A, S
-    /// symmetric): the upper triangle's dot products, mirrored (half the work of [`gemm_tn`]).
+    /// symmetric): the upper triangle's dot products, mirrored (half the work of the full product).
     pub fn gemm_tn_symmetric(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) = gemm_tn_symmetric_in;
 }
 
@@ -496,9 +479,6 @@ mod tests {
             let mut out = vec![0.0; n * p];
             gemm_in::<A>(a.as_slice(), n, n, c.as_slice(), p, &mut out);
             assert!((DMatrix::from_column_slice(n, p, &out) - &a * &c).amax() < 1e-12);
-            let mut out = vec![0.0; n * p];
-            gemm_tn(a.as_slice(), n, n, c.as_slice(), p, &mut out);
-            assert!((DMatrix::from_column_slice(n, p, &out) - a.transpose() * &c).amax() < 1e-12);
             // C' A C with A symmetric, from C and A C.
             let ac = &a * &c;
             let mut out = vec![0.0; p * p];

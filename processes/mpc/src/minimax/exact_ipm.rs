@@ -159,6 +159,47 @@ struct Eval {
     soc: Vec<f64>,
 }
 
+/// One Newton step's factorised system (Jacobi-scaled reduced Newton matrix, and each input
+/// row's aux factor), kept so that the central path's tangent is solved from it once per stage,
+/// when the centring ends, not at every Newton step.
+struct NewtonSystem {
+    /// The reduced matrix's Cholesky factor (lower, ny x ny) and its Jacobi scaling.
+    hs: Vec<f64>,
+    scale: Vec<f64>,
+    /// grad f alone (the objective's gradient in y; f has none in the aux t).
+    fgrad: DVector<f64>,
+    /// Per input row with aux t: (row a, factor of its t block, its local-t coupling).
+    rows: Vec<(
+        usize,
+        nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>,
+        DMatrix<f64>,
+    )>,
+    t_len: usize,
+}
+
+impl NewtonSystem {
+    /// -H^{-1} g in y for the reduced system.
+    fn solve(&self, g: &DVector<f64>) -> DVector<f64> {
+        let ny = self.scale.len();
+        let mut d: Vec<f64> = (0..ny).map(|i| g[i] * self.scale[i]).collect();
+        dense::solve_cholesky(&self.hs, ny, &mut d);
+        -DVector::from_iterator(ny, d.iter().zip(&self.scale).map(|(d, s)| d * s))
+    }
+
+    /// The central path's tangent dx/dt = -H^{-1} grad f at the step's point (its aux part by
+    /// the same back-substitution as the Newton step's, with no aux gradient).
+    fn tangent(&self, ipm: &ExactIpm) -> Point {
+        let n2 = 2 * ipm.n;
+        let ty = self.solve(&self.fgrad);
+        let mut tt = DVector::<f64>::zeros(self.t_len);
+        for (a, chol, klt) in &self.rows {
+            let rhs = klt.transpose() * ipm.local(*a, &ty);
+            tt.rows_mut((a - 2) * n2, n2).copy_from(&-chol.solve(&rhs));
+        }
+        Point { y: ty, t: tt }
+    }
+}
+
 impl ExactIpm {
     /// The solver for the maps of [`super::exact::MinimaxExact`]: prediction (K = 0), S =
     /// blkdiag(P_b^{-1/2}) as a 4N x 4N matrix, Gz (2N x 4N).
@@ -366,10 +407,9 @@ impl ExactIpm {
     }
 
     /// Gradient and Hessian of t f + phi in y with the aux t eliminated: returns the Newton
-    /// step (dy, dt), the Newton decrement squared and, from the same factorisation, the
-    /// central path's tangent dx/dt = -H^{-1} grad f at x (its aux part by the same
-    /// back-substitution; grad f has none).
-    fn newton_step(&self, x: &Point, ev: &Eval, tb: f64) -> Option<(Point, f64, Point)> {
+    /// step (dy, dt), the Newton decrement squared and the factorised system, from which
+    /// [`NewtonSystem::tangent`] solves the central path's tangent when the centring ends.
+    fn newton_step(&self, x: &Point, ev: &Eval, tb: f64) -> Option<(Point, f64, NewtonSystem)> {
         let n = self.n;
         let (n2, nr) = (2 * n, 4 * n);
         let (s, dblock) = (nr, nr + 1);
@@ -462,7 +502,7 @@ impl ExactIpm {
         // Aux rows: local variables [v_a, Mbar row a pairs] against the row's t; the SOC barriers'
         // Mbar-Mbar part goes straight into hess.
         let mut decrement_t = 0.0;
-        let mut dt_data = Vec::new(); // (row a, ktt^-1 factor, kyt, gt) for the back-substitution
+        let mut dt_data = Vec::new(); // (row a, ktt^-1 factor, klt, gt) for the back-substitution
         for a in self.aux_rows() {
             let rp = &self.row_pairs[a];
             let nl = 1 + rp.len();
@@ -563,35 +603,36 @@ impl ExactIpm {
                 hs[i + i * ny] += damping;
             }
         }
-        let solve = |g: &DVector<f64>| {
-            let mut d: Vec<f64> = (0..ny).map(|i| g[i] * scale[i]).collect();
-            dense::solve_cholesky(&hs, ny, &mut d);
-            -DVector::from_iterator(ny, d.iter().zip(&scale).map(|(d, s)| d * s))
+        let mut system = NewtonSystem {
+            hs,
+            scale,
+            fgrad,
+            rows: Vec::with_capacity(dt_data.len()),
+            t_len: x.t.len(),
         };
-        let (dy, ty) = (solve(&grad), solve(&fgrad));
+        let dy = system.solve(&grad);
         let mut dtv = DVector::<f64>::zeros(x.t.len());
-        let mut ttv = DVector::<f64>::zeros(x.t.len());
         for (a, chol, klt, gt) in dt_data {
-            let rp = &self.row_pairs[a];
-            let local = |y: &DVector<f64>| {
-                DVector::from_iterator(
-                    1 + rp.len(),
-                    std::iter::once(y[a]).chain(rp.iter().map(|&pi| y[pi])),
-                )
-            };
-            let rhs = gt + klt.transpose() * local(&dy);
+            let rhs = gt + klt.transpose() * self.local(a, &dy);
             dtv.rows_mut((a - 2) * n2, n2).copy_from(&-chol.solve(&rhs));
-            let rhs_t = klt.transpose() * local(&ty);
-            ttv.rows_mut((a - 2) * n2, n2)
-                .copy_from(&-chol.solve(&rhs_t));
+            system.rows.push((a, chol, klt));
         }
         // Newton decrement^2 = -(gy' dy + gt' dt) = -(reduced gradient)' dy + sum gt' Ktt^-1 gt.
         let lambda2 = -grad.dot(&dy) + decrement_t;
-        Some((Point { y: dy, t: dtv }, lambda2, Point { y: ty, t: ttv }))
+        Some((Point { y: dy, t: dtv }, lambda2, system))
+    }
+
+    /// The local variables of input row a (v_a, then its Mbar pairs) taken from y.
+    fn local(&self, a: usize, y: &DVector<f64>) -> DVector<f64> {
+        let rp = &self.row_pairs[a];
+        DVector::from_iterator(
+            1 + rp.len(),
+            std::iter::once(y[a]).chain(rp.iter().map(|&pi| y[pi])),
+        )
     }
 
     /// Damped Newton steps on t f + phi until the decrement lambda^2 / 2 is below `tol`;
-    /// returns the central path's tangent at the centred point.
+    /// returns the values at the centred point and the central path's tangent there.
     fn centre(
         &self,
         x: &mut Point,
@@ -599,7 +640,7 @@ impl ExactIpm {
         tb: f64,
         tol: f64,
         newton: &mut u32,
-    ) -> Result<Point, MpcError> {
+    ) -> Result<(Eval, Point), MpcError> {
         let domain = || MpcError::Solver("minimax-exact IPM: left the domain".into());
         let ig = self.n_pairs() + 2 * self.n;
         loop {
@@ -613,13 +654,13 @@ impl ExactIpm {
                 x.y[ig] += 1.0 / tb - sigma;
                 ev = self.eval(x, d).ok_or_else(domain)?;
             }
-            let Some((step, lambda2, tangent)) = self.newton_step(x, &ev, tb) else {
+            let Some((step, lambda2, system)) = self.newton_step(x, &ev, tb) else {
                 return Err(MpcError::Solver(
                     "minimax-exact IPM: Newton matrix not positive definite".into(),
                 ));
             };
             if !(lambda2 / 2.0 >= tol) {
-                return Ok(tangent);
+                return Ok((ev, system.tangent(self)));
             }
             *newton += 1;
             if *newton > self.settings.max_newton {
@@ -649,7 +690,7 @@ impl ExactIpm {
             }
             if !moved {
                 // No decrease representable in floating point: centred as far as rounding allows.
-                return Ok(tangent);
+                return Ok((ev, system.tangent(self)));
             }
         }
     }
@@ -658,11 +699,8 @@ impl ExactIpm {
     /// tangent, as far as the path's step t (1 - 1 / mu) (the path is x* + C / t near its end,
     /// so t_next - t would overshoot by about mu), halved until the point stays in the domain
     /// and lowers t_next f + phi (differenced analytically in f, as the line search does); x
-    /// stays where it is if no trial does.
-    fn predict(&self, x: &mut Point, d: &Step, tangent: &Point, tb: f64, t_next: f64) {
-        let Some(ev) = self.eval_with(x, d, false) else {
-            return;
-        };
+    /// stays where it is if no trial does. `ev` holds the values at x.
+    fn predict(&self, x: &mut Point, d: &Step, ev: &Eval, tangent: &Point, tb: f64, t_next: f64) {
         let mut s = tb * (1.0 - tb / t_next);
         for _ in 0..8 {
             let step = Point {
@@ -674,7 +712,7 @@ impl ExactIpm {
                 t: &x.t + &step.t,
             };
             if let Some(phi) = self.barrier(&cand, d) {
-                let (lin, quad) = self.objective_change(&ev, &step);
+                let (lin, quad) = self.objective_change(ev, &step);
                 if t_next * (lin + quad) + (phi - ev.phi) < 0.0 {
                     *x = cand;
                     return;
@@ -742,12 +780,12 @@ impl ExactIpm {
         let mut tb = nu / x.y[np + n2].max(1.0);
         let mut newton = 0u32;
         loop {
-            let tangent = self.centre(&mut x, d, tb, CENTRE_LOOSE, &mut newton)?;
+            let (ev, tangent) = self.centre(&mut x, d, tb, CENTRE_LOOSE, &mut newton)?;
             if nu / tb <= self.settings.rel_gap * x.y[np + n2].max(1.0) {
                 break;
             }
             let t_next = tb * self.settings.mu;
-            self.predict(&mut x, d, &tangent, tb, t_next);
+            self.predict(&mut x, d, &ev, &tangent, tb, t_next);
             tb = t_next;
         }
         let v = DVector::from_iterator(n2, x.y.rows(0, n2).iter().copied());

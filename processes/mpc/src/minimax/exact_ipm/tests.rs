@@ -359,7 +359,8 @@ fn newton_step_matches_finite_differences_with(settings: Settings, guide: Option
 /// control).
 fn tangent_solves_the_path_equation(ipm: &ExactIpm, x: &Point, d: &Step, tb: f64) {
     let ev = ipm.eval(x, d).unwrap();
-    let (_, _, tangent) = ipm.newton_step(x, &ev, tb).expect("positive definite");
+    let (_, _, system) = ipm.newton_step(x, &ev, tb).expect("positive definite");
+    let tangent = system.tangent(ipm);
     // Steps of 1e-4 of the point's own size along T.
     let size = |p: &Point| (p.y.norm_squared() + p.t.norm_squared()).sqrt();
     let h = 1e-4 * size(x) / size(&tangent);
