@@ -500,9 +500,12 @@ impl MinimaxRt {
                     } else {
                         CENTRE_LOOSE.max(floor)
                     }
-                    || newton >= start.budget
                 {
                     break;
+                }
+                if newton >= start.budget {
+                    // Not centred: the gap bound nu / t would say nothing.
+                    return None;
                 }
                 let mut alpha = (DAMPING / (1.0 + decrement.sqrt())).min(1.0);
                 let accepted = loop {
@@ -524,6 +527,12 @@ impl MinimaxRt {
                         std::mem::swap(&mut x, &mut trial);
                         value = tv;
                     }
+                    None if decrement > CENTRE_LOOSE.max(floor) => {
+                        // A stall far from the central path (a start far off it): nu / t
+                        // bounds the gap only near the path, so this run has no certificate
+                        // of optimality.
+                        return None;
+                    }
                     None => {
                         // No progress possible at this t: numerically centred. Restore the
                         // factorisation of the current point for the next derivatives.
@@ -540,9 +549,6 @@ impl MinimaxRt {
                 }
                 tight = true;
                 continue;
-            }
-            if newton >= start.budget {
-                return None;
             }
             // Adaptive growth: a stage that centred in two Newton steps or fewer lets t grow
             // faster; a slow one slows it down again.

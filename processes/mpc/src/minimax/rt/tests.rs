@@ -265,3 +265,51 @@ fn state_estimate_ellipsoid_matches_cvxpy() {
     }
     assert!(active >= 2 && n10 >= 3);
 }
+
+/// A barrier run whose line search stalls far from the central path fails instead of reporting
+/// the stall as centred: there the gap bound nu / t says nothing, and the run below (the cold
+/// point, with a t whose bound nu / t already meets the stopping gap) would otherwise return a
+/// certificate far above the optimum after two Newton steps (the negative control shows that
+/// point's gamma).
+#[test]
+fn a_stalled_run_far_from_the_path_fails() {
+    let g = golden();
+    let c = &g.cases[0];
+    let ctl = controller(&g.model, c);
+    let k = ctl.step_data(&c.x0, &c.r);
+    let nv = 2 * c.N;
+    let mut w = Work::new(2 * ctl.nb, nv, k.e0.len(), ctl.nb + nv);
+    let cold = ctl.cold_start(&k, &mut w).unwrap();
+    let x: Vec<f64> = cold.tau.iter().chain(cold.v.iter()).copied().collect();
+    let f0 = ctl
+        .value(&k, &mut w, &x[..ctl.nb], &x[ctl.nb..], 1.0)
+        .unwrap()
+        .f;
+    let far = Start {
+        t: ctl.nu_barrier() / (0.1 * ctl.settings.rel_gap * f0),
+        ..cold
+    };
+    // Negative control: the stalled point's certificate is far from the optimum.
+    let stalled = f0;
+    let gamma = c.polished.as_ref().map_or(c.gamma, |p| p.gamma);
+    assert!(stalled > 1.5 * gamma, "{stalled} vs {gamma}");
+    let run = ctl.barrier(&k, &mut w, far);
+    if let Some(r) = &run {
+        let f = ctl
+            .value(&k, &mut w, r.tau.as_slice(), r.v.as_slice(), r.t)
+            .unwrap()
+            .f;
+        panic!(
+            "returned gamma {f} (optimum {gamma}) after {} Newton steps",
+            r.newton
+        );
+    }
+    // From the cold start itself the same run meets the optimum.
+    let cold = ctl.cold_start(&k, &mut w).unwrap();
+    let r = ctl.barrier(&k, &mut w, cold).unwrap();
+    let f = ctl
+        .value(&k, &mut w, r.tau.as_slice(), r.v.as_slice(), r.t)
+        .unwrap()
+        .f;
+    assert!((f - gamma).abs() <= 1e-5 * gamma, "{f} vs {gamma}");
+}
