@@ -60,6 +60,8 @@ fn bad_bmi_inputs_are_one_line_errors() {
     let g = TestGraph::new("bmibad");
     let junk = g.root.join("junk.edf");
     std::fs::write(&junk, b"0       not an edf").unwrap();
+    let edf = g.synthetic_edf("small.edf", 4, 3);
+    let edf = edf.to_str().unwrap();
     for args in [
         vec![
             "bmi",
@@ -74,6 +76,19 @@ fn bad_bmi_inputs_are_one_line_errors() {
             "train",
             "--edf",
             junk.to_str().unwrap(),
+            "--out",
+            "/tmp/x.json",
+        ],
+        // The tangent family's band is fixed: a Welch band edge with it is refused, not ignored.
+        vec![
+            "bmi",
+            "train",
+            "--edf",
+            edf,
+            "--features",
+            "tangent",
+            "--band-lo-hz",
+            "6",
             "--out",
             "/tmp/x.json",
         ],
@@ -101,7 +116,8 @@ fn bad_bmi_inputs_are_one_line_errors() {
             e.lines()
                 .last()
                 .is_some_and(|l| l.starts_with("stack: error: ") && l.contains(".edf")
-                    || l.contains(".json")),
+                    || l.contains(".json")
+                    || l.contains("--band-lo-hz")),
             "{args:?}: {e}"
         );
     }

@@ -27,9 +27,10 @@ pub enum BmiCommand {
         /// Window step inside a segment, ms (the seed reads every 100 ms; larger is faster).
         #[arg(long, default_value_t = 100)]
         step_ms: u32,
-        /// Lower edge of the twelve 2 Hz components, Hz (default band 4-28 Hz).
-        #[arg(long, default_value_t = 4.0)]
-        band_lo_hz: f64,
+        /// Lower edge of the twelve 2 Hz components of the Welch features, Hz (default 4: band
+        /// 4-28 Hz); refused with `--features tangent`, whose band is its fixed 8-30 Hz filter.
+        #[arg(long)]
+        band_lo_hz: Option<f64>,
         /// Standardise each recording by running statistics with this time constant, s
         /// (absent: one global standardisation, the seed's).
         #[arg(long)]
