@@ -134,6 +134,9 @@ pub fn generate(s: &Settings) -> Recording {
     for e in ELECTRODES {
         let (side, motor) = placement(e);
         let mut pink = [0.0f64; 7];
+        // A random start phase in [0, 6.28): not meant as 2 pi; kept so that the generator (and
+        // every test written against its recordings) stays bit-identical.
+        #[allow(clippy::approx_constant)]
         let (mut phase_mu, mut phase_beta) = (rng.uniform() * 6.28, rng.uniform() * 6.28);
         let (f_mu, f_beta) = (10.0 + rng.gauss() * 0.5, 21.0 + rng.gauss());
         let mut amp = 1.0;
