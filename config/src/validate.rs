@@ -209,15 +209,15 @@ fn ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
             format!("{inst:?}"),
         ));
     }
-    if let Some(root) = &ipc.root {
-        if !root.starts_with('/') || root.contains(' ') || root.len() > 200 {
-            return Err(ConfigError::invalid(
-                file,
-                "ipc.root",
-                "an absolute directory path without spaces (at most 200 bytes)",
-                format!("{root:?}"),
-            ));
-        }
+    if let Some(root) = &ipc.root
+        && (!root.starts_with('/') || root.contains(' ') || root.len() > 200)
+    {
+        return Err(ConfigError::invalid(
+            file,
+            "ipc.root",
+            "an absolute directory path without spaces (at most 200 bytes)",
+            format!("{root:?}"),
+        ));
     }
     Ok(())
 }
@@ -733,15 +733,15 @@ fn lsl(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
                     &[' ', ',', '{', '}'],
                 )?;
             }
-            if let Some(e) = &b.eeg {
-                if e.recording.is_some() {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "bmi.eeg.recording",
-                        "no recording with source = \"lsl\" (the EEG comes from [bmi.lsl])",
-                        "a recording",
-                    ));
-                }
+            if let Some(e) = &b.eeg
+                && e.recording.is_some()
+            {
+                return Err(ConfigError::invalid(
+                    file,
+                    "bmi.eeg.recording",
+                    "no recording with source = \"lsl\" (the EEG comes from [bmi.lsl])",
+                    "a recording",
+                ));
             }
         }
         (None, _) => {}

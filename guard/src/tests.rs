@@ -60,10 +60,10 @@ fn drive(
     };
     for k in 0..(seconds * 1000.0) as u64 {
         let now = k * MS;
-        if k % 25 == 0 {
-            if let Some(scan) = sensor.scan(obstacles, [s[2], s[3], s[4]], 0.0, now) {
-                g.observe(&scan);
-            }
+        if k % 25 == 0
+            && let Some(scan) = sensor.scan(obstacles, [s[2], s[3], s[4]], 0.0, now)
+        {
+            g.observe(&scan);
         }
         let v = g.check(now, s[0], s[1], command(&s));
         if let Some(e) = v.event {

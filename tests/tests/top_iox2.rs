@@ -15,7 +15,7 @@ fn last_hz(text: &str) -> Option<f64> {
     text.lines()
         .filter_map(|l| l.trim().strip_prefix("rate_hz:"))
         .filter_map(|v| v.trim().trim_end_matches(',').parse::<f64>().ok())
-        .last()
+        .next_back()
 }
 
 #[test]

@@ -484,12 +484,12 @@ fn parse_tals(raw: &[u8], total_s: f64, out: &mut Vec<Annotation>) -> Result<(),
             Some(d) if !d.is_empty() => Some(parse(d, "duration")?),
             _ => None,
         };
-        if let Some(d) = duration_s {
-            if !(d.is_finite() && d >= 0.0 && onset_s + d <= total_s + 1.0) {
-                return Err(format!(
-                    "duration {d} at onset {onset_s}: expected the annotation to end within the recording ({total_s} s)"
-                ));
-            }
+        if let Some(d) = duration_s
+            && !(d.is_finite() && d >= 0.0 && onset_s + d <= total_s + 1.0)
+        {
+            return Err(format!(
+                "duration {d} at onset {onset_s}: expected the annotation to end within the recording ({total_s} s)"
+            ));
         }
         for text in parts.filter(|t| !t.is_empty()) {
             out.push(Annotation {

@@ -100,15 +100,15 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
         let edf = EdfFile::read(f).map_err(|e| e.to_string())?;
         let ch = channels(&edf).map_err(|e| format!("{}: {e}", f.display()))?;
         let ch = spec.prefiltered(&ch)?;
-        if let Some(i) = edf.signal_index(ELECTRODES[0]) {
-            if edf.sample_rate(i) != Some(spec.fs) {
-                return Err(format!(
-                    "{}: sampling rate {:?} Hz, the model expects {} Hz",
-                    f.display(),
-                    edf.sample_rate(i),
-                    spec.fs
-                ));
-            }
+        if let Some(i) = edf.signal_index(ELECTRODES[0])
+            && edf.sample_rate(i) != Some(spec.fs)
+        {
+            return Err(format!(
+                "{}: sampling rate {:?} Hz, the model expects {} Hz",
+                f.display(),
+                edf.sample_rate(i),
+                spec.fs
+            ));
         }
         for w in windows(&edf.annotations, spec, ch[0].len()) {
             d.x.push(ex.features(&ch, w.start).ok_or_else(|| {

@@ -77,11 +77,11 @@ fn smo(
             } else {
                 (!lower(alpha[t])).then(|| g[t])
             };
-            if let Some(v) = v {
-                if v >= gmax {
-                    gmax = v;
-                    i = t;
-                }
+            if let Some(v) = v
+                && v >= gmax
+            {
+                gmax = v;
+                i = t;
             }
         }
         if i == usize::MAX {

@@ -174,6 +174,48 @@ pub fn generate(s: &Settings) -> Recording {
     }
 }
 
+/// Writes `rec` as an EDF+ file with the EEGMMIDB labels of the 13 electrodes.
+pub fn write_edf(rec: &Recording, path: &std::path::Path) -> Result<(), String> {
+    let labels = [
+        "Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..", "C4..", "Cpz.", "Cp1.",
+        "Cp2.", "Pz..",
+    ];
+    let signals: Vec<(&str, &[f64])> = labels
+        .iter()
+        .zip(&rec.channels)
+        .map(|(l, c)| (*l, c.as_slice()))
+        .collect();
+    crate::edf::write_edf_plus(path, &signals, rec.fs as usize, &rec.annotations)
+}
+
+/// Writes `runs` synthetic recordings of `trials` trials each (seeds `seed`, `seed + 1`, ...)
+/// into a fresh folder of the temp dir named after `tag`: the runs of the multi-run tests.
+#[cfg(test)]
+pub(crate) fn write_runs(
+    tag: &str,
+    runs: usize,
+    trials: usize,
+    seed: u64,
+) -> Vec<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("stack-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    (0..runs)
+        .map(|k| {
+            let p = dir.join(format!("run{k}.edf"));
+            write_edf(
+                &generate(&Settings {
+                    trials,
+                    seed: seed + k as u64,
+                    ..Settings::default()
+                }),
+                &p,
+            )
+            .expect("write a synthetic run");
+            p
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -294,46 +336,4 @@ mod tests {
             brier / n
         );
     }
-}
-
-/// Writes `rec` as an EDF+ file with the EEGMMIDB labels of the 13 electrodes.
-pub fn write_edf(rec: &Recording, path: &std::path::Path) -> Result<(), String> {
-    let labels = [
-        "Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..", "C4..", "Cpz.", "Cp1.",
-        "Cp2.", "Pz..",
-    ];
-    let signals: Vec<(&str, &[f64])> = labels
-        .iter()
-        .zip(&rec.channels)
-        .map(|(l, c)| (*l, c.as_slice()))
-        .collect();
-    crate::edf::write_edf_plus(path, &signals, rec.fs as usize, &rec.annotations)
-}
-
-/// Writes `runs` synthetic recordings of `trials` trials each (seeds `seed`, `seed + 1`, ...)
-/// into a fresh folder of the temp dir named after `tag`: the runs of the multi-run tests.
-#[cfg(test)]
-pub(crate) fn write_runs(
-    tag: &str,
-    runs: usize,
-    trials: usize,
-    seed: u64,
-) -> Vec<std::path::PathBuf> {
-    let dir = std::env::temp_dir().join(format!("stack-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    (0..runs)
-        .map(|k| {
-            let p = dir.join(format!("run{k}.edf"));
-            write_edf(
-                &generate(&Settings {
-                    trials,
-                    seed: seed + k as u64,
-                    ..Settings::default()
-                }),
-                &p,
-            )
-            .expect("write a synthetic run");
-            p
-        })
-        .collect()
 }

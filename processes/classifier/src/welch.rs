@@ -81,7 +81,7 @@ impl Welch {
                 *a += c.norm_sqr();
             }
         }
-        let even = self.nperseg % 2 == 0;
+        let even = self.nperseg.is_multiple_of(2);
         for (k, a) in acc.iter_mut().enumerate() {
             let interior = k > 0 && !(even && k == nbins - 1);
             *a *= self.scale / nseg as f64 * if interior { 2.0 } else { 1.0 };

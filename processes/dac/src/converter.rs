@@ -36,7 +36,7 @@ impl Plan {
         let references = (0..p.horizon as usize)
             .map(|j| p.reference(j).map(|r| [r[0], r[1]]))
             .collect::<Option<Vec<_>>>()?;
-        (p.nu == 2 && p.nx == 2 && !inputs.is_empty()).then(|| Self {
+        (p.nu == 2 && p.nx == 2 && !inputs.is_empty()).then_some(Self {
             seq: p.header.seq,
             start_ns: p.start_ns,
             period_ns: p.period_ns,

@@ -59,10 +59,9 @@ fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64, ages: MaxAges) {
         let now = tick.now_ns;
         if let Some(p) = newest_valid(&plans, stats, |p| {
             p.header.check_stamp("MpcPlan", now, ages.plan).map(|_| *p)
-        }) {
-            if let Err(e) = dac.offer(&p) {
-                stats.reject(&e);
-            }
+        }) && let Err(e) = dac.offer(&p)
+        {
+            stats.reject(&e);
         }
         if let Some(s) = states.as_ref().and_then(|sub| {
             newest_valid(sub, stats, |s| {
@@ -82,10 +81,10 @@ fn run<C: Converter>(j: &Joined, mut dac: C, rate_hz: f64, ages: MaxAges) {
         }) {
             dac.observe_scan(&scan);
         }
-        if let Some(cmd) = dac.output(tick.deadline_ns, dt) {
-            if let Err(e) = out.publish(cmd) {
-                eprintln!("{BIN}: {e}");
-            }
+        if let Some(cmd) = dac.output(tick.deadline_ns, dt)
+            && let Err(e) = out.publish(cmd)
+        {
+            eprintln!("{BIN}: {e}");
         }
         if let (Some(e), Some(p)) = (dac.take_event(), events.as_mut()) {
             eprintln!(

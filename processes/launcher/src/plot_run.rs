@@ -414,7 +414,7 @@ impl Recording {
 /// of the recorded manoeuvre (`stack_mpc::reference`, the mpc's own geometry).
 fn reference_path(cfg: &WheelchairConfig, m: Option<Value>, x_end: f64) -> Vec<(f64, f64)> {
     use stack_mpc::reference::{Evasion, ReferenceGenerator};
-    let g = ReferenceGenerator::new(cfg.reference.clone(), cfg.plant.initial_pose);
+    let g = ReferenceGenerator::new(cfg.reference, cfg.plant.initial_pose);
     let ev = m.map(|v| Evasion {
         s_start: at(&v, "s_start_m"),
         half_length: at(&v, "half_length_m"),

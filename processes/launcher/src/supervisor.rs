@@ -66,12 +66,12 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         cfg.ipc.root.as_deref(),
     )
     .map_err(|e| format!("{}: {e}", opts.file))?;
-    if let Some(d) = opts.duration_s {
-        if !(d.is_finite() && d > 0.0 && d <= 86_400.0) {
-            return Err(format!(
-                "--duration: expected a number in (0, 86400] s, found {d}"
-            ));
-        }
+    if let Some(d) = opts.duration_s
+        && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
+    {
+        return Err(format!(
+            "--duration: expected a number in (0, 86400] s, found {d}"
+        ));
     }
     // A summary that cannot be written is reported now, not after the whole run.
     if let Some(path) = &opts.summary_json {

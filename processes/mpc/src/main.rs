@@ -79,15 +79,15 @@ fn ms(v: f64) -> u64 {
 /// `max_ages.1` (or from the future) are refused and counted.
 fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64)) {
     // A restarted mpc continues the manoeuvre the launcher retained from its predecessor.
-    if let Some(r) = j.retained(200) {
-        if core.restore(&r) {
-            let m = r.manoeuvre;
-            eprintln!(
-                "{BIN}: continues the retained manoeuvre (evasion {}, {} started so far)",
-                if m.active == 1 { "in progress" } else { "none" },
-                m.evasions_started
-            );
-        }
+    if let Some(r) = j.retained(200)
+        && core.restore(&r)
+    {
+        let m = r.manoeuvre;
+        eprintln!(
+            "{BIN}: continues the retained manoeuvre (evasion {}, {} started so far)",
+            if m.active == 1 { "in progress" } else { "none" },
+            m.evasions_started
+        );
     }
     let states = j.subscriber::<PlantState>();
     let bmis = P::USES_BMI.then(|| j.subscriber::<BmiCommand>());

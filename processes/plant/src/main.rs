@@ -37,13 +37,13 @@ fn ms(v: f64) -> u64 {
 /// Runs the plant; an actuator command older than `command_max_age_ns` (the watchdog) or from
 /// the future is refused and counted.
 fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_age_ns: u64) {
-    if let Some(r) = j.retained(200).filter(|r| r.has_state == 1) {
-        if plant.resume(&r.state) {
-            eprintln!(
-                "{BIN}: resumed from the state retained at t = {:.2} s",
-                j.scenario_time(r.state.header.stamp_ns)
-            );
-        }
+    if let Some(r) = j.retained(200).filter(|r| r.has_state == 1)
+        && plant.resume(&r.state)
+    {
+        eprintln!(
+            "{BIN}: resumed from the state retained at t = {:.2} s",
+            j.scenario_time(r.state.header.stamp_ns)
+        );
     }
     let actuator = j.subscriber::<ActuatorCommand>();
     let mut state_out = j.publisher::<PlantState>();
@@ -98,10 +98,10 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_ag
         if let Err(e) = state_out.publish(s) {
             eprintln!("{BIN}: {e}");
         }
-        if let Some(scan) = plant.sense(j.scenario_time(tick.now_ns), tick.now_ns) {
-            if let Err(e) = scans_out.publish(scan) {
-                eprintln!("{BIN}: {e}");
-            }
+        if let Some(scan) = plant.sense(j.scenario_time(tick.now_ns), tick.now_ns)
+            && let Err(e) = scans_out.publish(scan)
+        {
+            eprintln!("{BIN}: {e}");
         }
         let go_on = stop_at.is_none_or(|at| {
             !plant.at_rest() && clock::monotonic_ns().saturating_sub(at) < SHUTDOWN_BRAKING_NS

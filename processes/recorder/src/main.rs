@@ -202,10 +202,10 @@ fn run(j: &Joined, out: &std::path::Path, config: Option<&std::path::Path>) -> R
                 error = Some(e);
             }
         }
-        if error.is_none() {
-            if let Err(e) = rec.tick(tick.now_ns) {
-                error = Some(format!("{}: {e}", out.display()));
-            }
+        if error.is_none()
+            && let Err(e) = rec.tick(tick.now_ns)
+        {
+            error = Some(format!("{}: {e}", out.display()));
         }
         let go_on = error.is_none() && !signals::stop_requested();
         (counters(&rec, &sources), go_on)

@@ -163,7 +163,7 @@ pub fn study(
     }
     let (lw, _) = design::weights(cfg);
     let lqg_p = positions_only(&lin, &lw)
-        .and_then(|l| Ok(Lqg::controller(&l, &lin)))
+        .map(|l| Lqg::controller(&l, &lin))
         .map_err(|e| e.to_string())?;
     let grid = log_grid(
         2.0 * std::f64::consts::PI * 0.05,

@@ -66,7 +66,11 @@ pub struct ClosedLoop {
 /// `model`, the obstacles' intended side alternating left / right.
 pub fn trial_config(base: &WheelchairConfig, model: &Path, edf: &Path, k: u32) -> WheelchairConfig {
     let mut cfg = base.clone();
-    let side = if k % 2 == 0 { Side::Left } else { Side::Right };
+    let side = if k.is_multiple_of(2) {
+        Side::Left
+    } else {
+        Side::Right
+    };
     for o in &mut cfg.world.obstacles {
         o.intent = side;
     }

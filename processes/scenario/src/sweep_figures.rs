@@ -8,7 +8,7 @@ use stack_config::Controller;
 use stack_plot::{Chart, Colour, Figure, Shape};
 
 /// The nearest and the furthest case of `controller` (by minimum clearance).
-pub fn extremes<'a>(cases: &'a [Case], controller: Controller) -> Option<(&'a Case, &'a Case)> {
+pub fn extremes(cases: &[Case], controller: Controller) -> Option<(&Case, &Case)> {
     let mine = cases.iter().filter(|c| c.controller == controller);
     let nearest = mine
         .clone()

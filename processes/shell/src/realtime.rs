@@ -73,11 +73,11 @@ pub fn apply(spec: Option<&RealtimeSpec>, name: &str) -> Result<Applied, String>
                 ));
             }
         }
-        if !spec.cpus.is_empty() {
-            if let Err(e) = set_affinity(&spec.cpus) {
-                refused |= RealtimeGot::REFUSED_CPUS;
-                warnings.push(format!("{key}.cpus: CPUs {:?} refused: {e}", spec.cpus));
-            }
+        if !spec.cpus.is_empty()
+            && let Err(e) = set_affinity(&spec.cpus)
+        {
+            refused |= RealtimeGot::REFUSED_CPUS;
+            warnings.push(format!("{key}.cpus: CPUs {:?} refused: {e}", spec.cpus));
         }
         let (policy, priority) = match spec.policy {
             RtPolicy::Other => (libc::SCHED_OTHER, 0),

@@ -57,7 +57,7 @@ fn main() {
     let watchdog = Duration::from_secs_f64(cfg.plant.watchdog_ms * 1e-3);
     let setup = DriverSetup {
         nodes: [node(nodes[0]), node(nodes[1])],
-        counts_per_rad: counts_per_rad,
+        counts_per_rad,
         torque_limit: cfg.plant.torque_limit_nm,
         watchdog,
         // Process scheduling on a loaded machine: a heartbeat consumer of 300 ms, SDO

@@ -111,7 +111,7 @@ fn main() {
         at_s: cfg.scenario.disturbance_at_s,
     };
     let axis = |id: u8| AxisConfig {
-        counts_per_rad: counts_per_rad,
+        counts_per_rad,
         rated_torque_mnm: (a.rated_torque_nm * 1000.0).round() as u32,
         max_velocity: 50.0,
         rpdo_timeout: Some(Duration::from_secs_f64(a.rpdo_timeout_ms * 1e-3)),
@@ -225,10 +225,11 @@ impl Watch {
                 }
                 self.state[i] = st;
             }
-            if st == Some(State::OperationEnabled) && drive.torque(i).abs() > 1e-9 {
-                if let Some(last) = drive.last_rpdo(i) {
-                    self.unfed_max = self.unfed_max.max(now.saturating_sub(last));
-                }
+            if st == Some(State::OperationEnabled)
+                && drive.torque(i).abs() > 1e-9
+                && let Some(last) = drive.last_rpdo(i)
+            {
+                self.unfed_max = self.unfed_max.max(now.saturating_sub(last));
             }
         }
     }

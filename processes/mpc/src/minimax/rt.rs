@@ -512,10 +512,10 @@ impl MinimaxRt {
                     for i in 0..nz {
                         trial[i] = x[i] + alpha * w.step[i];
                     }
-                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t) {
-                        if tv.phi <= value.phi - 0.25 * alpha * decrement {
-                            break Some(tv);
-                        }
+                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t)
+                        && tv.phi <= value.phi - 0.25 * alpha * decrement
+                    {
+                        break Some(tv);
                     }
                     alpha *= 0.5;
                     if alpha < 1e-6 {
@@ -576,13 +576,13 @@ impl MinimaxRt {
                     for i in 0..nz {
                         trial[i] = x[i] + s * w.tangent[i];
                     }
-                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t_next) {
-                        if tv.phi < phi_here {
-                            std::mem::swap(&mut x, &mut trial);
-                            value = tv;
-                            moved = true;
-                            break;
-                        }
+                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t_next)
+                        && tv.phi < phi_here
+                    {
+                        std::mem::swap(&mut x, &mut trial);
+                        value = tv;
+                        moved = true;
+                        break;
                     }
                     s *= 0.5;
                 }

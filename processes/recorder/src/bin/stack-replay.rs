@@ -54,10 +54,10 @@ fn main() {
     let mut lp = Loop::new(&j, 1000.0);
     let mut error = None;
     let lateness = lp.run(|tick, _| {
-        if error.is_none() {
-            if let Err(e) = player.step(tick.now_ns.max(clock::monotonic_ns())) {
-                error = Some(e);
-            }
+        if error.is_none()
+            && let Err(e) = player.step(tick.now_ns.max(clock::monotonic_ns()))
+        {
+            error = Some(e);
         }
         ReplayCounters {
             published: player.published,
