@@ -389,6 +389,23 @@ fn sqrt_pair(x: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
     )
 }
 
+/// The re-centring congruence of the ε-block and x_Q of X2 = S^{-1}: S^{-1/2} on the first `n_eps`
+/// states (the estimation error ε, where the conditioning is) and 1 / sqrt(S_ii) on the rest (x_Q,
+/// the FIR delay line). Block-diagonal, it keeps A2's shift structure (a dense S^{-1/2} over all
+/// of x2 made every LMI entry depend on every S variable: RMPC1's second solve had 574 014
+/// nonzeros in A instead of 51 604 and took 30 s instead of 8); a diagonal one over all of x2
+/// left that solve ending `NumericalError`.
+fn recentring_s(s: &DMatrix<f64>, n_eps: usize) -> DMatrix<f64> {
+    let n2 = s.nrows();
+    let mut t = DMatrix::zeros(n2, n2);
+    let (_, eps_inv_half) = sqrt_pair(&s.view((0, 0), (n_eps, n_eps)).into_owned());
+    t.view_mut((0, 0), (n_eps, n_eps)).copy_from(&eps_inv_half);
+    for i in n_eps..n2 {
+        t[(i, i)] = 1.0 / s[(i, i)].max(f64::MIN_POSITIVE).sqrt();
+    }
+    t
+}
+
 /// The balanced split data of each objective, with B1 and D1 scaled by s_u (returned) so that
 /// the solver sees Θ' = Θ / s_u: Θ maps rad to N m.
 fn prepared(
@@ -458,8 +475,9 @@ pub fn synthesize_with(
     };
     let mut total_time = 0.0;
     let mut total_iter = 0;
-    // Up to four solves: each re-centres the data on the previous solve's X1 and S, until one
-    // ends `Solved` (the first never does: it only finds the coordinates).
+    // Up to four solves: each re-centres the data on the previous solve's X1 (X1^{1/2}) and S
+    // ([`recentring_s`]), until one ends `Solved` (the first never does: it only finds the
+    // coordinates).
     let mut statuses = Vec::new();
     let mut pass = 0;
     let (sdp, theta, unknowns, sol) = loop {
@@ -475,7 +493,7 @@ pub fn synthesize_with(
         }
         for (sp, u) in splits.iter_mut().zip(&unknowns) {
             let (x1_half, _) = sqrt_pair(&u.x1.value(&sol.x));
-            let (_, s_inv_half) = sqrt_pair(&u.s.value(&sol.x));
+            let s_inv_half = recentring_s(&u.s.value(&sol.x), NA);
             *sp = sp.transformed(&x1_half, &s_inv_half)?;
         }
     };
