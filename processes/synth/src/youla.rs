@@ -493,7 +493,14 @@ pub fn synthesize_with(
         }
         for (sp, u) in splits.iter_mut().zip(&unknowns) {
             let (x1_half, _) = sqrt_pair(&u.x1.value(&sol.x));
-            let s_inv_half = recentring_s(&u.s.value(&sol.x), NA);
+            let s_value = u.s.value(&sol.x);
+            let s_inv_half = match formulation {
+                Formulation::Reduced => recentring_s(&s_value, NA),
+                // The full LMI (side 88) needs the dense S^{-1/2}: with the block-diagonal one
+                // its RMPC1 ended four solves without `Solved` (γ 1.29 against an H∞ norm of
+                // 5.55).
+                Formulation::Full => sqrt_pair(&s_value).1,
+            };
             *sp = sp.transformed(&x1_half, &s_inv_half)?;
         }
     };
