@@ -111,3 +111,62 @@ fn reduced_lmi_is_the_full_lmi_at_its_optimum() {
         f.verified
     );
 }
+
+/// The re-centring of S: T' S T is the identity on the estimation error's block and has a unit
+/// diagonal on the delay line's; T mixes no state of the delay line with another, so the
+/// transformed A2 keeps the delay line's nonzeros (one per row of it), where the dense
+/// S^{-1/2} (the negative control) fills them.
+#[test]
+fn s_recentring_is_block_diagonal_and_keeps_the_delay_line_sparse() {
+    let (lin, mpc) = setup();
+    let nq = 3;
+    let sp = Split::new(&lin, &mpc, nq, &objectives()[0])
+        .balanced(&mpc, &lin)
+        .unwrap();
+    let n2 = sp.a2.nrows();
+    // A positive definite S with every entry coupled.
+    let r = DMatrix::from_fn(n2, n2, |i, j| (((i * 5 + j * 11) % 13) as f64 - 6.0) / 13.0);
+    let s = &r * r.transpose() + DMatrix::identity(n2, n2) * 0.5;
+    let t = recentring_s(&s, NA);
+    let c = t.transpose() * &s * &t;
+    let eps = c.view((0, 0), (NA, NA));
+    assert!((eps - DMatrix::identity(NA, NA)).amax() < 1e-9, "{eps}");
+    for i in NA..n2 {
+        assert!(
+            (c[(i, i)] - 1.0).abs() < 1e-12,
+            "x_Q diagonal {i}: {}",
+            c[(i, i)]
+        );
+        for j in 0..n2 {
+            if j != i {
+                assert_eq!(t[(i, j)], 0.0, "T mixes x_Q state {i} with {j}");
+            }
+        }
+    }
+    let delay_nonzeros = |a2: &DMatrix<f64>| {
+        let mut n = 0;
+        for i in NA..n2 {
+            for j in NA..n2 {
+                n += (a2[(i, j)].abs() > 1e-12) as usize;
+            }
+        }
+        n
+    };
+    let before = delay_nonzeros(&sp.a2);
+    assert!(before <= n2 - NA, "{before}");
+    let block = sp
+        .transformed(&DMatrix::identity(sp.a1.nrows(), sp.a1.nrows()), &t)
+        .unwrap();
+    assert_eq!(delay_nonzeros(&block.a2), before);
+    let dense = sp
+        .transformed(
+            &DMatrix::identity(sp.a1.nrows(), sp.a1.nrows()),
+            &sqrt_pair(&s).1,
+        )
+        .unwrap();
+    assert!(
+        delay_nonzeros(&dense.a2) > 3 * before,
+        "{}",
+        delay_nonzeros(&dense.a2)
+    );
+}
