@@ -10,6 +10,11 @@ Nothing here feeds a golden file: it only measures. The problems are the referen
                  CVXOPT (its Schur-complement form).
   minimax-exact  make_minimax_exact_golden.py, case inactive_x0_0_r_1_0 at N = 10: the
                  disturbance-feedback SDP (PSD side 8N + 1) through cvxpy with Clarabel and CVXOPT.
+  Youla          make_youla_golden.py's RMPC0 (eq. 20) and RMPC1 (eq. 22) at n_Q = 10 (the
+                 script's own problem at n_Q = 3, its NQ set to 10; with --youla only): the
+                 side-88 bounded-real-lemma LMI through cvxpy with Clarabel, the first solve in
+                 the script's start coordinates and one re-solve in the coordinates of the first
+                 solve's X1 and S (two solves, as the Rust synthesis takes); wall time of both.
   nominal QP     make_golden.py's condensed QP (x0 = (0.8, 0.1), r = (1, -0.3), u_max = 30,
                  N = 10), solved by OSQP directly (no cvxpy), cold and warm-started from the
                  previous solution with a slightly different x0 (the MPC's use), and by Clarabel
@@ -20,7 +25,7 @@ Reported: the median over the repetitions of the solver's own solve time and of 
 figures come from `cargo bench -p stack-mpc --bench minimax` in the same session; the README
 reports the ratios.
 
-Usage:  python3 tools/reference/time_anchors.py [--reps 5] [--quick]
+Usage:  python3 tools/reference/time_anchors.py [--reps 5] [--quick] [--youla [--youla-nq 10]]
 """
 
 import argparse
@@ -97,6 +102,30 @@ def time_exact(N, reps):
     return rows
 
 
+def time_youla(nq):
+    import make_youla_golden as yg  # imports control and slycot: only with --youla
+
+    yg.NQ = nq
+    design = os.path.normpath(os.path.join(HERE, "..", "..", "tests", "golden", "arm_design.json"))
+    p = yg.load_design(design)
+    rows = []
+    for label, outs, coeffs in (("RMPC0", ["u"], (1.0,)), ("RMPC1", ["u", "y"], yg.C_OBJ)):
+        bls = [yg.blocks(p, o) for o in outs]
+        coords = [yg.init_coords(bl, p["ts"]) for bl in bls]
+        wall = 0.0
+        for it in range(2):
+            t = time.time()
+            r = yg.solve(bls, coeffs, coords, "CLARABEL", f"{label} n_Q = {nq} solve {it}")
+            wall += time.time() - t
+            coords = [(T1 @ yg.sqrtm_sym(X1)[0], T2 @ np.linalg.inv(yg.sqrtm_sym(S)[0]))
+                      for (T1, T2), (X1, S) in zip(coords, r["X"])]
+        hv = yg.verify(p, r["theta"], outs)
+        yg.log(f"  {label}: gammas {r['gammas']}, verified H-inf {hv}, two solves {wall:.1f} s")
+        rows.append((f"Youla {label}, n_Q = {nq} (two solves)", "cvxpy + Clarabel, side-88 LMI",
+                     [{"wall": wall, "solve_time": None}]))
+    return rows
+
+
 def time_nominal(N, reps):
     import osqp
     import clarabel
@@ -161,7 +190,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="one repetition, no N = 20")
+    ap.add_argument("--youla", action="store_true",
+                    help="only the Youla syntheses (minutes; needs control and slycot)")
+    ap.add_argument("--youla-nq", type=int, default=10)
     a = ap.parse_args()
+    if a.youla:
+        print_rows(time_youla(a.youla_nq))
+        return
     reps = 1 if a.quick else a.reps
     rows = []
     rows += time_nominal(10, reps)
@@ -169,6 +204,10 @@ def main():
     if not a.quick:
         rows += time_rt(20, max(1, reps // 2))
     rows += time_exact(10, max(1, reps // 2))
+    print_rows(rows)
+
+
+def print_rows(rows):
     print("| problem | anchor | runs | median solver time | median wall (incl. cvxpy) |")
     print("|---|---|---|---|---|")
     for prob, anchor, runs in rows:
