@@ -40,21 +40,20 @@ pub fn train_cmd(
 ) -> Result<i32, String> {
     let files = check_files(edf)?;
     let family = Family::parse(features)?;
-    let band_lo_hz = match (family, band_lo_hz) {
-        (Family::Tangent, Some(b)) => {
-            return Err(format!(
-                "--band-lo-hz: applies to the welch features; --features tangent band-passes a fixed 8-30 Hz (found --band-lo-hz {b})"
-            ));
-        }
-        (_, b) => b,
-    };
     let adaptation = match adapt_tau_s {
         None => Adaptation::Global,
         Some(t) if t.is_finite() && (1.0..=3600.0).contains(&t) => Adaptation::PerRun { tau_s: t },
         Some(t) => return Err(format!("--adapt-tau-s: expected 1..=3600 s, found {t}")),
     };
     let mut spec = spec_of(step_ms)?;
-    let band_lo_hz = band_lo_hz.unwrap_or(spec.band_lo_hz);
+    let band_lo_hz = match (family, band_lo_hz) {
+        (Family::Tangent, Some(b)) => {
+            return Err(format!(
+                "--band-lo-hz: applies to the welch features; --features tangent band-passes a fixed 8-30 Hz (found --band-lo-hz {b})"
+            ));
+        }
+        (_, b) => b.unwrap_or(spec.band_lo_hz),
+    };
     let top = band_lo_hz + spec.width_hz * spec.components as f64;
     if !(band_lo_hz.is_finite() && band_lo_hz >= 0.0 && top <= spec.fs / 2.0) {
         return Err(format!(

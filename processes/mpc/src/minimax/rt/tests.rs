@@ -279,37 +279,31 @@ fn a_stalled_run_far_from_the_path_fails() {
     let k = ctl.step_data(&c.x0, &c.r);
     let nv = 2 * c.N;
     let mut w = Work::new(2 * ctl.nb, nv, k.e0.len(), ctl.nb + nv);
+    // The certificate f at (tau, v) (f does not depend on t).
+    let certificate = |w: &mut Work, tau: &DVector<f64>, v: &DVector<f64>| {
+        ctl.value(&k, w, tau.as_slice(), v.as_slice(), 1.0)
+            .unwrap()
+            .f
+    };
     let cold = ctl.cold_start(&k, &mut w).unwrap();
-    let x: Vec<f64> = cold.tau.iter().chain(cold.v.iter()).copied().collect();
-    let f0 = ctl
-        .value(&k, &mut w, &x[..ctl.nb], &x[ctl.nb..], 1.0)
-        .unwrap()
-        .f;
+    let f0 = certificate(&mut w, &cold.tau, &cold.v);
     let far = Start {
         t: ctl.nu_barrier() / (0.1 * ctl.settings.rel_gap * f0),
         ..cold
     };
     // Negative control: the stalled point's certificate is far from the optimum.
-    let stalled = f0;
     let gamma = c.polished.as_ref().map_or(c.gamma, |p| p.gamma);
-    assert!(stalled > 1.5 * gamma, "{stalled} vs {gamma}");
-    let run = ctl.barrier(&k, &mut w, far);
-    if let Some(r) = &run {
-        let f = ctl
-            .value(&k, &mut w, r.tau.as_slice(), r.v.as_slice(), r.t)
-            .unwrap()
-            .f;
+    assert!(f0 > 1.5 * gamma, "{f0} vs {gamma}");
+    if let Some(r) = ctl.barrier(&k, &mut w, far) {
         panic!(
-            "returned gamma {f} (optimum {gamma}) after {} Newton steps",
+            "returned gamma {} (optimum {gamma}) after {} Newton steps",
+            certificate(&mut w, &r.tau, &r.v),
             r.newton
         );
     }
     // From the cold start itself the same run meets the optimum.
     let cold = ctl.cold_start(&k, &mut w).unwrap();
     let r = ctl.barrier(&k, &mut w, cold).unwrap();
-    let f = ctl
-        .value(&k, &mut w, r.tau.as_slice(), r.v.as_slice(), r.t)
-        .unwrap()
-        .f;
+    let f = certificate(&mut w, &r.tau, &r.v);
     assert!((f - gamma).abs() <= 1e-5 * gamma, "{f} vs {gamma}");
 }
