@@ -6,8 +6,9 @@
 //! loop (the nominal QP's active set warm-starts from the previous step's solution).
 //! Run: `cargo bench -p stack-mpc --bench minimax` (under `cargo test` it runs a few steps);
 //! `cargo bench -p stack-mpc --bench minimax -- minimax-rt` runs only the rows whose name contains
-//! the filter (the Clarabel baseline always runs, for the ratios). Where the CPU has AVX2 and
-//! FMA, minimax-rt also runs with the portable build of the dense kernels (`dense::force_portable`).
+//! the filter (the Clarabel baseline always runs, for the ratios). minimax-rt runs with the
+//! widest build of the dense kernels the CPU has (AVX-512, AVX2 + FMA or portable), then again
+//! with each narrower one (`dense::cap`).
 
 use stack_config::Controller;
 use stack_mpc::Solution;
@@ -116,19 +117,26 @@ fn main() {
         if wanted("minimax-rt, barrier Newton") {
             let r = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
             print("minimax-rt, barrier Newton", n, &r, &clarabel);
-            if stack_mpc::dense::wide() {
-                // The same solves with the portable kernels (SSE2, no FMA), for the ratio.
-                stack_mpc::dense::force_portable(true);
+            // The same solves with each narrower build of the dense kernels, for the ratios.
+            use stack_mpc::dense::{Build, build, cap};
+            let best = build();
+            for narrower in [Build::Avx2, Build::Portable] {
+                if narrower >= best {
+                    continue;
+                }
+                cap(narrower);
                 let p = measure(&seq_rt, |s| rt.solve(&s.x0, &s.refs).expect("minimax-rt"));
-                stack_mpc::dense::force_portable(false);
+                cap(Build::Avx512);
                 print(
-                    "minimax-rt, barrier Newton, portable kernels",
+                    &format!("minimax-rt, barrier Newton, {} kernels", narrower.name()),
                     n,
                     &p,
                     &clarabel,
                 );
                 println!(
-                    "| minimax-rt AVX2 + FMA kernels / portable | {n} | {:.3} | | {:.3} | | | |",
+                    "| minimax-rt {} kernels / {} | {n} | {:.3} | | {:.3} | | | |",
+                    best.name(),
+                    narrower.name(),
                     r.median / p.median,
                     r.cpu / p.cpu
                 );

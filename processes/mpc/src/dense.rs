@@ -36,50 +36,97 @@ impl MulAdd for Fused {
     }
 }
 
-/// Set by [`force_portable`]: the kernels run their portable build even where the CPU has AVX2.
-static PORTABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// A build of the kernels: the vector width and multiply-add they are compiled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Build {
+    /// SSE2 vectors of two, multiply then add: every x86-64 CPU (and other architectures).
+    Portable = 0,
+    /// AVX2 vectors of four, fused multiply-add.
+    Avx2 = 1,
+    /// AVX-512 vectors of eight, fused multiply-add.
+    Avx512 = 2,
+}
 
-/// True when the kernels run their AVX2 + FMA build (the CPU's features are checked once, then
-/// a load).
-pub fn wide() -> bool {
-    if PORTABLE.load(std::sync::atomic::Ordering::Relaxed) {
-        return false;
+impl Build {
+    /// The build's name, as the benchmark prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Build::Portable => "portable",
+            Build::Avx2 => "AVX2 + FMA",
+            Build::Avx512 => "AVX-512 + FMA",
+        }
     }
+}
+
+/// Set by [`cap`]: the widest build the kernels may take.
+static CAP: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(Build::Avx512 as u8);
+
+/// The widest build this CPU runs (its features are checked once, then loads).
+pub fn detected() -> Build {
     #[cfg(target_arch = "x86_64")]
     {
-        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+        let fma = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        if fma
+            && std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("avx512dq")
+        {
+            return Build::Avx512;
+        }
+        if fma {
+            return Build::Avx2;
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Build::Portable
 }
 
-/// Runs every kernel of this process in its portable build from now on (`true`), or lets them
-/// take the AVX2 + FMA build again where the CPU has it (`false`): for the benchmark, which
-/// times both in one run. Results differ in the last bits only.
-pub fn force_portable(on: bool) {
-    PORTABLE.store(on, std::sync::atomic::Ordering::Relaxed);
+/// The build the kernels run now: the CPU's widest, at most the one set by [`cap`].
+pub fn build() -> Build {
+    let cap = match CAP.load(std::sync::atomic::Ordering::Relaxed) {
+        0 => Build::Portable,
+        1 => Build::Avx2,
+        _ => Build::Avx512,
+    };
+    detected().min(cap)
 }
 
-/// A public kernel that runs its generic body `$body` as the AVX2 + FMA build when the CPU has
-/// it, else the portable one.
+/// True when the kernels run a fused (AVX2 or AVX-512) build.
+pub fn wide() -> bool {
+    build() > Build::Portable
+}
+
+/// Lets every kernel of this process take at most build `b` from now on (`Build::Avx512`: the
+/// CPU's widest again): for the benchmark, which times the builds in one run. Results differ
+/// in the last bits only.
+pub fn cap(b: Build) {
+    CAP.store(b as u8, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// A public kernel that runs its generic body `$body::<multiply-add, lanes>` as the widest
+/// build the CPU has ([`build`]): AVX-512 (vectors of eight), AVX2 (four), else portable (two).
 macro_rules! dispatched {
     ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:ident;) => {
         $(#[$doc])*
         pub fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2,fma")]
-                fn build($($arg: $ty),*) $(-> $ret)? {
-                    $body::<Fused>($($arg),*)
+                #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+                fn build512($($arg: $ty),*) $(-> $ret)? {
+                    $body::<Fused, 8>($($arg),*)
                 }
-                if wide() {
-                    // SAFETY: `wide` checked that this CPU has AVX2 and FMA.
-                    return unsafe { build($($arg),*) };
+                #[target_feature(enable = "avx2,fma")]
+                fn build256($($arg: $ty),*) $(-> $ret)? {
+                    $body::<Fused, 4>($($arg),*)
+                }
+                match build() {
+                    // SAFETY: `build` checked that this CPU has AVX-512 (F, VL, DQ), AVX2 and FMA.
+                    Build::Avx512 => return unsafe { build512($($arg),*) },
+                    // SAFETY: `build` checked that this CPU has AVX2 and FMA.
+                    Build::Avx2 => return unsafe { build256($($arg),*) },
+                    Build::Portable => {}
                 }
             }
-            $body::<Plain>($($arg),*)
+            $body::<Plain, 2>($($arg),*)
         }
     };
 }
@@ -123,80 +170,97 @@ fn axpy_in<A: MulAdd>(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// y += sum_q c_q x_q over W columns in one pass over y.
-#[inline(always)]
-fn axpy_columns<A: MulAdd, const W: usize>(c: [f64; W], x: [&[f64]; W], y: &mut [f64]) {
-    let n = y.len();
-    let x: [&[f64]; W] = std::array::from_fn(|q| &x[q][..n]);
-    for i in 0..n {
-        let mut s = y[i];
-        for q in 0..W {
-            s = A::mul_add(c[q], x[q][i], s);
-        }
-        y[i] = s;
-    }
-}
-
 dispatched! {
     /// In-place Cholesky factorisation of the n x n symmetric matrix in `a` (its lower triangle
     /// is read): afterwards the lower triangle holds L with a = L L'. The strict upper triangle
-    /// is left as it was. False if a pivot is not positive (the matrix is not positive
+    /// is scratch afterwards. False if a pivot is not positive (the matrix is not positive
     /// definite, or not finite).
     ///
-    /// Blocked by panels of eight columns: a panel is factorised left-looking within itself,
-    /// then the trailing lower triangle takes the panel's rank-8 update in one pass per column,
-    /// which reads and writes each trailing column once per panel instead of once per column.
+    /// Blocked by panels of 32 columns: a panel is factorised by sub-panels of four
+    /// (left-looking within each), then the trailing lower triangle takes the panel's rank-32
+    /// update by register tiles of four columns ([`tile`]), which read and write each trailing
+    /// entry once per panel.
     pub fn cholesky(a: &mut [f64], n: usize) -> bool = cholesky_in;
 }
 
 #[inline(always)]
-fn cholesky_in<A: MulAdd>(a: &mut [f64], n: usize) -> bool {
-    const PANEL: usize = 8;
+fn cholesky_in<A: MulAdd, const V: usize>(a: &mut [f64], n: usize) -> bool {
+    const PANEL: usize = 32;
     debug_assert!(a.len() >= n * n);
     let mut kb = 0;
     while kb < n {
         let w = (n - kb).min(PANEL);
-        for k in kb..kb + w {
-            // The updates of this panel's earlier columns to column k (rows k..n).
-            for q in kb..k {
-                let lkq = a[k + q * n];
-                if lkq != 0.0 {
-                    let (left, right) = a.split_at_mut(k * n);
-                    axpy_in::<A>(-lkq, &left[q * n + k..q * n + n], &mut right[k..n]);
+        // The panel by sub-panels of four: each takes the update of the panel's earlier
+        // columns by tiles, then is factorised left-looking within itself.
+        let mut sb = kb;
+        while sb < kb + w {
+            let sw = (kb + w - sb).min(4);
+            update_columns::<A, V>(a, n, kb..sb, (sb, sb + sw));
+            for k in sb..sb + sw {
+                for q in sb..k {
+                    let lkq = a[k + q * n];
+                    if lkq != 0.0 {
+                        let (left, right) = a.split_at_mut(k * n);
+                        axpy_in::<A>(-lkq, &left[q * n + k..q * n + n], &mut right[k..n]);
+                    }
+                }
+                let d = a[k + k * n];
+                if !(d > 0.0 && d.is_finite()) {
+                    return false;
+                }
+                let s = d.sqrt();
+                a[k + k * n] = s;
+                let inv = 1.0 / s;
+                for x in &mut a[k * n + k + 1..k * n + n] {
+                    *x *= inv;
                 }
             }
-            let d = a[k + k * n];
-            if !(d > 0.0 && d.is_finite()) {
-                return false;
-            }
-            let s = d.sqrt();
-            a[k + k * n] = s;
-            let inv = 1.0 / s;
-            for x in &mut a[k * n + k + 1..k * n + n] {
-                *x *= inv;
-            }
+            sb += sw;
         }
-        // Rank-w update of the trailing lower triangle, one column at a time.
-        for j in kb + w..n {
-            let (left, right) = a.split_at_mut(j * n);
-            let col = |q: usize| &left[q * n + j..q * n + n];
-            let coef = |q: usize| left[j + q * n];
-            let y = &mut right[j..n];
-            if w == PANEL {
-                axpy_columns::<A, PANEL>(
-                    std::array::from_fn(|q| -coef(kb + q)),
-                    std::array::from_fn(|q| col(kb + q)),
-                    y,
-                );
-            } else {
-                for q in kb..kb + w {
-                    axpy_in::<A>(-coef(q), col(q), y);
-                }
-            }
-        }
+        update_columns::<A, V>(a, n, kb..kb + w, (kb + w, n));
         kb += w;
     }
     true
+}
+
+/// The update of the lower triangle's columns `from..to` (rows from each one's diagonal down)
+/// by the factorised columns `panel`: a_ij -= sum_q L_iq L_jq. Four columns at a time by
+/// register tiles from their diagonal down (the tile's three entries above the diagonal are
+/// updated too: scratch); the last columns one at a time.
+#[inline(always)]
+fn update_columns<A: MulAdd, const V: usize>(
+    a: &mut [f64],
+    n: usize,
+    panel: std::ops::Range<usize>,
+    (from, to): (usize, usize),
+) {
+    if panel.is_empty() {
+        return;
+    }
+    let (done, rest) = a.split_at_mut(from * n);
+    let to4 = from + (to - from) / 4 * 4;
+    for j0 in (from..to4).step_by(4) {
+        let jc = (j0 - from) * n;
+        tile_rows::<A, V>(
+            done,
+            n,
+            (j0, n),
+            panel.clone(),
+            &|q: usize| std::array::from_fn(|qq| done[j0 + qq + q * n]),
+            &mut Out {
+                c: rest,
+                offset: jc,
+                ldc: n,
+                subtract: true,
+            },
+        );
+    }
+    for j in to4..to {
+        let y = &mut rest[(j - from) * n + j..(j - from) * n + n];
+        for q in panel.clone() {
+            axpy_in::<A>(-done[j + q * n], &done[q * n + j..q * n + n], y);
+        }
+    }
 }
 
 /// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
@@ -226,7 +290,7 @@ dispatched! {
 }
 
 #[inline(always)]
-fn solve_cholesky_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
+fn solve_cholesky_in<A: MulAdd, const V: usize>(l: &[f64], n: usize, b: &mut [f64]) {
     solve_lower_in::<A>(l, n, b);
     solve_lower_transposed_in::<A>(l, n, b);
 }
@@ -240,31 +304,71 @@ dispatched! {
     /// The inverse (L L')^{-1} into `out` (n x n, both triangles filled), through U = L^{-T} in
     /// `tmp` (n x n scratch).
     ///
-    /// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, eight
-    /// earlier columns at a time; then (L L')^{-1} = U U', whose 4 x 4 blocks are accumulated
-    /// in registers over the columns where both block rows of U can be nonzero.
+    /// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, four
+    /// columns at a time (the finished columns' part by register tiles); then (L L')^{-1} = U U', its upper triangle by register
+    /// tiles ([`tile`]) over the columns where both rows of U can be nonzero, mirrored.
     pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) = inverse_cholesky_in;
 }
 
 #[inline(always)]
-fn inverse_cholesky_in<A: MulAdd>(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) {
-    for i in 0..n {
+fn inverse_cholesky_in<A: MulAdd, const V: usize>(
+    l: &[f64],
+    n: usize,
+    tmp: &mut [f64],
+    out: &mut [f64],
+) {
+    let n4 = n - n % 4;
+    // Four columns of U at a time: first what the finished columns give them, by register
+    // tiles of rows r0.. over the columns k >= r0 (U[r, k] is zero for k < r), then within the
+    // four, column by column.
+    for i0 in (0..n4).step_by(4) {
+        let (done, rest) = tmp.split_at_mut(i0 * n);
+        let cols = &mut rest[..4 * n];
+        cols.fill(0.0);
+        let mut r0 = 0;
+        while r0 < i0 {
+            let r1 = (r0 + 2 * V).min(i0);
+            tile_rows::<A, V>(
+                done,
+                n,
+                (r0, r1),
+                r0..i0,
+                &|k: usize| std::array::from_fn(|q| l[i0 + q + k * n]),
+                &mut Out {
+                    c: cols,
+                    offset: 0,
+                    ldc: n,
+                    subtract: true,
+                },
+            );
+            r0 = r1;
+        }
+        for q in 0..4 {
+            let i = i0 + q;
+            let (before, this) = cols.split_at_mut(q * n);
+            let col = &mut this[..n];
+            col[i] = 1.0;
+            for qq in 0..q {
+                let k = i0 + qq;
+                axpy_in::<A>(
+                    -l[i + k * n],
+                    &before[qq * n..qq * n + k + 1],
+                    &mut col[..k + 1],
+                );
+            }
+            let inv = 1.0 / l[i + i * n];
+            for x in &mut col[..=i] {
+                *x *= inv;
+            }
+        }
+    }
+    for i in n4..n {
         let (done, rest) = tmp.split_at_mut(i * n);
         let col = &mut rest[..n];
         col.fill(0.0);
         col[i] = 1.0;
         // U[:, k] is zero below row k: column k contributes to rows 0..=k only.
-        const W: usize = 8;
-        let mut k = 0;
-        while k + W <= i {
-            axpy_columns::<A, W>(
-                std::array::from_fn(|q| -l[i + (k + q) * n]),
-                std::array::from_fn(|q| &done[(k + q) * n..(k + q) * n + k + W]),
-                &mut col[..k + W],
-            );
-            k += W;
-        }
-        for k in k..i {
+        for k in 0..i {
             axpy_in::<A>(
                 -l[i + k * n],
                 &done[k * n..k * n + k + 1],
@@ -277,35 +381,29 @@ fn inverse_cholesky_in<A: MulAdd>(l: &[f64], n: usize, tmp: &mut [f64], out: &mu
         }
     }
     let u = &*tmp;
-    let n4 = n - n % 4;
     for jb in (0..n4).step_by(4) {
-        for ib in (0..=jb).step_by(4) {
-            let mut acc = [[0.0f64; 4]; 4];
-            for c in jb..n {
-                let ui = &u[c * n + ib..c * n + ib + 4];
-                let uj = &u[c * n + jb..c * n + jb + 4];
-                for (q, accq) in acc.iter_mut().enumerate() {
-                    for r in 0..4 {
-                        accq[r] = A::mul_add(ui[r], uj[q], accq[r]);
-                    }
-                }
-            }
-            for (q, accq) in acc.iter().enumerate() {
-                out[ib + (jb + q) * n..ib + (jb + q) * n + 4].copy_from_slice(accq);
-            }
-        }
+        // Rows up to the tile's last column; U[:, c] is zero below row c, so the sum runs
+        // over c >= jb.
+        tile_rows::<A, V>(
+            u,
+            n,
+            (0, jb + 4),
+            jb..n,
+            &|c: usize| std::array::from_fn(|q| u[c * n + jb + q]),
+            &mut Out {
+                c: out,
+                offset: jb * n,
+                ldc: n,
+                subtract: false,
+            },
+        );
     }
     for j in n4..n {
         for i in 0..=j {
             out[i + j * n] = (j..n).fold(0.0, |s, c| A::mul_add(u[i + c * n], u[j + c * n], s));
         }
     }
-    // The lower triangle from the upper.
-    for j in 0..n {
-        for i in j + 1..n {
-            out[i + j * n] = out[j + i * n];
-        }
-    }
+    mirror_upper(out, n);
 }
 
 dispatched! {
@@ -314,7 +412,13 @@ dispatched! {
 }
 
 #[inline(always)]
-fn gemv_in<A: MulAdd>(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+fn gemv_in<A: MulAdd, const V: usize>(
+    a: &[f64],
+    rows: usize,
+    cols: usize,
+    x: &[f64],
+    y: &mut [f64],
+) {
     y[..rows].fill(0.0);
     for (j, &xj) in x.iter().enumerate().take(cols) {
         if xj != 0.0 {
@@ -330,38 +434,146 @@ pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     }
 }
 
-dispatched! {
-    /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Blocks of 4 x 4 of C are
-    /// accumulated in registers over the whole inner dimension (four loads of A and four of B
-    /// per sixteen products); the rows and columns beyond a multiple of four one by one.
-    pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
-}
-
+/// One tile of a product: rows i..i + H V of A (column-major, `lda` rows) times the four
+/// columns that `bcol(l)` gives for each inner index l in `ls`, accumulated in H x 4 vectors of
+/// V lanes that stay in registers (H loads of A and four of B per 4 H V multiply-adds).
 #[inline(always)]
-fn gemm_in<A: MulAdd>(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) {
-    let (m4, p4) = (m - m % 4, p - p % 4);
-    for j in (0..p4).step_by(4) {
-        let bj: [&[f64]; 4] = std::array::from_fn(|q| &b[(j + q) * k..(j + q + 1) * k]);
-        for i in (0..m4).step_by(4) {
-            let mut acc = [[0.0f64; 4]; 4];
-            for l in 0..k {
-                let al = &a[l * m + i..l * m + i + 4];
-                for (q, accq) in acc.iter_mut().enumerate() {
-                    let blq = bj[q][l];
-                    for r in 0..4 {
-                        accq[r] = A::mul_add(al[r], blq, accq[r]);
-                    }
+fn tile<A: MulAdd, const V: usize, const H: usize>(
+    a: &[f64],
+    lda: usize,
+    i: usize,
+    ls: std::ops::Range<usize>,
+    bcol: &impl Fn(usize) -> [f64; 4],
+) -> [[[f64; V]; H]; 4] {
+    let mut acc = [[[0.0f64; V]; H]; 4];
+    for l in ls {
+        let col = &a[l * lda + i..l * lda + i + H * V];
+        let bl = bcol(l);
+        for h in 0..H {
+            let al = &col[h * V..h * V + V];
+            for (q, accq) in acc.iter_mut().enumerate() {
+                for r in 0..V {
+                    accq[h][r] = A::mul_add(al[r], bl[q], accq[h][r]);
                 }
             }
-            for (q, accq) in acc.iter().enumerate() {
-                c[i + (j + q) * m..i + (j + q) * m + 4].copy_from_slice(accq);
+        }
+    }
+    acc
+}
+
+/// Where [`tile_rows`] puts its four columns: element (i, q) at `c[offset + i + q * ldc]`,
+/// stored (`subtract` false) or subtracted from what is there.
+struct Out<'a> {
+    c: &'a mut [f64],
+    offset: usize,
+    ldc: usize,
+    subtract: bool,
+}
+
+impl Out<'_> {
+    #[inline(always)]
+    fn put(&mut self, i: usize, q: usize, x: &[f64]) {
+        let at = self.offset + i + q * self.ldc;
+        let dst = &mut self.c[at..at + x.len()];
+        if self.subtract {
+            for (d, x) in dst.iter_mut().zip(x) {
+                *d -= x;
+            }
+        } else {
+            dst.copy_from_slice(x);
+        }
+    }
+}
+
+/// Rows `from..to` of four columns of C = A B (A of `m` rows, column-major; the four columns of
+/// B given by `bcol`, the inner sum over `ls`) into `out`: tiles of two vectors while they fit
+/// in the m rows, then of one, the last rows one by one. A tile may run past `to` (never past
+/// m).
+#[inline(always)]
+fn tile_rows<A: MulAdd, const V: usize>(
+    a: &[f64],
+    m: usize,
+    (from, to): (usize, usize),
+    ls: std::ops::Range<usize>,
+    bcol: &impl Fn(usize) -> [f64; 4],
+    out: &mut Out,
+) {
+    let mut i = from;
+    while i < to && i + 2 * V <= m {
+        let acc = tile::<A, V, 2>(a, m, i, ls.clone(), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            for (h, v) in accq.iter().enumerate() {
+                out.put(i + h * V, q, v);
             }
         }
-        for (q, bq) in bj.iter().enumerate() {
-            for i in m4..m {
-                c[i + (j + q) * m] = (0..k).fold(0.0, |s, l| A::mul_add(a[i + l * m], bq[l], s));
+        i += 2 * V;
+    }
+    while i < to && i + V <= m {
+        let acc = tile::<A, V, 1>(a, m, i, ls.clone(), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            out.put(i, q, &accq[0]);
+        }
+        i += V;
+    }
+    // Narrower tails (vectors of four, then two).
+    if V > 4 && i < to && i + 4 <= m {
+        let acc = tile::<A, 4, 1>(a, m, i, ls.clone(), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            out.put(i, q, &accq[0]);
+        }
+        i += 4;
+    }
+    if V > 2 && i < to && i + 2 <= m {
+        let acc = tile::<A, 2, 1>(a, m, i, ls.clone(), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            out.put(i, q, &accq[0]);
+        }
+        i += 2;
+    }
+    for i in i..to {
+        let mut acc = [0.0f64; 4];
+        for l in ls.clone() {
+            let bl = bcol(l);
+            for q in 0..4 {
+                acc[q] = A::mul_add(a[i + l * m], bl[q], acc[q]);
             }
         }
+        for (q, x) in acc.iter().enumerate() {
+            out.put(i, q, std::slice::from_ref(x));
+        }
+    }
+}
+
+/// C = A B (A m x k, B k x p, C m x p, column-major) by tiles of four columns; with `upper`
+/// only the tiles that reach the upper triangle (rows up to the tile's last column), the rest
+/// of C left for the caller to mirror.
+#[inline(always)]
+fn gemm_tiles<A: MulAdd, const V: usize>(
+    a: &[f64],
+    m: usize,
+    k: usize,
+    b: &[f64],
+    p: usize,
+    c: &mut [f64],
+    upper: bool,
+) {
+    let p4 = p - p % 4;
+    for j in (0..p4).step_by(4) {
+        let bcol = |l: usize| std::array::from_fn(|q| b[l + (j + q) * k]);
+        let to = if upper { m.min(j + 4) } else { m };
+        tile_rows::<A, V>(
+            a,
+            m,
+            (0, to),
+            0..k,
+            &bcol,
+            &mut Out {
+                c,
+                offset: j * m,
+                ldc: m,
+                subtract: false,
+            },
+        );
     }
     for j in p4..p {
         let cj = &mut c[j * m..(j + 1) * m];
@@ -376,20 +588,61 @@ fn gemm_in<A: MulAdd>(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mu
 }
 
 dispatched! {
-    /// C = A' B for A and B of k x m where A' B is known to be symmetric (B = S A, S
-    /// symmetric): the upper triangle's dot products, mirrored (half the work of the full product).
-    pub fn gemm_tn_symmetric(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) = gemm_tn_symmetric_in;
+    /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Tiles of two vectors by
+    /// four columns of C are accumulated in registers over the whole inner dimension
+    /// ([`tile`]); the rows and columns beyond the tiles one by one.
+    pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
 }
 
 #[inline(always)]
-fn gemm_tn_symmetric_in<A: MulAdd>(a: &[f64], k: usize, m: usize, b: &[f64], c: &mut [f64]) {
-    for j in 0..m {
-        for i in 0..=j {
-            let v = dot_in::<A>(&a[i * k..(i + 1) * k], &b[j * k..(j + 1) * k]);
-            c[i + j * m] = v;
-            c[j + i * m] = v;
+fn gemm_in<A: MulAdd, const V: usize>(
+    a: &[f64],
+    m: usize,
+    k: usize,
+    b: &[f64],
+    p: usize,
+    c: &mut [f64],
+) {
+    gemm_tiles::<A, V>(a, m, k, b, p, c, false);
+}
+
+dispatched! {
+    /// C = A B for A (m x k) and B (k x m) where A B is known to be symmetric (A = X', B = S X
+    /// with S symmetric): the tiles that reach the upper triangle, then the lower triangle
+    /// mirrored from the upper (about half the work of [`gemm`]).
+    pub fn gemm_symmetric(a: &[f64], m: usize, k: usize, b: &[f64], c: &mut [f64]) = gemm_symmetric_in;
+}
+
+#[inline(always)]
+fn gemm_symmetric_in<A: MulAdd, const V: usize>(
+    a: &[f64],
+    m: usize,
+    k: usize,
+    b: &[f64],
+    c: &mut [f64],
+) {
+    gemm_tiles::<A, V>(a, m, k, b, m, c, true);
+    mirror_upper(c, m);
+}
+
+/// The strict lower triangle of the n x n matrix `c` from its upper triangle.
+fn mirror_upper(c: &mut [f64], n: usize) {
+    for j in 0..n {
+        for i in j + 1..n {
+            c[i + j * n] = c[j + i * n];
         }
     }
+}
+
+/// The transpose of the `rows` x `cols` column-major matrix `a` (cols x rows, column-major).
+pub fn transpose(a: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut t = vec![0.0; rows * cols];
+    for j in 0..cols {
+        for i in 0..rows {
+            t[j + i * cols] = a[i + j * rows];
+        }
+    }
+    t
 }
 
 /// A column-major copy of an nalgebra matrix.
@@ -419,13 +672,19 @@ mod tests {
     /// CPU lacks FMA, so both are checked on any machine), and the public dispatch.
     #[test]
     fn kernels_match_nalgebra() {
-        check::<Plain>();
-        check::<Fused>();
+        // Every vector width with both multiply-adds (the widths are plain Rust arrays, so
+        // each runs on any CPU).
+        check::<Plain, 2>();
+        check::<Plain, 4>();
+        check::<Plain, 8>();
+        check::<Fused, 2>();
+        check::<Fused, 4>();
+        check::<Fused, 8>();
         let a = spd(17, 3);
         let mut l = from_nalgebra(&a);
         assert!(cholesky(&mut l, 17));
         let mut p = from_nalgebra(&a);
-        assert!(cholesky_in::<Plain>(&mut p, 17));
+        assert!(cholesky_in::<Plain, 2>(&mut p, 17));
         let d = l
             .iter()
             .zip(&p)
@@ -434,11 +693,11 @@ mod tests {
         assert!(d < 1e-12, "dispatched vs portable: {d}");
     }
 
-    fn check<A: MulAdd>() {
-        for n in [1usize, 2, 4, 5, 8, 17, 40, 81] {
+    fn check<A: MulAdd, const V: usize>() {
+        for n in [1usize, 2, 3, 4, 5, 7, 8, 9, 13, 16, 17, 23, 40, 81] {
             let a = spd(n, n as u64);
             let mut l = from_nalgebra(&a);
-            assert!(cholesky_in::<A>(&mut l, n));
+            assert!(cholesky_in::<A, V>(&mut l, n));
             let want = a.clone().cholesky().unwrap();
             let wl = want.l();
             for j in 0..n {
@@ -451,7 +710,7 @@ mod tests {
             }
             let b = DVector::from_fn(n, |i, _| (i as f64 * 0.7).sin());
             let mut x = b.as_slice().to_vec();
-            solve_cholesky_in::<A>(&l, n, &mut x);
+            solve_cholesky_in::<A, V>(&l, n, &mut x);
             let xw = want.solve(&b);
             let err = (DVector::from_vec(x) - &xw).amax();
             assert!(
@@ -460,7 +719,7 @@ mod tests {
                 xw.amax()
             );
             let (mut tmp, mut inv) = (vec![0.0; n * n], vec![0.0; n * n]);
-            inverse_cholesky_in::<A>(&l, n, &mut tmp, &mut inv);
+            inverse_cholesky_in::<A, V>(&l, n, &mut tmp, &mut inv);
             let iw = want.inverse();
             assert!(
                 (DMatrix::from_column_slice(n, n, &inv) - &iw).amax() <= 1e-9 * iw.amax().max(1.0)
@@ -474,22 +733,29 @@ mod tests {
                 .sum();
             assert!((ld - ldw).abs() < 1e-9 * ldw.abs().max(1.0));
             // Products.
-            let c = spd(n, 99).columns(0, n.min(9)).into_owned();
+            let c = spd(n, 99).columns(0, n.min(41)).into_owned();
             let p = c.ncols();
             let mut out = vec![0.0; n * p];
-            gemm_in::<A>(a.as_slice(), n, n, c.as_slice(), p, &mut out);
+            gemm_in::<A, V>(a.as_slice(), n, n, c.as_slice(), p, &mut out);
             assert!((DMatrix::from_column_slice(n, p, &out) - &a * &c).amax() < 1e-12);
-            // C' A C with A symmetric, from C and A C.
+            // A wide times a square one (m < k).
+            let mut out = vec![0.0; p * n];
+            let ct = c.transpose();
+            gemm_in::<A, V>(ct.as_slice(), p, n, a.as_slice(), n, &mut out);
+            assert!((DMatrix::from_column_slice(p, n, &out) - &ct * &a).amax() < 1e-12);
+            // C' A C with A symmetric, from C' and A C.
             let ac = &a * &c;
             let mut out = vec![0.0; p * p];
-            gemm_tn_symmetric_in::<A>(c.as_slice(), n, p, ac.as_slice(), &mut out);
+            let ct = transpose(c.as_slice(), n, p);
+            assert_eq!(DMatrix::from_column_slice(p, n, &ct), c.transpose());
+            gemm_symmetric_in::<A, V>(&ct, p, n, ac.as_slice(), &mut out);
             let want = c.transpose() * &ac;
             assert!(
                 (DMatrix::from_column_slice(p, p, &out) - &want).amax()
                     < 1e-12 * want.amax().max(1.0)
             );
             let mut y = vec![0.0; n];
-            gemv_in::<A>(a.as_slice(), n, n, b.as_slice(), &mut y);
+            gemv_in::<A, V>(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y.clone()) - &a * &b).amax() < 1e-12);
             gemv_t(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y) - a.transpose() * &b).amax() < 1e-12);

@@ -82,12 +82,16 @@ pub struct MinimaxRt {
     h: Vec<f64>,
     /// G~' Ev (4N x 2N), column-major.
     m: Vec<f64>,
+    /// Its transpose Ev' G~ (2N x 4N).
+    mt: Vec<f64>,
     /// Ev' Ev (2N x 2N).
     evtev: Vec<f64>,
     /// Ev (4N x 2N), column-major.
     ev: Vec<f64>,
     /// The input map of v, Uv (2N x 2N), column-major.
     uv: Vec<f64>,
+    /// Its transpose.
+    uvt: Vec<f64>,
     /// lambda_max(G~'G~): the cold start's multipliers are 2 lambda + 1.
     lambda_max: f64,
     /// Offline tightening t_ji of the input bound (stacked like u).
@@ -280,9 +284,11 @@ impl MinimaxRt {
             nb,
             h: dense::from_nalgebra(&h),
             m: dense::from_nalgebra(&m),
+            mt: dense::from_nalgebra(&m.transpose()),
             evtev: dense::from_nalgebra(&evtev),
             ev: dense::from_nalgebra(&pred.ev),
             uv: dense::from_nalgebra(&pred.uv),
+            uvt: dense::from_nalgebra(&pred.uv.transpose()),
             g_norm,
             pred,
             lambda_max,
@@ -404,7 +410,7 @@ impl MinimaxRt {
             w.grad[nb + i] += dense::dot(&self.uv[i * nv..(i + 1) * nv], &w.nvec);
         }
         // Hessian in v: 2t (Ev'Ev + M'S^{-1}M) + Uv' diag(1/sp^2 + 1/sm^2) Uv.
-        dense::gemm_tn_symmetric(&self.m, m, nv, &w.y, &mut w.vv);
+        dense::gemm_symmetric(&self.mt, nv, m, &w.y, &mut w.vv);
         for i in 0..nv {
             w.nvec[i] = 1.0 / (w.sp[i] * w.sp[i]) + 1.0 / (w.sm[i] * w.sm[i]);
         }
@@ -413,7 +419,7 @@ impl MinimaxRt {
                 w.du[i + j * nv] = self.uv[i + j * nv] * w.nvec[i];
             }
         }
-        dense::gemm_tn_symmetric(&self.uv, nv, nv, &w.du, &mut w.lin);
+        dense::gemm_symmetric(&self.uvt, nv, nv, &w.du, &mut w.lin);
         for j in 0..nv {
             for i in 0..=j {
                 let lin = w.lin[i + j * nv];
