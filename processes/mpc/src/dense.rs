@@ -263,24 +263,74 @@ fn update_columns<A: MulAdd, const V: usize>(
     }
 }
 
-/// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n).
+/// Solves L y = b in place (b becomes y), L the lower triangle of `l` (n x n): four rows at a
+/// time, the rows below them updated by their four columns in one pass.
 #[inline(always)]
 fn solve_lower_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
-    for j in 0..n {
+    let mut j = 0;
+    while j + 4 <= n {
+        for jj in j..j + 4 {
+            let yj = b[jj] / l[jj + jj * n];
+            b[jj] = yj;
+            for i in jj + 1..j + 4 {
+                b[i] = A::mul_add(-l[i + jj * n], yj, b[i]);
+            }
+        }
+        let y: [f64; 4] = std::array::from_fn(|q| -b[j + q]);
+        let cols: [&[f64]; 4] = std::array::from_fn(|q| &l[(j + q) * n + j + 4..(j + q + 1) * n]);
+        for (i, bi) in b[j + 4..n].iter_mut().enumerate() {
+            let mut s = *bi;
+            for q in 0..4 {
+                s = A::mul_add(cols[q][i], y[q], s);
+            }
+            *bi = s;
+        }
+        j += 4;
+    }
+    for j in j..n {
         let yj = b[j] / l[j + j * n];
         b[j] = yj;
-        if yj != 0.0 {
-            axpy_in::<A>(-yj, &l[j * n + j + 1..j * n + n], &mut b[j + 1..n]);
-        }
+        axpy_in::<A>(-yj, &l[j * n + j + 1..j * n + n], &mut b[j + 1..n]);
     }
 }
 
-/// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n).
+/// Solves L' x = y in place (y becomes x), L the lower triangle of `l` (n x n): the last rows
+/// one by one, then four rows at a time, whose four dot products with the solved rows below
+/// take one pass.
 #[inline(always)]
-fn solve_lower_transposed_in<A: MulAdd>(l: &[f64], n: usize, b: &mut [f64]) {
-    for j in (0..n).rev() {
+fn solve_lower_transposed_in<A: MulAdd, const V: usize>(l: &[f64], n: usize, b: &mut [f64]) {
+    let n4 = n - n % 4;
+    for j in (n4..n).rev() {
         let s = dot_in::<A>(&l[j * n + j + 1..j * n + n], &b[j + 1..n]);
         b[j] = (b[j] - s) / l[j + j * n];
+    }
+    for j in (0..n4).step_by(4).rev() {
+        let below = &b[j + 4..n];
+        let cols: [&[f64]; 4] = std::array::from_fn(|q| &l[(j + q) * n + j + 4..(j + q + 1) * n]);
+        let mut acc = [[0.0f64; V]; 4];
+        let (head, tail) = below.as_chunks::<V>();
+        for (c, x) in head.iter().enumerate() {
+            for q in 0..4 {
+                let lq = &cols[q][c * V..c * V + V];
+                for r in 0..V {
+                    acc[q][r] = A::mul_add(lq[r], x[r], acc[q][r]);
+                }
+            }
+        }
+        let mut s: [f64; 4] = std::array::from_fn(|q| acc[q].iter().sum());
+        let t0 = head.len() * V;
+        for (i, x) in tail.iter().enumerate() {
+            for q in 0..4 {
+                s[q] = A::mul_add(cols[q][t0 + i], *x, s[q]);
+            }
+        }
+        for jj in (j..j + 4).rev() {
+            let mut r = b[jj] - s[jj - j];
+            for i in jj + 1..j + 4 {
+                r = A::mul_add(-l[i + jj * n], b[i], r);
+            }
+            b[jj] = r / l[jj + jj * n];
+        }
     }
 }
 
@@ -292,7 +342,7 @@ dispatched! {
 #[inline(always)]
 fn solve_cholesky_in<A: MulAdd, const V: usize>(l: &[f64], n: usize, b: &mut [f64]) {
     solve_lower_in::<A>(l, n, b);
-    solve_lower_transposed_in::<A>(l, n, b);
+    solve_lower_transposed_in::<A, V>(l, n, b);
 }
 
 /// log det(L L') = 2 sum log L_ii.

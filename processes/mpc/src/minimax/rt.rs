@@ -172,6 +172,8 @@ struct Work {
     step: Vec<f64>,
     /// nv x nv scratch.
     vv: Vec<f64>,
+    /// m scratch: the per-row terms of one column of the Hessian's tau block.
+    pairs: Vec<f64>,
     /// 2N x nv scratch.
     du: Vec<f64>,
     /// Uv' diag(1/sp^2 + 1/sm^2) Uv (nv x nv).
@@ -199,6 +201,7 @@ impl Work {
             factor: vec![0.0; nz * nz],
             step: vec![0.0; nz],
             vv: vec![0.0; nv * nv],
+            pairs: vec![0.0; m],
             du: vec![0.0; nv * nv],
             lin: vec![0.0; nv * nv],
             nvec: vec![0.0; nv],
@@ -379,19 +382,20 @@ impl MinimaxRt {
             let (a, b) = (2 * i, 2 * i + 1);
             w.gf[i] = 1.0 - g[a] * g[a] - g[b] * g[b];
             w.grad[i] = t * w.gf[i] - sinv[a + a * m] - sinv[b + b * m];
-            for j in 0..=i {
-                let (c, d) = (2 * j, 2 * j + 1);
-                let (w_ac, w_ad, w_bc, w_bd) = (
-                    sinv[a + c * m],
-                    sinv[a + d * m],
-                    sinv[b + c * m],
-                    sinv[b + d * m],
-                );
-                let hf = g[a] * (w_ac * g[c] + w_ad * g[d]) + g[b] * (w_bc * g[c] + w_bd * g[d]);
-                let hb = w_ac * w_ac + w_ad * w_ad + w_bc * w_bc + w_bd * w_bd;
-                let hij = 2.0 * t * hf + hb;
-                w.hess[i + j * nz] = hij;
-                w.hess[j + i * nz] = hij;
+        }
+        // Column j of the tau block: H_ij = 2t g_i' W_ij g_j + |W_ij|_F^2 over the 2 x 2 blocks
+        // W_ij of S^{-1}, from one pass down the block's two columns of S^{-1} (u_r for each row
+        // r, then the sum of each block's pair).
+        for j in 0..nb {
+            let (c, d) = (2 * j, 2 * j + 1);
+            let (wc, wd) = (&sinv[c * m..c * m + m], &sinv[d * m..d * m + m]);
+            let (gc, gd) = (g[c], g[d]);
+            for (r, u) in w.pairs.iter_mut().enumerate() {
+                let (x, y) = (wc[r], wd[r]);
+                *u = 2.0 * t * g[r] * (x * gc + y * gd) + x * x + y * y;
+            }
+            for (i, h) in w.hess[j * nz..j * nz + nb].iter_mut().enumerate() {
+                *h = w.pairs[2 * i] + w.pairs[2 * i + 1];
             }
         }
         // Y = S^{-1} G~'Ev.
@@ -432,10 +436,11 @@ impl MinimaxRt {
             }
         }
         // Cross terms: -2t M' S^{-1}[:, block j] g_j = -2t (Y rows of block j)' g_j.
-        for j in 0..nb {
-            let (a, b) = (2 * j, 2 * j + 1);
-            for i in 0..nv {
-                let hvt = -2.0 * t * (w.y[a + i * m] * g[a] + w.y[b + i * m] * g[b]);
+        for i in 0..nv {
+            let yi = &w.y[i * m..(i + 1) * m];
+            for j in 0..nb {
+                let (a, b) = (2 * j, 2 * j + 1);
+                let hvt = -2.0 * t * (yi[a] * g[a] + yi[b] * g[b]);
                 w.hess[(nb + i) + j * nz] = hvt;
                 w.hess[j + (nb + i) * nz] = hvt;
             }
