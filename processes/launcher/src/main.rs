@@ -332,6 +332,9 @@ fn main() {
     // Like other command-line tools, end quietly when the reader of stdout goes away (`| head`).
     // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    // The solver commands (mpc-step, simulate, the studies) keep freed memory as the graph's
+    // processes do, so their figures are the loop's.
+    stack_shell::memory::keep_freed_memory();
     match run(Cli::parse().command) {
         Ok(code) => std::process::exit(code),
         Err(msg) => {

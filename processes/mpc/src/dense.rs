@@ -3,12 +3,15 @@
 //! active-set steps), whose matrices are a few dozen rows and are factorised many times per MPC
 //! step.
 //!
-//! A matrix of n rows is a slice with element (i, j) at `i + j * n`. The products accumulate
-//! 4 x 4 blocks in registers and the Cholesky factorisation updates in panels, so the compiler
-//! vectorises them. Each public kernel is one generic body compiled twice: portable (SSE2
-//! multiply and add), and with AVX2 and fused multiply-add, taken at run time when the CPU has
-//! them ([`wide`]). Fused products round once instead of twice, so the two differ in the last
-//! bits only; the tests check both against nalgebra.
+//! A matrix of n rows is a slice with element (i, j) at `i + j * n`. Every product, the
+//! Cholesky factorisation's trailing updates and the triangular inverse run through one
+//! register tile (`tile`): two vectors of rows by four columns, accumulated over the inner
+//! dimension, so the compiler keeps it in registers and vectorises it. Each public kernel is one
+//! generic body over the multiply-add and the vector width, compiled three times: portable
+//! (SSE2, vectors of two, multiply then add), AVX2 + FMA (four) and AVX-512 + FMA (eight),
+//! the widest the CPU has taken at run time ([`build`]; [`cap`] narrows it for the benchmark).
+//! Fused products round once instead of twice, so the builds differ in the last bits only; the
+//! tests check every width and every build this CPU runs against nalgebra.
 
 /// One multiply-add, a b + c: two roundings ([`Plain`]) or one ([`Fused`]).
 trait MulAdd {
@@ -178,7 +181,7 @@ dispatched! {
     ///
     /// Blocked by panels of 32 columns: a panel is factorised by sub-panels of four
     /// (left-looking within each), then the trailing lower triangle takes the panel's rank-32
-    /// update by register tiles of four columns ([`tile`]), which read and write each trailing
+    /// update by register tiles of four columns (`tile`), which read and write each trailing
     /// entry once per panel.
     pub fn cholesky(a: &mut [f64], n: usize) -> bool = cholesky_in;
 }
@@ -356,7 +359,7 @@ dispatched! {
     ///
     /// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, four
     /// columns at a time (the finished columns' part by register tiles); then (L L')^{-1} = U U', its upper triangle by register
-    /// tiles ([`tile`]) over the columns where both rows of U can be nonzero, mirrored.
+    /// tiles (`tile`) over the columns where both rows of U can be nonzero, mirrored.
     pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) = inverse_cholesky_in;
 }
 
@@ -640,7 +643,7 @@ fn gemm_tiles<A: MulAdd, const V: usize>(
 dispatched! {
     /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Tiles of two vectors by
     /// four columns of C are accumulated in registers over the whole inner dimension
-    /// ([`tile`]); the rows and columns beyond the tiles one by one.
+    /// (`tile`); the rows and columns beyond the tiles one by one.
     pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
 }
 
@@ -810,6 +813,55 @@ mod tests {
             gemv_t(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y) - a.transpose() * &b).amax() < 1e-12);
         }
+    }
+
+    /// The public kernels in every build this CPU runs (AVX-512, AVX2, portable, through
+    /// [`cap`]), against nalgebra. Other tests running meanwhile may take a narrower build for a
+    /// while: their results differ in the last bits only.
+    #[test]
+    fn every_build_this_cpu_runs_matches_nalgebra() {
+        let best = detected();
+        for b in [Build::Avx512, Build::Avx2, Build::Portable] {
+            if b > best {
+                continue;
+            }
+            cap(b);
+            assert_eq!(build(), b);
+            for n in [7usize, 40, 81] {
+                let a = spd(n, 5 + n as u64);
+                let mut l = from_nalgebra(&a);
+                assert!(cholesky(&mut l, n), "{}", b.name());
+                let want = a.clone().cholesky().unwrap();
+                let (mut tmp, mut inv) = (vec![0.0; n * n], vec![0.0; n * n]);
+                inverse_cholesky(&l, n, &mut tmp, &mut inv);
+                let iw = want.inverse();
+                let err = (DMatrix::from_column_slice(n, n, &inv) - &iw).amax();
+                assert!(err <= 1e-9 * iw.amax(), "{} n {n}: inverse {err}", b.name());
+                let rhs = DVector::from_fn(n, |i, _| (i as f64).cos());
+                let mut x = rhs.as_slice().to_vec();
+                solve_cholesky(&l, n, &mut x);
+                let err = (DVector::from_vec(x) - want.solve(&rhs)).amax();
+                assert!(err <= 1e-9 * iw.amax(), "{} n {n}: solve {err}", b.name());
+                let c = spd(n, 77).columns(0, n.min(21)).into_owned();
+                let p = c.ncols();
+                let mut out = vec![0.0; n * p];
+                gemm(a.as_slice(), n, n, c.as_slice(), p, &mut out);
+                assert!((DMatrix::from_column_slice(n, p, &out) - &a * &c).amax() < 1e-11);
+                let ac = &a * &c;
+                let mut sym = vec![0.0; p * p];
+                gemm_symmetric(
+                    &transpose(c.as_slice(), n, p),
+                    p,
+                    n,
+                    ac.as_slice(),
+                    &mut sym,
+                );
+                let sw = c.transpose() * &ac;
+                assert!((DMatrix::from_column_slice(p, p, &sym) - &sw).amax() < 1e-11 * sw.amax());
+            }
+        }
+        cap(Build::Avx512);
+        assert_eq!(build(), best);
     }
 
     /// Negative control: an indefinite or non-finite matrix is refused.

@@ -9,6 +9,7 @@
 //! takes the same arguments, so any process of a graph can be run, debugged or replaced (a real
 //! driver) on its own.
 
+pub mod memory;
 pub mod realtime;
 
 use clap::Parser;
@@ -115,6 +116,8 @@ pub fn join_with(binary: &'static str, args: &ProcessArgs) -> Joined {
     // Nothing this process creates is readable or writable by other users.
     // SAFETY: umask(2) only sets the process's file mode creation mask.
     unsafe { libc::umask(0o077) };
+    // Before any solver or port allocates: freed memory is kept, not page-faulted back in.
+    memory::keep_freed_memory();
     stack_ipc::signals::install();
     stack_ipc::signals::die_with_parent();
     match try_join(binary, args) {

@@ -32,9 +32,10 @@
 //! each increase, computed from the factorisation of the last Newton step and scaled for a path
 //! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
 //! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
-//! The kernels accumulate 4 x 4 blocks in registers and run an AVX2 + FMA build where the CPU
-//! has it ([`crate::dense`]); an earlier AVX2 copy of the unblocked (axpy) kernels gained
-//! nothing, as their loads and stores, not their arithmetic, bounded them.
+//! The kernels accumulate register tiles of two vectors by four columns and run the widest
+//! build the CPU has: AVX-512, AVX2 + FMA or portable ([`crate::dense`]). Loads and stores, not
+//! arithmetic, bound the earlier 4 x 4 blocks and column axpys (an AVX2 copy of the axpy
+//! kernels gained nothing); the tiles halve the loads per multiply-add.
 //!
 //! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
 //! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
