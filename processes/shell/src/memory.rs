@@ -53,12 +53,13 @@ mod tests {
     }
 
     /// Freed memory comes back without page faults. Negative control first, in this same
-    /// thread: by default every cycle faults its 10 240 pages in again.
+    /// process: by default every cycle maps its block afresh and faults it in (10 240 pages of
+    /// 4 KiB each, fewer where the kernel backs it with huge pages; at least one per cycle).
     #[test]
     fn freed_memory_is_reused_without_page_faults() {
         let before = std::thread::spawn(cycles).join().unwrap();
         assert!(
-            before >= 5 * 10_000,
+            before >= 5,
             "the default allocator faulted only {before} pages"
         );
         assert!(keep_freed_memory());
@@ -68,6 +69,9 @@ mod tests {
         })
         .join()
         .unwrap();
-        assert!(after < 500, "{after} page faults with freed memory kept");
+        assert!(
+            after * 10 <= before,
+            "{after} page faults with freed memory kept, {before} without"
+        );
     }
 }
