@@ -248,7 +248,7 @@ fn update_columns<A: MulAdd, const V: usize>(
             done,
             n,
             (j0, n),
-            panel.clone(),
+            &|_| panel.clone(),
             &|q: usize| std::array::from_fn(|qq| done[j0 + qq + q * n]),
             &mut Out {
                 c: rest,
@@ -378,24 +378,20 @@ fn inverse_cholesky_in<A: MulAdd, const V: usize>(
         let (done, rest) = tmp.split_at_mut(i0 * n);
         let cols = &mut rest[..4 * n];
         cols.fill(0.0);
-        let mut r0 = 0;
-        while r0 < i0 {
-            let r1 = (r0 + 2 * V).min(i0);
-            tile_rows::<A, V>(
-                done,
-                n,
-                (r0, r1),
-                r0..i0,
-                &|k: usize| std::array::from_fn(|q| l[i0 + q + k * n]),
-                &mut Out {
-                    c: cols,
-                    offset: 0,
-                    ldc: n,
-                    subtract: true,
-                },
-            );
-            r0 = r1;
-        }
+        // A tile from row r sums over k >= r; its rows past i0 add zeros (U[r, k] = 0, k < r).
+        tile_rows::<A, V>(
+            done,
+            n,
+            (0, i0),
+            &|r: usize| r..i0,
+            &|k: usize| std::array::from_fn(|q| l[i0 + q + k * n]),
+            &mut Out {
+                c: cols,
+                offset: 0,
+                ldc: n,
+                subtract: true,
+            },
+        );
         for q in 0..4 {
             let i = i0 + q;
             let (before, this) = cols.split_at_mut(q * n);
@@ -441,7 +437,7 @@ fn inverse_cholesky_in<A: MulAdd, const V: usize>(
             u,
             n,
             (0, jb + 4),
-            jb..n,
+            &|_| jb..n,
             &|c: usize| std::array::from_fn(|q| u[c * n + jb + q]),
             &mut Out {
                 c: out,
@@ -539,21 +535,32 @@ impl Out<'_> {
 }
 
 /// Rows `from..to` of four columns of C = A B (A of `m` rows, column-major; the four columns of
-/// B given by `bcol`, the inner sum over `ls`) into `out`: tiles of two vectors while they fit
-/// in the m rows, then of one, the last rows one by one. A tile may run past `to` (never past
-/// m).
+/// B given by `bcol`; a tile from row i sums over `ls(i)`) into `out`: tiles of four vectors
+/// (vectors of eight only), two or one while they fit in the m rows, then narrower vectors, the
+/// last rows one by one. A tile may run past `to` (never past m): the caller's rows there must
+/// take what the tile computes (rows of zeros of A, or scratch).
 #[inline(always)]
 fn tile_rows<A: MulAdd, const V: usize>(
     a: &[f64],
     m: usize,
     (from, to): (usize, usize),
-    ls: std::ops::Range<usize>,
+    ls: &impl Fn(usize) -> std::ops::Range<usize>,
     bcol: &impl Fn(usize) -> [f64; 4],
     out: &mut Out,
 ) {
     let mut i = from;
+    // Vectors of eight have 32 registers: four vectors a tile there (16 accumulators).
+    while V >= 8 && i < to && i + 4 * V <= m {
+        let acc = tile::<A, V, 4>(a, m, i, ls(i), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            for (h, v) in accq.iter().enumerate() {
+                out.put(i + h * V, q, v);
+            }
+        }
+        i += 4 * V;
+    }
     while i < to && i + 2 * V <= m {
-        let acc = tile::<A, V, 2>(a, m, i, ls.clone(), bcol);
+        let acc = tile::<A, V, 2>(a, m, i, ls(i), bcol);
         for (q, accq) in acc.iter().enumerate() {
             for (h, v) in accq.iter().enumerate() {
                 out.put(i + h * V, q, v);
@@ -562,7 +569,7 @@ fn tile_rows<A: MulAdd, const V: usize>(
         i += 2 * V;
     }
     while i < to && i + V <= m {
-        let acc = tile::<A, V, 1>(a, m, i, ls.clone(), bcol);
+        let acc = tile::<A, V, 1>(a, m, i, ls(i), bcol);
         for (q, accq) in acc.iter().enumerate() {
             out.put(i, q, &accq[0]);
         }
@@ -570,14 +577,14 @@ fn tile_rows<A: MulAdd, const V: usize>(
     }
     // Narrower tails (vectors of four, then two).
     if V > 4 && i < to && i + 4 <= m {
-        let acc = tile::<A, 4, 1>(a, m, i, ls.clone(), bcol);
+        let acc = tile::<A, 4, 1>(a, m, i, ls(i), bcol);
         for (q, accq) in acc.iter().enumerate() {
             out.put(i, q, &accq[0]);
         }
         i += 4;
     }
     if V > 2 && i < to && i + 2 <= m {
-        let acc = tile::<A, 2, 1>(a, m, i, ls.clone(), bcol);
+        let acc = tile::<A, 2, 1>(a, m, i, ls(i), bcol);
         for (q, accq) in acc.iter().enumerate() {
             out.put(i, q, &accq[0]);
         }
@@ -585,7 +592,7 @@ fn tile_rows<A: MulAdd, const V: usize>(
     }
     for i in i..to {
         let mut acc = [0.0f64; 4];
-        for l in ls.clone() {
+        for l in ls(i) {
             let bl = bcol(l);
             for q in 0..4 {
                 acc[q] = A::mul_add(a[i + l * m], bl[q], acc[q]);
@@ -618,7 +625,7 @@ fn gemm_tiles<A: MulAdd, const V: usize>(
             a,
             m,
             (0, to),
-            0..k,
+            &|_| 0..k,
             &bcol,
             &mut Out {
                 c,
