@@ -17,7 +17,10 @@
 //! input box |v_a| + sum_b t_ab <= u_max with t_ab >= |S_b' (Mbar Gz)_a,b| (the exact worst case
 //! over the product of ellipsoids) keeps its own barriers; its auxiliary t of each input row form
 //! one small block of the Newton matrix, eliminated row by row (a Schur complement), so the system
-//! factorised has only the LMI's variables (v, Mbar, tau, gamma).
+//! factorised has only the LMI's variables (v, Mbar, tau, gamma). That block is diagonal plus
+//! rank one (each cone's barrier is diagonal in t, the row's box barrier rank one), so it is
+//! solved by the Sherman-Morrison formula ([`RowBlock`]), not factorised. The pair-by-pair
+//! entries of the Newton matrix are written column by column on the factors' raw slices.
 //!
 //! The objective is gamma plus a tie-breaking term eps (|e(v)|^2 + |H Mbar Gz S|_F^2): the
 //! nominal cost of the plan and the size of the feedback's effect on the residuals. Without it
@@ -159,6 +162,44 @@ struct Eval {
     soc: Vec<f64>,
 }
 
+/// One input row's block of the Newton matrix in its aux t, diag(d) + beta 1 1' (each cone's
+/// barrier is diagonal in t, the row's box barrier rank one: every t enters its slacks with
+/// coefficient -1), solved by the Sherman-Morrison formula: (D + beta 1 1')^{-1} b =
+/// D^{-1} (b - 1 coef 1'D^{-1} b) with coef = beta / (1 + beta 1'D^{-1} 1). O(n) per right-hand
+/// side where a Cholesky factorisation costs O(n^3) once and O(n^2) per side.
+#[derive(Debug, Clone)]
+struct RowBlock {
+    dinv: DVector<f64>,
+    coef: f64,
+}
+
+impl RowBlock {
+    /// None unless every d > 0 and beta >= 0 (finite): then the block is positive definite.
+    fn new(d: &DVector<f64>, beta: f64) -> Option<Self> {
+        if !(beta >= 0.0 && beta.is_finite()) || !d.iter().all(|&x| x > 0.0 && x.is_finite()) {
+            return None;
+        }
+        let dinv = d.map(|x| 1.0 / x);
+        let coef = beta / (1.0 + beta * dinv.sum());
+        Some(Self { dinv, coef })
+    }
+
+    /// The block's inverse times each column of `b`.
+    fn solve<C: nalgebra::Dim, S: nalgebra::storage::Storage<f64, nalgebra::Dyn, C>>(
+        &self,
+        b: &nalgebra::Matrix<f64, nalgebra::Dyn, C, S>,
+    ) -> nalgebra::OMatrix<f64, nalgebra::Dyn, C> {
+        let mut x = b.clone_owned();
+        for mut col in x.column_iter_mut() {
+            let s = self.coef * self.dinv.dot(&col);
+            for (xi, di) in col.iter_mut().zip(self.dinv.iter()) {
+                *xi = di * (*xi - s);
+            }
+        }
+        x
+    }
+}
+
 /// One Newton step's factorised system (Jacobi-scaled reduced Newton matrix, and each input
 /// row's aux factor), kept so that the central path's tangent is solved from it once per stage,
 /// when the centring ends, not at every Newton step.
@@ -169,11 +210,7 @@ struct NewtonSystem {
     /// grad f alone (the objective's gradient in y; f has none in the aux t).
     fgrad: DVector<f64>,
     /// Per input row with aux t: (row a, factor of its t block, its local-t coupling).
-    rows: Vec<(
-        usize,
-        nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>,
-        DMatrix<f64>,
-    )>,
+    rows: Vec<(usize, RowBlock, DMatrix<f64>)>,
     t_len: usize,
 }
 
@@ -432,12 +469,25 @@ impl ExactIpm {
 
         let mut grad = DVector::<f64>::zeros(ny);
         let mut hess = DMatrix::<f64>::zeros(ny, ny);
-        // Pairs against pairs.
+        // Pairs against pairs: the lower triangle column by column (column j of `hess` is
+        // contiguous), on the column-major slices of R (n2 rows), P (n2) and Q (n2 + 1).
+        let (rs, ps, qs) = (r.as_slice(), p.as_slice(), q.as_slice());
+        let nq = n2 + 1;
         for (i, &(a, c)) in self.pairs.iter().enumerate() {
-            grad[i] = -2.0 * r[(a, c)];
-            for (j, &(a2, c2)) in self.pairs.iter().enumerate().take(i + 1) {
-                let hij = 2.0 * (r[(a, c2)] * r[(a2, c)] + p[(a, a2)] * q[(c, c2)]);
-                hess[(i, j)] = hij;
+            grad[i] = -2.0 * rs[a + c * n2];
+        }
+        {
+            let hs = hess.as_mut_slice();
+            for (j, &(a2, c2)) in self.pairs.iter().enumerate() {
+                let (r_c2, p_a2, q_c2) = (
+                    &rs[c2 * n2..][..n2],
+                    &ps[a2 * n2..][..n2],
+                    &qs[c2 * nq..][..nq],
+                );
+                let col = &mut hs[j * ny..j * ny + np];
+                for (i, &(a, c)) in self.pairs.iter().enumerate().skip(j) {
+                    col[i] = 2.0 * (r_c2[a] * rs[a2 + c * n2] + p_a2[a] * q_c2[c]);
+                }
             }
         }
         // Diagonal patterns: tau_b (-1 at s, +1 at its two rows), gamma (+1 at s).
@@ -477,20 +527,31 @@ impl ExactIpm {
         let hte = self.h.transpose() * &ev.etb;
         let hthmg = self.h.transpose() * &ev.hmg * self.gzs.transpose(); // H'H Mbar GG'
         for (i, &(a, c)) in self.pairs.iter().enumerate() {
-            let (gi, hi) = if c == n2 {
-                (hte[a], None)
+            let gi = if c == n2 {
+                hte[a]
             } else {
-                (ev.kappa * hthmg[(a, c)], Some(()))
+                ev.kappa * hthmg[(a, c)]
             };
             grad[i] += tb * eps * 2.0 * gi;
             fgrad[i] = eps * 2.0 * gi;
-            for (j, &(a2, c2)) in self.pairs.iter().enumerate().take(i + 1) {
-                let hv = match (hi, c2 == n2) {
-                    (None, true) => self.hth[(a, a2)],
-                    (Some(()), false) => ev.kappa * self.hth[(a, a2)] * self.ggt[(c, c2)],
-                    _ => 0.0,
-                };
-                hess[(i, j)] += tb * eps * 2.0 * hv;
+        }
+        // Its Hessian: H'H between two v (c = c2 = n2), kappa H'H (x) GG' between two Mbar,
+        // nothing across; the lower triangle column by column as above.
+        {
+            let (hth, ggt) = (self.hth.as_slice(), self.ggt.as_slice());
+            let w2 = tb * eps * 2.0;
+            let hs = hess.as_mut_slice();
+            for (j, &(a2, c2)) in self.pairs.iter().enumerate() {
+                let hth_a2 = &hth[a2 * n2..][..n2];
+                let col = &mut hs[j * ny..j * ny + np];
+                for (i, &(a, c)) in self.pairs.iter().enumerate().skip(j) {
+                    let hv = match (c == n2, c2 == n2) {
+                        (true, true) => hth_a2[a],
+                        (false, false) => ev.kappa * hth_a2[a] * ggt[c + c2 * n2],
+                        _ => 0.0,
+                    };
+                    col[i] += w2 * hv;
+                }
             }
         }
         // Box rows without aux (a = 0, 1): barriers in v_a alone.
@@ -507,7 +568,8 @@ impl ExactIpm {
             let rp = &self.row_pairs[a];
             let nl = 1 + rp.len();
             let local = |k: usize| if k == 0 { a } else { rp[k - 1] };
-            let mut ktt = DMatrix::<f64>::zeros(n2, n2);
+            // The row's t block: diag(ktt_diag) + bsum 1 1' (`RowBlock`).
+            let mut ktt_diag = DVector::<f64>::zeros(n2);
             let mut klt = DMatrix::<f64>::zeros(nl, n2);
             let mut gt = DVector::<f64>::zeros(n2);
             let (sp, sm) = (ev.sp[a], ev.sm[a]);
@@ -517,9 +579,6 @@ impl ExactIpm {
             let bsum = 1.0 / (sp * sp) + 1.0 / (sm * sm);
             for b in 0..n2 {
                 gt[b] += 1.0 / sp + 1.0 / sm;
-                for b2 in 0..n2 {
-                    ktt[(b, b2)] += bsum;
-                }
                 klt[(0, b)] = 1.0 / (sp * sp) - 1.0 / (sm * sm);
             }
             // Cones: s = t^2 - |g|^2, g_l = sum_c Mbar_ac GzS_{c, 2b+l}, with ds/dt = 2t and
@@ -538,7 +597,8 @@ impl ExactIpm {
                 let g = [ev.mg[(a, 2 * b)], ev.mg[(a, 2 * b + 1)]];
                 let dst = 2.0 * t;
                 gt[b] += -dst / sl;
-                ktt[(b, b)] += dst * dst / (sl * sl) - 2.0 / sl;
+                // d2/dt2 of -log(t^2 - |g|^2): (2t)^2 / s^2 - 2 / s = 2 (t^2 + |g|^2) / s^2 > 0.
+                ktt_diag[b] = 2.0 * (t * t + g[0] * g[0] + g[1] * g[1]) / (sl * sl);
                 let root = (2.0 / sl).sqrt();
                 for c in 0..nc {
                     let (g0, g1) = (self.gzs[(c, 2 * b)], self.gzs[(c, 2 * b + 1)]);
@@ -557,7 +617,7 @@ impl ExactIpm {
                 }
             }
             // Eliminate t: hess_ll -= klt ktt^-1 klt', grad_l -= klt ktt^-1 gt.
-            let chol = ktt.cholesky()?;
+            let chol = RowBlock::new(&ktt_diag, bsum)?;
             let x_lt = chol.solve(&klt.transpose()); // n2 x nl
             let x_gt = chol.solve(&gt);
             let schur = &klt * &x_lt;

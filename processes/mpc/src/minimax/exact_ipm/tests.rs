@@ -387,3 +387,31 @@ fn tangent_solves_the_path_equation(ipm: &ExactIpm, x: &Point, d: &Step, tb: f64
     let mb = mismatch(&bad);
     assert!(mb > 5e-2, "perturbed tangent still matches: {mb}");
 }
+
+/// The aux block's Sherman-Morrison solve against nalgebra's Cholesky of the same dense
+/// diag(d) + beta 1 1' (negative control: the block of a beta 1 % off misses it by far more
+/// than the tolerance); a non-positive d or a negative or NaN beta is refused (in the solver d
+/// is 2 (t^2 + |g|^2) / s^2 and beta a sum of squares, so a refusal means a broken point).
+#[test]
+fn row_block_solves_like_the_dense_cholesky() {
+    let n = 19;
+    let d = DVector::from_fn(n, |i, _| 0.3 + (i as f64 * 0.7).sin().abs() * 1e3);
+    let beta = 42.0;
+    let dense = DMatrix::from_diagonal(&d) + DMatrix::from_element(n, n, beta);
+    let b = DMatrix::from_fn(n, 5, |i, j| ((i * 5 + j) as f64).cos());
+    let want = dense.clone().cholesky().unwrap().solve(&b);
+    let block = RowBlock::new(&d, beta).unwrap();
+    let err = (block.solve(&b) - &want).amax();
+    assert!(err <= 1e-12 * want.amax(), "{err}");
+    let v = b.column(0).into_owned();
+    assert!((block.solve(&v) - want.column(0)).amax() <= 1e-12 * want.amax());
+    let off = (RowBlock::new(&d, beta * 1.01).unwrap().solve(&b) - &want).amax();
+    assert!(off > 1e-6 * want.amax(), "{off}");
+    let mut bad = d.clone();
+    bad[0] = 0.0;
+    assert!(RowBlock::new(&bad, beta).is_none());
+    bad[0] = -1.0;
+    assert!(RowBlock::new(&bad, beta).is_none());
+    assert!(RowBlock::new(&d, -1.0).is_none());
+    assert!(RowBlock::new(&d, f64::NAN).is_none());
+}
