@@ -19,7 +19,7 @@
 //! one small block of the Newton matrix, eliminated row by row (a Schur complement), so the system
 //! factorised has only the LMI's variables (v, Mbar, tau, gamma). That block is diagonal plus
 //! rank one (each cone's barrier is diagonal in t, the row's box barrier rank one), so it is
-//! solved by the Sherman-Morrison formula ([`RowBlock`]), not factorised. The pair-by-pair
+//! solved by the Sherman-Morrison formula (`RowBlock`), not factorised. The pair-by-pair
 //! entries of the Newton matrix are written column by column on the factors' raw slices.
 //!
 //! The objective is gamma plus a tie-breaking term eps (|e(v)|^2 + |H Mbar Gz S|_F^2): the
