@@ -177,8 +177,8 @@ pub enum Command {
         /// Grid points per axis.
         #[arg(long, default_value_t = 5)]
         grid: usize,
-        /// Also compare at this horizon including minimax-exact (slow: ~15 ms per step at N = 5,
-        /// ~0.5-0.9 s at N = 10, debug build); 0 skips it.
+        /// Also compare at this horizon including minimax-exact (the slow one: ~45 ms per step
+        /// at N = 10 in a release build, ~11 s per case of 200 steps); 0 skips it.
         #[arg(long, default_value_t = 0)]
         exact_horizon: usize,
         /// Write the table and the per-point results (JSON) into this directory.

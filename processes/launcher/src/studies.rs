@@ -54,6 +54,28 @@ pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, Str
     Ok(0)
 }
 
+/// The rows of the robustness table: nominal and minimax-rt at the config's `horizon`; with an
+/// `exact_horizon` (> 0) the three controllers there too, each (controller, N) once (minimax-exact
+/// is the slow one: compared at a horizon of its own, with the others beside it).
+fn robust_runs(horizon: usize, exact_horizon: usize) -> Vec<(Controller, usize)> {
+    let mut runs = vec![
+        (Controller::Nominal, horizon),
+        (Controller::MinimaxRt, horizon),
+    ];
+    if exact_horizon > 0 {
+        for ctl in [
+            Controller::Nominal,
+            Controller::MinimaxRt,
+            Controller::MinimaxExact,
+        ] {
+            if !runs.contains(&(ctl, exact_horizon)) {
+                runs.push((ctl, exact_horizon));
+            }
+        }
+    }
+    runs
+}
+
 /// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon.
 pub fn robust(
     cfg: &WheelchairConfig,
@@ -74,21 +96,7 @@ pub fn robust(
         .ok_or("the config has no [mpc.minimax] table (the robust controllers need it)")?;
     let points = robust_study::grid(mm.half_track_range_m, mm.friction_range, n);
     let mut rows = Vec::new();
-    let mut runs = vec![
-        (Controller::Nominal, cfg.mpc.horizon),
-        (Controller::MinimaxRt, cfg.mpc.horizon),
-    ];
-    if exact_horizon > 0 {
-        // The reference formulation is slow: compare it at a small horizon, with the others there too.
-        for ctl in [
-            Controller::Nominal,
-            Controller::MinimaxRt,
-            Controller::MinimaxExact,
-        ] {
-            runs.push((ctl, exact_horizon));
-        }
-    }
-    for (ctl, horizon) in runs {
+    for (ctl, horizon) in robust_runs(cfg.mpc.horizon, exact_horizon) {
         eprintln!(
             "stack: robust study: {ctl:?}, N = {horizon}, {} runs of {d} s",
             points.len()
@@ -282,4 +290,32 @@ pub fn dac(
         out.display()
     );
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each (controller, N) is one row: with `--exact-horizon` equal to the config's horizon the
+    /// nominal and minimax-rt rows are not run twice (they were, before); at another horizon all
+    /// five rows run.
+    #[test]
+    fn each_controller_and_horizon_runs_once() {
+        use Controller::*;
+        assert_eq!(
+            robust_runs(10, 10),
+            vec![(Nominal, 10), (MinimaxRt, 10), (MinimaxExact, 10)]
+        );
+        assert_eq!(
+            robust_runs(10, 5),
+            vec![
+                (Nominal, 10),
+                (MinimaxRt, 10),
+                (Nominal, 5),
+                (MinimaxRt, 5),
+                (MinimaxExact, 5)
+            ]
+        );
+        assert_eq!(robust_runs(10, 0), vec![(Nominal, 10), (MinimaxRt, 10)]);
+    }
 }

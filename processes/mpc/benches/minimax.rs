@@ -65,6 +65,8 @@ fn config(n: usize, c: Controller) -> stack_config::WheelchairConfig {
 }
 
 fn main() {
+    // As every graph process does when it joins (`bench exact_memory` measures the difference).
+    stack_shell::memory::keep_freed_memory();
     let quick = !std::env::args().any(|a| a == "--bench");
     let count = if quick { 4 } else { 200 };
     let filter = std::env::args()
