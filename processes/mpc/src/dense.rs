@@ -5,8 +5,8 @@
 //!
 //! A matrix of n rows is a slice with element (i, j) at `i + j * n`. Every product, the
 //! Cholesky factorisation's trailing updates and the triangular inverse run through one
-//! register tile (`tile`): two vectors of rows by four columns, accumulated over the inner
-//! dimension, so the compiler keeps it in registers and vectorises it. Each public kernel is one
+//! register tile (`tile`): two vectors of rows (four where vectors are of eight) by four
+//! columns, accumulated over the inner dimension, so the compiler keeps it in registers and vectorises it. Each public kernel is one
 //! generic body over the multiply-add and the vector width, compiled three times: portable
 //! (SSE2, vectors of two, multiply then add), AVX2 + FMA (four) and AVX-512 + FMA (eight),
 //! the widest the CPU has taken at run time ([`build`]; [`cap`] narrows it for the benchmark).
@@ -228,8 +228,8 @@ fn cholesky_in<A: MulAdd, const V: usize>(a: &mut [f64], n: usize) -> bool {
 
 /// The update of the lower triangle's columns `from..to` (rows from each one's diagonal down)
 /// by the factorised columns `panel`: a_ij -= sum_q L_iq L_jq. Four columns at a time by
-/// register tiles from their diagonal down (the tile's three entries above the diagonal are
-/// updated too: scratch); the last columns one at a time.
+/// register tiles from their diagonal down (the six entries of the tile's 4 x 4 diagonal block
+/// above its diagonal are updated too: scratch); the last columns one at a time.
 #[inline(always)]
 fn update_columns<A: MulAdd, const V: usize>(
     a: &mut [f64],
@@ -534,6 +534,30 @@ impl Out<'_> {
     }
 }
 
+/// Tiles of H vectors of V lanes from row `from` while one starts before `to` and ends within
+/// the m rows ([`tile_rows`]); returns the row after the last.
+#[inline(always)]
+fn tiles_of<A: MulAdd, const V: usize, const H: usize>(
+    a: &[f64],
+    m: usize,
+    (from, to): (usize, usize),
+    ls: &impl Fn(usize) -> std::ops::Range<usize>,
+    bcol: &impl Fn(usize) -> [f64; 4],
+    out: &mut Out,
+) -> usize {
+    let mut i = from;
+    while i < to && i + H * V <= m {
+        let acc = tile::<A, V, H>(a, m, i, ls(i), bcol);
+        for (q, accq) in acc.iter().enumerate() {
+            for (h, v) in accq.iter().enumerate() {
+                out.put(i + h * V, q, v);
+            }
+        }
+        i += H * V;
+    }
+    i
+}
+
 /// Rows `from..to` of four columns of C = A B (A of `m` rows, column-major; the four columns of
 /// B given by `bcol`; a tile from row i sums over `ls(i)`) into `out`: tiles of four vectors
 /// (vectors of eight only), two or one while they fit in the m rows, then narrower vectors, the
@@ -550,45 +574,17 @@ fn tile_rows<A: MulAdd, const V: usize>(
 ) {
     let mut i = from;
     // Vectors of eight have 32 registers: four vectors a tile there (16 accumulators).
-    while V >= 8 && i < to && i + 4 * V <= m {
-        let acc = tile::<A, V, 4>(a, m, i, ls(i), bcol);
-        for (q, accq) in acc.iter().enumerate() {
-            for (h, v) in accq.iter().enumerate() {
-                out.put(i + h * V, q, v);
-            }
-        }
-        i += 4 * V;
+    if V >= 8 {
+        i = tiles_of::<A, V, 4>(a, m, (i, to), ls, bcol, out);
     }
-    while i < to && i + 2 * V <= m {
-        let acc = tile::<A, V, 2>(a, m, i, ls(i), bcol);
-        for (q, accq) in acc.iter().enumerate() {
-            for (h, v) in accq.iter().enumerate() {
-                out.put(i + h * V, q, v);
-            }
-        }
-        i += 2 * V;
+    i = tiles_of::<A, V, 2>(a, m, (i, to), ls, bcol, out);
+    i = tiles_of::<A, V, 1>(a, m, (i, to), ls, bcol, out);
+    // Narrower tails (vectors of four, then two): each fits at most once here.
+    if V > 4 {
+        i = tiles_of::<A, 4, 1>(a, m, (i, to), ls, bcol, out);
     }
-    while i < to && i + V <= m {
-        let acc = tile::<A, V, 1>(a, m, i, ls(i), bcol);
-        for (q, accq) in acc.iter().enumerate() {
-            out.put(i, q, &accq[0]);
-        }
-        i += V;
-    }
-    // Narrower tails (vectors of four, then two).
-    if V > 4 && i < to && i + 4 <= m {
-        let acc = tile::<A, 4, 1>(a, m, i, ls(i), bcol);
-        for (q, accq) in acc.iter().enumerate() {
-            out.put(i, q, &accq[0]);
-        }
-        i += 4;
-    }
-    if V > 2 && i < to && i + 2 <= m {
-        let acc = tile::<A, 2, 1>(a, m, i, ls(i), bcol);
-        for (q, accq) in acc.iter().enumerate() {
-            out.put(i, q, &accq[0]);
-        }
-        i += 2;
+    if V > 2 {
+        i = tiles_of::<A, 2, 1>(a, m, (i, to), ls, bcol, out);
     }
     for i in i..to {
         let mut acc = [0.0f64; 4];
@@ -648,8 +644,8 @@ fn gemm_tiles<A: MulAdd, const V: usize>(
 }
 
 dispatched! {
-    /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Tiles of two vectors by
-    /// four columns of C are accumulated in registers over the whole inner dimension
+    /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Tiles of two (or four)
+    /// vectors by four columns of C are accumulated in registers over the whole inner dimension
     /// (`tile`); the rows and columns beyond the tiles one by one.
     pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
 }
@@ -745,10 +741,10 @@ mod tests {
         assert!(cholesky(&mut l, 17));
         let mut p = from_nalgebra(&a);
         assert!(cholesky_in::<Plain, 2>(&mut p, 17));
-        let d = l
-            .iter()
-            .zip(&p)
-            .map(|(x, y)| (x - y).abs())
+        // The lower triangles (the strict upper one is scratch).
+        let d = (0..17)
+            .flat_map(|j| (j..17).map(move |i| i + j * 17))
+            .map(|at| (l[at] - p[at]).abs())
             .fold(0.0, f64::max);
         assert!(d < 1e-12, "dispatched vs portable: {d}");
     }
@@ -814,6 +810,22 @@ mod tests {
                 (DMatrix::from_column_slice(p, p, &out) - &want).amax()
                     < 1e-12 * want.amax().max(1.0)
             );
+            // X' S X with more columns than rows in X (m > k: a rank-deficient product).
+            let x = DMatrix::from_fn(n, n + 5, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+            let sx = &a * &x;
+            let mut out = vec![0.0; (n + 5) * (n + 5)];
+            gemm_symmetric_in::<A, V>(
+                &transpose(x.as_slice(), n, n + 5),
+                n + 5,
+                n,
+                sx.as_slice(),
+                &mut out,
+            );
+            let want = x.transpose() * &sx;
+            assert!(
+                (DMatrix::from_column_slice(n + 5, n + 5, &out) - &want).amax()
+                    < 1e-12 * want.amax().max(1.0)
+            );
             let mut y = vec![0.0; n];
             gemv_in::<A, V>(a.as_slice(), n, n, b.as_slice(), &mut y);
             assert!((DVector::from_vec(y.clone()) - &a * &b).amax() < 1e-12);
@@ -830,10 +842,15 @@ mod tests {
         let best = detected();
         for b in [Build::Avx512, Build::Avx2, Build::Portable] {
             if b > best {
+                eprintln!(
+                    "dense: this CPU has no {} build, not checked here",
+                    b.name()
+                );
                 continue;
             }
             cap(b);
             assert_eq!(build(), b);
+            eprintln!("dense: checking the {} build", b.name());
             for n in [7usize, 40, 81] {
                 let a = spd(n, 5 + n as u64);
                 let mut l = from_nalgebra(&a);

@@ -13,10 +13,14 @@ pub fn keep_freed_memory() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         // SAFETY: mallopt only sets allocator parameters; -1 is "never trim", 0 "never mmap".
-        unsafe {
-            libc::mallopt(libc::M_TRIM_THRESHOLD, -1) == 1
-                && libc::mallopt(libc::M_MMAP_MAX, 0) == 1
-        }
+        // Both set, whatever the first returns.
+        let (trim, mmap) = unsafe {
+            (
+                libc::mallopt(libc::M_TRIM_THRESHOLD, -1),
+                libc::mallopt(libc::M_MMAP_MAX, 0),
+            )
+        };
+        trim == 1 && mmap == 1
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {

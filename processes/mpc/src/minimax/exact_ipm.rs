@@ -209,7 +209,7 @@ struct NewtonSystem {
     scale: Vec<f64>,
     /// grad f alone (the objective's gradient in y; f has none in the aux t).
     fgrad: DVector<f64>,
-    /// Per input row with aux t: (row a, factor of its t block, its local-t coupling).
+    /// Per input row with aux t: (row a, its t block's solver, its local-t coupling).
     rows: Vec<(usize, RowBlock, DMatrix<f64>)>,
     t_len: usize,
 }
@@ -563,7 +563,7 @@ impl ExactIpm {
         // Aux rows: local variables [v_a, Mbar row a pairs] against the row's t; the SOC barriers'
         // Mbar-Mbar part goes straight into hess.
         let mut decrement_t = 0.0;
-        let mut dt_data = Vec::new(); // (row a, ktt^-1 factor, klt, gt) for the back-substitution
+        let mut dt_data = Vec::new(); // (row a, ktt^-1 as a RowBlock, klt, gt) for the back-substitution
         for a in self.aux_rows() {
             let rp = &self.row_pairs[a];
             let nl = 1 + rp.len();

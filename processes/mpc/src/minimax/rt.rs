@@ -32,7 +32,7 @@
 //! each increase, computed from the factorisation of the last Newton step and scaled for a path
 //! that is affine in 1 / t; centring between two increases stops loosely, the last one runs to
 //! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
-//! The kernels accumulate register tiles of two vectors by four columns and run the widest
+//! The kernels accumulate register tiles of two or four vectors by four columns and run the widest
 //! build the CPU has: AVX-512, AVX2 + FMA or portable ([`crate::dense`]). Loads and stores, not
 //! arithmetic, bound the earlier 4 x 4 blocks and column axpys (an AVX2 copy of the axpy
 //! kernels gained nothing); the tiles halve the loads per multiply-add.
@@ -428,10 +428,7 @@ impl MinimaxRt {
         for j in 0..nv {
             for i in 0..=j {
                 let lin = w.lin[i + j * nv];
-                let hv = 2.0
-                    * t
-                    * (self.evtev[i + j * nv] + 0.5 * (w.vv[i + j * nv] + w.vv[j + i * nv]))
-                    + lin;
+                let hv = 2.0 * t * (self.evtev[i + j * nv] + w.vv[i + j * nv]) + lin;
                 w.hess[(nb + i) + (nb + j) * nz] = hv;
                 w.hess[(nb + j) + (nb + i) * nz] = hv;
             }
