@@ -297,6 +297,12 @@ pub struct MinimaxSection {
     /// e' P_e e <= 1 of it with P_e = diag(1 / sigma^2) for (v, omega). Absent: x(k) is exact.
     #[serde(default)]
     pub state_estimate: Option<[f64; 2]>,
+    /// minimax-exact's guide weight eps in the loop's objective gamma + eps (|H (v - v_rt)|^2 +
+    /// 1e-3 |H Mbar Gz S|^2), v_rt minimax-rt's plan of the step. Absent: 1e-6, a tie-break (the
+    /// exact problem's worst-case-optimal plan). Near 1000 the plan is minimax-rt's, certified by
+    /// the exact problem's smaller gamma (README, "minimax-exact tracking"). 1e-9..=1e3.
+    #[serde(default)]
+    pub exact_guide_weight: Option<f64>,
 }
 
 /// `[mpc]`.

@@ -286,7 +286,7 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
 /// at load, naming the key and the range.
 #[test]
 fn numbers_that_no_loop_can_honour_are_refused() {
-    let cases: [(&str, &str, &str); 7] = [
+    let cases: [(&str, &str, &str); 10] = [
         (
             "status_interval_ms = 1000.0",
             "status_interval_ms = 1e300",
@@ -315,6 +315,21 @@ fn numbers_that_no_loop_can_honour_are_refused() {
             "half_track_range_m = [0.08, 1e20]",
             "mpc.minimax.half_track_range_m",
         ),
+        (
+            "noise = [0.02, 0.02]",
+            "noise = [0.02, 0.02]\nexact_guide_weight = 1e4",
+            "mpc.minimax.exact_guide_weight",
+        ),
+        (
+            "noise = [0.02, 0.02]",
+            "noise = [0.02, 0.02]\nexact_guide_weight = 0.0",
+            "mpc.minimax.exact_guide_weight",
+        ),
+        (
+            "noise = [0.02, 0.02]",
+            "noise = [0.02, 0.02]\nexact_guide_weight = nan",
+            "mpc.minimax.exact_guide_weight",
+        ),
     ];
     for (from, to, key) in cases {
         assert!(DEFAULT_WHEELCHAIR.contains(from), "{from}");
@@ -322,6 +337,22 @@ fn numbers_that_no_loop_can_honour_are_refused() {
         assert_eq!(e.key(), key, "{e}");
         assert!(e.to_string().contains("expected"), "{e}");
     }
+}
+
+/// minimax-exact's guide weight: absent by default, a value in range loads.
+#[test]
+fn the_exact_guide_weight_is_optional() {
+    let cfg = with(|s| s.to_string()).unwrap();
+    assert_eq!(cfg.mpc.minimax.unwrap().exact_guide_weight, None);
+    let cfg = with(|s| {
+        s.replacen(
+            "noise = [0.02, 0.02]",
+            "noise = [0.02, 0.02]\nexact_guide_weight = 1000.0",
+            1,
+        )
+    })
+    .unwrap();
+    assert_eq!(cfg.mpc.minimax.unwrap().exact_guide_weight, Some(1000.0));
 }
 
 /// `config/wheelchair-lsl.toml` with `edit` applied to its text.

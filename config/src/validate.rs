@@ -520,6 +520,9 @@ fn mpc(
                     format!("{:?}", mm.half_track_range_m),
                 ));
             }
+            if let Some(eps) = mm.exact_guide_weight {
+                c.in_range("mpc.minimax.exact_guide_weight", eps, 1e-9, 1e3)?;
+            }
             if !(mm.friction_range[0]..=mm.friction_range[1]).contains(&model.friction) {
                 return Err(ConfigError::invalid(
                     file,

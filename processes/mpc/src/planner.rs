@@ -4,7 +4,7 @@
 //! loop thread, the solve on the worker); [`Planner`] ties both for one-shot use (`stack
 //! mpc-step`, benchmarks).
 
-use crate::minimax::exact::MinimaxExact;
+use crate::minimax::exact::{ExactPath, MinimaxExact};
 use crate::minimax::rt::{MinimaxRt, Settings};
 use crate::minimax::uncertainty::derive;
 use crate::nominal::NominalMpc;
@@ -186,6 +186,11 @@ impl ControllerImpl {
                 // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
                 // interpolates (README, "minimax-exact in closed loop").
                 .with_guide(minimax_rt(cfg, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
+                // The guide's weight: a tie-break by default, a trade-off when configured.
+                let c = match cfg.mpc.minimax.and_then(|m| m.exact_guide_weight) {
+                    Some(eps) => c.with_path(ExactPath::Barrier, eps),
+                    None => c,
+                };
                 Ok(Self::MinimaxExact(Box::new(c)))
             }
         }
@@ -276,6 +281,46 @@ mod tests {
             fresh,
             stamp_ns: 0,
         })
+    }
+
+    /// `mpc.minimax.exact_guide_weight` reaches minimax-exact: at 1000 its u(k|k) in cruise is
+    /// minimax-rt's (to 0.05 N m) and its gamma still below minimax-rt's; by default (the
+    /// negative control) the exact problem's own plan, over 0.3 N m away (README, "minimax-exact
+    /// tracking").
+    #[test]
+    fn the_guide_weight_trades_the_exact_plan_for_the_fixed_gain_one() {
+        let mut cfg = stack_config::default_wheelchair();
+        cfg.mpc.horizon = 10;
+        cfg.mpc.controller = Controller::MinimaxRt;
+        let steps = crate::trajectory::closed_loop(&cfg, (0.12, 0.03), 81).unwrap();
+        let (s, rt) = &steps[80];
+        cfg.mpc.controller = Controller::MinimaxExact;
+        let solve = |cfg: &WheelchairConfig| {
+            let ControllerImpl::MinimaxExact(mut c) = ControllerImpl::from_config(cfg).unwrap()
+            else {
+                unreachable!()
+            };
+            c.solve(&s.x0, &s.refs).unwrap()
+        };
+        let dist = |u: &[f64]| (u[0] - rt.u[0][0]).hypot(u[1] - rt.u[0][1]);
+        let default = solve(&cfg);
+        assert!(
+            dist(&default.u[0]) > 0.3,
+            "{:?} vs {:?}",
+            default.u[0],
+            rt.u[0]
+        );
+        let mut mm = cfg.mpc.minimax.unwrap();
+        mm.exact_guide_weight = Some(1000.0);
+        cfg.mpc.minimax = Some(mm);
+        let guided = solve(&cfg);
+        assert!(
+            dist(&guided.u[0]) < 0.05,
+            "{:?} vs {:?}",
+            guided.u[0],
+            rt.u[0]
+        );
+        assert!(guided.gamma < rt.gamma && default.gamma <= guided.gamma);
     }
 
     #[test]
