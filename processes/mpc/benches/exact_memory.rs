@@ -72,12 +72,20 @@ fn main() {
             String::from_utf8_lossy(&out.stderr)
         );
         let text = String::from_utf8_lossy(&out.stdout);
+        // "median p99 faults" from the child; anything else names what it printed.
         let v: Vec<&str> = text.split_whitespace().collect();
-        (
-            v[0].parse().unwrap(),
-            v[1].parse().unwrap(),
-            v[2].parse().unwrap(),
-        )
+        let parsed = match v[..] {
+            [m, p, f] => m
+                .parse::<f64>()
+                .ok()
+                .zip(p.parse::<f64>().ok())
+                .zip(f.parse::<i64>().ok()),
+            _ => None,
+        };
+        let ((median, p99), faults) = parsed.unwrap_or_else(|| {
+            panic!("{mode}: expected \"median p99 faults\" from the child, found {text:?}")
+        });
+        (median, p99, faults)
     };
     println!("| minimax-exact N = 10, fresh process | median | p99 | minor page faults |");
     println!("|---|---|---|---|");

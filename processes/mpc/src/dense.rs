@@ -93,11 +93,6 @@ pub fn build() -> Build {
     detected().min(cap)
 }
 
-/// True when the kernels run a fused (AVX2 or AVX-512) build.
-pub fn wide() -> bool {
-    build() > Build::Portable
-}
-
 /// Lets every kernel of this process take at most build `b` from now on (`Build::Avx512`: the
 /// CPU's widest again): for the benchmark, which times the builds in one run. Results differ
 /// in the last bits only.
