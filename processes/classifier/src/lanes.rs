@@ -13,6 +13,19 @@ pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
     fold(a, b, |p, q| (p - q) * (p - q))
 }
 
+/// Σ a_i, in four lanes: the window mean of the covariance, whose sequential sum (one chain
+/// of 320 dependent additions per channel) cost more than the covariance's 91 dot products.
+pub fn sum(a: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 4];
+    let (h, t) = a.as_chunks::<4>();
+    for p in h {
+        for l in 0..4 {
+            lanes[l] += p[l];
+        }
+    }
+    (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]) + t.iter().sum::<f64>()
+}
+
 /// Σ f(a_i, b_i) over the common length, in four lanes.
 #[inline(always)]
 fn fold(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
@@ -48,6 +61,9 @@ mod tests {
                 "n {n}"
             );
             assert!((dot(&a, &b) - s).abs() <= 1e-13 * scale, "n {n}");
+            let total: f64 = a.iter().sum();
+            let size: f64 = a.iter().map(|p| p.abs()).sum::<f64>() + 1.0;
+            assert!((sum(&a) - total).abs() <= 1e-13 * size, "n {n}");
         }
     }
 }

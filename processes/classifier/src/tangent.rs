@@ -12,7 +12,7 @@
 //! per-run running standardisation of [`crate::adapt`] applied to these features: causal, from
 //! the windows seen so far.
 
-use crate::lanes::dot;
+use crate::lanes::{dot, sum};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Features of `n` channels: n (n + 1) / 2.
@@ -30,7 +30,7 @@ pub fn covariance(x: &[Vec<f64>], start: usize, len: usize) -> Option<Vec<f64>> 
     let mut centred: Vec<Vec<f64>> = Vec::with_capacity(n);
     for ch in x {
         let s = ch.get(start..start + len)?;
-        let m = s.iter().sum::<f64>() / len as f64;
+        let m = sum(s) / len as f64;
         centred.push(s.iter().map(|v| v - m).collect());
     }
     let mut c = vec![0.0; n * n];
