@@ -668,13 +668,23 @@ impl ExactIpm {
         let scale: Vec<f64> = (0..ny)
             .map(|i| 1.0 / hess[(i, i)].max(f64::MIN_POSITIVE).sqrt())
             .collect();
-        let mut hs = vec![0.0; ny * ny];
-        for j in 0..ny {
-            for i in j..ny {
-                hs[i + j * ny] = hess[(i, j)] * scale[i] * scale[j];
+        // The scaled lower triangle, column by column (both column-major); rebuilt from `hess`
+        // for each damping tried, so no copy of it is kept for the rare retry.
+        let scaled = |hs: &mut [f64], damping: f64| {
+            for (j, (col, src)) in hs
+                .chunks_exact_mut(ny)
+                .zip(hess.as_slice().chunks_exact(ny))
+                .enumerate()
+            {
+                let sj = scale[j];
+                for ((h, &v), &si) in col[j..].iter_mut().zip(&src[j..]).zip(&scale[j..]) {
+                    *h = v * si * sj;
+                }
+                col[j] += damping;
             }
-        }
-        let base = hs.clone();
+        };
+        let mut hs = vec![0.0; ny * ny];
+        scaled(&mut hs, 0.0);
         let mut damping = 0.0;
         while !dense::cholesky(&mut hs, ny) {
             damping = if damping == 0.0 {
@@ -685,10 +695,7 @@ impl ExactIpm {
             if damping > 1e-4 {
                 return None;
             }
-            hs.copy_from_slice(&base);
-            for i in 0..ny {
-                hs[i + i * ny] += damping;
-            }
+            scaled(&mut hs, damping);
         }
         let mut system = NewtonSystem {
             hs,
