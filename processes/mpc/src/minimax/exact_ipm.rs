@@ -662,41 +662,7 @@ impl ExactIpm {
             }
             dt_data.push((a, chol, klt, gt));
         }
-        // Factorise the reduced system (lower triangle), Jacobi-scaled (the variables' scales
-        // differ by orders of magnitude late on the path); if rounding still leaves a pivot
-        // non-positive, with a small multiple of the diagonal added (a damped Newton step).
-        let scale: Vec<f64> = (0..ny)
-            .map(|i| 1.0 / hess[(i, i)].max(f64::MIN_POSITIVE).sqrt())
-            .collect();
-        // The scaled lower triangle, column by column (both column-major); rebuilt from `hess`
-        // for each damping tried, so no copy of it is kept for the rare retry.
-        let scaled = |hs: &mut [f64], damping: f64| {
-            for (j, (col, src)) in hs
-                .chunks_exact_mut(ny)
-                .zip(hess.as_slice().chunks_exact(ny))
-                .enumerate()
-            {
-                let sj = scale[j];
-                for ((h, &v), &si) in col[j..].iter_mut().zip(&src[j..]).zip(&scale[j..]) {
-                    *h = v * si * sj;
-                }
-                col[j] += damping;
-            }
-        };
-        let mut hs = vec![0.0; ny * ny];
-        scaled(&mut hs, 0.0);
-        let mut damping = 0.0;
-        while !dense::cholesky(&mut hs, ny) {
-            damping = if damping == 0.0 {
-                1e-12
-            } else {
-                damping * 100.0
-            };
-            if damping > 1e-4 {
-                return None;
-            }
-            scaled(&mut hs, damping);
-        }
+        let (hs, scale) = factor_scaled(&hess)?;
         let mut system = NewtonSystem {
             hs,
             scale,
@@ -894,6 +860,48 @@ impl ExactIpm {
             t: tb,
         })
     }
+}
+
+/// The Newton matrix's factorisation: the lower triangle of the symmetric `hess` Jacobi-scaled
+/// (`S hess S`, `S = diag(hess_ii)^-1/2`: the variables' scales differ by orders of magnitude late
+/// on the path) and Cholesky-factorised in place ([`dense::cholesky`], column-major); if rounding
+/// still leaves a pivot non-positive, of `S hess S + delta I` with `delta` = 1e-12, 1e-10, ...,
+/// 1e-4 in turn (a damped Newton step). The scaled matrix is rebuilt from `hess` for each `delta`
+/// tried, so no copy of it is kept for the rare retry. Returns the factor and `S`'s diagonal;
+/// None when even `delta` = 1e-4 leaves it indefinite.
+fn factor_scaled(hess: &DMatrix<f64>) -> Option<(Vec<f64>, Vec<f64>)> {
+    let ny = hess.nrows();
+    let scale: Vec<f64> = (0..ny)
+        .map(|i| 1.0 / hess[(i, i)].max(f64::MIN_POSITIVE).sqrt())
+        .collect();
+    let scaled = |hs: &mut [f64], damping: f64| {
+        for (j, (col, src)) in hs
+            .chunks_exact_mut(ny)
+            .zip(hess.as_slice().chunks_exact(ny))
+            .enumerate()
+        {
+            let sj = scale[j];
+            for ((h, &v), &si) in col[j..].iter_mut().zip(&src[j..]).zip(&scale[j..]) {
+                *h = v * si * sj;
+            }
+            col[j] += damping;
+        }
+    };
+    let mut hs = vec![0.0; ny * ny];
+    scaled(&mut hs, 0.0);
+    let mut damping = 0.0;
+    while !dense::cholesky(&mut hs, ny) {
+        damping = if damping == 0.0 {
+            1e-12
+        } else {
+            damping * 100.0
+        };
+        if damping > 1e-4 {
+            return None;
+        }
+        scaled(&mut hs, damping);
+    }
+    Some((hs, scale))
 }
 
 /// Builds a [`Solution`] from the solver's result (u = v, the disturbance-free prediction).

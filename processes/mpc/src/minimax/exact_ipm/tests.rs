@@ -468,3 +468,48 @@ fn a_loose_stop_is_within_its_gap_bound() {
         );
     }
 }
+
+/// The Newton matrix's factorisation undoes the variables' scales and damps only what rounding
+/// left indefinite: a 40 x 40 `D A D` (D's entries 1e-3..1e3) whose scaled `A` is the identity
+/// but for one pair of variables with off-diagonal `c`, so that A's least eigenvalue is `1 - c`.
+/// Expected by hand: c = 0.5 needs no damping; c = 1 + 1e-9 needs the first delta above 1e-9 of
+/// the sequence 1e-12, 1e-10, 1e-8, ..., i.e. 1e-8; c = 1 + 1e-3 is beyond the largest (1e-4):
+/// None.
+#[test]
+fn the_newton_factor_damps_only_what_rounding_left_indefinite() {
+    let ny = 40;
+    let d: Vec<f64> = (0..ny)
+        .map(|i| 10f64.powf(-3.0 + 6.0 * i as f64 / 39.0))
+        .collect();
+    let matrix = |c: f64| {
+        let mut a = DMatrix::<f64>::identity(ny, ny);
+        a[(17, 30)] = c;
+        a[(30, 17)] = c;
+        DMatrix::from_fn(ny, ny, |i, j| d[i] * a[(i, j)] * d[j])
+    };
+    for (c, delta) in [(0.5, 0.0), (1.0 + 1e-9, 1e-8)] {
+        let h = matrix(c);
+        let (l, scale) = factor_scaled(&h).expect("factorised");
+        let l = DMatrix::from_fn(ny, ny, |i, j| if i >= j { l[i + j * ny] } else { 0.0 });
+        let llt = &l * l.transpose();
+        for i in 0..ny {
+            assert!((scale[i] * d[i] - 1.0).abs() < 1e-12, "scale {i}");
+            for j in 0..ny {
+                let want = scale[i] * h[(i, j)] * scale[j] + if i == j { delta } else { 0.0 };
+                assert!(
+                    (llt[(i, j)] - want).abs() < 1e-13,
+                    "c {c}: L L' ({i}, {j}) = {} against {want}",
+                    llt[(i, j)]
+                );
+            }
+        }
+    }
+    // The control of the damped case: undamped, that matrix has no Cholesky factor at all.
+    let h = matrix(1.0 + 1e-9);
+    let mut plain: Vec<f64> = h.as_slice().to_vec();
+    for (k, v) in plain.iter_mut().enumerate() {
+        *v /= d[k % ny] * d[k / ny];
+    }
+    assert!(!crate::dense::cholesky(&mut plain, ny));
+    assert!(factor_scaled(&matrix(1.0 + 1e-3)).is_none());
+}
