@@ -77,7 +77,12 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let needed = m.needed_channels();
     let sv: usize = m.svc.machines.iter().map(|(_, _, b)| b.support.len()).sum();
     let distinct = KernelTable::new(&m.svc, m.selected.len()).rows();
-    let mut start = 0usize;
+    // The stream's sample count goes on growing while the windows cycle through the recording,
+    // as a long session's does: a riemann model's mean includes a window only a period after
+    // the last one (a stream time that went back would freeze it, and time one
+    // eigendecomposition of the two), and a per-run model's statistics follow the same clock.
+    let span = ch[0].len() - 400;
+    let mut sample = 0u64;
     // The online path's standardisation state (updated with every window for a per-run model).
     let mut session = m.session();
     // The stream's feature state (a riemann model's running mean, updated with every window).
@@ -91,11 +96,12 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
         ),
         |b| {
             b.iter(|| {
-                start = (start + 16) % (ch[0].len() - 400);
+                sample += 16;
+                let start = sample as usize % span;
                 let x = ex
-                    .features_in(&mut rec, black_box(&ch), start, start as u64, &needed)
+                    .features_in(&mut rec, black_box(&ch), start, sample, &needed)
                     .unwrap();
-                m.classify_in(&mut session, &x, start as u64).unwrap()
+                m.classify_in(&mut session, &x, sample).unwrap()
             })
         },
     );
@@ -107,12 +113,13 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
         "bmi online decision, same model, baseline: each machine's own support vectors",
         |b| {
             b.iter(|| {
-                start = (start + 16) % (ch[0].len() - 400);
+                sample += 16;
+                let start = sample as usize % span;
                 let x = ex
-                    .features_in(&mut rec, black_box(&ch), start, start as u64, &needed)
+                    .features_in(&mut rec, black_box(&ch), start, sample, &needed)
                     .unwrap();
                 let mut row: Vec<f64> = m.selected.iter().map(|&k| x[k]).collect();
-                session.prepare(&mut row, start as u64);
+                session.prepare(&mut row, sample);
                 let d = m.svc.decisions(&m.scaler.apply(&row));
                 (m.svc.vote(&d), m.svc.probabilities_from(&d).unwrap())
             })
