@@ -76,18 +76,17 @@ impl Fir {
         }
     }
 
-    /// Filters one sample: `sum_k h[k] x[n - k]`, k ascending.
+    /// Filters one sample: `sum_k h[k] x[n - k]`, summed in four lanes ([`crate::lanes::dot`];
+    /// a sequential sum, one chain of 81 dependent additions per sample, took ~1.4 times as
+    /// long).
+    /// The batch [`filter`] is this step, so stream and batch agree bit for bit.
     pub fn step(&mut self, x: f64) -> f64 {
         let n = self.ring.len() / 2;
         self.pos = (self.pos + n - 1) % n;
         self.ring[self.pos] = x;
         self.ring[self.pos + n] = x;
         // ring[pos + k] holds x[n - k].
-        self.ring[self.pos..self.pos + n]
-            .iter()
-            .zip(&self.h)
-            .map(|(v, h)| v * h)
-            .sum()
+        crate::lanes::dot(&self.ring[self.pos..self.pos + n], &self.h)
     }
 }
 
