@@ -61,7 +61,8 @@ fn bench(c: &mut Criterion) {
 }
 
 /// The online decision with a model trained on real EEG, on S001R08 (a per-run model's running
-/// statistics updated with every window, as online).
+/// statistics updated with every window, as online); then the whole online core as the
+/// classifier process runs it every 100 ms.
 fn real_model(c: &mut Criterion, path: &std::path::Path) {
     use stack_classifier::edf::EdfFile;
     use stack_classifier::features::channels;
@@ -70,6 +71,7 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     let edf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../data/eegmmidb/S001/S001R08.edf");
     let f = EdfFile::read(&edf).unwrap_or_else(|e| panic!("{e}"));
+    online_core(c, m.clone(), &channels(&f).unwrap());
     // A tangent model's windows hold band-passed samples (online: filtered as they arrive; the
     // per-window cost of that filter is timed on its own in `bench`).
     let ch = m.spec.prefiltered(&channels(&f).unwrap()).unwrap();
@@ -200,3 +202,37 @@ fn tangent(c: &mut Criterion, raw: &[Vec<f64>], file: &std::path::Path) {
 
 criterion_group!(benches, bench);
 criterion_main!(benches);
+
+/// The classifier process's work per 100 ms on a real model: `OnlineClassifier::push_at` of a
+/// chunk of 16 raw samples × 13 electrodes (a covariance family's band-pass of each as it
+/// arrives, the sliding window) and `decide` (the window copied out, features, decision,
+/// debouncing), the stream's clock and sample count growing while the chunks cycle through the
+/// recording. What the budget of 50 µs per window is for, end to end.
+fn online_core(c: &mut Criterion, m: stack_classifier::model::Model, raw: &[Vec<f64>]) {
+    use stack_classifier::debounce::DebounceSettings;
+    use stack_classifier::online::OnlineClassifier;
+    let family = m.spec.family.name();
+    let mut core = OnlineClassifier::new(m, DebounceSettings::default(), 1.0).unwrap();
+    let span = raw[0].len() / 16 * 16;
+    let mut sample = 0u64;
+    let push = |core: &mut OnlineClassifier, sample: &mut u64| {
+        let at = *sample as usize % span;
+        let chunk: Vec<&[f64]> = raw.iter().map(|x| &x[at..at + 16]).collect();
+        core.push_at(*sample as f64 / 160.0, *sample, &chunk);
+        *sample += 16;
+    };
+    // A full window first, so every timed decision decides.
+    for _ in 0..20 {
+        push(&mut core, &mut sample);
+    }
+    c.bench_function(
+        &format!("bmi online core, real {family} model: push 16 samples x 13 electrodes + decide"),
+        |b| {
+            b.iter(|| {
+                push(&mut core, &mut sample);
+                core.decide(sample as f64 / 160.0)
+            })
+        },
+    );
+    assert_eq!(core.no_signal, 0, "every timed decision decided");
+}
