@@ -1,7 +1,7 @@
 //! Sums over four lanes: the online decision's inner loops (the SVM's squared distances, the
-//! window covariance's dot products) as independent partial sums the compiler vectorises,
-//! instead of one chain of dependent additions. The result may differ from the sequential sum
-//! in its last bits only.
+//! window covariance's dot products and channel means, the band-pass FIR's taps) as independent
+//! partial sums the compiler vectorises, instead of one chain of dependent additions. The
+//! result may differ from the sequential sum in its last bits only.
 
 /// a · b.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -14,7 +14,8 @@ pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Σ a_i, in four lanes: the window mean of the covariance, whose sequential sum (one chain
-/// of 320 dependent additions per channel) cost more than the covariance's 91 dot products.
+/// of 320 dependent additions per channel) cost about as much as the covariance's 91 dot
+/// products.
 pub fn sum(a: &[f64]) -> f64 {
     let mut lanes = [0.0f64; 4];
     let (h, t) = a.as_chunks::<4>();
