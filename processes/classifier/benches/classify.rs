@@ -2,8 +2,10 @@
 //! 100 ms), and training time on a synthetic recording.
 //! Run: `cargo bench -p stack-classifier --bench classify`. With `STACK_BENCH_MODEL=MODEL` (a
 //! model file of `stack bmi train`, e.g. trained on S001R04) it also times the online decision
-//! with that model on S001R08 of `data/eegmmidb/`, computing only the electrodes it kept. The
-//! decisions go through a session (as online): its kernel table is built once, not per window.
+//! with that model on S001R08 of `data/eegmmidb/`, computing only the electrodes it kept, and
+//! the whole online core as the classifier process runs it (`OnlineClassifier::push_at` of 16
+//! raw samples, then `decide`). The decisions go through a session (as online): its kernel
+//! table is built once, not per window.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stack_classifier::features::{Extractor, FeatureSpec};

@@ -48,6 +48,9 @@ pub struct OnlineClassifier {
     model: Model,
     extractor: Extractor,
     buffers: Vec<VecDeque<f64>>,
+    /// The window of each electrode copied out of `buffers` for a decision (contiguous, as the
+    /// features take it), kept between decisions so that the copy allocates nothing.
+    window_copy: Vec<Vec<f64>>,
     window: usize,
     debouncer: Debouncer,
     stale_s: f64,
@@ -85,6 +88,7 @@ impl OnlineClassifier {
             model,
             extractor,
             buffers: vec![VecDeque::with_capacity(window + 64); n],
+            window_copy: vec![Vec::with_capacity(window); n],
             window,
             debouncer: Debouncer::new(debounce),
             stale_s,
@@ -143,18 +147,23 @@ impl OnlineClassifier {
             self.debouncer.step(t, 0, 0.0);
             return none;
         }
-        let channels: Vec<Vec<f64>> = self
-            .buffers
-            .iter()
-            .map(|b| b.iter().copied().collect())
-            .collect();
+        for (w, b) in self.window_copy.iter_mut().zip(&self.buffers) {
+            w.clear();
+            w.extend(b.iter().copied());
+        }
         let start = self
             .end_sample
             .unwrap_or(0)
             .saturating_sub(self.window as u64);
         let Some((class, probs)) = self
             .extractor
-            .features_in(&mut self.recording, &channels, 0, start, &self.needed)
+            .features_in(
+                &mut self.recording,
+                &self.window_copy,
+                0,
+                start,
+                &self.needed,
+            )
             .and_then(|x| self.model.classify_in(&mut self.session, &x, start))
         else {
             self.no_signal += 1;
