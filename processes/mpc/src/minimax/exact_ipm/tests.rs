@@ -513,3 +513,41 @@ fn the_newton_factor_damps_only_what_rounding_left_indefinite() {
     assert!(!crate::dense::cholesky(&mut plain, ny));
     assert!(factor_scaled(&matrix(1.0 + 1e-3)).is_none());
 }
+
+/// `gap_bound` on a problem whose off-centre gap is known in closed form: minimise Σ x_i over
+/// x > 0 with the barrier −Σ log x_i (ν = n). For t Σ x_i − Σ log x_i the Newton decrement at
+/// x = (1 + δ_i) / t is λ = |δ| and the gap is f(x) − p* = (n + Σ δ_i) / t, largest along
+/// δ = λ 1 / √n: (n + √n λ) / t. The bound holds there for λ up to 0.9 and every n tried, and the
+/// on-path ν / t alone does not (the control: the off-centre term is needed), and to first order
+/// in λ the off-centre term is that gap's √n λ (so the bound is tight at small λ); at λ ≥ 1 the
+/// function gives ν / t, as documented.
+#[test]
+fn the_gap_bound_holds_off_the_path_where_nu_over_t_does_not() {
+    let t = 1e3;
+    for n in [1usize, 4, 100] {
+        let nu = n as f64;
+        for lambda in [0.01, 0.1, 0.45, 0.9] {
+            // x_i = (1 + lambda / sqrt n) / t: check the decrement and the gap from x itself.
+            let x = vec![(1.0 + lambda / nu.sqrt()) / t; n];
+            let decrement2: f64 = x.iter().map(|xi| (t * xi - 1.0).powi(2)).sum();
+            assert!((decrement2.sqrt() - lambda).abs() < 1e-12);
+            let gap: f64 = x.iter().sum();
+            let bound = gap_bound(nu, t, decrement2);
+            assert!(
+                gap <= bound,
+                "n {n}, lambda {lambda}: gap {gap} above {bound}"
+            );
+            assert!(gap > nu / t, "n {n}, lambda {lambda}: nu / t would do");
+            if lambda == 0.01 {
+                // (lambda + sqrt n) / (sqrt n (1 - lambda)) = 1 + O(lambda): within 3 lambda.
+                let (off, real) = (bound - nu / t, gap - nu / t);
+                assert!(
+                    off / real < 1.03,
+                    "n {n}: off-centre term {off} against {real}"
+                );
+            }
+        }
+        assert_eq!(gap_bound(nu, t, 1.0), nu / t);
+        assert_eq!(gap_bound(nu, t, 4.0), nu / t);
+    }
+}
