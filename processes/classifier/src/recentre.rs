@@ -73,6 +73,19 @@ enum Whitened {
     Next(SymmetricEigen<f64, nalgebra::Dyn>),
 }
 
+impl Whitened {
+    /// The window's features: `upper(log(M^-1/2 C M^-1/2))`, zero for the first window.
+    fn features(&self) -> Vec<f64> {
+        match self {
+            Whitened::First(_, n) => vec![0.0; dimension(*n)],
+            Whitened::Next(p) => {
+                let logs: Vec<f64> = p.eigenvalues.iter().map(|l| l.ln()).collect();
+                upper_of(&p.eigenvectors, &logs)
+            }
+        }
+    }
+}
+
 /// The symmetric part of `m`.
 fn symmetric(m: DMatrix<f64>) -> DMatrix<f64> {
     (&m + m.transpose()) * 0.5
@@ -109,7 +122,8 @@ impl Recentring {
     /// included: the online classifier's step. None (and the mean unchanged) unless `c` is
     /// finite and positive definite.
     pub fn step(&mut self, c: &[f64], start: u64) -> Option<Vec<f64>> {
-        let (features, p) = self.whitened(c)?;
+        let p = self.whitened(c)?;
+        let features = p.features();
         if self.takes(start) {
             // A new mean that is not positive definite (rounding far beyond these data) leaves
             // the mean as it was; the window's features stand, as the batch path's do.
@@ -120,7 +134,7 @@ impl Recentring {
 
     /// The features of the covariance `c` at the mean as it is (not updated).
     pub fn features(&self, c: &[f64]) -> Option<Vec<f64>> {
-        self.whitened(c).map(|(f, _)| f)
+        self.whitened(c).map(|p| p.features())
     }
 
     /// Includes the window starting at `start` with covariance `c` in the mean; false (the mean
@@ -130,15 +144,15 @@ impl Recentring {
         if !self.takes(start) {
             return false;
         }
+        // The mean's step needs the decomposition only, not the window's features.
         match self.whitened(c) {
-            Some((_, p)) => self.include_whitened(p, start).is_some(),
+            Some(p) => self.include_whitened(p, start).is_some(),
             None => false,
         }
     }
 
-    /// The features of `c` and the eigendecomposition of M^-1/2 C M^-1/2 (of C itself before
-    /// the first window, whose features are zero).
-    fn whitened(&self, c: &[f64]) -> Option<(Vec<f64>, Whitened)> {
+    /// The eigendecomposition of M^-1/2 C M^-1/2 (of C itself before the first window).
+    fn whitened(&self, c: &[f64]) -> Option<Whitened> {
         let n = if self.roots.is_some() {
             self.n
         } else {
@@ -149,12 +163,10 @@ impl Recentring {
         }
         let c = symmetric(DMatrix::from_row_slice(n, n, c));
         match &self.roots {
-            None => Some((vec![0.0; dimension(n)], Whitened::First(spd_eigen(c)?, n))),
-            Some((_, inv_root)) => {
-                let p = spd_eigen(symmetric(inv_root * &c * inv_root))?;
-                let logs: Vec<f64> = p.eigenvalues.iter().map(|l| l.ln()).collect();
-                Some((upper_of(&p.eigenvectors, &logs), Whitened::Next(p)))
-            }
+            None => Some(Whitened::First(spd_eigen(c)?, n)),
+            Some((_, inv_root)) => Some(Whitened::Next(spd_eigen(symmetric(
+                inv_root * &c * inv_root,
+            ))?)),
         }
     }
 
