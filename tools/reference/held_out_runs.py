@@ -8,7 +8,10 @@ scipy.signal.welch, log10 of the twelve 2 Hz components 4..26 Hz of the 13 elect
 T0 -> 0, T1 -> 1, T2 -> -1); StandardScaler fitted on the training runs, then
 SVC(kernel='rbf', C=1, gamma='scale') on all 156 features. Scores as the Rust `cv::score`:
 3-class on every window; left/right on the task windows, a rest prediction counted wrong;
-rest/task as 0 against not 0. Accuracy and balanced accuracy (mean recall).
+rest/task as 0 against not 0. Accuracy and balanced accuracy (mean recall). Per task
+("per_task"), also scikit-learn's plain SVC trained for the task alone: StandardScaler and the
+same SVC fitted on the task's training windows (left/right: the task windows, T1 against T2;
+rest/task: every window, rest against either hand), scored on the held-out run's.
 
 Nothing is read from the Rust code. Deterministic with the pinned versions
 (tools/reference/requirements.txt).
@@ -65,6 +68,29 @@ def score(task, t, p):
             "counts": [int(np.sum(t == c)) for c in classes]}
 
 
+def relabel(task, y):
+    """The windows a task is trained and scored on, and their labels: left/right the task
+    windows (T1 1, T2 -1), rest/task every window as 0 against not 0."""
+    if task == "left_right":
+        keep = y != 0
+        return keep, y[keep]
+    return np.ones(len(y), dtype=bool), (y != 0).astype(np.int64)
+
+
+def per_task_score(task, Xtr, ytr, Xte, yte):
+    """scikit-learn's plain SVC trained for `task` alone: StandardScaler and
+    SVC(kernel='rbf', C=1, gamma='scale') fitted on the task's training windows only."""
+    ktr, ltr = relabel(task, ytr)
+    kte, lte = relabel(task, yte)
+    sc = StandardScaler().fit(Xtr[ktr])
+    clf = SVC(kernel="rbf", C=1.0, gamma="scale").fit(sc.transform(Xtr[ktr]), ltr)
+    pred = clf.predict(sc.transform(Xte[kte]))
+    classes = np.unique(lte)
+    return {"task": task, "n_windows": int(len(lte)), "accuracy": float(np.mean(pred == lte)),
+            "balanced_accuracy": float(np.mean([np.mean(pred[lte == c] == c) for c in classes])),
+            "counts": [int(np.sum(lte == c)) for c in classes]}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("edf", nargs="*", default=DEFAULT_RUNS)
@@ -72,8 +98,9 @@ def main():
     args = ap.parse_args()
     runs = [windows_of(p) for p in args.edf]
     splits = []
-    print("| held-out run | method | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |")
-    print("|---|---|---|---|---|")
+    print("| held-out run | method | 3-class acc / bal | left/right acc / bal | rest/task acc / bal "
+          "| left/right trained alone | rest/task trained alone |")
+    print("|---|---|---|---|---|---|---|")
     for k, path in enumerate(args.edf):
         Xtr = np.concatenate([r[0] for i, r in enumerate(runs) if i != k])
         ytr = np.concatenate([r[1] for i, r in enumerate(runs) if i != k])
@@ -82,12 +109,14 @@ def main():
         clf = SVC(kernel="rbf", C=1.0, gamma="scale").fit(sc.transform(Xtr), ytr)
         pred = clf.predict(sc.transform(Xte))
         reports = [score(t, yte, pred) for t in ("three_class", "left_right", "rest_task")]
+        per_task = [per_task_score(t, Xtr, ytr, Xte, yte) for t in ("left_right", "rest_task")]
         name = os.path.splitext(os.path.basename(path))[0]
         splits.append({"test": name,
                        "train": [os.path.splitext(os.path.basename(p))[0]
                                  for i, p in enumerate(args.edf) if i != k],
-                       "n_train": int(len(ytr)), "reports": reports})
-        cells = " | ".join(f"{r['accuracy']:.3f} / {r['balanced_accuracy']:.3f}" for r in reports)
+                       "n_train": int(len(ytr)), "reports": reports, "per_task": per_task})
+        cells = " | ".join(f"{r['accuracy']:.3f} / {r['balanced_accuracy']:.3f}"
+                           for r in reports + per_task)
         print(f"| {name} | scikit-learn SVC (C = 1, 156 features) | {cells} |")
     if args.json:
         with open(args.json, "w") as fh:

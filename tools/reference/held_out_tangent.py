@@ -18,6 +18,9 @@ metric="riemann") = upper(log C). Methods, for every run held out and trained on
                     sqrtm / invsqrtm / powm), then as `tangent`
   riemann-adaptive  as `riemann`, then standardised per run as `tangent-adaptive`
 
+Per task ("per_task"), each method's features (standardised per run as above for the adaptive
+ones) also feed held_out_runs.py's SVC trained for left/right or rest/task alone.
+
 The running Riemannian mean, from its definition (README "Held-out runs"): it follows every
 window of the run on the decision period's grid (100 ms: starts 0, 16, 32, ... samples at
 160 Hz, one per online decision, labelled or not, whatever --step-ms); grid window k (dt
@@ -55,7 +58,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from held_out_runs import DEFAULT_RUNS, score  # noqa: E402
+from held_out_runs import DEFAULT_RUNS, per_task_score, score  # noqa: E402
 from make_bmi_reference import FS, LABEL_OF, WIN, read_run, round_checked  # noqa: E402
 
 TAPS = 81
@@ -132,8 +135,9 @@ def main():
     runs = [tangent_windows(p, step) for p in args.edf]
     stem = [os.path.splitext(os.path.basename(p))[0] for p in args.edf]
     splits = []
-    print("| held-out run | method | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |")
-    print("|---|---|---|---|---|")
+    print("| held-out run | method | 3-class acc / bal | left/right acc / bal | rest/task acc / bal "
+          "| left/right trained alone | rest/task trained alone |")
+    print("|---|---|---|---|---|---|---|")
     for k in range(len(args.edf)):
         tr = [r for i, r in enumerate(runs) if i != k]
         ytr = np.concatenate([r[1] for r in tr])
@@ -152,11 +156,12 @@ def main():
             clf = SVC(kernel="rbf", C=1.0, gamma="scale").fit(sc.transform(a), ytr)
             pred = clf.predict(sc.transform(b))
             reports = [score(t, yte, pred) for t in ("three_class", "left_right", "rest_task")]
+            per_task = [per_task_score(t, a, ytr, b, yte) for t in ("left_right", "rest_task")]
             splits.append({"method": method, "test": stem[k],
                            "train": [s for i, s in enumerate(stem) if i != k],
-                           "n_train": int(len(ytr)), "reports": reports})
+                           "n_train": int(len(ytr)), "reports": reports, "per_task": per_task})
             cells = " | ".join(f"{r['accuracy']:.3f} / {r['balanced_accuracy']:.3f}"
-                               for r in reports)
+                               for r in reports + per_task)
             print(f"| {stem[k]} | pyRiemann + scikit-learn {method} | {cells} |", flush=True)
     if args.json:
         # A few windows of the first run: start sample and tangent vector.

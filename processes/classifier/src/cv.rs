@@ -86,6 +86,36 @@ pub fn cross_validate_adapted(
     c: f64,
     adapt: Option<AdaptContext>,
 ) -> Result<Report, String> {
+    let nf = fold.iter().copied().max().map(|m| m + 1).unwrap_or(0);
+    evaluate_folds(task, x, y, fold, 0..nf, c, adapt)
+}
+
+/// One model trained for `task` alone (the task's windows, relabelled: left/right on the
+/// task windows only, rest/task as 0 against not 0) on every window whose fold is not
+/// `held_out`, scored on those whose fold is: a held-out run when the folds are the runs. The
+/// same fit as one fold of [`cross_validate_adapted`].
+pub fn held_out_task(
+    task: Task,
+    x: &[Vec<f64>],
+    y: &[i8],
+    fold: &[usize],
+    held_out: usize,
+    c: f64,
+    adapt: Option<AdaptContext>,
+) -> Result<Report, String> {
+    evaluate_folds(task, x, y, fold, held_out..held_out + 1, c, adapt)
+}
+
+/// Trains on the other folds and tests on each fold of `tested`, pooling the confusion.
+fn evaluate_folds(
+    task: Task,
+    x: &[Vec<f64>],
+    y: &[i8],
+    fold: &[usize],
+    tested: std::ops::Range<usize>,
+    c: f64,
+    adapt: Option<AdaptContext>,
+) -> Result<Report, String> {
     let keep: Vec<usize> = (0..x.len())
         .filter(|&i| task.relabel(y[i]).is_some())
         .collect();
@@ -93,10 +123,9 @@ pub fn cross_validate_adapted(
     let mut classes = yy.clone();
     classes.sort_unstable();
     classes.dedup();
-    let nf = fold.iter().copied().max().map(|m| m + 1).unwrap_or(0);
     let mut confusion = vec![vec![0usize; classes.len()]; classes.len()];
     let mut fold_accuracy = Vec::new();
-    for f in 0..nf {
+    for f in tested {
         let train: Vec<usize> = (0..keep.len()).filter(|&k| fold[keep[k]] != f).collect();
         let test: Vec<usize> = (0..keep.len()).filter(|&k| fold[keep[k]] == f).collect();
         if test.is_empty() {

@@ -6,7 +6,9 @@
 use crate::adapt::Adaptation;
 use crate::cv::Report;
 use crate::features::{Family, FeatureSpec};
-use crate::model::{Grouping, TrainOptions, TrainReport, load, predict, scores, subset, train_on};
+use crate::model::{
+    Grouping, TrainOptions, TrainReport, held_out_tasks, load, predict, scores, subset, train_on,
+};
 use std::path::Path;
 
 /// Time constant of the adaptive methods' running statistics, s.
@@ -174,13 +176,19 @@ pub struct Split {
     pub trained: Method,
     /// 3-class CV accuracy on the training runs (leave one run out with two or more).
     pub cv_accuracy: f64,
+    /// With `per_task`: left/right and rest/task by an SVM trained for each task alone
+    /// ([`crate::model::held_out_tasks`]), else empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub per_task: Vec<Report>,
 }
 
-/// For every file: each method trained on the other files, tested on it.
+/// For every file: each method trained on the other files, tested on it; with `per_task`,
+/// also left/right and rest/task by a model trained for each task alone.
 pub fn held_out(
     files: &[&Path],
     methods: &[Method],
     spec: FeatureSpec,
+    per_task: bool,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<Split>, String> {
     if files.len() < 2 {
@@ -214,7 +222,7 @@ pub fn held_out(
             .map(|r| files[r])
             .collect();
         // Each method trained once per split (`chosen` reuses its candidates' models).
-        let mut trained: std::collections::HashMap<Method, (Vec<i8>, TrainReport)> =
+        let mut trained: std::collections::HashMap<Method, (Vec<i8>, TrainReport, Vec<Report>)> =
             Default::default();
         for &m in methods {
             for t in m.trains() {
@@ -229,14 +237,23 @@ pub fn held_out(
                 let (dtr, dte) = (subset(d, &tr), subset(d, &te));
                 let (model, report) =
                     train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))?;
-                trained.insert(t, (predict(&model, &dte), report));
+                let tasks = if per_task {
+                    progress(&format!(
+                        "{}: left/right and rest/task trained for each task",
+                        t.name()
+                    ));
+                    held_out_tasks(d, &model, report.c, test)?
+                } else {
+                    Vec::new()
+                };
+                trained.insert(t, (predict(&model, &dte), report, tasks));
             }
             // The best training-runs CV among what the method trains (ties: the earlier).
             let mut best: Option<(Method, f64)> = None;
             for t in m.trains() {
                 let cv = trained
                     .get(&t)
-                    .and_then(|(_, r)| r.cv_all_features.first())
+                    .and_then(|(_, r, _)| r.cv_all_features.first())
                     .map_or(f64::NEG_INFINITY, |r| r.accuracy);
                 if best.is_none_or(|(_, b)| cv > b) {
                     best = Some((t, cv));
@@ -245,10 +262,10 @@ pub fn held_out(
             let Some((pick, cv_accuracy)) = best else {
                 continue;
             };
-            let Some((pred, report)) = trained.get(&pick) else {
+            let Some((pred, report, tasks)) = trained.get(&pick) else {
                 continue;
             };
-            let report = report.clone();
+            let (report, per_task) = (report.clone(), tasks.clone());
             let y: Vec<i8> = te.iter().map(|&i| d0.y[i]).collect();
             out.push(Split {
                 trained: pick,
@@ -262,6 +279,7 @@ pub fn held_out(
                 c: report.c,
                 electrodes: report.selected_electrodes,
                 reports: scores(&y, pred),
+                per_task,
             });
         }
     }
@@ -271,6 +289,7 @@ pub fn held_out(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cv::Task;
 
     /// Every run is held out once for every method, never in its own training set, and on
     /// synthetic runs the held-out accuracy is above chance; one run is a clear error.
@@ -284,7 +303,7 @@ mod tests {
             ..FeatureSpec::default()
         };
         let methods = [Method::Plain, Method::PlainAdaptive];
-        let splits = held_out(&paths, &methods, spec, &mut |_| {}).unwrap();
+        let splits = held_out(&paths, &methods, spec, false, &mut |_| {}).unwrap();
         assert_eq!(splits.len(), 4);
         for s in &splits {
             assert_eq!(s.train.len(), 1);
@@ -299,7 +318,20 @@ mod tests {
             splits.iter().filter(|s| s.test == splits[0].test).count(),
             2
         );
-        assert!(held_out(&paths[..1], &methods, spec, &mut |_| {}).is_err());
+        assert!(splits.iter().all(|s| s.per_task.is_empty()));
+        // Per task: left/right scored on the task windows, rest/task on every window, as the
+        // 3-class decision's per-task scores, each by its own model, above chance here.
+        let alone = held_out(&paths, &[Method::PlainAdaptive], spec, true, &mut |_| {}).unwrap();
+        assert_eq!(alone.len(), 2);
+        for s in &alone {
+            let tasks: Vec<Task> = s.per_task.iter().map(|r| r.task).collect();
+            assert_eq!(tasks, [Task::LeftRight, Task::RestTask]);
+            for (a, d) in s.per_task.iter().zip(&s.reports[1..]) {
+                assert_eq!((a.n_windows, &a.counts), (d.n_windows, &d.counts));
+                assert!(a.accuracy > a.chance, "{s:?}");
+            }
+        }
+        assert!(held_out(&paths[..1], &methods, spec, false, &mut |_| {}).is_err());
         assert!(Method::parse("nope").unwrap_err().contains("--method"));
         assert_eq!(Method::parse("seed-runs").unwrap(), Method::SeedRuns);
         let _ = std::fs::remove_dir_all(&dir);
@@ -319,7 +351,7 @@ mod tests {
         };
         let mut methods = Method::CANDIDATES.to_vec();
         methods.push(Method::Chosen);
-        let splits = held_out(&paths, &methods, spec, &mut |_| {}).unwrap();
+        let splits = held_out(&paths, &methods, spec, false, &mut |_| {}).unwrap();
         assert_eq!(splits.len(), 2 * (Method::CANDIDATES.len() + 1));
         for c in splits.iter().filter(|s| s.method == Method::Chosen) {
             let same: Vec<&Split> = splits

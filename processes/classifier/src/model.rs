@@ -415,6 +415,28 @@ pub fn predict(m: &Model, d: &Dataset) -> Vec<i8> {
     predict_runs(m, d, &all)
 }
 
+/// Left/right and rest/task on the run `test` of `d`, each by an SVM trained for that task
+/// alone on the other runs of `d` (left/right on the task windows only, rest/task as rest
+/// against either hand), with the features, C and standardisation of `m`; the baseline the
+/// 3-class decision's per-task scores are measured against (README "Held-out runs").
+pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec<Report>, String> {
+    let x = columns(&d.x, &m.selected);
+    let fold: Vec<usize> = d.run.iter().map(|&r| (r != test) as usize).collect();
+    let adapt = match m.adaptation {
+        Adaptation::Global => None,
+        Adaptation::PerRun { tau_s } => Some(crate::cv::AdaptContext {
+            run: &d.run,
+            start: &d.start,
+            fs: m.spec.fs,
+            tau_s,
+        }),
+    };
+    [Task::LeftRight, Task::RestTask]
+        .iter()
+        .map(|&t| crate::cv::held_out_task(t, &x, &d.y, &fold, 0, c, adapt))
+        .collect()
+}
+
 /// Trains on the dataset `d` of `files`.
 pub fn train_on(
     d: &Dataset,

@@ -151,7 +151,8 @@ fn cross_validation_matches_sklearn_figures() {
 /// The held-out-run evaluation's plain method (C = 1, all 156 features, one scaler) against
 /// scikit-learn's SVC on the same split (tests/golden/held_out_runs.json from
 /// tools/reference/held_out_runs.py): trained on one imagery run, scored on the other, every
-/// task's accuracy and balanced accuracy agree.
+/// task's accuracy and balanced accuracy agree, those of the 3-class decision and those of the
+/// SVCs trained for left/right and rest/task alone.
 #[test]
 fn plain_held_out_runs_match_scikit_learn() {
     use stack_classifier::held_out::{Method, held_out};
@@ -163,6 +164,7 @@ fn plain_held_out_runs_match_scikit_learn() {
         &paths,
         &[Method::Plain],
         FeatureSpec::default(),
+        true,
         &mut |_| {},
     )
     .unwrap();
@@ -183,7 +185,16 @@ fn plain_held_out_runs_match_scikit_learn() {
             got.train.iter().map(|t| stem(t)).collect::<Vec<_>>(),
             want.train
         );
-        for (r, w) in got.reports.iter().zip(&want.reports) {
+        assert_eq!(
+            (got.reports.len(), got.per_task.len()),
+            (want.reports.len(), want.per_task.len())
+        );
+        for (r, w) in got
+            .reports
+            .iter()
+            .zip(&want.reports)
+            .chain(got.per_task.iter().zip(&want.per_task))
+        {
             assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
             assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
             assert!(

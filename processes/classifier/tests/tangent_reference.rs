@@ -123,7 +123,8 @@ fn riemann_vectors_match_pyriemann() {
 
 /// Held-out runs of the tangent and riemann methods: accuracy and balanced accuracy of every task as
 /// pyRiemann + scikit-learn's on the same split, to within one window of the scored ones
-/// (features agree to ~1e-12, so a window on the SVM's boundary may fall either way).
+/// (features agree to ~1e-12, so a window on the SVM's boundary may fall either way): those of
+/// the 3-class decision and those of the SVCs trained for left/right and rest/task alone.
 #[test]
 fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
     let g = golden();
@@ -139,6 +140,7 @@ fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
             Method::RiemannAdaptive,
         ],
         spec(&g),
+        true,
         &mut |_| {},
     )
     .unwrap();
@@ -160,7 +162,16 @@ fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
             want.train
         );
         assert_eq!(got.electrodes.len(), 13);
-        for (r, w) in got.reports.iter().zip(&want.reports) {
+        assert_eq!(
+            (got.reports.len(), got.per_task.len()),
+            (want.reports.len(), want.per_task.len())
+        );
+        for (r, w) in got
+            .reports
+            .iter()
+            .zip(&want.reports)
+            .chain(got.per_task.iter().zip(&want.per_task))
+        {
             assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
             assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
             let tol = 1.0 / w.n_windows as f64 + 1e-12;

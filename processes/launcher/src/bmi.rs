@@ -120,11 +120,12 @@ fn spec_of(step_ms: u32) -> Result<FeatureSpec, String> {
     Ok(spec)
 }
 
-/// `stack bmi eval --held-out --edf RUN... [--method M,...] [--step-ms 100] [--json]`.
+/// `stack bmi eval --held-out --edf RUN... [--method M,...] [--step-ms 100] [--per-task] [--json]`.
 pub fn held_out_cmd(
     edf: &[PathBuf],
     methods: &[String],
     step_ms: u32,
+    per_task: bool,
     json: bool,
 ) -> Result<i32, String> {
     let files = check_files(edf)?;
@@ -134,7 +135,9 @@ pub fn held_out_cmd(
         .collect::<Result<_, _>>()?;
     let spec = spec_of(step_ms)?;
     let started = std::time::Instant::now();
-    let splits = held_out(&files, &methods, spec, &mut |m| eprintln!("stack bmi: {m}"))?;
+    let splits = held_out(&files, &methods, spec, per_task, &mut |m| {
+        eprintln!("stack bmi: {m}")
+    })?;
     if json {
         println!(
             "{}",
@@ -153,19 +156,29 @@ pub fn held_out_cmd(
         methods.len(),
         started.elapsed().as_secs_f64()
     );
+    let extra = if per_task {
+        " left/right trained alone | rest/task trained alone |"
+    } else {
+        ""
+    };
     println!(
-        "| held-out run | method | C | electrodes | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |"
+        "| held-out run | method | C | electrodes | 3-class acc / bal | left/right acc / bal | rest/task acc / bal |{extra}"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "|---|---|---|---|---|---|---|{}",
+        if per_task { "---|---|" } else { "" }
+    );
+    let cell = |r: &stack_classifier::cv::Report| {
+        format!("{:.3} / {:.3}", r.accuracy, r.balanced_accuracy)
+    };
     for s in &splits {
-        let cell = |i: usize| {
-            format!(
-                "{:.3} / {:.3}",
-                s.reports[i].accuracy, s.reports[i].balanced_accuracy
-            )
-        };
+        let alone: String = s
+            .per_task
+            .iter()
+            .map(|r| format!(" {} |", cell(r)))
+            .collect();
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |{alone}",
             Path::new(&s.test)
                 .file_stem()
                 .map(|f| f.to_string_lossy().to_string())
@@ -173,9 +186,9 @@ pub fn held_out_cmd(
             s.method.name(),
             s.c,
             s.electrodes.len(),
-            cell(0),
-            cell(1),
-            cell(2)
+            cell(&s.reports[0]),
+            cell(&s.reports[1]),
+            cell(&s.reports[2])
         );
     }
     Ok(0)

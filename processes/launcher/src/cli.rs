@@ -117,6 +117,10 @@ pub enum BmiCommand {
         /// With --held-out: window step inside a segment, ms.
         #[arg(long, default_value_t = 100)]
         step_ms: u32,
+        /// With --held-out: also left/right and rest/task by a model trained for each task
+        /// alone (the same features, C and standardisation).
+        #[arg(long, requires = "held_out")]
+        per_task: bool,
         /// Print JSON.
         #[arg(long)]
         json: bool,

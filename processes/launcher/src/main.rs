@@ -152,10 +152,11 @@ fn run(command: Command) -> Result<i32, String> {
                 held_out,
                 method,
                 step_ms,
+                per_task,
                 json,
             } => match (model, held_out) {
                 (Some(model), false) => bmi::eval_cmd(&model, &edf, json),
-                _ => bmi::held_out_cmd(&edf, &method, step_ms, json),
+                _ => bmi::held_out_cmd(&edf, &method, step_ms, per_task, json),
             },
             BmiCommand::ClosedLoop {
                 model,

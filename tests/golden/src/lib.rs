@@ -506,6 +506,8 @@ pub mod held_out {
         pub n_train: usize,
         /// 3-class, left/right, rest/task on the held-out run.
         pub reports: Vec<Report>,
+        /// Left/right and rest/task by an SVC trained for each task alone.
+        pub per_task: Vec<Report>,
     }
     /// One task's score.
     #[derive(Deserialize)]
@@ -568,5 +570,7 @@ pub mod tangent {
         pub train: Vec<String>,
         /// 3-class, left/right, rest/task on the held-out run.
         pub reports: Vec<held_out::Report>,
+        /// Left/right and rest/task by an SVC trained for each task alone.
+        pub per_task: Vec<held_out::Report>,
     }
 }
