@@ -183,7 +183,8 @@ pub struct Split {
 }
 
 /// For every file: each method trained on the other files, tested on it; with `per_task`,
-/// also left/right and rest/task by a model trained for each task alone.
+/// also left/right and rest/task by a model trained for each task alone. The splits one after
+/// the other ([`Prepared::split`] runs one, e.g. on its own thread).
 pub fn held_out(
     files: &[&Path],
     methods: &[Method],
@@ -191,46 +192,98 @@ pub fn held_out(
     per_task: bool,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<Split>, String> {
-    if files.len() < 2 {
-        return Err("--edf: expected at least two runs for a held-out evaluation".into());
+    let p = Prepared::new(files, methods, spec, per_task, progress)?;
+    let mut out = Vec::new();
+    for test in 0..p.runs() {
+        out.extend(p.split(test, progress)?);
     }
-    let mut data: Vec<(Family, crate::model::Dataset)> = Vec::new();
-    for f in [Family::Welch, Family::Tangent, Family::Riemann] {
-        if methods
-            .iter()
-            .any(|m| m.trains().iter().any(|t| t.family() == f))
-        {
-            progress(&format!(
-                "computing {} features of {} runs",
-                f.name(),
+    Ok(out)
+}
+
+/// The features of every run, computed once for every split of a held-out evaluation.
+pub struct Prepared {
+    files: Vec<std::path::PathBuf>,
+    methods: Vec<Method>,
+    spec: FeatureSpec,
+    per_task: bool,
+    data: Vec<(Family, crate::model::Dataset)>,
+}
+
+impl Prepared {
+    /// Reads the runs and computes each feature family the methods need.
+    pub fn new(
+        files: &[&Path],
+        methods: &[Method],
+        spec: FeatureSpec,
+        per_task: bool,
+        progress: &mut dyn FnMut(&str),
+    ) -> Result<Prepared, String> {
+        if files.len() < 2 {
+            return Err("--edf: expected at least two runs for a held-out evaluation".into());
+        }
+        if methods.is_empty() {
+            return Err("--method: expected at least one method".into());
+        }
+        let mut data: Vec<(Family, crate::model::Dataset)> = Vec::new();
+        for f in [Family::Welch, Family::Tangent, Family::Riemann] {
+            if methods
+                .iter()
+                .any(|m| m.trains().iter().any(|t| t.family() == f))
+            {
+                progress(&format!(
+                    "computing {} features of {} runs",
+                    f.name(),
+                    files.len()
+                ));
+                data.push((f, load(files, &FeatureSpec { family: f, ..spec })?));
+            }
+        }
+        Ok(Prepared {
+            files: files.iter().map(|f| f.to_path_buf()).collect(),
+            methods: methods.to_vec(),
+            spec,
+            per_task,
+            data,
+        })
+    }
+
+    /// Number of runs, each held out once.
+    pub fn runs(&self) -> usize {
+        self.files.len()
+    }
+
+    /// Run `test` held out: each method trained on the other runs, tested on it.
+    pub fn split(&self, test: usize, progress: &mut dyn FnMut(&str)) -> Result<Vec<Split>, String> {
+        let (files, methods, spec, per_task) =
+            (&self.files, &self.methods, self.spec, self.per_task);
+        let Some((_, d0)) = self.data.first() else {
+            return Err("--method: expected at least one method".into());
+        };
+        if test >= files.len() {
+            return Err(format!(
+                "held-out run: expected 0..{}, found {test}",
                 files.len()
             ));
-            data.push((f, load(files, &FeatureSpec { family: f, ..spec })?));
         }
-    }
-    let Some((_, d0)) = data.first() else {
-        return Err("--method: expected at least one method".into());
-    };
-    let (n_windows, runs) = (d0.x.len(), d0.run.clone());
-    let name = |r: usize| files[r].display().to_string();
-    let mut out = Vec::new();
-    for test in 0..files.len() {
+        let (n_windows, runs) = (d0.x.len(), &d0.run);
+        let name = |r: usize| files[r].display().to_string();
+        let mut out = Vec::new();
         let tr: Vec<usize> = (0..n_windows).filter(|&i| runs[i] != test).collect();
         let te: Vec<usize> = (0..n_windows).filter(|&i| runs[i] == test).collect();
         let train_files: Vec<&Path> = (0..files.len())
             .filter(|&r| r != test)
-            .map(|r| files[r])
+            .map(|r| files[r].as_path())
             .collect();
         // Each method trained once per split (`chosen` reuses its candidates' models).
         let mut trained: std::collections::HashMap<Method, (Vec<i8>, TrainReport, Vec<Report>)> =
             Default::default();
-        for &m in methods {
+        for &m in methods.iter() {
             for t in m.trains() {
                 if trained.contains_key(&t) {
                     continue;
                 }
                 progress(&format!("{}: held out {}", t.name(), name(test)));
-                let Some((_, d)) = data.iter().find(|(f, _)| *f == t.family()) else {
+                let Some((_, d)) = self.data.iter().find(|(f, _)| *f == t.family()) else {
                     continue;
                 };
                 // Both families have the same windows (the spec but the family), in one order.
@@ -239,8 +292,9 @@ pub fn held_out(
                     train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))?;
                 let tasks = if per_task {
                     progress(&format!(
-                        "{}: left/right and rest/task trained for each task",
-                        t.name()
+                        "{}: held out {}: left/right and rest/task trained for each task",
+                        t.name(),
+                        name(test)
                     ));
                     held_out_tasks(d, &model, report.c, test)?
                 } else {
@@ -282,8 +336,8 @@ pub fn held_out(
                 per_task,
             });
         }
+        Ok(out)
     }
-    Ok(out)
 }
 
 #[cfg(test)]
@@ -334,6 +388,42 @@ mod tests {
         assert!(held_out(&paths[..1], &methods, spec, false, &mut |_| {}).is_err());
         assert!(Method::parse("nope").unwrap_err().contains("--method"));
         assert_eq!(Method::parse("seed-runs").unwrap(), Method::SeedRuns);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The splits run each on its own thread give the serial evaluation exactly (what `stack
+    /// bmi eval --held-out` does on all cores); a run out of range is an error.
+    #[test]
+    fn splits_on_threads_equal_the_serial_evaluation() {
+        let files = crate::synthetic::write_runs("held-out-threads", 3, 8, 60);
+        let dir = files[0].parent().expect("the runs\' folder").to_path_buf();
+        let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
+        let spec = FeatureSpec {
+            step: 64,
+            ..FeatureSpec::default()
+        };
+        let methods = [Method::PlainAdaptive, Method::Riemann];
+        let serial = held_out(&paths, &methods, spec, true, &mut |_| {}).unwrap();
+        let p = Prepared::new(&paths, &methods, spec, true, &mut |_| {}).unwrap();
+        let threaded: Vec<Split> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..p.runs())
+                .map(|t| {
+                    let p = &p;
+                    s.spawn(move || p.split(t, &mut |_| {}).unwrap())
+                })
+                .collect();
+            hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(serial.len(), 3 * methods.len());
+        assert_eq!(
+            serde_json::to_string(&serial).unwrap(),
+            serde_json::to_string(&threaded).unwrap()
+        );
+        assert!(
+            p.split(3, &mut |_| {})
+                .unwrap_err()
+                .contains("held-out run")
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -3,7 +3,7 @@
 use stack_classifier::adapt::Adaptation;
 use stack_classifier::cv::Report;
 use stack_classifier::features::{Family, FeatureSpec};
-use stack_classifier::held_out::{Method, held_out};
+use stack_classifier::held_out::{Method, Prepared};
 use stack_classifier::model::{Model, TrainOptions, evaluate, train_opts};
 use std::path::{Path, PathBuf};
 
@@ -135,9 +135,23 @@ pub fn held_out_cmd(
         .collect::<Result<_, _>>()?;
     let spec = spec_of(step_ms)?;
     let started = std::time::Instant::now();
-    let splits = held_out(&files, &methods, spec, per_task, &mut |m| {
+    // The runs' features once, then the splits in parallel on all cores (each split is
+    // deterministic and shares only the features, so the result is the serial one).
+    let prepared = Prepared::new(&files, &methods, spec, per_task, &mut |m| {
         eprintln!("stack bmi: {m}")
     })?;
+    let tests: Vec<usize> = (0..prepared.runs()).collect();
+    let parts = stack_scenario::parallel::map(&tests, stack_scenario::parallel::workers(), |&t| {
+        let run = files[t]
+            .file_stem()
+            .map(|f| f.to_string_lossy().to_string())
+            .unwrap_or_default();
+        prepared.split(t, &mut |m| eprintln!("stack bmi: [{run}] {m}"))
+    });
+    let mut splits = Vec::new();
+    for p in parts {
+        splits.extend(p?);
+    }
     if json {
         println!(
             "{}",
