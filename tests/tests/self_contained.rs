@@ -117,7 +117,9 @@ fn the_scan_finds_what_it_forbids() {
 fn the_data_the_tests_read_is_in_the_repository_with_its_credit() {
     let root = workspace();
     let data = root.join("data/eegmmidb");
-    for run in ["S001R03", "S001R04", "S001R07", "S001R08"] {
+    for run in [
+        "S001R03", "S001R04", "S001R07", "S001R08", "S001R11", "S001R12",
+    ] {
         let f = data.join(format!("S001/{run}.edf"));
         let len = std::fs::metadata(&f)
             .unwrap_or_else(|e| panic!("{}: {e}", f.display()))
@@ -130,4 +132,5 @@ fn the_data_the_tests_read_is_in_the_repository_with_its_credit() {
         assert!(root.join("docs/design").join(note).is_file(), "{note}");
     }
     assert!(root.join("tests/golden/welch_scipy.json").is_file());
+    assert!(root.join("docs/held-out-protocol.md").is_file());
 }
