@@ -289,14 +289,16 @@ impl Prepared {
                 // Both families have the same windows (the spec but the family), in one order.
                 let (dtr, dte) = (subset(d, &tr), subset(d, &te));
                 let (model, report) =
-                    train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))?;
+                    train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))
+                        .map_err(|e| format!("{}: held out {}: {e}", t.name(), name(test)))?;
                 let tasks = if per_task {
                     progress(&format!(
                         "{}: held out {}: left/right and rest/task trained for each task",
                         t.name(),
                         name(test)
                     ));
-                    held_out_tasks(d, &model, report.c, test)?
+                    held_out_tasks(d, &model, report.c, test)
+                        .map_err(|e| format!("{}: held out {}: {e}", t.name(), name(test)))?
                 } else {
                     Vec::new()
                 };

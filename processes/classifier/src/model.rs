@@ -420,6 +420,11 @@ pub fn predict(m: &Model, d: &Dataset) -> Vec<i8> {
 /// against either hand), with the features, C and standardisation of `m`; the baseline the
 /// 3-class decision's per-task scores are measured against (README "Held-out runs").
 pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec<Report>, String> {
+    if !d.run.contains(&test) || d.run.iter().all(|&r| r == test) {
+        return Err(format!(
+            "held-out run {test}: expected windows in it and in another run"
+        ));
+    }
     let x = columns(&d.x, &m.selected);
     let fold: Vec<usize> = d.run.iter().map(|&r| (r != test) as usize).collect();
     let adapt = match m.adaptation {
@@ -433,7 +438,10 @@ pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec
     };
     [Task::LeftRight, Task::RestTask]
         .iter()
-        .map(|&t| crate::cv::held_out_task(t, &x, &d.y, &fold, 0, c, adapt))
+        .map(|&t| {
+            crate::cv::held_out_task(t, &x, &d.y, &fold, 0, c, adapt)
+                .map_err(|e| format!("{t:?} trained alone: {e}"))
+        })
         .collect()
 }
 
