@@ -180,8 +180,9 @@ fn out_of_range_edf_headers_are_one_line_errors() {
     assert!(out.status.success(), "{}", text(&out));
 }
 
-/// `stack bmi eval --held-out`: every run held out once per method, as JSON; a single run or an
-/// unknown method is a one-line error. `stack bmi replay --decisions` writes one JSON line per
+/// `stack bmi eval --held-out`: every run held out once per method, as JSON, with `--per-task`
+/// also the tasks trained alone (which needs `--held-out`); a single run or an unknown method is
+/// a one-line error. `stack bmi replay --decisions` writes one JSON line per
 /// decision, windows in stream order.
 #[test]
 fn held_out_eval_and_replay_decisions() {
@@ -210,7 +211,53 @@ fn held_out_eval_and_replay_decisions() {
     for s in splits {
         assert_ne!(s["train"][0], s["test"], "{s}");
         assert_eq!(s["reports"].as_array().unwrap().len(), 3, "{s}");
+        assert!(s.get("per_task").is_none(), "{s}");
     }
+    // --per-task adds left/right and rest/task trained alone; the 3-class reports stay the same.
+    let out = run_stack(
+        &args(&[
+            &sa,
+            &sb,
+            "--method",
+            "plain,plain-adaptive",
+            "--per-task",
+            "--json",
+        ]),
+        Duration::from_secs(300),
+    );
+    let k: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    let with = k["splits"].as_array().unwrap();
+    assert_eq!(with.len(), 4, "{k}");
+    for (s, w) in splits.iter().zip(with) {
+        assert_eq!(s["reports"], w["reports"], "{w}");
+        let tasks: Vec<&str> = w["per_task"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["task"].as_str().unwrap())
+            .collect();
+        assert_eq!(tasks, ["left_right", "rest_task"], "{w}");
+    }
+    let model_args: Vec<String> = [
+        "bmi",
+        "eval",
+        "--model",
+        "m.json",
+        "--edf",
+        &sa,
+        "--per-task",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let out = run_stack(&model_args, Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--per-task: expected with --held-out"),
+        "{}",
+        text(&out)
+    );
     for (extra, needle) in [
         (vec![sa.as_str()], "at least two runs"),
         (

@@ -119,7 +119,7 @@ pub enum BmiCommand {
         step_ms: u32,
         /// With --held-out: also left/right and rest/task by a model trained for each task
         /// alone (the same features, C and standardisation).
-        #[arg(long, requires = "held_out")]
+        #[arg(long)]
         per_task: bool,
         /// Print JSON.
         #[arg(long)]

@@ -155,6 +155,9 @@ fn run(command: Command) -> Result<i32, String> {
                 per_task,
                 json,
             } => match (model, held_out) {
+                (Some(_), false) if per_task => Err(
+                    "--per-task: expected with --held-out (a model file is scored as it is)".into(),
+                ),
                 (Some(model), false) => bmi::eval_cmd(&model, &edf, json),
                 _ => bmi::held_out_cmd(&edf, &method, step_ms, per_task, json),
             },
