@@ -76,6 +76,27 @@ pub struct AdaptContext<'a> {
     pub tau_s: f64,
 }
 
+impl<'a> AdaptContext<'a> {
+    /// The context of `adaptation` over windows of runs `run` starting at `start` (`None` for
+    /// the global standardisation).
+    pub fn of(
+        adaptation: crate::adapt::Adaptation,
+        run: &'a [usize],
+        start: &'a [usize],
+        fs: f64,
+    ) -> Option<Self> {
+        match adaptation {
+            crate::adapt::Adaptation::Global => None,
+            crate::adapt::Adaptation::PerRun { tau_s } => Some(AdaptContext {
+                run,
+                start,
+                fs,
+                tau_s,
+            }),
+        }
+    }
+}
+
 /// [`cross_validate`], with each run standardised by its running statistics
 /// ([`crate::adapt`]) started from the training fold's pooled statistics, when `adapt` is given.
 pub fn cross_validate_adapted(

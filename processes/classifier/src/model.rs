@@ -228,15 +228,7 @@ impl Part {
     }
 
     fn adapt(&self) -> Option<crate::cv::AdaptContext<'_>> {
-        match self.adaptation {
-            Adaptation::Global => None,
-            Adaptation::PerRun { tau_s } => Some(crate::cv::AdaptContext {
-                run: &self.run,
-                start: &self.start,
-                fs: self.fs,
-                tau_s,
-            }),
-        }
+        crate::cv::AdaptContext::of(self.adaptation, &self.run, &self.start, self.fs)
     }
 
     fn cv(
@@ -427,15 +419,7 @@ pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec
     }
     let x = columns(&d.x, &m.selected);
     let fold: Vec<usize> = d.run.iter().map(|&r| (r != test) as usize).collect();
-    let adapt = match m.adaptation {
-        Adaptation::Global => None,
-        Adaptation::PerRun { tau_s } => Some(crate::cv::AdaptContext {
-            run: &d.run,
-            start: &d.start,
-            fs: m.spec.fs,
-            tau_s,
-        }),
-    };
+    let adapt = crate::cv::AdaptContext::of(m.adaptation, &d.run, &d.start, m.spec.fs);
     [Task::LeftRight, Task::RestTask]
         .iter()
         .map(|&t| {

@@ -120,6 +120,13 @@ fn spec_of(step_ms: u32) -> Result<FeatureSpec, String> {
     Ok(spec)
 }
 
+/// A recording's file name without its extension (a table's or a progress line's label).
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|f| f.to_string_lossy().to_string())
+        .unwrap_or_default()
+}
+
 /// `stack bmi eval --held-out --edf RUN... [--method M,...] [--step-ms 100] [--per-task] [--json]`.
 pub fn held_out_cmd(
     edf: &[PathBuf],
@@ -142,10 +149,7 @@ pub fn held_out_cmd(
     })?;
     let tests: Vec<usize> = (0..prepared.runs()).collect();
     let parts = stack_scenario::parallel::map(&tests, stack_scenario::parallel::workers(), |&t| {
-        let run = files[t]
-            .file_stem()
-            .map(|f| f.to_string_lossy().to_string())
-            .unwrap_or_default();
+        let run = stem(files[t]);
         prepared.split(t, &mut |m| eprintln!("stack bmi: [{run}] {m}"))
     });
     let mut splits = Vec::new();
@@ -193,10 +197,7 @@ pub fn held_out_cmd(
             .collect();
         println!(
             "| {} | {} | {} | {} | {} | {} | {} |{alone}",
-            Path::new(&s.test)
-                .file_stem()
-                .map(|f| f.to_string_lossy().to_string())
-                .unwrap_or_default(),
+            stem(Path::new(&s.test)),
             s.method.name(),
             s.c,
             s.electrodes.len(),
