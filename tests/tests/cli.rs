@@ -163,3 +163,85 @@ fn check_warns_on_minimax_exact_with_the_continuous_boundary() {
         );
     }
 }
+
+/// `stack robust-study --disturbance-scale`: the nominal rows once, the minimax rows at each
+/// scale, the scale in the table and the JSON; the scale reaches the controller (the rows at 1
+/// and 0.1 differ: the flag ignored, they would be equal); a scale that leaves no feasible input
+/// is refused before any row runs, naming the row.
+#[test]
+fn robust_study_runs_the_minimax_rows_at_each_disturbance_scale() {
+    let g = TestGraph::new("robscale");
+    let out_dir = g.root.join("study");
+    let study = |scales: &str| {
+        run_stack(
+            &[
+                "robust-study".into(),
+                "--grid".into(),
+                "2".into(),
+                "--duration".into(),
+                "2".into(),
+                "--disturbance-scale".into(),
+                scales.into(),
+                "--out".into(),
+                out_dir.display().to_string(),
+            ],
+            Duration::from_secs(300),
+        )
+    };
+    let out = study("1,0.1");
+    let t = text(&out);
+    assert!(out.status.success(), "{t}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("| controller | N | disturbance scale |"),
+        "{t}"
+    );
+    let rows: Vec<Vec<&str>> = stdout
+        .lines()
+        .filter(|l| l.starts_with("| Nominal") || l.starts_with("| Minimax"))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    let names: Vec<(&str, &str)> = rows.iter().map(|r| (r[1], r[3])).collect();
+    assert_eq!(
+        names,
+        vec![("Nominal", "-"), ("MinimaxRt", "1"), ("MinimaxRt", "0.1")],
+        "{t}"
+    );
+    assert_ne!(
+        rows[1][4..],
+        rows[2][4..],
+        "the scale changes the rows: {t}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("robust_study.json")).unwrap())
+            .unwrap();
+    let scales: Vec<serde_json::Value> = json
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["disturbance_scale"].clone())
+        .collect();
+    assert_eq!(scales.len(), 12, "4 (l, c) x 3 rows");
+    assert!(scales[..4].iter().all(|s| s.is_null()), "{scales:?}");
+    assert!(scales[4..8].iter().all(|s| s == 1.0), "{scales:?}");
+    assert!(scales[8..].iter().all(|s| s == 0.1), "{scales:?}");
+
+    let out = study("0.1,1000");
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("MinimaxRt, N = 10, disturbance scale 1000: MPC setup:")
+            && t.contains("no robust input is feasible"),
+        "{t}"
+    );
+    assert!(!t.contains("runs of"), "refused before any row ran: {t}");
+    for bad in ["0", "1,1", "inf", "x"] {
+        let out = study(bad);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", text(&out));
+        assert!(
+            text(&out).contains("--disturbance-scale"),
+            "{bad}: {}",
+            text(&out)
+        );
+    }
+}

@@ -117,8 +117,16 @@ fn run(command: Command) -> Result<i32, String> {
             duration,
             grid,
             exact_horizon,
+            disturbance_scale,
             out,
-        } => studies::robust(&load(&config)?, duration, grid, exact_horizon, &out),
+        } => studies::robust(
+            &load(&config)?,
+            duration,
+            grid,
+            exact_horizon,
+            &disturbance_scale,
+            &out,
+        ),
         Command::MpcStep {
             config,
             state,

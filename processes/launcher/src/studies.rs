@@ -76,12 +76,50 @@ fn robust_runs(horizon: usize, exact_horizon: usize) -> Vec<(Controller, usize)>
     runs
 }
 
-/// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon.
+/// The scales of `--disturbance-scale`, checked: each finite in 1e-6..=1e3, none twice; none
+/// given, the config's own.
+fn disturbance_scales(given: &[f64], config_scale: f64) -> Result<Vec<f64>, String> {
+    if given.is_empty() {
+        return Ok(vec![config_scale]);
+    }
+    for (i, &x) in given.iter().enumerate() {
+        if !(x.is_finite() && (1e-6..=1e3).contains(&x)) {
+            return Err(format!(
+                "--disturbance-scale: expected each scale in 1e-6..=1e3, found {x}"
+            ));
+        }
+        if given[..i].contains(&x) {
+            return Err(format!("--disturbance-scale: {x} is given twice"));
+        }
+    }
+    Ok(given.to_vec())
+}
+
+/// The rows in the order they run: the nominal ones once, then for each disturbance scale the
+/// minimax ones (their bound is the only thing the scale changes).
+fn robust_rows(
+    horizon: usize,
+    exact_horizon: usize,
+    scales: &[f64],
+) -> Vec<(Controller, usize, Option<f64>)> {
+    let runs = robust_runs(horizon, exact_horizon);
+    let nominal = runs.iter().filter(|(c, _)| *c == Controller::Nominal);
+    let mut rows: Vec<_> = nominal.map(|&(c, n)| (c, n, None)).collect();
+    for &s in scales {
+        let minimax = runs.iter().filter(|(c, _)| *c != Controller::Nominal);
+        rows.extend(minimax.map(|&(c, n)| (c, n, Some(s))));
+    }
+    rows
+}
+
+/// The robustness table over the (l, c) grid, for nominal and minimax-rt at the config's horizon
+/// (and the three controllers at `exact_horizon`), the minimax rows at each of `scales`.
 pub fn robust(
     cfg: &WheelchairConfig,
     d: Option<f64>,
     n: usize,
     exact_horizon: usize,
+    scales: &[f64],
     out: &Path,
 ) -> Result<i32, String> {
     let d = duration_of(cfg, d)?;
@@ -94,11 +132,32 @@ pub fn robust(
         .mpc
         .minimax
         .ok_or("the config has no [mpc.minimax] table (the robust controllers need it)")?;
+    let shown = !scales.is_empty();
+    let scales = disturbance_scales(scales, mm.disturbance_scale)?;
     let points = robust_study::grid(mm.half_track_range_m, mm.friction_range, n);
+    // Each row's config, its controller built once first: a scale whose bound leaves no
+    // feasible input is refused before any row runs, not after the others' minutes.
+    let mut runs = Vec::new();
+    for (ctl, horizon, scale) in robust_rows(cfg.mpc.horizon, exact_horizon, &scales) {
+        let mut c = cfg.clone();
+        c.mpc.controller = ctl;
+        c.mpc.horizon = horizon;
+        let mut what = String::new();
+        if let (Some(s), Some(m)) = (scale, c.mpc.minimax.as_mut()) {
+            m.disturbance_scale = s;
+            if shown {
+                what = format!(", disturbance scale {s}");
+            }
+        }
+        stack_mpc::planner::ControllerImpl::from_config(&c)
+            .map_err(|e| format!("{ctl:?}, N = {horizon}{what}: {e}"))?;
+        runs.push((c, ctl, horizon, what));
+    }
     let mut rows = Vec::new();
-    for (ctl, horizon) in robust_runs(cfg.mpc.horizon, exact_horizon) {
+    for (cfg, ctl, horizon, what) in &runs {
+        let (ctl, horizon) = (*ctl, *horizon);
         eprintln!(
-            "stack: robust study: {ctl:?}, N = {horizon}, {} runs of {d} s",
+            "stack: robust study: {ctl:?}, N = {horizon}{what}, {} runs of {d} s",
             points.len()
         );
         let done = std::sync::atomic::AtomicUsize::new(0);
@@ -118,12 +177,12 @@ pub fn robust(
                 .map_err(|e| e.to_string())?,
         );
     }
-    let table = robust_study::table(&rows, points.len());
+    let table = robust_study::table(&rows, points.len(), shown);
     std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
     std::fs::write(out.join("robust_study.md"), &table).map_err(|e| format!("--out: {e}"))?;
     let per_point: Vec<serde_json::Value> = rows
         .iter()
-        .flat_map(|r| r.cases.iter().map(move |(l, c, rep)| serde_json::json!({"controller": r.controller, "l": l, "c": c, "report": rep})))
+        .flat_map(|r| r.cases.iter().map(move |(l, c, rep)| serde_json::json!({"controller": r.controller, "horizon": r.horizon, "disturbance_scale": r.disturbance_scale, "l": l, "c": c, "report": rep})))
         .collect();
     std::fs::write(
         out.join("robust_study.json"),
@@ -317,5 +376,26 @@ mod tests {
             ]
         );
         assert_eq!(robust_runs(10, 0), vec![(Nominal, 10), (MinimaxRt, 10)]);
+    }
+
+    /// The nominal rows once, then the minimax rows scale by scale; no scale given, the config's.
+    #[test]
+    fn minimax_rows_run_at_each_scale() {
+        use Controller::*;
+        assert_eq!(
+            robust_rows(10, 10, &[1.0, 0.1]),
+            vec![
+                (Nominal, 10, None),
+                (MinimaxRt, 10, Some(1.0)),
+                (MinimaxExact, 10, Some(1.0)),
+                (MinimaxRt, 10, Some(0.1)),
+                (MinimaxExact, 10, Some(0.1)),
+            ]
+        );
+        assert_eq!(disturbance_scales(&[], 0.5), Ok(vec![0.5]));
+        assert_eq!(disturbance_scales(&[1e-6, 1e3], 1.0), Ok(vec![1e-6, 1e3]));
+        for bad in [vec![0.0], vec![1e3 + 1.0], vec![f64::NAN], vec![0.3, 0.3]] {
+            assert!(disturbance_scales(&bad, 1.0).is_err(), "{bad:?}");
+        }
     }
 }

@@ -14,6 +14,9 @@ pub struct ControllerRow {
     pub controller: Controller,
     /// Horizon used.
     pub horizon: usize,
+    /// The minimax controllers' `mpc.minimax.disturbance_scale` (none for the nominal MPC, which
+    /// has no disturbance bound).
+    pub disturbance_scale: Option<f64>,
     /// Worst tracking cost (integral of |x - r|_Q^2) over the grid.
     pub worst_tracking_cost: f64,
     /// Mean tracking cost over the grid.
@@ -94,6 +97,10 @@ pub fn study_on(
     Ok(ControllerRow {
         controller,
         horizon,
+        disturbance_scale: match controller {
+            Controller::Nominal => None,
+            _ => cfg.mpc.minimax.map(|m| m.disturbance_scale),
+        },
         worst_tracking_cost: fold(&|r| r.tracking_cost_integral, 0.0, f64::max),
         mean_tracking_cost: fold(&|r| r.tracking_cost_integral, 0.0, |a, b| a + b)
             / cases.len().max(1) as f64,
@@ -111,13 +118,25 @@ pub fn study_on(
 }
 
 /// Rows as a Markdown table.
-pub fn table(rows: &[ControllerRow], points: usize) -> String {
+/// With `scale_column`, a column of each row's disturbance scale (`stack robust-study
+/// --disturbance-scale`).
+pub fn table(rows: &[ControllerRow], points: usize, scale_column: bool) -> String {
+    let (head, rule, scale) = if scale_column {
+        (" disturbance scale |", "---|", true)
+    } else {
+        ("", "", false)
+    };
     let mut s = format!(
-        "| controller | N | worst J over {points} (l, c) | mean J | min clearance (m) | cases with a collision | max \\|u\\| (N m) | worst input cost | failed solves |\n|---|---|---|---|---|---|---|---|---|\n"
+        "| controller | N |{head} worst J over {points} (l, c) | mean J | min clearance (m) | cases with a collision | max \\|u\\| (N m) | worst input cost | failed solves |\n|---|---|{rule}---|---|---|---|---|---|---|\n"
     );
     for r in rows {
+        let cell = match (scale, r.disturbance_scale) {
+            (false, _) => String::new(),
+            (true, Some(x)) => format!(" {x} |"),
+            (true, None) => " - |".to_string(),
+        };
         s += &format!(
-            "| {:?} | {} | {:.2} | {:.2} | {:.3} | {} | {:.1} | {:.1} | {} |\n",
+            "| {:?} | {} |{cell} {:.2} | {:.2} | {:.3} | {} | {:.1} | {:.1} | {} |\n",
             r.controller,
             r.horizon,
             r.worst_tracking_cost,
