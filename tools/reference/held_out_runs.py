@@ -22,6 +22,10 @@ Usage:
 tests/golden/held_out_runs.json (read by processes/classifier/tests/reference_protocol.rs) is
   python3 tools/reference/held_out_runs.py data/eegmmidb/S001/S001R04.edf \
       data/eegmmidb/S001/S001R08.edf --json tests/golden/held_out_runs.json
+and tests/golden/held_out_fists_feet.json (the imagined fists/feet runs, same test) is
+  python3 tools/reference/held_out_runs.py data/eegmmidb/S001/S001R06.edf \
+      data/eegmmidb/S001/S001R10.edf data/eegmmidb/S001/S001R14.edf \
+      --json tests/golden/held_out_fists_feet.json
 """
 
 import argparse

@@ -39,6 +39,11 @@ Usage:
 tests/golden/tangent_s001.json (read by processes/classifier/tests/tangent_reference.rs) is
   python3 tools/reference/held_out_tangent.py data/eegmmidb/S001/S001R04.edf \\
       data/eegmmidb/S001/S001R08.edf --step-ms 400 --json tests/golden/tangent_s001.json
+and tests/golden/tangent_fists_feet.json (the imagined fists/feet runs, read by the held-out
+test only) is
+  python3 tools/reference/held_out_tangent.py data/eegmmidb/S001/S001R06.edf \\
+      data/eegmmidb/S001/S001R10.edf data/eegmmidb/S001/S001R14.edf --step-ms 400 \\
+      --json tests/golden/tangent_fists_feet.json
 """
 
 import argparse

@@ -149,16 +149,25 @@ fn cross_validation_matches_sklearn_figures() {
 }
 
 /// The held-out-run evaluation's plain method (C = 1, all 156 features, one scaler) against
-/// scikit-learn's SVC on the same split (tests/golden/held_out_runs.json from
-/// tools/reference/held_out_runs.py): trained on one imagery run, scored on the other, every
-/// task's accuracy and balanced accuracy agree, those of the 3-class decision and those of the
-/// SVCs trained for left/right and rest/task alone.
+/// scikit-learn's SVC on the same split (tests/golden/held_out_runs.json and
+/// held_out_fists_feet.json from tools/reference/held_out_runs.py): trained on one imagery run
+/// and scored on the other (left/right runs 4 and 8), or on two and scored on the third (the
+/// fists/feet runs 6, 10, 14), every task's accuracy and balanced accuracy agree, those of the
+/// 3-class decision and those of the SVCs trained for each task alone.
 #[test]
 fn plain_held_out_runs_match_scikit_learn() {
+    plain_held_out_matches("held_out_runs.json", &["S001R04.edf", "S001R08.edf"]);
+    plain_held_out_matches(
+        "held_out_fists_feet.json",
+        &["S001R06.edf", "S001R10.edf", "S001R14.edf"],
+    );
+}
+
+fn plain_held_out_matches(golden: &str, runs: &[&str]) {
     use stack_classifier::held_out::{Method, held_out};
-    let g: stack_golden::held_out::Golden = stack_golden::load("held_out_runs.json");
+    let g: stack_golden::held_out::Golden = stack_golden::load(golden);
     let dir = stack_golden::eeg_dir();
-    let files = [dir.join("S001R04.edf"), dir.join("S001R08.edf")];
+    let files: Vec<_> = runs.iter().map(|r| dir.join(r)).collect();
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,

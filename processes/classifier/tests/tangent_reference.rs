@@ -125,11 +125,20 @@ fn riemann_vectors_match_pyriemann() {
 /// pyRiemann + scikit-learn's on the same split, to within one window of the scored ones
 /// (features agree to ~1e-12, so a window on the SVM's boundary may fall either way): those of
 /// the 3-class decision and those of the SVCs trained for left/right and rest/task alone.
+/// On the left/right runs 4 and 8 (tests/golden/tangent_s001.json) and the fists/feet runs 6,
+/// 10, 14 (tangent_fists_feet.json).
 #[test]
 fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
-    let g = golden();
+    tangent_held_out_matches(golden(), &["S001R04.edf", "S001R08.edf"]);
+    tangent_held_out_matches(
+        stack_golden::load("tangent_fists_feet.json"),
+        &["S001R06.edf", "S001R10.edf", "S001R14.edf"],
+    );
+}
+
+fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
     let dir = stack_golden::eeg_dir();
-    let files = [dir.join("S001R04.edf"), dir.join("S001R08.edf")];
+    let files: Vec<_> = runs.iter().map(|r| dir.join(r)).collect();
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,
