@@ -188,9 +188,9 @@ pub enum Command {
         /// at N = 10 in a release build, ~11 s per case of 200 steps); 0 skips it.
         #[arg(long, default_value_t = 0)]
         exact_horizon: usize,
-        /// Run the minimax rows once per scale of their disturbance bound, e.g. 1,0.3,0.1
-        /// (`mpc.minimax.disturbance_scale`, each 1e-6..=1e3; default: the config's): what the
-        /// bound's pessimism costs each robust controller. The nominal rows run once.
+        /// Run the minimax rows once per scale of their disturbance bound, e.g. 1,0.3,0.1, each
+        /// in 1e-6..=1e3 (it replaces `mpc.minimax.disturbance_scale`; default: the config's):
+        /// what the bound's pessimism costs each robust controller. The nominal rows run once.
         #[arg(long, value_delimiter = ',')]
         disturbance_scale: Vec<f64>,
         /// Write the table and the per-point results (JSON) into this directory.

@@ -95,14 +95,19 @@ fn disturbance_scales(given: &[f64], config_scale: f64) -> Result<Vec<f64>, Stri
     Ok(given.to_vec())
 }
 
-/// The rows in the order they run: the nominal ones once, then for each disturbance scale the
-/// minimax ones (their bound is the only thing the scale changes).
+/// The rows in the order they run: with one scale those of [`robust_runs`]; with several the
+/// nominal ones once, then for each disturbance scale the minimax ones (their bound is the only
+/// thing the scale changes).
 fn robust_rows(
     horizon: usize,
     exact_horizon: usize,
     scales: &[f64],
 ) -> Vec<(Controller, usize, Option<f64>)> {
     let runs = robust_runs(horizon, exact_horizon);
+    if let [s] = scales {
+        let scale = |c: Controller| (c != Controller::Nominal).then_some(*s);
+        return runs.iter().map(|&(c, n)| (c, n, scale(c))).collect();
+    }
     let nominal = runs.iter().filter(|(c, _)| *c == Controller::Nominal);
     let mut rows: Vec<_> = nominal.map(|&(c, n)| (c, n, None)).collect();
     for &s in scales {
@@ -378,7 +383,8 @@ mod tests {
         assert_eq!(robust_runs(10, 0), vec![(Nominal, 10), (MinimaxRt, 10)]);
     }
 
-    /// The nominal rows once, then the minimax rows scale by scale; no scale given, the config's.
+    /// Several scales: the nominal rows once, then the minimax rows scale by scale; one scale (or
+    /// none given: the config's), the rows as before.
     #[test]
     fn minimax_rows_run_at_each_scale() {
         use Controller::*;
@@ -391,6 +397,17 @@ mod tests {
                 (MinimaxRt, 10, Some(0.1)),
                 (MinimaxExact, 10, Some(0.1)),
             ]
+        );
+        assert_eq!(
+            robust_rows(10, 5, &[0.5]),
+            vec![
+                (Nominal, 10, None),
+                (MinimaxRt, 10, Some(0.5)),
+                (Nominal, 5, None),
+                (MinimaxRt, 5, Some(0.5)),
+                (MinimaxExact, 5, Some(0.5)),
+            ],
+            "one scale: the order of robust_runs"
         );
         assert_eq!(disturbance_scales(&[], 0.5), Ok(vec![0.5]));
         assert_eq!(disturbance_scales(&[1e-6, 1e3], 1.0), Ok(vec![1e-6, 1e3]));

@@ -484,8 +484,9 @@ pub mod bmi {
     }
 }
 
-/// `held_out_runs.json` (held_out_runs.py: scikit-learn's plain SVC trained on one S001 imagery
-/// run, tested on the other).
+/// `held_out_runs.json` and `held_out_fists_feet.json` (held_out_runs.py: scikit-learn's plain
+/// SVC on S001's held-out runs: the left/right imagery runs 4 and 8, each trained on the other;
+/// the fists/feet imagery runs 6, 10 and 14, each trained on the other two).
 pub mod held_out {
     use super::*;
 
@@ -525,9 +526,9 @@ pub mod held_out {
     }
 }
 
-/// tests/golden/tangent_s001.json (tools/reference/held_out_tangent.py): the band-pass, a few
-/// windows' tangent vectors (plain and re-centred) by pyRiemann, and the tangent and riemann
-/// methods' held-out splits.
+/// tests/golden/tangent_s001.json and tangent_fists_feet.json (tools/reference/held_out_tangent.py):
+/// the band-pass, a few windows' tangent vectors (plain and re-centred) by pyRiemann, and the
+/// tangent and riemann methods' held-out splits (runs 4 and 8; runs 6, 10, 14).
 pub mod tangent {
     use super::*;
 
