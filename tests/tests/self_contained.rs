@@ -119,7 +119,7 @@ fn the_data_the_tests_read_is_in_the_repository_with_its_credit() {
     let data = root.join("data/eegmmidb");
     for run in [
         "S001R03", "S001R04", "S001R07", "S001R08", "S001R11", "S001R12", "S001R06", "S001R10",
-        "S001R14",
+        "S001R14", "S001R05", "S001R09", "S001R13",
     ] {
         let f = data.join(format!("S001/{run}.edf"));
         let len = std::fs::metadata(&f)

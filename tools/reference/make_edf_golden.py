@@ -35,7 +35,7 @@ import mne
 SCHEMA_VERSION = 1
 
 FILES = ["S001R03.edf", "S001R04.edf", "S001R07.edf", "S001R08.edf", "S001R11.edf", "S001R12.edf",
-         "S001R06.edf", "S001R10.edf", "S001R14.edf"]
+         "S001R06.edf", "S001R10.edf", "S001R14.edf", "S001R05.edf", "S001R09.edf", "S001R13.edf"]
 SUBJECT_DIR = "S001"
 # the 13 classifier electrodes, labels exactly as in the files
 ELECTRODES = ["Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..",

@@ -93,12 +93,12 @@ fn malformed_files_are_errors() {
     );
 }
 
-/// Header, samples and annotations of all nine S001 files against pyedflib (cross-checked with
+/// Header, samples and annotations of all twelve S001 files against pyedflib (cross-checked with
 /// mne and a raw numpy parse): tests/golden/eegmmidb_s001.json from tools/reference/make_edf_golden.py.
 #[test]
 fn all_s001_files_match_pyedflib() {
     let g: EdfGolden = stack_golden::load("eegmmidb_s001.json");
-    assert_eq!(g.files.len(), 9);
+    assert_eq!(g.files.len(), 12);
     for (name, want) in &g.files {
         let f = EdfFile::read(&data_dir().join(name)).unwrap();
         let h = &f.header;
