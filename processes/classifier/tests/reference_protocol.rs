@@ -10,6 +10,8 @@ use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::svm::{Svc, gamma_scale};
 use stack_golden::bmi::Golden;
 
+mod common;
+
 struct Data {
     x: Vec<Vec<f64>>,
     y: Vec<i8>,
@@ -166,8 +168,7 @@ fn plain_held_out_runs_match_scikit_learn() {
 fn plain_held_out_matches(golden: &str, runs: &[&str]) {
     use stack_classifier::held_out::{Method, held_out};
     let g: stack_golden::held_out::Golden = stack_golden::load(golden);
-    let dir = stack_golden::eeg_dir();
-    let files: Vec<_> = runs.iter().map(|r| dir.join(r)).collect();
+    let files = common::eeg_files(runs);
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,
@@ -178,45 +179,21 @@ fn plain_held_out_matches(golden: &str, runs: &[&str]) {
     )
     .unwrap();
     assert_eq!(splits.len(), g.splits.len());
-    let stem = |p: &str| {
-        std::path::Path::new(p)
-            .file_stem()
-            .unwrap()
-            .to_string_lossy()
-            .to_string()
-    };
     for want in &g.splits {
         let got = splits
             .iter()
-            .find(|s| stem(&s.test) == want.test)
+            .find(|s| common::stem(&s.test) == want.test)
             .unwrap_or_else(|| panic!("no split for {}", want.test));
-        assert_eq!(
-            got.train.iter().map(|t| stem(t)).collect::<Vec<_>>(),
-            want.train
-        );
-        assert_eq!(
-            (got.reports.len(), got.per_task.len()),
-            (want.reports.len(), want.per_task.len())
-        );
-        for (r, w) in got
-            .reports
-            .iter()
-            .zip(&want.reports)
-            .chain(got.per_task.iter().zip(&want.per_task))
-        {
-            assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
-            assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
-            assert!(
+        common::assert_split_matches(
+            got,
+            &want.test,
+            &want.train,
+            &want.reports,
+            &want.per_task,
+            |r, w| {
                 (r.accuracy - w.accuracy).abs() < 1e-12
-                    && (r.balanced_accuracy - w.balanced_accuracy).abs() < 1e-12,
-                "{} {}: Rust {} / {}, scikit-learn {} / {}",
-                want.test,
-                w.task,
-                r.accuracy,
-                r.balanced_accuracy,
-                w.accuracy,
-                w.balanced_accuracy
-            );
-        }
+                    && (r.balanced_accuracy - w.balanced_accuracy).abs() < 1e-12
+            },
+        );
     }
 }

@@ -9,6 +9,8 @@ use stack_classifier::features::{Family, FeatureSpec};
 use stack_classifier::held_out::{Method, held_out};
 use stack_classifier::model::load;
 
+mod common;
+
 fn golden() -> stack_golden::tangent::Golden {
     stack_golden::load("tangent_s001.json")
 }
@@ -137,8 +139,7 @@ fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
 }
 
 fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
-    let dir = stack_golden::eeg_dir();
-    let files: Vec<_> = runs.iter().map(|r| dir.join(r)).collect();
+    let files = common::eeg_files(runs);
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,
@@ -154,49 +155,24 @@ fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
     )
     .unwrap();
     assert_eq!(splits.len(), g.splits.len());
-    let stem = |p: &str| {
-        std::path::Path::new(p)
-            .file_stem()
-            .unwrap()
-            .to_string_lossy()
-            .to_string()
-    };
     for want in &g.splits {
         let got = splits
             .iter()
-            .find(|s| s.method.name() == want.method && stem(&s.test) == want.test)
+            .find(|s| s.method.name() == want.method && common::stem(&s.test) == want.test)
             .unwrap_or_else(|| panic!("no split {} {}", want.method, want.test));
-        assert_eq!(
-            got.train.iter().map(|t| stem(t)).collect::<Vec<_>>(),
-            want.train
-        );
         assert_eq!(got.electrodes.len(), 13);
-        assert_eq!(
-            (got.reports.len(), got.per_task.len()),
-            (want.reports.len(), want.per_task.len())
-        );
-        for (r, w) in got
-            .reports
-            .iter()
-            .zip(&want.reports)
-            .chain(got.per_task.iter().zip(&want.per_task))
-        {
-            assert_eq!(r.n_windows, w.n_windows, "{} {}", want.test, w.task);
-            assert_eq!(r.counts, w.counts, "{} {}", want.test, w.task);
-            let tol = 1.0 / w.n_windows as f64 + 1e-12;
-            let min_count = *w.counts.iter().min().unwrap() as f64;
-            assert!(
+        common::assert_split_matches(
+            got,
+            &format!("{} {}", want.method, want.test),
+            &want.train,
+            &want.reports,
+            &want.per_task,
+            |r, w| {
+                let tol = 1.0 / w.n_windows as f64 + 1e-12;
+                let min_count = *w.counts.iter().min().unwrap() as f64;
                 (r.accuracy - w.accuracy).abs() <= tol
-                    && (r.balanced_accuracy - w.balanced_accuracy).abs() <= 1.0 / min_count + 1e-12,
-                "{} {} {}: Rust {} / {}, reference {} / {}",
-                want.method,
-                want.test,
-                w.task,
-                r.accuracy,
-                r.balanced_accuracy,
-                w.accuracy,
-                w.balanced_accuracy
-            );
-        }
+                    && (r.balanced_accuracy - w.balanced_accuracy).abs() <= 1.0 / min_count + 1e-12
+            },
+        );
     }
 }
