@@ -203,18 +203,20 @@ impl ArmConfig {
         validate_common(file, &self.common())?;
         let c = Checker { file };
         let a = &self.arm;
-        for (key, v) in [("arm.jm", a.jm), ("arm.k", a.k)] {
-            c.positive(&format!("{key}[0]"), v[0])?;
-            c.positive(&format!("{key}[1]"), v[1])?;
+        // Link-side quantities of a real two-axis arm (gear ratios up to 10 000), with room.
+        for (key, v, lo, hi) in [
+            ("arm.jm", a.jm, 1e-4, 1e5),
+            ("arm.k", a.k, 1.0, 1e9),
+            ("arm.fv", a.fv, 0.0, 1e6),
+            ("arm.d", a.d, 0.0, 1e6),
+        ] {
+            c.in_range(&format!("{key}[0]"), v[0], lo, hi)?;
+            c.in_range(&format!("{key}[1]"), v[1], lo, hi)?;
         }
-        for (key, v) in [("arm.fv", a.fv), ("arm.d", a.d)] {
-            c.non_negative(&format!("{key}[0]"), v[0])?;
-            c.non_negative(&format!("{key}[1]"), v[1])?;
-        }
-        c.positive("arm.a00", a.a00)?;
-        c.non_negative("arm.a00_sin2", a.a00_sin2)?;
-        c.finite("arm.a01_cos", a.a01_cos)?;
-        c.positive("arm.a11", a.a11)?;
+        c.in_range("arm.a00", a.a00, 1e-4, 1e6)?;
+        c.in_range("arm.a00_sin2", a.a00_sin2, 0.0, 1e6)?;
+        c.in_range("arm.a01_cos", a.a01_cos, -1e6, 1e6)?;
+        c.in_range("arm.a11", a.a11, 1e-4, 1e6)?;
         if !(a.a00 * a.a11 > a.a01_cos * a.a01_cos) {
             return Err(ConfigError::invalid(
                 file,
@@ -223,8 +225,8 @@ impl ArmConfig {
                 a.a01_cos,
             ));
         }
-        c.finite("arm.gravity_nm", a.gravity_nm)?;
-        c.positive("arm.gear_ratio", a.gear_ratio)?;
+        c.in_range("arm.gravity_nm", a.gravity_nm, -1e6, 1e6)?;
+        c.in_range("arm.gear_ratio", a.gear_ratio, 0.01, 10_000.0)?;
         c.in_range(
             "arm.operating_point_rad[0]",
             a.operating_point_rad[0],
@@ -241,7 +243,7 @@ impl ArmConfig {
         c.in_range("plant.rate_hz", p.rate_hz, 1.0, 10000.0)?;
         c.in_range("plant.k_factor", p.k_factor, 0.1, 10.0)?;
         c.in_range("plant.jm_factor", p.jm_factor, 0.1, 10.0)?;
-        c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
+        c.in_range("plant.torque_limit_nm", p.torque_limit_nm, 0.01, 1e6)?;
         c.in_range("plant.watchdog_ms", p.watchdog_ms, 1.0, 10000.0)?;
         c.non_negative("plant.brake_damping", p.brake_damping)?;
         let s = &self.scenario;

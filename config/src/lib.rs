@@ -9,6 +9,7 @@
 mod arm;
 mod error;
 mod odrive;
+pub mod overlay;
 mod realtime;
 mod schema;
 mod validate;
@@ -16,6 +17,7 @@ mod validate;
 pub use arm::*;
 pub use error::ConfigError;
 pub use odrive::*;
+pub use overlay::{Resolved, resolve};
 pub use realtime::{MAX_CPU, RealtimeSpec, RtPolicy};
 pub use schema::*;
 pub use validate::RECORDER_PROCESS;
@@ -27,21 +29,52 @@ pub const DEFAULT_NAME: &str = "<built-in config/wheelchair.toml>";
 
 /// Reads, parses and validates the graph config at `path`.
 pub fn load(path: &std::path::Path) -> Result<WheelchairConfig, ConfigError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-        file: file.clone(),
-        reason: e.to_string(),
-    })?;
+    let (text, file) = overlay::read(path)?;
     parse(&text, &file)
 }
 
-/// Parses and validates `text`; `file` names it in errors.
+/// Parses and validates `text`; `file` names it in errors (and, for an overlay, locates its
+/// base: [`overlay`]).
 pub fn parse(text: &str, file: &str) -> Result<WheelchairConfig, ConfigError> {
-    let de = toml::Deserializer::new(text);
-    let cfg: WheelchairConfig =
-        serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))?;
-    cfg.validate(file)?;
+    let cfg: WheelchairConfig = deserialize(text, file)?;
+    validate_in(file, text, |f| cfg.validate(f))?;
     Ok(cfg)
+}
+
+/// The resolved document of `text` when it is an overlay (None: a plain file, read as text so
+/// that errors keep their line numbers).
+fn overlay_of(text: &str, file: &str) -> Result<Option<Resolved>, ConfigError> {
+    match overlay::resolve_text(text, file) {
+        Ok(r) if r.is_overlay() => Ok(Some(r)),
+        Ok(_) => Ok(None),
+        // This file's own syntax error: the typed parse below names it as it always has.
+        Err(ConfigError::Parse { file: f, .. }) if f == file => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// `text` (with its bases) deserialised into `T`.
+fn deserialize<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
+    match overlay_of(text, file)? {
+        None => {
+            let de = toml::Deserializer::new(text);
+            serde_path_to_error::deserialize(de).map_err(|e| ConfigError::from_parse(file, text, e))
+        }
+        Some(r) => serde_path_to_error::deserialize(toml::Value::Table(r.table.clone()))
+            .map_err(|e| r.attribute(ConfigError::from_parse(file, "", e))),
+    }
+}
+
+/// Runs a validation named after `file`; an overlay's error names the file holding the key.
+fn validate_in(
+    file: &str,
+    text: &str,
+    check: impl FnOnce(&str) -> Result<(), ConfigError>,
+) -> Result<(), ConfigError> {
+    check(file).map_err(|e| match overlay_of(text, file) {
+        Ok(Some(r)) => r.attribute(e),
+        _ => e,
+    })
 }
 
 /// A graph config of either scenario.
@@ -117,23 +150,22 @@ struct ProbeGraph {
 
 /// Reads, parses and validates a graph config of either scenario (by `[graph] scenario`).
 pub fn load_any(path: &std::path::Path) -> Result<AnyConfig, ConfigError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-        file: file.clone(),
-        reason: e.to_string(),
-    })?;
+    let (text, file) = overlay::read(path)?;
     parse_any(&text, &file)
 }
 
 /// Parses and validates `text` of either scenario.
 pub fn parse_any(text: &str, file: &str) -> Result<AnyConfig, ConfigError> {
-    let probe: Result<ScenarioProbe, _> = toml::from_str(text);
-    match probe.map(|p| p.graph.scenario) {
-        Ok(Scenario::FlexibleArm) => {
-            let de = toml::Deserializer::new(text);
-            let cfg: ArmConfig = serde_path_to_error::deserialize(de)
-                .map_err(|e| ConfigError::from_parse(file, text, e))?;
-            cfg.validate(file)?;
+    let scenario = match overlay_of(text, file)? {
+        Some(r) => {
+            <ScenarioProbe as serde::Deserialize>::deserialize(toml::Value::Table(r.table)).ok()
+        }
+        None => toml::from_str::<ScenarioProbe>(text).ok(),
+    };
+    match scenario.map(|p| p.graph.scenario) {
+        Some(Scenario::FlexibleArm) => {
+            let cfg: ArmConfig = deserialize(text, file)?;
+            validate_in(file, text, |f| cfg.validate(f))?;
             Ok(AnyConfig::FlexibleArm(Box::new(cfg)))
         }
         // A wheelchair file, or one whose [graph] is broken: the wheelchair parser names the key.

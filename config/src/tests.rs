@@ -286,7 +286,7 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
 /// at load, naming the key and the range.
 #[test]
 fn numbers_that_no_loop_can_honour_are_refused() {
-    let cases: [(&str, &str, &str); 10] = [
+    let cases: [(&str, &str, &str); 14] = [
         (
             "status_interval_ms = 1000.0",
             "status_interval_ms = 1e300",
@@ -309,6 +309,19 @@ fn numbers_that_no_loop_can_honour_are_refused() {
         ),
         ("duration_s = 20.0", "duration_s = 1e20", "graph.duration_s"),
         ("mass_kg = 50.0", "mass_kg = 1e300", "model.mass_kg"),
+        // Physically absurd values: a real chair has none of them.
+        ("mass_kg = 50.0", "mass_kg = 1e-300", "model.mass_kg"),
+        ("mass_kg = 50.0", "mass_kg = 5000.0", "model.mass_kg"),
+        (
+            "wheel_radius_m = 0.2",
+            "wheel_radius_m = 30.0",
+            "model.wheel_radius_m",
+        ),
+        (
+            "cruise_speed_mps = 1.0",
+            "cruise_speed_mps = 300.0",
+            "reference.cruise_speed_mps",
+        ),
         // Found by tests/tests/fuzz.rs (config_loader, 50 000 mutants).
         (
             "half_track_range_m = [0.08, 0.12]",
@@ -452,4 +465,187 @@ fn minimax_exact_with_the_continuous_boundary_is_an_advisory() {
     c.dac.orders = vec![0, 1, 2];
     c.mpc.controller = crate::Controller::MinimaxRt;
     assert!(c.advisories().is_empty());
+}
+
+/// A fresh directory with `files` written in it.
+fn dir_with(name: &str, files: &[(&str, &str)]) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("stack-config-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    for (f, text) in files {
+        std::fs::write(d.join(f), text).unwrap();
+    }
+    d
+}
+
+#[test]
+fn an_overlay_changes_only_what_it_names() {
+    let d = dir_with(
+        "ovl",
+        &[
+            ("wheelchair.toml", DEFAULT_WHEELCHAIR),
+            (
+                "fast.toml",
+                "extends = \"wheelchair.toml\"\n[mpc]\nhorizon = 12\n[dac]\nrate_hz = 500.0\n",
+            ),
+        ],
+    );
+    let c = load(&d.join("fast.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let base = default_wheelchair();
+    assert_eq!(c.mpc.horizon, 12);
+    assert_eq!(c.dac.rate_hz, 500.0);
+    // Everything else is the base's: set the two back and the configs are equal.
+    let mut back = c.clone();
+    back.mpc.horizon = base.mpc.horizon;
+    back.dac.rate_hz = base.dac.rate_hz;
+    assert_eq!(back, base);
+    let r = resolve(&d.join("fast.toml")).unwrap();
+    let fast = d.join("fast.toml").display().to_string();
+    let wc = d.join("wheelchair.toml").display().to_string();
+    assert_eq!(r.origin_of("mpc.horizon"), fast);
+    assert_eq!(r.origin_of("mpc.q"), wc);
+    assert_eq!(r.origin_of("world.obstacles[0].x_m"), wc);
+    let shown = r.show();
+    assert!(shown.contains(&format!("# {fast}")), "{shown}");
+    let line = shown.lines().find(|l| l.starts_with("horizon = ")).unwrap();
+    assert!(line.ends_with(&format!("# {fast}")), "{line}");
+    // What `show` prints is TOML that parses back to the same config.
+    let again: toml::Table = shown.parse().unwrap();
+    assert_eq!(again, r.table);
+}
+
+#[test]
+fn unset_removes_a_base_key_and_names_a_missing_one() {
+    let d = dir_with(
+        "unset",
+        &[
+            ("wheelchair.toml", DEFAULT_WHEELCHAIR),
+            (
+                "a.toml",
+                "extends = \"wheelchair.toml\"\nunset = [\"bmi.script\"]\n",
+            ),
+            (
+                "b.toml",
+                "extends = \"wheelchair.toml\"\nunset = [\"bmi.nothing\"]\n",
+            ),
+            ("c.toml", "unset = [\"bmi.script\"]\n"),
+        ],
+    );
+    assert!(default_wheelchair().bmi.script.len() == 1);
+    let a = load(&d.join("a.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(a.bmi.script.is_empty());
+    let e = load(&d.join("b.toml")).unwrap_err().to_string();
+    assert!(
+        e.contains("b.toml: key `unset`") && e.contains("bmi.nothing"),
+        "{e}"
+    );
+    let e = load(&d.join("c.toml")).unwrap_err().to_string();
+    assert!(
+        e.contains("c.toml: key `unset`") && e.contains("extends"),
+        "{e}"
+    );
+}
+
+#[test]
+fn overlay_errors_name_the_file_and_key() {
+    let bad_base = DEFAULT_WHEELCHAIR.replace("horizon = 10", "horizon = 0");
+    assert_ne!(bad_base, DEFAULT_WHEELCHAIR);
+    let d = dir_with(
+        "ovlerr",
+        &[
+            ("wheelchair.toml", DEFAULT_WHEELCHAIR),
+            ("bad-base.toml", &bad_base),
+            ("missing.toml", "extends = \"nowhere.toml\"\n"),
+            ("loop-a.toml", "extends = \"loop-b.toml\"\n"),
+            ("loop-b.toml", "extends = \"loop-a.toml\"\n"),
+            ("self.toml", "extends = \"self.toml\"\n"),
+            (
+                "unknown.toml",
+                "extends = \"wheelchair.toml\"\n\n[mpc]\nhorizonn = 3\n",
+            ),
+            (
+                "bad-value.toml",
+                "extends = \"wheelchair.toml\"\n[mpc]\nhorizon = 0\n",
+            ),
+            (
+                "on-bad.toml",
+                "extends = \"bad-base.toml\"\n[dac]\nrate_hz = 1000.0\n",
+            ),
+            ("number.toml", "extends = 3\n"),
+            ("syntax.toml", "extends = \"wheelchair.toml\"\n[mpc\n"),
+        ],
+    );
+    let err = |f: &str| -> String {
+        let e = load(&d.join(f)).unwrap_err().to_string();
+        assert_eq!(e.lines().count(), 1, "{e}");
+        e
+    };
+    let p = |f: &str| d.join(f).display().to_string();
+    let e = err("missing.toml");
+    assert!(
+        e.starts_with(&format!("{}: key `extends`", p("missing.toml"))),
+        "{e}"
+    );
+    assert!(e.contains("nowhere.toml"), "{e}");
+    for f in ["loop-a.toml", "self.toml"] {
+        let e = err(f);
+        assert!(e.contains("key `extends`") && e.contains("cycle"), "{e}");
+    }
+    let e = err("unknown.toml");
+    assert!(
+        e.starts_with(&format!("{}:4: key `mpc.horizonn`", p("unknown.toml"))),
+        "{e}"
+    );
+    let e = err("bad-value.toml");
+    assert!(
+        e.starts_with(&format!("{}: key `mpc.horizon`", p("bad-value.toml"))),
+        "{e}"
+    );
+    // The base's own bad value is the base's, though the overlay was asked for.
+    let e = err("on-bad.toml");
+    assert!(
+        e.starts_with(&format!("{}: key `mpc.horizon`", p("bad-base.toml"))),
+        "{e}"
+    );
+    let e = err("number.toml");
+    assert!(e.contains("key `extends`: expected a file name"), "{e}");
+    let e = err("syntax.toml");
+    assert!(e.starts_with(&format!("{}:", p("syntax.toml"))), "{e}");
+    // A plain file keeps its line numbers and its messages.
+    let e = with(|s| s.replace("horizon = 10", "horizonn = 10"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("test.toml:") && e.contains("mpc.horizonn"),
+        "{e}"
+    );
+}
+
+#[test]
+fn every_shipped_variant_is_an_overlay() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut variants = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if !name.ends_with(".toml") || name == "Cargo.toml" {
+            continue;
+        }
+        let r = resolve(&path).unwrap_or_else(|e| panic!("{e}"));
+        load_any(&path).unwrap_or_else(|e| panic!("{e}"));
+        if name == "wheelchair.toml" || name == "flexible_arm.toml" {
+            assert!(!r.is_overlay(), "{name}");
+            continue;
+        }
+        variants += 1;
+        assert!(r.is_overlay(), "{name} is a full copy: make it an overlay");
+        // An overlay sets little of the whole (the HIL graph's [odrive] is the largest).
+        let own = r.origin.values().filter(|f| f.ends_with(&name)).count();
+        assert!(
+            own * 3 < r.origin.len(),
+            "{name}: {own} of {} keys",
+            r.origin.len()
+        );
+    }
+    assert_eq!(variants, 6);
 }

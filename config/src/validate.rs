@@ -33,8 +33,8 @@ impl Checker<'_> {
         }
     }
 
-    /// A number in (0, 1e12] (a physical quantity; the keys that time a loop have tighter
-    /// ranges through [`Checker::in_range`]).
+    /// A number in (0, 1e12] (a weight or a tolerance without a natural scale; a physical
+    /// quantity takes the range a real chair or arm can have through [`Checker::in_range`]).
     pub(crate) fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v > 0.0 && v <= SANE_MAX {
             Ok(())
@@ -326,12 +326,12 @@ impl WheelchairConfig {
 /// `[model]`: the wheelchair of seed 000 eq. (1).
 fn model(file: &str, m: &crate::WheelchairModel) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("model.mass_kg", m.mass_kg)?;
-    c.positive("model.wheel_inertia", m.wheel_inertia)?;
-    c.positive("model.yaw_inertia", m.yaw_inertia)?;
-    c.positive("model.wheel_radius_m", m.wheel_radius_m)?;
-    c.positive("model.half_track_m", m.half_track_m)?;
-    c.non_negative("model.friction", m.friction)?;
+    c.in_range("model.mass_kg", m.mass_kg, 1.0, 1000.0)?;
+    c.in_range("model.wheel_inertia", m.wheel_inertia, 1e-5, 100.0)?;
+    c.in_range("model.yaw_inertia", m.yaw_inertia, 1e-4, 1000.0)?;
+    c.in_range("model.wheel_radius_m", m.wheel_radius_m, 0.01, 2.0)?;
+    c.in_range("model.half_track_m", m.half_track_m, 0.02, 2.0)?;
+    c.in_range("model.friction", m.friction, 0.0, 100.0)?;
     Ok(())
 }
 
@@ -339,15 +339,15 @@ fn model(file: &str, m: &crate::WheelchairModel) -> Result<(), ConfigError> {
 fn plant(file: &str, p: &crate::PlantSection) -> Result<(), ConfigError> {
     let c = Checker { file };
     c.in_range("plant.rate_hz", p.rate_hz, 1.0, 10000.0)?;
-    c.positive("plant.true_half_track_m", p.true_half_track_m)?;
-    c.non_negative("plant.true_friction", p.true_friction)?;
-    c.positive("plant.chair_radius_m", p.chair_radius_m)?;
+    c.in_range("plant.true_half_track_m", p.true_half_track_m, 0.02, 2.0)?;
+    c.in_range("plant.true_friction", p.true_friction, 0.0, 100.0)?;
+    c.in_range("plant.chair_radius_m", p.chair_radius_m, 0.05, 5.0)?;
     for (i, v) in p.initial_pose.iter().enumerate() {
-        c.finite(&format!("plant.initial_pose[{i}]"), *v)?;
+        c.in_range(&format!("plant.initial_pose[{i}]"), *v, -1e6, 1e6)?;
     }
     c.in_range("plant.watchdog_ms", p.watchdog_ms, 1.0, 10000.0)?;
-    c.positive("plant.brake_torque_nm", p.brake_torque_nm)?;
-    c.positive("plant.torque_limit_nm", p.torque_limit_nm)?;
+    c.in_range("plant.brake_torque_nm", p.brake_torque_nm, 0.01, 10_000.0)?;
+    c.in_range("plant.torque_limit_nm", p.torque_limit_nm, 0.01, 10_000.0)?;
     if p.brake_torque_nm > p.torque_limit_nm {
         return Err(ConfigError::invalid(
             file,
@@ -417,7 +417,12 @@ fn world(file: &str, w: &crate::WorldSection) -> Result<(), ConfigError> {
     for (i, o) in w.obstacles.iter().enumerate() {
         c.finite(&format!("world.obstacles[{i}].x_m"), o.x_m)?;
         c.finite(&format!("world.obstacles[{i}].y_m"), o.y_m)?;
-        c.positive(&format!("world.obstacles[{i}].radius_m"), o.radius_m)?;
+        c.in_range(
+            &format!("world.obstacles[{i}].radius_m"),
+            o.radius_m,
+            0.01,
+            100.0,
+        )?;
         c.in_range(
             &format!("world.obstacles[{i}].appear_at_s"),
             o.appear_at_s,
@@ -431,11 +436,26 @@ fn world(file: &str, w: &crate::WorldSection) -> Result<(), ConfigError> {
 /// `[reference]`: path following and the half-oval evasion.
 fn reference(file: &str, r: &crate::ReferenceSection) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.positive("reference.cruise_speed_mps", r.cruise_speed_mps)?;
-    c.positive("reference.lookahead_m", r.lookahead_m)?;
-    c.positive("reference.evasion_length_m", r.evasion_length_m)?;
-    c.positive("reference.evasion_radius_min_m", r.evasion_radius_min_m)?;
-    c.positive("reference.evasion_radius_max_m", r.evasion_radius_max_m)?;
+    c.in_range("reference.cruise_speed_mps", r.cruise_speed_mps, 0.01, 10.0)?;
+    c.in_range("reference.lookahead_m", r.lookahead_m, 0.01, 100.0)?;
+    c.in_range(
+        "reference.evasion_length_m",
+        r.evasion_length_m,
+        0.1,
+        1000.0,
+    )?;
+    c.in_range(
+        "reference.evasion_radius_min_m",
+        r.evasion_radius_min_m,
+        0.01,
+        100.0,
+    )?;
+    c.in_range(
+        "reference.evasion_radius_max_m",
+        r.evasion_radius_max_m,
+        0.01,
+        100.0,
+    )?;
     if r.evasion_radius_max_m < r.evasion_radius_min_m {
         return Err(ConfigError::invalid(
             file,
@@ -447,7 +467,12 @@ fn reference(file: &str, r: &crate::ReferenceSection) -> Result<(), ConfigError>
             r.evasion_radius_max_m,
         ));
     }
-    c.positive("reference.max_yaw_rate_radps", r.max_yaw_rate_radps)?;
+    c.in_range(
+        "reference.max_yaw_rate_radps",
+        r.max_yaw_rate_radps,
+        0.01,
+        50.0,
+    )?;
     Ok(())
 }
 
@@ -470,7 +495,7 @@ fn mpc(
     }
     c.spd("mpc.q", &mpc.q, 2)?;
     c.spd("mpc.r", &mpc.r, 2)?;
-    c.positive("mpc.u_max_nm", mpc.u_max_nm)?;
+    c.in_range("mpc.u_max_nm", mpc.u_max_nm, 0.01, 10_000.0)?;
     if mpc.u_max_nm > p.torque_limit_nm {
         return Err(ConfigError::invalid(
             file,

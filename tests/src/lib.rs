@@ -18,6 +18,29 @@ pub fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
+/// The text of the shipped `config/NAME`, ready to be edited and written anywhere: an overlay's
+/// `extends = "base.toml"` names its base by absolute path, so the copy still finds it.
+pub fn shipped_config(name: &str) -> String {
+    let dir = workspace().join("config");
+    let text =
+        std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("config/{name}: {e}"));
+    let mut out = String::new();
+    for line in text.lines() {
+        match line
+            .strip_prefix("extends = \"")
+            .and_then(|r| r.strip_suffix('"'))
+        {
+            Some(base) => out.push_str(&format!(
+                "extends = {:?}",
+                dir.join(base).display().to_string()
+            )),
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// Directory of the built binaries (beside this test's executable), building them once.
 pub fn bin_dir() -> PathBuf {
     BUILD.call_once(|| {

@@ -13,16 +13,17 @@ use std::time::Duration;
 /// The CiA 402 arm config for this test (its own controller file, n_Q = 2, then `edits`: each
 /// `from` must be in the file), with its controllers synthesised.
 fn arm402_config(g: &TestGraph, edits: &[(&str, &str)]) -> std::path::PathBuf {
-    let src = workspace().join("config/flexible_arm-cia402.toml");
-    let base = std::fs::read_to_string(&src).expect("config/flexible_arm-cia402.toml");
+    let base = shipped_config("flexible_arm-cia402.toml");
     let file = g.root.join("controllers.json");
-    let mut edited = base
-        .replace(
-            "controller_file = \"target/flexible_arm.controllers.json\"",
-            &format!("controller_file = \"{}\"", file.display()),
-        )
-        .replace("nq = 10", "nq = 2");
-    assert!(edited.contains("nq = 2") && edited.contains(&file.display().to_string()));
+    assert!(
+        !base.contains("[synth"),
+        "the CiA 402 overlay sets no [synth]"
+    );
+    // The shipped overlay's base keeps the synthesis; this test's own file and a small n_Q.
+    let mut edited = format!(
+        "{base}\n[synth]\ncontroller_file = {:?}\n\n[synth.youla]\nnq = 2\n",
+        file.display().to_string()
+    );
     assert!(edited.contains("binary = \"stack-arm-drive\"") && edited.contains("stack-sim-cia402"));
     for (from, to) in edits {
         assert!(edited.contains(from), "{from:?} not in the CiA 402 config");

@@ -245,3 +245,73 @@ fn robust_study_runs_the_minimax_rows_at_each_disturbance_scale() {
         );
     }
 }
+
+/// `stack config show` prints an overlay merged with its base, each value with its file;
+/// `stack check` and `stack config show` refuse a broken overlay with one line naming the key.
+#[test]
+fn config_show_names_where_each_value_comes_from() {
+    let nominal = workspace().join("config/wheelchair-nominal.toml");
+    let out = run_stack(
+        &[
+            "config".into(),
+            "show".into(),
+            nominal.display().to_string(),
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let shown = String::from_utf8_lossy(&out.stdout).to_string();
+    let line = |key: &str| -> String {
+        shown
+            .lines()
+            .find(|l| l.starts_with(&format!("{key} = ")))
+            .unwrap_or_else(|| panic!("no {key} in:\n{shown}"))
+            .to_string()
+    };
+    assert!(line("controller").contains("\"nominal\""), "{shown}");
+    assert!(
+        line("controller").ends_with("wheelchair-nominal.toml"),
+        "{shown}"
+    );
+    assert!(
+        line("horizon").ends_with("config/wheelchair.toml"),
+        "{shown}"
+    );
+    // The output is TOML that `stack check` accepts as a plain config of its own.
+    let g = TestGraph::new("cfgshow");
+    let whole = g.root.join("whole.toml");
+    std::fs::write(&whole, &shown).unwrap();
+    let out = run_stack(
+        &["check".into(), whole.display().to_string()],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    // An overlay whose base is missing, and one with an unknown key.
+    for (name, body, key) in [
+        ("orphan.toml", "extends = \"gone.toml\"\n", "extends"),
+        (
+            "typo.toml",
+            &format!(
+                "extends = {:?}\n[mpc]\nhorizn = 3\n",
+                nominal.display().to_string()
+            ),
+            "mpc.horizn",
+        ),
+    ] {
+        let p = g.root.join(name);
+        std::fs::write(&p, body).unwrap();
+        for cmd in [vec!["check"], vec!["config", "show"]] {
+            let mut args: Vec<String> = cmd.iter().map(|s| s.to_string()).collect();
+            args.push(p.display().to_string());
+            let out = run_stack(&args, Duration::from_secs(60));
+            assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+            let err = String::from_utf8_lossy(&out.stderr).trim().to_string();
+            assert_eq!(err.lines().count(), 1, "{err}");
+            assert!(
+                err.contains(name) && err.contains(&format!("key `{key}`")),
+                "{err}"
+            );
+            assert!(out.stdout.is_empty(), "{}", text(&out));
+        }
+    }
+}

@@ -93,7 +93,7 @@ fn a_path_systemd_would_split_is_refused_with_one_line() {
     let spaced = g.root.join("a b");
     std::fs::create_dir_all(&spaced).unwrap();
     let config = spaced.join("rt.toml");
-    std::fs::copy(workspace().join("config/wheelchair-rt.toml"), &config).unwrap();
+    std::fs::write(&config, shipped_config("wheelchair-rt.toml")).unwrap();
     let dir = g.root.join("units");
     let args: Vec<String> = vec![
         "deploy".into(),

@@ -14,7 +14,7 @@ fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
     );
     let (out, model) = g.train_model(&train);
     assert!(out.status.success(), "{}", text(&out));
-    let eeg_cfg = std::fs::read_to_string(workspace().join("config/wheelchair-eeg.toml")).unwrap();
+    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
     let cfg = g.root.join("eeg.toml");
     let eeg_cfg = eeg_cfg
         .replace(
@@ -88,7 +88,7 @@ fn cued_closed_loop_agrees_between_graph_and_runner() {
     let out = run_stack(&args, Duration::from_secs(300));
     let runner: serde_json::Value =
         serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
-    let eeg_cfg = std::fs::read_to_string(workspace().join("config/wheelchair-eeg.toml")).unwrap();
+    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
     for k in 0..2u32 {
         let trial = &runner["report"]["per_trial"][k as usize];
         let side = if k == 0 { "left" } else { "right" };
@@ -145,7 +145,7 @@ fn a_silent_eeg_source_stops_the_chair_before_the_obstacle() {
     );
     let (out, model) = g.train_model(&train);
     assert!(out.status.success(), "{}", text(&out));
-    let eeg_cfg = std::fs::read_to_string(workspace().join("config/wheelchair-eeg.toml")).unwrap();
+    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
     let cfg = g.root.join("silent.toml");
     let text_cfg = eeg_cfg
         .replace(

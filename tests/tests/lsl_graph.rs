@@ -84,7 +84,7 @@ fn unique(tag: &str) -> String {
 
 /// config/wheelchair-lsl.toml for this graph: its model, stream, outlet and staleness.
 fn lsl_config(g: &TestGraph, model: &Path, stream: &str, outlet: &str) -> PathBuf {
-    let text = std::fs::read_to_string(workspace().join("config/wheelchair-lsl.toml")).unwrap();
+    let text = shipped_config("wheelchair-lsl.toml");
     let text = text
         .replace(
             "model = \"target/models/s001r04.json\"",

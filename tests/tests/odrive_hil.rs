@@ -12,12 +12,10 @@
 use stack_tests::*;
 use std::time::{Duration, Instant};
 
-const HIL: &str = include_str!("../../config/wheelchair-hil.toml");
-
 /// The HIL config with this test's port, after `edits` (each `from` must be in the file).
 fn hil_config(g: &TestGraph, edits: &[(&str, &str)]) -> std::path::PathBuf {
     let port = g.root.join("odrive.pty");
-    let mut text = HIL.replacen(
+    let mut text = shipped_config("wheelchair-hil.toml").replacen(
         "port = \"/tmp/stack-odrive-hil.pty\"",
         &format!("port = {:?}", port.display().to_string()),
         1,

@@ -8,8 +8,7 @@ use std::time::Duration;
 
 /// The shipped real-time config, edited.
 fn rt_config(g: &TestGraph, name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(workspace().join("config/wheelchair-rt.toml"))
-        .expect("config/wheelchair-rt.toml");
+    let text = shipped_config("wheelchair-rt.toml");
     let p = g.root.join(name);
     std::fs::write(&p, edit(text)).expect("write config");
     p
@@ -126,12 +125,10 @@ fn a_cpu_that_does_not_exist_warns_or_fails_the_start_when_required() {
     // Required: the DAC ends at start with the error (exit 2) and, under restart = "never",
     // the graph fails.
     let strict = rt_config(&g, "strict.toml", |t| {
+        // The overlay's dac table holds only its realtime settings: the policy joins them.
         t.replacen("cpus = [1]", "cpus = [1000]", 2)
             .replace("required = false", "required = true")
-            .replace(
-                "binary = \"stack-dac\"\nrestart = \"on-failure\"",
-                "binary = \"stack-dac\"\nrestart = \"never\"",
-            )
+            + "\n[processes.dac]\nrestart = \"never\"\n"
     });
     let (args, json) = g.launch_args(Some(&strict), Some("10"));
     let out = run_stack(&args, Duration::from_secs(90));

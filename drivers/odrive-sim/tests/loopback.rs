@@ -10,7 +10,10 @@ use stack_odrive_sim::faults::ReplyFaults;
 fn setup() -> (Session, Drive, Geometry) {
     let cfg = stack_config::parse(
         include_str!("../../../config/wheelchair-hil.toml"),
-        "wheelchair-hil.toml",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/wheelchair-hil.toml"
+        ),
     )
     .expect("the HIL config loads");
     let o = cfg.odrive.expect("[odrive]");

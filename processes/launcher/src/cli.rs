@@ -3,6 +3,19 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
+/// A `--duration` in seconds: finite, > 0 and at most a day (the bound every run keeps, so a
+/// typo such as 1e300 is refused instead of running without end).
+pub fn seconds(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_SECONDS => Ok(v),
+        Ok(v) => Err(format!("expected seconds in (0, {MAX_SECONDS}], found {v}")),
+        Err(_) => Err(format!("expected a number of seconds, found {s:?}")),
+    }
+}
+
+/// The longest run any command takes, s (a day).
+pub const MAX_SECONDS: f64 = 86_400.0;
+
 #[derive(Parser)]
 #[command(
     name = "stack",
@@ -12,6 +25,19 @@ use std::path::PathBuf;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum ConfigCommand {
+    /// Print the resolved config (valid TOML), each value followed by `# FILE` that set it; the
+    /// config is validated first, so what is shown is what `stack launch` runs.
+    Show {
+        /// Graph config (a plain file or an overlay).
+        config: PathBuf,
+        /// Only the merged TOML, without the provenance comments.
+        #[arg(long)]
+        plain: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -82,7 +108,7 @@ pub enum BmiCommand {
         #[arg(long)]
         config: Option<PathBuf>,
         /// Simulated seconds per trial (default: graph.duration_s, else 20).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Print JSON.
         #[arg(long)]
@@ -134,7 +160,7 @@ pub enum Command {
         /// Graph config (default: the built-in config/wheelchair.toml).
         config: Option<PathBuf>,
         /// Stop after this many seconds (default: graph.duration_s, else until Ctrl-C).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Also write the summary as JSON to this file.
         #[arg(long)]
@@ -155,7 +181,7 @@ pub enum Command {
         /// Graph config (default: the built-in config/wheelchair.toml).
         config: Option<PathBuf>,
         /// Simulated seconds (default: graph.duration_s, else 20).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Include the trajectory (one sample per MPC period).
         #[arg(long)]
@@ -167,7 +193,7 @@ pub enum Command {
         /// Graph config (default: the built-in config/wheelchair.toml).
         config: Option<PathBuf>,
         /// Simulated seconds (default: graph.duration_s, else 20).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
         #[arg(long, default_value = "target/figures")]
@@ -179,7 +205,7 @@ pub enum Command {
         /// Graph config (default: the built-in config/wheelchair.toml).
         config: Option<PathBuf>,
         /// Simulated seconds per run (default: graph.duration_s, else 20).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Grid points per axis.
         #[arg(long, default_value_t = 5)]
@@ -238,7 +264,7 @@ pub enum Command {
         #[arg(long, default_value = "target/figures")]
         out: PathBuf,
         /// Simulated seconds per nonlinear run.
-        #[arg(long, default_value_t = 5.0)]
+        #[arg(long, default_value_t = 5.0, value_parser = seconds)]
         duration: f64,
     },
     /// The BMI classifier: train a model from EDF files, or evaluate one.
@@ -264,7 +290,7 @@ pub enum Command {
         #[arg(long = "for", default_value_t = 1.0)]
         for_s: f64,
         /// Seconds per run.
-        #[arg(long, default_value_t = 14.0)]
+        #[arg(long, default_value_t = 14.0, value_parser = seconds)]
         duration: f64,
         /// Seed of the random fault times.
         #[arg(long, default_value_t = 0)]
@@ -357,7 +383,7 @@ pub enum Command {
         #[arg(long, value_delimiter = ',', default_value = "nominal,minimax-rt")]
         controller: Vec<String>,
         /// Simulated seconds per run (default: graph.duration_s, else 20).
-        #[arg(long)]
+        #[arg(long, value_parser = seconds)]
         duration: Option<f64>,
         /// Output directory.
         #[arg(long, default_value = "target/sweep")]
@@ -375,7 +401,7 @@ pub enum Command {
         #[arg(long, default_value_t = 5)]
         grid: usize,
         /// Simulated seconds per run.
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(long, default_value_t = 20.0, value_parser = seconds)]
         duration: f64,
         /// Output directory.
         #[arg(long, default_value = "target/figures/seed000")]
@@ -417,6 +443,12 @@ pub enum Command {
         /// Override ipc.root.
         #[arg(long)]
         ipc_root: Option<String>,
+    },
+    /// A graph config as the processes read it: `show` prints an overlay merged with its bases
+    /// (`extends`), every value with the file it came from.
+    Config {
+        #[command(subcommand)]
+        command: ConfigCommand,
     },
     /// Validate a graph config (and that every process binary can be found).
     Check {

@@ -24,7 +24,7 @@ mod sweep_cmd;
 mod top;
 
 use clap::Parser;
-use cli::{BmiCommand, Cli, Command};
+use cli::{BmiCommand, Cli, Command, ConfigCommand};
 use stack_config::{AnyConfig, ArmConfig, WheelchairConfig};
 use std::path::{Path, PathBuf};
 
@@ -311,6 +311,14 @@ fn run(command: Command) -> Result<i32, String> {
             &topics,
             speed,
         ),
+        Command::Config {
+            command: ConfigCommand::Show { config, plain },
+        } => {
+            load_any(&Some(config.clone()))?;
+            let r = stack_config::resolve(&config).map_err(|e| e.to_string())?;
+            print!("{}", if plain { r.to_toml() } else { r.show() });
+            Ok(0)
+        }
         Command::Check { config } => {
             let (cfg, file) = load_any(&Some(config.clone()))?;
             for (name, spec) in cfg.common().processes {

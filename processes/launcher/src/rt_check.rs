@@ -107,8 +107,10 @@ pub fn run(o: &Options) -> Result<i32, String> {
         ));
     }
     stack_config::load_any(&o.config).map_err(|e| e.to_string())?;
-    let text =
-        std::fs::read_to_string(&o.config).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    // An overlay's realtime sections may sit in any file of its chain: strip them from the whole.
+    let text = stack_config::resolve(&o.config)
+        .map_err(|e| e.to_string())?
+        .to_toml();
     let off_text = without_realtime(&text, &file)?;
     let dir = std::env::temp_dir().join(format!("stack-rt-check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;

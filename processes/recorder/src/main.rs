@@ -134,12 +134,20 @@ fn main() {
     }
 }
 
-/// The text of the graph config the recorder joined with (the built-in default without one).
+/// The text of the graph config the recorder joined with (the built-in default without one);
+/// an overlay with its bases merged in, so the recording alone holds the whole config.
 fn config_text(config: Option<&std::path::Path>) -> Result<String, String> {
     match config {
         None => Ok(stack_config::DEFAULT_WHEELCHAIR.to_string()),
-        Some(c) => std::fs::read_to_string(c)
-            .map_err(|e| format!("{}: cannot read the config to record it: {e}", c.display())),
+        Some(c) => stack_config::resolve(c)
+            .map(|r| {
+                if r.is_overlay() {
+                    r.to_toml()
+                } else {
+                    std::fs::read_to_string(c).unwrap_or_else(|_| r.to_toml())
+                }
+            })
+            .map_err(|e| format!("cannot read the config to record it: {e}")),
     }
 }
 
