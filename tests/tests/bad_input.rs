@@ -101,7 +101,8 @@ fn missing_file_and_bad_cli_values() {
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
 
-/// Issue 12, defect 4: numbers `stack check` used to accept that panic or hang a loop.
+/// Numbers that would panic or hang a loop, or that no real chair has, are refused by `stack check`
+/// and by `stack launch`.
 #[test]
 fn numbers_no_loop_can_honour_are_refused_by_check() {
     let g = TestGraph::new("nums");
@@ -124,6 +125,19 @@ fn numbers_no_loop_can_honour_are_refused_by_check() {
             "rate_hz = 2e9",
             "plant.rate_hz",
         ),
+        // Physically absurd: no real chair has them.
+        (
+            "m.toml",
+            "mass_kg = 50.0",
+            "mass_kg = 1e-300",
+            "model.mass_kg",
+        ),
+        (
+            "r.toml",
+            "wheel_radius_m = 0.2",
+            "wheel_radius_m = 30.0",
+            "model.wheel_radius_m",
+        ),
     ] {
         let cfg = g.config(name, |s| s.replacen(from, to, 1));
         let out = run_stack(
@@ -139,7 +153,7 @@ fn numbers_no_loop_can_honour_are_refused_by_check() {
     }
 }
 
-/// Issue 12, defect 5: a summary that cannot be written is an error before the run, not after.
+/// A summary that cannot be written is an error before the run, not after.
 #[test]
 fn an_unwritable_summary_path_is_refused_before_the_run() {
     let g = TestGraph::new("sumbad");
@@ -157,4 +171,40 @@ fn an_unwritable_summary_path_is_refused_before_the_run() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(e.contains("--summary-json /nonexistent/dir/s.json"), "{e}");
     assert!(!String::from_utf8_lossy(&out.stdout).contains("stack summary"));
+}
+
+/// Every CLI number has a range: a duration of 1e300 s or a state of 1e10 m/s is refused at
+/// once, naming the flag (a physically absurd config value: the test above).
+#[test]
+fn absurd_cli_numbers_are_refused_naming_the_flag() {
+    for (args, flag) in [
+        (vec!["simulate", "--duration", "1e300"], "--duration"),
+        (vec!["simulate", "--duration", "nan"], "--duration"),
+        (vec!["dac-study", "--duration", "0"], "--duration"),
+        (vec!["mpc-step", "--state", "1e10,0"], "--state"),
+        (vec!["mpc-step", "--state", "0.5,1e3"], "--state"),
+    ] {
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        // A watchdog far below what an unbounded run would take.
+        let out = run_stack(&args, Duration::from_secs(60));
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out));
+        assert!(e.contains(flag) && !e.contains("panicked"), "{args:?}: {e}");
+    }
+    // In range, the same commands run (the negative control of the bounds).
+    let out = run_stack(
+        &["simulate".into(), "--duration".into(), "0.5".into()],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let out = run_stack(
+        &[
+            "mpc-step".into(),
+            "--state".into(),
+            "9.5,0".into(),
+            "--json".into(),
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", text(&out));
 }

@@ -71,6 +71,41 @@ fn sigterm_stops_the_graph_cleanly() {
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
+/// A launcher killed mid-run leaves no summary file at all (not an empty one), while the same
+/// launch stopped by SIGTERM writes the whole summary (the negative control: the path works).
+#[test]
+fn a_killed_launcher_leaves_no_partial_summary() {
+    let g = TestGraph::new("kill9");
+    let (args, json) = g.launch_args(None, None);
+    let run = g.start_running(&args, Duration::from_millis(1500));
+    assert!(
+        !json.exists(),
+        "no summary before the run ends: {}",
+        json.display()
+    );
+    // SAFETY: signalling the launcher we started.
+    unsafe { libc::kill(run.pid(), libc::SIGKILL) };
+    let _ = run.wait(Duration::from_secs(30));
+    assert!(
+        !json.exists(),
+        "a killed run must not leave {}",
+        json.display()
+    );
+    let strays: Vec<_> = std::fs::read_dir(&g.root)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("summary.json"))
+        .collect();
+    assert!(strays.is_empty(), "{strays:?}");
+    let run = g.start_running(&args, Duration::from_millis(1500));
+    // SAFETY: as above.
+    unsafe { libc::kill(run.pid(), libc::SIGTERM) };
+    let out = run.wait(Duration::from_secs(30));
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(summary(&json)["exit_reason"].is_string());
+}
+
 #[test]
 fn simulate_reports_the_same_manoeuvre_as_json() {
     let out = run_stack(

@@ -128,7 +128,7 @@ pub fn single(
     fault::print(&outcome);
     if let Some(p) = &summary_json {
         let json = serde_json::to_string_pretty(&outcome).map_err(|e| e.to_string())?;
-        std::fs::write(p, json).map_err(|e| format!("--summary-json {}: {e}", p.display()))?;
+        crate::output::write_atomic("--summary-json", p, json.as_bytes())?;
     }
     Ok(if outcome.verdict.safe { 0 } else { 1 })
 }
@@ -193,7 +193,7 @@ pub fn matrix(
     );
     if let Some(p) = &json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
-        std::fs::write(p, text).map_err(|e| format!("--json {}: {e}", p.display()))?;
+        crate::output::write_atomic("--json", p, text.as_bytes())?;
     }
     Ok(if report.all_safe() { 0 } else { 1 })
 }

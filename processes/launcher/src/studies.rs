@@ -8,10 +8,13 @@ use std::path::Path;
 
 fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
     let d = d.or(cfg.graph.duration_s).unwrap_or(20.0);
-    if d.is_finite() && d > 0.0 {
+    if d.is_finite() && d > 0.0 && d <= crate::cli::MAX_SECONDS {
         Ok(d)
     } else {
-        Err(format!("--duration: expected a number > 0, found {d}"))
+        Err(format!(
+            "--duration: expected seconds in (0, {}], found {d}",
+            crate::cli::MAX_SECONDS
+        ))
     }
 }
 
@@ -19,8 +22,11 @@ fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
 /// report as JSON; the keys it shares with `stack launch --summary-json` mean the same.
 pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, String> {
     let d = d.or(cfg.common().graph.duration_s).unwrap_or(20.0);
-    if !(d.is_finite() && d > 0.0) {
-        return Err(format!("--duration: expected a number > 0, found {d}"));
+    if !(d.is_finite() && d > 0.0 && d <= crate::cli::MAX_SECONDS) {
+        return Err(format!(
+            "--duration: expected seconds in (0, {}], found {d}",
+            crate::cli::MAX_SECONDS
+        ));
     }
     let started = std::time::Instant::now();
     let report = match cfg {
@@ -228,10 +234,18 @@ pub fn mpc_step(
         None => (0.0, 0.0),
         Some(s) => {
             let parts: Vec<&str> = s.split(',').collect();
-            let parse = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            // What a real chair can do, with room: |v| <= 10 m/s, |omega| <= 30 rad/s.
+            let parse = |x: &str, max: f64| {
+                x.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && v.abs() <= max)
+            };
             match parts.as_slice() {
-                [a, b] => parse(a).zip(parse(b)).ok_or_else(|| {
-                    format!("--state: expected two finite numbers \"v,omega\", found {s:?}")
+                [a, b] => parse(a, 10.0).zip(parse(b, 30.0)).ok_or_else(|| {
+                    format!(
+                        "--state: expected \"v,omega\" with |v| <= 10 m/s and |omega| <= 30 rad/s, found {s:?}"
+                    )
                 })?,
                 _ => return Err(format!("--state: expected \"v,omega\", found {s:?}")),
             }

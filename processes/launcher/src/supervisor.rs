@@ -295,8 +295,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     summary.print();
     if let Some(path) = &opts.summary_json {
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        std::fs::write(path, json)
-            .map_err(|e| format!("--summary-json {}: {e}", path.display()))?;
+        crate::output::write_atomic("--summary-json", path, json.as_bytes())?;
     }
     Ok(summary.exit_code())
 }
