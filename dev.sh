@@ -2,7 +2,8 @@
 # The two commands a newcomer needs, on a fresh Debian machine with Rust installed:
 #   ./dev.sh demo   launch the default wheelchair scenario as a process graph and print the summary
 #   ./dev.sh arm    seed 001: synthesise the flexible arm's controllers, analyse them, launch the graph
-#   ./dev.sh test   run the whole test suite
+#   ./dev.sh test   run the whole test suite (what CI runs)
+#   ./dev.sh test --quick   the edit loop: every crate's unit tests and the fast integration tests
 # Each installs what is missing first (Debian's libopenblas-dev, which clarabel's SDP support links).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -71,10 +72,18 @@ case "${1:-}" in
         # Every platform's crate files: tests/tests/layout.rs runs `cargo metadata --offline`.
         cargo fetch
         cargo build --workspace --bins
-        cargo test --workspace --all-targets
+        if [ "${2:-}" = "--quick" ]; then
+            # Unit tests of every crate, then the integration tests that run in seconds (one-shot
+            # commands, bad input, layout, the config's shipped files, the node's wiring).
+            cargo test --workspace --lib --bins
+            cargo test -p stack-tests --test cli --test bad_input --test layout \
+                --test self_contained --test agreement --test graph
+        else
+            cargo test --workspace --all-targets
+        fi
         ;;
     *)
-        echo "usage: ./dev.sh demo | arm | test" >&2
+        echo "usage: ./dev.sh demo | arm | test [--quick]" >&2
         exit 2
         ;;
 esac

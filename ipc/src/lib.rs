@@ -25,6 +25,7 @@ pub mod cleanup;
 pub mod clock;
 pub mod fault;
 pub mod names;
+pub mod node;
 pub mod ports;
 pub mod rt_report;
 pub mod safety;
@@ -33,6 +34,7 @@ pub mod signals;
 pub mod stats;
 
 pub use names::GraphId;
+pub use node::{Node, Tick};
 pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
 pub use rt_report::RealtimeGot;
 pub use safety::*;

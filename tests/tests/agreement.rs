@@ -54,3 +54,56 @@ fn runner_and_graph_agree_on_the_default_scenario() {
     );
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
+
+/// Calls on a DAC converter that belong to its node's `step` alone (they decide the order in
+/// which the DAC sees its inputs), found in `src` outside `stack_dac`'s converters and node.
+fn converter_calls_outside_the_node(src: &str) -> Vec<String> {
+    const STEP_ONLY: [&str; 3] = [".observe_scan(", ".take_event()", "hold.offer("];
+    src.lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
+        .map(|l| l.trim().to_string())
+        .collect()
+}
+
+/// The property the node contract gives: the dac process and both runners (the wheelchair's and
+/// the arm's) drive a DAC only through `DacNode::step`, so the order of its calls is written once.
+/// The negative control: the runner's former direct calls are reported.
+#[test]
+fn the_dac_is_driven_only_through_its_node() {
+    let before = "        if let Some(scan) = plant.sense(t, now) {\n            dac.observe_scan(&scan);\n        }\n            if let Some(e) = dac.take_event() {\n";
+    assert_eq!(converter_calls_outside_the_node(before).len(), 2);
+    let own = [
+        "node.rs",
+        "guarded.rs",
+        "converter.rs",
+        "hold.rs",
+        "output.rs",
+    ];
+    let mut found = Vec::new();
+    let mut read = 0;
+    for dir in ["processes", "drivers", "examples"] {
+        let mut stack = vec![workspace().join(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap().flatten() {
+                let p = e.path();
+                if p.is_dir() && p.file_name().is_some_and(|n| n != "target") {
+                    stack.push(p);
+                } else if p.extension().is_some_and(|x| x == "rs") {
+                    let in_dac = p.starts_with(workspace().join("processes/dac/src"));
+                    let name = p.file_name().unwrap().to_string_lossy().to_string();
+                    if in_dac && own.contains(&name.as_str()) {
+                        continue;
+                    }
+                    read += 1;
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    for l in converter_calls_outside_the_node(&text) {
+                        found.push(format!("{}: {l}", p.display()));
+                    }
+                }
+            }
+        }
+    }
+    assert!(read > 50, "read {read} files");
+    assert!(found.is_empty(), "{found:#?}");
+}

@@ -3,7 +3,7 @@
 //! Run: `cargo bench -p stack-dac --bench dac_tick`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use stack_dac::converter::{Dac, Plan};
+use stack_dac::converter::{Dac, Plan, PlanContract};
 use stack_dac::sampling::interpolate;
 use stack_dac::selection::Selector;
 use stack_model::linear::wheelchair_zoh;
@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    let mut dac = Dac::from_config(&cfg);
+    let mut dac = Dac::new(&cfg.dac, &cfg.model, &PlanContract::of(&cfg.mpc));
     dac.offer_plan(Plan {
         seq: 1,
         start_ns: 0,

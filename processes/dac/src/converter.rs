@@ -4,7 +4,7 @@ use crate::output::Converter;
 use crate::safe_stop::SafeStop;
 use crate::sampling::interpolate;
 use crate::selection::{Selector, Windows};
-use stack_config::{Boundary, WheelchairConfig};
+use stack_config::{Boundary, DacSection, MpcSection, WheelchairModel};
 use stack_ipc::{
     ActuatorCommand, DacCounters, DacMode, Header, MpcPlan, PlantState, SampleError,
     WheelchairState,
@@ -68,6 +68,32 @@ struct Interval {
     windows: Windows,
 }
 
+/// What the DAC needs of the plans it converts, from `[mpc]`: their period, the cost it selects
+/// the spline order by (seed 000 eq. 29 weighs with the MPC's Q and R) and the input bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanContract {
+    /// The MPC's period, s.
+    pub period_s: f64,
+    /// The MPC's output weight Q.
+    pub q: Vec<Vec<f64>>,
+    /// The MPC's input weight R.
+    pub r: Vec<Vec<f64>>,
+    /// The MPC's input bound, N m.
+    pub u_max_nm: f64,
+}
+
+impl PlanContract {
+    /// The contract of the plans the MPC of `mpc` publishes.
+    pub fn of(mpc: &MpcSection) -> Self {
+        Self {
+            period_s: 1.0 / mpc.rate_hz,
+            q: mpc.q.clone(),
+            r: mpc.r.clone(),
+            u_max_nm: mpc.u_max_nm,
+        }
+    }
+}
+
 /// The DA converter.
 #[derive(Debug, Clone)]
 pub struct Dac {
@@ -91,24 +117,17 @@ pub struct Dac {
 impl Dac {
     /// The converter of `cfg`: internal model = the nominal model of `[model]` discretised at
     /// tau / d, candidate orders `dac.orders`.
-    pub fn from_config(cfg: &WheelchairConfig) -> Self {
-        let d = cfg.dac.sections;
-        let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s() / d as f64);
+    pub fn new(dac: &DacSection, model: &WheelchairModel, plans: &PlanContract) -> Self {
+        let d = dac.sections;
+        let zoh = wheelchair_zoh(&Params::from(model), plans.period_s / d as f64);
         Self {
             plan: None,
             interval: None,
             last_output: None,
-            boundary: cfg.dac.boundary,
-            selector: Selector::new(
-                &model,
-                &cfg.mpc.q,
-                &cfg.mpc.r,
-                cfg.mpc.u_max_nm,
-                d,
-                &cfg.dac.orders,
-            ),
-            safe_stop: SafeStop::from_config(cfg),
-            state_stale_ns: (cfg.dac.state_stale_ms * 1e6) as u64,
+            boundary: dac.boundary,
+            selector: Selector::new(&zoh, &plans.q, &plans.r, plans.u_max_nm, d, &dac.orders),
+            safe_stop: SafeStop::new(dac, model, plans.u_max_nm),
+            state_stale_ns: (dac.state_stale_ms * 1e6) as u64,
             state: None,
             mode_ticks: [0; 3],
             order_counts: [0; 3],
@@ -323,7 +342,7 @@ mod tests {
         let mut cfg = stack_config::default_wheelchair();
         cfg.dac.orders = orders.to_vec();
         cfg.dac.boundary = boundary;
-        let d = Dac::from_config(&cfg);
+        let d = Dac::new(&cfg.dac, &cfg.model, &PlanContract::of(&cfg.mpc));
         (cfg, d)
     }
 
@@ -483,7 +502,7 @@ mod tests {
     #[test]
     fn stale_state_means_safe_stop_on_the_estimate() {
         let cfg = stack_config::default_wheelchair();
-        let mut d = Dac::from_config(&cfg);
+        let mut d = Dac::new(&cfg.dac, &cfg.model, &PlanContract::of(&cfg.mpc));
         d.offer_plan(plan(0, 10));
         let o = d.tick(MS, Some(([1.0, 0.0], MS)), 1e-3);
         assert_eq!(o.mode, DacMode::Normal);
@@ -509,7 +528,7 @@ mod tests {
     #[test]
     fn no_plan_no_state_is_safe_stop() {
         let cfg = stack_config::default_wheelchair();
-        let mut d = Dac::from_config(&cfg);
+        let mut d = Dac::new(&cfg.dac, &cfg.model, &PlanContract::of(&cfg.mpc));
         let o = d.tick(0, None, 1e-3);
         assert_eq!(
             (o.mode, o.u, o.plan_seq),

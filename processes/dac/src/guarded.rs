@@ -3,9 +3,9 @@
 //! The guard sees the range scan and the chair's (v, ω) only: the converter's plan is its input,
 //! never its judge.
 
-use crate::converter::Dac;
+use crate::converter::{Dac, PlanContract};
 use crate::output::Converter;
-use stack_config::WheelchairConfig;
+use stack_config::{DacSection, GuardSection, WheelchairModel};
 use stack_guard::Guard;
 use stack_ipc::{
     ActuatorCommand, DacCounters, DacMode, GuardEvent, MpcPlan, PlantState, RangeScan, SampleError,
@@ -25,19 +25,25 @@ pub struct Guarded {
 }
 
 impl Guarded {
-    /// The converter and guard of `cfg` (the guard brakes on the controller's nominal model,
-    /// within the MPC's input bound).
-    pub fn from_config(cfg: &WheelchairConfig) -> Self {
+    /// The converter of `[dac]` and the guard of `[guard]` for a chair of `chair_radius_m` (the
+    /// guard brakes on the controller's nominal `model`, within the plans' input bound).
+    pub fn new(
+        dac: &DacSection,
+        guard: GuardSection,
+        model: &WheelchairModel,
+        chair_radius_m: f64,
+        plans: &PlanContract,
+    ) -> Self {
         Self {
-            dac: Dac::from_config(cfg),
+            dac: Dac::new(dac, model, plans),
             guard: Guard::new(
-                cfg.guard,
-                Params::from(&cfg.model).coefficients(),
-                cfg.plant.chair_radius_m,
-                cfg.mpc.u_max_nm,
+                guard,
+                Params::from(model).coefficients(),
+                chair_radius_m,
+                plans.u_max_nm,
             ),
             state: None,
-            state_stale_ns: (cfg.dac.state_stale_ms * 1e6) as u64,
+            state_stale_ns: (dac.state_stale_ms * 1e6) as u64,
             event: None,
         }
     }

@@ -3,7 +3,7 @@
 //! the converter stops commanding and the plant's watchdog engages the brakes.
 
 use crate::output::Converter;
-use stack_config::ArmConfig;
+use stack_config::ArmDacSection;
 use stack_ipc::{ActuatorCommand, DacCounters, DacMode, Header, MpcPlan, PlantState, SampleError};
 
 /// The held input: (u, plan start, plan seq).
@@ -24,10 +24,10 @@ pub struct Hold {
 
 impl Hold {
     /// The hold of `cfg`.
-    pub fn new(cfg: &ArmConfig) -> Self {
+    pub fn new(dac: &ArmDacSection) -> Self {
         Self {
             held: None,
-            stale_ns: (cfg.dac.plan_stale_ms * 1e6) as u64,
+            stale_ns: (dac.plan_stale_ms * 1e6) as u64,
             counters: DacCounters::default(),
         }
     }
@@ -87,27 +87,29 @@ impl Converter for Hold {
     }
 }
 
+/// The shipped arm config (for the crate's tests).
+#[cfg(test)]
+pub(crate) fn shipped_arm() -> stack_config::ArmConfig {
+    match stack_config::parse_any(
+        include_str!("../../../config/flexible_arm.toml"),
+        "flexible_arm.toml",
+    )
+    .unwrap()
+    {
+        stack_config::AnyConfig::FlexibleArm(c) => *c,
+        _ => panic!("an arm config"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
 
-    fn cfg() -> ArmConfig {
-        match stack_config::parse_any(
-            include_str!("../../../config/flexible_arm.toml"),
-            "flexible_arm.toml",
-        )
-        .unwrap()
-        {
-            stack_config::AnyConfig::FlexibleArm(c) => *c,
-            _ => panic!("an arm config"),
-        }
-    }
-
     #[test]
     fn holds_the_input_until_the_plan_is_stale() {
-        let mut h = Hold::new(&cfg());
+        let mut h = Hold::new(&shipped_arm().dac);
         assert!(h.output(0, 1e-3).is_none(), "nothing to hold yet");
         let mut p = MpcPlan {
             horizon: 1,

@@ -12,6 +12,7 @@
 pub mod converter;
 pub mod guarded;
 pub mod hold;
+pub mod node;
 pub mod output;
 pub mod safe_stop;
 pub mod sampling;

@@ -1,7 +1,7 @@
 //! The safe-stop law: bounded braking of (v, omega) to standstill on the nominal model, with the
 //! DAC's own estimate of the state when the measured state is stale.
 
-use stack_config::WheelchairConfig;
+use stack_config::{DacSection, WheelchairModel};
 use stack_model::wheelchair::{Coefficients, Params, braking_torques};
 
 /// Time constant of the braking law, s.
@@ -19,13 +19,14 @@ pub struct SafeStop {
 }
 
 impl SafeStop {
-    /// The law of `cfg` (nominal model, `[dac]` deceleration limits, `mpc.u_max_nm`).
-    pub fn from_config(cfg: &WheelchairConfig) -> Self {
+    /// The law of `[dac]`'s deceleration limits on the nominal `model`, within `torque_limit`
+    /// (the MPC's input bound), N m.
+    pub fn new(dac: &DacSection, model: &WheelchairModel, torque_limit: f64) -> Self {
         Self {
-            coeffs: Params::from(&cfg.model).coefficients(),
-            max_decel: cfg.dac.safe_stop_decel_mps2,
-            max_yaw_decel: cfg.dac.safe_stop_yaw_decel_radps2,
-            torque_limit: cfg.mpc.u_max_nm,
+            coeffs: Params::from(model).coefficients(),
+            max_decel: dac.safe_stop_decel_mps2,
+            max_yaw_decel: dac.safe_stop_yaw_decel_radps2,
+            torque_limit,
             estimate: [0.0, 0.0],
         }
     }

@@ -6,8 +6,9 @@
 use crate::svg::{Series, line_plot};
 use stack_config::ArmConfig;
 use stack_dac::hold::Hold;
-use stack_dac::output::Converter;
+use stack_dac::node::{DacInputs, DacNode};
 use stack_ipc::ArmState;
+use stack_ipc::node::{Node, Tick};
 use stack_mpc::arm::{ArmPlanning, FixedController};
 use stack_mpc::control::{Done, Planning, Solve};
 use stack_plant::arm_sim::ArmSim;
@@ -61,7 +62,7 @@ pub fn simulate(
     // The mpc process's core and solver and the DAC's hold, on a simulated clock.
     let mut planning = ArmPlanning::new(&plant_cfg, file.clone(), 0);
     let mut solver = FixedController::new(file, name).map_err(|e| e.to_string())?;
-    let mut hold = Hold::new(&plant_cfg);
+    let mut hold = DacNode::new(Hold::new(&plant_cfg.dac));
     let dt = 1.0 / cfg.plant.rate_hz;
     let plant_ns = stack_ipc::clock::period_ns(cfg.plant.rate_hz);
     let per = (file.ts / dt).round().max(1.0) as usize;
@@ -80,6 +81,7 @@ pub fn simulate(
     for k in 0..steps {
         let t = k as f64 * dt;
         let now = k as u64 * plant_ns;
+        let mut inputs = DacInputs::default();
         if k % per == 0 {
             let state = ArmState::from_sample(&sim.sample()).map_err(|e| e.to_string())?;
             planning.observe(state, now);
@@ -90,15 +92,25 @@ pub fn simulate(
                     result,
                     elapsed_ns: 0,
                 };
-                let plan = planning.finish(done).map_err(|e| e.to_string())?;
-                hold.offer(&plan).map_err(|e| e.to_string())?;
+                inputs.plan = Some(planning.finish(done).map_err(|e| e.to_string())?);
             }
             run.t.push(t);
             run.qm.push([sim.state[6] - x0[0], sim.state[7] - x0[1]]);
             run.u.push(sim.applied);
         }
-        let u = hold
-            .output(now, dt)
+        let step = hold.step(
+            inputs,
+            Tick {
+                now_ns: now,
+                deadline_ns: now,
+                period_s: dt,
+            },
+        );
+        if let Some(e) = step.refused {
+            return Err(e.to_string());
+        }
+        let u = step
+            .command
             .map(|c| [c.u[0], c.u[1]])
             .ok_or("the hold has no fresh plan")?;
         sim.tick(t, dt, Some((&u, 0.0)));

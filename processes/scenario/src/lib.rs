@@ -19,10 +19,12 @@ use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
 use stack_classifier::source::EegStream;
 use stack_config::WheelchairConfig;
+use stack_dac::converter::PlanContract;
 use stack_dac::guarded::Guarded;
-use stack_dac::output::Converter;
+use stack_dac::node::{DacInputs, DacNode};
 use stack_ipc::WheelchairState;
 use stack_ipc::clock::period_ns;
+use stack_ipc::node::{Node, Tick};
 use stack_ipc::{BmiCommand, EEG_CHUNK};
 use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
@@ -255,7 +257,15 @@ pub fn run_profiled(
     let mut plant = PlantSim::from_config(cfg);
     let mut planning = WheelchairPlanning::new(cfg);
     let mut solver = (planning.solver_factory())()?;
-    let mut dac = Guarded::from_config(cfg);
+    let mut dac = DacNode::new(Guarded::new(
+        &cfg.dac,
+        cfg.guard,
+        &cfg.model,
+        cfg.plant.chair_radius_m,
+        &PlanContract::of(&cfg.mpc),
+    ));
+    // What the DAC's latest-value subscribers hold between its ticks: the newest plan and scan.
+    let mut dac_inputs = DacInputs::default();
     let plant_ns = period_ns(cfg.plant.rate_hz);
     let dac_ns = period_ns(cfg.dac.rate_hz);
     let mpc_ns = period_ns(cfg.mpc.rate_hz);
@@ -355,9 +365,7 @@ pub fn run_profiled(
                 match planning.finish(done) {
                     Ok(mut plan) => {
                         plan.header.seq = planning.counters().plans;
-                        if let Err(e) = dac.offer(&plan) {
-                            return Err(MpcError::Dimension(e.to_string()));
-                        }
+                        dac_inputs.plan = Some(plan);
                     }
                     Err(_) => report.solve_failures += 1,
                 }
@@ -366,12 +374,22 @@ pub fn run_profiled(
             ph.mpc_core += clock.lap();
         }
         if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {
-            dac.observe_scan(&scan);
+            dac_inputs.scan = Some(scan);
         }
         ph.scan += clock.lap();
         if now >= next_dac {
-            dac.observe([plant.state[V], plant.state[OMEGA]], now);
-            if let Some(o) = dac.output(now, dac_ns as f64 / NS as f64) {
+            // The plant state is published every plant tick: the DAC reads the newest.
+            dac_inputs.state = Some([plant.state[V], plant.state[OMEGA]]);
+            let tick = Tick {
+                now_ns: now,
+                deadline_ns: now,
+                period_s: dac_ns as f64 / NS as f64,
+            };
+            let step = dac.step(std::mem::take(&mut dac_inputs), tick);
+            if let Some(e) = step.refused {
+                return Err(MpcError::Dimension(e.to_string()));
+            }
+            if let Some(o) = step.command {
                 u = [o.u[0], o.u[1]];
                 last_cmd_ns = Some(now);
                 report.dac_mode_ticks[o.mode as usize] += 1;
@@ -379,7 +397,7 @@ pub fn run_profiled(
                     report.output.push((now as f64 / NS as f64, u, o.order));
                 }
             }
-            if let Some(e) = dac.take_event() {
+            if let Some(e) = step.event {
                 report
                     .guard_first_s
                     .get_or_insert(e.header.stamp_ns as f64 / NS as f64);
