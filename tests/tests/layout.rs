@@ -71,8 +71,9 @@ fn violations(g: &Graph) -> Vec<String> {
             .collect()
     };
     // Who may depend on whom, directly, among the stack's crates.
-    let allowed: [(&str, &[&str]); 9] = [
+    let allowed: [(&str, &[&str]); 10] = [
         ("stack-config", &[]),
+        ("stack-prng", &[]),
         ("stack-ipc", &[]),
         ("stack-model", &["stack-config"]),
         // The guard sees the range scan, the model and nothing of the MPC, the DAC or the BMI.

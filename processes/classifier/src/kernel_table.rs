@@ -93,7 +93,7 @@ mod tests {
     /// Three overlapping classes in 7 features (so most training points are support vectors
     /// of two machines, and the 7 features leave a tail after the four lanes).
     fn blobs() -> (Vec<Vec<f64>>, Vec<i8>) {
-        let mut rng = crate::synthetic::Rng(11);
+        let mut rng = crate::synthetic::Rng::new(11);
         let mut rnd = || rng.signed();
         let (mut x, mut y) = (Vec::new(), Vec::new());
         for i in 0..90 {

@@ -124,14 +124,11 @@ mod tests {
     #[test]
     fn sigmoid_fits_a_calibrated_score() {
         // Scores whose true P(positive | f) = 1 / (1 + exp(-2 f)): A ~ -2, B ~ 0.
-        let mut seed = 5u64;
+        let mut lcg = stack_prng::Lcg::new(5);
         let (mut dec, mut pos) = (vec![], vec![]);
         for i in 0..4000 {
             let f = -3.0 + 6.0 * (i as f64 / 4000.0);
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            let u = lcg.unit();
             dec.push(f);
             pos.push(u < 1.0 / (1.0 + (-2.0 * f).exp()));
         }

@@ -448,7 +448,7 @@ mod tests {
 
     #[test]
     fn separable_blobs_are_learnt() {
-        let mut rng = crate::synthetic::Rng(3);
+        let mut rng = crate::synthetic::Rng::new(3);
         let mut rnd = || rng.signed();
         let centres = [(-1i8, [-3.0, 0.0]), (0, [0.0, 3.0]), (1, [3.0, 0.0])];
         let (mut x, mut y) = (Vec::new(), Vec::new());

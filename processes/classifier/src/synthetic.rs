@@ -46,26 +46,22 @@ impl Default for Settings {
     }
 }
 
-/// The crate's one pseudo-random generator (a 64-bit LCG): synthetic EEG, and the tests' data.
-pub(crate) struct Rng(pub(crate) u64);
+/// The synthetic EEG's and the crate's tests' random numbers: the stack's one generator.
+pub(crate) struct Rng(stack_prng::Lcg);
 
 impl Rng {
-    /// The next state's top 53 bits.
-    fn next53(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64
+    /// The generator seeded with `seed`.
+    pub(crate) fn new(seed: u64) -> Self {
+        Self(stack_prng::Lcg::new(seed))
     }
     /// Uniform in (0, 1).
     fn uniform(&mut self) -> f64 {
-        (self.next53() + 0.5) / (1u64 << 53) as f64
+        self.0.open_unit()
     }
     /// Uniform in [-1, 1) (the tests' noise).
     #[cfg(test)]
     pub(crate) fn signed(&mut self) -> f64 {
-        self.next53() / (1u64 << 53) as f64 * 2.0 - 1.0
+        self.0.symmetric()
     }
     fn gauss(&mut self) -> f64 {
         let (u, v) = (self.uniform(), self.uniform());
@@ -94,7 +90,7 @@ fn placement(e: &str) -> (i8, f64) {
 /// Generates a recording.
 pub fn generate(s: &Settings) -> Recording {
     let fs = 160.0;
-    let mut rng = Rng(s.seed.wrapping_add(0x9e37_79b9_7f4a_7c15));
+    let mut rng = Rng::new(s.seed.wrapping_add(0x9e37_79b9_7f4a_7c15));
     // Segments: rest, task, rest, task, ... with left / right chosen at random.
     let mut annotations = Vec::new();
     let mut t = 0.0;

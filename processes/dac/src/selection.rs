@@ -194,13 +194,8 @@ mod tests {
     fn selection_is_the_argmin_of_j() {
         let (s, model) = selector(30.0);
         let cfg = stack_config::default_wheelchair();
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = stack_prng::Lcg::new(12345u64);
+        let mut rnd = || lcg.symmetric();
         let q = nalgebra::DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
         let r = nalgebra::DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
         let mut chosen = [0usize; 3];

@@ -199,13 +199,8 @@ mod tests {
     use super::*;
 
     fn rnd_spd(n: usize, seed: u64) -> (Vec<f64>, impl FnMut() -> f64) {
-        let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = stack_prng::Lcg::new(seed);
+        let mut rnd = move || lcg.symmetric();
         let a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
         let mut p = vec![0.0; n * n];
         for i in 0..n {

@@ -707,13 +707,8 @@ mod tests {
     use nalgebra::{DMatrix, DVector};
 
     fn spd(n: usize, seed: u64) -> DMatrix<f64> {
-        let mut s = seed;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut lcg = stack_prng::Lcg::new(seed);
+        let mut rnd = || lcg.unit() - 0.5;
         let a = DMatrix::from_fn(n, n, |_, _| rnd());
         &a * a.transpose() + DMatrix::identity(n, n) * 0.1
     }

@@ -389,13 +389,8 @@ mod tests {
         let qh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.q));
         let rh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.r));
         let n = cfg.mpc.horizon;
-        let mut seed = 99u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut lcg = stack_prng::Lcg::new(99u64);
+        let mut rnd = || lcg.symmetric();
         let mut checked = 0;
         for (x0, r) in [
             ([0.0, 0.0], [1.0, 0.0]),

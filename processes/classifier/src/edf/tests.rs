@@ -75,14 +75,9 @@ fn malformed_files_are_errors() {
             .what
             .contains("printable ASCII")
     );
-    let mut seed = 1u64;
+    let mut lcg = stack_prng::Lcg::new(1);
     for len in [0, 10, 256, 300, 1000, 20_000] {
-        let noise: Vec<u8> = (0..len)
-            .map(|_| {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
-                (seed >> 56) as u8
-            })
-            .collect();
+        let noise: Vec<u8> = (0..len).map(|_| (lcg.next_u64() >> 56) as u8).collect();
         assert!(EdfFile::parse(&noise, "noise.edf").is_err());
     }
     assert!(

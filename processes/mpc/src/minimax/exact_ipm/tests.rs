@@ -189,13 +189,8 @@ fn certificate_holds_on_sampled_disturbances() {
     let f = &g0 + &h * &det.mbar * &gz;
     let blocks = ctl.inverse_sqrt_blocks().to_vec();
     // Deterministic pseudo-random directions (an LCG), scaled onto each ellipsoid's boundary.
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut lcg = stack_prng::Lcg::new(12345u64);
+    let mut rnd = || lcg.symmetric();
     let mut worst: f64 = 0.0;
     let mut worst_u: f64 = 0.0;
     for _ in 0..2000 {

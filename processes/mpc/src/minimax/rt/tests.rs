@@ -110,13 +110,8 @@ fn gamma_and_first_input_match_cvxpy() {
 #[test]
 fn certificate_holds_for_sampled_disturbances() {
     let g = golden();
-    let mut seed = 7u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut lcg = stack_prng::Lcg::new(7u64);
+    let mut rnd = || lcg.symmetric();
     for c in g.cases.iter().take(6) {
         let ctl = controller(&g.model, c);
         let (s, d) = ctl.solve_detailed(&c.x0, &c.r).unwrap();
