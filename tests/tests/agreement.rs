@@ -107,3 +107,29 @@ fn the_dac_is_driven_only_through_its_node() {
     assert!(read > 50, "read {read} files");
     assert!(found.is_empty(), "{found:#?}");
 }
+
+/// The same for the plant: `stack-plant` and the wheelchair runner integrate, sample and sense
+/// the simulated chair only through `PlantNode::step`. (The simulated ODrive is a drive's
+/// protocol around the same simulator, not a plant process; the arm study drives `ArmSim`
+/// directly.)
+#[test]
+fn the_plant_is_driven_only_through_its_node() {
+    const STEP_ONLY: [&str; 3] = [".advance(", ".sense(", "plant.tick("];
+    let calls = |src: &str| -> Vec<String> {
+        src.lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
+            .map(|l| l.trim().to_string())
+            .collect()
+    };
+    let before = "        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {\n        let out = plant.tick(\n";
+    assert_eq!(calls(before).len(), 2, "the negative control");
+    for f in [
+        "processes/plant/src/main.rs",
+        "processes/scenario/src/lib.rs",
+    ] {
+        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
+        assert!(text.contains("PlantNode"), "{f} wires the plant node");
+        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
+    }
+}

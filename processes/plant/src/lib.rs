@@ -14,6 +14,7 @@
 //! `examples/`); swapping it in is a change of `processes.plant.binary` in the graph config.
 
 pub mod arm_sim;
+pub mod node;
 pub mod sensor;
 pub mod sim;
 pub mod simulated;

@@ -5,8 +5,10 @@
 //! the launcher retained; on SIGTERM it brakes to standstill before it ends.
 
 use stack_config::AnyConfig;
+use stack_ipc::node::{Node, Tick};
 use stack_ipc::{ActuatorCommand, CollisionEvent, PlantState, RangeScan, clock, signals};
 use stack_plant::arm_sim::ArmSim;
+use stack_plant::node::{PlantInputs, PlantNode};
 use stack_plant::sim::PlantSim;
 use stack_plant::simulated::SimulatedPlant;
 use stack_shell::{Joined, Loop, join, newest_valid};
@@ -30,6 +32,10 @@ fn main() {
 /// How long the plant brakes after a stop request before it ends regardless, ns.
 const SHUTDOWN_BRAKING_NS: u64 = 1_500_000_000;
 
+fn lp_period_s(rate_hz: f64) -> f64 {
+    clock::period_ns(rate_hz) as f64 * 1e-9
+}
+
 fn ms(v: f64) -> u64 {
     (v * 1e6) as u64
 }
@@ -50,10 +56,7 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_ag
     let mut collision_out = j.publisher::<CollisionEvent>();
     let mut scans_out = j.publisher::<RangeScan>();
     let mut lp = Loop::new(j, rate_hz);
-    let period_ns = lp.period_ns();
-    let dt = period_ns as f64 * 1e-9;
-    let mut last_cmd: Option<([f64; 2], u64)> = None;
-    let mut sim_ns: Option<u64> = None;
+    let mut node = PlantNode::new(plant, lp.period_ns(), j.epoch_ns);
     let mut stop_at: Option<u64> = None;
     let report = lp.run_until(|tick, stats| {
         let check = |c: &ActuatorCommand| {
@@ -64,49 +67,45 @@ fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_ag
         };
         // After a stop request no command is taken any more (one still in flight from a dying
         // DAC must not undo the braking, with or without the watchdog).
-        if let Some(u) = newest_valid(&actuator, stats, check).filter(|_| stop_at.is_none()) {
-            last_cmd = Some((u, tick.now_ns));
-        }
+        let command = newest_valid(&actuator, stats, check)
+            .filter(|_| stop_at.is_none())
+            .map(|u| (u, tick.now_ns));
         // Asked to stop: no more commands, the watchdog's brakes bring the robot to rest.
         if signals::stop_requested() && stop_at.is_none() {
             stop_at = Some(tick.now_ns);
-            last_cmd = None;
-            plant.shutdown();
+            node.stop();
         }
-        // Integrate up to this deadline in steps of the nominal period (catches up after overruns).
-        let from = *sim_ns.get_or_insert(tick.deadline_ns);
-        let mut at = from;
-        while at < tick.deadline_ns {
-            let t = j.scenario_time(at);
-            let age = last_cmd.map(|(u, rx)| (u, at.saturating_sub(rx) as f64 * 1e-9));
-            let events = plant.advance(t, dt, age.as_ref().map(|(u, a)| (u, *a)));
-            at += period_ns;
-            for mut ev in events {
-                ev.header.stamp_ns = at;
-                eprintln!(
-                    "{BIN}: collision #{} with obstacle {} at t = {:.2} s",
-                    ev.count,
-                    ev.obstacle,
-                    j.scenario_time(at)
-                );
-                let _ = collision_out.publish(ev);
-            }
+        let inputs = PlantInputs {
+            command: command.filter(|_| stop_at.is_none()),
+        };
+        let tick = Tick {
+            now_ns: tick.now_ns,
+            deadline_ns: tick.deadline_ns,
+            period_s: lp_period_s(rate_hz),
+        };
+        let out = node.step(inputs, tick);
+        for ev in out.collisions {
+            eprintln!(
+                "{BIN}: collision #{} with obstacle {} at t = {:.2} s",
+                ev.count,
+                ev.obstacle,
+                j.scenario_time(ev.header.stamp_ns)
+            );
+            let _ = collision_out.publish(ev);
         }
-        sim_ns = Some(at);
-        let mut s = plant.sample();
-        s.header.stamp_ns = tick.now_ns;
-        if let Err(e) = state_out.publish(s) {
+        if let Err(e) = state_out.publish(out.state) {
             eprintln!("{BIN}: {e}");
         }
-        if let Some(scan) = plant.sense(j.scenario_time(tick.now_ns), tick.now_ns)
+        if let Some(scan) = out.scan
             && let Err(e) = scans_out.publish(scan)
         {
             eprintln!("{BIN}: {e}");
         }
         let go_on = stop_at.is_none_or(|at| {
-            !plant.at_rest() && clock::monotonic_ns().saturating_sub(at) < SHUTDOWN_BRAKING_NS
+            !node.plant.at_rest() && clock::monotonic_ns().saturating_sub(at) < SHUTDOWN_BRAKING_NS
         });
-        (plant.counters(), go_on)
+        (node.plant.counters(), go_on)
     });
+    let plant = node.plant;
     eprintln!("{BIN}: {}; {report}", plant.exit_line());
 }

@@ -36,6 +36,8 @@ pub struct PlantSim {
     scan_period_s: f64,
     resumed: bool,
     shutting_down: bool,
+    /// The torques applied in the last tick (the command, saturated, or the brakes'), N m.
+    pub applied: [f64; 2],
 }
 
 /// What one tick produced.
@@ -85,6 +87,7 @@ impl PlantSim {
             scan_period_s: 1.0 / cfg.plant.range_sensor.rate_hz,
             resumed: false,
             shutting_down: false,
+            applied: [0.0; 2],
         }
     }
 
@@ -120,6 +123,7 @@ impl PlantSim {
                 )
             }
         };
+        self.applied = applied;
         self.state = wheelchair::rk4_step(&self.coeffs, &self.state, &applied, dt);
         let (clearance, contacts) =
             self.world

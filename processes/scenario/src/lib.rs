@@ -30,8 +30,8 @@ use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
 use stack_mpc::wheelchair::WheelchairPlanning;
+use stack_plant::node::{PlantInputs, PlantNode};
 use stack_plant::sim::PlantSim;
-use stack_plant::simulated::SimulatedPlant;
 
 const NS: u64 = 1_000_000_000;
 
@@ -254,7 +254,8 @@ pub fn run_profiled(
     keep_trace: bool,
     phases: Option<&mut Phases>,
 ) -> Result<ScenarioReport, MpcError> {
-    let mut plant = PlantSim::from_config(cfg);
+    let plant_ns = period_ns(cfg.plant.rate_hz);
+    let mut plant_node = PlantNode::new(PlantSim::from_config(cfg), plant_ns, 0);
     let mut planning = WheelchairPlanning::new(cfg);
     let mut solver = (planning.solver_factory())()?;
     let mut dac = DacNode::new(Guarded::new(
@@ -266,7 +267,6 @@ pub fn run_profiled(
     ));
     // What the DAC's latest-value subscribers hold between its ticks: the newest plan and scan.
     let mut dac_inputs = DacInputs::default();
-    let plant_ns = period_ns(cfg.plant.rate_hz);
     let dac_ns = period_ns(cfg.dac.rate_hz);
     let mpc_ns = period_ns(cfg.mpc.rate_hz);
     let bmi_ns = period_ns(cfg.bmi.rate_hz);
@@ -279,9 +279,9 @@ pub fn run_profiled(
         collisions: 0,
         min_clearance_m: None,
         evasions: 0,
-        max_y_m: plant.state[Y],
-        min_y_m: plant.state[Y],
-        final_state: WheelchairState::from_array(&plant.state),
+        max_y_m: plant_node.plant.state[Y],
+        min_y_m: plant_node.plant.state[Y],
+        final_state: WheelchairState::from_array(&plant_node.plant.state),
         tracking_cost: 0.0,
         input_cost: 0.0,
         max_abs_input_nm: 0.0,
@@ -305,7 +305,14 @@ pub fn run_profiled(
     let mut prev_applied: Option<[f64; 2]> = None;
     let mut v_hist: [Option<f64>; 2] = [None, None];
     let dt = plant_ns as f64 / NS as f64;
-    let mut last_cmd_ns: Option<u64> = None;
+    // The plant node's first step integrates nothing: the state and the scan at t = 0.
+    let start = Tick {
+        now_ns: 0,
+        deadline_ns: 0,
+        period_s: dt,
+    };
+    dac_inputs.scan = plant_node.step(PlantInputs::default(), start).scan;
+    let mut plant_inputs = PlantInputs::default();
     let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
     let mut now = 0u64;
     let mut ph = Phases::default();
@@ -324,7 +331,7 @@ pub fn run_profiled(
             ph.bmi += clock.lap();
         }
         if now >= next_mpc {
-            planning.observe(WheelchairState::from_array(&plant.state), now);
+            planning.observe(WheelchairState::from_array(&plant_node.plant.state), now);
             let before = planning.counters().evasions_started;
             if let Some(job) = planning.job(now, now) {
                 if planning.counters().evasions_started > before {
@@ -339,8 +346,8 @@ pub fn run_profiled(
                     });
                 }
                 let e = [
-                    plant.state[V] - job.refs[0][0],
-                    plant.state[OMEGA] - job.refs[0][1],
+                    plant_node.plant.state[V] - job.refs[0][0],
+                    plant_node.plant.state[OMEGA] - job.refs[0][1],
                 ];
                 report.tracking_cost += quad(q, &e);
                 current_ref = [job.refs[0][0], job.refs[0][1]];
@@ -348,7 +355,7 @@ pub fn run_profiled(
                 if keep_trace {
                     report.trace.push(TraceSample {
                         t: now as f64 / NS as f64,
-                        state: plant.state,
+                        state: plant_node.plant.state,
                         u,
                         reference: current_ref,
                     });
@@ -373,13 +380,10 @@ pub fn run_profiled(
             next_mpc += mpc_ns;
             ph.mpc_core += clock.lap();
         }
-        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {
-            dac_inputs.scan = Some(scan);
-        }
         ph.scan += clock.lap();
         if now >= next_dac {
             // The plant state is published every plant tick: the DAC reads the newest.
-            dac_inputs.state = Some([plant.state[V], plant.state[OMEGA]]);
+            dac_inputs.state = Some([plant_node.plant.state[V], plant_node.plant.state[OMEGA]]);
             let tick = Tick {
                 now_ns: now,
                 deadline_ns: now,
@@ -391,7 +395,7 @@ pub fn run_profiled(
             }
             if let Some(o) = step.command {
                 u = [o.u[0], o.u[1]];
-                last_cmd_ns = Some(now);
+                plant_inputs.command = Some((u, now));
                 report.dac_mode_ticks[o.mode as usize] += 1;
                 if keep_trace {
                     report.output.push((now as f64 / NS as f64, u, o.order));
@@ -405,27 +409,33 @@ pub fn run_profiled(
             next_dac += dac_ns;
             ph.dac += clock.lap();
         }
-        let age = last_cmd_ns.map(|at| (now - at) as f64 / NS as f64);
-        let out = plant.tick(
-            now as f64 / NS as f64,
-            plant_ns as f64 / NS as f64,
-            age.map(|a| (&u, a)),
-        );
+        now += plant_ns;
+        // One plant step up to the next tick: the state there and the scan due then, which the
+        // DAC takes at that tick (the runner's latest-value buffers).
+        let tick = Tick {
+            now_ns: now,
+            deadline_ns: now,
+            period_s: dt,
+        };
+        let step = plant_node.step(std::mem::take(&mut plant_inputs), tick);
+        if step.scan.is_some() {
+            dac_inputs.scan = step.scan;
+        }
         ph.plant += clock.lap();
+        let applied = plant_node.plant.applied;
         report.max_abs_input_nm = report
             .max_abs_input_nm
-            .max(out.applied[0].abs())
-            .max(out.applied[1].abs());
-        now += plant_ns;
+            .max(applied[0].abs())
+            .max(applied[1].abs());
         if let Some(p) = prev_applied {
             for i in 0..2 {
-                let du = (out.applied[i] - p[i]).abs();
+                let du = (applied[i] - p[i]).abs();
                 report.input_total_variation_nm += du;
                 report.peak_input_rate_nmps = report.peak_input_rate_nmps.max(du / dt);
             }
         }
-        prev_applied = Some(out.applied);
-        let v = plant.state[V];
+        prev_applied = Some(applied);
+        let v = plant_node.plant.state[V];
         if let [Some(v1), Some(v2)] = v_hist {
             report.peak_jerk_mps3 = report
                 .peak_jerk_mps3
@@ -433,29 +443,30 @@ pub fn run_profiled(
         }
         v_hist = [Some(v), v_hist[0]];
         let e = [
-            plant.state[V] - current_ref[0],
-            plant.state[OMEGA] - current_ref[1],
+            plant_node.plant.state[V] - current_ref[0],
+            plant_node.plant.state[OMEGA] - current_ref[1],
         ];
         report.tracking_cost_integral += quad(q, &e) * dt;
-        report.max_y_m = report.max_y_m.max(plant.state[Y]);
-        report.min_y_m = report.min_y_m.min(plant.state[Y]);
+        report.max_y_m = report.max_y_m.max(plant_node.plant.state[Y]);
+        report.min_y_m = report.min_y_m.min(plant_node.plant.state[Y]);
         ph.metrics += clock.lap();
     }
     if let Some(p) = phases {
         *p = ph;
     }
     report.evasions = planning.counters().evasions_started as u32;
-    report.collisions = plant.world.collisions;
-    report.min_clearance_m = plant
+    report.collisions = plant_node.plant.world.collisions;
+    report.min_clearance_m = plant_node
+        .plant
         .world
         .min_clearance
         .is_finite()
-        .then_some(plant.world.min_clearance);
-    report.final_state = WheelchairState::from_array(&plant.state);
+        .then_some(plant_node.plant.world.min_clearance);
+    report.final_state = WheelchairState::from_array(&plant_node.plant.state);
     let c = dac.counters();
     report.dac_order_counts = [c.order_m0, c.order_m1, c.order_m2];
     report.guard_stops = c.guard_stops;
-    report.watchdog_brakes = plant.watchdog_brakes;
+    report.watchdog_brakes = plant_node.plant.watchdog_brakes;
     Ok(report)
 }
 
