@@ -282,7 +282,7 @@ fn common_sections_are_validated_alike_for_both_scenarios() {
     }
 }
 
-/// Issue 12, defect 4: values that once panicked or hung the launcher and the plant are refused
+/// Values that would panic or hang the launcher and the plant are refused
 /// at load, naming the key and the range.
 #[test]
 fn numbers_that_no_loop_can_honour_are_refused() {

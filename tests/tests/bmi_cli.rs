@@ -123,7 +123,7 @@ fn bad_bmi_inputs_are_one_line_errors() {
     }
 }
 
-/// Issue 12, defects 4 and 5: EDF+ header fields that used to panic ("capacity overflow") or be
+/// EDF+ header fields that would panic ("capacity overflow") or be
 /// accepted (a 1.6e302 Hz recording, a physical range of 1e308, 160.5 samples per record) are
 /// one-line errors naming the file and the field.
 #[test]

@@ -135,7 +135,7 @@ fn a_new_launch_right_after_a_crash_works() {
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
-/// Issue 12, defect 2: no other process can drive the graph's command and state topics: a
+/// No other process can drive the graph's command and state topics: a
 /// second publisher on `plant/actuator`, `mpc/plan`, `plant/state` or `bmi/command` is refused
 /// while the graph runs (malformed and stale samples from the owner itself are covered by
 /// `stack fault`'s nan and stale faults).

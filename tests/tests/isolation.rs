@@ -1,4 +1,4 @@
-//! Issue 12, defects 1 and 3, through the real binaries: two graphs whose instance names are
+//! Through the real binaries: two graphs whose instance names are
 //! prefixes of each other run side by side in one root without touching each other; nothing a
 //! running graph creates is writable by others; a root others can write is refused.
 

@@ -1,4 +1,4 @@
-//! Issue 12: the graph under CPU stress. Busy loops load every core for the whole run; the
+//! The graph under CPU stress. Busy loops load every core for the whole run; the
 //! chair must still not collide (the guard and the watchdogs hold when the loops run late), and
 //! the lateness must be reported, not hidden: the summary carries the deadline misses per
 //! process and the DAC loop's lateness.

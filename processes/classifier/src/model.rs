@@ -917,7 +917,7 @@ mod tests {
                 .unwrap_err()
                 .contains("not a model file")
         );
-        // Issue 12, defect 5: a model whose fields are out of range is refused, naming the field.
+        // A model whose fields are out of range is refused, naming the field.
         let broken: [(&str, fn(&mut Model)); 5] = [
             ("scaler.scale", |m| m.scaler.scale[0] = 0.0),
             ("scaler.scale", |m| m.scaler.scale[1] = -2.0),

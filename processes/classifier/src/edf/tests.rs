@@ -162,7 +162,7 @@ fn all_s001_files_match_pyedflib() {
     }
 }
 
-/// Issue 12, defects 4 and 5: header fields and annotations that once panicked the readers
+/// Header fields and annotations that would panic the readers
 /// ("capacity overflow") or were accepted are refused, naming the field.
 #[test]
 fn out_of_range_header_fields_and_annotations_are_refused() {
