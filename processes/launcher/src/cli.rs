@@ -13,6 +13,89 @@ pub fn seconds(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `stack --help`'s two lists, each command with a line of its own (the whole description is
+/// `stack COMMAND --help`'s): running and operating a graph, then the lab's studies and design
+/// tools. A test holds them to the subcommands, each in exactly one list.
+pub const OPERATE: &[(&str, &str)] = &[
+    (
+        "launch",
+        "start the process graph of a config, supervise it, print a summary",
+    ),
+    ("check", "validate a config and find every process binary"),
+    (
+        "config",
+        "show a config as the processes read it, each value with its file",
+    ),
+    (
+        "top",
+        "the running graph, live: processes, topic rates, latencies",
+    ),
+    (
+        "fault",
+        "one injected fault, or the fault matrix, judged SAFE or UNSAFE",
+    ),
+    ("plot", "figures of a recording (stack launch --record)"),
+    ("replay", "publish a recording's topics again into a graph"),
+    ("deploy", "write the graph's systemd unit"),
+    (
+        "rt-check",
+        "the DAC loop's lateness with and without real-time settings",
+    ),
+    (
+        "iox2-config",
+        "let the upstream iox2 CLI see a graph instance",
+    ),
+];
+/// The lab's commands: the scenario runner's studies, the synthesis, the BMI.
+pub const STUDY: &[(&str, &str)] = &[
+    (
+        "simulate",
+        "the scenario on a simulated clock, its report as JSON",
+    ),
+    (
+        "mpc-step",
+        "one MPC step: gamma, the input plan, iterations, time",
+    ),
+    (
+        "dac-study",
+        "seed 000 §5: the adaptive DAC's orders and boundary rules",
+    ),
+    (
+        "robust-study",
+        "seed 000 §6: each controller over the plant's (l, c) box",
+    ),
+    ("sweep", "the runner over a grid of any numeric config keys"),
+    ("figures", "seed 000 Figs. 7-10"),
+    (
+        "synth",
+        "seed 001: design LQG, MPC and the Youla-robustified MPCs",
+    ),
+    (
+        "arm-study",
+        "seed 001 §5: frequency and time responses, Table 1",
+    ),
+    (
+        "bmi",
+        "train, evaluate and replay the EEG classifier; the closed loop",
+    ),
+];
+
+/// The command line with `stack --help` in the two lists of [`OPERATE`] and [`STUDY`].
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    let list = |cmds: &[(&str, &str)]| -> String {
+        cmds.iter()
+            .map(|(n, what)| format!("  {n:<13} {what}\n"))
+            .collect()
+    };
+    let template = format!(
+        "{{about-with-newline}}\n{{usage-heading}} {{usage}}\n\nOperate a graph:\n{}\nStudy and design:\n{}\n  help          the whole description and every flag of a command (also COMMAND --help)\n\nOptions:\n{{options}}\n",
+        list(OPERATE),
+        list(STUDY)
+    );
+    Cli::command().help_template(template)
+}
+
 /// The longest run any command takes, s (a day).
 pub const MAX_SECONDS: f64 = 86_400.0;
 
@@ -469,4 +552,35 @@ pub enum Command {
         #[arg(long)]
         instance: Option<String>,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every subcommand stands in exactly one of the help's two lists, so a new command cannot
+    /// be left out of `stack --help`.
+    #[test]
+    fn the_help_lists_every_command_once() {
+        use clap::CommandFactory;
+        let all: Vec<String> = Cli::command()
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .collect();
+        for n in &all {
+            let times = OPERATE.iter().chain(STUDY).filter(|(m, _)| m == n).count();
+            assert_eq!(times, 1, "{n} is listed {times} times");
+        }
+        for (n, _) in OPERATE.iter().chain(STUDY) {
+            assert!(all.iter().any(|a| a == n), "{n} is no subcommand");
+        }
+        let help = command().render_help().to_string();
+        let (ops, lab) = (
+            help.find("Operate a graph:").unwrap(),
+            help.find("Study and design:").unwrap(),
+        );
+        assert!(ops < help.find("  launch ").unwrap() && lab < help.find("  simulate ").unwrap());
+        assert!(help.find("  deploy ").unwrap() < lab && help.find("  bmi ").unwrap() > lab);
+        assert!(help.lines().all(|l| l.chars().count() <= 90), "{help}");
+    }
 }

@@ -23,7 +23,6 @@ mod supervisor;
 mod sweep_cmd;
 mod top;
 
-use clap::Parser;
 use cli::{BmiCommand, Cli, Command, ConfigCommand};
 use stack_config::{AnyConfig, ArmConfig, WheelchairConfig};
 use std::path::{Path, PathBuf};
@@ -355,7 +354,10 @@ fn main() {
     // The solver commands (mpc-step, simulate, the studies) keep freed memory as the graph's
     // processes do, so their figures are the loop's.
     stack_shell::memory::keep_freed_memory();
-    match run(Cli::parse().command) {
+    let matches = cli::command().get_matches();
+    let cli =
+        <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match run(cli.command) {
         Ok(code) => std::process::exit(code),
         Err(msg) => {
             eprintln!("stack: error: {msg}");
