@@ -153,7 +153,9 @@ impl TestGraph {
     /// `stack bmi train --edf <edf> --out <root>/model.json --step-ms 400` (windows every 400 ms
     /// keep debug-build tests short; the procedure is the same); the output and the model path.
     pub fn train_model(&self, edf: &Path) -> (Output, PathBuf) {
-        let model = self.root.join("model.json");
+        // In a folder that does not exist yet, as the shipped configs' target/models/: the
+        // command makes it.
+        let model = self.root.join("models").join("model.json");
         let args = [
             "bmi",
             "train",

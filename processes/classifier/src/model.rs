@@ -111,9 +111,26 @@ impl Model {
     }
 
     /// Writes the model as JSON.
+    /// Writes the model to `path`, making its folder if needed (the shipped EEG configs read
+    /// `target/models/`), through a temporary file and a rename: never half a model.
     pub fn save(&self, path: &Path) -> Result<(), String> {
         let text = serde_json::to_string(self).map_err(|e| e.to_string())?;
-        std::fs::write(path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+        let err = |e: std::io::Error| format!("{}: cannot write: {e}", path.display());
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(err)?;
+        }
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let tmp = path.with_file_name(format!(
+            ".{}.tmp-{}",
+            name.unwrap_or_default(),
+            std::process::id()
+        ));
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, path))
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                err(e)
+            })
     }
 
     /// Reads a model, checking its version and every field.

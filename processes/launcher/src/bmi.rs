@@ -39,6 +39,12 @@ pub fn train_cmd(
     features: &str,
 ) -> Result<i32, String> {
     let files = check_files(edf)?;
+    // The model's folder is made and the file checked writable now, not after the training.
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("--out {}: cannot create: {e}", dir.display()))?;
+    }
+    crate::output::check_writable("--out", out)?;
     let family = Family::parse(features)?;
     let adaptation = match adapt_tau_s {
         None => Adaptation::Global,

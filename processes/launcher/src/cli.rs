@@ -424,7 +424,8 @@ pub enum Command {
         /// Override ipc.root.
         #[arg(long)]
         ipc_root: Option<String>,
-        /// One view, then exit (exit 1 if no process was seen).
+        /// One view, then exit: 0 when a process was seen, 1 when the instance's services exist
+        /// but no process answered, 2 when nothing of the instance is there.
         #[arg(long)]
         once: bool,
         /// With --once: print JSON.
