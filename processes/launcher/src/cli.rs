@@ -239,320 +239,392 @@ pub enum BmiCommand {
 #[derive(Subcommand)]
 pub enum Command {
     /// Start every process of the graph, supervise it, stop it cleanly and print a summary.
-    Launch {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Stop after this many seconds (default: graph.duration_s, else until Ctrl-C).
-        #[arg(long, value_parser = seconds)]
-        duration: Option<f64>,
-        /// Also write the summary as JSON to this file.
-        #[arg(long)]
-        summary_json: Option<PathBuf>,
-        /// Override ipc.instance (graph instance prefix).
-        #[arg(long)]
-        instance: Option<String>,
-        /// Override ipc.root (iceoryx2 root directory).
-        #[arg(long)]
-        ipc_root: Option<String>,
-        /// Record every topic to this MCAP file (adds the process `recorder`; over
-        /// `[recorder] path`).
-        #[arg(long)]
-        record: Option<PathBuf>,
-    },
+    Launch(LaunchArgs),
     /// Run the scenario in-process on a simulated clock (no IPC) and print its report as JSON.
-    Simulate {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Simulated seconds (default: graph.duration_s, else 20).
-        #[arg(long, value_parser = seconds)]
-        duration: Option<f64>,
-        /// Include the trajectory (one sample per MPC period).
-        #[arg(long)]
-        trace: bool,
-    },
+    Simulate(SimulateArgs),
     /// The adaptive DAC study: orders [0] / [0,1] / [0,1,2] / [1] / [2] x boundary rules on the
     /// same manoeuvre (scenario runner); prints a Markdown table and writes SVG figures.
-    DacStudy {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Simulated seconds (default: graph.duration_s, else 20).
-        #[arg(long, value_parser = seconds)]
-        duration: Option<f64>,
-        /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
-        #[arg(long, default_value = "target/figures")]
-        out: PathBuf,
-    },
+    DacStudy(DacStudyArgs),
     /// The robustness study of seed 000 §6: each controller over a 5 x 5 grid of the plant's true
     /// (l, c) (scenario runner); prints a Markdown table.
-    RobustStudy {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Simulated seconds per run (default: graph.duration_s, else 20).
-        #[arg(long, value_parser = seconds)]
-        duration: Option<f64>,
-        /// Grid points per axis.
-        #[arg(long, default_value_t = 5)]
-        grid: usize,
-        /// Also compare at this horizon including minimax-exact (the slow one: ~45 ms per step
-        /// at N = 10 in a release build, ~11 s per case of 200 steps); 0 skips it.
-        #[arg(long, default_value_t = 0)]
-        exact_horizon: usize,
-        /// Run the minimax rows once per scale of their disturbance bound, e.g. 1,0.3,0.1, each
-        /// in 1e-6..=1e3 (it replaces `mpc.minimax.disturbance_scale`; default: the config's):
-        /// what the bound's pessimism costs each robust controller. The nominal rows run once.
-        #[arg(long, value_delimiter = ',')]
-        disturbance_scale: Vec<f64>,
-        /// Write the table and the per-point results (JSON) into this directory.
-        #[arg(long, default_value = "target/figures")]
-        out: PathBuf,
-    },
+    RobustStudy(RobustStudyArgs),
     /// Solve one MPC step and print gamma, the whole input plan, status, iterations and solve time.
-    MpcStep {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Measured state "v,omega" (default 0,0); the chair is at its initial pose on the path.
-        #[arg(long)]
-        state: Option<String>,
-        /// Controller (default: the config's).
-        #[arg(long)]
-        controller: Option<String>,
-        /// Horizon (default: the config's).
-        #[arg(long)]
-        horizon: Option<usize>,
-        /// Print JSON (default: a short text summary).
-        #[arg(long)]
-        json: bool,
-    },
+    MpcStep(MpcStepArgs),
     /// Seed 001: design LQG, MPC0, RMPC0, RMPC1, RMPC1r for the flexible arm from the graph config
     /// and write the controller file the mpc process loads (synth.controller_file).
-    Synth {
-        /// Flexible-arm graph config.
-        config: PathBuf,
-        /// Write the controller file here instead of synth.controller_file.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Print Clarabel's iteration log.
-        #[arg(long)]
-        verbose: bool,
-    },
+    Synth(SynthArgs),
     /// Seed 001 §5 on this model: frequency analysis (Fig. 6-8, 11), nonlinear step and
     /// disturbance responses (Fig. 9-10), structured robustness (Table 1); SVG figures and tables.
-    ArmStudy {
-        /// Flexible-arm graph config.
-        config: PathBuf,
-        /// Controller file (default: synth.controller_file).
-        #[arg(long)]
-        controllers: Option<PathBuf>,
-        /// Directory for arm_study.md and the figures.
-        #[arg(long, default_value = "target/figures")]
-        out: PathBuf,
-        /// Simulated seconds per nonlinear run.
-        #[arg(long, default_value_t = 5.0, value_parser = seconds)]
-        duration: f64,
-    },
+    ArmStudy(ArmStudyArgs),
     /// The BMI classifier: train a model from EDF files, or evaluate one.
-    Bmi {
-        #[command(subcommand)]
-        command: BmiCommand,
-    },
+    Bmi(BmiArgs),
     /// Run the graph with one injected fault and judge it SAFE or UNSAFE; with --matrix, every
     /// process x every fault x --seeds random times inside the evasion manoeuvre.
-    Fault {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// The victim: a process of the config, or `launcher`.
-        #[arg(long, required_unless_present = "matrix")]
-        process: Option<String>,
-        /// kill | stop:MS | nan | stale | flood | rogue.
-        #[arg(long, required_unless_present = "matrix")]
-        fault: Option<String>,
-        /// Scenario time of the fault, s (default: drawn from --seed inside the evasion).
-        #[arg(long)]
-        at: Option<f64>,
-        /// How long nan / stale / flood samples or a rogue publisher last, s.
-        #[arg(long = "for", default_value_t = 1.0)]
-        for_s: f64,
-        /// Seconds per run.
-        #[arg(long, default_value_t = 14.0, value_parser = seconds)]
-        duration: f64,
-        /// Seed of the random fault times.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Write the run's outcome (the launcher's summary, the fault, when it was applied, what
-        /// the observer saw, the verdict) as JSON.
-        #[arg(long)]
-        summary_json: Option<PathBuf>,
-        /// Every process x every fault.
-        #[arg(long)]
-        matrix: bool,
-        /// Random times per matrix cell.
-        #[arg(long, default_value_t = 1)]
-        seeds: u32,
-        /// Matrix runs at once.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        /// Only these cells: `process`, `fault` or `process:fault`, comma-separated.
-        #[arg(long, value_delimiter = ',')]
-        only: Vec<String>,
-        /// The matrix's `stop:MS`.
-        #[arg(long, default_value_t = 3000)]
-        stop_ms: u64,
-        /// Scenario window of the fault times "A,B", s (default: the scripted evasion).
-        #[arg(long)]
-        window: Option<String>,
-        /// Write the matrix (every run) as JSON.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Directory of the runs' logs (default: a folder in the system's temp dir).
-        #[arg(long)]
-        logs: Option<PathBuf>,
-        /// Instance prefix of the runs (default: fault<pid>).
-        #[arg(long)]
-        instance: Option<String>,
-        /// Override ipc.root.
-        #[arg(long)]
-        ipc_root: Option<String>,
-    },
+    Fault(FaultArgs),
     /// The running graph, live: processes from their heartbeats, topics with rate, newest
     /// sample's age and stamp-to-receipt latency.
-    Top {
-        /// Graph config whose ipc.instance / ipc.root to watch (default: the built-in one).
-        config: Option<PathBuf>,
-        /// Override ipc.instance.
-        #[arg(long)]
-        instance: Option<String>,
-        /// Override ipc.root.
-        #[arg(long)]
-        ipc_root: Option<String>,
-        /// One view, then exit: 0 when a process was seen, 1 when the instance's services exist
-        /// but no process answered, 2 when nothing of the instance is there.
-        #[arg(long)]
-        once: bool,
-        /// With --once: print JSON.
-        #[arg(long)]
-        json: bool,
-        /// Seconds per view.
-        #[arg(long, default_value_t = 1.0)]
-        window: f64,
-    },
+    Top(TopArgs),
     /// Write the iceoryx2 config file that lets the upstream `iox2` CLI see a graph instance
     /// (`iox2 service list` / `iox2 service hz` read ./config/iceoryx2.toml).
-    Iox2Config {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Override ipc.instance.
-        #[arg(long)]
-        instance: Option<String>,
-        /// Override ipc.root.
-        #[arg(long)]
-        ipc_root: Option<String>,
-        /// Where to write it.
-        #[arg(long, default_value = "config/iceoryx2.toml")]
-        out: PathBuf,
-    },
+    Iox2Config(Iox2ConfigArgs),
     /// The scenario runner over a grid of config keys (`l` and `c` are the true plant's
     /// half-track and friction; any numeric key by dotted path, `world.obstacles.0.y_m`), every
     /// case for every controller, in parallel; writes sweep.md, sweep.csv and figures.
-    Sweep {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// KEY=LO:HI:N[,KEY=LO:HI:N...] (N values, ends included) or KEY=V.
-        #[arg(long, default_value = "l=0.08:0.12:5,c=0.03:0.07:5")]
-        grid: String,
-        /// KEY=VALUE written into every case (a TOML value; `world.obstacles.1={x_m = 11.0,
-        /// y_m = 0.3, radius_m = 0.4}` appends an obstacle).
-        #[arg(long = "set")]
-        sets: Vec<String>,
-        /// Controllers, comma-separated: nominal, minimax-rt, minimax-exact.
-        #[arg(long, value_delimiter = ',', default_value = "nominal,minimax-rt")]
-        controller: Vec<String>,
-        /// Simulated seconds per run (default: graph.duration_s, else 20).
-        #[arg(long, value_parser = seconds)]
-        duration: Option<f64>,
-        /// Output directory.
-        #[arg(long, default_value = "target/sweep")]
-        out: PathBuf,
-        /// Runs at once (0: all cores).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-    },
+    Sweep(SweepArgs),
     /// Seed 000 Figs. 7-10 on this model: one obstacle of two sizes and two obstacles, nominal
     /// and minimax-rt MPC over the (l, c) box; figures and the table into --out.
-    Figures {
-        /// Graph config (default: the built-in config/wheelchair.toml).
-        config: Option<PathBuf>,
-        /// Grid points per axis of the (l, c) box.
-        #[arg(long, default_value_t = 5)]
-        grid: usize,
-        /// Simulated seconds per run.
-        #[arg(long, default_value_t = 20.0, value_parser = seconds)]
-        duration: f64,
-        /// Output directory.
-        #[arg(long, default_value = "target/figures/seed000")]
-        out: PathBuf,
-        /// Runs at once (0: all cores).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-    },
+    Figures(FiguresArgs),
     /// Figures of a recording (`stack launch --record RUN.mcap`): the C.G. trajectory with the
     /// obstacles, the reference path and the guard's stops; v, ω, torques, the DAC's order and
     /// mode; the BMI decisions; the solver's time per plan; for the arm q, set-point, torques.
-    Plot {
-        /// The MCAP file.
-        run: PathBuf,
-        /// Graph config for the obstacles and the reference path (default: the recording's).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Output directory (SVG and PNG of every figure).
-        #[arg(long, default_value = "target/plots")]
-        out: PathBuf,
-    },
+    Plot(PlotArgs),
     /// Publish a recording's topics (stack launch --record) again into a graph instance at their
     /// recorded times, e.g. a recorded plan stream into a graph without the MPC.
-    Replay {
-        /// The MCAP file.
-        file: PathBuf,
-        /// Only these topics, comma-separated (e.g. mpc/plan,bmi/command); default all.
-        #[arg(long, value_delimiter = ',')]
-        topics: Vec<String>,
-        /// Playback speed (times inside the samples move with it; durations do not).
-        #[arg(long, default_value_t = 1.0)]
-        speed: f64,
-        /// Graph config whose ipc.instance / ipc.root to publish into (default: the built-in one).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Override ipc.instance.
-        #[arg(long)]
-        instance: Option<String>,
-        /// Override ipc.root.
-        #[arg(long)]
-        ipc_root: Option<String>,
-    },
+    Replay(ReplayArgs),
     /// A graph config as the processes read it: `show` prints an overlay merged with its bases
     /// (`extends`), every value with the file it came from.
-    Config {
-        #[command(subcommand)]
-        command: ConfigCommand,
-    },
+    Config(ConfigArgs),
     /// Validate a graph config (and that every process binary can be found).
-    Check {
-        /// Graph config.
-        config: PathBuf,
-    },
+    Check(CheckArgs),
     /// The DAC loop's lateness with and without the config's real-time settings, the graph
     /// launched twice under the same CPU stress.
     RtCheck(crate::rt_check::Options),
     /// Write deployment files for a graph: `--systemd DIR` writes its service unit and a README.
-    Deploy {
-        /// Graph config.
-        config: PathBuf,
-        /// Folder for the systemd unit.
-        #[arg(long)]
-        systemd: PathBuf,
-        /// Override ipc.instance (names the unit `stack-<instance>.service`).
-        #[arg(long)]
-        instance: Option<String>,
-    },
+    Deploy(DeployArgs),
+}
+
+/// The arguments of `stack launch`.
+#[derive(clap::Args)]
+pub struct LaunchArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Stop after this many seconds (default: graph.duration_s, else until Ctrl-C).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// Also write the summary as JSON to this file.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// Override ipc.instance (graph instance prefix).
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Override ipc.root (iceoryx2 root directory).
+    #[arg(long)]
+    pub ipc_root: Option<String>,
+    /// Record every topic to this MCAP file (adds the process `recorder`; over
+    /// `[recorder] path`).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+/// The arguments of `stack simulate`.
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Simulated seconds (default: graph.duration_s, else 20).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// Include the trajectory (one sample per MPC period).
+    #[arg(long)]
+    pub trace: bool,
+}
+
+/// The arguments of `stack dac-study`.
+#[derive(clap::Args)]
+pub struct DacStudyArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Simulated seconds (default: graph.duration_s, else 20).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// Directory for dac_study.md, dac_sampling_functions.svg, dac_waveforms.svg.
+    #[arg(long, default_value = "target/figures")]
+    pub out: PathBuf,
+}
+
+/// The arguments of `stack robust-study`.
+#[derive(clap::Args)]
+pub struct RobustStudyArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Simulated seconds per run (default: graph.duration_s, else 20).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// Grid points per axis.
+    #[arg(long, default_value_t = 5)]
+    pub grid: usize,
+    /// Also compare at this horizon including minimax-exact (the slow one: ~45 ms per step
+    /// at N = 10 in a release build, ~11 s per case of 200 steps); 0 skips it.
+    #[arg(long, default_value_t = 0)]
+    pub exact_horizon: usize,
+    /// Run the minimax rows once per scale of their disturbance bound, e.g. 1,0.3,0.1, each
+    /// in 1e-6..=1e3 (it replaces `mpc.minimax.disturbance_scale`; default: the config's):
+    /// what the bound's pessimism costs each robust controller. The nominal rows run once.
+    #[arg(long, value_delimiter = ',')]
+    pub disturbance_scale: Vec<f64>,
+    /// Write the table and the per-point results (JSON) into this directory.
+    #[arg(long, default_value = "target/figures")]
+    pub out: PathBuf,
+}
+
+/// The arguments of `stack mpc-step`.
+#[derive(clap::Args)]
+pub struct MpcStepArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Measured state "v,omega" (default 0,0); the chair is at its initial pose on the path.
+    #[arg(long)]
+    pub state: Option<String>,
+    /// Controller (default: the config's).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Horizon (default: the config's).
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// Print JSON (default: a short text summary).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The arguments of `stack synth`.
+#[derive(clap::Args)]
+pub struct SynthArgs {
+    /// Flexible-arm graph config.
+    pub config: PathBuf,
+    /// Write the controller file here instead of synth.controller_file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print Clarabel's iteration log.
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+/// The arguments of `stack arm-study`.
+#[derive(clap::Args)]
+pub struct ArmStudyArgs {
+    /// Flexible-arm graph config.
+    pub config: PathBuf,
+    /// Controller file (default: synth.controller_file).
+    #[arg(long)]
+    pub controllers: Option<PathBuf>,
+    /// Directory for arm_study.md and the figures.
+    #[arg(long, default_value = "target/figures")]
+    pub out: PathBuf,
+    /// Simulated seconds per nonlinear run.
+    #[arg(long, default_value_t = 5.0, value_parser = seconds)]
+    pub duration: f64,
+}
+
+/// The arguments of `stack bmi`.
+#[derive(clap::Args)]
+pub struct BmiArgs {
+    #[command(subcommand)]
+    pub command: BmiCommand,
+}
+
+/// The arguments of `stack fault`.
+#[derive(clap::Args)]
+pub struct FaultArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// The victim: a process of the config, or `launcher`.
+    #[arg(long, required_unless_present = "matrix")]
+    pub process: Option<String>,
+    /// kill | stop:MS | nan | stale | flood | rogue.
+    #[arg(long, required_unless_present = "matrix")]
+    pub fault: Option<String>,
+    /// Scenario time of the fault, s (default: drawn from --seed inside the evasion).
+    #[arg(long)]
+    pub at: Option<f64>,
+    /// How long nan / stale / flood samples or a rogue publisher last, s.
+    #[arg(long = "for", default_value_t = 1.0)]
+    pub for_s: f64,
+    /// Seconds per run.
+    #[arg(long, default_value_t = 14.0, value_parser = seconds)]
+    pub duration: f64,
+    /// Seed of the random fault times.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the run's outcome (the launcher's summary, the fault, when it was applied, what
+    /// the observer saw, the verdict) as JSON.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// Every process x every fault.
+    #[arg(long)]
+    pub matrix: bool,
+    /// Random times per matrix cell.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u32,
+    /// Matrix runs at once.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Only these cells: `process`, `fault` or `process:fault`, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// The matrix's `stop:MS`.
+    #[arg(long, default_value_t = 3000)]
+    pub stop_ms: u64,
+    /// Scenario window of the fault times "A,B", s (default: the scripted evasion).
+    #[arg(long)]
+    pub window: Option<String>,
+    /// Write the matrix (every run) as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Directory of the runs' logs (default: a folder in the system's temp dir).
+    #[arg(long)]
+    pub logs: Option<PathBuf>,
+    /// Instance prefix of the runs (default: fault<pid>).
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Override ipc.root.
+    #[arg(long)]
+    pub ipc_root: Option<String>,
+}
+
+/// The arguments of `stack top`.
+#[derive(clap::Args)]
+pub struct TopArgs {
+    /// Graph config whose ipc.instance / ipc.root to watch (default: the built-in one).
+    pub config: Option<PathBuf>,
+    /// Override ipc.instance.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Override ipc.root.
+    #[arg(long)]
+    pub ipc_root: Option<String>,
+    /// One view, then exit: 0 when a process was seen, 1 when the instance's services exist
+    /// but no process answered, 2 when nothing of the instance is there.
+    #[arg(long)]
+    pub once: bool,
+    /// With --once: print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Seconds per view.
+    #[arg(long, default_value_t = 1.0)]
+    pub window: f64,
+}
+
+/// The arguments of `stack iox2-config`.
+#[derive(clap::Args)]
+pub struct Iox2ConfigArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Override ipc.instance.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Override ipc.root.
+    #[arg(long)]
+    pub ipc_root: Option<String>,
+    /// Where to write it.
+    #[arg(long, default_value = "config/iceoryx2.toml")]
+    pub out: PathBuf,
+}
+
+/// The arguments of `stack sweep`.
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// KEY=LO:HI:N[,KEY=LO:HI:N...] (N values, ends included) or KEY=V.
+    #[arg(long, default_value = "l=0.08:0.12:5,c=0.03:0.07:5")]
+    pub grid: String,
+    /// KEY=VALUE written into every case (a TOML value; `world.obstacles.1={x_m = 11.0,
+    /// y_m = 0.3, radius_m = 0.4}` appends an obstacle).
+    #[arg(long = "set")]
+    pub sets: Vec<String>,
+    /// Controllers, comma-separated: nominal, minimax-rt, minimax-exact.
+    #[arg(long, value_delimiter = ',', default_value = "nominal,minimax-rt")]
+    pub controller: Vec<String>,
+    /// Simulated seconds per run (default: graph.duration_s, else 20).
+    #[arg(long, value_parser = seconds)]
+    pub duration: Option<f64>,
+    /// Output directory.
+    #[arg(long, default_value = "target/sweep")]
+    pub out: PathBuf,
+    /// Runs at once (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+}
+
+/// The arguments of `stack figures`.
+#[derive(clap::Args)]
+pub struct FiguresArgs {
+    /// Graph config (default: the built-in config/wheelchair.toml).
+    pub config: Option<PathBuf>,
+    /// Grid points per axis of the (l, c) box.
+    #[arg(long, default_value_t = 5)]
+    pub grid: usize,
+    /// Simulated seconds per run.
+    #[arg(long, default_value_t = 20.0, value_parser = seconds)]
+    pub duration: f64,
+    /// Output directory.
+    #[arg(long, default_value = "target/figures/seed000")]
+    pub out: PathBuf,
+    /// Runs at once (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+}
+
+/// The arguments of `stack plot`.
+#[derive(clap::Args)]
+pub struct PlotArgs {
+    /// The MCAP file.
+    pub run: PathBuf,
+    /// Graph config for the obstacles and the reference path (default: the recording's).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory (SVG and PNG of every figure).
+    #[arg(long, default_value = "target/plots")]
+    pub out: PathBuf,
+}
+
+/// The arguments of `stack replay`.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// The MCAP file.
+    pub file: PathBuf,
+    /// Only these topics, comma-separated (e.g. mpc/plan,bmi/command); default all.
+    #[arg(long, value_delimiter = ',')]
+    pub topics: Vec<String>,
+    /// Playback speed (times inside the samples move with it; durations do not).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Graph config whose ipc.instance / ipc.root to publish into (default: the built-in one).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override ipc.instance.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Override ipc.root.
+    #[arg(long)]
+    pub ipc_root: Option<String>,
+}
+
+/// The arguments of `stack config`.
+#[derive(clap::Args)]
+pub struct ConfigArgs {
+    #[command(subcommand)]
+    pub command: ConfigCommand,
+}
+
+/// The arguments of `stack check`.
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// Graph config.
+    pub config: PathBuf,
+}
+
+/// The arguments of `stack deploy`.
+#[derive(clap::Args)]
+pub struct DeployArgs {
+    /// Graph config.
+    pub config: PathBuf,
+    /// Folder for the systemd unit.
+    #[arg(long)]
+    pub systemd: PathBuf,
+    /// Override ipc.instance (names the unit `stack-<instance>.service`).
+    #[arg(long)]
+    pub instance: Option<String>,
 }
 
 #[cfg(test)]
