@@ -48,7 +48,7 @@ fn open(link: &Path, j: &Joined) -> Pty {
 fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
     let link = Path::new(&o.port);
     let mut pty = Some(open(link, j));
-    let mut plant = PlantSim::from_config(c);
+    let mut plant = PlantSim::from_sections(&c.model, &c.plant, &c.world);
     // The encoders turn with the true wheels: the true half track, the driver's gear and signs.
     let geo = Geometry {
         wheel_radius: c.model.wheel_radius_m,

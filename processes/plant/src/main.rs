@@ -20,7 +20,12 @@ fn main() {
     match &j.scenario {
         AnyConfig::Wheelchair(c) => {
             let max_age = ms(c.plant.watchdog_ms);
-            run(&j, PlantSim::from_config(c), c.plant.rate_hz, max_age)
+            run(
+                &j,
+                PlantSim::from_sections(&c.model, &c.plant, &c.world),
+                c.plant.rate_hz,
+                max_age,
+            )
         }
         AnyConfig::FlexibleArm(c) => {
             let max_age = ms(c.plant.watchdog_ms);

@@ -121,7 +121,11 @@ mod tests {
 
     fn node() -> PlantNode<PlantSim> {
         let cfg = stack_config::default_wheelchair();
-        PlantNode::new(PlantSim::from_config(&cfg), MS, 0)
+        PlantNode::new(
+            PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world),
+            MS,
+            0,
+        )
     }
 
     /// The first step integrates nothing; a late step catches up in periods; a command drives

@@ -4,7 +4,7 @@
 use crate::sensor::RangeSensor;
 use crate::simulated::SimulatedPlant;
 use crate::world::{Contact, World};
-use stack_config::WheelchairConfig;
+use stack_config::{PlantSection, WheelchairModel, WorldSection};
 use stack_ipc::{CollisionEvent, PlantCounters, PlantState, RangeScan, WheelchairState};
 use stack_model::wheelchair::{self, Coefficients, Params, State};
 
@@ -52,29 +52,33 @@ pub struct TickOutput {
 }
 
 impl PlantSim {
-    /// The plant of `cfg`: nominal model with the true (l, c) of `[plant]`.
-    pub fn from_config(cfg: &WheelchairConfig) -> Self {
-        let p = Params::from(&cfg.model)
-            .with_perturbation(cfg.plant.true_half_track_m, cfg.plant.true_friction);
-        let pose = cfg.plant.initial_pose;
+    /// The plant of `[plant]` in the world of `[world]`: the nominal `[model]` with the true
+    /// (l, c) of `[plant]`.
+    pub fn from_sections(
+        model: &WheelchairModel,
+        plant: &PlantSection,
+        world: &WorldSection,
+    ) -> Self {
+        let p = Params::from(model).with_perturbation(plant.true_half_track_m, plant.true_friction);
+        let pose = plant.initial_pose;
         Self::new(
             p,
             [0.0, 0.0, pose[0], pose[1], pose[2]],
-            World::new(cfg.world.obstacles.clone(), cfg.plant.chair_radius_m),
-            cfg,
+            World::new(world.obstacles.clone(), plant.chair_radius_m),
+            plant,
         )
     }
 
     /// A plant with explicit true parameters and initial state.
-    pub fn new(true_params: Params, initial: State, world: World, cfg: &WheelchairConfig) -> Self {
+    pub fn new(true_params: Params, initial: State, world: World, plant: &PlantSection) -> Self {
         Self {
             coeffs: true_params.coefficients(),
             state: initial,
             world,
-            torque_limit: cfg.plant.torque_limit_nm,
-            brake_torque: cfg.plant.brake_torque_nm,
-            watchdog_s: if cfg.plant.watchdog_enabled {
-                cfg.plant.watchdog_ms * 1e-3
+            torque_limit: plant.torque_limit_nm,
+            brake_torque: plant.brake_torque_nm,
+            watchdog_s: if plant.watchdog_enabled {
+                plant.watchdog_ms * 1e-3
             } else {
                 f64::INFINITY
             },
@@ -82,9 +86,9 @@ impl PlantSim {
             watchdog_ticks: 0,
             clearance: f64::INFINITY,
             watchdog_brakes: 0,
-            sensor: RangeSensor::new(cfg.plant.range_sensor),
+            sensor: RangeSensor::new(plant.range_sensor),
             next_scan_s: 0.0,
-            scan_period_s: 1.0 / cfg.plant.range_sensor.rate_hz,
+            scan_period_s: 1.0 / plant.range_sensor.rate_hz,
             resumed: false,
             shutting_down: false,
             applied: [0.0; 2],
@@ -230,7 +234,7 @@ mod tests {
     #[test]
     fn watchdog_brakes_to_standstill_without_commands() {
         let cfg = stack_config::default_wheelchair();
-        let mut p = PlantSim::from_config(&cfg);
+        let mut p = PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world);
         p.state[0] = 1.0;
         p.state[1] = 0.3;
         // Fresh command: no braking.
@@ -247,7 +251,7 @@ mod tests {
             p.state
         );
         // Never any command: also braking.
-        let mut q = PlantSim::from_config(&cfg);
+        let mut q = PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world);
         q.tick(0.0, 1e-3, None);
         assert!(q.braking);
     }
@@ -257,7 +261,7 @@ mod tests {
     fn a_disabled_watchdog_holds_the_last_command() {
         let mut cfg = stack_config::default_wheelchair();
         cfg.plant.watchdog_enabled = false;
-        let mut p = PlantSim::from_config(&cfg);
+        let mut p = PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world);
         let out = p.tick(0.0, 1e-3, Some((&[5.0, 5.0], 10.0)));
         assert!(!p.braking);
         assert_eq!(out.applied, [5.0, 5.0]);
@@ -266,7 +270,7 @@ mod tests {
     #[test]
     fn torques_are_saturated() {
         let cfg = stack_config::default_wheelchair();
-        let mut p = PlantSim::from_config(&cfg);
+        let mut p = PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world);
         let out = p.tick(0.0, 1e-3, Some((&[100.0, -100.0], 0.0)));
         assert_eq!(out.applied, [30.0, -30.0]);
     }

@@ -255,7 +255,11 @@ pub fn run_profiled(
     phases: Option<&mut Phases>,
 ) -> Result<ScenarioReport, MpcError> {
     let plant_ns = period_ns(cfg.plant.rate_hz);
-    let mut plant_node = PlantNode::new(PlantSim::from_config(cfg), plant_ns, 0);
+    let mut plant_node = PlantNode::new(
+        PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world),
+        plant_ns,
+        0,
+    );
     let mut planning = WheelchairPlanning::new(cfg);
     let mut solver = (planning.solver_factory())()?;
     let mut dac = DacNode::new(Guarded::new(
