@@ -133,3 +133,30 @@ fn the_plant_is_driven_only_through_its_node() {
         assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
     }
 }
+
+/// The same for the classifier: `stack-classifier` and the runner's BMI feed decide only through
+/// `ClassifierNode::step` (the EEG chunks pushed at their place in the stream, then one decision).
+#[test]
+fn the_classifier_is_driven_only_through_its_node() {
+    const STEP_ONLY: [&str; 4] = [".push_at(", ".push(t", ".decide(", "script.command("];
+    let calls = |src: &str| -> Vec<String> {
+        src.lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
+            .map(|l| l.trim().to_string())
+            .collect()
+    };
+    let before = "                classifier.push(t, &chans);\n                classifier.decide(t).command(now_ns)\n";
+    assert_eq!(calls(before).len(), 2, "the negative control");
+    for f in [
+        "processes/classifier/src/main.rs",
+        "processes/scenario/src/lib.rs",
+    ] {
+        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
+        assert!(
+            text.contains("ClassifierNode"),
+            "{f} wires the classifier node"
+        );
+        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
+    }
+}

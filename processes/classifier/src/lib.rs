@@ -26,6 +26,7 @@ pub mod kernel_table;
 pub mod lanes;
 pub mod lsl;
 pub mod model;
+pub mod node;
 pub mod online;
 pub mod probability;
 pub mod recentre;

@@ -7,10 +7,13 @@
 use stack_classifier::debounce::DebounceSettings;
 use stack_classifier::lsl::marker::DecisionOutlet;
 use stack_classifier::model::Model;
+use stack_classifier::node::{ClassifierCore, ClassifierInputs, ClassifierNode};
+use stack_classifier::online::Decision;
 use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
 use stack_config::{AnyConfig, BmiSource, WheelchairConfig};
-use stack_ipc::{BmiCommand, ClassifierCounters, EEG_CHUNK, EegChunk};
+use stack_ipc::node::{Node, Tick};
+use stack_ipc::{BmiCommand, ClassifierCounters, EegChunk};
 use stack_shell::{Joined, Loop, for_each_valid, join};
 
 const BIN: &str = "stack-classifier";
@@ -30,9 +33,17 @@ fn main() {
 fn scripted(j: &Joined, cfg: &WheelchairConfig) {
     let mut out = j.publisher::<BmiCommand>();
     let script = Script::new(cfg.bmi.script.clone());
+    let mut node = ClassifierNode::new(ClassifierCore::Scripted(script), j.epoch_ns);
     let mut c = ClassifierCounters::default();
-    Loop::new(j, cfg.bmi.rate_hz).run(|tick, _| {
-        let cmd = script.command(j.scenario_time(tick.now_ns), tick.now_ns);
+    let mut lp = Loop::new(j, cfg.bmi.rate_hz);
+    let period_s = lp.period_ns() as f64 * 1e-9;
+    lp.run(|tick, _| {
+        let tick = Tick {
+            now_ns: tick.now_ns,
+            deadline_ns: tick.deadline_ns,
+            period_s,
+        };
+        let cmd = node.step(ClassifierInputs::default(), tick).command;
         if let Err(e) = out.publish(cmd) {
             eprintln!("{BIN}: {e}");
         }
@@ -53,8 +64,9 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
         threshold: eeg.threshold,
         refractory_s: eeg.refractory_ms * 1e-3,
     };
-    let mut core =
+    let core =
         OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3).unwrap_or_else(|e| j.fail(&e));
+    let mut node = ClassifierNode::new(ClassifierCore::Online(Box::new(core)), j.epoch_ns);
     let chunks = j.subscriber::<EegChunk>();
     let mut out = j.publisher::<BmiCommand>();
     let max_age = (eeg.stale_ms * 1e6) as u64;
@@ -76,9 +88,12 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
             .ok()
     });
     let mut outlet_failed = false;
-    Loop::new(j, cfg.bmi.rate_hz).run(|tick, stats| {
+    let mut lp = Loop::new(j, cfg.bmi.rate_hz);
+    let period_s = lp.period_ns() as f64 * 1e-9;
+    lp.run(|tick, stats| {
         let t = j.scenario_time(tick.now_ns);
         let now = tick.now_ns;
+        let mut inputs = ClassifierInputs::default();
         for_each_valid(
             &chunks,
             stats,
@@ -86,35 +101,45 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
                 c.check()?;
                 c.header.check_stamp("EegChunk", now, max_age).map(|_| *c)
             },
-            |c| {
-                let n = c.samples as usize;
-                let chans: Vec<&[f64]> = (0..c.channels as usize)
-                    .map(|ch| &c.data[ch * EEG_CHUNK..ch * EEG_CHUNK + n])
-                    .collect();
-                core.push_at(t, c.first_sample, &chans);
-            },
+            |c| inputs.chunks.push(c),
         );
-        let d = core.decide(t);
-        if let Err(e) = out.publish(d.command(tick.now_ns)) {
+        let tick = Tick {
+            now_ns: now,
+            deadline_ns: tick.deadline_ns,
+            period_s,
+        };
+        let step = node.step(inputs, tick);
+        if let Err(e) = out.publish(step.command) {
             eprintln!("{BIN}: {e}");
         }
-        if let Some(o) = &outlet
-            && let Err(e) = o.push(&d, t, tick.now_ns)
-            && !outlet_failed
-        {
-            eprintln!("{BIN}: {e}");
-            outlet_failed = true;
+        // The online core decides every step (the scripted one has no decision to show).
+        if let Some(d) = step.decision {
+            if let Some(o) = &outlet
+                && let Err(e) = o.push(&d, t, tick.now_ns)
+                && !outlet_failed
+            {
+                eprintln!("{BIN}: {e}");
+                outlet_failed = true;
+            }
+            log_evasion(&d, t);
         }
-        if d.class != 0 {
-            eprintln!(
-                "{BIN}: evasion {} (p = {:.2}) at t = {t:.1} s",
-                d.class, d.value
-            );
-        }
-        ClassifierCounters {
-            commands: core.decisions,
-            evasions: core.evasions,
-            no_signal: core.no_signal,
+        match &node.core {
+            ClassifierCore::Online(core) => ClassifierCounters {
+                commands: core.decisions,
+                evasions: core.evasions,
+                no_signal: core.no_signal,
+            },
+            ClassifierCore::Scripted(_) => ClassifierCounters::default(),
         }
     });
+}
+
+/// An evasion decided, for the process's log.
+fn log_evasion(d: &Decision, t: f64) {
+    if d.class != 0 {
+        eprintln!(
+            "{BIN}: evasion {} (p = {:.2}) at t = {t:.1} s",
+            d.class, d.value
+        );
+    }
 }

@@ -15,6 +15,7 @@ pub mod sweep_figures;
 use serde::Serialize;
 use stack_classifier::debounce::DebounceSettings;
 use stack_classifier::model::Model;
+use stack_classifier::node::{ClassifierCore, ClassifierInputs, ClassifierNode};
 use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
 use stack_classifier::source::EegStream;
@@ -22,10 +23,10 @@ use stack_config::WheelchairConfig;
 use stack_dac::converter::PlanContract;
 use stack_dac::guarded::Guarded;
 use stack_dac::node::{DacInputs, DacNode};
+use stack_ipc::BmiCommand;
 use stack_ipc::WheelchairState;
 use stack_ipc::clock::period_ns;
 use stack_ipc::node::{Node, Tick};
-use stack_ipc::{BmiCommand, EEG_CHUNK};
 use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
@@ -105,26 +106,26 @@ pub struct ScenarioReport {
     pub trace: Vec<TraceSample>,
 }
 
-/// Where the runner's BMI commands come from: the classifier process's two cores.
-pub enum BmiFeed {
-    /// The scripted source of `[[bmi.script]]`.
-    Scripted(Script),
-    /// The EEG stream (looped or cued) through the online classifier.
-    Eeg {
-        /// The EEG source's core.
-        stream: Box<EegStream>,
-        /// The classifier's core.
-        classifier: Box<OnlineClassifier>,
-    },
+/// Where the runner's BMI commands come from: the classifier process's node, fed (with the EEG
+/// source) by the EEG source process's core.
+pub struct BmiFeed {
+    /// The EEG source's core (None for the scripted source).
+    stream: Option<Box<EegStream>>,
+    /// The classifier's node.
+    classifier: ClassifierNode,
 }
 
 impl BmiFeed {
     /// The feed of `cfg`'s `[bmi]` (loads the model and the recording of an EEG source; errors
     /// name the key and the file).
     pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, String> {
+        let scripted = |s: Script| Self {
+            stream: None,
+            classifier: ClassifierNode::new(ClassifierCore::Scripted(s), 0),
+        };
         match (cfg.bmi.source, &cfg.bmi.eeg) {
             (stack_config::BmiSource::Scripted, _) => {
-                Ok(Self::Scripted(Script::new(cfg.bmi.script.clone())))
+                Ok(scripted(Script::new(cfg.bmi.script.clone())))
             }
             (stack_config::BmiSource::Lsl, _) => Err(
                 "bmi.source: expected \"scripted\" or \"eeg\" on the runner, found \"lsl\" (a live LSL stream runs only in the graph: stack launch)"
@@ -142,31 +143,33 @@ impl BmiFeed {
                     refractory_s: eeg.refractory_ms * 1e-3,
                 };
                 let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)?;
-                Ok(Self::Eeg {
-                    stream: Box::new(EegStream::from_config(cfg)?),
-                    classifier: Box::new(classifier),
+                Ok(Self {
+                    stream: Some(Box::new(EegStream::from_config(cfg)?)),
+                    classifier: ClassifierNode::new(
+                        ClassifierCore::Online(Box::new(classifier)),
+                        0,
+                    ),
                 })
             }
         }
     }
 
-    /// The command at simulated time `now_ns` (scenario time `t`).
-    fn command(&mut self, t: f64, now_ns: u64) -> BmiCommand {
-        match self {
-            Self::Scripted(s) => s.command(t, now_ns),
-            Self::Eeg { stream, classifier } => {
-                if now_ns == 0 {
-                    stream.start_at(t);
-                }
-                let c = stream.next_chunk(now_ns);
-                let n = c.samples as usize;
-                let chans: Vec<&[f64]> = (0..c.channels as usize)
-                    .map(|ch| &c.data[ch * EEG_CHUNK..ch * EEG_CHUNK + n])
-                    .collect();
-                classifier.push(t, &chans);
-                classifier.decide(t).command(now_ns)
+    /// The command at simulated time `now_ns` (scenario time `t`): the chunk the EEG source
+    /// sends now, then the classifier's step.
+    fn command(&mut self, t: f64, now_ns: u64, period_s: f64) -> BmiCommand {
+        let mut inputs = ClassifierInputs::default();
+        if let Some(stream) = self.stream.as_mut() {
+            if now_ns == 0 {
+                stream.start_at(t);
             }
+            inputs.chunks.push(stream.next_chunk(now_ns));
         }
+        let tick = Tick {
+            now_ns,
+            deadline_ns: now_ns,
+            period_s,
+        };
+        self.classifier.step(inputs, tick).command
     }
 }
 
@@ -323,7 +326,7 @@ pub fn run_profiled(
     let mut clock = Stopwatch(phases.is_some().then(std::time::Instant::now));
     while now < end_ns {
         if now >= next_bmi {
-            let cmd = feed.command(now as f64 / NS as f64, now);
+            let cmd = feed.command(now as f64 / NS as f64, now, bmi_ns as f64 / NS as f64);
             if cmd.class != 0 {
                 report.bmi_evasions.push(EvasionStart {
                     t_s: now as f64 / NS as f64,
