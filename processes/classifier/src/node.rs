@@ -6,6 +6,7 @@
 
 use crate::online::{Decision, OnlineClassifier};
 use crate::script::Script;
+use crate::source::EegStream;
 use stack_ipc::node::{Node, Tick};
 use stack_ipc::{BmiCommand, EEG_CHUNK, EegChunk, Topic};
 
@@ -76,5 +77,46 @@ impl Node for ClassifierNode {
                 }
             }
         }
+    }
+}
+
+/// The EEG source's replay as a node: it reads nothing of the graph; each step, the chunk its
+/// stream plays now (the stream started at the first step), until `stops_after_s` if set.
+pub struct EegSourceNode {
+    /// The replayed (or synthetic) stream.
+    pub stream: EegStream,
+    stops_after_s: Option<f64>,
+    epoch_ns: u64,
+    started: bool,
+}
+
+impl EegSourceNode {
+    /// The node of `stream`, silent from `stops_after_s` of scenario time on (None: never).
+    pub fn new(stream: EegStream, stops_after_s: Option<f64>, epoch_ns: u64) -> Self {
+        Self {
+            stream,
+            stops_after_s,
+            epoch_ns,
+            started: false,
+        }
+    }
+}
+
+impl Node for EegSourceNode {
+    type Inputs = ();
+    type Outputs = Option<EegChunk>;
+    const READS: &'static [&'static str] = &[];
+    const WRITES: &'static [&'static str] = &[EegChunk::NAME];
+
+    fn step(&mut self, _: (), tick: Tick) -> Option<EegChunk> {
+        let t = (tick.now_ns as i128 - self.epoch_ns as i128) as f64 * 1e-9;
+        if !self.started {
+            self.stream.start_at(t);
+            self.started = true;
+        }
+        if self.stops_after_s.is_some_and(|s| t >= s) {
+            return None;
+        }
+        Some(self.stream.next_chunk(tick.now_ns))
     }
 }

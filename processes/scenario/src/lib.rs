@@ -15,7 +15,7 @@ pub mod sweep_figures;
 use serde::Serialize;
 use stack_classifier::debounce::DebounceSettings;
 use stack_classifier::model::Model;
-use stack_classifier::node::{ClassifierCore, ClassifierInputs, ClassifierNode};
+use stack_classifier::node::{ClassifierCore, ClassifierInputs, ClassifierNode, EegSourceNode};
 use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
 use stack_classifier::source::EegStream;
@@ -109,8 +109,8 @@ pub struct ScenarioReport {
 /// Where the runner's BMI commands come from: the classifier process's node, fed (with the EEG
 /// source) by the EEG source process's core.
 pub struct BmiFeed {
-    /// The EEG source's core (None for the scripted source).
-    stream: Option<Box<EegStream>>,
+    /// The EEG source's node (None for the scripted source).
+    source: Option<Box<EegSourceNode>>,
     /// The classifier's node.
     classifier: ClassifierNode,
 }
@@ -120,7 +120,7 @@ impl BmiFeed {
     /// name the key and the file).
     pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, String> {
         let scripted = |s: Script| Self {
-            stream: None,
+            source: None,
             classifier: ClassifierNode::new(ClassifierCore::Scripted(s), 0),
         };
         match (cfg.bmi.source, &cfg.bmi.eeg) {
@@ -143,8 +143,13 @@ impl BmiFeed {
                     refractory_s: eeg.refractory_ms * 1e-3,
                 };
                 let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)?;
+                let stream = EegStream::from_config(cfg)?;
                 Ok(Self {
-                    stream: Some(Box::new(EegStream::from_config(cfg)?)),
+                    source: Some(Box::new(EegSourceNode::new(
+                        stream,
+                        eeg.source_stops_after_s,
+                        0,
+                    ))),
                     classifier: ClassifierNode::new(
                         ClassifierCore::Online(Box::new(classifier)),
                         0,
@@ -156,19 +161,16 @@ impl BmiFeed {
 
     /// The command at simulated time `now_ns` (scenario time `t`): the chunk the EEG source
     /// sends now, then the classifier's step.
-    fn command(&mut self, t: f64, now_ns: u64, period_s: f64) -> BmiCommand {
-        let mut inputs = ClassifierInputs::default();
-        if let Some(stream) = self.stream.as_mut() {
-            if now_ns == 0 {
-                stream.start_at(t);
-            }
-            inputs.chunks.push(stream.next_chunk(now_ns));
-        }
+    fn command(&mut self, now_ns: u64, period_s: f64) -> BmiCommand {
         let tick = Tick {
             now_ns,
             deadline_ns: now_ns,
             period_s,
         };
+        let mut inputs = ClassifierInputs::default();
+        if let Some(source) = self.source.as_mut() {
+            inputs.chunks.extend(source.step((), tick));
+        }
         self.classifier.step(inputs, tick).command
     }
 }
@@ -326,7 +328,7 @@ pub fn run_profiled(
     let mut clock = Stopwatch(phases.is_some().then(std::time::Instant::now));
     while now < end_ns {
         if now >= next_bmi {
-            let cmd = feed.command(now as f64 / NS as f64, now, bmi_ns as f64 / NS as f64);
+            let cmd = feed.command(now, bmi_ns as f64 / NS as f64);
             if cmd.class != 0 {
                 report.bmi_evasions.push(EvasionStart {
                     t_s: now as f64 / NS as f64,

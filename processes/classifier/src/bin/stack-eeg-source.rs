@@ -8,8 +8,10 @@ use stack_classifier::lsl::clock::ClockMap;
 use stack_classifier::lsl::input::LslInput;
 use stack_classifier::lsl::reader::{self, Event, ReaderSettings};
 use stack_classifier::model::Model;
+use stack_classifier::node::EegSourceNode;
 use stack_classifier::source::EegStream;
 use stack_config::{AnyConfig, BmiSource, EegSection, LslInletSection, WheelchairConfig};
+use stack_ipc::node::{Node, Tick};
 use stack_ipc::{EegChunk, EegSourceCounters};
 use stack_shell::{Joined, Loop, join};
 use std::sync::Arc;
@@ -37,20 +39,19 @@ fn main() {
 }
 
 fn replay(j: &Joined, cfg: &WheelchairConfig, eeg: &EegSection) {
-    let mut replay = EegStream::from_config(cfg).unwrap_or_else(|e| j.fail(&e));
+    let stream = EegStream::from_config(cfg).unwrap_or_else(|e| j.fail(&e));
+    let period_ns = stream.period_ns();
+    let mut node = EegSourceNode::new(stream, eeg.source_stops_after_s, j.epoch_ns);
     let mut out = j.publisher::<EegChunk>();
     let mut c = EegSourceCounters::default();
-    let mut started = false;
-    Loop::new(j, 1e9 / replay.period_ns() as f64).run(|tick, _| {
-        if !started {
-            replay.start_at(j.scenario_time(tick.now_ns));
-            started = true;
-        }
-        let stopped = eeg
-            .source_stops_after_s
-            .is_some_and(|s| j.scenario_time(tick.now_ns) >= s);
-        if !stopped {
-            if let Err(e) = out.publish(replay.next_chunk(tick.now_ns)) {
+    Loop::new(j, 1e9 / period_ns as f64).run(|tick, _| {
+        let tick = Tick {
+            now_ns: tick.now_ns,
+            deadline_ns: tick.deadline_ns,
+            period_s: period_ns as f64 * 1e-9,
+        };
+        if let Some(chunk) = node.step((), tick) {
+            if let Err(e) = out.publish(chunk) {
                 eprintln!("{BIN}: {e}");
             }
             c.chunks += 1;
