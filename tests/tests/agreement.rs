@@ -160,3 +160,24 @@ fn the_classifier_is_driven_only_through_its_node() {
         assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
     }
 }
+
+/// The same for the mpc: `stack-mpc` and the runner plan only through `MpcNode::step` (state,
+/// then the BMI commands, then the period's job) and `MpcNode::finish`.
+#[test]
+fn the_mpc_is_driven_only_through_its_node() {
+    const STEP_ONLY: [&str; 4] = [".observe(", ".job(", "planning.command(", "core.finish("];
+    let calls = |src: &str| -> Vec<String> {
+        src.lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
+            .map(|l| l.trim().to_string())
+            .collect()
+    };
+    let before = "            planning.command(&cmd, now);\n            if let Some(job) = planning.job(now, now) {\n";
+    assert_eq!(calls(before).len(), 2, "the negative control");
+    for f in ["processes/mpc/src/main.rs", "processes/scenario/src/lib.rs"] {
+        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
+        assert!(text.contains("MpcNode"), "{f} wires the mpc node");
+        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
+    }
+}

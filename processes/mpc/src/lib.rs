@@ -18,6 +18,7 @@ pub mod control;
 pub mod dense;
 pub mod latch;
 pub mod minimax;
+pub mod node;
 pub mod nominal;
 pub mod planner;
 pub mod reference;

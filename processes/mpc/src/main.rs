@@ -7,9 +7,11 @@
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use stack_config::AnyConfig;
+use stack_ipc::node::{Node, Tick};
 use stack_ipc::{BmiCommand, Manoeuvre, MpcPlan, PlantState, clock};
 use stack_mpc::arm::{ArmPlanning, load_controllers};
 use stack_mpc::control::{Done, Job, NoPlan, Planning, SolverFactory};
+use stack_mpc::node::{MpcInputs, MpcNode};
 use stack_mpc::wheelchair::WheelchairPlanning;
 use stack_shell::{Joined, Loop, for_each_valid, join, newest_valid};
 use std::time::Duration;
@@ -96,16 +98,20 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
     let (jobs, done) = spawn_worker(core.solver_factory()).unwrap_or_else(|e| j.fail(&e));
     eprintln!("{BIN}: {}", core.describe());
     let mut lp = Loop::new(j, rate_hz);
+    let period_s = lp.period_ns() as f64 * 1e-9;
+    let mut node = MpcNode::new(core);
     let mut in_flight = false;
     let mut overruns = 0u64;
     let report = lp.run(|tick, stats| {
         let now = tick.now_ns;
-        if let Some(s) = newest_valid(&states, stats, |s| {
-            s.header.check_stamp("PlantState", now, max_ages.0)?;
-            P::parse_state(s).map(|v| (v, s.header.stamp_ns))
-        }) {
-            core.observe(s.0, s.1);
-        }
+        let mut inputs = MpcInputs {
+            state: newest_valid(&states, stats, |s| {
+                s.header.check_stamp("PlantState", now, max_ages.0)?;
+                P::parse_state(s).map(|v| (v, s.header.stamp_ns))
+            }),
+            commands: Vec::new(),
+            busy: in_flight,
+        };
         if let Some(b) = &bmis {
             for_each_valid(
                 b,
@@ -116,31 +122,34 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
                         .check_stamp("BmiCommand", now, max_ages.1)
                         .map(|_| *c)
                 },
-                |c| core.command(&c, tick.now_ns),
+                |c| inputs.commands.push(c),
             );
         }
+        let node_tick = Tick {
+            now_ns: now,
+            deadline_ns: tick.deadline_ns,
+            period_s,
+        };
+        let out = node.step(inputs, node_tick);
         if in_flight {
             // The previous solve overran a whole period; the DAC is on the plan tail.
             overruns += 1;
             stats.miss();
-        } else {
-            let before = core.counters().evasions_started;
-            if let Some(job) = core.job(tick.deadline_ns, tick.now_ns) {
-                if core.counters().evasions_started > before {
-                    eprintln!(
-                        "{BIN}: evasion started at t = {:.2} s",
-                        j.scenario_time(tick.now_ns)
-                    );
-                }
-                if jobs.send(job).is_err() {
-                    j.fail("solver thread died");
-                }
-                in_flight = true;
-                if let (Some(p), Some(mut m)) = (manoeuvres.as_mut(), core.manoeuvre()) {
-                    m.header.stamp_ns = tick.now_ns;
-                    let _ = p.publish(m);
-                }
+        }
+        if out.evasion_started {
+            eprintln!(
+                "{BIN}: evasion started at t = {:.2} s",
+                j.scenario_time(tick.now_ns)
+            );
+        }
+        if let Some(job) = out.job {
+            if jobs.send(job).is_err() {
+                j.fail("solver thread died");
             }
+            in_flight = true;
+        }
+        if let (Some(p), Some(m)) = (manoeuvres.as_mut(), out.manoeuvre) {
+            let _ = p.publish(m);
         }
         // Wait for the solve, but never past the next tick.
         while in_flight && !stack_ipc::signals::stop_requested() {
@@ -149,7 +158,7 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
                 Ok(d) => {
                     in_flight = false;
                     let start = d.job.start_ns;
-                    match core.finish(d) {
+                    match node.finish(d) {
                         Ok(mut plan) => {
                             plan.header.stamp_ns = clock::monotonic_ns();
                             if let Err(e) = plans.publish(plan) {
@@ -171,11 +180,11 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
                 Err(RecvTimeoutError::Disconnected) => j.fail("solver thread died"),
             }
         }
-        let mut c = core.counters();
+        let mut c = node.core.counters();
         c.overrun_ticks = overruns;
         c
     });
-    let c = core.counters();
+    let c = node.core.counters();
     eprintln!(
         "{BIN}: {} plans, {} failed, {} late, {} periods without a fresh state, {overruns} overruns; {report}",
         c.plans, c.solves_failed, c.solves_late, c.stale_state_ticks

@@ -30,6 +30,7 @@ use stack_ipc::node::{Node, Tick};
 use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
+use stack_mpc::node::{MpcInputs, MpcNode};
 use stack_mpc::wheelchair::WheelchairPlanning;
 use stack_plant::node::{PlantInputs, PlantNode};
 use stack_plant::sim::PlantSim;
@@ -265,8 +266,10 @@ pub fn run_profiled(
         plant_ns,
         0,
     );
-    let mut planning = WheelchairPlanning::new(cfg);
-    let mut solver = (planning.solver_factory())()?;
+    let mut mpc = MpcNode::new(WheelchairPlanning::new(cfg));
+    let mut solver = (mpc.core.solver_factory())()?;
+    // The BMI commands since the mpc's last period, as its subscriber holds them.
+    let mut mpc_inputs = MpcInputs::default();
     let mut dac = DacNode::new(Guarded::new(
         &cfg.dac,
         cfg.guard,
@@ -335,16 +338,22 @@ pub fn run_profiled(
                     side: cmd.class,
                 });
             }
-            planning.command(&cmd, now);
+            mpc_inputs.commands.push(cmd);
             next_bmi += bmi_ns;
             ph.bmi += clock.lap();
         }
         if now >= next_mpc {
-            planning.observe(WheelchairState::from_array(&plant_node.plant.state), now);
-            let before = planning.counters().evasions_started;
-            if let Some(job) = planning.job(now, now) {
-                if planning.counters().evasions_started > before {
-                    let side = planning
+            mpc_inputs.state = Some((WheelchairState::from_array(&plant_node.plant.state), now));
+            let tick = Tick {
+                now_ns: now,
+                deadline_ns: now,
+                period_s: mpc_ns as f64 / NS as f64,
+            };
+            let out = mpc.step(std::mem::take(&mut mpc_inputs), tick);
+            if let Some(job) = out.job {
+                if out.evasion_started {
+                    let side = mpc
+                        .core
                         .references
                         .generator
                         .evasion
@@ -378,9 +387,9 @@ pub fn run_profiled(
                     result,
                     elapsed_ns: 0,
                 };
-                match planning.finish(done) {
+                match mpc.finish(done) {
                     Ok(mut plan) => {
-                        plan.header.seq = planning.counters().plans;
+                        plan.header.seq = mpc.core.counters().plans;
                         dac_inputs.plan = Some(plan);
                     }
                     Err(_) => report.solve_failures += 1,
@@ -463,7 +472,7 @@ pub fn run_profiled(
     if let Some(p) = phases {
         *p = ph;
     }
-    report.evasions = planning.counters().evasions_started as u32;
+    report.evasions = mpc.core.counters().evasions_started as u32;
     report.collisions = plant_node.plant.world.collisions;
     report.min_clearance_m = plant_node
         .plant
