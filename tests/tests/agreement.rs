@@ -55,15 +55,35 @@ fn runner_and_graph_agree_on_the_default_scenario() {
     assert!(g.leftovers().is_empty(), "{:?}", g.leftovers());
 }
 
-/// Calls on a DAC converter that belong to its node's `step` alone (they decide the order in
-/// which the DAC sees its inputs), found in `src` outside `stack_dac`'s converters and node.
-fn converter_calls_outside_the_node(src: &str) -> Vec<String> {
-    const STEP_ONLY: [&str; 3] = [".observe_scan(", ".take_event()", "hold.offer("];
+/// The lines of `src` (comments aside) that call what belongs to a node's `step` alone: the
+/// calls whose order the step decides.
+fn step_only_calls(src: &str, step_only: &[&str]) -> Vec<String> {
     src.lines()
         .filter(|l| !l.trim_start().starts_with("//"))
-        .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
+        .filter(|l| step_only.iter().any(|p| l.contains(p)))
         .map(|l| l.trim().to_string())
         .collect()
+}
+
+/// Calls on a DAC converter, outside `stack_dac`'s converters and node.
+fn converter_calls_outside_the_node(src: &str) -> Vec<String> {
+    step_only_calls(src, &[".observe_scan(", ".take_event()", "hold.offer("])
+}
+
+/// Checks that each of `files` wires `node` and makes none of the `step_only` calls itself,
+/// after a negative control: `before` (the former direct calls) is reported, `found` times.
+fn driven_only_through(node: &str, files: &[&str], step_only: &[&str], before: &str, found: usize) {
+    assert_eq!(
+        step_only_calls(before, step_only).len(),
+        found,
+        "the negative control"
+    );
+    for f in files {
+        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
+        assert!(text.contains(node), "{f} wires {node}");
+        let calls = step_only_calls(&text, step_only);
+        assert!(calls.is_empty(), "{f}: {calls:#?}");
+    }
 }
 
 /// The property the node contract gives: the dac process and both runners (the wheelchair's and
@@ -114,70 +134,43 @@ fn the_dac_is_driven_only_through_its_node() {
 /// directly.)
 #[test]
 fn the_plant_is_driven_only_through_its_node() {
-    const STEP_ONLY: [&str; 3] = [".advance(", ".sense(", "plant.tick("];
-    let calls = |src: &str| -> Vec<String> {
-        src.lines()
-            .filter(|l| !l.trim_start().starts_with("//"))
-            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
-            .map(|l| l.trim().to_string())
-            .collect()
-    };
-    let before = "        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {\n        let out = plant.tick(\n";
-    assert_eq!(calls(before).len(), 2, "the negative control");
-    for f in [
-        "processes/plant/src/main.rs",
-        "processes/scenario/src/lib.rs",
-    ] {
-        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
-        assert!(text.contains("PlantNode"), "{f} wires the plant node");
-        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
-    }
+    driven_only_through(
+        "PlantNode",
+        &[
+            "processes/plant/src/main.rs",
+            "processes/scenario/src/lib.rs",
+        ],
+        &[".advance(", ".sense(", "plant.tick("],
+        "        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {\n        let out = plant.tick(\n",
+        2,
+    );
 }
 
 /// The same for the classifier: `stack-classifier` and the runner's BMI feed decide only through
 /// `ClassifierNode::step` (the EEG chunks pushed at their place in the stream, then one decision).
 #[test]
 fn the_classifier_is_driven_only_through_its_node() {
-    const STEP_ONLY: [&str; 4] = [".push_at(", ".push(t", ".decide(", "script.command("];
-    let calls = |src: &str| -> Vec<String> {
-        src.lines()
-            .filter(|l| !l.trim_start().starts_with("//"))
-            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
-            .map(|l| l.trim().to_string())
-            .collect()
-    };
-    let before = "                classifier.push(t, &chans);\n                classifier.decide(t).command(now_ns)\n";
-    assert_eq!(calls(before).len(), 2, "the negative control");
-    for f in [
-        "processes/classifier/src/main.rs",
-        "processes/scenario/src/lib.rs",
-    ] {
-        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
-        assert!(
-            text.contains("ClassifierNode"),
-            "{f} wires the classifier node"
-        );
-        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
-    }
+    driven_only_through(
+        "ClassifierNode",
+        &[
+            "processes/classifier/src/main.rs",
+            "processes/scenario/src/lib.rs",
+        ],
+        &[".push_at(", ".push(t", ".decide(", "script.command("],
+        "                classifier.push(t, &chans);\n                classifier.decide(t).command(now_ns)\n",
+        2,
+    );
 }
 
 /// The same for the mpc: `stack-mpc` and the runner plan only through `MpcNode::step` (state,
 /// then the BMI commands, then the period's job) and `MpcNode::finish`.
 #[test]
 fn the_mpc_is_driven_only_through_its_node() {
-    const STEP_ONLY: [&str; 4] = [".observe(", ".job(", "planning.command(", "core.finish("];
-    let calls = |src: &str| -> Vec<String> {
-        src.lines()
-            .filter(|l| !l.trim_start().starts_with("//"))
-            .filter(|l| STEP_ONLY.iter().any(|p| l.contains(p)))
-            .map(|l| l.trim().to_string())
-            .collect()
-    };
-    let before = "            planning.command(&cmd, now);\n            if let Some(job) = planning.job(now, now) {\n";
-    assert_eq!(calls(before).len(), 2, "the negative control");
-    for f in ["processes/mpc/src/main.rs", "processes/scenario/src/lib.rs"] {
-        let text = std::fs::read_to_string(workspace().join(f)).unwrap();
-        assert!(text.contains("MpcNode"), "{f} wires the mpc node");
-        assert!(calls(&text).is_empty(), "{f}: {:#?}", calls(&text));
-    }
+    driven_only_through(
+        "MpcNode",
+        &["processes/mpc/src/main.rs", "processes/scenario/src/lib.rs"],
+        &[".observe(", ".job(", "planning.command(", "core.finish("],
+        "            planning.command(&cmd, now);\n            if let Some(job) = planning.job(now, now) {\n",
+        2,
+    );
 }
