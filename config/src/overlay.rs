@@ -92,30 +92,7 @@ fn resolve_in(text: &str, file: &str, chain: &mut Vec<PathBuf>) -> Result<Resolv
             extends.type_str(),
         ));
     };
-    let unset = match unset {
-        None => Vec::new(),
-        Some(toml::Value::Array(a)) => a
-            .into_iter()
-            .enumerate()
-            .map(|(i, v)| match v {
-                toml::Value::String(s) if !s.is_empty() => Ok(s),
-                other => Err(ConfigError::invalid(
-                    file,
-                    format!("unset[{i}]"),
-                    "a dotted key in quotes",
-                    other,
-                )),
-            })
-            .collect::<Result<_, _>>()?,
-        Some(other) => {
-            return Err(ConfigError::invalid(
-                file,
-                "unset",
-                "an array of dotted keys",
-                other.type_str(),
-            ));
-        }
-    };
+    let unset = unset_keys(file, unset)?;
     let here = canonical(file);
     chain.push(here);
     if chain.len() > MAX_DEPTH {
@@ -126,27 +103,7 @@ fn resolve_in(text: &str, file: &str, chain: &mut Vec<PathBuf>) -> Result<Resolv
             chain.len(),
         ));
     }
-    let base_path = match Path::new(file).parent() {
-        Some(dir) if Path::new(&base).is_relative() => dir.join(&base),
-        _ => PathBuf::from(&base),
-    };
-    let base_file = base_path.display().to_string();
-    let base_text = std::fs::read_to_string(&base_path).map_err(|e| {
-        ConfigError::invalid(
-            file,
-            "extends",
-            "a readable base config",
-            format!("\"{base}\" ({base_file}: {e})"),
-        )
-    })?;
-    if chain.contains(&canonical(&base_file)) {
-        return Err(ConfigError::invalid(
-            file,
-            "extends",
-            "a base that does not lead back to this file",
-            format!("a cycle through \"{base}\""),
-        ));
-    }
+    let (base_text, base_file) = read_base(file, &base, chain)?;
     let mut resolved = resolve_in(&base_text, &base_file, chain)?;
     chain.pop();
     for key in &unset {
@@ -168,6 +125,59 @@ fn resolve_in(text: &str, file: &str, chain: &mut Vec<PathBuf>) -> Result<Resolv
     resolved.files.push(file.to_string());
     resolved.texts.insert(file.to_string(), text.to_string());
     Ok(resolved)
+}
+
+/// The dotted keys of an overlay's `unset` (none without one).
+fn unset_keys(file: &str, unset: Option<toml::Value>) -> Result<Vec<String>, ConfigError> {
+    match unset {
+        None => Ok(Vec::new()),
+        Some(toml::Value::Array(a)) => a
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| match v {
+                toml::Value::String(s) if !s.is_empty() => Ok(s),
+                other => Err(ConfigError::invalid(
+                    file,
+                    format!("unset[{i}]"),
+                    "a dotted key in quotes",
+                    other,
+                )),
+            })
+            .collect(),
+        Some(other) => Err(ConfigError::invalid(
+            file,
+            "unset",
+            "an array of dotted keys",
+            other.type_str(),
+        )),
+    }
+}
+
+/// The text and name of the base `base` that `file` extends (beside it, or absolute); an
+/// error when it cannot be read or is already in the `chain` (a cycle).
+fn read_base(file: &str, base: &str, chain: &[PathBuf]) -> Result<(String, String), ConfigError> {
+    let base_path = match Path::new(file).parent() {
+        Some(dir) if Path::new(base).is_relative() => dir.join(base),
+        _ => PathBuf::from(base),
+    };
+    let base_file = base_path.display().to_string();
+    let text = std::fs::read_to_string(&base_path).map_err(|e| {
+        ConfigError::invalid(
+            file,
+            "extends",
+            "a readable base config",
+            format!("\"{base}\" ({base_file}: {e})"),
+        )
+    })?;
+    if chain.contains(&canonical(&base_file)) {
+        return Err(ConfigError::invalid(
+            file,
+            "extends",
+            "a base that does not lead back to this file",
+            format!("a cycle through \"{base}\""),
+        ));
+    }
+    Ok((text, base_file))
 }
 
 /// Removes the dotted `key`; false when it is not there.
