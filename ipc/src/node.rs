@@ -21,6 +21,17 @@ pub struct Tick {
     pub period_s: f64,
 }
 
+impl Tick {
+    /// A step at `ns` whose output is for `ns` too (the simulated clock: no lateness).
+    pub fn at(ns: u64, period_s: f64) -> Self {
+        Self {
+            now_ns: ns,
+            deadline_ns: ns,
+            period_s,
+        }
+    }
+}
+
 /// A process core: its ports and its step.
 pub trait Node {
     /// What the node reads in one step.

@@ -112,11 +112,7 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn tick(ms: u64) -> Tick {
-        Tick {
-            now_ns: ms * MS,
-            deadline_ns: ms * MS,
-            period_s: 1e-3,
-        }
+        Tick::at(ms * MS, 1e-3)
     }
 
     fn node() -> PlantNode<PlantSim> {

@@ -98,14 +98,7 @@ pub fn simulate(
             run.qm.push([sim.state[6] - x0[0], sim.state[7] - x0[1]]);
             run.u.push(sim.applied);
         }
-        let step = hold.step(
-            inputs,
-            Tick {
-                now_ns: now,
-                deadline_ns: now,
-                period_s: dt,
-            },
-        );
+        let step = hold.step(inputs, Tick::at(now, dt));
         if let Some(e) = step.refused {
             return Err(e.to_string());
         }

@@ -160,14 +160,10 @@ impl BmiFeed {
         }
     }
 
-    /// The command at simulated time `now_ns` (scenario time `t`): the chunk the EEG source
-    /// sends now, then the classifier's step.
+    /// The command at simulated time `now_ns`: the chunk the EEG source sends now, then the
+    /// classifier's step.
     fn command(&mut self, now_ns: u64, period_s: f64) -> BmiCommand {
-        let tick = Tick {
-            now_ns,
-            deadline_ns: now_ns,
-            period_s,
-        };
+        let tick = Tick::at(now_ns, period_s);
         let mut inputs = ClassifierInputs::default();
         if let Some(source) = self.source.as_mut() {
             inputs.chunks.extend(source.step((), tick));
@@ -318,11 +314,7 @@ pub fn run_profiled(
     let mut v_hist: [Option<f64>; 2] = [None, None];
     let dt = plant_ns as f64 / NS as f64;
     // The plant node's first step integrates nothing: the state and the scan at t = 0.
-    let start = Tick {
-        now_ns: 0,
-        deadline_ns: 0,
-        period_s: dt,
-    };
+    let start = Tick::at(0, dt);
     dac_inputs.scan = plant_node.step(PlantInputs::default(), start).scan;
     let mut plant_inputs = PlantInputs::default();
     let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
@@ -344,11 +336,7 @@ pub fn run_profiled(
         }
         if now >= next_mpc {
             mpc_inputs.state = Some((WheelchairState::from_array(&plant_node.plant.state), now));
-            let tick = Tick {
-                now_ns: now,
-                deadline_ns: now,
-                period_s: mpc_ns as f64 / NS as f64,
-            };
+            let tick = Tick::at(now, mpc_ns as f64 / NS as f64);
             let out = mpc.step(std::mem::take(&mut mpc_inputs), tick);
             if let Some(job) = out.job {
                 if out.evasion_started {
@@ -402,11 +390,7 @@ pub fn run_profiled(
         if now >= next_dac {
             // The plant state is published every plant tick: the DAC reads the newest.
             dac_inputs.state = Some([plant_node.plant.state[V], plant_node.plant.state[OMEGA]]);
-            let tick = Tick {
-                now_ns: now,
-                deadline_ns: now,
-                period_s: dac_ns as f64 / NS as f64,
-            };
+            let tick = Tick::at(now, dac_ns as f64 / NS as f64);
             let step = dac.step(std::mem::take(&mut dac_inputs), tick);
             if let Some(e) = step.refused {
                 return Err(MpcError::Dimension(e.to_string()));
@@ -430,11 +414,7 @@ pub fn run_profiled(
         now += plant_ns;
         // One plant step up to the next tick: the state there and the scan due then, which the
         // DAC takes at that tick (the runner's latest-value buffers).
-        let tick = Tick {
-            now_ns: now,
-            deadline_ns: now,
-            period_s: dt,
-        };
+        let tick = Tick::at(now, dt);
         let step = plant_node.step(std::mem::take(&mut plant_inputs), tick);
         if step.scan.is_some() {
             dac_inputs.scan = step.scan;
