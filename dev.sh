@@ -12,7 +12,7 @@ need_deps() {
     local missing=()
     dpkg -s libopenblas-dev >/dev/null 2>&1 || missing+=(libopenblas-dev)
     dpkg -s pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
-    # systemd-analyze verify checks the units of `stack deploy` (tests/tests/deploy.rs).
+    # systemd-analyze verify checks the units of `stack deploy` (tests/tests/processes/deploy.rs).
     command -v systemd-analyze >/dev/null 2>&1 || missing+=(systemd)
     # The independent MCAP reader (need_mcap_python) needs a Python with venv and ensurepip.
     if ! command -v python3 >/dev/null 2>&1; then missing+=(python3 python3-venv)
@@ -41,12 +41,12 @@ need_python_venv() {
     cp "$req" "$venv/requirements.txt"
 }
 
-# The independent MCAP reader of tests/tests/recorder.rs (tools/mcap_check/requirements.txt).
+# The independent MCAP reader of tests/tests/processes/recorder.rs (tools/mcap_check/requirements.txt).
 need_mcap_python() {
     need_python_venv target/py-mcap tools/mcap_check/requirements.txt "the recorder's Python reader checks"
 }
 
-# The independent LSL client of tests/tests/lsl_graph.rs (pylsl with its bundled liblsl,
+# The independent LSL client of tests/tests/processes/lsl_graph.rs (pylsl with its bundled liblsl,
 # tools/lsl/requirements.txt).
 need_lsl_python() {
     need_python_venv target/py-lsl tools/lsl/requirements.txt "the LSL tests"
@@ -69,15 +69,14 @@ case "${1:-}" in
         need_deps
         need_mcap_python
         need_lsl_python
-        # Every platform's crate files: tests/tests/layout.rs runs `cargo metadata --offline`.
+        # Every platform's crate files: tests/tests/quick/layout.rs runs `cargo metadata --offline`.
         cargo fetch
         cargo build --workspace --bins
         if [ "${2:-}" = "--quick" ]; then
             # Unit tests of every crate, then the integration tests that run in seconds (one-shot
             # commands, bad input, layout, the config's shipped files, the node's wiring).
             cargo test --workspace --lib --bins
-            cargo test -p stack-tests --test cli --test bad_input --test layout \
-                --test self_contained --test agreement --test graph
+            cargo test -p stack-tests --test quick
         else
             cargo test --workspace --all-targets
         fi

@@ -322,7 +322,7 @@ fn numbers_that_no_loop_can_honour_are_refused() {
             "cruise_speed_mps = 300.0",
             "reference.cruise_speed_mps",
         ),
-        // Found by tests/tests/fuzz.rs (config_loader, 50 000 mutants).
+        // Found by tests/tests/lab/fuzz.rs (config_loader, 50 000 mutants).
         (
             "half_track_range_m = [0.08, 0.12]",
             "half_track_range_m = [0.08, 1e20]",

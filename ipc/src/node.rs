@@ -7,7 +7,7 @@
 //! [`Node::Outputs`] on the topics of [`Node::WRITES`]. The scenario runner holds the newest
 //! sample of each topic the way a latest-value subscriber does, and calls the same `step` on a
 //! simulated clock. So the order in which a core sees its inputs, and what it does with them,
-//! is written once, in `step`; the wirings only move samples. `tests/tests/agreement.rs` checks
+//! is written once, in `step`; the wirings only move samples. `tests/tests/quick/agreement.rs` checks
 //! the property this gives: the runner and the graph drive a node through the same calls.
 
 /// The clock of one step.

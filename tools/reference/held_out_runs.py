@@ -19,7 +19,7 @@ Nothing is read from the Rust code. Deterministic with the pinned versions
 Usage:
   python3 tools/reference/held_out_runs.py [EDF ...] [--json FILE]
 
-tests/golden/held_out_runs.json (read by processes/classifier/tests/reference_protocol.rs) is
+tests/golden/held_out_runs.json (read by processes/classifier/tests/reference/reference_protocol.rs) is
   python3 tools/reference/held_out_runs.py data/eegmmidb/S001/S001R04.edf \
       data/eegmmidb/S001/S001R08.edf --json tests/golden/held_out_runs.json
 and tests/golden/held_out_fists_feet.json (the imagined fists/feet runs, same test) is

@@ -36,7 +36,7 @@ Nothing is read from the Rust code. Versions pinned in tools/reference/requireme
 Usage:
   python3 tools/reference/held_out_tangent.py [EDF ...] [--step-ms 100] [--json FILE]
 
-tests/golden/tangent_s001.json (read by processes/classifier/tests/tangent_reference.rs) is
+tests/golden/tangent_s001.json (read by processes/classifier/tests/reference/tangent_reference.rs) is
   python3 tools/reference/held_out_tangent.py data/eegmmidb/S001/S001R04.edf \\
       data/eegmmidb/S001/S001R08.edf --step-ms 400 --json tests/golden/tangent_s001.json
 and tests/golden/tangent_fists_feet.json (the imagined fists/feet runs, read by the held-out

@@ -5,7 +5,7 @@
 //!
 //! References: CiA 301 v4.2 (application layer and communication profile), CiA 402 / IEC
 //! 61800-7-201 (drive profile); the Python `canopen` package (tools/reference/, pinned) is the
-//! independent cross-check of the state tables and the SDO bytes in `tests/reference.rs`.
+//! independent cross-check of the state tables and the SDO bytes in `tests/it/reference.rs`.
 
 pub mod bus;
 pub mod cia402;

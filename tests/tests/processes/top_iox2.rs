@@ -41,7 +41,7 @@ fn top_agrees_with_iox2_service_hz_on_the_actuator_rate() {
     {
         eprintln!(
             "SKIPPED: `iox2` is not on PATH (cargo install iceoryx2-cli --version 0.10.0, then \
-             cargo test -p stack-tests --test top_iox2)"
+             cargo test -p stack-tests --test processes top_iox2::)"
         );
         return;
     }

@@ -10,7 +10,6 @@ use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::svm::{Svc, gamma_scale};
 use stack_golden::bmi::Golden;
 
-mod common;
 
 struct Data {
     x: Vec<Vec<f64>>,
@@ -168,7 +167,7 @@ fn plain_held_out_runs_match_scikit_learn() {
 fn plain_held_out_matches(golden: &str, runs: &[&str]) {
     use stack_classifier::held_out::{Method, held_out};
     let g: stack_golden::held_out::Golden = stack_golden::load(golden);
-    let files = common::eeg_files(runs);
+    let files = crate::common::eeg_files(runs);
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,
@@ -182,9 +181,9 @@ fn plain_held_out_matches(golden: &str, runs: &[&str]) {
     for want in &g.splits {
         let got = splits
             .iter()
-            .find(|s| common::stem(&s.test) == want.test)
+            .find(|s| crate::common::stem(&s.test) == want.test)
             .unwrap_or_else(|| panic!("no split for {}", want.test));
-        common::assert_split_matches(
+        crate::common::assert_split_matches(
             got,
             &want.test,
             &want.train,

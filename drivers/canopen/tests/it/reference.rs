@@ -5,11 +5,10 @@
 //! frames between its client and its server (expedited and segmented transfers) against this
 //! codec, the client and the simulated drive.
 
-mod common;
 
 use std::collections::BTreeMap;
 
-use common::raw_rig;
+use crate::common::raw_rig;
 use serde_json::Value as Json;
 use stack_canopen::cia402::{self, STATES, State};
 use stack_canopen::frame::{Frame, NodeId};

@@ -9,7 +9,6 @@ use stack_classifier::features::{Family, FeatureSpec};
 use stack_classifier::held_out::{Method, held_out};
 use stack_classifier::model::load;
 
-mod common;
 
 fn golden() -> stack_golden::tangent::Golden {
     stack_golden::load("tangent_s001.json")
@@ -139,7 +138,7 @@ fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
 }
 
 fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
-    let files = common::eeg_files(runs);
+    let files = crate::common::eeg_files(runs);
     let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
     let splits = held_out(
         &paths,
@@ -158,10 +157,10 @@ fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
     for want in &g.splits {
         let got = splits
             .iter()
-            .find(|s| s.method.name() == want.method && common::stem(&s.test) == want.test)
+            .find(|s| s.method.name() == want.method && crate::common::stem(&s.test) == want.test)
             .unwrap_or_else(|| panic!("no split {} {}", want.method, want.test));
         assert_eq!(got.electrodes.len(), 13);
-        common::assert_split_matches(
+        crate::common::assert_split_matches(
             got,
             &format!("{} {}", want.method, want.test),
             &want.train,

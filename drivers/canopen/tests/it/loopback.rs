@@ -2,11 +2,10 @@
 //! state table transition by transition, faults and their reset, quick stop, a lost heartbeat,
 //! SDO aborts, and the master's bring-up to Operation enabled with its timeouts.
 
-mod common;
 
 use std::time::Duration;
 
-use common::{Rig, node, raw_rig};
+use crate::common::{Rig, node, raw_rig};
 use stack_canopen::bus::Bus;
 use stack_canopen::cia402::State::{self, *};
 use stack_canopen::drive::{

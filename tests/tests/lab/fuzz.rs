@@ -5,7 +5,7 @@
 //! checks that the reader never panics and that whatever it accepts is in range.
 //!
 //! Bounded here (`STACK_FUZZ_CASES`, default 400 per target: seconds); longer campaigns set it
-//! higher, e.g. `STACK_FUZZ_CASES=200000 cargo test -p stack-tests --test fuzz --release`.
+//! higher, e.g. `STACK_FUZZ_CASES=200000 cargo test -p stack-tests --test lab fuzz:: --release`.
 //! `STACK_FUZZ_WRITE_CORPUS=1` rewrites the generated corpus files (a synthetic EDF+ recording
 //! and the model trained on it) with the code that made them.
 
@@ -392,7 +392,7 @@ fn ipc_sample_checks() {
 }
 
 /// Rewrites the generated corpus: `STACK_FUZZ_WRITE_CORPUS=1 cargo test -p stack-tests --test
-/// fuzz write_generated_corpus`. Without the variable it checks that the files are there.
+/// lab fuzz::write_generated_corpus`. Without the variable it checks that the files are there.
 #[test]
 fn write_generated_corpus() {
     let dir = workspace().join("tests/fuzz/corpus");

@@ -1,0 +1,10 @@
+//! The fast integration tests, one binary (`cargo test -p stack-tests --test quick`, part of
+//! `./dev.sh test --quick`): the one-shot commands, bad input, the crate layout, the repository's
+//! self-containment, the node wiring and the default graph end to end. Seconds each.
+
+mod agreement;
+mod bad_input;
+mod cli;
+mod graph;
+mod layout;
+mod self_contained;
