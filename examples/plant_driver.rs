@@ -8,12 +8,12 @@
 
 use stack_config::AnyConfig;
 use stack_ipc::{ActuatorCommand, PlantCounters, PlantState, RangeScan, WheelchairState};
-use stack_model::wheelchair::{Params, State, braking_torques, rk4_step};
+use stack_model::wheelchair::{State, WheelchairParams, braking_torques, rk4_step};
 use stack_shell::{Loop, join, newest_valid};
 
 /// Stands in for a motor board: apply torques, read back the chair's motion.
 struct Hardware {
-    params: Params,
+    params: WheelchairParams,
     state: State,
 }
 
@@ -44,7 +44,7 @@ fn main() {
         j.not_in("flexible-arm")
     };
     let mut hw = Hardware {
-        params: Params::from(&cfg.model),
+        params: cfg.model,
         state: {
             let p = cfg.plant.initial_pose;
             [0.0, 0.0, p[0], p[1], p[2]]

@@ -4,6 +4,7 @@ use crate::ConfigError;
 use crate::schema::{GraphSection, IpcSection, LauncherSection, ProcessSpec, RecorderSection};
 use crate::validate::{Checker, validate_common};
 use serde::{Deserialize, Serialize};
+pub use stack_model::arm::ArmParams;
 use std::collections::BTreeMap;
 
 /// A whole flexible-arm graph.
@@ -15,7 +16,7 @@ pub struct ArmConfig {
     /// iceoryx2 isolation.
     pub ipc: IpcSection,
     /// The robot's model (seed 001 eq. 1), link-side quantities.
-    pub arm: ArmModel,
+    pub arm: ArmParams,
     /// The simulated plant: structured perturbation, watchdog, limits.
     pub plant: ArmPlantSection,
     /// The experiment: set-point step and load disturbance (seed 001 §5.3).
@@ -34,34 +35,6 @@ pub struct ArmConfig {
     pub recorder: RecorderSection,
     /// The processes of the graph.
     pub processes: BTreeMap<String, ProcessSpec>,
-}
-
-/// `[arm]`: A(q) = [[a00 + a00_sin2 sin² q_1, a01_cos cos q_1], [a01_cos cos q_1, a11]].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArmModel {
-    /// J_m per axis (pivot, C-arc), kg m².
-    pub jm: [f64; 2],
-    /// F_v per axis, N m s/rad.
-    pub fv: [f64; 2],
-    /// Joint stiffness K per axis, N m/rad.
-    pub k: [f64; 2],
-    /// Link damping D per axis, N m s/rad.
-    pub d: [f64; 2],
-    /// a00, kg m².
-    pub a00: f64,
-    /// a00_sin2, kg m².
-    pub a00_sin2: f64,
-    /// a01_cos, kg m².
-    pub a01_cos: f64,
-    /// a11, kg m².
-    pub a11: f64,
-    /// Gravity torque amplitude on the C-arc, N m.
-    pub gravity_nm: f64,
-    /// Gear ratio n_g: T_ub is reported in motor-side units (divided by n_g²).
-    pub gear_ratio: f64,
-    /// Link angles of the operating point (an equilibrium), rad.
-    pub operating_point_rad: [f64; 2],
 }
 
 /// `[plant]`.

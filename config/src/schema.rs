@@ -1,6 +1,7 @@
 //! The typed schema of a graph file. Units are in the key names; every table rejects unknown keys.
 
 use serde::{Deserialize, Serialize};
+pub use stack_model::wheelchair::WheelchairParams;
 use std::collections::BTreeMap;
 
 /// A whole graph: which processes run, the model, the controller, the world.
@@ -12,7 +13,7 @@ pub struct WheelchairConfig {
     /// iceoryx2 isolation: instance prefix and root directory.
     pub ipc: IpcSection,
     /// The controller's nominal model of the wheelchair (seed 000 eq. 1, Table 1).
-    pub model: WheelchairModel,
+    pub model: WheelchairParams,
     /// The simulated plant: true parameters, chair geometry, watchdog.
     pub plant: PlantSection,
     /// Obstacles.
@@ -75,24 +76,6 @@ pub struct IpcSection {
     /// directory of the user (`$XDG_RUNTIME_DIR/stack-iceoryx2/` or `/tmp/stack-iceoryx2-<uid>/`).
     #[serde(default)]
     pub root: Option<String>,
-}
-
-/// `[model]`: the wheelchair of seed 000 eq. (1) with Table 1's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WheelchairModel {
-    /// M: mass, kg.
-    pub mass_kg: f64,
-    /// I_w: wheel inertia, N m s^2/rad.
-    pub wheel_inertia: f64,
-    /// I_v: inertia about the rotation centre, N m s^2/rad.
-    pub yaw_inertia: f64,
-    /// r: wheel radius, m.
-    pub wheel_radius_m: f64,
-    /// l: distance between wheel and rotation centre, m (nominal).
-    pub half_track_m: f64,
-    /// c: viscous friction coefficient (nominal).
-    pub friction: f64,
 }
 
 /// `[plant]`: the simulated plant.
@@ -595,18 +578,29 @@ fn default_startup_timeout_ms() -> f64 {
     10_000.0
 }
 
+impl MpcSection {
+    /// The plan period, s.
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// The solve's deadline, s (the period unless `deadline_ms` is set).
+    pub fn deadline_s(&self) -> f64 {
+        self.deadline_ms
+            .map(|ms| ms * 1e-3)
+            .unwrap_or_else(|| self.period_s())
+    }
+}
+
 impl WheelchairConfig {
     /// The plan period of the MPC, s.
     pub fn mpc_period_s(&self) -> f64 {
-        1.0 / self.mpc.rate_hz
+        self.mpc.period_s()
     }
 
     /// The MPC deadline, s.
     pub fn mpc_deadline_s(&self) -> f64 {
-        self.mpc
-            .deadline_ms
-            .map(|ms| ms * 1e-3)
-            .unwrap_or_else(|| self.mpc_period_s())
+        self.mpc.deadline_s()
     }
 
     /// Valid combinations that are known to work badly, one line each naming the keys (`stack

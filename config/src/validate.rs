@@ -324,13 +324,13 @@ impl WheelchairConfig {
 }
 
 /// `[model]`: the wheelchair of seed 000 eq. (1).
-fn model(file: &str, m: &crate::WheelchairModel) -> Result<(), ConfigError> {
+fn model(file: &str, m: &crate::WheelchairParams) -> Result<(), ConfigError> {
     let c = Checker { file };
-    c.in_range("model.mass_kg", m.mass_kg, 1.0, 1000.0)?;
+    c.in_range("model.mass_kg", m.mass, 1.0, 1000.0)?;
     c.in_range("model.wheel_inertia", m.wheel_inertia, 1e-5, 100.0)?;
     c.in_range("model.yaw_inertia", m.yaw_inertia, 1e-4, 1000.0)?;
-    c.in_range("model.wheel_radius_m", m.wheel_radius_m, 0.01, 2.0)?;
-    c.in_range("model.half_track_m", m.half_track_m, 0.02, 2.0)?;
+    c.in_range("model.wheel_radius_m", m.wheel_radius, 0.01, 2.0)?;
+    c.in_range("model.half_track_m", m.half_track, 0.02, 2.0)?;
     c.in_range("model.friction", m.friction, 0.0, 100.0)?;
     Ok(())
 }
@@ -480,7 +480,7 @@ fn reference(file: &str, r: &crate::ReferenceSection) -> Result<(), ConfigError>
 fn mpc(
     file: &str,
     mpc: &crate::MpcSection,
-    model: &crate::WheelchairModel,
+    model: &crate::WheelchairParams,
     p: &crate::PlantSection,
 ) -> Result<(), ConfigError> {
     let c = Checker { file };
@@ -533,14 +533,13 @@ fn mpc(
                     ));
                 }
             }
-            if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1]).contains(&model.half_track_m)
-            {
+            if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1]).contains(&model.half_track) {
                 return Err(ConfigError::invalid(
                     file,
                     "mpc.minimax.half_track_range_m",
                     format!(
                         "a range containing model.half_track_m ({})",
-                        model.half_track_m
+                        model.half_track
                     ),
                     format!("{:?}", mm.half_track_range_m),
                 ));

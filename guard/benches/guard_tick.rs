@@ -6,13 +6,12 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use stack_config::Obstacle;
 use stack_guard::Guard;
-use stack_model::wheelchair::Params;
 use stack_plant::sensor::RangeSensor;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let cfg = stack_config::default_wheelchair();
-    let coeffs = Params::from(&cfg.model).coefficients();
+    let coeffs = cfg.model.coefficients();
     let mut sensor = RangeSensor::new(cfg.plant.range_sensor);
     let o = [Obstacle {
         x_m: 2.0,

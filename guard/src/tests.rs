@@ -1,6 +1,6 @@
 use super::*;
 use stack_config::{Obstacle, RangeSensorSection, WheelchairConfig};
-use stack_model::wheelchair::{Params, rk4_step};
+use stack_model::wheelchair::rk4_step;
 use stack_plant::sensor::RangeSensor;
 
 const MS: u64 = 1_000_000;
@@ -12,7 +12,7 @@ fn cfg() -> WheelchairConfig {
 fn guard(c: &WheelchairConfig) -> Guard {
     Guard::new(
         c.guard,
-        Params::from(&c.model).coefficients(),
+        c.model.coefficients(),
         c.plant.chair_radius_m,
         c.mpc.u_max_nm,
     )
@@ -44,7 +44,8 @@ fn drive(
     command: impl Fn(&[f64; 5]) -> [f64; 2],
 ) -> Run {
     let mut g = guard(c);
-    let truth = Params::from(&c.model)
+    let truth = c
+        .model
         .with_perturbation(c.plant.true_half_track_m, c.plant.true_friction)
         .coefficients();
     let mut sensor = RangeSensor::new(RangeSensorSection {

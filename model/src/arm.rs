@@ -11,14 +11,17 @@
 //! V(q) = g sin q_1 cos q_0, so the C-arc carries g N m at q = 0.
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
 
 /// Number of states.
 pub const NX: usize = 8;
 /// Number of inputs.
 pub const NU: usize = 2;
 
-/// The model's parameters (link-side quantities).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The model's parameters (link-side quantities), its gear and its operating point. The
+/// config's `[arm]` section deserialises into this type; `stack-config` checks the ranges.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ArmParams {
     /// J_m, kg m² per axis.
     pub jm: [f64; 2],
@@ -38,22 +41,11 @@ pub struct ArmParams {
     pub a11: f64,
     /// g: gravity torque amplitude on the C-arc, N m.
     pub gravity_nm: f64,
-}
-
-impl From<&stack_config::ArmModel> for ArmParams {
-    fn from(m: &stack_config::ArmModel) -> Self {
-        Self {
-            jm: m.jm,
-            fv: m.fv,
-            k: m.k,
-            d: m.d,
-            a00: m.a00,
-            a00_sin2: m.a00_sin2,
-            a01_cos: m.a01_cos,
-            a11: m.a11,
-            gravity_nm: m.gravity_nm,
-        }
-    }
+    /// Gear ratio n_g: the synthesis reports T_ub in motor-side units (divided by n_g²).
+    pub gear_ratio: f64,
+    /// Link angles of the operating point (an equilibrium): where the controllers are
+    /// synthesised and the simulated arm starts at rest, rad.
+    pub operating_point_rad: [f64; 2],
 }
 
 impl ArmParams {
@@ -68,6 +60,8 @@ impl ArmParams {
         a01_cos: 40.0,
         a11: 150.0,
         gravity_nm: 200.0,
+        gear_ratio: 400.0,
+        operating_point_rad: [0.0, 0.0],
     };
 
     /// The same robot with K and J_m scaled (seed 001 Table 1's structured perturbations).

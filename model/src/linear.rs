@@ -1,7 +1,7 @@
 //! The linear model of eq. (1) and its zero-order-hold discretisation: the single source of the
 //! model for the MPC and for the DAC's internal model.
 
-use crate::wheelchair::Params;
+use crate::wheelchair::WheelchairParams;
 use nalgebra::DMatrix;
 
 /// A discrete-time linear model x(k+1) = A x(k) + B u(k) (seed 000 eq. 5, without uncertainty).
@@ -16,7 +16,7 @@ pub struct DiscreteModel {
 }
 
 /// The continuous matrices of eq. (1): (A_c, B_c) for state (v, omega), input (u_r, u_l).
-pub fn continuous(p: &Params) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn continuous(p: &WheelchairParams) -> (DMatrix<f64>, DMatrix<f64>) {
     let k = p.coefficients();
     let a = DMatrix::from_row_slice(2, 2, &[k.a1, 0.0, 0.0, k.a2]);
     let b = DMatrix::from_row_slice(2, 2, &[k.b1, k.b1, k.b2, -k.b2]);
@@ -38,7 +38,7 @@ pub fn zoh(ac: &DMatrix<f64>, bc: &DMatrix<f64>, dt: f64) -> DiscreteModel {
 }
 
 /// The wheelchair's (v, omega) model discretised at `dt` with ZOH.
-pub fn wheelchair_zoh(p: &Params, dt: f64) -> DiscreteModel {
+pub fn wheelchair_zoh(p: &WheelchairParams, dt: f64) -> DiscreteModel {
     let (a, b) = continuous(p);
     zoh(&a, &b, dt)
 }
@@ -61,7 +61,7 @@ mod tests {
         for c in &golden.cases {
             let (ac, bc) = match &c.params {
                 Some(p) => {
-                    let params = Params {
+                    let params = WheelchairParams {
                         mass: p.M,
                         wheel_inertia: p.Iw,
                         yaw_inertia: p.Iv,

@@ -1,35 +1,27 @@
 //! The wheelchair of seed 000 §2.2: eq. (1) (torques -> v, omega) and eq. (2) (kinematics).
 
-use stack_config::WheelchairModel;
+use serde::{Deserialize, Serialize};
 
-/// Physical parameters (seed 000 Table 1).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Params {
-    /// M, kg.
+/// Physical parameters (seed 000 Table 1). The config's `[model]` section deserialises into
+/// this type (its keys are the serde names below); `stack-config` checks their ranges.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelchairParams {
+    /// M: mass, kg (`mass_kg`).
+    #[serde(rename = "mass_kg")]
     pub mass: f64,
-    /// I_w, N m s^2/rad.
+    /// I_w: wheel inertia, N m s^2/rad.
     pub wheel_inertia: f64,
-    /// I_v, N m s^2/rad.
+    /// I_v: inertia about the rotation centre, N m s^2/rad.
     pub yaw_inertia: f64,
-    /// r, m.
+    /// r: wheel radius, m (`wheel_radius_m`).
+    #[serde(rename = "wheel_radius_m")]
     pub wheel_radius: f64,
-    /// l, m.
+    /// l: distance between wheel and rotation centre, m (`half_track_m`; nominal).
+    #[serde(rename = "half_track_m")]
     pub half_track: f64,
-    /// c.
+    /// c: viscous friction coefficient (nominal).
     pub friction: f64,
-}
-
-impl From<&WheelchairModel> for Params {
-    fn from(m: &WheelchairModel) -> Self {
-        Self {
-            mass: m.mass_kg,
-            wheel_inertia: m.wheel_inertia,
-            yaw_inertia: m.yaw_inertia,
-            wheel_radius: m.wheel_radius_m,
-            half_track: m.half_track_m,
-            friction: m.friction,
-        }
-    }
 }
 
 /// The coefficients of eq. (1).
@@ -45,7 +37,7 @@ pub struct Coefficients {
     pub b2: f64,
 }
 
-impl Params {
+impl WheelchairParams {
     /// The same chair with other (l, c), as in the seed's perturbation study (§6).
     pub fn with_perturbation(self, half_track: f64, friction: f64) -> Self {
         Self {
@@ -149,8 +141,8 @@ pub fn braking_torques(
 mod tests {
     use super::*;
 
-    fn nominal() -> Params {
-        Params {
+    fn nominal() -> WheelchairParams {
+        WheelchairParams {
             mass: 100.0,
             wheel_inertia: 0.05,
             yaw_inertia: 10.0,

@@ -51,7 +51,7 @@ fn run(j: &Joined, c: &WheelchairConfig, o: &OdriveSection) {
     let mut plant = PlantSim::from_sections(&c.model, &c.plant, &c.world);
     // The encoders turn with the true wheels: the true half track, the driver's gear and signs.
     let geo = Geometry {
-        wheel_radius: c.model.wheel_radius_m,
+        wheel_radius: c.model.wheel_radius,
         half_track: c.plant.true_half_track_m,
         gear_ratio: o.gear_ratio,
         signs: [o.right_sign as f64, o.left_sign as f64],

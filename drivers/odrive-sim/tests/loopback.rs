@@ -18,7 +18,7 @@ fn setup() -> (Session, Drive, Geometry) {
     .expect("the HIL config loads");
     let o = cfg.odrive.expect("[odrive]");
     let geo = Geometry {
-        wheel_radius: cfg.model.wheel_radius_m,
+        wheel_radius: cfg.model.wheel_radius,
         half_track: o.half_track_m,
         gear_ratio: o.gear_ratio,
         signs: [o.right_sign as f64, o.left_sign as f64],

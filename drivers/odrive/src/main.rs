@@ -8,7 +8,7 @@
 //! fault: axes idle until the driver restarts. When the port drops the state goes stale (nothing
 //! is published) and the driver reopens the port every `odrive.reconnect_ms`.
 
-use stack_config::{AnyConfig, OdriveSection, WheelchairConfig};
+use stack_config::{AnyConfig, OdriveSection, WheelchairParams};
 use stack_ipc::{ActuatorCommand, DriverCounters, PlantState, WheelchairState, clock, signals};
 use stack_odrive::command::CommandGate;
 use stack_odrive::odometry::{Geometry, Odometry};
@@ -26,7 +26,7 @@ fn main() {
     let j = join(BIN);
     match &j.scenario {
         AnyConfig::Wheelchair(c) => match &c.odrive {
-            Some(o) => Driver::new(c, o).run(&j),
+            Some(o) => Driver::new(o, &c.model, c.plant.initial_pose).run(&j),
             None => j.fail("no [odrive] section in the graph config (odrive.port)"),
         },
         AnyConfig::FlexibleArm(_) => j.not_in("flexible-arm"),
@@ -47,9 +47,10 @@ struct Driver {
 }
 
 impl Driver {
-    fn new(c: &WheelchairConfig, o: &OdriveSection) -> Self {
+    /// The driver of `[odrive]` on the chair `model`, its odometry starting at `start`.
+    fn new(o: &OdriveSection, model: &WheelchairParams, start: [f64; 3]) -> Self {
         let geo = Geometry {
-            wheel_radius: c.model.wheel_radius_m,
+            wheel_radius: model.wheel_radius,
             half_track: o.half_track_m,
             gear_ratio: o.gear_ratio,
             signs: [o.right_sign as f64, o.left_sign as f64],
@@ -73,7 +74,7 @@ impl Driver {
             ever_connected: false,
             next_try_ns: 0,
             gate: CommandGate::new(o.command_watchdog_ms, o.torque_limit_nm),
-            session: Session::new(o, Odometry::new(geo, c.plant.initial_pose)),
+            session: Session::new(o, Odometry::new(geo, start)),
             c: DriverCounters {
                 rate_mhz: (o.rate_hz * 1e3) as u64,
                 baud: o.baud as u64,

@@ -110,7 +110,7 @@ impl Odometry {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stack_model::wheelchair::{Params, rk4_step};
+    use stack_model::wheelchair::{WheelchairParams, rk4_step};
 
     fn geo() -> Geometry {
         Geometry {
@@ -126,7 +126,7 @@ mod tests {
     #[test]
     fn odometry_follows_the_model_through_a_turn() {
         let g = geo();
-        let k = Params {
+        let k = WheelchairParams {
             mass: 50.0,
             wheel_inertia: 0.05,
             yaw_inertia: 2.0,

@@ -7,15 +7,11 @@ use stack_dac::converter::{Dac, Plan, PlanContract};
 use stack_dac::sampling::interpolate;
 use stack_dac::selection::Selector;
 use stack_model::linear::wheelchair_zoh;
-use stack_model::wheelchair::Params;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let cfg = stack_config::default_wheelchair();
-    let model = wheelchair_zoh(
-        &Params::from(&cfg.model),
-        cfg.mpc_period_s() / cfg.dac.sections as f64,
-    );
+    let model = wheelchair_zoh(&cfg.model, cfg.mpc_period_s() / cfg.dac.sections as f64);
     let selector = Selector::new(
         &model,
         &cfg.mpc.q,

@@ -4,13 +4,13 @@ use crate::output::Converter;
 use crate::safe_stop::SafeStop;
 use crate::sampling::interpolate;
 use crate::selection::{Selector, Windows};
-use stack_config::{Boundary, DacSection, MpcSection, WheelchairModel};
+use stack_config::{Boundary, DacSection, MpcSection};
 use stack_ipc::{
     ActuatorCommand, DacCounters, DacMode, Header, MpcPlan, PlantState, SampleError,
     WheelchairState,
 };
 use stack_model::linear::wheelchair_zoh;
-use stack_model::wheelchair::Params;
+use stack_model::wheelchair::WheelchairParams;
 
 /// The part of an [`MpcPlan`] the DAC uses.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,9 +117,9 @@ pub struct Dac {
 impl Dac {
     /// The converter of `cfg`: internal model = the nominal model of `[model]` discretised at
     /// tau / d, candidate orders `dac.orders`.
-    pub fn new(dac: &DacSection, model: &WheelchairModel, plans: &PlanContract) -> Self {
+    pub fn new(dac: &DacSection, model: &WheelchairParams, plans: &PlanContract) -> Self {
         let d = dac.sections;
-        let zoh = wheelchair_zoh(&Params::from(model), plans.period_s / d as f64);
+        let zoh = wheelchair_zoh(model, plans.period_s / d as f64);
         Self {
             plan: None,
             interval: None,

@@ -5,12 +5,12 @@
 
 use crate::converter::{Dac, PlanContract};
 use crate::output::Converter;
-use stack_config::{DacSection, GuardSection, WheelchairModel};
+use stack_config::{DacSection, GuardSection};
 use stack_guard::Guard;
 use stack_ipc::{
     ActuatorCommand, DacCounters, DacMode, GuardEvent, MpcPlan, PlantState, RangeScan, SampleError,
 };
-use stack_model::wheelchair::Params;
+use stack_model::wheelchair::WheelchairParams;
 
 /// The adaptive converter and its guard.
 #[derive(Debug, Clone)]
@@ -30,18 +30,13 @@ impl Guarded {
     pub fn new(
         dac: &DacSection,
         guard: GuardSection,
-        model: &WheelchairModel,
+        model: &WheelchairParams,
         chair_radius_m: f64,
         plans: &PlanContract,
     ) -> Self {
         Self {
             dac: Dac::new(dac, model, plans),
-            guard: Guard::new(
-                guard,
-                Params::from(model).coefficients(),
-                chair_radius_m,
-                plans.u_max_nm,
-            ),
+            guard: Guard::new(guard, model.coefficients(), chair_radius_m, plans.u_max_nm),
             state: None,
             state_stale_ns: (dac.state_stale_ms * 1e6) as u64,
             event: None,

@@ -1,8 +1,8 @@
 //! The safe-stop law: bounded braking of (v, omega) to standstill on the nominal model, with the
 //! DAC's own estimate of the state when the measured state is stale.
 
-use stack_config::{DacSection, WheelchairModel};
-use stack_model::wheelchair::{Coefficients, Params, braking_torques};
+use stack_config::DacSection;
+use stack_model::wheelchair::{Coefficients, WheelchairParams, braking_torques};
 
 /// Time constant of the braking law, s.
 const TIME_CONSTANT_S: f64 = 0.3;
@@ -21,9 +21,9 @@ pub struct SafeStop {
 impl SafeStop {
     /// The law of `[dac]`'s deceleration limits on the nominal `model`, within `torque_limit`
     /// (the MPC's input bound), N m.
-    pub fn new(dac: &DacSection, model: &WheelchairModel, torque_limit: f64) -> Self {
+    pub fn new(dac: &DacSection, model: &WheelchairParams, torque_limit: f64) -> Self {
         Self {
-            coeffs: Params::from(model).coefficients(),
+            coeffs: model.coefficients(),
             max_decel: dac.safe_stop_decel_mps2,
             max_yaw_decel: dac.safe_stop_yaw_decel_radps2,
             torque_limit,

@@ -148,11 +148,10 @@ impl Selector {
 mod tests {
     use super::*;
     use stack_model::linear::wheelchair_zoh;
-    use stack_model::wheelchair::Params;
 
     fn selector(u_max: f64) -> (Selector, DiscreteModel) {
         let cfg = stack_config::default_wheelchair();
-        let model = wheelchair_zoh(&Params::from(&cfg.model), 0.1 / 5.0);
+        let model = wheelchair_zoh(&cfg.model, 0.1 / 5.0);
         (
             Selector::new(&model, &cfg.mpc.q, &cfg.mpc.r, u_max, 5, &[0, 1, 2]),
             model,

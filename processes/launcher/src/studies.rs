@@ -2,6 +2,7 @@
 //! `stack robust-study` and `stack mpc-step`.
 
 use stack_config::{AnyConfig, Controller, WheelchairConfig};
+use stack_mpc::planner::PlannerSpec;
 use stack_scenario::robust_study;
 use std::io::Write;
 use std::path::Path;
@@ -160,7 +161,7 @@ pub fn robust(
                 what = format!(", disturbance scale {s}");
             }
         }
-        stack_mpc::planner::ControllerImpl::from_config(&c)
+        stack_mpc::planner::ControllerImpl::new(&c.mpc, &c.model)
             .map_err(|e| format!("{ctl:?}, N = {horizon}{what}: {e}"))?;
         runs.push((c, ctl, horizon, what));
     }
@@ -251,7 +252,8 @@ pub fn mpc_step(
             }
         }
     };
-    let mut planner = stack_mpc::planner::Planner::from_config(&cfg).map_err(|e| e.to_string())?;
+    let mut planner =
+        stack_mpc::planner::Planner::new(&PlannerSpec::of(&cfg)).map_err(|e| e.to_string())?;
     let p = cfg.plant.initial_pose;
     let bmi = Some(stack_mpc::planner::BmiInput {
         class: 0,

@@ -24,7 +24,8 @@ fn child(mode: &str, count: usize) {
     cfg.mpc.controller = Controller::MinimaxRt;
     let steps = closed_loop(&cfg, (0.12, 0.03), count).expect("closed loop");
     cfg.mpc.controller = Controller::MinimaxExact;
-    let ControllerImpl::MinimaxExact(mut exact) = ControllerImpl::from_config(&cfg).expect("exact")
+    let ControllerImpl::MinimaxExact(mut exact) =
+        ControllerImpl::new(&cfg.mpc, &cfg.model).expect("exact")
     else {
         unreachable!()
     };

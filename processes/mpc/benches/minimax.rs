@@ -64,6 +64,12 @@ fn config(n: usize, c: Controller) -> stack_config::WheelchairConfig {
     cfg
 }
 
+/// The controller `c` at horizon `n` on the default chair.
+fn controller(n: usize, c: Controller) -> Result<ControllerImpl, stack_mpc::MpcError> {
+    let cfg = config(n, c);
+    ControllerImpl::new(&cfg.mpc, &cfg.model)
+}
+
 fn main() {
     // As every graph process does when it joins (`bench exact_memory` measures the difference).
     stack_shell::memory::keep_freed_memory();
@@ -99,7 +105,7 @@ fn main() {
         };
         let (seq_nominal, seq_rt) = (seq(Controller::Nominal), seq(Controller::MinimaxRt));
         let ControllerImpl::Nominal(mut nominal) =
-            ControllerImpl::from_config(&config(n, Controller::Nominal)).expect("nominal")
+            controller(n, Controller::Nominal).expect("nominal")
         else {
             unreachable!()
         };
@@ -111,8 +117,7 @@ fn main() {
             let warm = measure(&seq_nominal, |s| nominal.solve(&s.x0, &s.refs).expect("qp"));
             print("nominal QP, active set warm", n, &warm, &clarabel);
         }
-        let ControllerImpl::MinimaxRt(rt) =
-            ControllerImpl::from_config(&config(n, Controller::MinimaxRt)).expect("rt")
+        let ControllerImpl::MinimaxRt(rt) = controller(n, Controller::MinimaxRt).expect("rt")
         else {
             unreachable!()
         };
@@ -148,8 +153,7 @@ fn main() {
         // N = 20 (side 161) one solve takes minutes, so it is not run here.
         let side = 8 * n + 1;
         if n <= 10 && wanted("minimax-exact") {
-            let mut exact =
-                ControllerImpl::from_config(&config(n, Controller::MinimaxExact)).expect("exact");
+            let mut exact = controller(n, Controller::MinimaxExact).expect("exact");
             let take = if quick {
                 1
             } else if n == 10 {

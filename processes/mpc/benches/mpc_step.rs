@@ -10,7 +10,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stack_config::Controller;
-use stack_mpc::planner::{BmiInput, ControllerImpl, Planner};
+use stack_mpc::planner::{BmiInput, ControllerImpl, Planner, PlannerSpec};
 use stack_mpc::trajectory::{Step, closed_loop};
 
 fn steps(n: usize, count: usize, c: Controller) -> Vec<Step> {
@@ -28,7 +28,7 @@ fn controller(n: usize, c: Controller) -> ControllerImpl {
     let mut cfg = stack_config::default_wheelchair();
     cfg.mpc.horizon = n;
     cfg.mpc.controller = c;
-    ControllerImpl::from_config(&cfg).expect("controller")
+    ControllerImpl::new(&cfg.mpc, &cfg.model).expect("controller")
 }
 
 fn bench(c: &mut Criterion) {
@@ -71,7 +71,7 @@ fn bench(c: &mut Criterion) {
         let mut cfg = stack_config::default_wheelchair();
         cfg.mpc.controller = Controller::Nominal;
         cfg.mpc.horizon = n;
-        let mut planner = Planner::from_config(&cfg).unwrap();
+        let mut planner = Planner::new(&PlannerSpec::of(&cfg)).unwrap();
         let state = [0.8, 0.1, 3.0, 0.2, 0.05];
         let bmi = Some(BmiInput {
             class: 0,

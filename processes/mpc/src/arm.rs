@@ -3,7 +3,7 @@
 
 use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, finish_solve};
 use crate::{MpcError, Solution};
-use stack_config::ArmConfig;
+use stack_config::{ArmConfig, ArmControllerSection, ArmScenarioSection};
 use stack_ipc::{ArmState, BmiCommand, MpcCounters, MpcPlan, PlantState, SampleError, SolveStatus};
 use stack_synth::controller::{ControllerFile, Stepper};
 
@@ -17,12 +17,12 @@ pub struct SetpointSchedule {
 }
 
 impl SetpointSchedule {
-    /// The schedule of `cfg` around the controller file's operating point `r0`.
-    pub fn new(cfg: &ArmConfig, r0: [f64; 2]) -> Self {
+    /// The schedule of `[scenario]` around the controller file's operating point `r0`.
+    pub fn new(scenario: &ArmScenarioSection, r0: [f64; 2]) -> Self {
         Self {
             r0,
-            step: cfg.scenario.setpoint_rad,
-            at_s: cfg.scenario.setpoint_at_s,
+            step: scenario.setpoint_rad,
+            at_s: scenario.setpoint_at_s,
         }
     }
 
@@ -115,16 +115,22 @@ pub struct ArmPlanning {
 }
 
 impl ArmPlanning {
-    /// The core of `cfg` with its controller file; scenario time 0 is `epoch_ns`.
-    pub fn new(cfg: &ArmConfig, file: ControllerFile, epoch_ns: u64) -> Self {
+    /// The core of `[controller]` with its controller file, on the set-point schedule of
+    /// `[scenario]`; scenario time 0 is `epoch_ns`.
+    pub fn new(
+        controller: &ArmControllerSection,
+        scenario: &ArmScenarioSection,
+        file: ControllerFile,
+        epoch_ns: u64,
+    ) -> Self {
         let r0 = [file.r0[0], file.r0[1]];
         Self {
-            name: cfg.controller.name.clone(),
-            schedule: SetpointSchedule::new(cfg, r0),
+            name: controller.name.clone(),
+            schedule: SetpointSchedule::new(scenario, r0),
             file,
             epoch_ns,
-            z: Latest::new((cfg.controller.state_stale_ms * 1e6) as u64),
-            period_ns: stack_ipc::clock::period_ns(cfg.controller.rate_hz),
+            z: Latest::new((controller.state_stale_ms * 1e6) as u64),
+            period_ns: stack_ipc::clock::period_ns(controller.rate_hz),
             counters: MpcCounters::default(),
         }
     }
@@ -201,7 +207,7 @@ mod tests {
             panic!("an arm config")
         };
         cfg.scenario.setpoint_at_s = 0.5;
-        let s = SetpointSchedule::new(&cfg, [1.0, 2.0]);
+        let s = SetpointSchedule::new(&cfg.scenario, [1.0, 2.0]);
         assert_eq!(s.at(0.49), [1.0, 2.0]);
         assert_eq!(s.at(0.5), [1.1, 1.85]);
     }

@@ -12,6 +12,7 @@ use stack_ipc::{BmiCommand, Manoeuvre, MpcPlan, PlantState, clock};
 use stack_mpc::arm::{ArmPlanning, load_controllers};
 use stack_mpc::control::{Done, Job, NoPlan, Planning, SolverFactory};
 use stack_mpc::node::{MpcInputs, MpcNode};
+use stack_mpc::planner::PlannerSpec;
 use stack_mpc::wheelchair::WheelchairPlanning;
 use stack_shell::{Joined, Loop, for_each_valid, join, newest_valid};
 use std::time::Duration;
@@ -23,12 +24,17 @@ fn main() {
     match &j.scenario {
         AnyConfig::Wheelchair(c) => {
             let ages = (ms(c.mpc.state_stale_ms), ms(c.mpc.bmi_stale_ms));
-            run(&j, WheelchairPlanning::new(c), c.mpc.rate_hz, ages)
+            run(
+                &j,
+                WheelchairPlanning::new(&PlannerSpec::of(&c)),
+                c.mpc.rate_hz,
+                ages,
+            )
         }
         AnyConfig::FlexibleArm(c) => {
             let file = load_controllers(c).unwrap_or_else(|e| j.fail(&e));
             let ages = (ms(c.controller.state_stale_ms), 0);
-            let core = ArmPlanning::new(c, file, j.epoch_ns);
+            let core = ArmPlanning::new(&c.controller, &c.scenario, file, j.epoch_ns);
             run(&j, core, c.controller.rate_hz, ages)
         }
     }

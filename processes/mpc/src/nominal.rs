@@ -366,12 +366,12 @@ mod tests {
         cfg.mpc.controller = stack_config::Controller::Nominal;
         let steps = crate::trajectory::closed_loop(&cfg, (0.12, 0.03), 60).unwrap();
         let crate::planner::ControllerImpl::Nominal(mut reference) =
-            crate::planner::ControllerImpl::from_config(&cfg).unwrap()
+            crate::planner::ControllerImpl::new(&cfg.mpc, &cfg.model).unwrap()
         else {
             panic!()
         };
         let crate::planner::ControllerImpl::Nominal(mut mpc) =
-            crate::planner::ControllerImpl::from_config(&cfg).unwrap()
+            crate::planner::ControllerImpl::new(&cfg.mpc, &cfg.model).unwrap()
         else {
             panic!()
         };
@@ -422,7 +422,7 @@ mod tests {
             c
         };
         let crate::planner::ControllerImpl::Nominal(mut mpc) =
-            crate::planner::ControllerImpl::from_config(&cfg).unwrap()
+            crate::planner::ControllerImpl::new(&cfg.mpc, &cfg.model).unwrap()
         else {
             panic!()
         };

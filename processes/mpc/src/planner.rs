@@ -11,9 +11,10 @@ use crate::nominal::NominalMpc;
 use crate::reference::{Pose, ReferenceGenerator};
 use crate::{MpcError, Solution};
 use nalgebra::DMatrix;
-use stack_config::{Controller, WheelchairConfig};
+use stack_config::{Controller, MpcSection, ReferenceSection, WheelchairConfig};
 use stack_model::linear::wheelchair_zoh;
-use stack_model::wheelchair::{self, Params};
+use stack_model::wheelchair;
+use stack_model::wheelchair::WheelchairParams;
 
 /// The BMI input of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,15 +60,41 @@ pub struct StepReferences {
     pub evasion_started: bool,
 }
 
-impl ReferenceStage {
-    /// The reference stage of `cfg`.
-    pub fn from_config(cfg: &WheelchairConfig) -> Self {
-        let p = cfg.plant.initial_pose;
+/// What the wheelchair's planner is built from: `[mpc]`, the nominal model (`[model]`), the
+/// path (`[reference]`) and the pose the path starts from (`plant.initial_pose`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSpec {
+    /// `[mpc]`.
+    pub mpc: MpcSection,
+    /// The nominal model the controller predicts with.
+    pub model: WheelchairParams,
+    /// `[reference]`.
+    pub reference: ReferenceSection,
+    /// Where the path starts (x, y, theta).
+    pub start: Pose,
+}
+
+impl PlannerSpec {
+    /// The sections of a graph config the planner reads (the wiring's one call).
+    pub fn of(cfg: &WheelchairConfig) -> Self {
         Self {
-            generator: ReferenceGenerator::new(cfg.reference, p),
-            horizon: cfg.mpc.horizon,
-            period_s: cfg.mpc_period_s(),
-            bmi_stale_s: cfg.mpc.bmi_stale_ms * 1e-3,
+            mpc: cfg.mpc.clone(),
+            model: cfg.model,
+            reference: cfg.reference,
+            start: cfg.plant.initial_pose,
+        }
+    }
+}
+
+impl ReferenceStage {
+    /// The reference stage of `[mpc]` (horizon, period, BMI staleness) along `reference` from
+    /// `start`.
+    pub fn new(mpc: &MpcSection, reference: ReferenceSection, start: Pose) -> Self {
+        Self {
+            generator: ReferenceGenerator::new(reference, start),
+            horizon: mpc.horizon,
+            period_s: mpc.period_s(),
+            bmi_stale_s: mpc.bmi_stale_ms * 1e-3,
             stop_steps: 0,
             evasion_bmi_stamp_ns: 0,
         }
@@ -122,26 +149,30 @@ pub enum ControllerImpl {
     MinimaxExact(Box<MinimaxExact>),
 }
 
-/// P_e of the state-estimate ellipsoid (seed 000 §7), if the config asks for one.
-pub fn state_estimate_bound(cfg: &WheelchairConfig) -> Option<DMatrix<f64>> {
-    let se = cfg.mpc.minimax?.state_estimate?;
+/// P_e of the state-estimate ellipsoid (seed 000 §7), if `[mpc.minimax]` asks for one.
+pub fn state_estimate_bound(mpc: &MpcSection) -> Option<DMatrix<f64>> {
+    let se = mpc.minimax?.state_estimate?;
     Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
         se.iter().map(|s| 1.0 / (s * s)).collect(),
     )))
 }
 
-/// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `cfg`.
-pub fn uncertainty(cfg: &WheelchairConfig) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
-    let mm = cfg.mpc.minimax.ok_or_else(|| {
+/// The minimax controllers' disturbance and noise bounds (P_w, P_eta) from `[mpc.minimax]`
+/// around the nominal `model`.
+pub fn uncertainty(
+    mpc: &MpcSection,
+    model: &WheelchairParams,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), MpcError> {
+    let mm = mpc.minimax.ok_or_else(|| {
         MpcError::Setup("mpc.minimax: required by the minimax controllers".into())
     })?;
     let b = derive(
-        &Params::from(&cfg.model),
+        model,
         mm.half_track_range_m,
         mm.friction_range,
-        cfg.mpc_period_s(),
+        mpc.period_s(),
         [mm.envelope_v_mps, mm.envelope_omega_radps],
-        cfg.mpc.u_max_nm,
+        mpc.u_max_nm,
         mm.disturbance_scale,
     );
     let p_eta = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
@@ -151,43 +182,43 @@ pub fn uncertainty(cfg: &WheelchairConfig) -> Result<(DMatrix<f64>, DMatrix<f64>
 }
 
 impl ControllerImpl {
-    /// Builds the controller of `cfg` on the nominal model (`[model]`), ZOH at the MPC period.
-    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, MpcError> {
-        let model = wheelchair_zoh(&Params::from(&cfg.model), cfg.mpc_period_s());
-        let q = matrix(&cfg.mpc.q);
-        let r = matrix(&cfg.mpc.r);
-        match cfg.mpc.controller {
+    /// Builds the controller `[mpc]` names on the nominal `model`, ZOH at the MPC period.
+    pub fn new(mpc: &MpcSection, nominal: &WheelchairParams) -> Result<Self, MpcError> {
+        let model = wheelchair_zoh(nominal, mpc.period_s());
+        let q = matrix(&mpc.q);
+        let r = matrix(&mpc.r);
+        match mpc.controller {
             Controller::Nominal => Ok(Self::Nominal(NominalMpc::new(
                 &model,
                 &q,
                 &r,
-                cfg.mpc.horizon,
-                cfg.mpc.u_max_nm,
-                cfg.mpc_deadline_s(),
+                mpc.horizon,
+                mpc.u_max_nm,
+                mpc.deadline_s(),
             )?)),
             Controller::MinimaxRt => {
-                let (p_w, p_eta) = uncertainty(cfg)?;
-                let c = minimax_rt(cfg, &model.a, &model.b, &q, &r, &p_w, &p_eta)?;
+                let (p_w, p_eta) = uncertainty(mpc, nominal)?;
+                let c = minimax_rt(mpc, &model.a, &model.b, &q, &r, &p_w, &p_eta)?;
                 Ok(Self::MinimaxRt(Box::new(c)))
             }
             Controller::MinimaxExact => {
-                let (p_w, p_eta) = uncertainty(cfg)?;
+                let (p_w, p_eta) = uncertainty(mpc, nominal)?;
                 let c = MinimaxExact::new(
                     &model.a,
                     &model.b,
                     &q,
                     &r,
-                    cfg.mpc.horizon,
+                    mpc.horizon,
                     &p_w,
                     &p_eta,
-                    cfg.mpc.u_max_nm,
+                    mpc.u_max_nm,
                     60.0,
                 )?
                 // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
                 // interpolates (README, "minimax-exact in closed loop").
-                .with_guide(minimax_rt(cfg, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
+                .with_guide(minimax_rt(mpc, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
                 // The guide's weight: a tie-break by default, a trade-off when configured.
-                let c = match cfg.mpc.minimax.and_then(|m| m.exact_guide_weight) {
+                let c = match mpc.minimax.and_then(|m| m.exact_guide_weight) {
                     Some(eps) => c.with_path(ExactPath::Barrier, eps),
                     None => c,
                 };
@@ -206,9 +237,9 @@ impl ControllerImpl {
     }
 }
 
-/// The fixed-gain minimax controller of `cfg` (also `minimax-exact`'s tie-break guide).
+/// The fixed-gain minimax controller of `[mpc]` (also `minimax-exact`'s tie-break guide).
 fn minimax_rt(
-    cfg: &WheelchairConfig,
+    mpc: &MpcSection,
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
@@ -221,11 +252,11 @@ fn minimax_rt(
         b,
         q,
         r,
-        cfg.mpc.horizon,
+        mpc.horizon,
         p_w,
         p_eta,
-        state_estimate_bound(cfg).as_ref(),
-        cfg.mpc.u_max_nm,
+        state_estimate_bound(mpc).as_ref(),
+        mpc.u_max_nm,
         Settings::default(),
     )
 }
@@ -248,11 +279,11 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// The planner of `cfg`.
-    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, MpcError> {
+    /// The planner of `spec`.
+    pub fn new(spec: &PlannerSpec) -> Result<Self, MpcError> {
         Ok(Self {
-            references: ReferenceStage::from_config(cfg),
-            controller: ControllerImpl::from_config(cfg)?,
+            references: ReferenceStage::new(&spec.mpc, spec.reference, spec.start),
+            controller: ControllerImpl::new(&spec.mpc, &spec.model)?,
         })
     }
 
@@ -296,7 +327,8 @@ mod tests {
         let (s, rt) = &steps[80];
         cfg.mpc.controller = Controller::MinimaxExact;
         let solve = |cfg: &WheelchairConfig| {
-            let ControllerImpl::MinimaxExact(mut c) = ControllerImpl::from_config(cfg).unwrap()
+            let ControllerImpl::MinimaxExact(mut c) =
+                ControllerImpl::new(&cfg.mpc, &cfg.model).unwrap()
             else {
                 unreachable!()
             };
@@ -326,7 +358,7 @@ mod tests {
     #[test]
     fn stale_or_missing_bmi_plans_a_stop() {
         let cfg = stack_config::default_wheelchair();
-        let mut p = Planner::from_config(&cfg).unwrap();
+        let mut p = Planner::new(&PlannerSpec::of(&cfg)).unwrap();
         let state = [1.0, 0.0, 0.0, 0.0, 0.0];
         let (r, s) = p.step(&state, None);
         assert!(r.stop && r.refs.iter().all(|x| x == &vec![0.0, 0.0]));
@@ -360,7 +392,7 @@ mod tests {
     #[test]
     fn command_starts_evasion_once() {
         let cfg = stack_config::default_wheelchair();
-        let mut p = Planner::from_config(&cfg).unwrap();
+        let mut p = Planner::new(&PlannerSpec::of(&cfg)).unwrap();
         let state = [1.0, 0.0, 2.0, 0.0, 0.0];
         assert!(!p.step(&state, bmi(0, true)).0.evasion_started);
         let (r, s) = p.step(&state, bmi(1, true));
@@ -380,11 +412,12 @@ mod tests {
     fn certificate_holds_on_the_true_perturbed_models() {
         let mut cfg = stack_config::default_wheelchair();
         cfg.mpc.controller = Controller::MinimaxRt;
-        let (p_w, p_eta) = uncertainty(&cfg).unwrap();
-        let ControllerImpl::MinimaxRt(ctl) = ControllerImpl::from_config(&cfg).unwrap() else {
+        let (p_w, p_eta) = uncertainty(&cfg.mpc, &cfg.model).unwrap();
+        let ControllerImpl::MinimaxRt(ctl) = ControllerImpl::new(&cfg.mpc, &cfg.model).unwrap()
+        else {
             panic!()
         };
-        let nominal = Params::from(&cfg.model);
+        let nominal = cfg.model;
         let a0 = wheelchair_zoh(&nominal, cfg.mpc_period_s());
         let qh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.q));
         let rh = crate::minimax::prediction::sqrt_psd(&matrix(&cfg.mpc.r));

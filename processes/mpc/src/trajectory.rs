@@ -4,10 +4,10 @@
 //! the chair of eq. (1)-(2) at the given true (l, c). The warm-start tests and the benchmarks
 //! replay its steps, so a solver is timed on the states and references the loop gives it.
 
-use crate::planner::{BmiInput, Planner};
+use crate::planner::{BmiInput, Planner, PlannerSpec};
 use crate::{MpcError, Solution};
 use stack_config::WheelchairConfig;
-use stack_model::wheelchair::{self, Params};
+use stack_model::wheelchair;
 
 /// One MPC step of the sequence: the measured state and the references.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,10 +26,8 @@ pub fn closed_loop(
     truth: (f64, f64),
     steps: usize,
 ) -> Result<Vec<(Step, Solution)>, MpcError> {
-    let mut planner = Planner::from_config(cfg)?;
-    let coeffs = Params::from(&cfg.model)
-        .with_perturbation(truth.0, truth.1)
-        .coefficients();
+    let mut planner = Planner::new(&PlannerSpec::of(cfg))?;
+    let coeffs = cfg.model.with_perturbation(truth.0, truth.1).coefficients();
     let period = cfg.mpc_period_s();
     let p = cfg.plant.initial_pose;
     let mut state: wheelchair::State = [0.0, 0.0, p[0], p[1], p[2]];

@@ -3,10 +3,9 @@
 
 use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, finish_solve};
 use crate::latch::BmiLatch;
-use crate::planner::{ControllerImpl, ReferenceStage};
+use crate::planner::{ControllerImpl, PlannerSpec, ReferenceStage};
 use crate::reference::Evasion;
 use crate::{MpcError, Solution};
-use stack_config::WheelchairConfig;
 use stack_ipc::{
     BmiCommand, Header, Manoeuvre, MpcCounters, MpcPlan, PlantState, Retained, SampleError,
     WheelchairState,
@@ -14,7 +13,7 @@ use stack_ipc::{
 
 /// The wheelchair's planning core.
 pub struct WheelchairPlanning {
-    cfg: WheelchairConfig,
+    spec: PlannerSpec,
     /// The reference side (path, evasion, stop logic).
     pub references: ReferenceStage,
     latch: BmiLatch,
@@ -25,15 +24,15 @@ pub struct WheelchairPlanning {
 }
 
 impl WheelchairPlanning {
-    /// The core of `cfg`.
-    pub fn new(cfg: &WheelchairConfig) -> Self {
+    /// The core of `spec`.
+    pub fn new(spec: &PlannerSpec) -> Self {
         Self {
-            cfg: cfg.clone(),
-            references: ReferenceStage::from_config(cfg),
+            spec: spec.clone(),
+            references: ReferenceStage::new(&spec.mpc, spec.reference, spec.start),
             latch: BmiLatch::new(),
-            state: Latest::new((cfg.mpc.state_stale_ms * 1e6) as u64),
-            period_ns: stack_ipc::clock::period_ns(cfg.mpc.rate_hz),
-            deadline_ns: (cfg.mpc_deadline_s() * 1e9) as u64,
+            state: Latest::new((spec.mpc.state_stale_ms * 1e6) as u64),
+            period_ns: stack_ipc::clock::period_ns(spec.mpc.rate_hz),
+            deadline_ns: (spec.mpc.deadline_s() * 1e9) as u64,
             counters: MpcCounters::default(),
         }
     }
@@ -131,7 +130,7 @@ impl Planning for WheelchairPlanning {
     fn describe(&self) -> String {
         format!(
             "wheelchair: {:?} MPC, horizon {} at {} Hz",
-            self.cfg.mpc.controller, self.cfg.mpc.horizon, self.cfg.mpc.rate_hz
+            self.spec.mpc.controller, self.spec.mpc.horizon, self.spec.mpc.rate_hz
         )
     }
 
@@ -140,7 +139,7 @@ impl Planning for WheelchairPlanning {
     }
 
     fn solver_factory(&self) -> SolverFactory {
-        let cfg = self.cfg.clone();
-        Box::new(move || ControllerImpl::from_config(&cfg).map(|c| Box::new(c) as Box<dyn Solve>))
+        let (mpc, model) = (self.spec.mpc.clone(), self.spec.model);
+        Box::new(move || ControllerImpl::new(&mpc, &model).map(|c| Box::new(c) as Box<dyn Solve>))
     }
 }

@@ -3,7 +3,7 @@
 //! z = [q_m; q̈] a real driver would report.
 
 use crate::simulated::SimulatedPlant;
-use stack_config::ArmConfig;
+use stack_config::{ArmPlantSection, ArmScenarioSection};
 use stack_ipc::{ArmState, CollisionEvent, PlantCounters, PlantState, RangeScan};
 use stack_model::arm::{ArmParams, NU, NX, measure, rk4_step};
 
@@ -37,21 +37,21 @@ pub struct ArmSim {
 }
 
 impl ArmSim {
-    /// The plant of `cfg`, at rest at the operating point.
-    pub fn from_config(cfg: &ArmConfig) -> Self {
-        let model = ArmParams::from(&cfg.arm);
-        let params = model.scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
-        let (state, u0) = params.equilibrium(cfg.arm.operating_point_rad);
+    /// The robot `model` with the perturbation, limits and watchdog of `[plant]` and the
+    /// disturbance of `[scenario]`, at rest at the operating point.
+    pub fn new(model: &ArmParams, plant: &ArmPlantSection, scenario: &ArmScenarioSection) -> Self {
+        let params = model.scaled(plant.k_factor, plant.jm_factor);
+        let (state, u0) = params.equilibrium(model.operating_point_rad);
         Self {
             params,
             state,
             applied: u0,
             gravity_hold: u0,
-            torque_limit: cfg.plant.torque_limit_nm,
-            watchdog_s: cfg.plant.watchdog_ms * 1e-3,
-            brake_damping: cfg.plant.brake_damping,
-            disturbance: cfg.scenario.disturbance_nm,
-            disturbance_at_s: cfg.scenario.disturbance_at_s,
+            torque_limit: plant.torque_limit_nm,
+            watchdog_s: plant.watchdog_ms * 1e-3,
+            brake_damping: plant.brake_damping,
+            disturbance: scenario.disturbance_nm,
+            disturbance_at_s: scenario.disturbance_at_s,
             braking: false,
             watchdog_ticks: 0,
             unbounded_states: 0,

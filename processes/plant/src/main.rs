@@ -29,7 +29,12 @@ fn main() {
         }
         AnyConfig::FlexibleArm(c) => {
             let max_age = ms(c.plant.watchdog_ms);
-            run(&j, ArmSim::from_config(c), c.plant.rate_hz, max_age)
+            run(
+                &j,
+                ArmSim::new(&c.arm, &c.plant, &c.scenario),
+                c.plant.rate_hz,
+                max_age,
+            )
         }
     }
 }

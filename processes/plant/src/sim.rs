@@ -4,9 +4,9 @@
 use crate::sensor::RangeSensor;
 use crate::simulated::SimulatedPlant;
 use crate::world::{Contact, World};
-use stack_config::{PlantSection, WheelchairModel, WorldSection};
+use stack_config::{PlantSection, WorldSection};
 use stack_ipc::{CollisionEvent, PlantCounters, PlantState, RangeScan, WheelchairState};
-use stack_model::wheelchair::{self, Coefficients, Params, State};
+use stack_model::wheelchair::{self, Coefficients, State, WheelchairParams};
 
 /// Time constant of the watchdog's braking law, s.
 const BRAKE_TIME_CONSTANT_S: f64 = 0.3;
@@ -55,11 +55,11 @@ impl PlantSim {
     /// The plant of `[plant]` in the world of `[world]`: the nominal `[model]` with the true
     /// (l, c) of `[plant]`.
     pub fn from_sections(
-        model: &WheelchairModel,
+        model: &WheelchairParams,
         plant: &PlantSection,
         world: &WorldSection,
     ) -> Self {
-        let p = Params::from(model).with_perturbation(plant.true_half_track_m, plant.true_friction);
+        let p = model.with_perturbation(plant.true_half_track_m, plant.true_friction);
         let pose = plant.initial_pose;
         Self::new(
             p,
@@ -70,7 +70,12 @@ impl PlantSim {
     }
 
     /// A plant with explicit true parameters and initial state.
-    pub fn new(true_params: Params, initial: State, world: World, plant: &PlantSection) -> Self {
+    pub fn new(
+        true_params: WheelchairParams,
+        initial: State,
+        world: World,
+        plant: &PlantSection,
+    ) -> Self {
         Self {
             coeffs: true_params.coefficients(),
             state: initial,

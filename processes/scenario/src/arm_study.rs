@@ -58,9 +58,10 @@ pub fn simulate(
     plant_cfg.plant.jm_factor = jm_factor;
     plant_cfg.controller.name = name.to_string();
     // The true plant starts at its own equilibrium (K changes the static deflection).
-    let mut sim = ArmSim::from_config(&plant_cfg);
+    let mut sim = ArmSim::new(&plant_cfg.arm, &plant_cfg.plant, &plant_cfg.scenario);
     // The mpc process's core and solver and the DAC's hold, on a simulated clock.
-    let mut planning = ArmPlanning::new(&plant_cfg, file.clone(), 0);
+    let mut planning =
+        ArmPlanning::new(&plant_cfg.controller, &plant_cfg.scenario, file.clone(), 0);
     let mut solver = FixedController::new(file, name).map_err(|e| e.to_string())?;
     let mut hold = DacNode::new(Hold::new(&plant_cfg.dac));
     let dt = 1.0 / cfg.plant.rate_hz;

@@ -31,6 +31,7 @@ use stack_model::wheelchair::{OMEGA, V, Y};
 use stack_mpc::MpcError;
 use stack_mpc::control::{Done, Planning};
 use stack_mpc::node::{MpcInputs, MpcNode};
+use stack_mpc::planner::PlannerSpec;
 use stack_mpc::wheelchair::WheelchairPlanning;
 use stack_plant::node::{PlantInputs, PlantNode};
 use stack_plant::sim::PlantSim;
@@ -262,7 +263,7 @@ pub fn run_profiled(
         plant_ns,
         0,
     );
-    let mut mpc = MpcNode::new(WheelchairPlanning::new(cfg));
+    let mut mpc = MpcNode::new(WheelchairPlanning::new(&PlannerSpec::of(&cfg)));
     let mut solver = (mpc.core.solver_factory())()?;
     // The BMI commands since the mpc's last period, as its subscriber holds them.
     let mut mpc_inputs = MpcInputs::default();

@@ -14,7 +14,6 @@ use crate::youla::{Objective, YoulaResult, synthesize};
 use nalgebra::DMatrix;
 use serde_json::json;
 use stack_config::ArmConfig;
-use stack_model::arm::ArmParams;
 use std::time::Instant;
 
 /// One synthesised controller.
@@ -121,11 +120,7 @@ pub fn objectives(cfg: &ArmConfig) -> [Objective; 2] {
 
 /// The design model of a config.
 pub fn linearized(cfg: &ArmConfig) -> Result<Linearized, SynthError> {
-    Linearized::new(
-        &ArmParams::from(&cfg.arm),
-        cfg.arm.operating_point_rad,
-        cfg.synth.ts_s,
-    )
+    Linearized::new(&cfg.arm, cfg.arm.operating_point_rad, cfg.synth.ts_s)
 }
 
 /// Runs the whole synthesis; `progress` receives one line per step.

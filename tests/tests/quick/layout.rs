@@ -72,10 +72,11 @@ fn violations(g: &Graph) -> Vec<String> {
     };
     // Who may depend on whom, directly, among the stack's crates.
     let allowed: [(&str, &[&str]); 10] = [
-        ("stack-config", &[]),
+        // The model owns its parameter types; the config deserialises into them.
+        ("stack-model", &[]),
+        ("stack-config", &["stack-model"]),
         ("stack-prng", &[]),
         ("stack-ipc", &[]),
-        ("stack-model", &["stack-config"]),
         // The guard sees the range scan, the model and nothing of the MPC, the DAC or the BMI.
         ("stack-guard", &["stack-model", "stack-config", "stack-ipc"]),
         ("stack-synth", &["stack-model", "stack-config"]),
@@ -167,6 +168,7 @@ fn the_rules_catch_the_old_layout() {
         ("stack-mpc", "stack-plant"),
         ("stack-dac", "stack-plant"),
         ("stack-synth", "stack-mpc"),
+        ("stack-model", "stack-config"),
     ] {
         g.get_mut(from).unwrap().insert(to.to_string());
     }
@@ -176,6 +178,7 @@ fn the_rules_catch_the_old_layout() {
         "stack-dac depends on the simulator stack-plant",
         "stack-synth depends on stack-mpc",
         "stack-synth reaches iceoryx2",
+        "stack-model depends on stack-config",
     ] {
         assert!(v.iter().any(|l| l == needle), "{needle}: {v:?}");
     }

@@ -15,7 +15,6 @@ use stack_canopen::frame::NodeId;
 use stack_canopen::plant::{Arm, Plant};
 use stack_config::AnyConfig;
 use stack_ipc::PlantCounters;
-use stack_model::arm::ArmParams;
 use stack_shell::{Loop, ProcessArgs, join_with};
 
 /// One line to stderr in one write (lines of the graph's processes share the launcher's
@@ -103,7 +102,7 @@ fn main() {
             a.rated_torque_nm
         ));
     }
-    let params = ArmParams::from(&cfg.arm).scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
+    let params = cfg.arm.scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
     let plant = Loaded {
         arm: Arm::at_rest(params, cfg.arm.operating_point_rad),
         t: 0.0,

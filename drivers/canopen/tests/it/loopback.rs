@@ -2,7 +2,6 @@
 //! state table transition by transition, faults and their reset, quick stop, a lost heartbeat,
 //! SDO aborts, and the master's bring-up to Operation enabled with its timeouts.
 
-
 use std::time::Duration;
 
 use crate::common::{Rig, node, raw_rig};

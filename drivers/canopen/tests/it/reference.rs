@@ -5,7 +5,6 @@
 //! frames between its client and its server (expedited and segmented transfers) against this
 //! codec, the client and the simulated drive.
 
-
 use std::collections::BTreeMap;
 
 use crate::common::raw_rig;

@@ -10,7 +10,6 @@ use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::svm::{Svc, gamma_scale};
 use stack_golden::bmi::Golden;
 
-
 struct Data {
     x: Vec<Vec<f64>>,
     y: Vec<i8>,

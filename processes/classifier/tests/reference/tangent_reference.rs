@@ -9,7 +9,6 @@ use stack_classifier::features::{Family, FeatureSpec};
 use stack_classifier::held_out::{Method, held_out};
 use stack_classifier::model::load;
 
-
 fn golden() -> stack_golden::tangent::Golden {
     stack_golden::load("tangent_s001.json")
 }

@@ -543,11 +543,8 @@ impl MinimaxExact {
 #[cfg(test)]
 pub(crate) fn default_problem() -> [DMatrix<f64>; 6] {
     let cfg = stack_config::default_wheelchair();
-    let model = stack_model::linear::wheelchair_zoh(
-        &stack_model::wheelchair::Params::from(&cfg.model),
-        0.1,
-    );
-    let (p_w, p_eta) = crate::planner::uncertainty(&cfg).unwrap();
+    let model = stack_model::linear::wheelchair_zoh(&cfg.model, 0.1);
+    let (p_w, p_eta) = crate::planner::uncertainty(&cfg.mpc, &cfg.model).unwrap();
     let q = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.q[i][j]);
     let r = DMatrix::from_fn(2, 2, |i, j| cfg.mpc.r[i][j]);
     [model.a, model.b, q, r, p_w, p_eta]

@@ -11,7 +11,7 @@
 
 use nalgebra::DMatrix;
 use stack_model::linear::wheelchair_zoh;
-use stack_model::wheelchair::Params;
+use stack_model::wheelchair::WheelchairParams;
 
 /// The derived bound.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,7 +28,7 @@ pub struct DisturbanceBound {
 
 /// Derives P_w for the nominal `params`, the box `l_range` x `c_range`, period `dt` and envelope.
 pub fn derive(
-    params: &Params,
+    params: &WheelchairParams,
     l_range: [f64; 2],
     c_range: [f64; 2],
     dt: f64,
@@ -72,7 +72,7 @@ mod tests {
     #[test]
     fn box_inside_the_ellipse_and_grid_bounds_every_model() {
         let cfg = stack_config::default_wheelchair();
-        let p = Params::from(&cfg.model);
+        let p = cfg.model;
         let b = derive(&p, [0.08, 0.12], [0.03, 0.07], 0.1, [1.2, 1.5], 30.0, 1.0);
         // Corners of the box are on the ellipse boundary's inside (value 1/2 + 1/2 = 1).
         let corner = nalgebra::DVector::from_vec(b.half_widths.to_vec());
