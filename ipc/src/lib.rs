@@ -34,7 +34,7 @@ pub mod signals;
 pub mod stats;
 
 pub use names::GraphId;
-pub use node::{Node, Tick};
+pub use node::{Node, Tick, Wiring};
 pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
 pub use rt_report::RealtimeGot;
 pub use safety::*;

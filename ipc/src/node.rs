@@ -45,3 +45,121 @@ pub trait Node {
     /// One step: the inputs that arrived since the last one, at `tick`.
     fn step(&mut self, inputs: Self::Inputs, tick: Tick) -> Self::Outputs;
 }
+
+/// One node of a graph as the wiring sees it: its name and the topics it reads and writes
+/// ([`Node::READS`], [`Node::WRITES`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wiring {
+    /// The node's name (its process).
+    pub name: &'static str,
+    /// [`Node::READS`].
+    pub reads: &'static [&'static str],
+    /// [`Node::WRITES`].
+    pub writes: &'static [&'static str],
+    /// Its step integrates over the period, so what it writes at `t` is for `t + period` (the
+    /// plant): a reader at `t` sees the previous step's output, and no edge orders them.
+    pub integrates: bool,
+}
+
+impl Wiring {
+    /// The wiring of node type `N`.
+    pub fn of<N: Node>(name: &'static str, integrates: bool) -> Self {
+        Self {
+            name,
+            reads: N::READS,
+            writes: N::WRITES,
+            integrates,
+        }
+    }
+}
+
+/// The order in which a deterministic runner steps the nodes due at one instant, derived from
+/// their topics: a node after every node that writes, at the same instant, a topic it reads
+/// (the writes of an integrating node are for the next instant and order nothing); ties keep
+/// the given order. Returns indices into `nodes`, or the nodes of a cycle.
+pub fn schedule(nodes: &[Wiring]) -> Result<Vec<usize>, String> {
+    let feeds =
+        |w: &Wiring, r: &Wiring| !w.integrates && w.writes.iter().any(|t| r.reads.contains(t));
+    let mut placed = vec![false; nodes.len()];
+    let mut order = Vec::with_capacity(nodes.len());
+    while order.len() < nodes.len() {
+        // The first unplaced node that no unplaced node feeds.
+        let next = (0..nodes.len()).find(|&i| {
+            !placed[i]
+                && !(0..nodes.len()).any(|j| j != i && !placed[j] && feeds(&nodes[j], &nodes[i]))
+        });
+        match next {
+            Some(i) => {
+                placed[i] = true;
+                order.push(i);
+            }
+            None => {
+                let left: Vec<&str> = (0..nodes.len())
+                    .filter(|&i| !placed[i])
+                    .map(|i| nodes[i].name)
+                    .collect();
+                return Err(format!(
+                    "the wiring has a cycle among {} with no integrating node to break it",
+                    left.join(", ")
+                ));
+            }
+        }
+    }
+    Ok(order)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const fn w(
+        name: &'static str,
+        reads: &'static [&'static str],
+        writes: &'static [&'static str],
+        integrates: bool,
+    ) -> Wiring {
+        Wiring {
+            name,
+            reads,
+            writes,
+            integrates,
+        }
+    }
+
+    const BMI: Wiring = w("bmi", &[], &["bmi/command"], false);
+    const MPC: Wiring = w("mpc", &["plant/state", "bmi/command"], &["mpc/plan"], false);
+    const DAC: Wiring = w(
+        "dac",
+        &["mpc/plan", "plant/state"],
+        &["plant/actuator"],
+        false,
+    );
+    const PLANT: Wiring = w("plant", &["plant/actuator"], &["plant/state"], true);
+
+    fn names(nodes: &[Wiring]) -> Vec<&'static str> {
+        schedule(nodes)
+            .unwrap()
+            .into_iter()
+            .map(|i| nodes[i].name)
+            .collect()
+    }
+
+    #[test]
+    fn the_order_follows_the_topics_not_the_listing() {
+        let want = ["bmi", "mpc", "dac", "plant"];
+        assert_eq!(names(&[BMI, MPC, DAC, PLANT]), want);
+        assert_eq!(names(&[PLANT, DAC, MPC, BMI]), want);
+        assert_eq!(names(&[DAC, PLANT, BMI, MPC]), want);
+    }
+
+    #[test]
+    fn a_loop_without_an_integrating_node_is_refused() {
+        // The negative control: the same graph with the plant's output for the same instant.
+        let plant = Wiring {
+            integrates: false,
+            ..PLANT
+        };
+        let e = schedule(&[BMI, MPC, DAC, plant]).unwrap_err();
+        assert!(e.contains("cycle among mpc, dac, plant"), "{e}");
+    }
+}

@@ -8,6 +8,7 @@ pub mod closed_loop;
 pub mod dac_study;
 pub mod parallel;
 pub mod robust_study;
+mod runner;
 pub mod svg;
 pub mod sweep;
 pub mod sweep_figures;
@@ -20,21 +21,11 @@ use stack_classifier::online::OnlineClassifier;
 use stack_classifier::script::Script;
 use stack_classifier::source::EegStream;
 use stack_config::WheelchairConfig;
-use stack_dac::converter::PlanContract;
-use stack_dac::guarded::Guarded;
-use stack_dac::node::{DacInputs, DacNode};
 use stack_ipc::BmiCommand;
 use stack_ipc::WheelchairState;
-use stack_ipc::clock::period_ns;
 use stack_ipc::node::{Node, Tick};
-use stack_model::wheelchair::{OMEGA, V, Y};
+use stack_model::wheelchair::Y;
 use stack_mpc::MpcError;
-use stack_mpc::control::{Done, Planning};
-use stack_mpc::node::{MpcInputs, MpcNode};
-use stack_mpc::planner::PlannerSpec;
-use stack_mpc::wheelchair::WheelchairPlanning;
-use stack_plant::node::{PlantInputs, PlantNode};
-use stack_plant::sim::PlantSim;
 
 const NS: u64 = 1_000_000_000;
 
@@ -173,6 +164,38 @@ impl BmiFeed {
     }
 }
 
+impl ScenarioReport {
+    /// The report of a run of `duration_s` from the plant `state`, before any step.
+    fn start(duration_s: f64, state: &[f64; 5]) -> Self {
+        Self {
+            duration_s,
+            collisions: 0,
+            min_clearance_m: None,
+            evasions: 0,
+            max_y_m: state[Y],
+            min_y_m: state[Y],
+            final_state: WheelchairState::from_array(state),
+            tracking_cost: 0.0,
+            input_cost: 0.0,
+            max_abs_input_nm: 0.0,
+            solve_failures: 0,
+            dac_mode_ticks: [0; 4],
+            guard_stops: 0,
+            guard_first_s: None,
+            watchdog_brakes: 0,
+            evasion_starts: Vec::new(),
+            bmi_evasions: Vec::new(),
+            dac_order_counts: [0; 3],
+            tracking_cost_integral: 0.0,
+            input_total_variation_nm: 0.0,
+            peak_input_rate_nmps: 0.0,
+            peak_jerk_mps3: 0.0,
+            output: Vec::new(),
+            trace: Vec::new(),
+        }
+    }
+}
+
 /// An evasion the MPC started (or renewed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EvasionStart {
@@ -252,221 +275,12 @@ pub fn run_with(
 /// [`run_with`], adding the wall time of each part of the loop to `phases` if given.
 pub fn run_profiled(
     cfg: &WheelchairConfig,
-    mut feed: BmiFeed,
+    feed: BmiFeed,
     duration_s: f64,
     keep_trace: bool,
     phases: Option<&mut Phases>,
 ) -> Result<ScenarioReport, MpcError> {
-    let plant_ns = period_ns(cfg.plant.rate_hz);
-    let mut plant_node = PlantNode::new(
-        PlantSim::from_sections(&cfg.model, &cfg.plant, &cfg.world),
-        plant_ns,
-        0,
-    );
-    let mut mpc = MpcNode::new(WheelchairPlanning::new(&PlannerSpec::of(&cfg)));
-    let mut solver = (mpc.core.solver_factory())()?;
-    // The BMI commands since the mpc's last period, as its subscriber holds them.
-    let mut mpc_inputs = MpcInputs::default();
-    let mut dac = DacNode::new(Guarded::new(
-        &cfg.dac,
-        cfg.guard,
-        &cfg.model,
-        cfg.plant.chair_radius_m,
-        &PlanContract::of(&cfg.mpc),
-    ));
-    // What the DAC's latest-value subscribers hold between its ticks: the newest plan and scan.
-    let mut dac_inputs = DacInputs::default();
-    let dac_ns = period_ns(cfg.dac.rate_hz);
-    let mpc_ns = period_ns(cfg.mpc.rate_hz);
-    let bmi_ns = period_ns(cfg.bmi.rate_hz);
-    let end_ns = (duration_s * NS as f64) as u64;
-    let q = &cfg.mpc.q;
-    let r = &cfg.mpc.r;
-
-    let mut report = ScenarioReport {
-        duration_s,
-        collisions: 0,
-        min_clearance_m: None,
-        evasions: 0,
-        max_y_m: plant_node.plant.state[Y],
-        min_y_m: plant_node.plant.state[Y],
-        final_state: WheelchairState::from_array(&plant_node.plant.state),
-        tracking_cost: 0.0,
-        input_cost: 0.0,
-        max_abs_input_nm: 0.0,
-        solve_failures: 0,
-        dac_mode_ticks: [0; 4],
-        guard_stops: 0,
-        guard_first_s: None,
-        watchdog_brakes: 0,
-        evasion_starts: Vec::new(),
-        bmi_evasions: Vec::new(),
-        dac_order_counts: [0; 3],
-        tracking_cost_integral: 0.0,
-        input_total_variation_nm: 0.0,
-        peak_input_rate_nmps: 0.0,
-        peak_jerk_mps3: 0.0,
-        output: Vec::new(),
-        trace: Vec::new(),
-    };
-    let mut u = [0.0; 2];
-    let mut current_ref = [0.0; 2];
-    let mut prev_applied: Option<[f64; 2]> = None;
-    let mut v_hist: [Option<f64>; 2] = [None, None];
-    let dt = plant_ns as f64 / NS as f64;
-    // The plant node's first step integrates nothing: the state and the scan at t = 0.
-    let start = Tick::at(0, dt);
-    dac_inputs.scan = plant_node.step(PlantInputs::default(), start).scan;
-    let mut plant_inputs = PlantInputs::default();
-    let (mut next_dac, mut next_mpc, mut next_bmi) = (0u64, 0u64, 0u64);
-    let mut now = 0u64;
-    let mut ph = Phases::default();
-    let mut clock = Stopwatch(phases.is_some().then(std::time::Instant::now));
-    while now < end_ns {
-        if now >= next_bmi {
-            let cmd = feed.command(now, bmi_ns as f64 / NS as f64);
-            if cmd.class != 0 {
-                report.bmi_evasions.push(EvasionStart {
-                    t_s: now as f64 / NS as f64,
-                    side: cmd.class,
-                });
-            }
-            mpc_inputs.commands.push(cmd);
-            next_bmi += bmi_ns;
-            ph.bmi += clock.lap();
-        }
-        if now >= next_mpc {
-            mpc_inputs.state = Some((WheelchairState::from_array(&plant_node.plant.state), now));
-            let tick = Tick::at(now, mpc_ns as f64 / NS as f64);
-            let out = mpc.step(std::mem::take(&mut mpc_inputs), tick);
-            if let Some(job) = out.job {
-                if out.evasion_started {
-                    let side = mpc
-                        .core
-                        .references
-                        .generator
-                        .evasion
-                        .map_or(0, |e| e.side as i8);
-                    report.evasion_starts.push(EvasionStart {
-                        t_s: now as f64 / NS as f64,
-                        side,
-                    });
-                }
-                let e = [
-                    plant_node.plant.state[V] - job.refs[0][0],
-                    plant_node.plant.state[OMEGA] - job.refs[0][1],
-                ];
-                report.tracking_cost += quad(q, &e);
-                current_ref = [job.refs[0][0], job.refs[0][1]];
-                report.input_cost += quad(r, &u);
-                if keep_trace {
-                    report.trace.push(TraceSample {
-                        t: now as f64 / NS as f64,
-                        state: plant_node.plant.state,
-                        u,
-                        reference: current_ref,
-                    });
-                }
-                ph.mpc_core += clock.lap();
-                let result = solver.solve(&job.x0, &job.refs);
-                ph.solve += clock.lap();
-                // The simulated clock: a solve takes no time, so none is ever late.
-                let done = Done {
-                    job,
-                    result,
-                    elapsed_ns: 0,
-                };
-                match mpc.finish(done) {
-                    Ok(mut plan) => {
-                        plan.header.seq = mpc.core.counters().plans;
-                        dac_inputs.plan = Some(plan);
-                    }
-                    Err(_) => report.solve_failures += 1,
-                }
-            }
-            next_mpc += mpc_ns;
-            ph.mpc_core += clock.lap();
-        }
-        ph.scan += clock.lap();
-        if now >= next_dac {
-            // The plant state is published every plant tick: the DAC reads the newest.
-            dac_inputs.state = Some([plant_node.plant.state[V], plant_node.plant.state[OMEGA]]);
-            let tick = Tick::at(now, dac_ns as f64 / NS as f64);
-            let step = dac.step(std::mem::take(&mut dac_inputs), tick);
-            if let Some(e) = step.refused {
-                return Err(MpcError::Dimension(e.to_string()));
-            }
-            if let Some(o) = step.command {
-                u = [o.u[0], o.u[1]];
-                plant_inputs.command = Some((u, now));
-                report.dac_mode_ticks[o.mode as usize] += 1;
-                if keep_trace {
-                    report.output.push((now as f64 / NS as f64, u, o.order));
-                }
-            }
-            if let Some(e) = step.event {
-                report
-                    .guard_first_s
-                    .get_or_insert(e.header.stamp_ns as f64 / NS as f64);
-            }
-            next_dac += dac_ns;
-            ph.dac += clock.lap();
-        }
-        now += plant_ns;
-        // One plant step up to the next tick: the state there and the scan due then, which the
-        // DAC takes at that tick (the runner's latest-value buffers).
-        let tick = Tick::at(now, dt);
-        let step = plant_node.step(std::mem::take(&mut plant_inputs), tick);
-        if step.scan.is_some() {
-            dac_inputs.scan = step.scan;
-        }
-        ph.plant += clock.lap();
-        let applied = plant_node.plant.applied;
-        report.max_abs_input_nm = report
-            .max_abs_input_nm
-            .max(applied[0].abs())
-            .max(applied[1].abs());
-        if let Some(p) = prev_applied {
-            for i in 0..2 {
-                let du = (applied[i] - p[i]).abs();
-                report.input_total_variation_nm += du;
-                report.peak_input_rate_nmps = report.peak_input_rate_nmps.max(du / dt);
-            }
-        }
-        prev_applied = Some(applied);
-        let v = plant_node.plant.state[V];
-        if let [Some(v1), Some(v2)] = v_hist {
-            report.peak_jerk_mps3 = report
-                .peak_jerk_mps3
-                .max(((v - 2.0 * v1 + v2) / (dt * dt)).abs());
-        }
-        v_hist = [Some(v), v_hist[0]];
-        let e = [
-            plant_node.plant.state[V] - current_ref[0],
-            plant_node.plant.state[OMEGA] - current_ref[1],
-        ];
-        report.tracking_cost_integral += quad(q, &e) * dt;
-        report.max_y_m = report.max_y_m.max(plant_node.plant.state[Y]);
-        report.min_y_m = report.min_y_m.min(plant_node.plant.state[Y]);
-        ph.metrics += clock.lap();
-    }
-    if let Some(p) = phases {
-        *p = ph;
-    }
-    report.evasions = mpc.core.counters().evasions_started as u32;
-    report.collisions = plant_node.plant.world.collisions;
-    report.min_clearance_m = plant_node
-        .plant
-        .world
-        .min_clearance
-        .is_finite()
-        .then_some(plant_node.plant.world.min_clearance);
-    report.final_state = WheelchairState::from_array(&plant_node.plant.state);
-    let c = dac.counters();
-    report.dac_order_counts = [c.order_m0, c.order_m1, c.order_m2];
-    report.guard_stops = c.guard_stops;
-    report.watchdog_brakes = plant_node.plant.watchdog_brakes;
-    Ok(report)
+    runner::Runner::new(cfg, feed, duration_s, keep_trace, phases.is_some())?.run(phases)
 }
 
 fn quad(w: &[Vec<f64>], e: &[f64; 2]) -> f64 {

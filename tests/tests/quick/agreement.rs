@@ -7,6 +7,7 @@
 //! lateral excursion within 0.1 m and the minimum clearance within 0.15 m.
 
 use stack_tests::*;
+use std::collections::BTreeSet;
 use std::time::Duration;
 
 #[test]
@@ -138,7 +139,7 @@ fn the_plant_is_driven_only_through_its_node() {
         "PlantNode",
         &[
             "processes/plant/src/main.rs",
-            "processes/scenario/src/lib.rs",
+            "processes/scenario/src/runner.rs",
         ],
         &[".advance(", ".sense(", "plant.tick("],
         "        if let Some(scan) = plant.sense(now as f64 / NS as f64, now) {\n        let out = plant.tick(\n",
@@ -168,9 +169,104 @@ fn the_classifier_is_driven_only_through_its_node() {
 fn the_mpc_is_driven_only_through_its_node() {
     driven_only_through(
         "MpcNode",
-        &["processes/mpc/src/main.rs", "processes/scenario/src/lib.rs"],
+        &[
+            "processes/mpc/src/main.rs",
+            "processes/scenario/src/runner.rs",
+        ],
         &[".observe(", ".job(", "planning.command(", "core.finish("],
         "            planning.command(&cmd, now);\n            if let Some(job) = planning.job(now, now) {\n",
         2,
+    );
+}
+
+/// The topic types a `Node` impl for `node` declares in `READS` / `WRITES` (the identifiers
+/// before `::NAME` in each constant), read from its source.
+fn declared(src: &str, node: &str) -> (BTreeSet<String>, BTreeSet<String>) {
+    let at = src
+        .find(&format!("Node for {node}"))
+        .unwrap_or_else(|| panic!("no `impl Node for {node}`"));
+    let constant = |name: &str| -> BTreeSet<String> {
+        let from = at + src[at..].find(&format!("const {name}")).unwrap();
+        let to = from + src[from..].find(';').unwrap();
+        names_before(&src[from..to], "::NAME")
+    };
+    (constant("READS"), constant("WRITES"))
+}
+
+/// The last path segment before each `marker` in `text`.
+fn names_before(text: &str, marker: &str) -> BTreeSet<String> {
+    text.match_indices(marker)
+        .map(|(i, _)| {
+            let head = &text[..i];
+            let start = head
+                .rfind(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .map_or(0, |k| k + 1);
+            head[start..].to_string()
+        })
+        .collect()
+}
+
+/// The topic types a process main opens: `subscriber::<T>` and `publisher::<T>`.
+fn opened(src: &str) -> (BTreeSet<String>, BTreeSet<String>) {
+    let of = |call: &str| -> BTreeSet<String> {
+        src.match_indices(call)
+            .map(|(i, _)| {
+                let rest = &src[i + call.len()..];
+                rest[..rest.find('>').unwrap()].to_string()
+            })
+            .collect()
+    };
+    (of("subscriber::<"), of("publisher::<"))
+}
+
+/// The wiring is declared once: each process main opens exactly the topics its node declares
+/// in `READS` / `WRITES`, the declaration the runner derives its step order from
+/// (`stack_ipc::node::schedule`). The negative control: a main that subscribes one more topic
+/// than its node reads is reported.
+#[test]
+fn each_process_opens_the_topics_its_node_declares() {
+    let pairs = [
+        (
+            "processes/dac/src/main.rs",
+            "processes/dac/src/node.rs",
+            "DacNode",
+        ),
+        (
+            "processes/mpc/src/main.rs",
+            "processes/mpc/src/node.rs",
+            "MpcNode",
+        ),
+        (
+            "processes/plant/src/main.rs",
+            "processes/plant/src/node.rs",
+            "PlantNode",
+        ),
+        (
+            "processes/classifier/src/main.rs",
+            "processes/classifier/src/node.rs",
+            "ClassifierNode",
+        ),
+        (
+            "processes/classifier/src/bin/stack-eeg-source.rs",
+            "processes/classifier/src/node.rs",
+            "EegSourceNode",
+        ),
+    ];
+    let read = |f: &str| std::fs::read_to_string(workspace().join(f)).unwrap();
+    for (main, node_file, node) in pairs {
+        let want = declared(&read(node_file), node);
+        assert!(!want.1.is_empty(), "{node} writes something");
+        assert_eq!(
+            opened(&read(main)),
+            want,
+            "{main} against {node}'s READS / WRITES"
+        );
+    }
+    let (main, node_file, node) = pairs[0];
+    let extra = read(main) + "\n    let m = j.subscriber::<Manoeuvre>();\n";
+    assert_ne!(
+        opened(&extra),
+        declared(&read(node_file), node),
+        "the negative control"
     );
 }
