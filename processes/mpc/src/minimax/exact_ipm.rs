@@ -474,12 +474,48 @@ impl ExactIpm {
     /// step (dy, dt), the Newton decrement squared and the factorised system, from which
     /// [`NewtonSystem::tangent`] solves the central path's tangent when the centring ends.
     fn newton_step(&self, x: &Point, ev: &Eval, tb: f64) -> Option<(Point, f64, NewtonSystem)> {
+        let n2 = 2 * self.n;
+        let ny = self.n_y();
+        let mut grad = DVector::<f64>::zeros(ny);
+        let mut hess = DMatrix::<f64>::zeros(ny, ny);
+        self.lmi_terms(ev, &mut grad, &mut hess);
+        let fgrad = self.objective_terms(ev, tb, &mut grad, &mut hess);
+        // Box rows without aux (a = 0, 1): barriers in v_a alone.
+        for a in 0..n2 {
+            let (sp, sm) = (ev.sp[a], ev.sm[a]);
+            grad[a] += 1.0 / sp - 1.0 / sm;
+            hess[(a, a)] += 1.0 / (sp * sp) + 1.0 / (sm * sm);
+        }
+        let (decrement_t, dt_data) = self.eliminate_aux(x, ev, &mut grad, &mut hess)?;
+        let (hs, scale) = factor_scaled(&hess)?;
+        let mut system = NewtonSystem {
+            hs,
+            scale,
+            fgrad,
+            rows: Vec::with_capacity(dt_data.len()),
+            t_len: x.t.len(),
+        };
+        let dy = system.solve(&grad);
+        let mut dtv = DVector::<f64>::zeros(x.t.len());
+        for (a, chol, klt, gt) in dt_data {
+            let rhs = gt + klt.transpose() * self.local(a, &dy);
+            dtv.rows_mut((a - 2) * n2, n2).copy_from(&-chol.solve(&rhs));
+            system.rows.push((a, chol, klt));
+        }
+        // Newton decrement^2 = -(gy' dy + gt' dt) = -(reduced gradient)' dy + sum gt' Ktt^-1 gt.
+        let lambda2 = -grad.dot(&dy) + decrement_t;
+        Some((Point { y: dy, t: dtv }, lambda2, system))
+    }
+
+    /// The LMI barrier's part of the gradient and Hessian in y (the lower triangle): the pairs
+    /// through the products of W with H and [Gz S', e_s], and the diagonal variables tau_b and
+    /// gamma through their sign patterns.
+    fn lmi_terms(&self, ev: &Eval, grad: &mut DVector<f64>, hess: &mut DMatrix<f64>) {
         let n = self.n;
         let (n2, nr) = (2 * n, 4 * n);
         let (s, dblock) = (nr, nr + 1);
         let np = self.n_pairs();
         let ny = self.n_y();
-        let eps = self.settings.tie_break;
         let w = &ev.w;
         // X = H in the residual rows, Y = [Gz S' in the disturbance rows, e_s].
         let wx = w.columns(0, nr) * &self.h; // side x 2N
@@ -494,8 +530,6 @@ impl ExactIpm {
             .copy_from(&(&self.gzs * wy.rows(dblock, nr)));
         q.row_mut(n2).copy_from(&wy.row(s));
 
-        let mut grad = DVector::<f64>::zeros(ny);
-        let mut hess = DMatrix::<f64>::zeros(ny, ny);
         // Pairs against pairs: the lower triangle column by column (column j of `hess` is
         // contiguous), on the column-major slices of R (n2 rows), P (n2) and Q (n2 + 1).
         let (rs, ps, qs) = (r.as_slice(), p.as_slice(), q.as_slice());
@@ -546,6 +580,22 @@ impl ExactIpm {
                 hess[(i, j)] = hv;
             }
         }
+    }
+
+    /// The objective's part at barrier weight `tb`: gamma, and the tie-break eps (|e|^2 +
+    /// |H Mbar Gz S|^2) with its Hessian; returns the objective's gradient alone (for the
+    /// tangent).
+    fn objective_terms(
+        &self,
+        ev: &Eval,
+        tb: f64,
+        grad: &mut DVector<f64>,
+        hess: &mut DMatrix<f64>,
+    ) -> DVector<f64> {
+        let n2 = 2 * self.n;
+        let np = self.n_pairs();
+        let ny = self.n_y();
+        let eps = self.settings.tie_break;
         // The objective: gamma, and the tie-break eps (|e|^2 + |H Mbar Gz S|^2); its gradient
         // alone (for the tangent) in fgrad.
         let mut fgrad = DVector::<f64>::zeros(ny);
@@ -581,12 +631,21 @@ impl ExactIpm {
                 }
             }
         }
-        // Box rows without aux (a = 0, 1): barriers in v_a alone.
-        for a in 0..n2 {
-            let (sp, sm) = (ev.sp[a], ev.sm[a]);
-            grad[a] += 1.0 / sp - 1.0 / sm;
-            hess[(a, a)] += 1.0 / (sp * sp) + 1.0 / (sm * sm);
-        }
+        fgrad
+    }
+
+    /// The aux rows' barriers (box and second-order cones over each row's t), added to the
+    /// gradient and Hessian in y with t eliminated by its Schur complement; returns the t part
+    /// of the Newton decrement and, per row, what the back-substitution for dt needs.
+    #[allow(clippy::type_complexity)]
+    fn eliminate_aux(
+        &self,
+        x: &Point,
+        ev: &Eval,
+        grad: &mut DVector<f64>,
+        hess: &mut DMatrix<f64>,
+    ) -> Option<(f64, Vec<(usize, RowBlock, DMatrix<f64>, DVector<f64>)>)> {
+        let n2 = 2 * self.n;
         // Aux rows: local variables [v_a, Mbar row a pairs] against the row's t; the SOC barriers'
         // Mbar-Mbar part goes straight into hess.
         let mut decrement_t = 0.0;
@@ -662,24 +721,7 @@ impl ExactIpm {
             }
             dt_data.push((a, chol, klt, gt));
         }
-        let (hs, scale) = factor_scaled(&hess)?;
-        let mut system = NewtonSystem {
-            hs,
-            scale,
-            fgrad,
-            rows: Vec::with_capacity(dt_data.len()),
-            t_len: x.t.len(),
-        };
-        let dy = system.solve(&grad);
-        let mut dtv = DVector::<f64>::zeros(x.t.len());
-        for (a, chol, klt, gt) in dt_data {
-            let rhs = gt + klt.transpose() * self.local(a, &dy);
-            dtv.rows_mut((a - 2) * n2, n2).copy_from(&-chol.solve(&rhs));
-            system.rows.push((a, chol, klt));
-        }
-        // Newton decrement^2 = -(gy' dy + gt' dt) = -(reduced gradient)' dy + sum gt' Ktt^-1 gt.
-        let lambda2 = -grad.dot(&dy) + decrement_t;
-        Some((Point { y: dy, t: dtv }, lambda2, system))
+        Some((decrement_t, dt_data))
     }
 
     /// The local variables of input row a (v_a, then its Mbar pairs) taken from y.
