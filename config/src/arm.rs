@@ -171,7 +171,9 @@ pub struct ArmDacSection {
 }
 
 impl ArmConfig {
-    /// Checks everything serde cannot.
+    /// Checks everything serde cannot: one check per key in the section's order, so a key's
+    /// range is found by its name; long because the section is, not because it does several
+    /// things.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         validate_common(file, &self.common())?;
         let c = Checker { file };

@@ -170,7 +170,9 @@ pub fn link_budget(o: &OdriveSection) -> LinkBudget {
     }
 }
 
-/// `[odrive]` and `[odrive.sim]`; `model_torque_limit` is `plant.torque_limit_nm`.
+/// `[odrive]` and `[odrive.sim]`; `model_torque_limit` is `plant.torque_limit_nm`. A flat list:
+/// one check per key in the section's order, so a key's range is found by its name; long
+/// because the section is, not because it does several things.
 pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError> {
     let c = Checker { file };
     if o.port.is_empty() || o.port.len() > 4096 || o.port.contains('\0') {

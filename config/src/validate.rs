@@ -476,7 +476,9 @@ fn reference(file: &str, r: &crate::ReferenceSection) -> Result<(), ConfigError>
     Ok(())
 }
 
-/// `[mpc]` and `[mpc.minimax]`.
+/// `[mpc]` and `[mpc.minimax]`. A flat list: one check per key in the section's order, so a
+/// key's range is found by its name; long because the section is, not because it does several
+/// things.
 fn mpc(
     file: &str,
     mpc: &crate::MpcSection,
