@@ -85,23 +85,25 @@ pub struct SynthSection {
     pub youla: YoulaSection,
 }
 
-/// `[synth.lqg]`.
+/// `[synth.lqg]`: the tuning of seed 001 eq. (5) and its Kalman filter (`stack-synth` designs
+/// the LQG from it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LqgSection {
-    /// Q_J1 diagonal (8 states, 2 integrals).
+    /// Q_J1 diagonal (8 states + 2 integrals).
     pub q: Vec<f64>,
     /// R_J1 diagonal.
     pub r: Vec<f64>,
-    /// V_1 = alpha B_c B_c' + eps I.
+    /// V_1 = α B_c B_c' + ε I.
     pub v_alpha: f64,
-    /// eps of V_1.
+    /// ε of V_1 (keeps the filter Riccati equation well posed).
     pub v_eps: f64,
-    /// W_1 diagonal (q_m, q_m, qdd, qdd).
+    /// W_1 diagonal (measurement noise of z = [q_m; q̈]: q_m, q_m, q̈, q̈).
     pub w: Vec<f64>,
 }
 
-/// `[synth.mpc]`.
+/// `[synth.mpc]`: the tuning of seed 001 eqs. (11) and (14) (`stack-synth` designs the MPC
+/// from it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmMpcSection {
@@ -115,15 +117,17 @@ pub struct ArmMpcSection {
     pub q: Vec<f64>,
     /// R_J0 diagonal.
     pub r: Vec<f64>,
-    /// V_2 = blockdiag(alpha B_d B_d' + eps I, input I).
+    /// V_2 = blockdiag(α B_d B_d' + ε I, β I).
     pub v_alpha: f64,
-    /// eps of V_2.
+    /// ε of V_2.
     pub v_eps: f64,
-    /// Process noise on u(k-1) (input-disturbance estimation).
+    /// β of V_2: process noise of u(k−1) (lets the filter estimate input disturbances).
     pub v_input: f64,
     /// W_2 diagonal.
     pub w: Vec<f64>,
-    /// First-order reference trajectory time constant, s (0: step).
+    /// Time constant of the first-order reference trajectory x_sp follows towards a new
+    /// set-point, s (0: a step). The horizon N_2 T_s = 0.29 s alone makes the response faster
+    /// than the seed's specification.
     pub reference_time_constant_s: f64,
 }
 

@@ -6,14 +6,14 @@ use crate::SynthError;
 use crate::balance::balanced_truncation;
 use crate::closed_loop::{Transfer, Weight, closed_loop};
 use crate::controller::{ControllerFile, FILE_VERSION, LinearController};
-use crate::lqg::{Lqg, LqgWeights};
+use crate::lqg::Lqg;
 use crate::lti::{Ss, hinf_norm};
 use crate::model::Linearized;
-use crate::predictive::{Mpc, MpcWeights};
+use crate::predictive::Mpc;
 use crate::youla::{Objective, YoulaResult, synthesize};
 use nalgebra::DMatrix;
 use serde_json::json;
-use stack_config::ArmConfig;
+use stack_config::{ArmConfig, ArmMpcSection, LqgSection};
 use std::time::Instant;
 
 /// One synthesised controller.
@@ -64,31 +64,9 @@ pub fn shipped_config() -> ArmConfig {
     }
 }
 
-/// The design weights of a config.
-pub fn weights(cfg: &ArmConfig) -> (LqgWeights, MpcWeights) {
-    let l = &cfg.synth.lqg;
-    let m = &cfg.synth.mpc;
-    (
-        LqgWeights {
-            q: l.q.clone(),
-            r: l.r.clone(),
-            v_alpha: l.v_alpha,
-            v_eps: l.v_eps,
-            w: l.w.clone(),
-        },
-        MpcWeights {
-            n1: m.n1,
-            n2: m.n2,
-            nu: m.nu,
-            q: m.q.clone(),
-            r: m.r.clone(),
-            v_alpha: m.v_alpha,
-            v_eps: m.v_eps,
-            v_input: m.v_input,
-            w: m.w.clone(),
-            reference_time_constant_s: m.reference_time_constant_s,
-        },
-    )
+/// The design weights of a config: its `[synth.lqg]` and `[synth.mpc]` sections.
+pub fn weights(cfg: &ArmConfig) -> (LqgSection, ArmMpcSection) {
+    (cfg.synth.lqg.clone(), cfg.synth.mpc.clone())
 }
 
 /// The objectives of eqs. (20)-(22): c_0 ‖W_u T_ub‖∞ with T_ub in motor-side units, and

@@ -7,23 +7,9 @@ use crate::lti::Ss;
 use crate::model::{Linearized, NY, NZ};
 use crate::riccati::care;
 use nalgebra::{DMatrix, DVector};
+use stack_config::LqgSection;
 use stack_model::arm::{NU, NX};
 use stack_model::linear::zoh;
-
-/// The tuning of eqs. (4) and (7)-(8).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LqgWeights {
-    /// Q_J1 diagonal (8 states + 2 integrals).
-    pub q: Vec<f64>,
-    /// R_J1 diagonal.
-    pub r: Vec<f64>,
-    /// V_1 = α B_c B_c' + ε I.
-    pub v_alpha: f64,
-    /// ε of V_1 (keeps the filter Riccati equation well posed).
-    pub v_eps: f64,
-    /// W_1 diagonal (measurement noise of z = [q_m; q̈]).
-    pub w: Vec<f64>,
-}
 
 /// The continuous LQG gains.
 #[derive(Debug, Clone)]
@@ -70,7 +56,7 @@ pub fn kalman_continuous(
 
 impl Lqg {
     /// Eqs. (4)-(8) with measurements z = [q_m; q̈].
-    pub fn design(lin: &Linearized, w: &LqgWeights) -> Result<Self, SynthError> {
+    pub fn design(lin: &Linearized, w: &LqgSection) -> Result<Self, SynthError> {
         check_len("lqg.q", &w.q, NX + NY)?;
         check_len("lqg.r", &w.r, NU)?;
         check_len("lqg.w", &w.w, NZ)?;
@@ -117,7 +103,7 @@ impl Lqg {
 
 /// LQG_p of seed 001 §5.2: the same LQR with a Kalman filter on the motor angles only
 /// (W = the first two entries of W_1); the acceleration inputs of the controller are unused.
-pub fn positions_only(lin: &Linearized, w: &LqgWeights) -> Result<Lqg, SynthError> {
+pub fn positions_only(lin: &Linearized, w: &LqgSection) -> Result<Lqg, SynthError> {
     let mut lqg = Lqg::design(lin, w)?;
     let v = &lin.bc * lin.bc.transpose() * w.v_alpha + DMatrix::identity(NX, NX) * w.v_eps;
     let (k, sigma) = kalman_continuous(&lin.ac, &lin.cy, &v, &diag(&w.w[..NY]))?;

@@ -8,37 +8,11 @@ use crate::lti::Ss;
 use crate::model::{Linearized, NY, NZ};
 use crate::riccati::dare;
 use nalgebra::{DMatrix, DVector};
+use stack_config::ArmMpcSection;
 use stack_model::arm::{NU, NX};
 
 /// Number of augmented states x_I = [x; u(k−1)].
 pub const NA: usize = NX + NU;
-
-/// The tuning of eqs. (11) and (14).
-#[derive(Debug, Clone, PartialEq)]
-pub struct MpcWeights {
-    /// N_1.
-    pub n1: usize,
-    /// N_2.
-    pub n2: usize,
-    /// N_u.
-    pub nu: usize,
-    /// Q_J0 diagonal (8 states).
-    pub q: Vec<f64>,
-    /// R_J0 diagonal.
-    pub r: Vec<f64>,
-    /// V_2 = blockdiag(α B_d B_d' + ε I, β I).
-    pub v_alpha: f64,
-    /// ε of V_2.
-    pub v_eps: f64,
-    /// β of V_2: process noise of u(k−1) (lets the filter estimate input disturbances).
-    pub v_input: f64,
-    /// W_2 diagonal.
-    pub w: Vec<f64>,
-    /// Time constant of the first-order reference trajectory x_sp follows towards a new
-    /// set-point, s (0: a step). The horizon N_2 T_s = 0.29 s alone makes the response faster
-    /// than the seed's specification.
-    pub reference_time_constant_s: f64,
-}
 
 /// Eq. (10): the Δu-augmented model.
 #[derive(Debug, Clone)]
@@ -91,7 +65,7 @@ fn diag(v: &[f64]) -> DMatrix<f64> {
 /// The first move of the minimiser of eq. (11) over Δu(k..k+N_u−1): (L_2, F_r).
 pub fn receding_gains(
     aug: &Augmented,
-    w: &MpcWeights,
+    w: &ArmMpcSection,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), SynthError> {
     if !(1 <= w.n1 && w.n1 <= w.n2 && w.nu >= 1) {
         return Err(SynthError::Config(format!(
@@ -153,7 +127,7 @@ pub fn kalman_predictor(
 }
 
 /// V_2 of the weights.
-pub fn process_noise(lin: &Linearized, w: &MpcWeights) -> DMatrix<f64> {
+pub fn process_noise(lin: &Linearized, w: &ArmMpcSection) -> DMatrix<f64> {
     let mut v = DMatrix::zeros(NA, NA);
     v.view_mut((0, 0), (NX, NX)).copy_from(
         &(&lin.bd * lin.bd.transpose() * w.v_alpha + DMatrix::identity(NX, NX) * w.v_eps),
@@ -165,7 +139,7 @@ pub fn process_noise(lin: &Linearized, w: &MpcWeights) -> DMatrix<f64> {
 
 impl Mpc {
     /// Eqs. (10)-(15).
-    pub fn design(lin: &Linearized, w: &MpcWeights) -> Result<Self, SynthError> {
+    pub fn design(lin: &Linearized, w: &ArmMpcSection) -> Result<Self, SynthError> {
         check_len("mpc.w", &w.w, NZ)?;
         let aug = Augmented::new(lin);
         let (l2, f_r) = receding_gains(&aug, w)?;

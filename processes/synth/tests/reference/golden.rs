@@ -3,12 +3,13 @@
 
 use nalgebra::DMatrix;
 use serde::Deserialize;
+use stack_config::{ArmMpcSection, LqgSection};
 use stack_model::arm::ArmParams;
 use stack_synth::balance::{balanced_truncation, hankel_singular_values};
-use stack_synth::lqg::{Lqg, LqgWeights, augmented, kalman_continuous};
+use stack_synth::lqg::{Lqg, augmented, kalman_continuous};
 use stack_synth::lti::{Ss, hinf_norm};
 use stack_synth::model::Linearized;
-use stack_synth::predictive::{Augmented, MpcWeights, kalman_predictor, receding_gains};
+use stack_synth::predictive::{Augmented, kalman_predictor, receding_gains};
 use stack_synth::riccati::care;
 
 use stack_golden::{json as golden, matrix_value as mat};
@@ -58,7 +59,7 @@ fn lqr_care_matches_scipy() {
         "P {}",
         rel(&p, &mat(&g["lqr_p"]))
     );
-    let w = LqgWeights {
+    let w = LqgSection {
         q: diag_of(&q),
         r: diag_of(&r),
         v_alpha: 1e5,
@@ -95,7 +96,7 @@ fn discrete_kalman_and_mpc_gains_match_scipy() {
     let (es, eg) = (rel(&sigma, &mat(&k["sigma"])), rel(&gain, &mat(&k["gain"])));
     assert!(es < 1e-8 && eg < 1e-8, "Σ_2 {es}, K_2 {eg}");
     let m = &g["mpc"];
-    let w = MpcWeights {
+    let w = ArmMpcSection {
         n1: m["n1"].as_u64().unwrap() as usize,
         n2: m["n2"].as_u64().unwrap() as usize,
         nu: m["nu"].as_u64().unwrap() as usize,
