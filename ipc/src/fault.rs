@@ -52,6 +52,41 @@ impl Corruption {
     }
 }
 
+/// Why a `PROCESS:KIND:AT_S:FOR_S` value (the variable [`ENV`]) cannot be used; each message
+/// starts with the variable's name and names the part.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FaultError {
+    /// Not four parts separated by `:`.
+    #[error("{env}: expected PROCESS:KIND:AT_S:FOR_S, found {spec:?}", env = ENV)]
+    Format {
+        /// The whole value.
+        spec: String,
+    },
+    /// `PROCESS` is empty or has characters other than `[A-Za-z0-9_]`.
+    #[error("{env}: PROCESS: expected a process name, found {found:?}", env = ENV)]
+    Process {
+        /// The `PROCESS` part.
+        found: String,
+    },
+    /// `KIND` is not `nan`, `stale` or `flood`.
+    #[error("{env}: KIND: expected nan, stale or flood, found {found:?}", env = ENV)]
+    Kind {
+        /// The `KIND` part.
+        found: String,
+    },
+    /// `AT_S` or `FOR_S` is not a number of seconds in range.
+    #[error("{env}: {part}: expected 0 to {max} s, found {found:?}", env = ENV, max = MAX_WINDOW_S)]
+    Window {
+        /// `AT_S` or `FOR_S`.
+        part: &'static str,
+        /// What was there.
+        found: String,
+    },
+    /// The variable is set but not Unicode.
+    #[error("{env}: {0}", env = ENV)]
+    Env(#[source] std::env::VarError),
+}
+
 /// One injection: which process, what, and when (scenario seconds from the graph's epoch).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Injection {
@@ -78,30 +113,29 @@ impl Injection {
     }
 
     /// Parses `PROCESS:KIND:AT_S:FOR_S`; the error names the part and what was expected.
-    pub fn parse(spec: &str) -> Result<Self, String> {
+    pub fn parse(spec: &str) -> Result<Self, FaultError> {
         let parts: Vec<&str> = spec.split(':').collect();
         let [process, kind, at, dur] = parts[..] else {
-            return Err(format!(
-                "{ENV}: expected PROCESS:KIND:AT_S:FOR_S, found {spec:?}"
-            ));
+            return Err(FaultError::Format { spec: spec.into() });
         };
         if process.is_empty()
             || !process
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_')
         {
-            return Err(format!(
-                "{ENV}: PROCESS: expected a process name, found {process:?}"
-            ));
+            return Err(FaultError::Process {
+                found: process.into(),
+            });
         }
-        let corruption = Corruption::parse(kind)
-            .ok_or_else(|| format!("{ENV}: KIND: expected nan, stale or flood, found {kind:?}"))?;
-        let num = |name: &str, v: &str| -> Result<f64, String> {
+        let corruption =
+            Corruption::parse(kind).ok_or_else(|| FaultError::Kind { found: kind.into() })?;
+        let num = |part: &'static str, v: &str| -> Result<f64, FaultError> {
             v.parse::<f64>()
                 .ok()
                 .filter(|x| (0.0..=MAX_WINDOW_S).contains(x))
-                .ok_or_else(|| {
-                    format!("{ENV}: {name}: expected 0 to {MAX_WINDOW_S} s, found {v:?}")
+                .ok_or_else(|| FaultError::Window {
+                    part,
+                    found: v.into(),
                 })
         };
         Ok(Self {
@@ -113,11 +147,11 @@ impl Injection {
     }
 
     /// The injection of the environment, if any (an unreadable value is an error).
-    pub fn from_env() -> Result<Option<Self>, String> {
+    pub fn from_env() -> Result<Option<Self>, FaultError> {
         match std::env::var(ENV) {
             Ok(v) => Self::parse(&v).map(Some),
             Err(std::env::VarError::NotPresent) => Ok(None),
-            Err(e) => Err(format!("{ENV}: {e}")),
+            Err(e) => Err(FaultError::Env(e)),
         }
     }
 }
@@ -173,8 +207,12 @@ mod tests {
             ("dac:nan:NaN:1", "AT_S"),
             ("d/c:nan:1:1", "PROCESS"),
         ] {
-            let e = Injection::parse(bad).unwrap_err();
+            let e = Injection::parse(bad).unwrap_err().to_string();
             assert!(e.contains(part) && e.starts_with(ENV), "{bad}: {e}");
         }
+        assert_eq!(
+            Injection::parse("dac:nan:-1:1").unwrap_err().to_string(),
+            "STACK_FAULT_INJECT: AT_S: expected 0 to 86400 s, found \"-1\""
+        );
     }
 }

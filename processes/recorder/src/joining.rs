@@ -4,12 +4,12 @@
 
 use stack_config::AnyConfig;
 use stack_ipc::{GraphId, GraphNode, clock};
-use stack_shell::{Joined, ProcessArgs};
+use stack_shell::{JoinError, Joined, ProcessArgs};
 
 /// Loads the config, resolves the instance and root and creates the node `<instance>_<name>`.
-pub fn join(binary: &'static str, p: &ProcessArgs) -> Result<Joined, String> {
+pub fn join(binary: &'static str, p: &ProcessArgs) -> Result<Joined, JoinError> {
     let scenario = match &p.config {
-        Some(c) => stack_config::load_any(c).map_err(|e| e.to_string())?,
+        Some(c) => stack_config::load_any(c)?,
         None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
     };
     let ipc = scenario.common().ipc;
@@ -18,11 +18,9 @@ pub fn join(binary: &'static str, p: &ProcessArgs) -> Result<Joined, String> {
         &ipc.instance,
         p.ipc_root.as_deref(),
         ipc.root.as_deref(),
-    )
-    .map_err(|e| e.to_string())?;
-    graph.prepare_root().map_err(|e| e.to_string())?;
-    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, p.name))
-        .map_err(|e| e.to_string())?;
+    )?;
+    graph.prepare_root()?;
+    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, p.name))?;
     stack_ipc::cleanup::restrict_permissions(&graph);
     Ok(Joined {
         binary,

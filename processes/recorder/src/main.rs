@@ -111,7 +111,7 @@ fn realtime_minus_monotonic_ns() -> i128 {
 }
 
 fn join(args: &Args) -> Result<(Joined, PathBuf), String> {
-    let joined = joining::join(BINARY, &args.process)?;
+    let joined = joining::join(BINARY, &args.process).map_err(|e| e.to_string())?;
     let out = match (&args.out, &joined.scenario.common().recorder.path) {
         (Some(o), _) => o.clone(),
         (None, Some(p)) => PathBuf::from(p),

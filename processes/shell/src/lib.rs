@@ -13,9 +13,11 @@ pub mod memory;
 pub mod realtime;
 
 use clap::Parser;
-use stack_config::AnyConfig;
+use stack_config::{AnyConfig, ConfigError};
+use stack_ipc::names::NameError;
 use stack_ipc::{
-    Counters, GraphId, GraphNode, ProcessStats, Publisher, Subscriber, Topic, clock, fault,
+    Counters, GraphId, GraphNode, IpcError, ProcessStats, Publisher, Subscriber, Topic, clock,
+    fault,
 };
 
 /// The arguments every process of the graph takes.
@@ -36,6 +38,30 @@ pub struct ProcessArgs {
     /// CLOCK_MONOTONIC ns of scenario time 0 (default: now).
     #[arg(long)]
     pub epoch_ns: Option<u64>,
+}
+
+/// Why a process cannot join its graph: each message is the one line `binary: error: ...` ends
+/// the process with.
+#[derive(Debug, thiserror::Error)]
+pub enum JoinError {
+    /// The graph config cannot be loaded.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The instance prefix or the ipc root is not usable.
+    #[error(transparent)]
+    Name(#[from] NameError),
+    /// `--name` names no process of the graph config.
+    #[error("--name {name}: no [processes.{name}] in the graph config")]
+    NotInGraph {
+        /// The `--name` value.
+        name: String,
+    },
+    /// The iceoryx2 node cannot be created.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The fault injection of the environment cannot be read.
+    #[error(transparent)]
+    Fault(#[from] fault::FaultError),
 }
 
 /// A process that has loaded its graph and joined its iceoryx2 instance.
@@ -122,7 +148,7 @@ pub fn join_with(binary: &'static str, args: &ProcessArgs) -> Joined {
     stack_ipc::signals::die_with_parent();
     match try_join(binary, args) {
         Ok(j) => j,
-        Err(e) => fail(binary, &e),
+        Err(e) => fail(binary, &e.to_string()),
     }
 }
 
@@ -132,9 +158,9 @@ pub fn fail(binary: &str, msg: &str) -> ! {
     std::process::exit(2)
 }
 
-fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> {
+fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, JoinError> {
     let scenario = match &args.config {
-        Some(p) => stack_config::load_any(p).map_err(|e| e.to_string())?,
+        Some(p) => stack_config::load_any(p)?,
         None => AnyConfig::Wheelchair(Box::new(stack_config::default_wheelchair())),
     };
     let config = scenario.common();
@@ -143,17 +169,14 @@ fn try_join(binary: &'static str, args: &ProcessArgs) -> Result<Joined, String> 
         &config.ipc.instance,
         args.ipc_root.as_deref(),
         config.ipc.root.as_deref(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     if !config.processes.contains_key(&args.name) {
-        return Err(format!(
-            "--name {}: no [processes.{}] in the graph config",
-            args.name, args.name
-        ));
+        return Err(JoinError::NotInGraph {
+            name: args.name.clone(),
+        });
     }
-    graph.prepare_root().map_err(|e| e.to_string())?;
-    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))
-        .map_err(|e| e.to_string())?;
+    graph.prepare_root()?;
+    let node = GraphNode::new(&graph, &format!("{}_{}", graph.instance, args.name))?;
     // Started by hand (no launcher), this node may have created the global segment.
     stack_ipc::cleanup::restrict_permissions(&graph);
     let epoch_ns = args.epoch_ns.unwrap_or_else(clock::monotonic_ns);

@@ -37,7 +37,7 @@ fn main() {
     signals::install();
     signals::die_with_parent();
     let args = Args::parse();
-    let j = joining::join(BINARY, &args.process).unwrap_or_else(|e| fail(BINARY, &e));
+    let j = joining::join(BINARY, &args.process).unwrap_or_else(|e| fail(BINARY, &e.to_string()));
     let speed = replay::check_speed(args.speed).unwrap_or_else(|e| fail(BINARY, &e));
     let name = args.file.display().to_string();
     let buf = std::fs::read(&args.file)
