@@ -354,7 +354,7 @@ impl Loop {
             .processes
             .get(&j.name)
             .and_then(|p| p.realtime.as_ref());
-        let applied = realtime::apply(spec, &j.name).unwrap_or_else(|e| j.fail(&e));
+        let applied = realtime::apply(spec, &j.name).unwrap_or_else(|e| j.fail(&e.to_string()));
         for w in &applied.warnings {
             eprintln!("{}: warning: {w}", j.binary);
         }

@@ -48,10 +48,20 @@ pub struct Applied {
     pub warnings: Vec<String>,
 }
 
+/// A refused setting under `required = true`: the process does not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{} (required = true in {key})", .refused.join("; "))]
+pub struct RealtimeError {
+    /// The spec's key, `processes.NAME.realtime`.
+    pub key: String,
+    /// One line per refused setting, naming its key (the warnings [`Applied`] would carry).
+    pub refused: Vec<String>,
+}
+
 /// Applies `spec` (None: nothing asked, only the read-back) of process `name` to the calling
 /// thread. Refused settings are warnings, or an error naming the first one when the spec
 /// says `required = true`.
-pub fn apply(spec: Option<&RealtimeSpec>, name: &str) -> Result<Applied, String> {
+pub fn apply(spec: Option<&RealtimeSpec>, name: &str) -> Result<Applied, RealtimeError> {
     let key = format!("processes.{name}.realtime");
     let mut warnings = Vec::new();
     let mut refused = 0u8;
@@ -98,10 +108,10 @@ pub fn apply(spec: Option<&RealtimeSpec>, name: &str) -> Result<Applied, String>
             ));
         }
         if spec.required && !warnings.is_empty() {
-            return Err(format!(
-                "{} (required = true in {key})",
-                warnings.join("; ")
-            ));
+            return Err(RealtimeError {
+                key,
+                refused: warnings,
+            });
         }
     }
     Ok(Applied {
@@ -269,7 +279,9 @@ mod tests {
             );
             assert_eq!(a.got.refused_names(), vec!["cpus"]);
             assert_eq!(a.got.cpus, before, "a refused affinity leaves the old one");
-            let e = apply(Some(&spec(RtPolicy::Other, 0, vec![1000], true)), "dac").unwrap_err();
+            let e = apply(Some(&spec(RtPolicy::Other, 0, vec![1000], true)), "dac")
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with("processes.dac.realtime.cpus: "), "{e}");
             assert!(
                 e.ends_with("(required = true in processes.dac.realtime)"),
