@@ -11,10 +11,10 @@ use std::time::Duration;
 /// Replays `file` into `graph`; returns the exit code.
 pub fn run(graph: &GraphId, file: &Path, topics: &[String], speed: f64) -> Result<i32, String> {
     signals::install();
-    let speed = replay::check_speed(speed)?;
+    let speed = replay::check_speed(speed).map_err(|e| e.to_string())?;
     let name = file.display().to_string();
     let buf = std::fs::read(file).map_err(|e| format!("{name}: cannot read: {e}"))?;
-    let rec = replay::read(&buf, &name, topics)?;
+    let rec = replay::read(&buf, &name, topics).map_err(|e| e.to_string())?;
     if rec.truncated {
         eprintln!(
             "stack: {name} has no summary (a killed recorder): replaying up to its last chunk"
@@ -30,7 +30,7 @@ pub fn run(graph: &GraphId, file: &Path, topics: &[String], speed: f64) -> Resul
         epoch_ns: clock::monotonic_ns(),
         speed,
     };
-    let mut player = Player::new(&node, rec, clock)?;
+    let mut player = Player::new(&node, rec, clock).map_err(|e| e.to_string())?;
     eprintln!(
         "stack: replaying {n} messages of {name} into instance `{}` at speed {speed}",
         graph.instance
@@ -44,7 +44,7 @@ pub fn run(graph: &GraphId, file: &Path, topics: &[String], speed: f64) -> Resul
             std::thread::sleep(Duration::from_nanos((due - now).min(10_000_000)));
             continue;
         }
-        player.step(now)?;
+        player.step(now).map_err(|e| e.to_string())?;
     }
     if let Some(r) = &player.first_rejection {
         eprintln!("stack: {} messages skipped; first: {r}", player.rejected);

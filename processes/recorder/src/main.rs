@@ -90,7 +90,10 @@ impl TopicVisitor for Subscribe<'_> {
             .node
             .recording_subscriber::<T>()
             .map_err(|e| e.to_string())
-            .and_then(|sub| Ok((sub, self.rec.add_topic::<T>(meta)?)));
+            .and_then(|sub| {
+                let channel = self.rec.add_topic::<T>(meta).map_err(|e| e.to_string())?;
+                Ok((sub, channel))
+            });
         match made {
             Ok((sub, channel)) => self.sources.push(Box::new(Typed {
                 sub,
@@ -239,6 +242,7 @@ fn run(j: &Joined, out: &std::path::Path, config: Option<&std::path::Path>) -> R
         })
         .collect();
     rec.finish(sources.iter().map(|s| (s.topic(), s.account())))
+        .map_err(|e| e.to_string())
         .and_then(|mut w| std::io::Write::flush(&mut w).map_err(|e| e.to_string()))
         .map_err(|e| format!("{}: {e}", out.display()))?;
     eprintln!(

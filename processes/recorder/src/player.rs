@@ -4,18 +4,39 @@
 
 use crate::replay::{Clock, Item, Recording};
 use crate::topics::{Recorded, TopicVisitor, for_each_topic};
-use stack_ipc::{GraphNode, Publisher};
+use stack_ipc::{GraphNode, IpcError, Publisher};
 use std::collections::BTreeMap;
 
+/// Why a replay cannot start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum PlayError {
+    /// A replayed topic's publisher cannot be opened (its owner already publishes it).
+    #[error("{source} (a topic accepts one publisher: is its owner running in this graph?)")]
+    Open {
+        /// The port's error.
+        #[source]
+        source: IpcError,
+    },
+    /// The recording has a topic this stack does not know.
+    #[error("topic `{topic}`: not a topic of this stack (cannot be replayed)")]
+    UnknownTopic {
+        /// The topic.
+        topic: String,
+    },
+    /// Publishing a sample failed.
+    #[error(transparent)]
+    Publish(#[from] IpcError),
+}
+
 trait Sink {
-    fn publish(&mut self, data: &[u8], clock: &Clock) -> Result<bool, String>;
+    fn publish(&mut self, data: &[u8], clock: &Clock) -> Result<bool, IpcError>;
 }
 
 struct Typed<T: Recorded>(Publisher<T>);
 
 impl<T: Recorded> Sink for Typed<T> {
     /// Ok(false): the message did not decode (reported once by the caller).
-    fn publish(&mut self, data: &[u8], clock: &Clock) -> Result<bool, String> {
+    fn publish(&mut self, data: &[u8], clock: &Clock) -> Result<bool, IpcError> {
         let Ok(v) = serde_json::from_slice::<serde_json::Value>(data) else {
             return Ok(false);
         };
@@ -23,7 +44,7 @@ impl<T: Recorded> Sink for Typed<T> {
             return Ok(false);
         };
         sample.retime(&|t| clock.map(t));
-        self.0.publish(sample).map_err(|e| e.to_string())?;
+        self.0.publish(sample)?;
         Ok(true)
     }
 }
@@ -32,7 +53,7 @@ struct Open<'a> {
     node: &'a GraphNode,
     wanted: Vec<String>,
     sinks: BTreeMap<String, Box<dyn Sink>>,
-    error: Option<String>,
+    error: Option<PlayError>,
 }
 
 impl TopicVisitor for Open<'_> {
@@ -44,11 +65,7 @@ impl TopicVisitor for Open<'_> {
             Ok(p) => {
                 self.sinks.insert(T::NAME.to_string(), Box::new(Typed(p)));
             }
-            Err(e) => {
-                self.error = Some(format!(
-                    "{e} (a topic accepts one publisher: is its owner running in this graph?)"
-                ))
-            }
+            Err(source) => self.error = Some(PlayError::Open { source }),
         }
     }
 }
@@ -69,7 +86,7 @@ pub struct Player {
 
 impl Player {
     /// Opens a publisher for every topic of `rec`'s messages.
-    pub fn new(node: &GraphNode, rec: Recording, clock: Clock) -> Result<Self, String> {
+    pub fn new(node: &GraphNode, rec: Recording, clock: Clock) -> Result<Self, PlayError> {
         let mut wanted: Vec<String> = rec.items.iter().map(|i| i.topic.clone()).collect();
         wanted.sort();
         wanted.dedup();
@@ -84,9 +101,9 @@ impl Player {
             return Err(e);
         }
         if let Some(unknown) = wanted.iter().find(|w| !open.sinks.contains_key(*w)) {
-            return Err(format!(
-                "topic `{unknown}`: not a topic of this stack (cannot be replayed)"
-            ));
+            return Err(PlayError::UnknownTopic {
+                topic: unknown.clone(),
+            });
         }
         Ok(Self {
             sinks: open.sinks,
@@ -100,7 +117,7 @@ impl Player {
     }
 
     /// Publishes every message due at `now_ns` (new clock).
-    pub fn step(&mut self, now_ns: u64) -> Result<(), String> {
+    pub fn step(&mut self, now_ns: u64) -> Result<(), PlayError> {
         while let Some(item) = self.items.get(self.next) {
             if self.clock.map(item.log_ns) > now_ns {
                 break;

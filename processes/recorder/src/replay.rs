@@ -7,6 +7,65 @@
 
 use std::collections::BTreeMap;
 
+/// Why a recording cannot be replayed: each message names the file or the option.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The `mcap` reader panicked on the file (its records contradict each other).
+    #[error("{file}: not a readable MCAP file (its records are inconsistent)")]
+    Inconsistent {
+        /// The file.
+        file: String,
+    },
+    /// The `mcap` reader refused the file.
+    #[error("{file}: not a readable MCAP file: {source}")]
+    Mcap {
+        /// The file.
+        file: String,
+        /// The reader's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// The `stack.run` metadata has no `epoch_ns`.
+    #[error("{file}: metadata `stack.run`: missing key `epoch_ns`")]
+    MissingEpoch {
+        /// The file.
+        file: String,
+    },
+    /// The `stack.run` metadata's `epoch_ns` is not an integer.
+    #[error("{file}: metadata `stack.run`: key `epoch_ns`: expected an integer, found {found:?}")]
+    BadEpoch {
+        /// The file.
+        file: String,
+        /// What was there.
+        found: String,
+    },
+    /// No `stack.run` metadata: the file was not written by the recorder.
+    #[error("{file}: no `stack.run` metadata: not a stack recording")]
+    NotStack {
+        /// The file.
+        file: String,
+    },
+    /// A topic chosen with `--topics` has no messages in the file.
+    #[error(
+        "--topics: `{topic}` has no messages in {file} (topics with messages: {})",
+        .present.join(", ")
+    )]
+    NoMessages {
+        /// The chosen topic.
+        topic: String,
+        /// The file.
+        file: String,
+        /// The topics that have messages.
+        present: Vec<String>,
+    },
+    /// A `--speed` out of range.
+    #[error("--speed: expected a number in [0.01, 100], found {found}")]
+    Speed {
+        /// The value given.
+        found: f64,
+    },
+}
+
 /// One recorded message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Item {
@@ -36,17 +95,20 @@ pub struct Recording {
 /// The `mcap` crate (0.26.0) can panic on a damaged file (an arithmetic underflow in its linear
 /// reader, `sans_io/linear_reader.rs:745`, for a chunk whose inner record overruns the chunk):
 /// that is caught here and becomes the same one-line error as any unreadable file.
-pub fn read(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, String> {
+pub fn read(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, ReplayError> {
     std::panic::catch_unwind(|| read_checked(buf, file, topics)).unwrap_or_else(|_| {
-        Err(format!(
-            "{file}: not a readable MCAP file (its records are inconsistent)"
-        ))
+        Err(ReplayError::Inconsistent {
+            file: file.to_string(),
+        })
     })
 }
 
-fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, String> {
+fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, ReplayError> {
     use mcap::records::Record;
-    let err = |e: mcap::McapError| format!("{file}: not a readable MCAP file: {e}");
+    let err = |source: mcap::McapError| ReplayError::Mcap {
+        file: file.to_string(),
+        source,
+    };
     let mut epoch_ns = None;
     // Metadata: a linear pass over the top-level records (works on a truncated file too).
     let reader =
@@ -56,11 +118,15 @@ fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, 
     for r in reader {
         match r {
             Ok(Record::Metadata(m)) if m.name == "stack.run" => {
-                let e = m.metadata.get("epoch_ns").ok_or_else(|| {
-                    format!("{file}: metadata `stack.run`: missing key `epoch_ns`")
-                })?;
-                epoch_ns = Some(e.parse::<u64>().map_err(|_| {
-                    format!("{file}: metadata `stack.run`: key `epoch_ns`: expected an integer, found {e:?}")
+                let e = m
+                    .metadata
+                    .get("epoch_ns")
+                    .ok_or_else(|| ReplayError::MissingEpoch {
+                        file: file.to_string(),
+                    })?;
+                epoch_ns = Some(e.parse::<u64>().map_err(|_| ReplayError::BadEpoch {
+                    file: file.to_string(),
+                    found: e.clone(),
                 })?);
             }
             Ok(Record::Footer(_)) => truncated = false,
@@ -69,8 +135,9 @@ fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, 
             Err(_) => break,
         }
     }
-    let epoch_ns = epoch_ns
-        .ok_or_else(|| format!("{file}: no `stack.run` metadata: not a stack recording"))?;
+    let epoch_ns = epoch_ns.ok_or_else(|| ReplayError::NotStack {
+        file: file.to_string(),
+    })?;
     let mut items = Vec::new();
     let mut seen = BTreeMap::new();
     let stream =
@@ -90,10 +157,11 @@ fn read_checked(buf: &[u8], file: &str, topics: &[String]) -> Result<Recording, 
     }
     for t in topics {
         if !seen.contains_key(t) {
-            return Err(format!(
-                "--topics: `{t}` has no messages in {file} (topics with messages: {})",
-                seen.keys().cloned().collect::<Vec<_>>().join(", ")
-            ));
+            return Err(ReplayError::NoMessages {
+                topic: t.clone(),
+                file: file.to_string(),
+                present: seen.keys().cloned().collect(),
+            });
         }
     }
     items.sort_by_key(|i| i.log_ns);
@@ -125,13 +193,11 @@ impl Clock {
 }
 
 /// Checks a `--speed` value.
-pub fn check_speed(speed: f64) -> Result<f64, String> {
+pub fn check_speed(speed: f64) -> Result<f64, ReplayError> {
     if speed.is_finite() && (0.01..=100.0).contains(&speed) {
         Ok(speed)
     } else {
-        Err(format!(
-            "--speed: expected a number in [0.01, 100], found {speed}"
-        ))
+        Err(ReplayError::Speed { found: speed })
     }
 }
 
@@ -188,8 +254,14 @@ mod tests {
         );
         let rec = read(&file(true), "f", &["mpc/plan".into()]).unwrap();
         assert_eq!(rec.items.len(), 1);
-        let e = read(&file(true), "f", &["bmi/command".into()]).unwrap_err();
-        assert!(e.contains("--topics: `bmi/command`"), "{e}");
+        let e = read(&file(true), "f", &["bmi/command".into()])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "--topics: `bmi/command` has no messages in f \
+             (topics with messages: mpc/plan, plant/actuator)"
+        );
     }
 
     #[test]
@@ -241,5 +313,9 @@ mod tests {
         plan.retime(&|t| c.map(t));
         assert_eq!((plan.header.stamp_ns, plan.start_ns), (51_000, 52_000));
         assert!(check_speed(0.0).is_err() && check_speed(f64::NAN).is_err());
+        assert_eq!(
+            check_speed(0.0).unwrap_err().to_string(),
+            "--speed: expected a number in [0.01, 100], found 0"
+        );
     }
 }

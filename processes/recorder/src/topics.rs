@@ -1,7 +1,7 @@
 //! Every topic of a graph with its JSON form: the sample types of `stack_ipc` listed once, so
 //! the recorder subscribes to all of them and the replay can publish any of them.
 
-use crate::json::Field;
+use crate::json::{Field, FieldError};
 use crate::record;
 use serde_json::Value;
 use stack_ipc::*;
@@ -173,7 +173,7 @@ impl Field for ProcessStats {
         }
         .to_json()
     }
-    fn from_json(v: &Value, path: &str) -> Result<Self, String> {
+    fn from_json(v: &Value, path: &str) -> Result<Self, FieldError> {
         let w = StatsWire::from_json(v, path)?;
         let mut s = ProcessStats::default();
         s.header = w.header;
@@ -277,15 +277,28 @@ mod tests {
     fn a_bad_message_is_an_error_naming_the_field() {
         let mut v = MpcPlan::default().to_json();
         v["u"][3] = serde_json::json!("nope");
-        let e = MpcPlan::from_json(&v, "").unwrap_err();
+        let e = MpcPlan::from_json(&v, "").unwrap_err().to_string();
         assert!(e.contains("`u[3]`"), "{e}");
-        let e = BmiCommand::from_json(&serde_json::json!({"header": {}}), "").unwrap_err();
+        let e = BmiCommand::from_json(&serde_json::json!({"header": {}}), "")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("header") && e.contains("seq"), "{e}");
-        let e = ActuatorCommand::from_json(&serde_json::json!([1]), "").unwrap_err();
+        let e = ActuatorCommand::from_json(&serde_json::json!([1]), "")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("expected an object"), "{e}");
         let mut v = ActuatorCommand::default().to_json();
         v["mode"] = serde_json::json!(300);
-        assert!(ActuatorCommand::from_json(&v, "").is_err());
+        assert_eq!(
+            ActuatorCommand::from_json(&v, "").unwrap_err().to_string(),
+            "field `mode`: expected an integer in 0..=255, found 300"
+        );
+        v["mode"] = serde_json::json!(0);
+        v["u"] = serde_json::json!([1, 2]);
+        assert_eq!(
+            ActuatorCommand::from_json(&v, "").unwrap_err().to_string(),
+            "field `u`: expected an array of 4, found an array of 2"
+        );
     }
 
     #[test]

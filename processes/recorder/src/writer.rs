@@ -23,8 +23,26 @@ pub struct Recording<W: Write + Seek> {
     pub messages: u64,
 }
 
-fn mcap_err(what: &str) -> impl Fn(mcap::McapError) -> String + '_ {
-    move |e| format!("{what}: {e}")
+/// Why writing the MCAP file failed.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// The `mcap` writer failed at one step (`cannot start the MCAP file`, `metadata`, `schema`,
+    /// `channel`, `message`, `chunk`, `summary`).
+    #[error("{step}: {source}")]
+    Mcap {
+        /// The step that failed.
+        step: &'static str,
+        /// The writer's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A schema or a message could not be serialised.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
+fn mcap_err(step: &'static str) -> impl Fn(mcap::McapError) -> WriteError {
+    move |source| WriteError::Mcap { step, source }
 }
 
 impl<W: Write + Seek> Recording<W> {
@@ -35,7 +53,7 @@ impl<W: Write + Seek> Recording<W> {
         run: BTreeMap<String, String>,
         policy: ChunkPolicy,
         now_ns: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, WriteError> {
         let mut w = mcap::WriteOptions::new()
             .compression(None)
             .library(concat!("stack-recorder ", env!("CARGO_PKG_VERSION")))
@@ -66,8 +84,8 @@ impl<W: Write + Seek> Recording<W> {
     pub fn add_topic<T: Recorded>(
         &mut self,
         metadata: BTreeMap<String, String>,
-    ) -> Result<u16, String> {
-        let schema = serde_json::to_vec(&T::schema()).map_err(|e| e.to_string())?;
+    ) -> Result<u16, WriteError> {
+        let schema = serde_json::to_vec(&T::schema())?;
         let sid = self
             .w
             .add_schema(&schema_name(T::TYPE), "jsonschema", &schema)
@@ -83,9 +101,9 @@ impl<W: Write + Seek> Recording<W> {
         channel: u16,
         sample: &T,
         log_ns: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), WriteError> {
         let h = *sample.header();
-        let data = serde_json::to_vec(&sample.to_json()).map_err(|e| e.to_string())?;
+        let data = serde_json::to_vec(&sample.to_json())?;
         self.w
             .write_to_known_channel(
                 &mcap::records::MessageHeader {
@@ -104,7 +122,7 @@ impl<W: Write + Seek> Recording<W> {
     }
 
     /// Closes and writes out the open chunk if the policy says so; true if it did.
-    pub fn tick(&mut self, now_ns: u64) -> Result<bool, String> {
+    pub fn tick(&mut self, now_ns: u64) -> Result<bool, WriteError> {
         if !self.policy.due(now_ns, self.last_chunk_ns, self.open_bytes) {
             return Ok(false);
         }
@@ -120,7 +138,7 @@ impl<W: Write + Seek> Recording<W> {
     pub fn finish<'a>(
         mut self,
         accounts: impl IntoIterator<Item = (&'a str, &'a SeqAccount)>,
-    ) -> Result<W, String> {
+    ) -> Result<W, WriteError> {
         let mut m = BTreeMap::new();
         let mut dropped = 0;
         for (topic, a) in accounts {

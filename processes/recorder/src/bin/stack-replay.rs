@@ -38,18 +38,20 @@ fn main() {
     signals::die_with_parent();
     let args = Args::parse();
     let j = joining::join(BINARY, &args.process).unwrap_or_else(|e| fail(BINARY, &e.to_string()));
-    let speed = replay::check_speed(args.speed).unwrap_or_else(|e| fail(BINARY, &e));
+    let speed = replay::check_speed(args.speed).unwrap_or_else(|e| fail(BINARY, &e.to_string()));
     let name = args.file.display().to_string();
     let buf = std::fs::read(&args.file)
         .unwrap_or_else(|e| fail(BINARY, &format!("--file {name}: cannot read: {e}")));
-    let rec = replay::read(&buf, &name, &args.topics).unwrap_or_else(|e| fail(BINARY, &e));
+    let rec =
+        replay::read(&buf, &name, &args.topics).unwrap_or_else(|e| fail(BINARY, &e.to_string()));
     let clock = Clock {
         recorded_epoch_ns: rec.epoch_ns,
         epoch_ns: j.epoch_ns,
         speed,
     };
     let n = rec.items.len();
-    let mut player = Player::new(&j.node, rec, clock).unwrap_or_else(|e| fail(BINARY, &e));
+    let mut player =
+        Player::new(&j.node, rec, clock).unwrap_or_else(|e| fail(BINARY, &e.to_string()));
     eprintln!("{BINARY}: replaying {n} messages of {name}");
     let mut lp = Loop::new(&j, 1000.0);
     let mut error = None;
@@ -66,7 +68,7 @@ fn main() {
         }
     });
     if let Some(e) = error {
-        fail(BINARY, &e);
+        fail(BINARY, &e.to_string());
     }
     if let Some(r) = &player.first_rejection {
         eprintln!("{BINARY}: {} messages skipped; first: {r}", player.rejected);
