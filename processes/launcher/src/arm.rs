@@ -57,7 +57,7 @@ pub fn study(
         ));
     }
     let path = controllers.unwrap_or_else(|| PathBuf::from(&cfg.synth.controller_file));
-    let file = ControllerFile::load(&path)?;
+    let file = ControllerFile::load(&path).map_err(|e| e.to_string())?;
     eprintln!(
         "stack arm-study: {} controllers from {}; 25 nonlinear runs of {duration} s",
         file.controllers.len(),

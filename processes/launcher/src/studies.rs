@@ -35,7 +35,7 @@ pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, Str
             serde_json::to_value(&r).map_err(|e| e.to_string())?
         }
         AnyConfig::FlexibleArm(c) => {
-            let file = stack_mpc::arm::load_controllers(c)?;
+            let file = stack_mpc::arm::load_controllers(c).map_err(|e| e.to_string())?;
             let name = &c.controller.name;
             let r = stack_scenario::arm_study::simulate(c, &file, name, 1.0, 1.0, d)?;
             serde_json::json!({

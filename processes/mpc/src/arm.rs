@@ -5,7 +5,7 @@ use crate::control::{Done, Job, Latest, NoPlan, Planning, Solve, SolverFactory, 
 use crate::{MpcError, Solution};
 use stack_config::ArmConfig;
 use stack_ipc::{ArmState, BmiCommand, MpcCounters, MpcPlan, PlantState, SampleError, SolveStatus};
-use stack_synth::controller::{ControllerFile, Stepper};
+use stack_synth::controller::{ControllerFile, FixedError, LoadError, Stepper};
 
 /// The motor-angle set-point over time: r0 (the operating point) until `scenario.setpoint_at_s`,
 /// then r0 + `scenario.setpoint_rad`. One rule for the graph and the study.
@@ -36,25 +36,59 @@ impl SetpointSchedule {
     }
 }
 
+/// Why the arm's controller file does not fit the graph; every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllersError {
+    /// The file `synth.controller_file` cannot be loaded.
+    #[error("synth.controller_file {0}")]
+    Load(#[source] LoadError),
+    /// The file's sampling period is not the controller's.
+    #[error("{file}: ts = {ts} s does not match controller.rate_hz = {rate_hz}")]
+    Period {
+        /// The file.
+        file: String,
+        /// The file's period, s.
+        ts: f64,
+        /// `controller.rate_hz`.
+        rate_hz: f64,
+    },
+    /// The operating point is not the arm's (4 measurements, 2 set-points, 2 inputs).
+    #[error("{file}: expected 4 measurements, 2 set-points, 2 inputs")]
+    Dimensions {
+        /// The file.
+        file: String,
+    },
+    /// The file has no controller `controller.name`.
+    #[error("{file}: {source}")]
+    Controller {
+        /// The file.
+        file: String,
+        /// The lookup's error (it lists the names the file has).
+        #[source]
+        source: FixedError,
+    },
+}
+
 /// Loads the controller file of `cfg` and checks it fits the graph (period, dimensions, the
 /// chosen controller); errors name the file.
-pub fn load_controllers(cfg: &ArmConfig) -> Result<ControllerFile, String> {
+pub fn load_controllers(cfg: &ArmConfig) -> Result<ControllerFile, ControllersError> {
     let path = &cfg.synth.controller_file;
-    let file = ControllerFile::load(std::path::Path::new(path))
-        .map_err(|e| format!("synth.controller_file {e}"))?;
+    let file = ControllerFile::load(std::path::Path::new(path)).map_err(ControllersError::Load)?;
     if (file.ts * cfg.controller.rate_hz - 1.0).abs() > 1e-9 {
-        return Err(format!(
-            "{path}: ts = {} s does not match controller.rate_hz = {}",
-            file.ts, cfg.controller.rate_hz
-        ));
+        return Err(ControllersError::Period {
+            file: path.clone(),
+            ts: file.ts,
+            rate_hz: cfg.controller.rate_hz,
+        });
     }
     if file.z0.len() != 4 || file.r0.len() != 2 || file.u0.len() != 2 {
-        return Err(format!(
-            "{path}: expected 4 measurements, 2 set-points, 2 inputs"
-        ));
+        return Err(ControllersError::Dimensions { file: path.clone() });
     }
     file.controller(&cfg.controller.name)
-        .map_err(|e| format!("{path}: {e}"))?;
+        .map_err(|source| ControllersError::Controller {
+            file: path.clone(),
+            source,
+        })?;
     Ok(file)
 }
 

@@ -26,7 +26,7 @@ fn main() {
             run(&j, WheelchairPlanning::new(c), c.mpc.rate_hz, ages)
         }
         AnyConfig::FlexibleArm(c) => {
-            let file = load_controllers(c).unwrap_or_else(|e| j.fail(&e));
+            let file = load_controllers(c).unwrap_or_else(|e| j.fail(&e.to_string()));
             let ages = (ms(c.controller.state_stale_ms), 0);
             let core = ArmPlanning::new(c, file, j.epoch_ns);
             run(&j, core, c.controller.rate_hz, ages)

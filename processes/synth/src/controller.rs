@@ -58,6 +58,38 @@ pub enum FixedError {
     Invalid(String),
 }
 
+/// Why the controller file cannot be loaded; every message starts with the file.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read ({source}); run `stack synth` on the config first")]
+    Read {
+        /// The file.
+        file: std::path::PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not JSON of the controller file's shape.
+    #[error("{file}: {source}")]
+    Parse {
+        /// The file.
+        file: std::path::PathBuf,
+        /// The parser's error (with line and column).
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Parsed, but not a usable file (version, shapes, non-finite numbers).
+    #[error("{file}: {source}")]
+    Invalid {
+        /// The file.
+        file: std::path::PathBuf,
+        /// What is wrong.
+        #[source]
+        source: FixedError,
+    },
+}
+
 impl ControllerFile {
     /// Checks version, shapes and finiteness of every controller.
     pub fn validate(&self) -> Result<(), FixedError> {
@@ -80,17 +112,19 @@ impl ControllerFile {
     }
 
     /// Reads, parses and validates the controller file at `path`; errors name the file.
-    pub fn load(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            format!(
-                "{}: cannot read ({e}); run `stack synth` on the config first",
-                path.display()
-            )
+    pub fn load(path: &std::path::Path) -> Result<Self, LoadError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Read {
+            file: path.to_path_buf(),
+            source,
         })?;
-        let file: Self =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-        file.validate()
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let file: Self = serde_json::from_str(&text).map_err(|source| LoadError::Parse {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        file.validate().map_err(|source| LoadError::Invalid {
+            file: path.to_path_buf(),
+            source,
+        })?;
         Ok(file)
     }
 
@@ -271,5 +305,17 @@ mod tests {
         let mut f = file();
         f.version = 7;
         assert!(f.validate().unwrap_err().to_string().contains("version"));
+    }
+
+    #[test]
+    fn a_file_that_cannot_be_read_is_named_with_the_next_step() {
+        let e = ControllerFile::load(std::path::Path::new("/nonexistent/controllers.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("/nonexistent/controllers.json: cannot read (")
+                && e.ends_with("); run `stack synth` on the config first"),
+            "{e}"
+        );
     }
 }
