@@ -8,6 +8,26 @@ use stack_canopen::bus::{Bus, BusError};
 use stack_canopen::datagram::DatagramBus;
 use stack_canopen::socketcan::SocketCanBus;
 
+/// A bus option that cannot be used; the message names the option and what it expects.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BusArgError {
+    /// `--bus` is neither `socketcan:IF` nor `dgram:DIR`.
+    #[error("--bus: expected socketcan:<interface> or dgram:<directory>, found {found:?}")]
+    Bus {
+        /// The value given.
+        found: String,
+    },
+    /// `--nodes` is not two distinct node ids in 1..=127.
+    #[error("--nodes: expected two distinct node ids in 1..=127 like 1,2, found {found:?}")]
+    Nodes {
+        /// The value given.
+        found: String,
+    },
+    /// `--counts-per-rev 0`.
+    #[error("--counts-per-rev: expected a positive count, found 0")]
+    CountsPerRev,
+}
+
 /// A parsed `--bus` value.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum BusSpec {
@@ -19,9 +39,8 @@ pub enum BusSpec {
 
 impl BusSpec {
     /// Parses `socketcan:IF` or `dgram:DIR`; the error names the option and what it expects.
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let bad =
-            || format!("--bus: expected socketcan:<interface> or dgram:<directory>, found {s:?}");
+    pub fn parse(s: &str) -> Result<Self, BusArgError> {
+        let bad = || BusArgError::Bus { found: s.into() };
         match s.split_once(':') {
             Some(("socketcan", i)) if !i.is_empty() => Ok(BusSpec::SocketCan(i.to_string())),
             Some(("dgram", d)) if !d.is_empty() => Ok(BusSpec::Datagram(PathBuf::from(d))),
@@ -80,14 +99,14 @@ pub struct BusLink {
 impl BusArgs {
     /// The bus (the graph's datagram bus by default), the nodes and the encoder scale, or an
     /// error naming the option.
-    pub fn resolve(&self, root: &str, instance: &str) -> Result<BusLink, String> {
+    pub fn resolve(&self, root: &str, instance: &str) -> Result<BusLink, BusArgError> {
         let spec = match &self.bus {
             Some(s) => BusSpec::parse(s)?,
             None => BusSpec::default_for(root, instance),
         };
         let nodes = parse_nodes(&self.nodes)?;
         if self.counts_per_rev == 0 {
-            return Err("--counts-per-rev: expected a positive count, found 0".into());
+            return Err(BusArgError::CountsPerRev);
         }
         Ok(BusLink {
             spec,
@@ -98,9 +117,8 @@ impl BusArgs {
 }
 
 /// Parses `--nodes 1,2`: two distinct node ids in 1..=127.
-pub fn parse_nodes(s: &str) -> Result<[u8; 2], String> {
-    let bad =
-        || format!("--nodes: expected two distinct node ids in 1..=127 like 1,2, found {s:?}");
+pub fn parse_nodes(s: &str) -> Result<[u8; 2], BusArgError> {
+    let bad = || BusArgError::Nodes { found: s.into() };
     let v: Vec<u8> = s
         .split(',')
         .map(|p| p.trim().parse::<u8>())
@@ -130,6 +148,7 @@ mod tests {
             assert!(
                 BusSpec::parse(bad)
                     .unwrap_err()
+                    .to_string()
                     .starts_with("--bus: expected"),
                 "{bad}"
             );
@@ -139,5 +158,9 @@ mod tests {
         for bad in ["1", "1,1", "0,2", "1,128", "a,b", "1,2,3"] {
             assert!(parse_nodes(bad).is_err(), "{bad}");
         }
+        assert_eq!(
+            parse_nodes("1,1").unwrap_err().to_string(),
+            "--nodes: expected two distinct node ids in 1..=127 like 1,2, found \"1,1\""
+        );
     }
 }

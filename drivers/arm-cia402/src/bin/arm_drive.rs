@@ -52,7 +52,7 @@ fn main() {
     } = a
         .link
         .resolve(&j.graph.root, &j.graph.instance)
-        .unwrap_or_else(|e| j.fail(&e));
+        .unwrap_or_else(|e| j.fail(&e.to_string()));
     let node = |id| NodeId::new(id).unwrap_or_else(|| j.fail("--nodes: expected 1..=127"));
     let watchdog = Duration::from_secs_f64(cfg.plant.watchdog_ms * 1e-3);
     let setup = DriverSetup {

@@ -90,7 +90,7 @@ fn main() {
     } = a
         .link
         .resolve(&j.graph.root, &j.graph.instance)
-        .unwrap_or_else(|e| j.fail(&e));
+        .unwrap_or_else(|e| j.fail(&e.to_string()));
     if !(a.rpdo_timeout_ms.is_finite() && (1.0..=60_000.0).contains(&a.rpdo_timeout_ms)) {
         j.fail(&format!(
             "--rpdo-timeout-ms: expected 1..=60000, found {}",
