@@ -16,12 +16,55 @@ use std::path::{Path, PathBuf};
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
-fn register_font() -> Result<(), String> {
+/// A drawing backend's error (plotters' error types differ per backend).
+pub type BackendError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Why a figure could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The font compiled into the crate does not load.
+    #[error("plot: the committed font plot/fonts/DejaVuSans.ttf is unreadable")]
+    Font,
+    /// Drawing into a backend failed.
+    #[error("plot: {0}")]
+    Draw(#[source] BackendError),
+    /// The SVG text could not be finished.
+    #[error("svg: {0}")]
+    Svg(#[source] BackendError),
+    /// The PNG file could not be encoded or written.
+    #[error("{path}: cannot write the PNG: {source}")]
+    Png {
+        /// The PNG file.
+        path: PathBuf,
+        /// The bitmap backend's error.
+        #[source]
+        source: BackendError,
+    },
+    /// The output directory could not be created.
+    #[error("{dir}: cannot create: {source}")]
+    CreateDir {
+        /// The directory.
+        dir: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The SVG file could not be written.
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        /// The SVG file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn register_font() -> Result<(), PlotError> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE
         .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
-    ok.then_some(())
-        .ok_or_else(|| "plot: the committed font plot/fonts/DejaVuSans.ttf is unreadable".into())
+    ok.then_some(()).ok_or(PlotError::Font)
 }
 
 /// An RGB colour.
@@ -260,43 +303,50 @@ impl Figure {
     }
 
     /// The figure as an SVG document.
-    pub fn to_svg(&self) -> Result<String, String> {
+    pub fn to_svg(&self) -> Result<String, PlotError> {
         register_font()?;
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, self.size()).into_drawing_area();
             self.draw(&root)?;
-            root.present().map_err(|e| format!("svg: {e}"))?;
+            root.present().map_err(|e| PlotError::Svg(e.into()))?;
         }
         Ok(text)
     }
 
     /// Writes the figure as a PNG file.
-    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+    pub fn write_png(&self, path: &Path) -> Result<(), PlotError> {
         register_font()?;
         let root = BitMapBackend::new(path, self.size()).into_drawing_area();
         self.draw(&root)?;
-        root.present()
-            .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+        root.present().map_err(|e| PlotError::Png {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })
     }
 
     /// Writes `DIR/STEM.svg` and `DIR/STEM.png`; returns both paths.
-    pub fn save(&self, dir: &Path, stem: &str) -> Result<[PathBuf; 2], String> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    pub fn save(&self, dir: &Path, stem: &str) -> Result<[PathBuf; 2], PlotError> {
+        std::fs::create_dir_all(dir).map_err(|source| PlotError::CreateDir {
+            dir: dir.to_path_buf(),
+            source,
+        })?;
         let svg = dir.join(format!("{stem}.svg"));
-        std::fs::write(&svg, self.to_svg()?)
-            .map_err(|e| format!("{}: cannot write: {e}", svg.display()))?;
+        let text = self.to_svg()?;
+        std::fs::write(&svg, text).map_err(|source| PlotError::Write {
+            path: svg.clone(),
+            source,
+        })?;
         let png = dir.join(format!("{stem}.png"));
         self.write_png(&png)?;
         Ok([svg, png])
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
     where
         DB::ErrorType: 'static,
     {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("plot: {e}");
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Draw(e.into());
         root.fill(&WHITE).map_err(err)?;
         let area = if self.title.is_empty() {
             root.clone()

@@ -113,3 +113,18 @@ fn bounds_cover_circles_and_skip_nan() {
         "{x0} {x1} {y0} {y1}"
     );
 }
+
+/// A directory that cannot be created is a one-line error naming it.
+#[test]
+fn an_uncreatable_directory_is_named() {
+    let file = std::env::temp_dir().join(format!("stack-plot-file-{}", std::process::id()));
+    std::fs::write(&file, "not a directory").unwrap();
+    let dir = file.join("sub");
+    let e = sample().save(&dir, "fig").unwrap_err().to_string();
+    std::fs::remove_file(&file).ok();
+    assert!(
+        e.starts_with(&format!("{}: cannot create: ", dir.display())),
+        "{e}"
+    );
+    assert!(!e.contains('\n'), "{e}");
+}

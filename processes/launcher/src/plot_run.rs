@@ -456,7 +456,7 @@ pub fn run(file: &Path, config: Option<PathBuf>, out: &Path) -> Result<i32, Stri
     }
     let mut written = Vec::new();
     for (stem, fig) in rec.figures() {
-        let [svg, png] = fig.save(out, stem)?;
+        let [svg, png] = fig.save(out, stem).map_err(|e| e.to_string())?;
         written.push(svg.display().to_string());
         written.push(png.display().to_string());
     }

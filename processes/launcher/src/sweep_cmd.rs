@@ -102,14 +102,16 @@ pub fn run(cfg: &WheelchairConfig, file: &str, o: Options) -> Result<i32, String
         &cases,
         &plan.controllers,
     )
-    .save(&o.out, "sweep_trajectories")?;
+    .save(&o.out, "sweep_trajectories")
+    .map_err(|e| e.to_string())?;
     sweep_figures::clearance(
         "minimum clearance over the grid",
         &plan.axes,
         &cases,
         &plan.controllers,
     )
-    .save(&o.out, "sweep_clearance")?;
+    .save(&o.out, "sweep_clearance")
+    .map_err(|e| e.to_string())?;
     print!("{summary}");
     eprintln!(
         "stack: wrote {0}/sweep.md, {0}/sweep.csv, {0}/sweep_trajectories.svg/.png, {0}/sweep_clearance.svg/.png",
@@ -210,7 +212,9 @@ pub fn figures(
             controllers.clone(),
         )?;
         let cases = run_with_progress(&plan, g.stem, d, jobs_of(jobs))?;
-        sweep_figures::trajectories(g.title, &plan.axes, &cases, &controllers).save(out, g.stem)?;
+        sweep_figures::trajectories(g.title, &plan.axes, &cases, &controllers)
+            .save(out, g.stem)
+            .map_err(|e| e.to_string())?;
         for s in sweep::summarise(&plan.axes, &cases) {
             table += &format!(
                 "| {} | {} | {:?} | {} | {} | {} | {:.2} |\n",
