@@ -35,7 +35,7 @@ fn run_with_progress(plan: &Plan, what: &str, d: f64, jobs: usize) -> Result<Vec
     }
     bar.set_prefix(what.to_string());
     let started = std::time::Instant::now();
-    let cases = plan.run(d, jobs, &|| bar.inc(1));
+    let cases = plan.run(d, jobs, &|| bar.inc(1)).map_err(|e| e.to_string());
     bar.finish_and_clear();
     eprintln!(
         "stack: {what}: {total} runs of {d} s on {jobs} threads in {:.1} s",
@@ -71,14 +71,15 @@ fn jobs_of(j: usize) -> usize {
 
 /// `stack sweep`.
 pub fn run(cfg: &WheelchairConfig, file: &str, o: Options) -> Result<i32, String> {
-    let axes = sweep::parse_grid(&o.grid)?;
+    let axes = sweep::parse_grid(&o.grid).map_err(|e| e.to_string())?;
     let sets = o
         .sets
         .iter()
         .map(|s| sweep::parse_set(s))
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
     let controllers = parse_controllers(&o.controllers)?;
-    let plan = Plan::new(cfg, file, axes, &sets, controllers)?;
+    let plan = Plan::new(cfg, file, axes, &sets, controllers).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&o.out)
         .map_err(|e| format!("--out {}: cannot create: {e}", o.out.display()))?;
     let cases = run_with_progress(&plan, "sweep", o.duration_s, jobs_of(o.jobs))?;
@@ -203,14 +204,16 @@ pub fn figures(
             .sets
             .iter()
             .map(|s| sweep::parse_set(s))
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?;
         let plan = Plan::new(
             cfg,
             file,
-            sweep::parse_grid(&grid)?,
+            sweep::parse_grid(&grid).map_err(|e| e.to_string())?,
             &sets,
             controllers.clone(),
-        )?;
+        )
+        .map_err(|e| e.to_string())?;
         let cases = run_with_progress(&plan, g.stem, d, jobs_of(jobs))?;
         sweep_figures::trajectories(g.title, &plan.axes, &cases, &controllers)
             .save(out, g.stem)

@@ -5,7 +5,211 @@
 //! per-case rows, the per-controller-and-geometry summary, CSV and Markdown.
 
 use crate::{ScenarioReport, TraceSample, parallel, run};
-use stack_config::{Controller, WheelchairConfig};
+use stack_config::{ConfigError, Controller, WheelchairConfig};
+use stack_mpc::MpcError;
+
+/// Why a sweep cannot be planned or run: one line naming the option (`--grid`, `--set`,
+/// `--controller`) and the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// A `--grid` part without `=`.
+    #[error("--grid {part}: expected KEY=LO:HI:N")]
+    GridPart {
+        /// The part.
+        part: String,
+    },
+    /// A grid bound or value that is not a finite number.
+    #[error("--grid {key}: expected a finite number for {what}, found {found:?}")]
+    GridNumber {
+        /// The key.
+        key: String,
+        /// `LO`, `HI` or `the value`.
+        what: &'static str,
+        /// What was there.
+        found: String,
+    },
+    /// A grid count out of 1..=101.
+    #[error("--grid {key}: expected N in 1..=101, found {found:?}")]
+    GridCount {
+        /// The key.
+        key: String,
+        /// What was there.
+        found: String,
+    },
+    /// A grid axis with LO > HI.
+    #[error("--grid {key}: expected LO <= HI, found {lo} > {hi}")]
+    GridOrder {
+        /// The key.
+        key: String,
+        /// LO.
+        lo: f64,
+        /// HI.
+        hi: f64,
+    },
+    /// A grid range that is neither `V` nor `LO:HI:N`.
+    #[error("--grid {key}: expected LO:HI:N, found {found:?}")]
+    GridRange {
+        /// The key.
+        key: String,
+        /// What was there.
+        found: String,
+    },
+    /// A key given twice in `--grid`.
+    #[error("--grid {key}: given twice")]
+    GridTwice {
+        /// The key.
+        key: String,
+    },
+    /// An empty `--grid`.
+    #[error("--grid: expected at least one KEY=LO:HI:N")]
+    GridEmpty,
+    /// A `--set` without `=`.
+    #[error("--set {found}: expected KEY=VALUE")]
+    SetFormat {
+        /// The value given.
+        found: String,
+    },
+    /// A level of a dotted key that is not in the table.
+    #[error("{flag} {key}: no key `{part}` in {} (it has: {})", level(.at), .has.join(", "))]
+    NoKey {
+        /// `--set` or `--grid`.
+        flag: String,
+        /// The dotted key.
+        key: String,
+        /// The missing level.
+        part: String,
+        /// The dotted path of the table it is missing from (empty: the config).
+        at: String,
+        /// The keys that table has.
+        has: Vec<String>,
+    },
+    /// A level that vanished between the check and the lookup (not expected to happen).
+    #[error("{flag} {key}: no key `{part}`")]
+    KeyLost {
+        /// `--set` or `--grid`.
+        flag: String,
+        /// The dotted key.
+        key: String,
+        /// The level.
+        part: String,
+    },
+    /// An array index that is not a number up to one past the end.
+    #[error("{flag} {key}: expected an index 0..={len} into {}, found `{found}`", level(.at))]
+    BadIndex {
+        /// `--set` or `--grid`.
+        flag: String,
+        /// The dotted key.
+        key: String,
+        /// The dotted path of the array.
+        at: String,
+        /// The array's length.
+        len: usize,
+        /// What was there.
+        found: String,
+    },
+    /// An index past the end of an array in the middle of a key.
+    #[error("{flag} {key}: {} has {len} entries, found index {index}", level(.at))]
+    PastEnd {
+        /// `--set` or `--grid`.
+        flag: String,
+        /// The dotted key.
+        key: String,
+        /// The dotted path of the array.
+        at: String,
+        /// The array's length.
+        len: usize,
+        /// The index.
+        index: usize,
+    },
+    /// A key that goes on below a value.
+    #[error("{flag} {key}: {} is a value, not a table", level(.at))]
+    NotTable {
+        /// `--set` or `--grid`.
+        flag: String,
+        /// The dotted key.
+        key: String,
+        /// The dotted path of the value.
+        at: String,
+    },
+    /// An empty key.
+    #[error("{flag}: expected a key, found an empty one")]
+    EmptyKey {
+        /// `--set` or `--grid`.
+        flag: String,
+    },
+    /// A case's document cannot be written as TOML.
+    #[error("{file}: cannot write the case: {source}")]
+    WriteCase {
+        /// The config file.
+        file: String,
+        /// The serialiser's error.
+        #[source]
+        source: toml::ser::Error,
+    },
+    /// A case's config does not parse or validate (the config's own one-line error).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The config cannot be represented as a TOML document.
+    #[error("{file}: cannot represent the config: {source}")]
+    Represent {
+        /// The config file.
+        file: String,
+        /// The serialiser's error.
+        #[source]
+        source: toml::ser::Error,
+    },
+    /// A grid key that holds something other than a number.
+    #[error("--grid {key}: expected a numeric config key, found a {found}")]
+    NotNumeric {
+        /// The key.
+        key: String,
+        /// The TOML type there.
+        found: &'static str,
+    },
+    /// A grid key the config does not have.
+    #[error("--grid {key}: no such key in the config")]
+    NoSuchKey {
+        /// The key.
+        key: String,
+    },
+    /// More cases than a sweep runs.
+    #[error("--grid: expected at most 100000 cases, found {total}")]
+    TooMany {
+        /// The grid's number of cases.
+        total: usize,
+    },
+    /// No `--controller`.
+    #[error("--controller: expected at least one controller")]
+    NoController,
+    /// A robust controller on a config without `[mpc.minimax]`.
+    #[error(
+        "--controller {controller:?}: the config has no [mpc.minimax] table (the robust controllers need it)"
+    )]
+    NoMinimax {
+        /// The controller.
+        controller: Controller,
+    },
+    /// A run of the sweep failed.
+    #[error("{controller:?} at {values:?}: {source}")]
+    Run {
+        /// The controller.
+        controller: Controller,
+        /// The case's grid values.
+        values: Vec<f64>,
+        /// The runner's error.
+        #[source]
+        source: MpcError,
+    },
+}
+
+/// How an error names the table at dotted path `at`.
+fn level(at: &str) -> String {
+    if at.is_empty() {
+        "the config".to_string()
+    } else {
+        format!("`{at}`")
+    }
+}
 
 /// The short names of the seed's uncertain parameters: the true plant's half-track and friction.
 pub const ALIASES: [(&str, &str); 2] = [
@@ -54,20 +258,22 @@ impl Axis {
 }
 
 /// Parses `--grid KEY=LO:HI:N[,KEY=LO:HI:N...]` (or `KEY=V` for one value); errors name the key.
-pub fn parse_grid(spec: &str) -> Result<Vec<Axis>, String> {
+pub fn parse_grid(spec: &str) -> Result<Vec<Axis>, SweepError> {
     let mut axes: Vec<Axis> = Vec::new();
     for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (key, range) = part
-            .split_once('=')
-            .ok_or_else(|| format!("--grid {part}: expected KEY=LO:HI:N"))?;
+        let (key, range) = part.split_once('=').ok_or_else(|| SweepError::GridPart {
+            part: part.to_string(),
+        })?;
         let key = canonical(key);
-        let num = |s: &str, what: &str| {
+        let num = |s: &str, what: &'static str| {
             s.trim()
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    format!("--grid {key}: expected a finite number for {what}, found {s:?}")
+                .ok_or_else(|| SweepError::GridNumber {
+                    key: key.clone(),
+                    what,
+                    found: s.to_string(),
                 })
         };
         let f: Vec<&str> = range.split(':').collect();
@@ -88,11 +294,12 @@ pub fn parse_grid(spec: &str) -> Result<Vec<Axis>, String> {
                     .parse::<usize>()
                     .ok()
                     .filter(|n| (1..=101).contains(n))
-                    .ok_or_else(|| format!("--grid {key}: expected N in 1..=101, found {n:?}"))?;
+                    .ok_or_else(|| SweepError::GridCount {
+                        key: key.clone(),
+                        found: n.to_string(),
+                    })?;
                 if hi < lo {
-                    return Err(format!(
-                        "--grid {key}: expected LO <= HI, found {lo} > {hi}"
-                    ));
+                    return Err(SweepError::GridOrder { key, lo, hi });
                 }
                 Axis {
                     key: key.clone(),
@@ -101,25 +308,30 @@ pub fn parse_grid(spec: &str) -> Result<Vec<Axis>, String> {
                     n,
                 }
             }
-            _ => return Err(format!("--grid {key}: expected LO:HI:N, found {range:?}")),
+            _ => {
+                return Err(SweepError::GridRange {
+                    key,
+                    found: range.to_string(),
+                });
+            }
         };
         if axes.iter().any(|a| a.key == axis.key) {
-            return Err(format!("--grid {key}: given twice"));
+            return Err(SweepError::GridTwice { key });
         }
         axes.push(axis);
     }
     if axes.is_empty() {
-        return Err("--grid: expected at least one KEY=LO:HI:N".into());
+        return Err(SweepError::GridEmpty);
     }
     Ok(axes)
 }
 
 /// Parses `--set KEY=VALUE`: VALUE as a TOML value (number, boolean, array, inline table,
 /// quoted string), else as a bare string (`controller=nominal`).
-pub fn parse_set(s: &str) -> Result<(String, toml::Value), String> {
-    let (key, value) = s
-        .split_once('=')
-        .ok_or_else(|| format!("--set {s}: expected KEY=VALUE"))?;
+pub fn parse_set(s: &str) -> Result<(String, toml::Value), SweepError> {
+    let (key, value) = s.split_once('=').ok_or_else(|| SweepError::SetFormat {
+        found: s.to_string(),
+    })?;
     let key = canonical(key);
     let value = value.trim();
     let v = toml::from_str::<toml::Table>(&format!("v = {value}"))
@@ -140,57 +352,76 @@ fn get<'a>(doc: &'a toml::Value, key: &str) -> Option<&'a toml::Value> {
 
 /// Writes `value` at `key` in `doc`; an array index one past the end appends. Errors name the
 /// key and list what exists at the level that failed.
-fn set(doc: &mut toml::Value, key: &str, value: toml::Value, flag: &str) -> Result<(), String> {
+fn set(doc: &mut toml::Value, key: &str, value: toml::Value, flag: &str) -> Result<(), SweepError> {
     let parts: Vec<&str> = key.split('.').collect();
     let mut cur = doc;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
-        let here = parts[..i].join(".");
-        let here = if here.is_empty() {
-            "the config".to_string()
-        } else {
-            format!("`{here}`")
+        let at = parts[..i].join(".");
+        cur = match cur {
+            toml::Value::Table(t) => {
+                if last {
+                    // A key the schema has but this file leaves out (an Option) may be set; the
+                    // parse that follows rejects unknown ones with the schema's own message.
+                    t.insert(part.to_string(), value);
+                    return Ok(());
+                }
+                if !t.contains_key(*part) {
+                    return Err(SweepError::NoKey {
+                        flag: flag.to_string(),
+                        key: key.to_string(),
+                        part: part.to_string(),
+                        at,
+                        has: t.keys().cloned().collect(),
+                    });
+                }
+                t.get_mut(*part).ok_or_else(|| SweepError::KeyLost {
+                    flag: flag.to_string(),
+                    key: key.to_string(),
+                    part: part.to_string(),
+                })?
+            }
+            toml::Value::Array(a) => {
+                let len = a.len();
+                let idx = part
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&k| k <= len)
+                    .ok_or_else(|| SweepError::BadIndex {
+                        flag: flag.to_string(),
+                        key: key.to_string(),
+                        at: at.clone(),
+                        len,
+                        found: part.to_string(),
+                    })?;
+                if last {
+                    if idx == len {
+                        a.push(value);
+                    } else {
+                        a[idx] = value;
+                    }
+                    return Ok(());
+                }
+                a.get_mut(idx).ok_or_else(|| SweepError::PastEnd {
+                    flag: flag.to_string(),
+                    key: key.to_string(),
+                    at,
+                    len,
+                    index: idx,
+                })?
+            }
+            _ => {
+                return Err(SweepError::NotTable {
+                    flag: flag.to_string(),
+                    key: key.to_string(),
+                    at,
+                });
+            }
         };
-        cur =
-            match cur {
-                toml::Value::Table(t) => {
-                    if last {
-                        // A key the schema has but this file leaves out (an Option) may be set; the
-                        // parse that follows rejects unknown ones with the schema's own message.
-                        t.insert(part.to_string(), value);
-                        return Ok(());
-                    }
-                    if !t.contains_key(*part) {
-                        let have: Vec<&str> = t.keys().map(String::as_str).collect();
-                        return Err(format!(
-                            "{flag} {key}: no key `{part}` in {here} (it has: {})",
-                            have.join(", ")
-                        ));
-                    }
-                    t.get_mut(*part)
-                        .ok_or_else(|| format!("{flag} {key}: no key `{part}`"))?
-                }
-                toml::Value::Array(a) => {
-                    let len = a.len();
-                    let idx = part.parse::<usize>().ok().filter(|&k| k <= len).ok_or_else(|| {
-                    format!("{flag} {key}: expected an index 0..={len} into {here}, found `{part}`")
-                })?;
-                    if last {
-                        if idx == len {
-                            a.push(value);
-                        } else {
-                            a[idx] = value;
-                        }
-                        return Ok(());
-                    }
-                    a.get_mut(idx).ok_or_else(|| {
-                        format!("{flag} {key}: {here} has {len} entries, found index {idx}")
-                    })?
-                }
-                _ => return Err(format!("{flag} {key}: {here} is a value, not a table")),
-            };
     }
-    Err(format!("{flag}: expected a key, found an empty one"))
+    Err(SweepError::EmptyKey {
+        flag: flag.to_string(),
+    })
 }
 
 /// The config with `changes` written in, parsed and validated as if it were the file `file`.
@@ -198,25 +429,31 @@ pub fn apply(
     base: &toml::Value,
     changes: &[(String, toml::Value, &str)],
     file: &str,
-) -> Result<WheelchairConfig, String> {
+) -> Result<WheelchairConfig, SweepError> {
     let mut doc = base.clone();
     let mut keys = Vec::new();
     for (k, v, flag) in changes {
         set(&mut doc, k, v.clone(), flag)?;
         keys.push(format!("{flag} {k}"));
     }
-    let text = toml::to_string(&doc).map_err(|e| format!("{file}: cannot write the case: {e}"))?;
+    let text = toml::to_string(&doc).map_err(|source| SweepError::WriteCase {
+        file: file.to_string(),
+        source,
+    })?;
     let name = if keys.is_empty() {
         file.to_string()
     } else {
         format!("{file} with {}", keys.join(", "))
     };
-    stack_config::parse(&text, &name).map_err(|e| e.to_string())
+    Ok(stack_config::parse(&text, &name)?)
 }
 
 /// A config as a TOML document (what [`apply`] edits).
-pub fn document(cfg: &WheelchairConfig, file: &str) -> Result<toml::Value, String> {
-    toml::Value::try_from(cfg).map_err(|e| format!("{file}: cannot represent the config: {e}"))
+pub fn document(cfg: &WheelchairConfig, file: &str) -> Result<toml::Value, SweepError> {
+    toml::Value::try_from(cfg).map_err(|source| SweepError::Represent {
+        file: file.to_string(),
+        source,
+    })
 }
 
 /// A sweep, checked: every case's config built and validated before anything runs.
@@ -239,7 +476,7 @@ impl Plan {
         axes: Vec<Axis>,
         sets: &[(String, toml::Value)],
         controllers: Vec<Controller>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SweepError> {
         let base = document(cfg, file)?;
         let fixed: Vec<(String, toml::Value, &str)> = sets
             .iter()
@@ -254,11 +491,10 @@ impl Plan {
             match get(&with_sets, &a.key) {
                 Some(toml::Value::Float(_) | toml::Value::Integer(_)) => {}
                 Some(other) => {
-                    return Err(format!(
-                        "--grid {}: expected a numeric config key, found a {}",
-                        a.key,
-                        other.type_str()
-                    ));
+                    return Err(SweepError::NotNumeric {
+                        key: a.key.clone(),
+                        found: other.type_str(),
+                    });
                 }
                 None => {
                     // Let the setter name the level that is missing.
@@ -268,15 +504,13 @@ impl Plan {
                         toml::Value::Float(0.0),
                         "--grid",
                     )?;
-                    return Err(format!("--grid {}: no such key in the config", a.key));
+                    return Err(SweepError::NoSuchKey { key: a.key.clone() });
                 }
             }
         }
         let total: usize = axes.iter().map(|a| a.n).product();
         if total > 100_000 {
-            return Err(format!(
-                "--grid: expected at most 100000 cases, found {total}"
-            ));
+            return Err(SweepError::TooMany { total });
         }
         let mut cases = Vec::with_capacity(total);
         for k in 0..total {
@@ -300,13 +534,11 @@ impl Plan {
             cases.push((values, apply(&base, &changes, file)?));
         }
         if controllers.is_empty() {
-            return Err("--controller: expected at least one controller".into());
+            return Err(SweepError::NoController);
         }
-        for c in &controllers {
-            if *c != Controller::Nominal && cfg.mpc.minimax.is_none() {
-                return Err(format!(
-                    "--controller {c:?}: the config has no [mpc.minimax] table (the robust controllers need it)"
-                ));
+        for &controller in &controllers {
+            if controller != Controller::Nominal && cfg.mpc.minimax.is_none() {
+                return Err(SweepError::NoMinimax { controller });
             }
         }
         Ok(Self {
@@ -323,7 +555,7 @@ impl Plan {
         duration_s: f64,
         workers: usize,
         done: &(dyn Fn() + Sync),
-    ) -> Result<Vec<Case>, String> {
+    ) -> Result<Vec<Case>, SweepError> {
         let jobs: Vec<(Controller, usize)> = self
             .controllers
             .iter()
@@ -352,7 +584,11 @@ impl Plan {
                     trace,
                 }
             })
-            .map_err(|e| format!("{controller:?} at {values:?}: {e}"))
+            .map_err(|source| SweepError::Run {
+                controller,
+                values: values.clone(),
+                source,
+            })
         })
         .into_iter()
         .collect()
@@ -585,13 +821,13 @@ mod tests {
             ("l=1:2", "--grid plant.true_half_track_m: expected LO:HI:N"),
             ("l=1:2:2,l=1:2:2", "given twice"),
         ] {
-            let e = parse_grid(bad).unwrap_err();
+            let e = parse_grid(bad).unwrap_err().to_string();
             assert!(e.contains(needle), "{bad}: {e}");
             assert!(!e.contains('\n'));
         }
     }
 
-    fn plan(grid: &str, sets: &[&str]) -> Result<Plan, String> {
+    fn plan(grid: &str, sets: &[&str]) -> Result<Plan, SweepError> {
         let cfg = stack_config::default_wheelchair();
         let sets: Vec<_> = sets.iter().map(|s| parse_set(s).unwrap()).collect();
         Plan::new(
@@ -656,7 +892,7 @@ mod tests {
                 "key `mpc.horizon`: expected",
             ),
         ] {
-            let e = plan(grid, sets).unwrap_err();
+            let e = plan(grid, sets).unwrap_err().to_string();
             assert!(e.contains(needle), "{grid} {sets:?}: {e}");
             assert!(!e.contains('\n'), "{e}");
         }
