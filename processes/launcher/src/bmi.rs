@@ -330,7 +330,7 @@ pub fn closed_loop_cmd(
         )
     };
     eprintln!("stack bmi: closed loop, {trials} trials of {d} s on {workers} threads");
-    let r = campaign(cfg, model, edf, trials, d, workers, &progress)?;
+    let r = campaign(cfg, model, edf, trials, d, workers, &progress).map_err(|e| e.to_string())?;
     if json {
         println!(
             "{}",

@@ -4,10 +4,25 @@
 //! online classifier, the MPC, the DAC behind the guard and the plant; both evasion sides
 //! alternate and every trial takes another imagery segment and rest background.
 
-use crate::{BmiFeed, EvasionStart, run_with};
+use crate::{BmiFeed, EvasionStart, FeedError, run_with};
 use serde::Serialize;
 use stack_config::{EegReplay, EegSection, Side, WheelchairConfig};
+use stack_mpc::MpcError;
 use std::path::Path;
+
+/// Why a closed-loop trial cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClosedLoopError {
+    /// The world has no obstacle, so there is no cue.
+    #[error("world.obstacles: the closed loop needs an obstacle (its cue)")]
+    NoObstacle,
+    /// The trial's BMI feed (model, recording) cannot be built.
+    #[error(transparent)]
+    Feed(#[from] FeedError),
+    /// The runner failed.
+    #[error(transparent)]
+    Run(#[from] MpcError),
+}
 
 /// One trial.
 #[derive(Debug, Clone, Serialize)]
@@ -91,7 +106,7 @@ pub fn trial_config(base: &WheelchairConfig, model: &Path, edf: &Path, k: u32) -
 }
 
 /// One trial on the runner.
-pub fn trial(cfg: &WheelchairConfig, k: u32, duration_s: f64) -> Result<Trial, String> {
+pub fn trial(cfg: &WheelchairConfig, k: u32, duration_s: f64) -> Result<Trial, ClosedLoopError> {
     let cue = cfg
         .world
         .obstacles
@@ -99,11 +114,11 @@ pub fn trial(cfg: &WheelchairConfig, k: u32, duration_s: f64) -> Result<Trial, S
         .map(|o| o.appear_at_s)
         .fold(f64::INFINITY, f64::min);
     if !cue.is_finite() {
-        return Err("world.obstacles: the closed loop needs an obstacle (its cue)".into());
+        return Err(ClosedLoopError::NoObstacle);
     }
     let intended = cfg.world.obstacles[0].intent.class();
     let feed = BmiFeed::from_config(cfg)?;
-    let r = run_with(cfg, feed, duration_s, false).map_err(|e| e.to_string())?;
+    let r = run_with(cfg, feed, duration_s, false)?;
     let first = r
         .evasion_starts
         .iter()
@@ -134,7 +149,7 @@ pub fn campaign(
     duration_s: f64,
     workers: usize,
     progress: &(dyn Fn(&Trial) + Sync),
-) -> Result<ClosedLoop, String> {
+) -> Result<ClosedLoop, ClosedLoopError> {
     let next = std::sync::atomic::AtomicU32::new(0);
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {

@@ -107,6 +107,39 @@ pub struct ScenarioReport {
     pub trace: Vec<TraceSample>,
 }
 
+/// Why the runner cannot build the BMI feed of a config; the message names the key.
+///
+/// The classifier crate's errors are carried as their text (`reason`): they are Strings there.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeedError {
+    /// `bmi.source = "lsl"`: a live stream exists only in the process graph.
+    #[error(
+        "bmi.source: expected \"scripted\" or \"eeg\" on the runner, found \"lsl\" (a live LSL stream runs only in the graph: stack launch)"
+    )]
+    Lsl,
+    /// `bmi.source = "eeg"` without a `[bmi.eeg]` table.
+    #[error("bmi.eeg: required for source = \"eeg\"")]
+    NoEeg,
+    /// The classifier model `bmi.eeg.model` cannot be loaded.
+    #[error("bmi.eeg.model: {reason}")]
+    Model {
+        /// The classifier crate's message (it names the file).
+        reason: String,
+    },
+    /// The online classifier does not accept the model or the settings.
+    #[error("{reason}")]
+    Classifier {
+        /// The classifier crate's message.
+        reason: String,
+    },
+    /// The EEG recording of `bmi.eeg` cannot be streamed.
+    #[error("{reason}")]
+    Stream {
+        /// The classifier crate's message (it names the key and the file).
+        reason: String,
+    },
+}
+
 /// Where the runner's BMI commands come from: the classifier process's node, fed (with the EEG
 /// source) by the EEG source process's core.
 pub struct BmiFeed {
@@ -119,7 +152,7 @@ pub struct BmiFeed {
 impl BmiFeed {
     /// The feed of `cfg`'s `[bmi]` (loads the model and the recording of an EEG source; errors
     /// name the key and the file).
-    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, String> {
+    pub fn from_config(cfg: &WheelchairConfig) -> Result<Self, FeedError> {
         let scripted = |s: Script| Self {
             source: None,
             classifier: ClassifierNode::new(ClassifierCore::Scripted(s), 0),
@@ -128,23 +161,26 @@ impl BmiFeed {
             (stack_config::BmiSource::Scripted, _) => {
                 Ok(scripted(Script::new(cfg.bmi.script.clone())))
             }
-            (stack_config::BmiSource::Lsl, _) => Err(
-                "bmi.source: expected \"scripted\" or \"eeg\" on the runner, found \"lsl\" (a live LSL stream runs only in the graph: stack launch)"
-                    .into(),
-            ),
-            (stack_config::BmiSource::Eeg, None) => {
-                Err("bmi.eeg: required for source = \"eeg\"".into())
-            }
+            (stack_config::BmiSource::Lsl, _) => Err(FeedError::Lsl),
+            (stack_config::BmiSource::Eeg, None) => Err(FeedError::NoEeg),
             (stack_config::BmiSource::Eeg, Some(eeg)) => {
-                let model = Model::load(std::path::Path::new(&eeg.model))
-                    .map_err(|e| format!("bmi.eeg.model: {e}"))?;
+                let model = Model::load(std::path::Path::new(&eeg.model)).map_err(|e| {
+                    FeedError::Model {
+                        reason: e.to_string(),
+                    }
+                })?;
                 let debounce = DebounceSettings {
                     hold_s: eeg.hold_ms * 1e-3,
                     threshold: eeg.threshold,
                     refractory_s: eeg.refractory_ms * 1e-3,
                 };
-                let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)?;
-                let stream = EegStream::from_config(cfg)?;
+                let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)
+                    .map_err(|e| FeedError::Classifier {
+                        reason: e.to_string(),
+                    })?;
+                let stream = EegStream::from_config(cfg).map_err(|e| FeedError::Stream {
+                    reason: e.to_string(),
+                })?;
                 Ok(Self {
                     source: Some(Box::new(EegSourceNode::new(
                         stream,
@@ -187,7 +223,7 @@ pub fn run(
     duration_s: f64,
     keep_trace: bool,
 ) -> Result<ScenarioReport, MpcError> {
-    let feed = BmiFeed::from_config(cfg).map_err(MpcError::Setup)?;
+    let feed = BmiFeed::from_config(cfg).map_err(|e| MpcError::Setup(e.to_string()))?;
     run_with(cfg, feed, duration_s, keep_trace)
 }
 
