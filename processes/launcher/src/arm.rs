@@ -63,7 +63,8 @@ pub fn study(
         file.controllers.len(),
         path.display()
     );
-    let report = stack_scenario::arm_study::study(cfg, &file, out, duration)?;
+    let report =
+        stack_scenario::arm_study::study(cfg, &file, out, duration).map_err(|e| e.to_string())?;
     print!("{report}");
     eprintln!(
         "stack arm-study: wrote {}/arm_study.md and fig6-fig11 SVGs",

@@ -37,7 +37,8 @@ pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, Str
         AnyConfig::FlexibleArm(c) => {
             let file = stack_mpc::arm::load_controllers(c).map_err(|e| e.to_string())?;
             let name = &c.controller.name;
-            let r = stack_scenario::arm_study::simulate(c, &file, name, 1.0, 1.0, d)?;
+            let r = stack_scenario::arm_study::simulate(c, &file, name, 1.0, 1.0, d)
+                .map_err(|e| e.to_string())?;
             serde_json::json!({
                 "duration_s": d,
                 "controller": name,

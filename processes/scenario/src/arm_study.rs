@@ -7,19 +7,60 @@ use crate::svg::{Series, line_plot};
 use stack_config::ArmConfig;
 use stack_dac::hold::Hold;
 use stack_dac::node::{DacInputs, DacNode};
-use stack_ipc::ArmState;
 use stack_ipc::node::{Node, Tick};
+use stack_ipc::{ArmState, SampleError};
+use stack_mpc::MpcError;
 use stack_mpc::arm::{ArmPlanning, FixedController};
-use stack_mpc::control::{Done, Planning, Solve};
+use stack_mpc::control::{Done, NoPlan, Planning, Solve};
 use stack_plant::arm_sim::ArmSim;
 use stack_plant::simulated::SimulatedPlant;
+use stack_synth::SynthError;
 use stack_synth::closed_loop::{Transfer, closed_loop};
 use stack_synth::controller::ControllerFile;
 use stack_synth::design::{self, objectives};
 use stack_synth::lqg::{Lqg, positions_only};
 use stack_synth::lti::{Ss, log_grid};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why a run or the study failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// The file's controller cannot be run.
+    #[error(transparent)]
+    Controller(MpcError),
+    /// The plant's sample is not a usable arm state.
+    #[error(transparent)]
+    State(SampleError),
+    /// The controller's step produced no plan.
+    #[error(transparent)]
+    Plan(NoPlan),
+    /// The hold refused the plan.
+    #[error(transparent)]
+    Refused(SampleError),
+    /// The hold has no plan to apply.
+    #[error("the hold has no fresh plan")]
+    NoFreshPlan,
+    /// A linearisation, design or norm failed.
+    #[error(transparent)]
+    Synth(#[from] SynthError),
+    /// The controller file has no `lqg` (Fig. 6 compares against it).
+    #[error("no lqg in the file")]
+    NoLqg,
+    /// The output directory or a file in it cannot be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The directory or file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn io_err(path: PathBuf) -> impl FnOnce(std::io::Error) -> StudyError {
+    move |source| StudyError::Io { path, source }
+}
 
 const COLOURS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#7f7f7f",
@@ -52,7 +93,7 @@ pub fn simulate(
     k_factor: f64,
     jm_factor: f64,
     duration_s: f64,
-) -> Result<ArmRun, String> {
+) -> Result<ArmRun, StudyError> {
     let mut plant_cfg = cfg.clone();
     plant_cfg.plant.k_factor = k_factor;
     plant_cfg.plant.jm_factor = jm_factor;
@@ -61,7 +102,7 @@ pub fn simulate(
     let mut sim = ArmSim::from_config(&plant_cfg);
     // The mpc process's core and solver and the DAC's hold, on a simulated clock.
     let mut planning = ArmPlanning::new(&plant_cfg, file.clone(), 0);
-    let mut solver = FixedController::new(file, name).map_err(|e| e.to_string())?;
+    let mut solver = FixedController::new(file, name).map_err(StudyError::Controller)?;
     let mut hold = DacNode::new(Hold::new(&plant_cfg.dac));
     let dt = 1.0 / cfg.plant.rate_hz;
     let plant_ns = stack_ipc::clock::period_ns(cfg.plant.rate_hz);
@@ -83,7 +124,7 @@ pub fn simulate(
         let now = k as u64 * plant_ns;
         let mut inputs = DacInputs::default();
         if k % per == 0 {
-            let state = ArmState::from_sample(&sim.sample()).map_err(|e| e.to_string())?;
+            let state = ArmState::from_sample(&sim.sample()).map_err(StudyError::State)?;
             planning.observe(state, now);
             if let Some(job) = planning.job(now, now) {
                 let result = solver.solve(&job.x0, &job.refs);
@@ -92,7 +133,7 @@ pub fn simulate(
                     result,
                     elapsed_ns: 0,
                 };
-                inputs.plan = Some(planning.finish(done).map_err(|e| e.to_string())?);
+                inputs.plan = Some(planning.finish(done).map_err(StudyError::Plan)?);
             }
             run.t.push(t);
             run.qm.push([sim.state[6] - x0[0], sim.state[7] - x0[1]]);
@@ -100,12 +141,12 @@ pub fn simulate(
         }
         let step = hold.step(inputs, Tick::at(now, dt));
         if let Some(e) = step.refused {
-            return Err(e.to_string());
+            return Err(StudyError::Refused(e));
         }
         let u = step
             .command
             .map(|c| [c.u[0], c.u[1]])
-            .ok_or("the hold has no fresh plan")?;
+            .ok_or(StudyError::NoFreshPlan)?;
         sim.tick(t, dt, Some((&u, 0.0)));
         if !sim.bounded() {
             run.stable = false;
@@ -157,9 +198,9 @@ pub fn study(
     file: &ControllerFile,
     out: &Path,
     duration_s: f64,
-) -> Result<String, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let lin = design::linearized(cfg).map_err(|e| e.to_string())?;
+) -> Result<String, StudyError> {
+    std::fs::create_dir_all(out).map_err(io_err(out.to_path_buf()))?;
+    let lin = design::linearized(cfg)?;
     let objs = objectives(cfg);
     let names: Vec<&str> = file.controllers.iter().map(|c| c.name.as_str()).collect();
     let mut systems: Vec<(String, Ss)> = Vec::new();
@@ -167,9 +208,7 @@ pub fn study(
         systems.push((c.name.clone(), design::controller_ss(c, lin.ts)));
     }
     let (lw, _) = design::weights(cfg);
-    let lqg_p = positions_only(&lin, &lw)
-        .map(|l| Lqg::controller(&l, &lin))
-        .map_err(|e| e.to_string())?;
+    let lqg_p = positions_only(&lin, &lw).map(|l| Lqg::controller(&l, &lin))?;
     let grid = log_grid(
         2.0 * std::f64::consts::PI * 0.05,
         std::f64::consts::PI / lin.ts,
@@ -177,8 +216,7 @@ pub fn study(
     );
     let mut report = String::new();
     let write_svg = |name: &str, svg: String| {
-        std::fs::write(out.join(name), svg)
-            .map_err(|e| format!("{}: {e}", out.join(name).display()))
+        std::fs::write(out.join(name), svg).map_err(io_err(out.join(name)))
     };
     let motor = objs[0].scale;
     // Fig. 6: LQG with positions only vs with accelerations.
@@ -186,7 +224,7 @@ pub fn study(
         .iter()
         .find(|s| s.0 == "lqg")
         .map(|s| s.1.clone())
-        .ok_or("no lqg in the file")?;
+        .ok_or(StudyError::NoLqg)?;
     let fig6 = [
         ("LQG_p (q_m only)", &lqg_p),
         ("LQG_a (q_m and link accelerations)", &lqg_a),
@@ -245,11 +283,10 @@ pub fn study(
         g.c *= motor;
         g.d *= motor;
         g
-    })
-    .map_err(|e| e.to_string())?
+    })?
     .0;
     for (n, c) in &systems {
-        let d = design::norms(&lin, &objs, c).map_err(|e| e.to_string())?;
+        let d = design::norms(&lin, &objs, c)?;
         writeln!(
             report,
             "| {n} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
@@ -405,8 +442,7 @@ pub fn study(
         writeln!(report, "{row}").ok();
     }
     writeln!(report, "\nstable: the nonlinear run stays bounded and ends within 2 % of the set-point. ρ: spectral radius of the closed loop with the perturbed plant linearised (< 1: stable), without the set-point filter's pole.").ok();
-    std::fs::write(out.join("arm_study.md"), &report)
-        .map_err(|e| format!("{}: {e}", out.join("arm_study.md").display()))?;
+    std::fs::write(out.join("arm_study.md"), &report).map_err(io_err(out.join("arm_study.md")))?;
     Ok(report)
 }
 
@@ -417,13 +453,13 @@ fn fmt_list(v: &[f64]) -> String {
         .join(", ")
 }
 
-fn perturbed_radius(cfg: &ArmConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, String> {
+fn perturbed_radius(cfg: &ArmConfig, c: &Ss, kf: f64, jf: f64) -> Result<f64, StudyError> {
     let mut p = cfg.clone();
     p.arm.k = p.arm.k.map(|v| v * kf);
     p.arm.jm = p.arm.jm.map(|v| v * jf);
     // The perturbed plant linearised at its own equilibrium, in closed loop with the controller
     // designed on the nominal one.
-    let lin = design::linearized(&p).map_err(|e| e.to_string())?;
+    let lin = design::linearized(&p)?;
     // The set-point filter's pole (outside the feedback loop) is left out.
     let tau = cfg.synth.mpc.reference_time_constant_s;
     let alpha = if tau > 0.0 {

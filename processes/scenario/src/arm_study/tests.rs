@@ -57,6 +57,8 @@ fn shipped_tuning_meets_the_seed_specification_on_the_nonlinear_model() {
 #[test]
 fn unknown_controller_is_an_error_not_a_panic() {
     let (cfg, file) = config_and_file();
-    let e = simulate(&cfg, &file, "rmpc9", 1.0, 1.0, 1.0).unwrap_err();
+    let e = simulate(&cfg, &file, "rmpc9", 1.0, 1.0, 1.0)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("rmpc9") && e.contains("lqg"), "{e}");
 }
