@@ -57,13 +57,14 @@ pub fn study(
         ));
     }
     let path = controllers.unwrap_or_else(|| PathBuf::from(&cfg.synth.controller_file));
-    let file = ControllerFile::load(&path)?;
+    let file = ControllerFile::load(&path).map_err(|e| e.to_string())?;
     eprintln!(
         "stack arm-study: {} controllers from {}; 25 nonlinear runs of {duration} s",
         file.controllers.len(),
         path.display()
     );
-    let report = stack_scenario::arm_study::study(cfg, &file, out, duration)?;
+    let report =
+        stack_scenario::arm_study::study(cfg, &file, out, duration).map_err(|e| e.to_string())?;
     print!("{report}");
     eprintln!(
         "stack arm-study: wrote {}/arm_study.md and fig6-fig11 SVGs",
