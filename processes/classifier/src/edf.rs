@@ -5,13 +5,13 @@
 
 use std::path::Path;
 
-/// Why a file is not a usable EDF file.
+/// Why a file is not a usable EDF file, or cannot be written as one.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}: {what}")]
 pub struct EdfError {
     /// The file.
     pub file: String,
-    /// What is wrong, naming the header field or the record.
+    /// What is wrong, naming the header field or the record (or what could not be written).
     pub what: String,
 }
 
@@ -363,7 +363,7 @@ pub fn write_edf_plus(
     signals: &[(&str, &[f64])],
     fs: usize,
     annotations: &[Annotation],
-) -> Result<(), String> {
+) -> Result<(), EdfError> {
     let n = signals.iter().map(|s| s.1.len()).min().unwrap_or(0);
     let records = n / fs;
     let ns = signals.len() + 1;
@@ -437,15 +437,18 @@ pub fn write_edf_plus(
             tal.extend(format!("+{}{d}\x14{}\x14\x00", a.onset_s, a.text).into_bytes());
         }
         if tal.len() > ann_bytes {
-            return Err(format!(
-                "{}: too many annotations in record {r}",
-                path.display()
-            ));
+            return Err(EdfError {
+                file: path.display().to_string(),
+                what: format!("too many annotations in record {r}"),
+            });
         }
         tal.resize(ann_bytes, 0);
         h.extend(tal);
     }
-    std::fs::write(path, h).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    std::fs::write(path, h).map_err(|e| EdfError {
+        file: path.display().to_string(),
+        what: format!("cannot write: {e}"),
+    })
 }
 
 /// The most data records a file may declare.
@@ -455,30 +458,81 @@ const MAX_SAMPLES_PER_RECORD: usize = 1_000_000;
 /// The highest sampling rate accepted, Hz.
 const MAX_SAMPLE_RATE_HZ: f64 = 100_000.0;
 
+/// Why one record's annotation bytes are not valid TALs (the caller names the file and the
+/// record).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+enum TalError {
+    /// A TAL without its time stamp.
+    #[error("empty TAL")]
+    Empty,
+    /// The onset or the duration (`what`) is not ASCII.
+    #[error("{what}: not ASCII")]
+    NotAscii {
+        /// `onset` or `duration`.
+        what: &'static str,
+    },
+    /// An onset without its sign.
+    #[error("onset {found:?}: expected a leading + or -")]
+    Unsigned {
+        /// The onset as written.
+        found: String,
+    },
+    /// The onset or the duration (`what`) is not a number.
+    #[error("{what} {found:?}: expected a number")]
+    NotANumber {
+        /// `onset` or `duration`.
+        what: &'static str,
+        /// As written.
+        found: String,
+    },
+    /// An onset outside the recording.
+    #[error("onset {onset_s}: expected within the recording, [0, {total_s}] s")]
+    Onset {
+        /// The onset, s.
+        onset_s: f64,
+        /// The recording's length, s.
+        total_s: f64,
+    },
+    /// A duration that is negative or ends after the recording.
+    #[error(
+        "duration {duration_s} at onset {onset_s}: expected the annotation to end within the recording ({total_s} s)"
+    )]
+    Duration {
+        /// The duration, s.
+        duration_s: f64,
+        /// Its onset, s.
+        onset_s: f64,
+        /// The recording's length, s.
+        total_s: f64,
+    },
+}
+
 /// Parses the time-stamped annotation lists (TALs) of one record's annotation bytes:
 /// `+onset[\x15duration]\x14text\x14...\x14\x00`, zero-padded. Onsets and durations must be
 /// finite and lie within the recording (`total_s` long, with a second of slack).
-fn parse_tals(raw: &[u8], total_s: f64, out: &mut Vec<Annotation>) -> Result<(), String> {
+fn parse_tals(raw: &[u8], total_s: f64, out: &mut Vec<Annotation>) -> Result<(), TalError> {
     for tal in raw.split(|&b| b == 0).filter(|t| !t.is_empty()) {
         let mut parts = tal.split(|&b| b == 0x14);
-        let time = parts.next().ok_or("empty TAL")?;
+        let time = parts.next().ok_or(TalError::Empty)?;
         let (onset, duration) = match time.iter().position(|&b| b == 0x15) {
             Some(p) => (&time[..p], Some(&time[p + 1..])),
             None => (time, None),
         };
-        let parse = |b: &[u8], what: &str| -> Result<f64, String> {
-            let s = std::str::from_utf8(b).map_err(|_| format!("{what}: not ASCII"))?;
+        let parse = |b: &[u8], what: &'static str| -> Result<f64, TalError> {
+            let s = std::str::from_utf8(b).map_err(|_| TalError::NotAscii { what })?;
             if !(s.starts_with('+') || s.starts_with('-')) && what == "onset" {
-                return Err(format!("onset {s:?}: expected a leading + or -"));
+                return Err(TalError::Unsigned {
+                    found: s.to_string(),
+                });
             }
-            s.parse::<f64>()
-                .map_err(|_| format!("{what} {s:?}: expected a number"))
+            s.parse::<f64>().map_err(|_| TalError::NotANumber {
+                what,
+                found: s.to_string(),
+            })
         };
         let onset_s = parse(onset, "onset")?;
         if !(onset_s.is_finite() && (0.0..=total_s + 1.0).contains(&onset_s)) {
-            return Err(format!(
-                "onset {onset_s}: expected within the recording, [0, {total_s}] s"
-            ));
+            return Err(TalError::Onset { onset_s, total_s });
         }
         let duration_s = match duration {
             Some(d) if !d.is_empty() => Some(parse(d, "duration")?),
@@ -487,9 +541,11 @@ fn parse_tals(raw: &[u8], total_s: f64, out: &mut Vec<Annotation>) -> Result<(),
         if let Some(d) = duration_s
             && !(d.is_finite() && d >= 0.0 && onset_s + d <= total_s + 1.0)
         {
-            return Err(format!(
-                "duration {d} at onset {onset_s}: expected the annotation to end within the recording ({total_s} s)"
-            ));
+            return Err(TalError::Duration {
+                duration_s: d,
+                onset_s,
+                total_s,
+            });
         }
         for text in parts.filter(|t| !t.is_empty()) {
             out.push(Annotation {

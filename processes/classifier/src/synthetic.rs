@@ -171,7 +171,7 @@ pub fn generate(s: &Settings) -> Recording {
 }
 
 /// Writes `rec` as an EDF+ file with the EEGMMIDB labels of the 13 electrodes.
-pub fn write_edf(rec: &Recording, path: &std::path::Path) -> Result<(), String> {
+pub fn write_edf(rec: &Recording, path: &std::path::Path) -> Result<(), crate::edf::EdfError> {
     let labels = [
         "Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..", "C4..", "Cpz.", "Cp1.",
         "Cp2.", "Pz..",
