@@ -2,6 +2,8 @@
 //! in `desc/channels/channel/label`, LSL's meta-data convention for EEG), and the scale of each
 //! channel's unit to the model's µV.
 
+use crate::lsl::LslError;
+
 /// One label as the electrode it names: trimmed, without EDF's trailing dots ("Fc5." is FC5),
 /// without an "EEG " prefix ("EEG Fz"), case-insensitive.
 pub fn electrode_of(label: &str) -> String {
@@ -48,7 +50,7 @@ impl ChannelMap {
         units: &[String],
         electrodes: &[String],
         needed: &[bool],
-    ) -> Result<Self, String> {
+    ) -> Result<Self, LslError> {
         let have: Vec<String> = labels.iter().map(|l| electrode_of(l)).collect();
         let mut source = Vec::with_capacity(electrodes.len());
         let (mut missing, mut twice, mut bad_unit, mut unused_absent) =
@@ -82,26 +84,24 @@ impl ChannelMap {
             }
         }
         if !missing.is_empty() {
-            let found: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
-            return Err(format!(
-                "LSL stream {stream:?}: channels: expected the model's electrodes {} by label, \
-                 missing {} (the stream has {})",
-                electrodes.join(" "),
-                missing.join(" "),
-                found.join(" ")
-            ));
+            return Err(LslError::MissingElectrodes {
+                stream: stream.to_string(),
+                electrodes: electrodes.to_vec(),
+                missing,
+                labels: labels.to_vec(),
+            });
         }
         if !twice.is_empty() {
-            return Err(format!(
-                "LSL stream {stream:?}: channels: expected each electrode once, found {} more than once",
-                twice.join(" ")
-            ));
+            return Err(LslError::Duplicate {
+                stream: stream.to_string(),
+                twice,
+            });
         }
         if !bad_unit.is_empty() {
-            return Err(format!(
-                "LSL stream {stream:?}: channels: expected units of voltage (µV, mV, V), found {}",
-                bad_unit.join(", ")
-            ));
+            return Err(LslError::Unit {
+                stream: stream.to_string(),
+                found: bad_unit,
+            });
         }
         Ok(Self {
             source,
@@ -162,7 +162,8 @@ mod tests {
         let electrodes = strings(&["FC3", "Fz", "C4", "Cz"]);
         let labels = strings(&["Ch1", "Ch2", "Ch3"]);
         let e = ChannelMap::new("amp", &labels, &[], &electrodes, &[true, true, false, true])
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("\"amp\""), "{e}");
         assert!(e.contains("missing FC3 Fz Cz"), "{e}");
         assert!(!e.contains('\n'), "{e}");
@@ -180,7 +181,7 @@ mod tests {
     fn twice_labelled_and_non_voltage_channels_are_refused() {
         let electrodes = strings(&["Fz"]);
         let e = ChannelMap::new("s", &strings(&["Fz", "FZ."]), &[], &electrodes, &[true]);
-        assert!(e.unwrap_err().contains("more than once"));
+        assert!(e.unwrap_err().to_string().contains("more than once"));
         let e = ChannelMap::new(
             "s",
             &strings(&["Fz"]),
@@ -188,6 +189,6 @@ mod tests {
             &electrodes,
             &[true],
         );
-        assert!(e.unwrap_err().contains("Fz in \"degC\""));
+        assert!(e.unwrap_err().to_string().contains("Fz in \"degC\""));
     }
 }

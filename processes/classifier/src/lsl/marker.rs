@@ -9,6 +9,7 @@
 //! "raw_class","no_signal","window_end","t_s","stamp_ns"}`. The marker's LSL time stamp is the
 //! decision's instant on this machine's LSL clock.
 
+use crate::lsl::LslError;
 use crate::lsl::clock::ClockMap;
 use crate::online::Decision;
 
@@ -36,8 +37,11 @@ pub struct DecisionOutlet {
 
 impl DecisionOutlet {
     /// Publishes the marker stream `name` (source id `source_id`); errors name the stream.
-    pub fn new(name: &str, source_id: &str) -> Result<Self, String> {
-        let fail = |e: labstream::Error| format!("LSL outlet {name:?}: cannot publish: {e}");
+    pub fn new(name: &str, source_id: &str) -> Result<Self, LslError> {
+        let fail = |source: labstream::Error| LslError::Publish {
+            outlet: name.to_string(),
+            source,
+        };
         let info = labstream::StreamInfo::builder(name, "Markers", labstream::Format::String)
             .irregular()
             .source_id(source_id)
@@ -53,11 +57,14 @@ impl DecisionOutlet {
     }
 
     /// Pushes decision `d` (scenario time `t_s`, graph time `stamp_ns`); errors name the stream.
-    pub fn push(&self, d: &Decision, t_s: f64, stamp_ns: u64) -> Result<(), String> {
+    pub fn push(&self, d: &Decision, t_s: f64, stamp_ns: u64) -> Result<(), LslError> {
         let lsl_s = (stamp_ns as f64 - self.clock.offset_ns) * 1e-9;
         self.outlet
             .push_text_at(&marker(d, t_s, stamp_ns), lsl_s)
-            .map_err(|e| format!("LSL outlet {:?}: {e}", self.name))
+            .map_err(|source| LslError::Push {
+                outlet: self.name.clone(),
+                source,
+            })
     }
 
     /// Inlets reading it now.

@@ -6,6 +6,7 @@
 //! delivers nothing for the stall time, closes, or fails is dropped and resolved again; every
 //! such event is one line naming the stream and what was expected.
 
+use crate::lsl::LslError;
 use crate::lsl::channels::ChannelMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -76,17 +77,19 @@ pub enum Event {
 }
 
 /// The nominal rate check: the stream must run at the model's rate (no resampling is built).
-pub fn check_rate(stream: &str, rate: f64, model_fs: f64) -> Result<(), String> {
+pub fn check_rate(stream: &str, rate: f64, model_fs: f64) -> Result<(), LslError> {
     if rate <= 0.0 {
-        return Err(format!(
-            "LSL stream {stream:?}: nominal rate: expected {model_fs} Hz (the model's), found an irregular stream"
-        ));
+        return Err(LslError::Irregular {
+            stream: stream.to_string(),
+            model_fs,
+        });
     }
     if (rate - model_fs).abs() > 1e-6 * model_fs {
-        return Err(format!(
-            "LSL stream {stream:?}: nominal rate: expected {model_fs} Hz (the model's), found {rate} Hz; \
-             resample at the amplifier or train a model at {rate} Hz"
-        ));
+        return Err(LslError::Rate {
+            stream: stream.to_string(),
+            rate,
+            model_fs,
+        });
     }
     Ok(())
 }
@@ -126,39 +129,36 @@ fn run(s: &ReaderSettings, tx: &SyncSender<Event>, stop: &AtomicBool) {
                 continue;
             }
         };
-        let res = connect(s, &info).and_then(|inlet| {
-            let line = format!(
-                "LSL stream {:?} (type {:?}, {} channels at {} Hz, source id {:?}, host {}): connected",
-                info.name(),
-                info.stream_type(),
-                inlet.1.stream_channels,
-                info.rate(),
-                info.source_id(),
-                info.hostname()
-            );
-            let unused = if inlet.1.unused_absent.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; electrodes the model does not use, absent, sent as 0: {}",
-                    inlet.1.unused_absent.join(" ")
-                )
-            };
-            tx.send(Event::Connected(line + &unused))
-                .map_err(|_| String::new())?;
-            Ok(inlet)
-        });
-        let (mut inlet, map) = match res {
+        let (mut inlet, map) = match connect(s, &info) {
             Ok(x) => x,
-            Err(e) if e.is_empty() => return,
             Err(e) => {
-                if tx.send(Event::Waiting(e)).is_err() {
+                if tx.send(Event::Waiting(e.to_string())).is_err() {
                     return;
                 }
                 std::thread::sleep(s.resolve_timeout);
                 continue;
             }
         };
+        let line = format!(
+            "LSL stream {:?} (type {:?}, {} channels at {} Hz, source id {:?}, host {}): connected",
+            info.name(),
+            info.stream_type(),
+            map.stream_channels,
+            info.rate(),
+            info.source_id(),
+            info.hostname()
+        );
+        let unused = if map.unused_absent.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; electrodes the model does not use, absent, sent as 0: {}",
+                map.unused_absent.join(" ")
+            )
+        };
+        if tx.send(Event::Connected(line + &unused)).is_err() {
+            return;
+        }
         let why = pull(s, &mut inlet, &map, info.name(), tx, stop);
         match why {
             Some(line) => {
@@ -175,15 +175,16 @@ fn run(s: &ReaderSettings, tx: &SyncSender<Event>, stop: &AtomicBool) {
 fn connect(
     s: &ReaderSettings,
     info: &labstream::StreamInfo,
-) -> Result<(labstream::Inlet, ChannelMap), String> {
+) -> Result<(labstream::Inlet, ChannelMap), LslError> {
     let name = info.name().to_string();
-    let full = info.fetch(s.resolve_timeout).map_err(|e| {
-        format!("LSL stream {name:?}: cannot read its description (channel labels): {e}")
-    })?;
+    let full = info
+        .fetch(s.resolve_timeout)
+        .map_err(|source| LslError::Description {
+            stream: name.clone(),
+            source,
+        })?;
     if full.format() == labstream::Format::String {
-        return Err(format!(
-            "LSL stream {name:?}: channel format: expected numbers (EEG), found strings"
-        ));
+        return Err(LslError::Strings { stream: name });
     }
     check_rate(&name, full.rate(), s.fs)?;
     let channels = full.channels();
@@ -196,7 +197,10 @@ fn connect(
         .recover(false)
         .postprocess(labstream::Post::NONE)
         .open(s.resolve_timeout)
-        .map_err(|e| format!("LSL stream {name:?}: cannot open an inlet: {e}"))?;
+        .map_err(|source| LslError::Inlet {
+            stream: name.clone(),
+            source,
+        })?;
     // LSL measures the clock offset in the background; wait briefly for the first estimate
     // (until then stamps are taken as on this machine's clock).
     inlet.wait_for_time_correction(s.resolve_timeout.min(Duration::from_secs(1)));
@@ -289,7 +293,7 @@ mod tests {
     #[test]
     fn a_rate_other_than_the_models_is_refused_in_one_line() {
         assert!(check_rate("amp", 160.0, 160.0).is_ok());
-        let e = check_rate("amp", 250.0, 160.0).unwrap_err();
+        let e = check_rate("amp", 250.0, 160.0).unwrap_err().to_string();
         assert!(
             e.contains("\"amp\"") && e.contains("expected 160 Hz") && e.contains("found 250 Hz")
         );
@@ -297,6 +301,7 @@ mod tests {
         assert!(
             check_rate("m", 0.0, 160.0)
                 .unwrap_err()
+                .to_string()
                 .contains("irregular")
         );
     }
