@@ -16,9 +16,11 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 mod dataset;
+mod error;
 mod train;
 
 pub use dataset::*;
+pub use error::*;
 pub use train::*;
 
 /// Version of the model file format written (2: `spec.family`, the tangent features; version 1
@@ -113,9 +115,12 @@ impl Model {
     /// Writes the model as JSON.
     /// Writes the model to `path`, making its folder if needed (the shipped EEG configs read
     /// `target/models/`), through a temporary file and a rename: never half a model.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        let text = serde_json::to_string(self).map_err(|e| e.to_string())?;
-        let err = |e: std::io::Error| format!("{}: cannot write: {e}", path.display());
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let text = serde_json::to_string(self).map_err(ModelError::Serialize)?;
+        let err = |source: std::io::Error| ModelError::Write {
+            file: path.display().to_string(),
+            source,
+        };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(err)?;
         }
@@ -134,40 +139,45 @@ impl Model {
     }
 
     /// Reads a model, checking its version and every field.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read {
+            file: path.display().to_string(),
+            source,
+        })?;
         Self::parse(&text, &path.display().to_string())
     }
 
     /// Parses the text of model file `file`, checking its version and every field.
-    pub fn parse(text: &str, file: &str) -> Result<Self, String> {
-        let m: Model =
-            serde_json::from_str(text).map_err(|e| format!("{file}: not a model file: {e}"))?;
+    pub fn parse(text: &str, file: &str) -> Result<Self, ModelError> {
+        let m: Model = serde_json::from_str(text).map_err(|source| ModelError::NotAModel {
+            file: file.to_string(),
+            source,
+        })?;
         if !(1..=MODEL_VERSION).contains(&m.version) {
-            return Err(format!(
-                "{file}: model version {}, this build reads versions 1..={MODEL_VERSION}",
-                m.version
-            ));
+            return Err(ModelError::Version {
+                file: file.to_string(),
+                version: m.version,
+            });
         }
         if m.version == 1 && m.spec.family != Family::Welch {
-            return Err(format!(
-                "{file}: field `spec.family`: expected welch in a version 1 model, found {}",
-                m.spec.family.name()
-            ));
+            return Err(ModelError::Version1Family {
+                file: file.to_string(),
+                family: m.spec.family,
+            });
         }
-        m.validate().map_err(|e| format!("{file}: {e}"))?;
+        m.validate().map_err(|source| ModelError::Invalid {
+            file: file.to_string(),
+            source,
+        })?;
         Ok(m)
     }
 
     /// Checks every field: the feature spec is one Welch can compute, the selection, the scaler
     /// and the machines fit together, every number is finite and in its range.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let sp = &self.spec;
         let bad = |field: &str, expected: &str, found: String| {
-            Err(format!(
-                "field `{field}`: expected {expected}, found {found}"
-            ))
+            Err(FieldError::new(field, expected, found))
         };
         if !(sp.fs.is_finite() && (1.0..=100_000.0).contains(&sp.fs)) {
             return bad("spec.fs", "1..=100000 Hz", sp.fs.to_string());

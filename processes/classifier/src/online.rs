@@ -338,6 +338,7 @@ mod tests {
         assert!(
             Model::parse(&v1, "m.json")
                 .unwrap_err()
+                .to_string()
                 .contains("spec.family")
         );
         let d = load(&[f_test.as_path()], &spec).unwrap();

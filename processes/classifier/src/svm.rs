@@ -6,6 +6,8 @@
 //! LIBSVM-compatible decision values, and the binding crates need the C library. Matching LIBSVM's
 //! algorithm lets the tests compare decision values with scikit-learn's directly.
 
+use crate::model::FieldError;
+
 /// RBF kernel exp(-gamma |a - b|^2).
 pub fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
     (-gamma * a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()).exp()
@@ -225,11 +227,9 @@ impl Svc {
     /// Checks a loaded machine for `n_features` inputs: 2 or 3 distinct classes of -1, 0, 1, one
     /// binary machine per class pair, support vectors of the right length, every number finite,
     /// gamma and C positive.
-    pub fn validate(&self, n_features: usize) -> Result<(), String> {
+    pub fn validate(&self, n_features: usize) -> Result<(), FieldError> {
         let bad = |field: &str, expected: &str, found: String| {
-            Err(format!(
-                "field `svc.{field}`: expected {expected}, found {found}"
-            ))
+            Err(FieldError::new(format!("svc.{field}"), expected, found))
         };
         let k = self.classes.len();
         let distinct = self.classes.windows(2).all(|w| w[0] < w[1]);

@@ -77,7 +77,7 @@ pub fn train_cmd(
         ..TrainOptions::default()
     };
     let (model, report) = train_opts(&files, &o, &mut |m| eprintln!("stack bmi: {m}"))?;
-    model.save(out)?;
+    model.save(out).map_err(|e| e.to_string())?;
     println!(
         "== stack bmi train: {} file(s), {:.1} s ==",
         files.len(),
@@ -218,7 +218,7 @@ pub fn held_out_cmd(
 /// `stack bmi eval --model MODEL --edf FILE... [--json]`.
 pub fn eval_cmd(model: &Path, edf: &[PathBuf], json: bool) -> Result<i32, String> {
     let files = check_files(edf)?;
-    let m = Model::load(model)?;
+    let m = Model::load(model).map_err(|e| e.to_string())?;
     let reports = evaluate(&m, &files)?;
     if json {
         let tasks: serde_json::Map<String, serde_json::Value> = reports
@@ -275,7 +275,7 @@ pub fn replay_cmd(
             "--threshold: expected a probability in [0, 1], found {threshold}"
         ));
     }
-    let m = Model::load(model)?;
+    let m = Model::load(model).map_err(|e| e.to_string())?;
     let settings = stack_classifier::debounce::DebounceSettings {
         hold_s: hold_ms as f64 * 1e-3,
         threshold,
@@ -312,7 +312,7 @@ pub fn closed_loop_cmd(
         return Err(format!("--duration: expected (0, 3600] s, found {d}"));
     }
     // Fail early on a bad model or recording, naming it.
-    Model::load(model)?;
+    Model::load(model).map_err(|e| e.to_string())?;
     stack_classifier::edf::EdfFile::read(edf).map_err(|e| e.to_string())?;
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
     let started = std::time::Instant::now();

@@ -77,12 +77,14 @@ fn trains_saves_loads_and_evaluates() {
     assert!(
         Model::load(&model_file)
             .unwrap_err()
+            .to_string()
             .contains("model version 99")
     );
     std::fs::write(&model_file, "{}").unwrap();
     assert!(
         Model::load(&model_file)
             .unwrap_err()
+            .to_string()
             .contains("not a model file")
     );
     // A model whose fields are out of range is refused, naming the field.
@@ -102,7 +104,7 @@ fn trains_saves_loads_and_evaluates() {
         let mut m = model.clone();
         breaks(&mut m);
         m.save(&model_file).unwrap();
-        let e = Model::load(&model_file).unwrap_err();
+        let e = Model::load(&model_file).unwrap_err().to_string();
         assert!(e.contains(field), "{field}: {e}");
     }
     let _ = std::fs::remove_dir_all(&dir);
