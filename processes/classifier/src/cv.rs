@@ -3,7 +3,7 @@
 //! Reports accuracy, balanced accuracy, confusion and chance level per task.
 
 use crate::features::Standardizer;
-use crate::svm::{Svc, gamma_scale};
+use crate::svm::{Svc, SvmError, gamma_scale};
 
 /// The three tasks of the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -59,7 +59,7 @@ pub fn cross_validate(
     y: &[i8],
     fold: &[usize],
     c: f64,
-) -> Result<Report, String> {
+) -> Result<Report, SvmError> {
     cross_validate_adapted(task, x, y, fold, c, None)
 }
 
@@ -106,7 +106,7 @@ pub fn cross_validate_adapted(
     fold: &[usize],
     c: f64,
     adapt: Option<AdaptContext>,
-) -> Result<Report, String> {
+) -> Result<Report, SvmError> {
     let nf = fold.iter().copied().max().map(|m| m + 1).unwrap_or(0);
     evaluate_folds(task, x, y, fold, 0..nf, c, adapt)
 }
@@ -123,7 +123,7 @@ pub fn held_out_task(
     held_out: usize,
     c: f64,
     adapt: Option<AdaptContext>,
-) -> Result<Report, String> {
+) -> Result<Report, SvmError> {
     evaluate_folds(task, x, y, fold, held_out..held_out + 1, c, adapt)
 }
 
@@ -136,7 +136,7 @@ fn evaluate_folds(
     tested: std::ops::Range<usize>,
     c: f64,
     adapt: Option<AdaptContext>,
-) -> Result<Report, String> {
+) -> Result<Report, SvmError> {
     let keep: Vec<usize> = (0..x.len())
         .filter(|&i| task.relabel(y[i]).is_some())
         .collect();

@@ -6,6 +6,53 @@ use crate::edf::{Annotation, EdfFile};
 use crate::recentre::Recentring;
 use crate::welch::{Welch, log_components};
 
+/// Why features cannot be computed: a family or a rate they do not support, a recording without
+/// one of the electrodes. The messages name the option, the family or the electrode; the
+/// callers add the file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeatureError {
+    /// `--features` names no family.
+    #[error("--features: expected one of welch, tangent, riemann, found {found:?}")]
+    UnknownFamily {
+        /// The name given.
+        found: String,
+    },
+    /// The family's band-pass cannot be designed at the sampling rate.
+    #[error(
+        "{} features: the {lo_hz}-{hi_hz} Hz band-pass needs a rate above {} Hz, found {fs} Hz",
+        .family.name(),
+        2.0 * .hi_hz
+    )]
+    BandPassRate {
+        /// The family.
+        family: Family,
+        /// The band's lower edge, Hz.
+        lo_hz: f64,
+        /// The band's upper edge, Hz.
+        hi_hz: f64,
+        /// The sampling rate, Hz.
+        fs: f64,
+    },
+    /// The recording has no EEG signal of this electrode.
+    #[error("no EEG signal labelled {label}")]
+    MissingSignal {
+        /// The electrode.
+        label: String,
+    },
+    /// Welch's periodogram cannot be set up with these parameters.
+    #[error(
+        "Welch: expected fs > 0, nperseg >= 2 and noverlap < nperseg, found fs {fs}, nperseg {nperseg}, noverlap {noverlap}"
+    )]
+    Welch {
+        /// Sampling rate, Hz.
+        fs: f64,
+        /// Samples per segment.
+        nperseg: usize,
+        /// Overlap of the segments, samples.
+        noverlap: usize,
+    },
+}
+
 /// The seed's electrodes, in feature order.
 pub const ELECTRODES: [&str; 13] = [
     "Fz", "FCz", "FC1", "FC2", "Cz", "C1", "C2", "C3", "C4", "CPz", "CP1", "CP2", "Pz",
@@ -38,14 +85,14 @@ impl Family {
     }
 
     /// The family named `s`.
-    pub fn parse(s: &str) -> Result<Family, String> {
+    pub fn parse(s: &str) -> Result<Family, FeatureError> {
         match s {
             "welch" => Ok(Family::Welch),
             "tangent" => Ok(Family::Tangent),
             "riemann" => Ok(Family::Riemann),
-            _ => Err(format!(
-                "--features: expected one of welch, tangent, riemann, found {s:?}"
-            )),
+            _ => Err(FeatureError::UnknownFamily {
+                found: s.to_string(),
+            }),
         }
     }
 }
@@ -84,27 +131,25 @@ impl FeatureSpec {
     }
 
     /// The band-pass the family applies to the stream before windowing (None: raw samples).
-    pub fn prefilter(&self) -> Result<Option<Vec<f64>>, String> {
+    pub fn prefilter(&self) -> Result<Option<Vec<f64>>, FeatureError> {
         match self.family {
             Family::Welch => Ok(None),
             Family::Tangent | Family::Riemann => {
                 let (lo, hi) = crate::bandpass::BAND_HZ;
                 crate::bandpass::firwin_bandpass(crate::bandpass::TAPS, lo, hi, self.fs)
                     .map(Some)
-                    .ok_or_else(|| {
-                        format!(
-                            "{} features: the {lo}-{hi} Hz band-pass needs a rate above {} Hz, found {} Hz",
-                            self.family.name(),
-                            2.0 * hi,
-                            self.fs
-                        )
+                    .ok_or(FeatureError::BandPassRate {
+                        family: self.family,
+                        lo_hz: lo,
+                        hi_hz: hi,
+                        fs: self.fs,
                     })
             }
         }
     }
 
     /// `channels` through the family's band-pass (a copy when there is none).
-    pub fn prefiltered(&self, channels: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, String> {
+    pub fn prefiltered(&self, channels: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, FeatureError> {
         Ok(match self.prefilter()? {
             None => channels.to_vec(),
             Some(h) => channels
@@ -153,13 +198,15 @@ pub fn class_of(text: &str) -> Option<i8> {
 }
 
 /// The 13 channels of a recording, physical values.
-pub fn channels(edf: &EdfFile) -> Result<Vec<Vec<f64>>, String> {
+pub fn channels(edf: &EdfFile) -> Result<Vec<Vec<f64>>, FeatureError> {
     ELECTRODES
         .iter()
         .map(|e| {
             edf.signal_index(e)
                 .and_then(|i| edf.physical(i))
-                .ok_or_else(|| format!("no EEG signal labelled {e}"))
+                .ok_or_else(|| FeatureError::MissingSignal {
+                    label: e.to_string(),
+                })
         })
         .collect()
 }
@@ -199,7 +246,7 @@ pub struct Extractor {
 
 impl Extractor {
     /// An extractor for `spec`.
-    pub fn new(spec: FeatureSpec) -> Result<Self, String> {
+    pub fn new(spec: FeatureSpec) -> Result<Self, FeatureError> {
         let welch = Welch::new(spec.fs, spec.nperseg, spec.noverlap)?;
         let freqs = welch.frequencies();
         Ok(Self { spec, welch, freqs })

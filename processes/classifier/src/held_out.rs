@@ -7,9 +7,52 @@ use crate::adapt::Adaptation;
 use crate::cv::Report;
 use crate::features::{Family, FeatureSpec};
 use crate::model::{
-    Grouping, TrainOptions, TrainReport, held_out_tasks, load, predict, scores, subset, train_on,
+    Grouping, TrainError, TrainOptions, TrainReport, held_out_tasks, load, predict, scores, subset,
+    train_on,
 };
 use std::path::Path;
+
+/// Why a held-out evaluation cannot run: the options (named as on the command line), a run out
+/// of range, or a training that fails (naming the method and the held-out run).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HeldOutError {
+    /// `--method` names no method.
+    #[error(
+        "--method: expected one of {expected}, found {found:?}",
+        expected = Method::ALL.map(|m| m.name()).join(", ")
+    )]
+    UnknownMethod {
+        /// The name given.
+        found: String,
+    },
+    /// Fewer than two runs.
+    #[error("--edf: expected at least two runs for a held-out evaluation")]
+    TooFewRuns,
+    /// No method.
+    #[error("--method: expected at least one method")]
+    NoMethod,
+    /// The run to hold out is not one of the runs.
+    #[error("held-out run: expected 0..{runs}, found {run}")]
+    RunOutOfRange {
+        /// The runs there are.
+        runs: usize,
+        /// The run asked for.
+        run: usize,
+    },
+    /// A method's training (or its per-task models) on the other runs failed.
+    #[error("{}: held out {test}: {source}", .method.name())]
+    Train {
+        /// The method trained.
+        method: Method,
+        /// The held-out run's file.
+        test: String,
+        /// Why.
+        source: TrainError,
+    },
+    /// The runs' features cannot be computed.
+    #[error(transparent)]
+    Load(#[from] TrainError),
+}
 
 /// Time constant of the adaptive methods' running statistics, s.
 pub const ADAPT_TAU_S: f64 = 30.0;
@@ -84,15 +127,12 @@ impl Method {
     }
 
     /// The method named `s`.
-    pub fn parse(s: &str) -> Result<Method, String> {
+    pub fn parse(s: &str) -> Result<Method, HeldOutError> {
         Method::ALL
             .into_iter()
             .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                format!(
-                    "--method: expected one of {}, found {s:?}",
-                    Method::ALL.map(|m| m.name()).join(", ")
-                )
+            .ok_or_else(|| HeldOutError::UnknownMethod {
+                found: s.to_string(),
             })
     }
 
@@ -191,7 +231,7 @@ pub fn held_out(
     spec: FeatureSpec,
     per_task: bool,
     progress: &mut dyn FnMut(&str),
-) -> Result<Vec<Split>, String> {
+) -> Result<Vec<Split>, HeldOutError> {
     let p = Prepared::new(files, methods, spec, per_task, progress)?;
     let mut out = Vec::new();
     for test in 0..p.runs() {
@@ -217,12 +257,12 @@ impl Prepared {
         spec: FeatureSpec,
         per_task: bool,
         progress: &mut dyn FnMut(&str),
-    ) -> Result<Prepared, String> {
+    ) -> Result<Prepared, HeldOutError> {
         if files.len() < 2 {
-            return Err("--edf: expected at least two runs for a held-out evaluation".into());
+            return Err(HeldOutError::TooFewRuns);
         }
         if methods.is_empty() {
-            return Err("--method: expected at least one method".into());
+            return Err(HeldOutError::NoMethod);
         }
         let mut data: Vec<(Family, crate::model::Dataset)> = Vec::new();
         for f in [Family::Welch, Family::Tangent, Family::Riemann] {
@@ -253,20 +293,31 @@ impl Prepared {
     }
 
     /// Run `test` held out: each method trained on the other runs, tested on it.
-    pub fn split(&self, test: usize, progress: &mut dyn FnMut(&str)) -> Result<Vec<Split>, String> {
+    pub fn split(
+        &self,
+        test: usize,
+        progress: &mut dyn FnMut(&str),
+    ) -> Result<Vec<Split>, HeldOutError> {
         let (files, methods, spec, per_task) =
             (&self.files, &self.methods, self.spec, self.per_task);
         let Some((_, d0)) = self.data.first() else {
-            return Err("--method: expected at least one method".into());
+            return Err(HeldOutError::NoMethod);
         };
         if test >= files.len() {
-            return Err(format!(
-                "held-out run: expected 0..{}, found {test}",
-                files.len()
-            ));
+            return Err(HeldOutError::RunOutOfRange {
+                runs: files.len(),
+                run: test,
+            });
         }
         let (n_windows, runs) = (d0.x.len(), &d0.run);
         let name = |r: usize| files[r].display().to_string();
+        let failed = |method: Method| {
+            move |source: TrainError| HeldOutError::Train {
+                method,
+                test: name(test),
+                source,
+            }
+        };
         let mut out = Vec::new();
         let tr: Vec<usize> = (0..n_windows).filter(|&i| runs[i] != test).collect();
         let te: Vec<usize> = (0..n_windows).filter(|&i| runs[i] == test).collect();
@@ -290,15 +341,14 @@ impl Prepared {
                 let (dtr, dte) = (subset(d, &tr), subset(d, &te));
                 let (model, report) =
                     train_on(&dtr, &t.options(spec), &train_files, &mut |l| progress(l))
-                        .map_err(|e| format!("{}: held out {}: {e}", t.name(), name(test)))?;
+                        .map_err(failed(t))?;
                 let tasks = if per_task {
                     progress(&format!(
                         "{}: held out {}: left/right and rest/task trained for each task",
                         t.name(),
                         name(test)
                     ));
-                    held_out_tasks(d, &model, report.c, test)
-                        .map_err(|e| format!("{}: held out {}: {e}", t.name(), name(test)))?
+                    held_out_tasks(d, &model, report.c, test).map_err(failed(t))?
                 } else {
                     Vec::new()
                 };
@@ -388,7 +438,12 @@ mod tests {
             }
         }
         assert!(held_out(&paths[..1], &methods, spec, false, &mut |_| {}).is_err());
-        assert!(Method::parse("nope").unwrap_err().contains("--method"));
+        assert!(
+            Method::parse("nope")
+                .unwrap_err()
+                .to_string()
+                .contains("--method")
+        );
         assert_eq!(Method::parse("seed-runs").unwrap(), Method::SeedRuns);
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -424,6 +479,7 @@ mod tests {
         assert!(
             p.split(3, &mut |_| {})
                 .unwrap_err()
+                .to_string()
                 .contains("held-out run")
         );
         let _ = std::fs::remove_dir_all(&dir);

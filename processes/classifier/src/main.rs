@@ -64,8 +64,8 @@ fn online(j: &Joined, cfg: &WheelchairConfig) {
         threshold: eeg.threshold,
         refractory_s: eeg.refractory_ms * 1e-3,
     };
-    let core =
-        OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3).unwrap_or_else(|e| j.fail(&e));
+    let core = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)
+        .unwrap_or_else(|e| j.fail(&e.to_string()));
     let mut node = ClassifierNode::new(ClassifierCore::Online(Box::new(core)), j.epoch_ns);
     let chunks = j.subscriber::<EegChunk>();
     let mut out = j.publisher::<BmiCommand>();

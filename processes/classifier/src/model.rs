@@ -221,7 +221,7 @@ impl Model {
             );
         }
         if let Err(e) = sp.prefilter() {
-            return bad("spec.family", "a family this rate supports", e);
+            return bad("spec.family", "a family this rate supports", e.to_string());
         }
         let n_features = sp.n_features(self.electrodes.len());
         let sorted = self.selected.windows(2).all(|w| w[0] < w[1]);
@@ -290,10 +290,10 @@ impl Model {
 
 /// Evaluates `model` on `files`: the three tasks derived from the 3-class predictions (left/right
 /// on the task windows, where a "rest" prediction counts as wrong; rest/task as class 0 vs not).
-pub fn evaluate(model: &Model, files: &[&Path]) -> Result<Vec<Report>, String> {
+pub fn evaluate(model: &Model, files: &[&Path]) -> Result<Vec<Report>, TrainError> {
     let d = load(files, &model.spec)?;
     if model.selected.iter().any(|&k| k >= d.x[0].len()) {
-        return Err("model does not fit the features".into());
+        return Err(TrainError::ModelMismatch);
     }
     let all: Vec<usize> = (0..d.x.len()).collect();
     let pred = predict_runs(model, &d, &all);

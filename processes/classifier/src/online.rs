@@ -3,7 +3,7 @@
 
 use crate::bandpass::Fir;
 use crate::debounce::{DebounceSettings, Debouncer};
-use crate::features::{Extractor, Recording};
+use crate::features::{Extractor, FeatureError, Recording};
 use crate::model::{Model, Session};
 use stack_ipc::{BmiCommand, Header, bmi_flags};
 use std::collections::VecDeque;
@@ -73,7 +73,11 @@ pub struct OnlineClassifier {
 
 impl OnlineClassifier {
     /// The online classifier of `model`.
-    pub fn new(model: Model, debounce: DebounceSettings, stale_s: f64) -> Result<Self, String> {
+    pub fn new(
+        model: Model,
+        debounce: DebounceSettings,
+        stale_s: f64,
+    ) -> Result<Self, FeatureError> {
         let extractor = Extractor::new(model.spec)?;
         let n = model.electrodes.len();
         let window = model.spec.window;

@@ -81,7 +81,8 @@ pub fn replay_decisions(
     let n = ch[0].len();
     // The online core as the classifier process runs it: 100 ms chunks, a decision after each.
     let chunk = (0.1 * spec.fs).round() as usize;
-    let mut online = OnlineClassifier::new(model.clone(), settings, f64::INFINITY)?;
+    let mut online =
+        OnlineClassifier::new(model.clone(), settings, f64::INFINITY).map_err(|e| e.to_string())?;
     // The segment (label, onset, end) that contains a time.
     let segments: Vec<(i8, f64, f64)> = f
         .annotations

@@ -8,6 +8,22 @@
 
 use crate::model::FieldError;
 
+/// Why an SVM cannot be trained on the data given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SvmError {
+    /// No rows, or not one label per row.
+    #[error("SVM: {rows} rows and {labels} labels")]
+    Shape {
+        /// Rows given.
+        rows: usize,
+        /// Labels given.
+        labels: usize,
+    },
+    /// All rows have the same label.
+    #[error("SVM: training data with fewer than two classes")]
+    OneClass,
+}
+
 /// RBF kernel exp(-gamma |a - b|^2).
 pub fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
     (-gamma * a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()).exp()
@@ -295,15 +311,18 @@ impl Svc {
     }
 
     /// Trains on rows `x` with labels `y`.
-    pub fn train(x: &[Vec<f64>], y: &[i8], c: f64, gamma: f64) -> Result<Self, String> {
+    pub fn train(x: &[Vec<f64>], y: &[i8], c: f64, gamma: f64) -> Result<Self, SvmError> {
         if x.len() != y.len() || x.is_empty() {
-            return Err(format!("SVM: {} rows and {} labels", x.len(), y.len()));
+            return Err(SvmError::Shape {
+                rows: x.len(),
+                labels: y.len(),
+            });
         }
         let mut classes: Vec<i8> = y.to_vec();
         classes.sort_unstable();
         classes.dedup();
         if classes.len() < 2 {
-            return Err("SVM: training data with fewer than two classes".into());
+            return Err(SvmError::OneClass);
         }
         let n = x.len();
         let k: Vec<Vec<f64>> = (0..n)
@@ -347,7 +366,7 @@ impl Svc {
         y: &[i8],
         c: f64,
         gamma: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SvmError> {
         let mut svc = Self::train(x, y, c, gamma)?;
         let mut sigmoids = Vec::new();
         for (a, b, _) in &svc.machines {

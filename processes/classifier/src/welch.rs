@@ -3,6 +3,7 @@
 //! each segment's mean removed (constant detrend), density scaling |rfft(w x)|^2 / (fs sum w^2),
 //! one-sided (interior bins doubled, DC and Nyquist not), mean over segments.
 
+use crate::features::FeatureError;
 use realfft::RealFftPlanner;
 use std::sync::Arc;
 
@@ -19,11 +20,13 @@ pub struct Welch {
 impl Welch {
     /// An estimator at sampling rate `fs` with `nperseg` samples per segment and `noverlap` of
     /// overlap (0 <= noverlap < nperseg).
-    pub fn new(fs: f64, nperseg: usize, noverlap: usize) -> Result<Self, String> {
+    pub fn new(fs: f64, nperseg: usize, noverlap: usize) -> Result<Self, FeatureError> {
         if nperseg < 2 || noverlap >= nperseg || !(fs.is_finite() && fs > 0.0) {
-            return Err(format!(
-                "Welch: expected fs > 0, nperseg >= 2 and noverlap < nperseg, found fs {fs}, nperseg {nperseg}, noverlap {noverlap}"
-            ));
+            return Err(FeatureError::Welch {
+                fs,
+                nperseg,
+                noverlap,
+            });
         }
         let window: Vec<f64> = (0..nperseg)
             .map(|n| 0.5 - 0.5 * (std::f64::consts::TAU * n as f64 / nperseg as f64).cos())

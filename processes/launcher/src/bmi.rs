@@ -45,7 +45,7 @@ pub fn train_cmd(
             .map_err(|e| format!("--out {}: cannot create: {e}", dir.display()))?;
     }
     crate::output::check_writable("--out", out)?;
-    let family = Family::parse(features)?;
+    let family = Family::parse(features).map_err(|e| e.to_string())?;
     let adaptation = match adapt_tau_s {
         None => Adaptation::Global,
         Some(t) if t.is_finite() && (1.0..=3600.0).contains(&t) => Adaptation::PerRun { tau_s: t },
@@ -76,7 +76,8 @@ pub fn train_cmd(
         adaptation,
         ..TrainOptions::default()
     };
-    let (model, report) = train_opts(&files, &o, &mut |m| eprintln!("stack bmi: {m}"))?;
+    let (model, report) =
+        train_opts(&files, &o, &mut |m| eprintln!("stack bmi: {m}")).map_err(|e| e.to_string())?;
     model.save(out).map_err(|e| e.to_string())?;
     println!(
         "== stack bmi train: {} file(s), {:.1} s ==",
@@ -145,14 +146,16 @@ pub fn held_out_cmd(
     let methods: Vec<Method> = methods
         .iter()
         .map(|m| Method::parse(m.trim()))
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
     let spec = spec_of(step_ms)?;
     let started = std::time::Instant::now();
     // The runs' features once, then the splits in parallel on all cores (each split is
     // deterministic and shares only the features, so the result is the serial one).
     let prepared = Prepared::new(&files, &methods, spec, per_task, &mut |m| {
         eprintln!("stack bmi: {m}")
-    })?;
+    })
+    .map_err(|e| e.to_string())?;
     let tests: Vec<usize> = (0..prepared.runs()).collect();
     let parts = stack_scenario::parallel::map(&tests, stack_scenario::parallel::workers(), |&t| {
         let run = stem(files[t]);
@@ -160,7 +163,7 @@ pub fn held_out_cmd(
     });
     let mut splits = Vec::new();
     for p in parts {
-        splits.extend(p?);
+        splits.extend(p.map_err(|e| e.to_string())?);
     }
     if json {
         println!(
@@ -219,7 +222,7 @@ pub fn held_out_cmd(
 pub fn eval_cmd(model: &Path, edf: &[PathBuf], json: bool) -> Result<i32, String> {
     let files = check_files(edf)?;
     let m = Model::load(model).map_err(|e| e.to_string())?;
-    let reports = evaluate(&m, &files)?;
+    let reports = evaluate(&m, &files).map_err(|e| e.to_string())?;
     if json {
         let tasks: serde_json::Map<String, serde_json::Value> = reports
             .iter()

@@ -143,7 +143,8 @@ impl BmiFeed {
                     threshold: eeg.threshold,
                     refractory_s: eeg.refractory_ms * 1e-3,
                 };
-                let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)?;
+                let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)
+                    .map_err(|e| e.to_string())?;
                 let stream = EegStream::from_config(cfg)?;
                 Ok(Self {
                     source: Some(Box::new(EegSourceNode::new(

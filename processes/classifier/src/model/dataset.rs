@@ -19,7 +19,7 @@ pub struct Dataset {
 }
 
 /// Windows and features of EDF files (trial ids numbered across files).
-pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
+pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, TrainError> {
     let ex = Extractor::new(*spec)?;
     let mut d = Dataset {
         x: vec![],
@@ -30,26 +30,28 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
     };
     let mut base = 0;
     for (run, f) in files.iter().enumerate() {
-        let edf = EdfFile::read(f).map_err(|e| e.to_string())?;
-        let ch = channels(&edf).map_err(|e| format!("{}: {e}", f.display()))?;
+        let edf = EdfFile::read(f)?;
+        let ch = channels(&edf).map_err(|source| TrainError::Recording {
+            file: f.display().to_string(),
+            source,
+        })?;
         let ch = spec.prefiltered(&ch)?;
         if let Some(i) = edf.signal_index(ELECTRODES[0])
             && edf.sample_rate(i) != Some(spec.fs)
         {
-            return Err(format!(
-                "{}: sampling rate {:?} Hz, the model expects {} Hz",
-                f.display(),
-                edf.sample_rate(i),
-                spec.fs
-            ));
+            return Err(TrainError::SampleRate {
+                file: f.display().to_string(),
+                found: edf.sample_rate(i),
+                expected: spec.fs,
+            });
         }
         let ws = windows(&edf.annotations, spec, ch[0].len());
         let starts: Vec<usize> = ws.iter().map(|w| w.start).collect();
-        d.x.extend(ex.recording_features(&ch, &starts).map_err(|s| {
-            format!(
-                "{}: window at sample {s}: no features (out of range, or a covariance not positive definite)",
-                f.display()
-            )
+        d.x.extend(ex.recording_features(&ch, &starts).map_err(|sample| {
+            TrainError::NoFeatures {
+                file: f.display().to_string(),
+                sample,
+            }
         })?);
         for w in ws {
             d.y.push(w.label);
@@ -60,7 +62,7 @@ pub fn load(files: &[&Path], spec: &FeatureSpec) -> Result<Dataset, String> {
         base += edf.annotations.len();
     }
     if d.x.is_empty() {
-        return Err("no labelled windows (T0/T1/T2 annotations) in the given files".into());
+        return Err(TrainError::NoWindows);
     }
     Ok(d)
 }

@@ -1,7 +1,10 @@
-//! The errors of the model file ([`ModelError`], [`FieldError`]): one line each, naming the file
-//! and the field and what was expected.
+//! The errors of the model file ([`ModelError`], [`FieldError`]) and of training and evaluation
+//! ([`TrainError`]): one line each, naming the file, the field or the run and what was expected.
 
-use crate::features::Family;
+use crate::cv::Task;
+use crate::edf::EdfError;
+use crate::features::{Family, FeatureError};
+use crate::svm::SvmError;
 
 /// A field of a model that is out of range or does not fit the others (without the file: see
 /// [`ModelError::Invalid`]).
@@ -90,5 +93,73 @@ pub enum ModelError {
         file: String,
         /// The field.
         source: FieldError,
+    },
+}
+
+/// Why a dataset cannot be built from recordings, a model not trained or evaluated on it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    /// A recording is not a usable EDF file.
+    #[error(transparent)]
+    Edf(#[from] EdfError),
+    /// The features of the specification cannot be computed.
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+    /// A recording lacks what the features need (an electrode).
+    #[error("{file}: {source}")]
+    Recording {
+        /// The recording.
+        file: String,
+        /// What it lacks.
+        source: FeatureError,
+    },
+    /// A recording's sampling rate is not the specification's.
+    #[error("{file}: sampling rate {found:?} Hz, the model expects {expected} Hz")]
+    SampleRate {
+        /// The recording.
+        file: String,
+        /// Its rate (None: none for the first electrode).
+        found: Option<f64>,
+        /// The specification's rate.
+        expected: f64,
+    },
+    /// A labelled window of a recording has no features.
+    #[error(
+        "{file}: window at sample {sample}: no features (out of range, or a covariance not positive definite)"
+    )]
+    NoFeatures {
+        /// The recording.
+        file: String,
+        /// The window's first sample.
+        sample: usize,
+    },
+    /// No recording has a labelled window.
+    #[error("no labelled windows (T0/T1/T2 annotations) in the given files")]
+    NoWindows,
+    /// A model selects features the dataset does not have.
+    #[error("model does not fit the features")]
+    ModelMismatch,
+    /// The candidates for C are not all positive (or there are none).
+    #[error("C grid: expected positive values, found {found:?}")]
+    CGrid {
+        /// The candidates.
+        found: Vec<f64>,
+    },
+    /// An SVM cannot be trained on a training set.
+    #[error(transparent)]
+    Svm(#[from] SvmError),
+    /// The run to hold out has no windows, or is the only run with windows.
+    #[error("held-out run {run}: expected windows in it and in another run")]
+    HeldOutRun {
+        /// The run's index.
+        run: usize,
+    },
+    /// The SVM trained for one task alone cannot be trained.
+    #[error("{task:?} trained alone: {source}")]
+    TaskAlone {
+        /// The task.
+        task: Task,
+        /// Why.
+        source: SvmError,
     },
 }

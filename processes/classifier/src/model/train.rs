@@ -2,6 +2,7 @@
 //! (seed 000 §2.1) inside nested cross-validation, and the fit of the final model.
 
 use super::*;
+use crate::svm::SvmError;
 
 /// The windows a training step sees: features, labels, trials, runs and window starts.
 pub(crate) struct Part {
@@ -48,7 +49,7 @@ impl Part {
         cols: Option<&[usize]>,
         fold: &[usize],
         c: f64,
-    ) -> Result<Report, String> {
+    ) -> Result<Report, SvmError> {
         match cols {
             Some(cols) => cross_validate_adapted(
                 task,
@@ -72,10 +73,10 @@ pub(crate) fn backward_selection(
     per: usize,
     c: f64,
     progress: &mut dyn FnMut(&str),
-) -> Result<(Vec<usize>, f64), String> {
+) -> Result<(Vec<usize>, f64), SvmError> {
     let groups = p.x.first().map(|r| r.len() / per).unwrap_or(0);
     let (folds, _) = p.folds(3);
-    let score = |keep: &[usize]| -> Result<f64, String> {
+    let score = |keep: &[usize]| -> Result<f64, SvmError> {
         Ok(
             p.cv(Task::ThreeClass, Some(&features_of(keep, per)), &folds, c)?
                 .accuracy,
@@ -167,7 +168,7 @@ impl Default for TrainOptions {
 pub fn train(
     files: &[&Path],
     progress: &mut dyn FnMut(&str),
-) -> Result<(Model, TrainReport), String> {
+) -> Result<(Model, TrainReport), TrainError> {
     train_opts(files, &TrainOptions::default(), progress)
 }
 
@@ -178,7 +179,7 @@ pub fn train_with(
     spec: FeatureSpec,
     c_grid: &[f64],
     progress: &mut dyn FnMut(&str),
-) -> Result<(Model, TrainReport), String> {
+) -> Result<(Model, TrainReport), TrainError> {
     let o = TrainOptions {
         spec,
         c_grid: c_grid.to_vec(),
@@ -192,7 +193,7 @@ pub fn train_opts(
     files: &[&Path],
     o: &TrainOptions,
     progress: &mut dyn FnMut(&str),
-) -> Result<(Model, TrainReport), String> {
+) -> Result<(Model, TrainReport), TrainError> {
     progress(&format!(
         "reading {} file(s) and computing features",
         files.len()
@@ -211,11 +212,14 @@ pub fn predict(m: &Model, d: &Dataset) -> Vec<i8> {
 /// alone on the other runs of `d` (left/right on the task windows only, rest/task as rest
 /// against either hand), with the features, C and standardisation of `m`; the baseline the
 /// 3-class decision's per-task scores are measured against (README "Held-out runs").
-pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec<Report>, String> {
+pub fn held_out_tasks(
+    d: &Dataset,
+    m: &Model,
+    c: f64,
+    test: usize,
+) -> Result<Vec<Report>, TrainError> {
     if !d.run.contains(&test) || d.run.iter().all(|&r| r == test) {
-        return Err(format!(
-            "held-out run {test}: expected windows in it and in another run"
-        ));
+        return Err(TrainError::HeldOutRun { run: test });
     }
     let x = columns(&d.x, &m.selected);
     let fold: Vec<usize> = d.run.iter().map(|&r| (r != test) as usize).collect();
@@ -224,7 +228,7 @@ pub fn held_out_tasks(d: &Dataset, m: &Model, c: f64, test: usize) -> Result<Vec
         .iter()
         .map(|&t| {
             crate::cv::held_out_task(t, &x, &d.y, &fold, 0, c, adapt)
-                .map_err(|e| format!("{t:?} trained alone: {e}"))
+                .map_err(|source| TrainError::TaskAlone { task: t, source })
         })
         .collect()
 }
@@ -235,13 +239,12 @@ pub fn train_on(
     o: &TrainOptions,
     files: &[&Path],
     progress: &mut dyn FnMut(&str),
-) -> Result<(Model, TrainReport), String> {
+) -> Result<(Model, TrainReport), TrainError> {
     let spec = o.spec;
     if o.c_grid.is_empty() || o.c_grid.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
-        return Err(format!(
-            "C grid: expected positive values, found {:?}",
-            o.c_grid
-        ));
+        return Err(TrainError::CGrid {
+            found: o.c_grid.clone(),
+        });
     }
     let all: Vec<usize> = (0..d.x.len()).collect();
     let p = Part::of(d, &all, o);
@@ -341,7 +344,7 @@ pub(crate) fn fit(
     adaptation: Adaptation,
     fs: f64,
     probability: bool,
-) -> Result<Model, String> {
+) -> Result<Model, SvmError> {
     let raw: Vec<Vec<f64>> = idx
         .iter()
         .map(|&i| cols.iter().map(|&k| d.x[i][k]).collect())
