@@ -7,6 +7,7 @@
 
 use crate::edf::EdfFile;
 use crate::features::{channels, class_of};
+use crate::source::SourceError;
 use stack_ipc::{EEG_CHANNELS, EEG_CHUNK, EegChunk, Header};
 
 /// One cue: from scenario time `at_s` the user imagines moving to side `class` (1 / -1).
@@ -47,34 +48,36 @@ fn segments(f: &EdfFile, fs: f64, n: usize, class: i8) -> Vec<(usize, usize)> {
 impl CuedReplay {
     /// The replay of the EDF+ recording at `path` for `cues`, trial `trial`; errors name the
     /// file and say what is missing.
-    pub fn from_edf(path: &std::path::Path, cues: &[Cue], trial: u32) -> Result<Self, String> {
-        let f = EdfFile::read(path).map_err(|e| e.to_string())?;
-        let name = path.display();
-        let data = channels(&f).map_err(|e| format!("{name}: {e}"))?;
+    pub fn from_edf(path: &std::path::Path, cues: &[Cue], trial: u32) -> Result<Self, SourceError> {
+        let f = EdfFile::read(path)?;
+        let file = || path.display().to_string();
+        let data = channels(&f).map_err(|source| SourceError::Channels {
+            file: file(),
+            source,
+        })?;
         let fs = f
             .signal_index("Fz")
             .and_then(|i| f.sample_rate(i))
-            .ok_or_else(|| format!("{name}: no sample rate for Fz"))?;
+            .ok_or_else(|| SourceError::NoRate { file: file() })?;
         let n = data[0].len();
         let rest: Vec<usize> = segments(&f, fs, n, 0)
             .into_iter()
             .flat_map(|(s, l)| s..s + l)
             .collect();
         if rest.len() < (2.0 * fs) as usize {
-            return Err(format!(
-                "{name}: expected at least 2 s of rest (T0) annotations, found {:.1} s",
-                rest.len() as f64 / fs
-            ));
+            return Err(SourceError::Rest {
+                file: file(),
+                found_s: rest.len() as f64 / fs,
+            });
         }
         let mut imagery = Vec::new();
         for c in cues {
             let segs = segments(&f, fs, n, c.class);
             if segs.is_empty() {
-                return Err(format!(
-                    "{name}: no {} annotation for a cue to the {}",
-                    if c.class == 1 { "T1" } else { "T2" },
-                    if c.class == 1 { "left" } else { "right" }
-                ));
+                return Err(SourceError::NoImagery {
+                    file: file(),
+                    class: c.class,
+                });
             }
             let (s, l) = segs[trial as usize % segs.len()];
             imagery.push((*c, s, l));

@@ -7,6 +7,7 @@ use crate::edf::EdfFile;
 use crate::features::{channels, class_of};
 use crate::model::Model;
 use crate::online::OnlineClassifier;
+use crate::source::SourceError;
 use std::path::Path;
 
 /// What a replay measured.
@@ -65,7 +66,7 @@ pub fn replay(
     model: &Model,
     edf: &Path,
     settings: DebounceSettings,
-) -> Result<ReplayReport, String> {
+) -> Result<ReplayReport, SourceError> {
     replay_decisions(model, edf, settings).map(|r| r.0)
 }
 
@@ -74,15 +75,17 @@ pub fn replay_decisions(
     model: &Model,
     edf: &Path,
     settings: DebounceSettings,
-) -> Result<(ReplayReport, Vec<WindowDecision>), String> {
-    let f = EdfFile::read(edf).map_err(|e| e.to_string())?;
-    let ch = channels(&f).map_err(|e| format!("{}: {e}", edf.display()))?;
+) -> Result<(ReplayReport, Vec<WindowDecision>), SourceError> {
+    let f = EdfFile::read(edf)?;
+    let ch = channels(&f).map_err(|source| SourceError::Channels {
+        file: edf.display().to_string(),
+        source,
+    })?;
     let spec = model.spec;
     let n = ch[0].len();
     // The online core as the classifier process runs it: 100 ms chunks, a decision after each.
     let chunk = (0.1 * spec.fs).round() as usize;
-    let mut online =
-        OnlineClassifier::new(model.clone(), settings, f64::INFINITY).map_err(|e| e.to_string())?;
+    let mut online = OnlineClassifier::new(model.clone(), settings, f64::INFINITY)?;
     // The segment (label, onset, end) that contains a time.
     let segments: Vec<(i8, f64, f64)> = f
         .annotations

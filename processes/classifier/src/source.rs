@@ -3,10 +3,74 @@
 //! scenario ([`crate::cued`]); [`EegStream`] is either, from the graph config.
 
 use crate::cued::{Cue, CuedReplay};
-use crate::edf::EdfFile;
-use crate::features::channels;
+use crate::edf::{EdfError, EdfFile};
+use crate::features::{FeatureError, channels};
 use crate::synthetic::{Settings, generate};
 use stack_ipc::{EEG_CHANNELS, EEG_CHUNK, EegChunk, Header};
+
+/// Why a recording cannot be streamed (looped, cued or replayed through a model) or the
+/// config's `[bmi.eeg]` names no stream: errors name the key and the file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SourceError {
+    /// The recording is not a usable EDF file.
+    #[error(transparent)]
+    Edf(#[from] EdfError),
+    /// The recording lacks one of the electrodes.
+    #[error("{file}: {source}")]
+    Channels {
+        /// The recording.
+        file: String,
+        /// The electrode it lacks.
+        source: FeatureError,
+    },
+    /// The recording has no sampling rate for Fz.
+    #[error("{file}: no sample rate for Fz")]
+    NoRate {
+        /// The recording.
+        file: String,
+    },
+    /// Samples that are not the 13 channels of one length.
+    #[error("expected {n} non-empty channels of equal length", n = EEG_CHANNELS)]
+    Shape,
+    /// A sampling rate out of range.
+    #[error("sample rate: expected 1..=100000 Hz, found {fs}")]
+    Rate {
+        /// The rate, Hz.
+        fs: f64,
+    },
+    /// A cued replay's recording with less than 2 s of rest.
+    #[error("{file}: expected at least 2 s of rest (T0) annotations, found {found_s:.1} s")]
+    Rest {
+        /// The recording.
+        file: String,
+        /// Its rest, s.
+        found_s: f64,
+    },
+    /// A cued replay's recording without an imagery segment of a cue's side.
+    #[error(
+        "{file}: no {} annotation for a cue to the {}",
+        if *.class == 1 { "T1" } else { "T2" },
+        if *.class == 1 { "left" } else { "right" }
+    )]
+    NoImagery {
+        /// The recording.
+        file: String,
+        /// The cue's class: 1 left, -1 right.
+        class: i8,
+    },
+    /// The config has no `[bmi.eeg]`.
+    #[error("the graph config has no [bmi.eeg] table")]
+    NoEegTable,
+    /// A cued replay without `bmi.eeg.recording`.
+    #[error("bmi.eeg.recording: a cued replay needs a recording")]
+    NoRecording,
+    /// The recording `bmi.eeg.recording` names cannot be streamed.
+    #[error("bmi.eeg.recording: {0}")]
+    Recording(#[source] Box<SourceError>),
+    /// The model's features cannot be computed (the online core of a replay).
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+}
 
 /// Samples of the 13 electrodes and their rate, replayed chunk by chunk.
 #[derive(Debug, Clone)]
@@ -20,18 +84,23 @@ pub struct EegReplay {
 
 impl EegReplay {
     /// The 13 electrodes of the EDF+ recording at `path`; errors name the file.
-    pub fn from_edf(path: &std::path::Path) -> Result<Self, String> {
-        let f = EdfFile::read(path).map_err(|e| e.to_string())?;
-        let ch = channels(&f).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn from_edf(path: &std::path::Path) -> Result<Self, SourceError> {
+        let f = EdfFile::read(path)?;
+        let ch = channels(&f).map_err(|source| SourceError::Channels {
+            file: path.display().to_string(),
+            source,
+        })?;
         let fs = f
             .signal_index("Fz")
             .and_then(|i| f.sample_rate(i))
-            .ok_or_else(|| format!("{}: no sample rate for Fz", path.display()))?;
+            .ok_or_else(|| SourceError::NoRate {
+                file: path.display().to_string(),
+            })?;
         Self::new(ch, fs)
     }
 
     /// Synthetic EEG (the generator's defaults, 60 trials).
-    pub fn synthetic() -> Result<Self, String> {
+    pub fn synthetic() -> Result<Self, SourceError> {
         let r = generate(&Settings {
             trials: 60,
             ..Settings::default()
@@ -40,17 +109,15 @@ impl EegReplay {
     }
 
     /// Replays `data` (13 channels of equal, non-zero length) sampled at `fs` Hz.
-    pub fn new(data: Vec<Vec<f64>>, fs: f64) -> Result<Self, String> {
+    pub fn new(data: Vec<Vec<f64>>, fs: f64) -> Result<Self, SourceError> {
         if data.len() != EEG_CHANNELS
             || data[0].is_empty()
             || data.iter().any(|c| c.len() != data[0].len())
         {
-            return Err(format!(
-                "expected {EEG_CHANNELS} non-empty channels of equal length"
-            ));
+            return Err(SourceError::Shape);
         }
         if !(fs.is_finite() && (1.0..=100_000.0).contains(&fs)) {
-            return Err(format!("sample rate: expected 1..=100000 Hz, found {fs}"));
+            return Err(SourceError::Rate { fs });
         }
         Ok(Self {
             per_chunk: ((0.1 * fs).round() as usize).clamp(1, EEG_CHUNK),
@@ -117,25 +184,19 @@ pub fn cues(cfg: &stack_config::WheelchairConfig) -> Vec<Cue> {
 
 impl EegStream {
     /// The stream of `cfg`'s `[bmi.eeg]`; errors name the key and the file.
-    pub fn from_config(cfg: &stack_config::WheelchairConfig) -> Result<Self, String> {
-        let eeg = cfg
-            .bmi
-            .eeg
-            .as_ref()
-            .ok_or("the graph config has no [bmi.eeg] table")?;
+    pub fn from_config(cfg: &stack_config::WheelchairConfig) -> Result<Self, SourceError> {
+        let eeg = cfg.bmi.eeg.as_ref().ok_or(SourceError::NoEegTable)?;
         let path = eeg.recording.as_ref().map(std::path::Path::new);
+        let recording = |e| SourceError::Recording(Box::new(e));
         match (eeg.replay, path) {
             (stack_config::EegReplay::Cued, Some(p)) => Ok(Self::Cued {
-                replay: CuedReplay::from_edf(p, &cues(cfg), eeg.trial)
-                    .map_err(|e| format!("bmi.eeg.recording: {e}"))?,
+                replay: CuedReplay::from_edf(p, &cues(cfg), eeg.trial).map_err(recording)?,
                 end: 0,
             }),
-            (stack_config::EegReplay::Cued, None) => {
-                Err("bmi.eeg.recording: a cued replay needs a recording".into())
+            (stack_config::EegReplay::Cued, None) => Err(SourceError::NoRecording),
+            (stack_config::EegReplay::Loop, Some(p)) => {
+                EegReplay::from_edf(p).map(Self::Loop).map_err(recording)
             }
-            (stack_config::EegReplay::Loop, Some(p)) => EegReplay::from_edf(p)
-                .map(Self::Loop)
-                .map_err(|e| format!("bmi.eeg.recording: {e}")),
             (stack_config::EegReplay::Loop, None) => EegReplay::synthetic().map(Self::Loop),
         }
     }

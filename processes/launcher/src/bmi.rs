@@ -284,7 +284,8 @@ pub fn replay_cmd(
         threshold,
         refractory_s: refractory_ms as f64 * 1e-3,
     };
-    let (r, windows) = stack_classifier::replay::replay_decisions(&m, edf, settings)?;
+    let (r, windows) =
+        stack_classifier::replay::replay_decisions(&m, edf, settings).map_err(|e| e.to_string())?;
     if let Some(p) = decisions {
         let mut text = String::new();
         for w in &windows {

@@ -145,7 +145,7 @@ impl BmiFeed {
                 };
                 let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)
                     .map_err(|e| e.to_string())?;
-                let stream = EegStream::from_config(cfg)?;
+                let stream = EegStream::from_config(cfg).map_err(|e| e.to_string())?;
                 Ok(Self {
                     source: Some(Box::new(EegSourceNode::new(
                         stream,

@@ -39,7 +39,7 @@ fn main() {
 }
 
 fn replay(j: &Joined, cfg: &WheelchairConfig, eeg: &EegSection) {
-    let stream = EegStream::from_config(cfg).unwrap_or_else(|e| j.fail(&e));
+    let stream = EegStream::from_config(cfg).unwrap_or_else(|e| j.fail(&e.to_string()));
     let period_ns = stream.period_ns();
     let mut node = EegSourceNode::new(stream, eeg.source_stops_after_s, j.epoch_ns);
     let mut out = j.publisher::<EegChunk>();
