@@ -11,7 +11,7 @@ use stack_mpc::MpcError;
 use std::path::Path;
 
 /// Why a closed-loop trial cannot run.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ClosedLoopError {
     /// The world has no obstacle, so there is no cue.
     #[error("world.obstacles: the closed loop needs an obstacle (its cue)")]

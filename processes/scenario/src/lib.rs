@@ -100,9 +100,7 @@ pub struct ScenarioReport {
 }
 
 /// Why the runner cannot build the BMI feed of a config; the message names the key.
-///
-/// The classifier crate's errors are carried as their text (`reason`): they are Strings there.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum FeedError {
     /// `bmi.source = "lsl"`: a live stream exists only in the process graph.
     #[error(
@@ -113,23 +111,15 @@ pub enum FeedError {
     #[error("bmi.eeg: required for source = \"eeg\"")]
     NoEeg,
     /// The classifier model `bmi.eeg.model` cannot be loaded.
-    #[error("bmi.eeg.model: {reason}")]
-    Model {
-        /// The classifier crate's message (it names the file).
-        reason: String,
-    },
+    #[error("bmi.eeg.model: {0}")]
+    Model(#[source] stack_classifier::model::ModelError),
     /// The online classifier does not accept the model or the settings.
-    #[error("{reason}")]
-    Classifier {
-        /// The classifier crate's message.
-        reason: String,
-    },
-    /// The EEG recording of `bmi.eeg` cannot be streamed.
-    #[error("{reason}")]
-    Stream {
-        /// The classifier crate's message (it names the key and the file).
-        reason: String,
-    },
+    #[error(transparent)]
+    Classifier(stack_classifier::features::FeatureError),
+    /// The EEG recording of `bmi.eeg` cannot be streamed (the message names the key and the
+    /// file).
+    #[error(transparent)]
+    Stream(stack_classifier::source::SourceError),
 }
 
 /// Where the runner's BMI commands come from: the classifier process's node, fed (with the EEG
@@ -156,23 +146,16 @@ impl BmiFeed {
             (stack_config::BmiSource::Lsl, _) => Err(FeedError::Lsl),
             (stack_config::BmiSource::Eeg, None) => Err(FeedError::NoEeg),
             (stack_config::BmiSource::Eeg, Some(eeg)) => {
-                let model = Model::load(std::path::Path::new(&eeg.model)).map_err(|e| {
-                    FeedError::Model {
-                        reason: e.to_string(),
-                    }
-                })?;
+                let model =
+                    Model::load(std::path::Path::new(&eeg.model)).map_err(FeedError::Model)?;
                 let debounce = DebounceSettings {
                     hold_s: eeg.hold_ms * 1e-3,
                     threshold: eeg.threshold,
                     refractory_s: eeg.refractory_ms * 1e-3,
                 };
                 let classifier = OnlineClassifier::new(model, debounce, eeg.stale_ms * 1e-3)
-                    .map_err(|e| FeedError::Classifier {
-                        reason: e.to_string(),
-                    })?;
-                let stream = EegStream::from_config(cfg).map_err(|e| FeedError::Stream {
-                    reason: e.to_string(),
-                })?;
+                    .map_err(FeedError::Classifier)?;
+                let stream = EegStream::new(Some(eeg), &cfg.world).map_err(FeedError::Stream)?;
                 Ok(Self {
                     source: Some(Box::new(EegSourceNode::new(
                         stream,
