@@ -163,8 +163,8 @@ impl GraphId {
     /// [`Self::iceoryx_config`] as an iceoryx2 config file (TOML): written as
     /// `config/iceoryx2.toml` in the current folder, it lets the upstream `iox2` CLI see this
     /// instance (`iox2 service list`, `iox2 service hz`).
-    pub fn iceoryx_config_file(&self) -> Result<String, String> {
-        let body = toml::to_string(&self.iceoryx_config()).map_err(|e| e.to_string())?;
+    pub fn iceoryx_config_file(&self) -> Result<String, toml::ser::Error> {
+        let body = toml::to_string(&self.iceoryx_config())?;
         Ok(format!(
             "# iceoryx2 config of graph instance `{}` (root {}), written by `stack iox2-config`:\n\
              # the upstream `iox2` CLI reads ./config/iceoryx2.toml.\n\n{body}",

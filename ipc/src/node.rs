@@ -73,11 +73,19 @@ impl Wiring {
     }
 }
 
+/// A wiring whose nodes feed each other at one instant, with no integrating node among them.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the wiring has a cycle among {} with no integrating node to break it", .nodes.join(", "))]
+pub struct CycleError {
+    /// The nodes left unordered.
+    pub nodes: Vec<&'static str>,
+}
+
 /// The order in which a deterministic runner steps the nodes due at one instant, derived from
 /// their topics: a node after every node that writes, at the same instant, a topic it reads
 /// (the writes of an integrating node are for the next instant and order nothing); ties keep
 /// the given order. Returns indices into `nodes`, or the nodes of a cycle.
-pub fn schedule(nodes: &[Wiring]) -> Result<Vec<usize>, String> {
+pub fn schedule(nodes: &[Wiring]) -> Result<Vec<usize>, CycleError> {
     let feeds =
         |w: &Wiring, r: &Wiring| !w.integrates && w.writes.iter().any(|t| r.reads.contains(t));
     let mut placed = vec![false; nodes.len()];
@@ -94,14 +102,12 @@ pub fn schedule(nodes: &[Wiring]) -> Result<Vec<usize>, String> {
                 order.push(i);
             }
             None => {
-                let left: Vec<&str> = (0..nodes.len())
-                    .filter(|&i| !placed[i])
-                    .map(|i| nodes[i].name)
-                    .collect();
-                return Err(format!(
-                    "the wiring has a cycle among {} with no integrating node to break it",
-                    left.join(", ")
-                ));
+                return Err(CycleError {
+                    nodes: (0..nodes.len())
+                        .filter(|&i| !placed[i])
+                        .map(|i| nodes[i].name)
+                        .collect(),
+                });
             }
         }
     }
@@ -160,6 +166,7 @@ mod tests {
             ..PLANT
         };
         let e = schedule(&[BMI, MPC, DAC, plant]).unwrap_err();
-        assert!(e.contains("cycle among mpc, dac, plant"), "{e}");
+        assert_eq!(e.nodes, ["mpc", "dac", "plant"]);
+        assert!(e.to_string().contains("cycle among mpc, dac, plant"), "{e}");
     }
 }

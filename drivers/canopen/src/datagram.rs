@@ -42,17 +42,31 @@ pub fn encode(f: &Frame) -> [u8; WIRE] {
     b
 }
 
+/// A datagram that is not one CAN frame in the wire layout; the message says what was found.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// Not 16 bytes.
+    #[error("a datagram of {0} bytes (expected {WIRE})")]
+    Size(usize),
+    /// A data length over 8.
+    #[error("a frame of length {0}")]
+    Length(usize),
+    /// The id or data do not make a frame.
+    #[error(transparent)]
+    Frame(#[from] crate::frame::FrameError),
+}
+
 /// Decodes the 16-byte wire layout; anything else is an error naming what was found.
-pub fn decode(b: &[u8]) -> Result<Frame, String> {
+pub fn decode(b: &[u8]) -> Result<Frame, DecodeError> {
     if b.len() != WIRE {
-        return Err(format!("a datagram of {} bytes (expected {WIRE})", b.len()));
+        return Err(DecodeError::Size(b.len()));
     }
     let id = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     let len = b[4] as usize;
     if len > 8 {
-        return Err(format!("a frame of length {len}"));
+        return Err(DecodeError::Length(len));
     }
-    Frame::new(id, &b[8..8 + len]).map_err(|e| e.to_string())
+    Ok(Frame::new(id, &b[8..8 + len])?)
 }
 
 impl DatagramBus {
@@ -168,9 +182,9 @@ impl Bus for DatagramBus {
                     }
                     return decode(&buf[..n])
                         .map(Some)
-                        .map_err(|found| BusError::NotCanOpen {
+                        .map_err(|e| BusError::NotCanOpen {
                             interface: self.dir.display().to_string(),
-                            found,
+                            found: e.to_string(),
                         });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {

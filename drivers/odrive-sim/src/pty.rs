@@ -17,14 +17,45 @@ pub struct Pty {
     link: PathBuf,
 }
 
-fn os(what: &str) -> String {
-    format!("{what}: {}", std::io::Error::last_os_error())
+/// A pty that cannot be opened or linked; the message names the call or the path.
+#[derive(Debug, thiserror::Error)]
+pub enum PtyError {
+    /// A libc call failed (`what`: the call, with its device).
+    #[error("{what}: {source}")]
+    Os {
+        /// The call.
+        what: String,
+        /// The OS reason.
+        source: std::io::Error,
+    },
+    /// The device name has a NUL byte.
+    #[error("pty name")]
+    Name,
+    /// The port path exists and is not a symlink.
+    #[error("{0}: exists and is not a symlink (odrive.port); refusing to replace it")]
+    NotALink(String),
+    /// The old link cannot be removed or the new one made (`what`: path and action).
+    #[error("{what}: {source}")]
+    Link {
+        /// The path, and what was tried.
+        what: String,
+        /// The OS reason.
+        source: std::io::Error,
+    },
+}
+
+/// The last OS error of call `what`.
+fn os(what: &str) -> PtyError {
+    PtyError::Os {
+        what: what.to_string(),
+        source: std::io::Error::last_os_error(),
+    }
 }
 
 impl Pty {
     /// Opens a pty and points `link` at its slave (replacing an earlier symlink; refusing to
     /// replace anything else).
-    pub fn open(link: &Path) -> Result<Self, String> {
+    pub fn open(link: &Path) -> Result<Self, PtyError> {
         // SAFETY: plain libc calls on a fresh fd, checked one by one.
         let m = unsafe { libc::posix_openpt(libc::O_RDWR | libc::O_NOCTTY | libc::O_CLOEXEC) };
         if m < 0 {
@@ -45,7 +76,7 @@ impl Pty {
         let name = unsafe { CStr::from_ptr(buf.as_ptr()) }
             .to_string_lossy()
             .into_owned();
-        let c = std::ffi::CString::new(name.clone()).map_err(|_| "pty name".to_string())?;
+        let c = std::ffi::CString::new(name.clone()).map_err(|_| PtyError::Name)?;
         // SAFETY: c is a valid path.
         let s = unsafe { libc::open(c.as_ptr(), libc::O_RDWR | libc::O_NOCTTY | libc::O_CLOEXEC) };
         if s < 0 {
@@ -53,8 +84,10 @@ impl Pty {
         }
         // SAFETY: s was just opened.
         let slave = unsafe { OwnedFd::from_raw_fd(s) };
-        stack_odrive::port::make_raw(slave.as_raw_fd(), None)
-            .map_err(|e| format!("termios on {name}: {e}"))?;
+        stack_odrive::port::make_raw(slave.as_raw_fd(), None).map_err(|source| PtyError::Os {
+            what: format!("termios on {name}"),
+            source,
+        })?;
         // SAFETY: F_SETFL on the master we own.
         unsafe {
             let fl = libc::fcntl(m, libc::F_GETFL);
@@ -62,18 +95,20 @@ impl Pty {
         }
         match std::fs::symlink_metadata(link) {
             Ok(md) if md.file_type().is_symlink() => {
-                std::fs::remove_file(link).map_err(|e| format!("{}: {e}", link.display()))?
+                std::fs::remove_file(link).map_err(|source| PtyError::Link {
+                    what: link.display().to_string(),
+                    source,
+                })?
             }
             Ok(_) => {
-                return Err(format!(
-                    "{}: exists and is not a symlink (odrive.port); refusing to replace it",
-                    link.display()
-                ));
+                return Err(PtyError::NotALink(link.display().to_string()));
             }
             Err(_) => {}
         }
-        std::os::unix::fs::symlink(&name, link)
-            .map_err(|e| format!("{}: cannot link to {name}: {e}", link.display()))?;
+        std::os::unix::fs::symlink(&name, link).map_err(|source| PtyError::Link {
+            what: format!("{}: cannot link to {name}", link.display()),
+            source,
+        })?;
         Ok(Self {
             master,
             _slave: slave,

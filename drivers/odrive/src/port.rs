@@ -47,19 +47,22 @@ fn baud_constant(baud: u32) -> Option<libc::speed_t> {
 }
 
 /// Sets `fd` raw (no echo, no line editing, no CR/NL translation), 8N1 at `baud` when given.
-pub fn make_raw(fd: i32, baud: Option<u32>) -> Result<(), String> {
+pub fn make_raw(fd: i32, baud: Option<u32>) -> Result<(), std::io::Error> {
     // SAFETY: termios is plain data; tcgetattr fills it for a valid fd.
     let mut t: libc::termios = unsafe { std::mem::zeroed() };
     // SAFETY: fd is open for the duration of the call.
     if unsafe { libc::tcgetattr(fd, &mut t) } != 0 {
-        return Err(std::io::Error::last_os_error().to_string());
+        return Err(std::io::Error::last_os_error());
     }
     // SAFETY: cfmakeraw only edits the struct.
     unsafe { libc::cfmakeraw(&mut t) };
     t.c_cflag |= libc::CLOCAL | libc::CREAD;
     if let Some(b) = baud {
         let Some(speed) = baud_constant(b) else {
-            return Err(format!("no termios speed for {b} baud"));
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("no termios speed for {b} baud"),
+            ));
         };
         // SAFETY: edits the struct only.
         unsafe {
@@ -69,7 +72,7 @@ pub fn make_raw(fd: i32, baud: Option<u32>) -> Result<(), String> {
     }
     // SAFETY: fd is open; t was filled by tcgetattr.
     if unsafe { libc::tcsetattr(fd, libc::TCSANOW, &t) } != 0 {
-        return Err(std::io::Error::last_os_error().to_string());
+        return Err(std::io::Error::last_os_error());
     }
     Ok(())
 }
@@ -95,7 +98,7 @@ impl SerialPort {
         }
         // SAFETY: fd was just opened and is owned by nothing else.
         let fd = unsafe { OwnedFd::from_raw_fd(fd) };
-        make_raw(fd.as_raw_fd(), Some(baud)).map_err(|e| err("termios", e))?;
+        make_raw(fd.as_raw_fd(), Some(baud)).map_err(|e| err("termios", e.to_string()))?;
         Ok(Self {
             fd,
             path: path.to_string(),

@@ -327,7 +327,7 @@ fn iox2_config(
     }: cli::Iox2ConfigArgs,
 ) -> Result<i32, String> {
     let graph = graph_of(&config, instance, ipc_root)?;
-    let text = graph.iceoryx_config_file()?;
+    let text = graph.iceoryx_config_file().map_err(|e| e.to_string())?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("--out {}: cannot create: {e}", dir.display()))?;
