@@ -202,249 +202,322 @@ pub fn study(
 ) -> Result<String, StudyError> {
     std::fs::create_dir_all(out).map_err(io_err(out.to_path_buf()))?;
     let lin = design::linearized(cfg)?;
-    let objs = objectives(cfg);
-    let names: Vec<&str> = file.controllers.iter().map(|c| c.name.as_str()).collect();
     let mut systems: Vec<(String, Ss)> = Vec::new();
     for c in &file.controllers {
         systems.push((c.name.clone(), design::controller_ss(c, lin.ts)));
     }
-    let (lw, _) = design::weights(cfg);
-    let lqg_p = positions_only(&lin, &lw).map(|l| Lqg::controller(&l, &lin))?;
     let grid = log_grid(
         2.0 * std::f64::consts::PI * 0.05,
         std::f64::consts::PI / lin.ts,
         400,
     );
-    let mut report = String::new();
-    let write_svg = |name: &str, svg: String| {
-        std::fs::write(out.join(name), svg).map_err(io_err(out.join(name)))
+    let objs = objectives(cfg);
+    let mut st = Study {
+        cfg,
+        file,
+        out,
+        motor: objs[0].scale,
+        objs,
+        lin,
+        systems,
+        grid,
+        report: String::new(),
     };
-    let motor = objs[0].scale;
-    // Fig. 6: LQG with positions only vs with accelerations.
-    let lqg_a = systems
+    let (lw, _) = design::weights(cfg);
+    let lqg_p = positions_only(&st.lin, &lw).map(|l| Lqg::controller(&l, &st.lin))?;
+    let lqg_a = st
+        .systems
         .iter()
         .find(|s| s.0 == "lqg")
         .map(|s| s.1.clone())
         .ok_or(StudyError::NoLqg)?;
-    let fig6 = [
-        ("LQG_p (q_m only)", &lqg_p),
-        ("LQG_a (q_m and link accelerations)", &lqg_a),
-    ]
-    .iter()
-    .enumerate()
-    .map(|(i, (l, c))| Series {
-        label: l.to_string(),
-        points: sigma_series(&closed_loop(&lin, c, Transfer::Ub), &grid, motor),
-        colour: COLOURS[i],
-    })
-    .collect::<Vec<_>>();
-    write_svg(
-        "fig6_tub_lqg.svg",
-        line_plot(
-            "Fig. 6: max singular value of T_ub (motor units)",
-            "log10 f (Hz)",
-            "dB",
-            &fig6,
-        ),
-    )?;
-    for (fig, t, title, scale) in [
-        (
-            "fig7_tub.svg",
-            Transfer::Ub,
-            "Fig. 7: max singular value of T_ub (motor units)",
-            motor,
-        ),
-        (
-            "fig8_tyb.svg",
-            Transfer::Yb,
-            "Fig. 8: max singular value of T_yb (complementary sensitivity)",
-            1.0,
-        ),
-    ] {
-        let series: Vec<Series> = systems
-            .iter()
-            .enumerate()
-            .map(|(i, (n, c))| Series {
-                label: n.clone(),
-                points: sigma_series(&closed_loop(&lin, c, t), &grid, scale),
-                colour: COLOURS[i % 6],
-            })
-            .collect();
-        write_svg(fig, line_plot(title, "log10 f (Hz)", "dB", &series))?;
+    st.frequency_figures(&lqg_p, &lqg_a)?;
+    st.hinf_table(&lqg_p)?;
+    st.hankel()?;
+    let names: Vec<&str> = file.controllers.iter().map(|c| c.name.as_str()).collect();
+    st.time_responses(&names, duration_s)?;
+    st.perturbation_table(&names, &lqg_a, duration_s)?;
+    std::fs::write(out.join("arm_study.md"), &st.report)
+        .map_err(io_err(out.join("arm_study.md")))?;
+    Ok(st.report)
+}
+
+/// What the parts of the arm study share: the config, the controllers as state-space systems
+/// on the linearised robot, the frequency grid, and the report being written.
+struct Study<'a> {
+    cfg: &'a ArmConfig,
+    file: &'a ControllerFile,
+    out: &'a Path,
+    lin: stack_synth::model::Linearized,
+    objs: [stack_synth::youla::Objective; 2],
+    /// The motor-side scale of T_ub.
+    motor: f64,
+    systems: Vec<(String, Ss)>,
+    grid: Vec<f64>,
+    report: String,
+}
+
+impl Study<'_> {
+    /// Writes figure `name` into the output folder.
+    fn write_svg(&self, name: &str, svg: String) -> Result<(), StudyError> {
+        std::fs::write(self.out.join(name), svg).map_err(io_err(self.out.join(name)))
     }
-    // H∞ table.
-    writeln!(
-        report,
-        "| controller | states | ‖W_u T_ub‖∞ | ‖T_ub‖∞ (motor units) | ‖W_y T_yb‖∞ | ‖T_yb‖∞ |"
-    )
-    .ok();
-    writeln!(report, "|---|---|---|---|---|---|").ok();
-    let lp_norm = stack_synth::lti::hinf_norm(&{
-        let mut g = closed_loop(&lin, &lqg_p, Transfer::Ub);
-        g.c *= motor;
-        g.d *= motor;
-        g
-    })?
-    .0;
-    for (n, c) in &systems {
-        let d = design::norms(&lin, &objs, c)?;
-        writeln!(
-            report,
-            "| {n} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            c.order(),
-            d[0],
-            d[1],
-            d[2],
-            d[3]
-        )
-        .ok();
-    }
-    writeln!(
-        report,
-        "\nLQG_p (positions only): ‖T_ub‖∞ = {lp_norm:.4} (motor units)."
-    )
-    .ok();
-    // Fig. 11 and the Hankel singular values from the file's report.
-    let hsv: Vec<f64> =
-        serde_json::from_value(file.report["hsv_q_rmpc1"].clone()).unwrap_or_default();
-    let hsv_r: Vec<f64> =
-        serde_json::from_value(file.report["hsv_q_rmpc1r"].clone()).unwrap_or_default();
-    let fig11 = vec![
-        Series {
-            label: format!("Q of RMPC1 ({} states)", hsv.len()),
-            points: hsv
-                .iter()
-                .enumerate()
-                .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
-                .collect(),
-            colour: COLOURS[0],
-        },
-        Series {
-            label: format!("reduced Q of RMPC1r ({} states)", hsv_r.len()),
-            points: hsv_r
-                .iter()
-                .enumerate()
-                .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
-                .collect(),
-            colour: COLOURS[1],
-        },
-    ];
-    write_svg(
-        "fig11_hankel.svg",
-        line_plot(
-            "Fig. 11: Hankel singular values of the Youla parameter",
-            "index",
-            "dB",
-            &fig11,
-        ),
-    )?;
-    writeln!(
-        report,
-        "\nHankel singular values of RMPC1's Q: {}",
-        fmt_list(&hsv)
-    )
-    .ok();
-    writeln!(report, "Reduced Q (RMPC1r): {}", fmt_list(&hsv_r)).ok();
-    // Fig. 9-10 on the nominal nonlinear plant.
-    let mut runs = Vec::new();
-    for n in &names {
-        runs.push((n.to_string(), simulate(cfg, file, n, 1.0, 1.0, duration_s)?));
-    }
-    for (axis, label) in [(0, "pivot"), (1, "C-arc")] {
-        let q: Vec<Series> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, (n, r))| Series {
-                label: n.clone(),
-                points: r.t.iter().zip(&r.qm).map(|(t, q)| (*t, q[axis])).collect(),
-                colour: COLOURS[i % 6],
-            })
-            .collect();
-        write_svg(
-            &format!("fig9_qm_{}.svg", axis),
+
+    /// Figs. 6-8: the largest singular values of T_ub (LQG with positions only against with
+    /// accelerations, then every controller) and of T_yb.
+    fn frequency_figures(&mut self, lqg_p: &Ss, lqg_a: &Ss) -> Result<(), StudyError> {
+        let (lin, grid, motor) = (&self.lin, &self.grid, self.motor);
+        // Fig. 6: LQG with positions only vs with accelerations.
+        let fig6 = [
+            ("LQG_p (q_m only)", lqg_p),
+            ("LQG_a (q_m and link accelerations)", lqg_a),
+        ]
+        .iter()
+        .enumerate()
+        .map(|(i, (l, c))| Series {
+            label: l.to_string(),
+            points: sigma_series(&closed_loop(lin, c, Transfer::Ub), grid, motor),
+            colour: COLOURS[i],
+        })
+        .collect::<Vec<_>>();
+        self.write_svg(
+            "fig6_tub_lqg.svg",
             line_plot(
-                &format!("Fig. 9: motor angle q_m, {label} (rad, from the operating point)"),
-                "t (s)",
-                "rad",
-                &q,
+                "Fig. 6: max singular value of T_ub (motor units)",
+                "log10 f (Hz)",
+                "dB",
+                &fig6,
             ),
         )?;
-        let u: Vec<Series> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, (n, r))| Series {
-                label: n.clone(),
-                points: r.t.iter().zip(&r.u).map(|(t, u)| (*t, u[axis])).collect(),
-                colour: COLOURS[i % 6],
-            })
-            .collect();
-        write_svg(
-            &format!("fig10_u_{}.svg", axis),
-            line_plot(
-                &format!("Fig. 10: motor torque, {label} (N m, link side, with the disturbance)"),
-                "t (s)",
-                "N m",
-                &u,
+        for (fig, t, title, scale) in [
+            (
+                "fig7_tub.svg",
+                Transfer::Ub,
+                "Fig. 7: max singular value of T_ub (motor units)",
+                motor,
             ),
-        )?;
+            (
+                "fig8_tyb.svg",
+                Transfer::Yb,
+                "Fig. 8: max singular value of T_yb (complementary sensitivity)",
+                1.0,
+            ),
+        ] {
+            let series: Vec<Series> = self
+                .systems
+                .iter()
+                .enumerate()
+                .map(|(i, (n, c))| Series {
+                    label: n.clone(),
+                    points: sigma_series(&closed_loop(&self.lin, c, t), &self.grid, scale),
+                    colour: COLOURS[i % 6],
+                })
+                .collect();
+            self.write_svg(fig, line_plot(title, "log10 f (Hz)", "dB", &series))?;
+        }
+        Ok(())
     }
-    writeln!(report, "\n| controller | rise pivot (s) | rise C-arc (s) | overshoot pivot | overshoot C-arc | peak deviation after the disturbance, pivot / C-arc (rad) |").ok();
-    writeln!(report, "|---|---|---|---|---|---|").ok();
-    for (n, r) in &runs {
-        let after = |a: usize| {
-            r.t.iter()
-                .zip(&r.qm)
-                .filter(|(t, _)| **t >= cfg.scenario.disturbance_at_s)
-                .map(|(_, q)| (q[a] - cfg.scenario.setpoint_rad[a]).abs())
-                .fold(0.0, f64::max)
-        };
+
+    /// The H∞ table: each controller's weighted and unweighted norms, and LQG_p's ‖T_ub‖∞.
+    fn hinf_table(&mut self, lqg_p: &Ss) -> Result<(), StudyError> {
+        let report = &mut self.report;
+        let (lin, motor) = (&self.lin, self.motor);
         writeln!(
             report,
-            "| {n} | {:.3} | {:.3} | {:.2} % | {:.2} % | {:.4} / {:.4} |",
-            r.rise_s[0],
-            r.rise_s[1],
-            100.0 * r.overshoot[0],
-            100.0 * r.overshoot[1],
-            after(0),
-            after(1)
+            "| controller | states | ‖W_u T_ub‖∞ | ‖T_ub‖∞ (motor units) | ‖W_y T_yb‖∞ | ‖T_yb‖∞ |"
         )
         .ok();
-    }
-    // Table 1.
-    writeln!(report, "\n| case | {} |", names.join(" | ")).ok();
-    writeln!(report, "|---|{}", "---|".repeat(names.len())).ok();
-    for (case, kf, jf) in [
-        ("1: K -20 %", 0.8, 1.0),
-        ("2: K +20 %", 1.2, 1.0),
-        ("3: J_m -20 %", 1.0, 0.8),
-        ("4: J_m +20 %", 1.0, 1.2),
-    ] {
-        let mut row = format!("| {case} |");
-        for n in &names {
-            let r = simulate(cfg, file, n, kf, jf, duration_s)?;
-            let lin_rho = perturbed_radius(
-                cfg,
-                &systems
-                    .iter()
-                    .find(|s| s.0 == *n)
-                    .map(|s| s.1.clone())
-                    .unwrap_or_else(|| lqg_a.clone()),
-                kf,
-                jf,
-            )?;
-            write!(
-                row,
-                " {} (ρ = {:.4}) |",
-                if r.stable { "stable" } else { "UNSTABLE" },
-                lin_rho
+        writeln!(report, "|---|---|---|---|---|---|").ok();
+        let lp_norm = stack_synth::lti::hinf_norm(&{
+            let mut g = closed_loop(lin, lqg_p, Transfer::Ub);
+            g.c *= motor;
+            g.d *= motor;
+            g
+        })?
+        .0;
+        for (n, c) in &self.systems {
+            let d = design::norms(lin, &self.objs, c)?;
+            writeln!(
+                report,
+                "| {n} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                c.order(),
+                d[0],
+                d[1],
+                d[2],
+                d[3]
             )
             .ok();
         }
-        writeln!(report, "{row}").ok();
+        writeln!(
+            report,
+            "\nLQG_p (positions only): ‖T_ub‖∞ = {lp_norm:.4} (motor units)."
+        )
+        .ok();
+        Ok(())
     }
-    writeln!(report, "\nstable: the nonlinear run stays bounded and ends within 2 % of the set-point. ρ: spectral radius of the closed loop with the perturbed plant linearised (< 1: stable), without the set-point filter's pole.").ok();
-    std::fs::write(out.join("arm_study.md"), &report).map_err(io_err(out.join("arm_study.md")))?;
-    Ok(report)
+
+    /// Fig. 11 and the Hankel singular values of the Youla parameter, from the file's report.
+    fn hankel(&mut self) -> Result<(), StudyError> {
+        let file = self.file;
+        let hsv: Vec<f64> =
+            serde_json::from_value(file.report["hsv_q_rmpc1"].clone()).unwrap_or_default();
+        let hsv_r: Vec<f64> =
+            serde_json::from_value(file.report["hsv_q_rmpc1r"].clone()).unwrap_or_default();
+        let fig11 = vec![
+            Series {
+                label: format!("Q of RMPC1 ({} states)", hsv.len()),
+                points: hsv
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
+                    .collect(),
+                colour: COLOURS[0],
+            },
+            Series {
+                label: format!("reduced Q of RMPC1r ({} states)", hsv_r.len()),
+                points: hsv_r
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| ((i + 1) as f64, 20.0 * v.log10()))
+                    .collect(),
+                colour: COLOURS[1],
+            },
+        ];
+        self.write_svg(
+            "fig11_hankel.svg",
+            line_plot(
+                "Fig. 11: Hankel singular values of the Youla parameter",
+                "index",
+                "dB",
+                &fig11,
+            ),
+        )?;
+        writeln!(
+            self.report,
+            "\nHankel singular values of RMPC1's Q: {}",
+            fmt_list(&hsv)
+        )
+        .ok();
+        writeln!(self.report, "Reduced Q (RMPC1r): {}", fmt_list(&hsv_r)).ok();
+        Ok(())
+    }
+
+    /// Figs. 9-10 on the nominal nonlinear plant, with the step-response table.
+    fn time_responses(&mut self, names: &[&str], duration_s: f64) -> Result<(), StudyError> {
+        let (cfg, file) = (self.cfg, self.file);
+        let mut runs = Vec::new();
+        for n in names {
+            runs.push((n.to_string(), simulate(cfg, file, n, 1.0, 1.0, duration_s)?));
+        }
+        for (axis, label) in [(0, "pivot"), (1, "C-arc")] {
+            let q: Vec<Series> = runs
+                .iter()
+                .enumerate()
+                .map(|(i, (n, r))| Series {
+                    label: n.clone(),
+                    points: r.t.iter().zip(&r.qm).map(|(t, q)| (*t, q[axis])).collect(),
+                    colour: COLOURS[i % 6],
+                })
+                .collect();
+            self.write_svg(
+                &format!("fig9_qm_{}.svg", axis),
+                line_plot(
+                    &format!("Fig. 9: motor angle q_m, {label} (rad, from the operating point)"),
+                    "t (s)",
+                    "rad",
+                    &q,
+                ),
+            )?;
+            let u: Vec<Series> = runs
+                .iter()
+                .enumerate()
+                .map(|(i, (n, r))| Series {
+                    label: n.clone(),
+                    points: r.t.iter().zip(&r.u).map(|(t, u)| (*t, u[axis])).collect(),
+                    colour: COLOURS[i % 6],
+                })
+                .collect();
+            self.write_svg(
+                &format!("fig10_u_{}.svg", axis),
+                line_plot(
+                    &format!(
+                        "Fig. 10: motor torque, {label} (N m, link side, with the disturbance)"
+                    ),
+                    "t (s)",
+                    "N m",
+                    &u,
+                ),
+            )?;
+        }
+        writeln!(self.report, "\n| controller | rise pivot (s) | rise C-arc (s) | overshoot pivot | overshoot C-arc | peak deviation after the disturbance, pivot / C-arc (rad) |").ok();
+        writeln!(self.report, "|---|---|---|---|---|---|").ok();
+        for (n, r) in &runs {
+            let after = |a: usize| {
+                r.t.iter()
+                    .zip(&r.qm)
+                    .filter(|(t, _)| **t >= cfg.scenario.disturbance_at_s)
+                    .map(|(_, q)| (q[a] - cfg.scenario.setpoint_rad[a]).abs())
+                    .fold(0.0, f64::max)
+            };
+            writeln!(
+                self.report,
+                "| {n} | {:.3} | {:.3} | {:.2} % | {:.2} % | {:.4} / {:.4} |",
+                r.rise_s[0],
+                r.rise_s[1],
+                100.0 * r.overshoot[0],
+                100.0 * r.overshoot[1],
+                after(0),
+                after(1)
+            )
+            .ok();
+        }
+        Ok(())
+    }
+
+    /// Table 1: each controller under seed 001's structured perturbations of K and J_m, in the
+    /// nonlinear run and by the perturbed linear loop's spectral radius.
+    fn perturbation_table(
+        &mut self,
+        names: &[&str],
+        lqg_a: &Ss,
+        duration_s: f64,
+    ) -> Result<(), StudyError> {
+        let (cfg, file) = (self.cfg, self.file);
+        writeln!(self.report, "\n| case | {} |", names.join(" | ")).ok();
+        writeln!(self.report, "|---|{}", "---|".repeat(names.len())).ok();
+        for (case, kf, jf) in [
+            ("1: K -20 %", 0.8, 1.0),
+            ("2: K +20 %", 1.2, 1.0),
+            ("3: J_m -20 %", 1.0, 0.8),
+            ("4: J_m +20 %", 1.0, 1.2),
+        ] {
+            let mut row = format!("| {case} |");
+            for n in names {
+                let r = simulate(cfg, file, n, kf, jf, duration_s)?;
+                let lin_rho = perturbed_radius(
+                    cfg,
+                    &self
+                        .systems
+                        .iter()
+                        .find(|s| s.0 == *n)
+                        .map(|s| s.1.clone())
+                        .unwrap_or_else(|| lqg_a.clone()),
+                    kf,
+                    jf,
+                )?;
+                write!(
+                    row,
+                    " {} (ρ = {:.4}) |",
+                    if r.stable { "stable" } else { "UNSTABLE" },
+                    lin_rho
+                )
+                .ok();
+            }
+            writeln!(self.report, "{row}").ok();
+        }
+        writeln!(self.report, "\nstable: the nonlinear run stays bounded and ends within 2 % of the set-point. ρ: spectral radius of the closed loop with the perturbed plant linearised (< 1: stable), without the set-point filter's pole.").ok();
+        Ok(())
+    }
 }
 
 fn fmt_list(v: &[f64]) -> String {
