@@ -6,14 +6,14 @@ use crate::binaries;
 use crate::liveness::{Change, Liveness};
 use crate::monitor::Monitor;
 use crate::summary::{BmiCounts, FinalState, ModeTicks, OrderCounts, Summary};
-use stack_config::{AnyConfig, HangPolicy, ProcessSpec, RestartPolicy};
+use stack_config::{AnyConfig, Common, HangPolicy, ProcessSpec, RestartPolicy};
 use stack_ipc::{
     ClassifierCounters, DacCounters, DacMode, GraphId, GraphNode, Header, MpcCounters,
     PlantCounters, RecorderCounters, Retained, cleanup, clock, signals,
 };
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
@@ -46,12 +46,95 @@ struct Proc {
     liveness: Liveness,
 }
 
+impl Proc {
+    /// A process of the graph, not started yet.
+    fn new(name: String, spec: ProcessSpec, path: PathBuf) -> Self {
+        Self {
+            name,
+            liveness: Liveness::of(&spec),
+            spec,
+            path,
+            child: None,
+            restarts: 0,
+            restart_at: None,
+            exits: Vec::new(),
+        }
+    }
+
+    /// Books the death of this process's child with `status`, removes the dead nodes' resources
+    /// and applies the restart policy. Err: the run must end as failed, and why.
+    fn died(
+        &mut self,
+        status: ExitStatus,
+        graph: &GraphId,
+        started: Instant,
+    ) -> Result<(), String> {
+        self.child = None;
+        self.liveness.ended();
+        let what = describe(&status);
+        self.exits.push(what.clone());
+        let t = started.elapsed().as_secs_f64();
+        // Its resources (a SIGKILL leaves them) go before anything else starts.
+        let removed = cleanup::remove_dead_nodes(graph).removed;
+        eprintln!(
+            "stack: [{t:6.1}s] process {} died ({what}); cleaned {removed} dead node(s)",
+            self.name
+        );
+        let wants_restart = self.spec.restart == RestartPolicy::OnFailure && !status.success();
+        if wants_restart && self.restarts < self.spec.max_restarts {
+            // Doubling, but never beyond a minute.
+            let backoff =
+                (self.spec.backoff_ms * 1e-3 * 2f64.powi(self.restarts.min(30) as i32)).min(60.0);
+            self.restarts += 1;
+            self.restart_at = Some(Instant::now() + secs(backoff));
+            eprintln!(
+                "stack: [{t:6.1}s] restarting {} in {:.0} ms (restart {}/{})",
+                self.name,
+                backoff * 1e3,
+                self.restarts,
+                self.spec.max_restarts
+            );
+            Ok(())
+        } else if wants_restart {
+            Err(format!(
+                "process {} failed ({what}) after {} restarts",
+                self.name, self.restarts
+            ))
+        } else {
+            Err(format!(
+                "process {} ended ({what}); restart policy {:?}",
+                self.name, self.spec.restart
+            ))
+        }
+    }
+}
+
 fn describe(status: &ExitStatus) -> String {
     match (status.code(), status.signal()) {
         (Some(c), _) => format!("exit {c}"),
         (None, Some(s)) => format!("signal {s}"),
         _ => "unknown".into(),
     }
+}
+
+/// A running launch: the children and what watching and stopping them share.
+struct Run<'o> {
+    /// How the launch was asked to run.
+    opts: &'o Options,
+    /// The graph's instance and root.
+    graph: GraphId,
+    /// Publishes what a restarted process continues from.
+    retained: stack_ipc::Publisher<Retained>,
+    /// Reads the graph's topics and stats.
+    monitor: Monitor,
+    /// The processes, in start order.
+    procs: Vec<Proc>,
+    /// When `retained` is published next.
+    next_retained: Instant,
+    /// The graph's scenario epoch, ns on the monotonic clock.
+    epoch_ns: u64,
+    /// When the run started.
+    started: Instant,
 }
 
 /// Runs the graph of `cfg` until the duration passes, a signal arrives or the restart policy
@@ -66,6 +149,54 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         cfg.ipc.root.as_deref(),
     )
     .map_err(|e| format!("{}: {e}", opts.file))?;
+    check_options(&opts)?;
+    let record = record_path(&cfg, &opts);
+    let procs = processes(&cfg, &opts, record.as_deref())?;
+    claim_instance(&graph)?;
+    let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
+        .map_err(|e| e.to_string())?;
+    // The node created the instance's global management segment, world-writable by iceoryx2's
+    // design: the graph runs as one user, so it is made private before any child starts.
+    cleanup::restrict_permissions(&graph);
+    let monitor = Monitor::new(&node, cfg.graph.scenario).map_err(|e| e.to_string())?;
+    // What a restarted process continues from: published from the start, so a process that
+    // waits for it at start-up learns at once whether there is anything to continue.
+    let retained = node.publisher::<Retained>().map_err(|e| e.to_string())?;
+    let next_retained = Instant::now();
+    let epoch_ns = clock::monotonic_ns();
+    let started = Instant::now();
+    let mut run = Run {
+        opts: &opts,
+        graph,
+        retained,
+        monitor,
+        procs,
+        next_retained,
+        epoch_ns,
+        started,
+    };
+    eprintln!(
+        "stack: launching `{}` ({} processes, instance `{}`)",
+        cfg.graph.name,
+        run.procs.len(),
+        run.graph.instance
+    );
+    run.spawn_all()?;
+    let (exit_reason, failed) = run.supervise(secs(cfg.launcher.status_interval_ms * 1e-3));
+    let stop_timeout = secs(cfg.launcher.stop_timeout_ms * 1e-3);
+    let summary = run.stop(stop_timeout, exit_reason, failed, record);
+    run.release(node);
+    summary.print();
+    if let Some(path) = &opts.summary_json {
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        crate::output::write_atomic("--summary-json", path, json.as_bytes())?;
+    }
+    Ok(summary.exit_code())
+}
+
+/// Checks the options that need no graph: the duration's range and that the summary can be
+/// written.
+fn check_options(opts: &Options) -> Result<(), String> {
     if let Some(d) = opts.duration_s
         && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
     {
@@ -77,126 +208,125 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     if let Some(path) = &opts.summary_json {
         crate::output::check_writable("--summary-json", path)?;
     }
-    let mut procs = Vec::new();
-    // The recorder first, so it subscribes before the others publish.
-    let record = opts.record.clone().or_else(|| {
+    Ok(())
+}
+
+/// Where the run is recorded: `--record`, else `[recorder] path` when the recorder is enabled.
+fn record_path(cfg: &Common, opts: &Options) -> Option<PathBuf> {
+    opts.record.clone().or_else(|| {
         cfg.recorder
             .enabled
             .then(|| cfg.recorder.path.clone().map(PathBuf::from))
             .flatten()
-    });
-    if let Some(out) = &record {
-        if cfg.processes.contains_key(stack_config::RECORDER_PROCESS) {
-            return Err(format!(
-                "{}: key `processes.{}`: expected no process of that name with --record (the launcher adds it), found one",
-                opts.file,
-                stack_config::RECORDER_PROCESS
-            ));
-        }
-        crate::output::check_writable("--record", out)?;
-        let spec = ProcessSpec {
-            binary: "stack-recorder".into(),
-            args: vec!["--out".into(), out.display().to_string()],
-            // A restart would overwrite the file: a dead recorder ends the run.
-            restart: RestartPolicy::Never,
-            max_restarts: 0,
-            backoff_ms: 100.0,
-            hang_timeout_ms: 2000.0,
-            startup_timeout_ms: 10_000.0,
-            on_hang: HangPolicy::Wait,
-            realtime: None,
-        };
-        let path = binaries::resolve(&opts.file, stack_config::RECORDER_PROCESS, &spec)?;
-        procs.push(Proc {
-            name: stack_config::RECORDER_PROCESS.into(),
-            liveness: Liveness::of(&spec),
-            spec,
-            path,
-            child: None,
-            restarts: 0,
-            restart_at: None,
-            exits: Vec::new(),
-        });
+    })
+}
+
+/// The processes to run with their executables, in start order: the recorder first when the
+/// run is recorded (so it subscribes before the others publish), then the config's.
+fn processes(cfg: &Common, opts: &Options, record: Option<&Path>) -> Result<Vec<Proc>, String> {
+    let mut procs = Vec::new();
+    if let Some(out) = record {
+        procs.push(recorder(cfg, opts, out)?);
     }
     for (name, spec) in cfg.processes {
         let path = binaries::resolve(&opts.file, name, spec)?;
-        procs.push(Proc {
-            name: name.clone(),
-            spec: spec.clone(),
-            path,
-            child: None,
-            restarts: 0,
-            restart_at: None,
-            exits: Vec::new(),
-            liveness: Liveness::of(spec),
-        });
+        procs.push(Proc::new(name.clone(), spec.clone(), path));
     }
+    Ok(procs)
+}
+
+/// The recorder the launcher adds to record the run to `out`.
+fn recorder(cfg: &Common, opts: &Options, out: &Path) -> Result<Proc, String> {
+    if cfg.processes.contains_key(stack_config::RECORDER_PROCESS) {
+        return Err(format!(
+            "{}: key `processes.{}`: expected no process of that name with --record (the launcher adds it), found one",
+            opts.file,
+            stack_config::RECORDER_PROCESS
+        ));
+    }
+    crate::output::check_writable("--record", out)?;
+    let spec = ProcessSpec {
+        binary: "stack-recorder".into(),
+        args: vec!["--out".into(), out.display().to_string()],
+        // A restart would overwrite the file: a dead recorder ends the run.
+        restart: RestartPolicy::Never,
+        max_restarts: 0,
+        backoff_ms: 100.0,
+        hang_timeout_ms: 2000.0,
+        startup_timeout_ms: 10_000.0,
+        on_hang: HangPolicy::Wait,
+        realtime: None,
+    };
+    let path = binaries::resolve(&opts.file, stack_config::RECORDER_PROCESS, &spec)?;
+    Ok(Proc::new(stack_config::RECORDER_PROCESS.into(), spec, path))
+}
+
+/// Makes the instance this launch's: a private file mode, the root prepared, what a crashed
+/// earlier run left removed; an error when the instance is already running.
+fn claim_instance(graph: &GraphId) -> Result<(), String> {
     // SAFETY: umask(2) only sets the file mode creation mask (children inherit it).
     unsafe { libc::umask(0o077) };
     graph.prepare_root().map_err(|e| e.to_string())?;
-    let alive = clean_up_after_a_crash(&graph);
+    let alive = clean_up_after_a_crash(graph);
     if alive > 0 {
         return Err(format!(
             "graph instance `{}` is already running ({alive} live nodes); stop it or pass --instance",
             graph.instance
         ));
     }
-    let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
-        .map_err(|e| e.to_string())?;
-    // The node created the instance's global management segment, world-writable by iceoryx2's
-    // design: the graph runs as one user, so it is made private before any child starts.
-    cleanup::restrict_permissions(&graph);
-    let mut monitor = Monitor::new(&node, cfg.graph.scenario).map_err(|e| e.to_string())?;
-    // What a restarted process continues from: published from the start, so a process that
-    // waits for it at start-up learns at once whether there is anything to continue.
-    let mut retained = node.publisher::<Retained>().map_err(|e| e.to_string())?;
-    let mut next_retained = Instant::now();
-    let epoch_ns = clock::monotonic_ns();
-    let started = Instant::now();
-    eprintln!(
-        "stack: launching `{}` ({} processes, instance `{}`)",
-        cfg.graph.name,
-        procs.len(),
-        graph.instance
-    );
-    for p in &mut procs {
-        spawn(p, &opts, &graph, epoch_ns)?;
+    Ok(())
+}
+
+impl Run<'_> {
+    /// Starts every process, in order.
+    fn spawn_all(&mut self) -> Result<(), String> {
+        for p in &mut self.procs {
+            spawn(p, self.opts, &self.graph, self.epoch_ns)?;
+        }
+        Ok(())
     }
 
-    let status_every = secs(cfg.launcher.status_interval_ms * 1e-3);
-    let mut next_status = Instant::now() + status_every;
-    let exit_reason;
-    let mut failed = false;
-    'run: loop {
-        std::thread::sleep(Duration::from_millis(5));
-        monitor.poll();
-        if Instant::now() >= next_retained {
-            next_retained += Duration::from_millis(RETAINED_EVERY_MS);
-            publish_retained(&mut retained, &monitor);
+    /// Watches the graph until a signal, the duration or a failure ends the run, printing a
+    /// status line every `status_every`. Returns why it ended and whether the graph failed.
+    fn supervise(&mut self, status_every: Duration) -> (String, bool) {
+        let mut next_status = Instant::now() + status_every;
+        loop {
+            std::thread::sleep(Duration::from_millis(5));
+            self.monitor.poll();
+            if Instant::now() >= self.next_retained {
+                self.next_retained += Duration::from_millis(RETAINED_EVERY_MS);
+                publish_retained(&mut self.retained, &self.monitor);
+            }
+            watch_heartbeats(&mut self.procs, &self.monitor, self.started);
+            if signals::stop_requested() {
+                return ("stopped by signal".into(), false);
+            }
+            if self
+                .opts
+                .duration_s
+                .is_some_and(|d| self.started.elapsed().as_secs_f64() >= d)
+            {
+                return ("duration reached".into(), false);
+            }
+            if let Err(reason) = self.tend_children() {
+                return (reason, true);
+            }
+            if Instant::now() >= next_status {
+                next_status += status_every;
+                status_line(&self.monitor, self.started);
+            }
         }
-        watch_heartbeats(&mut procs, &monitor, started);
-        if signals::stop_requested() {
-            exit_reason = "stopped by signal".into();
-            break;
-        }
-        if opts
-            .duration_s
-            .is_some_and(|d| started.elapsed().as_secs_f64() >= d)
-        {
-            exit_reason = "duration reached".into();
-            break;
-        }
-        for i in 0..procs.len() {
-            let p = &mut procs[i];
+    }
+
+    /// One pass over the processes: restarts those whose backoff is over and books those whose
+    /// child ended. Err: the run must end as failed, and why.
+    fn tend_children(&mut self) -> Result<(), String> {
+        for p in &mut self.procs {
             if let Some(at) = p.restart_at {
                 if Instant::now() >= at {
                     p.restart_at = None;
-                    cleanup::remove_dead_nodes(&graph);
-                    if let Err(e) = spawn(p, &opts, &graph, epoch_ns) {
-                        exit_reason = e;
-                        failed = true;
-                        break 'run;
-                    }
+                    cleanup::remove_dead_nodes(&self.graph);
+                    spawn(p, self.opts, &self.graph, self.epoch_ns)?;
                 }
                 continue;
             }
@@ -206,98 +336,68 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
             let status = match child.try_wait() {
                 Ok(Some(s)) => s,
                 Ok(None) => continue,
-                Err(e) => {
-                    exit_reason = format!("process {}: cannot wait: {e}", p.name);
-                    failed = true;
-                    break 'run;
-                }
+                Err(e) => return Err(format!("process {}: cannot wait: {e}", p.name)),
             };
-            p.child = None;
-            p.liveness.ended();
-            let what = describe(&status);
-            p.exits.push(what.clone());
-            let t = started.elapsed().as_secs_f64();
-            // Its resources (a SIGKILL leaves them) go before anything else starts.
-            let removed = cleanup::remove_dead_nodes(&graph).removed;
+            p.died(status, &self.graph, self.started)?;
+        }
+        Ok(())
+    }
+
+    /// Stops every process (SIGKILL after `stop_timeout`) and gathers the run's summary, with
+    /// the recorder's counts when it was recorded to `record`.
+    fn stop(
+        &mut self,
+        stop_timeout: Duration,
+        exit_reason: String,
+        failed: bool,
+        record: Option<PathBuf>,
+    ) -> Summary {
+        eprintln!("stack: stopping ({exit_reason})");
+        let run_s = self.started.elapsed().as_secs_f64();
+        self.monitor.poll();
+        let at_stop = self.monitor.at_stop();
+        stop_all(&mut self.procs, stop_timeout, &mut self.monitor);
+        self.monitor.poll();
+        let ended = End {
+            run_s,
+            shutdown_s: self.started.elapsed().as_secs_f64() - run_s,
+            exit_reason,
+            epoch_ns: self.epoch_ns,
+            failed,
+            at_stop,
+        };
+        let mut summary = summarize(&self.graph, &self.procs, &self.monitor, ended);
+        let m = &self.monitor;
+        summary.recorder = record.map(|file| crate::summary::RecorderCounts {
+            file: file.display().to_string(),
+            samples: m.total::<RecorderCounters>(|c| c.samples),
+            dropped: m.total::<RecorderCounters>(|c| c.dropped),
+            chunks: m.total::<RecorderCounters>(|c| c.chunks),
+        });
+        summary
+    }
+
+    /// Closes the launcher's ports and `node`, then removes the instance's shared memory if
+    /// nothing of it is alive (a warning otherwise).
+    fn release(self, node: GraphNode) {
+        let Run {
+            graph,
+            retained,
+            monitor,
+            ..
+        } = self;
+        drop(retained);
+        drop(monitor);
+        drop(node);
+        if !cleanup::remove_global_segment_if_idle(&graph)
+            || cleanup::purge_if_idle(&graph).is_none()
+        {
             eprintln!(
-                "stack: [{t:6.1}s] process {} died ({what}); cleaned {removed} dead node(s)",
-                p.name
+                "stack: warning: nodes of instance `{}` are still alive; shared memory left in place",
+                graph.instance
             );
-            let wants_restart = p.spec.restart == RestartPolicy::OnFailure && !status.success();
-            if wants_restart && p.restarts < p.spec.max_restarts {
-                // Doubling, but never beyond a minute.
-                let backoff =
-                    (p.spec.backoff_ms * 1e-3 * 2f64.powi(p.restarts.min(30) as i32)).min(60.0);
-                p.restarts += 1;
-                p.restart_at = Some(Instant::now() + secs(backoff));
-                eprintln!(
-                    "stack: [{t:6.1}s] restarting {} in {:.0} ms (restart {}/{})",
-                    p.name,
-                    backoff * 1e3,
-                    p.restarts,
-                    p.spec.max_restarts
-                );
-            } else {
-                exit_reason = if wants_restart {
-                    format!(
-                        "process {} failed ({what}) after {} restarts",
-                        p.name, p.restarts
-                    )
-                } else {
-                    format!(
-                        "process {} ended ({what}); restart policy {:?}",
-                        p.name, p.spec.restart
-                    )
-                };
-                failed = true;
-                break 'run;
-            }
-        }
-        if Instant::now() >= next_status {
-            next_status += status_every;
-            status_line(&monitor, started);
         }
     }
-    eprintln!("stack: stopping ({exit_reason})");
-    let run_s = started.elapsed().as_secs_f64();
-    monitor.poll();
-    let at_stop = monitor.at_stop();
-    stop_all(
-        &mut procs,
-        secs(cfg.launcher.stop_timeout_ms * 1e-3),
-        &mut monitor,
-    );
-    monitor.poll();
-    let ended = End {
-        run_s,
-        shutdown_s: started.elapsed().as_secs_f64() - run_s,
-        exit_reason,
-        epoch_ns,
-        failed,
-        at_stop,
-    };
-    let mut summary = summarize(&graph, &procs, &monitor, ended);
-    summary.recorder = record.map(|file| crate::summary::RecorderCounts {
-        file: file.display().to_string(),
-        samples: monitor.total::<RecorderCounters>(|c| c.samples),
-        dropped: monitor.total::<RecorderCounters>(|c| c.dropped),
-        chunks: monitor.total::<RecorderCounters>(|c| c.chunks),
-    });
-    drop(retained);
-    drop(monitor);
-    drop(node);
-    if !cleanup::remove_global_segment_if_idle(&graph) || cleanup::purge_if_idle(&graph).is_none() {
-        eprintln!(
-            "stack: warning: nodes of instance `{}` are still alive; shared memory left in place",
-            graph.instance
-        );
-    }
-    summary.print();
-    if let Some(path) = &opts.summary_json {
-        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        crate::output::write_atomic("--summary-json", path, json.as_bytes())?;
-    }
-    Ok(summary.exit_code())
 }
 
 /// A duration of `s` seconds, saturating (config ranges keep it far from the limits).
@@ -471,6 +571,8 @@ struct End {
     at_stop: crate::monitor::AtStop,
 }
 
+/// The summary of a run: the monitor's counts, the processes' restarts, hangs and exits, and
+/// how the run ended.
 fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary {
     let End {
         run_s: duration_s,
@@ -480,6 +582,63 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         failed,
         at_stop,
     } = end;
+    let drivers = driver_links(m);
+    let can_drivers = can_links(m);
+    let degraded = degradations(procs, &at_stop, &drivers);
+    let per = |f: fn(&stack_ipc::ProcessStats) -> u64| by_name(procs, |p| m.sum(&p.name, f));
+    Summary {
+        instance: graph.instance.clone(),
+        duration_s,
+        exit_reason,
+        collisions: m.collisions,
+        min_clearance_m: m.min_clearance.is_finite().then_some(m.min_clearance),
+        restarts: by_name(procs, |p| p.restarts),
+        deadline_misses: per(|s| s.deadline_misses),
+        rejected_samples: per(|s| s.rejected_samples),
+        plans_published: m.plans.total,
+        actuator_samples: m.actuator.total,
+        actuator_rate_hz: at_stop.actuator_samples as f64 / duration_s.max(1e-9),
+        evasions: m.total::<MpcCounters>(|c| c.evasions_started),
+        bmi: bmi_counts(m),
+        dac_mode_ticks: mode_ticks(m),
+        dac_order_counts: order_counts(m),
+        dac_lateness_us: m
+            .newest::<DacCounters>()
+            .map(|s| s.lateness_ns.map(|x| x as f64 * 1e-3)),
+        dac_max_body_us: m
+            .newest::<DacCounters>()
+            .map(|s| s.max_body_ns as f64 * 1e-3),
+        final_state: at_stop.state,
+        stopped_state: m.last_state,
+        shutdown_s,
+        max_y_m: m.y_range.map(|r| r.1),
+        min_y_m: m.y_range.map(|r| r.0),
+        evasion_starts: evasion_starts(m, epoch_ns),
+        guard_stops: m.guard_events,
+        guard_first_s: m.guard_first_ns.map(|t| since_epoch_s(t, epoch_ns)),
+        watchdog_brakes: m.total::<PlantCounters>(|c| c.watchdog_brakes),
+        manoeuvres_restored: m.total::<MpcCounters>(|c| c.restored),
+        plant_resumed: m.total::<PlantCounters>(|c| c.resumed),
+        hangs: by_name(procs, |p| p.liveness.hangs),
+        realtime: realtime_entries(procs, m),
+        failed,
+        degraded,
+        drivers,
+        can_drivers,
+        drive_watchdog_trips: m.total::<PlantCounters>(|c| c.drive_watchdog_trips),
+        unfed_torque_max_ms: unfed_torque_max_ms(m),
+        exits: by_name(procs, |p| p.exits.clone()),
+        recorder: None,
+    }
+}
+
+/// Why the run ended degraded: hangs, the DAC in safe stop or the guard holding at the end,
+/// the plant's watchdog braking at the end, drive faults of `drivers`.
+fn degradations(
+    procs: &[Proc],
+    at_stop: &crate::monitor::AtStop,
+    drivers: &BTreeMap<String, crate::summary::DriverLink>,
+) -> Vec<String> {
     let mut degraded = Vec::new();
     for p in procs {
         if p.liveness.hangs > 0 {
@@ -494,16 +653,7 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
     if at_stop.watchdog_braking {
         degraded.push("the plant's watchdog was braking at the end".into());
     }
-    let per = |f: &dyn Fn(&stack_ipc::ProcessStats) -> u64| -> BTreeMap<String, u64> {
-        procs
-            .iter()
-            .map(|p| (p.name.clone(), m.sum(&p.name, f)))
-            .collect()
-    };
-    let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
-    let drivers = driver_links(m);
-    let can_drivers = can_links(m);
-    for (name, d) in &drivers {
+    for (name, d) in drivers {
         if d.faults > 0 {
             degraded.push(format!(
                 "driver {name} latched a drive fault (code 0x{:x})",
@@ -511,93 +661,86 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
             ));
         }
     }
-    Summary {
-        instance: graph.instance.clone(),
-        duration_s,
-        exit_reason,
-        collisions: m.collisions,
-        min_clearance_m: m.min_clearance.is_finite().then_some(m.min_clearance),
-        restarts: procs.iter().map(|p| (p.name.clone(), p.restarts)).collect(),
-        deadline_misses: per(&|s| s.deadline_misses),
-        rejected_samples: per(&|s| s.rejected_samples),
-        plans_published: m.plans.total,
-        actuator_samples: m.actuator.total,
-        actuator_rate_hz: at_stop.actuator_samples as f64 / duration_s.max(1e-9),
-        evasions: m.total::<MpcCounters>(|c| c.evasions_started),
-        bmi: BmiCounts {
-            commands: m.total::<ClassifierCounters>(|c| c.commands),
-            evasions: m.total::<ClassifierCounters>(|c| c.evasions),
-            no_signal: m.total::<ClassifierCounters>(|c| c.no_signal),
-        },
-        dac_mode_ticks: ModeTicks {
-            normal: dac(|c| c.normal_ticks),
-            plan_tail: dac(|c| c.plan_tail_ticks),
-            safe_stop: dac(|c| c.safe_stop_ticks),
-            guard: dac(|c| c.guard_ticks),
-        },
-        dac_order_counts: OrderCounts {
-            m0: dac(|c| c.order_m0),
-            m1: dac(|c| c.order_m1),
-            m2: dac(|c| c.order_m2),
-        },
-        dac_lateness_us: m
-            .newest::<DacCounters>()
-            .map(|s| s.lateness_ns.map(|x| x as f64 * 1e-3)),
-        dac_max_body_us: m
-            .newest::<DacCounters>()
-            .map(|s| s.max_body_ns as f64 * 1e-3),
-        final_state: at_stop.state,
-        stopped_state: m.last_state,
-        shutdown_s,
-        max_y_m: m.y_range.map(|r| r.1),
-        min_y_m: m.y_range.map(|r| r.0),
-        evasion_starts: m
-            .evasion_starts
-            .iter()
-            .map(|&(t, side)| crate::summary::EvasionStart {
-                t_s: (t as i128 - epoch_ns as i128) as f64 * 1e-9,
-                side,
-            })
-            .collect(),
-        guard_stops: m.guard_events,
-        guard_first_s: m
-            .guard_first_ns
-            .map(|t| (t as i128 - epoch_ns as i128) as f64 * 1e-9),
-        watchdog_brakes: m.total::<PlantCounters>(|c| c.watchdog_brakes),
-        manoeuvres_restored: m.total::<MpcCounters>(|c| c.restored),
-        plant_resumed: m.total::<PlantCounters>(|c| c.resumed),
-        hangs: procs
-            .iter()
-            .map(|p| (p.name.clone(), p.liveness.hangs))
-            .collect(),
-        realtime: procs
-            .iter()
-            .filter_map(|p| {
-                let s = m.newest_of(&p.name)?;
-                Some((
-                    p.name.clone(),
-                    crate::summary::RealtimeEntry::of(&s.realtime)?,
-                ))
-            })
-            .collect(),
-        failed,
-        degraded,
-        drivers,
-        can_drivers,
-        drive_watchdog_trips: m.total::<PlantCounters>(|c| c.drive_watchdog_trips),
-        unfed_torque_max_ms: m
-            .stats
-            .values()
-            .filter_map(|s| s.counters::<PlantCounters>())
-            .map(|c| c.unfed_torque_max_ms)
-            .max()
-            .unwrap_or(0),
-        exits: procs
-            .iter()
-            .map(|p| (p.name.clone(), p.exits.clone()))
-            .collect(),
-        recorder: None,
+    degraded
+}
+
+/// `f` of every process, by process name.
+fn by_name<T>(procs: &[Proc], f: impl Fn(&Proc) -> T) -> BTreeMap<String, T> {
+    procs.iter().map(|p| (p.name.clone(), f(p))).collect()
+}
+
+/// Monotonic time `t_ns` as scenario time after `epoch_ns`, s.
+fn since_epoch_s(t_ns: u64, epoch_ns: u64) -> f64 {
+    (t_ns as i128 - epoch_ns as i128) as f64 * 1e-9
+}
+
+/// What the BMI source published, over all its runs.
+fn bmi_counts(m: &Monitor) -> BmiCounts {
+    BmiCounts {
+        commands: m.total::<ClassifierCounters>(|c| c.commands),
+        evasions: m.total::<ClassifierCounters>(|c| c.evasions),
+        no_signal: m.total::<ClassifierCounters>(|c| c.no_signal),
     }
+}
+
+/// The DAC's ticks per mode, over all its runs.
+fn mode_ticks(m: &Monitor) -> ModeTicks {
+    let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
+    ModeTicks {
+        normal: dac(|c| c.normal_ticks),
+        plan_tail: dac(|c| c.plan_tail_ticks),
+        safe_stop: dac(|c| c.safe_stop_ticks),
+        guard: dac(|c| c.guard_ticks),
+    }
+}
+
+/// The DAC's intervals per chosen spline order, over all its runs.
+fn order_counts(m: &Monitor) -> OrderCounts {
+    let dac = |f: fn(&DacCounters) -> u64| m.total::<DacCounters>(f);
+    OrderCounts {
+        m0: dac(|c| c.order_m0),
+        m1: dac(|c| c.order_m1),
+        m2: dac(|c| c.order_m2),
+    }
+}
+
+/// The evasions the mpc started, in scenario time.
+fn evasion_starts(m: &Monitor, epoch_ns: u64) -> Vec<crate::summary::EvasionStart> {
+    m.evasion_starts
+        .iter()
+        .map(|&(t, side)| crate::summary::EvasionStart {
+            t_s: since_epoch_s(t, epoch_ns),
+            side,
+        })
+        .collect()
+}
+
+/// What each process's loop thread got of its real-time settings (newest run), for those that
+/// reported it.
+fn realtime_entries(
+    procs: &[Proc],
+    m: &Monitor,
+) -> BTreeMap<String, crate::summary::RealtimeEntry> {
+    procs
+        .iter()
+        .filter_map(|p| {
+            let s = m.newest_of(&p.name)?;
+            Some((
+                p.name.clone(),
+                crate::summary::RealtimeEntry::of(&s.realtime)?,
+            ))
+        })
+        .collect()
+}
+
+/// Simulated drives: the longest a torque stayed on unfed over every plant run, ms.
+fn unfed_torque_max_ms(m: &Monitor) -> u64 {
+    m.stats
+        .values()
+        .filter_map(|s| s.counters::<PlantCounters>())
+        .map(|c| c.unfed_torque_max_ms)
+        .max()
+        .unwrap_or(0)
 }
 
 /// Folds the counters of role `C` of every process into one `T` per process name (summed over
