@@ -20,6 +20,7 @@ use serde::Serialize;
 use stack_config::{RestartPolicy, WheelchairConfig};
 use stack_ipc::fault::{Corruption, ENV, Injection};
 use stack_ipc::{ActuatorCommand, BmiCommand, EegChunk, GraphId, GraphNode, MpcPlan, PlantState};
+use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -290,71 +291,38 @@ impl Drop for Reaped {
     }
 }
 
+/// One fault run: what its steps share.
+struct FaultRun<'a> {
+    /// The graph's config.
+    cfg: &'a WheelchairConfig,
+    /// The fault to inject.
+    plan: &'a Plan,
+    /// How to run the graph.
+    opts: &'a RunOptions,
+    /// The run's instance and root.
+    graph: GraphId,
+    /// Where the child launcher writes its summary.
+    summary_path: PathBuf,
+}
+
 /// Runs the graph once with `plan`'s fault and judges it.
 pub fn run_one(cfg: &WheelchairConfig, plan: &Plan, opts: &RunOptions) -> Result<Outcome, String> {
     check_plan(cfg, plan)?;
-    let graph = GraphId::new(&opts.instance, &opts.root).map_err(|e| e.to_string())?;
-    let summary_path = PathBuf::from(format!("{}.summary.json", opts.log.display()));
-    let _ = std::fs::remove_file(&summary_path);
-    let log = std::fs::File::create(&opts.log)
-        .map_err(|e| format!("{}: cannot write the log: {e}", opts.log.display()))?;
-    let exe = std::env::current_exe().map_err(|e| format!("the stack binary: {e}"))?;
-    let mut cmd = Command::new(exe);
-    cmd.arg("launch");
-    if let Some(p) = &opts.config_path {
-        cmd.arg(p);
-    }
-    cmd.args(["--duration", &opts.duration_s.to_string()])
-        .arg("--summary-json")
-        .arg(&summary_path)
-        .args(["--instance", &opts.instance, "--ipc-root", &opts.root])
-        .stdin(Stdio::null())
-        .stdout(log.try_clone().map_err(|e| e.to_string())?)
-        .stderr(log)
-        .env_remove(ENV);
-    if let FaultKind::Corrupt(c) = plan.fault {
-        let i = Injection {
-            process: plan.process.clone(),
-            corruption: c,
-            at_s: plan.at_s,
-            for_s: plan.for_s,
-        };
-        cmd.env(ENV, i.to_env());
-    }
-    // If this tool dies, the graph it launched stops too (cleanly: the plant brakes).
-    // SAFETY: prctl(2) in the child before exec, async-signal-safe.
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        })
+    let run = FaultRun {
+        cfg,
+        plan,
+        opts,
+        graph: GraphId::new(&opts.instance, &opts.root).map_err(|e| e.to_string())?,
+        summary_path: PathBuf::from(format!("{}.summary.json", opts.log.display())),
     };
+    let _ = std::fs::remove_file(&run.summary_path);
+    let mut cmd = run.launch_command()?;
     let mut launcher = Reaped(cmd.spawn().map_err(|e| format!("stack launch: {e}"))?);
     let launcher = &mut launcher.0;
     let launcher_pid = launcher.id() as i32;
-    let names: Vec<String> = cfg.processes.keys().cloned().collect();
-    let started = wait_until(Instant::now() + Duration::from_secs(60), || {
-        let c = procs::children(launcher_pid);
-        names.iter().all(|n| c.contains_key(n))
-    });
-    let Some(epoch_ns) = procs::children(launcher_pid)
-        .values()
-        .find_map(|c| c.epoch_ns)
-        .filter(|_| started)
-    else {
-        return Err(format!(
-            "instance {}: the graph did not start within 60 s (see {})",
-            opts.instance,
-            opts.log.display()
-        ));
-    };
-    let observer = Observer::start(&graph, epoch_ns, cfg.plant.watchdog_ms);
-    let observer = match observer {
-        Ok(o) => o,
-        Err(e) => {
-            return Err(format!("instance {}: {e}", opts.instance));
-        }
-    };
+    let epoch_ns = run.wait_for_start(launcher_pid)?;
+    let observer = Observer::start(&run.graph, epoch_ns, cfg.plant.watchdog_ms)
+        .map_err(|e| format!("instance {}: {e}", opts.instance))?;
     sleep_until_scenario(epoch_ns, plan.at_s);
     let mut ending = Ending::default();
     let applied_s = Some(scenario_s(epoch_ns));
@@ -366,83 +334,20 @@ pub fn run_one(cfg: &WheelchairConfig, plan: &Plan, opts: &RunOptions) -> Result
             .map(|c| c.pid)
     };
     let before_kill = procs::children(launcher_pid);
-    match (plan.fault, victim) {
-        (FaultKind::Kill, Some(pid)) => procs::signal(pid, libc::SIGKILL)?,
-        (FaultKind::Stop(ms), Some(pid)) => {
-            procs::signal(pid, libc::SIGSTOP)?;
-            std::thread::sleep(Duration::from_millis(ms));
-            // The launcher may have killed it as hung meanwhile (policy `on_hang = restart`).
-            let _ = procs::signal(pid, libc::SIGCONT);
-        }
-        (FaultKind::Rogue, _) => {
-            let (what, accepted) = rogue(cfg, &graph, &plan.process, plan.for_s);
-            ending.rogue = Some(what);
-            ending.rogue_accepted = accepted;
-        }
-        (FaultKind::Corrupt(_), _) => {}
-        (_, None) => {
-            let _ = observer.finish();
-            return Err(format!(
-                "{} was not running at {} s",
-                plan.process, plan.at_s
-            ));
-        }
+    if victim.is_none() && matches!(plan.fault, FaultKind::Kill | FaultKind::Stop(_)) {
+        let _ = observer.finish();
+        return Err(format!(
+            "{} was not running at {} s",
+            plan.process, plan.at_s
+        ));
     }
-    let observed;
-    if plan.process == LAUNCHER && plan.fault == FaultKind::Kill {
-        let _ = launcher.wait();
-        ending.exit_code = None;
-        let pids: Vec<(String, i32)> = before_kill
-            .values()
-            .map(|c| (c.name.clone(), c.pid))
-            .collect();
-        wait_until(Instant::now() + Duration::from_secs(10), || {
-            pids.iter().all(|(_, p)| !procs::alive(*p))
-        });
-        for (name, pid) in &pids {
-            if procs::alive(*pid) {
-                ending.orphans.push(name.clone());
-                let _ = procs::signal(*pid, libc::SIGKILL);
-            }
-        }
-        observed = observer.finish()?;
-        // What the next launch of this instance does first.
-        supervisor::clean_up_after_a_crash(&graph);
-        ending.leftovers = stack_ipc::cleanup::leftover_files(&graph);
+    run.inject(victim, &mut ending)?;
+    let observed = if plan.process == LAUNCHER && plan.fault == FaultKind::Kill {
+        run.after_killed_launcher(launcher, &before_kill, observer, &mut ending)?
     } else {
-        // The observer leaves before the launcher's own clean-up, which needs the graph idle.
-        let early = !wait_until_scenario_or_exit(launcher, epoch_ns, opts.duration_s - 0.3);
-        observed = observer.finish()?;
-        if early {
-            // The launcher ended (a failed graph) while the observer was still attached, so its
-            // final clean-up had to leave the shared segment: what remains is this tool's doing,
-            // and the clean-up the next launch does removes it.
-            let _ = launcher.wait();
-            supervisor::clean_up_after_a_crash(&graph);
-        }
-        let deadline = Instant::now() + Duration::from_secs_f64(opts.duration_s + 120.0);
-        let status = loop {
-            match launcher.try_wait() {
-                Ok(Some(s)) => break Some(s),
-                Ok(None) if Instant::now() < deadline => {
-                    std::thread::sleep(Duration::from_millis(50))
-                }
-                _ => break None,
-            }
-        };
-        let Some(status) = status else {
-            return Err(format!(
-                "instance {}: the launcher did not end within 120 s after the run",
-                opts.instance
-            ));
-        };
-        ending.exit_code = status.code();
-        ending.summary = std::fs::read_to_string(&summary_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        ending.leftovers = stack_ipc::cleanup::leftover_files(&graph);
-    }
-    let _ = std::fs::remove_file(&summary_path);
+        run.after_run(launcher, epoch_ns, observer, &mut ending)?
+    };
+    let _ = std::fs::remove_file(&run.summary_path);
     let verdict = verdict::judge(plan, &policy(cfg, &plan.process), &ending, &observed);
     Ok(Outcome {
         fault: plan.fault.name(),
@@ -454,6 +359,171 @@ pub fn run_one(cfg: &WheelchairConfig, plan: &Plan, opts: &RunOptions) -> Result
         verdict,
         log: opts.log.clone(),
     })
+}
+
+impl FaultRun<'_> {
+    /// The child `stack launch` of the run: its output to the log, its summary to
+    /// `summary_path`, a corruption armed through the environment, stopped when this tool dies.
+    fn launch_command(&self) -> Result<Command, String> {
+        let (plan, opts) = (self.plan, self.opts);
+        let log = std::fs::File::create(&opts.log)
+            .map_err(|e| format!("{}: cannot write the log: {e}", opts.log.display()))?;
+        let exe = std::env::current_exe().map_err(|e| format!("the stack binary: {e}"))?;
+        let mut cmd = Command::new(exe);
+        cmd.arg("launch");
+        if let Some(p) = &opts.config_path {
+            cmd.arg(p);
+        }
+        cmd.args(["--duration", &opts.duration_s.to_string()])
+            .arg("--summary-json")
+            .arg(&self.summary_path)
+            .args(["--instance", &opts.instance, "--ipc-root", &opts.root])
+            .stdin(Stdio::null())
+            .stdout(log.try_clone().map_err(|e| e.to_string())?)
+            .stderr(log)
+            .env_remove(ENV);
+        if let FaultKind::Corrupt(c) = plan.fault {
+            let i = Injection {
+                process: plan.process.clone(),
+                corruption: c,
+                at_s: plan.at_s,
+                for_s: plan.for_s,
+            };
+            cmd.env(ENV, i.to_env());
+        }
+        // If this tool dies, the graph it launched stops too (cleanly: the plant brakes).
+        // SAFETY: prctl(2) in the child before exec, async-signal-safe.
+        unsafe {
+            cmd.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            })
+        };
+        Ok(cmd)
+    }
+
+    /// Waits up to 60 s for every process of the config to run under the launcher; returns the
+    /// graph's epoch, ns.
+    fn wait_for_start(&self, launcher_pid: i32) -> Result<u64, String> {
+        let names: Vec<String> = self.cfg.processes.keys().cloned().collect();
+        let started = wait_until(Instant::now() + Duration::from_secs(60), || {
+            let c = procs::children(launcher_pid);
+            names.iter().all(|n| c.contains_key(n))
+        });
+        procs::children(launcher_pid)
+            .values()
+            .find_map(|c| c.epoch_ns)
+            .filter(|_| started)
+            .ok_or_else(|| {
+                format!(
+                    "instance {}: the graph did not start within 60 s (see {})",
+                    self.opts.instance,
+                    self.opts.log.display()
+                )
+            })
+    }
+
+    /// Applies the fault to `victim` (a signal fault needs one); a rogue publisher's attempt
+    /// goes into `ending`. A corruption was armed at the launch and needs nothing here.
+    fn inject(&self, victim: Option<i32>, ending: &mut Ending) -> Result<(), String> {
+        match (self.plan.fault, victim) {
+            (FaultKind::Kill, Some(pid)) => procs::signal(pid, libc::SIGKILL)?,
+            (FaultKind::Stop(ms), Some(pid)) => {
+                procs::signal(pid, libc::SIGSTOP)?;
+                std::thread::sleep(Duration::from_millis(ms));
+                // The launcher may have killed it as hung meanwhile (policy `on_hang = restart`).
+                let _ = procs::signal(pid, libc::SIGCONT);
+            }
+            (FaultKind::Rogue, _) => {
+                let (what, accepted) =
+                    rogue(self.cfg, &self.graph, &self.plan.process, self.plan.for_s);
+                ending.rogue = Some(what);
+                ending.rogue_accepted = accepted;
+            }
+            // A signal fault without a victim was refused before.
+            (FaultKind::Corrupt(_), _) | (_, None) => {}
+        }
+        Ok(())
+    }
+
+    /// After the launcher was killed: waits up to 10 s for the children it had (`before`) to die,
+    /// kills and books those that outlive it, does the next launch's clean-up and books what is
+    /// left. Returns what the observer saw.
+    fn after_killed_launcher(
+        &self,
+        launcher: &mut std::process::Child,
+        before: &BTreeMap<String, procs::Child>,
+        observer: Observer,
+        ending: &mut Ending,
+    ) -> Result<Observed, String> {
+        let _ = launcher.wait();
+        ending.exit_code = None;
+        let pids: Vec<(String, i32)> = before.values().map(|c| (c.name.clone(), c.pid)).collect();
+        wait_until(Instant::now() + Duration::from_secs(10), || {
+            pids.iter().all(|(_, p)| !procs::alive(*p))
+        });
+        for (name, pid) in &pids {
+            if procs::alive(*pid) {
+                ending.orphans.push(name.clone());
+                let _ = procs::signal(*pid, libc::SIGKILL);
+            }
+        }
+        let observed = observer.finish()?;
+        // What the next launch of this instance does first.
+        supervisor::clean_up_after_a_crash(&self.graph);
+        ending.leftovers = stack_ipc::cleanup::leftover_files(&self.graph);
+        Ok(observed)
+    }
+
+    /// After any other fault: lets the run go to its end, detaches the observer, waits for the
+    /// launcher and books its exit code, summary and leftovers. Returns what the observer saw.
+    fn after_run(
+        &self,
+        launcher: &mut std::process::Child,
+        epoch_ns: u64,
+        observer: Observer,
+        ending: &mut Ending,
+    ) -> Result<Observed, String> {
+        // The observer leaves before the launcher's own clean-up, which needs the graph idle.
+        let early = !wait_until_scenario_or_exit(launcher, epoch_ns, self.opts.duration_s - 0.3);
+        let observed = observer.finish()?;
+        if early {
+            // The launcher ended (a failed graph) while the observer was still attached, so its
+            // final clean-up had to leave the shared segment: what remains is this tool's doing,
+            // and the clean-up the next launch does removes it.
+            let _ = launcher.wait();
+            supervisor::clean_up_after_a_crash(&self.graph);
+        }
+        let status = self.wait_for_launcher(launcher)?;
+        ending.exit_code = status.code();
+        ending.summary = std::fs::read_to_string(&self.summary_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        ending.leftovers = stack_ipc::cleanup::leftover_files(&self.graph);
+        Ok(observed)
+    }
+
+    /// Waits for the launcher to end, at most 120 s past the run's duration.
+    fn wait_for_launcher(
+        &self,
+        launcher: &mut std::process::Child,
+    ) -> Result<std::process::ExitStatus, String> {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.opts.duration_s + 120.0);
+        loop {
+            match launcher.try_wait() {
+                Ok(Some(s)) => return Ok(s),
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(50))
+                }
+                _ => {
+                    return Err(format!(
+                        "instance {}: the launcher did not end within 120 s after the run",
+                        self.opts.instance
+                    ));
+                }
+            }
+        }
+    }
 }
 
 /// Prints one outcome (the single-run command).
