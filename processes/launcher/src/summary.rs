@@ -257,6 +257,23 @@ impl Summary {
 
     /// The human-readable block printed at the end of a run.
     pub fn print(&self) {
+        self.print_run();
+        self.print_final_state();
+        self.print_drivers();
+        self.print_processes();
+        if let Some(r) = &self.recorder {
+            println!(
+                "recorder        {}: {} samples, {} dropped, {} chunks",
+                r.file, r.samples, r.dropped, r.chunks
+            );
+        }
+        if !self.degraded.is_empty() {
+            println!("degraded        {}", self.degraded.join("; "));
+        }
+    }
+
+    /// The block's head: the run, its safety counts, the plans and what the DAC did.
+    fn print_run(&self) {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
         println!("== stack summary ({}) ==", self.instance);
         println!(
@@ -302,6 +319,10 @@ impl Summary {
                 self.dac_max_body_us.unwrap_or(0.0)
             );
         }
+    }
+
+    /// The last plant state's line.
+    fn print_final_state(&self) {
         match &self.final_state {
             Some(FinalState::Wheelchair(s)) => println!(
                 "final state     v {:.2} m/s, omega {:.2} rad/s, x {:.2} m, y {:.2} m, theta {:.2} rad",
@@ -313,6 +334,10 @@ impl Summary {
             ),
             None => println!("final state     -"),
         }
+    }
+
+    /// A line per drive driver (serial, then CANopen) and the drive watchdog's line.
+    fn print_drivers(&self) {
         for (name, d) in &self.drivers {
             println!(
                 "driver {name:<12} {:.0} Hz at {} baud: out {} lines / {} bytes, in {} lines / {} bytes; \
@@ -355,6 +380,11 @@ impl Summary {
                 self.drive_watchdog_trips, self.unfed_torque_max_ms
             );
         }
+    }
+
+    /// A line per process (restarts, hangs, deadline misses, rejections, exits), then one per
+    /// process's real-time settings.
+    fn print_processes(&self) {
         for (name, r) in &self.restarts {
             println!(
                 "process {name:<11} restarts {r}, hangs {}, deadline misses {}, rejected {}, exits [{}]",
@@ -384,15 +414,6 @@ impl Summary {
                     format!("; refused: {}", r.refused.join(", "))
                 }
             );
-        }
-        if let Some(r) = &self.recorder {
-            println!(
-                "recorder        {}: {} samples, {} dropped, {} chunks",
-                r.file, r.samples, r.dropped, r.chunks
-            );
-        }
-        if !self.degraded.is_empty() {
-            println!("degraded        {}", self.degraded.join("; "));
         }
     }
 }
