@@ -7,7 +7,7 @@
 //! process binary, and the graph's instance and iceoryx2 root as its environment.
 
 use crate::binaries;
-use stack_config::AnyConfig;
+use stack_config::{AnyConfig, Common};
 use std::path::{Path, PathBuf};
 
 /// What `deploy` wrote.
@@ -34,6 +34,26 @@ fn unit_safe(what: &str, s: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// What the unit names, resolved to absolute paths and checked for systemd.
+struct Deployment<'a> {
+    /// The config's common sections.
+    common: Common<'a>,
+    /// The graph instance.
+    instance: String,
+    /// The iceoryx2 root.
+    root: String,
+    /// The config file.
+    config_abs: PathBuf,
+    /// The `stack` binary.
+    stack: PathBuf,
+    /// The working directory of the service.
+    workdir: PathBuf,
+    /// Every process's binary, by process name.
+    bins: Vec<(String, PathBuf)>,
+    /// The directory the unit goes into.
+    dir_abs: PathBuf,
+}
+
 /// Writes `stack-<instance>.service` and `README.md` into `dir` (created if missing).
 pub fn systemd(
     cfg: &AnyConfig,
@@ -41,129 +61,184 @@ pub fn systemd(
     dir: &Path,
     instance: Option<&str>,
 ) -> Result<Written, String> {
-    let file = config.display().to_string();
-    let common = cfg.common();
-    let instance = instance.unwrap_or(&common.ipc.instance).to_string();
-    let root = common
-        .ipc
-        .root
-        .clone()
-        .unwrap_or_else(|| format!("/run/stack-{instance}/"));
-    // The same checks a launch makes (instance characters, root absolute).
-    stack_ipc::GraphId::new(&instance, &root).map_err(|e| format!("{file}: {e}"))?;
-    let config_abs = absolute(config, "CONFIG")?;
-    let stack = absolute(
-        &std::env::current_exe().map_err(|e| format!("cannot find the stack binary: {e}"))?,
-        "the stack binary",
-    )?;
-    let workdir = absolute(Path::new("."), "the working directory")?;
-    let mut bins = Vec::new();
-    for (name, spec) in common.processes {
-        let b = absolute(&binaries::resolve(&file, name, spec)?, "a process binary")?;
-        bins.push((name.clone(), b));
-    }
-    for (what, p) in [
-        ("CONFIG", &config_abs),
-        ("the stack binary", &stack),
-        ("the working directory", &workdir),
-    ] {
-        unit_safe(what, &p.display().to_string())?;
-    }
-    for (name, b) in &bins {
-        unit_safe(
-            &format!("processes.{name}.binary"),
-            &b.display().to_string(),
-        )?;
-    }
-    unit_safe("ipc.root", &root)?;
-    let dir_abs = absolute(dir_or_create(dir)?, "--systemd")?;
-    unit_safe("--systemd", &dir_abs.display().to_string())?;
-    let max_prio = common
-        .processes
-        .values()
-        .filter_map(|p| p.realtime.as_ref())
-        .map(|r| r.priority)
-        .max()
-        .unwrap_or(0);
-    let mut path_dirs: Vec<String> = Vec::new();
-    for d in std::iter::once(&stack)
-        .chain(bins.iter().map(|(_, b)| b))
-        .filter_map(|p| p.parent())
-    {
-        let d = d.display().to_string();
-        if !path_dirs.contains(&d) {
-            path_dirs.push(d);
-        }
-    }
-    path_dirs.extend(["/usr/local/bin", "/usr/bin", "/bin"].map(String::from));
-    let unit_name = format!("stack-{instance}.service");
-    let run_dir = root
-        .trim_end_matches('/')
-        .strip_prefix("/run/")
-        .map(str::to_string);
-
-    let mut u = String::new();
-    u += &format!(
-        "# Written by `stack deploy` from {}; edit the config and deploy again.\n",
-        config_abs.display()
-    );
-    u += "# Process binaries, resolved now (the launcher finds them the same way through PATH):\n";
-    for (name, b) in &bins {
-        u += &format!("#   {name} = {}\n", b.display());
-    }
-    if let Some(d) = common.graph.duration_s {
-        u += &format!(
-            "# graph.duration_s = {d}: the service ends (exit 0, not restarted) after {d} s;\n# remove it from the config for a graph that runs until stopped.\n"
-        );
-    }
-    u += "# No CPUSchedulingPolicy: every process applies its own [processes.NAME.realtime] to its\n";
-    u += "# loop thread; the launcher and the other processes stay SCHED_OTHER (children would\n";
-    u += "# inherit the launcher's policy).\n\n";
-    u += "[Unit]\n";
-    u += &format!(
-        "Description=stack control graph {} (instance {instance})\n",
-        common.graph.name.replace(['%', '\n'], " ")
-    );
-    u += &format!("Documentation=file://{}/README.md\n", dir_abs.display());
-    u += "After=local-fs.target\n";
-    u += "StartLimitIntervalSec=60\nStartLimitBurst=5\n\n";
-    u += "[Service]\n";
-    u += "Type=exec\n";
-    u += &format!("Environment=STACK_INSTANCE={instance}\n");
-    u += &format!("Environment=STACK_IPC_ROOT={root}\n");
-    u += &format!("Environment=PATH={}\n", path_dirs.join(":"));
-    if let Some(rd) = &run_dir {
-        // systemd creates the root (0700) before the start and removes it after the stop.
-        u += &format!("RuntimeDirectory={rd}\nRuntimeDirectoryMode=0700\n");
-    }
-    u += &format!("WorkingDirectory={}\n", workdir.display());
-    u += "UMask=0077\n";
-    u += &format!(
-        "ExecStartPre={} check {}\n",
-        stack.display(),
-        config_abs.display()
-    );
-    u += &format!(
-        "ExecStart={} launch {} --instance ${{STACK_INSTANCE}} --ipc-root ${{STACK_IPC_ROOT}}\n",
-        stack.display(),
-        config_abs.display()
-    );
-    u += "KillMode=mixed\nKillSignal=SIGTERM\nTimeoutStopSec=15\n";
-    u += "Restart=on-failure\nRestartSec=2\n";
-    u += "# Exit 2 is bad input (config, arguments, a required real-time setting refused).\n";
-    u += "RestartPreventExitStatus=2\n";
-    u += &format!("LimitRTPRIO={max_prio}\nLimitMEMLOCK=infinity\n\n");
-    u += "[Install]\nWantedBy=multi-user.target\n";
-
+    let d = Deployment::resolve(cfg.common(), config, dir, instance)?;
+    let unit_name = format!("stack-{}.service", d.instance);
     let unit = dir.join(&unit_name);
-    std::fs::write(&unit, u).map_err(|e| format!("{}: cannot write: {e}", unit.display()))?;
+    std::fs::write(&unit, d.unit_text())
+        .map_err(|e| format!("{}: cannot write: {e}", unit.display()))?;
     let readme = dir.join("README.md");
     std::fs::write(
         &readme,
-        readme_text(&unit_name, &instance, &root, &config_abs),
+        readme_text(&unit_name, &d.instance, &d.root, &d.config_abs),
     )
     .map_err(|e| format!("{}: cannot write: {e}", readme.display()))?;
     Ok(Written { unit, readme })
+}
+
+impl<'a> Deployment<'a> {
+    /// Resolves the instance, root and paths of the unit and checks that systemd can take them;
+    /// creates `dir` once everything else checked out.
+    fn resolve(
+        common: Common<'a>,
+        config: &Path,
+        dir: &Path,
+        instance: Option<&str>,
+    ) -> Result<Self, String> {
+        let file = config.display().to_string();
+        let instance = instance.unwrap_or(&common.ipc.instance).to_string();
+        let root = common
+            .ipc
+            .root
+            .clone()
+            .unwrap_or_else(|| format!("/run/stack-{instance}/"));
+        // The same checks a launch makes (instance characters, root absolute).
+        stack_ipc::GraphId::new(&instance, &root).map_err(|e| format!("{file}: {e}"))?;
+        let config_abs = absolute(config, "CONFIG")?;
+        let stack = absolute(
+            &std::env::current_exe().map_err(|e| format!("cannot find the stack binary: {e}"))?,
+            "the stack binary",
+        )?;
+        let workdir = absolute(Path::new("."), "the working directory")?;
+        let mut bins = Vec::new();
+        for (name, spec) in common.processes {
+            let b = absolute(&binaries::resolve(&file, name, spec)?, "a process binary")?;
+            bins.push((name.clone(), b));
+        }
+        for (what, p) in [
+            ("CONFIG", &config_abs),
+            ("the stack binary", &stack),
+            ("the working directory", &workdir),
+        ] {
+            unit_safe(what, &p.display().to_string())?;
+        }
+        for (name, b) in &bins {
+            unit_safe(
+                &format!("processes.{name}.binary"),
+                &b.display().to_string(),
+            )?;
+        }
+        unit_safe("ipc.root", &root)?;
+        let dir_abs = absolute(dir_or_create(dir)?, "--systemd")?;
+        unit_safe("--systemd", &dir_abs.display().to_string())?;
+        Ok(Self {
+            common,
+            instance,
+            root,
+            config_abs,
+            stack,
+            workdir,
+            bins,
+            dir_abs,
+        })
+    }
+
+    /// The highest real-time priority of the config's processes (0: none).
+    fn max_priority(&self) -> u32 {
+        self.common
+            .processes
+            .values()
+            .filter_map(|p| p.realtime.as_ref())
+            .map(|r| r.priority)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The service's PATH: the directories of `stack` and of the process binaries, then the
+    /// system's.
+    fn path_dirs(&self) -> Vec<String> {
+        let mut path_dirs: Vec<String> = Vec::new();
+        for d in std::iter::once(&self.stack)
+            .chain(self.bins.iter().map(|(_, b)| b))
+            .filter_map(|p| p.parent())
+        {
+            let d = d.display().to_string();
+            if !path_dirs.contains(&d) {
+                path_dirs.push(d);
+            }
+        }
+        path_dirs.extend(["/usr/local/bin", "/usr/bin", "/bin"].map(String::from));
+        path_dirs
+    }
+
+    /// The unit file's text.
+    fn unit_text(&self) -> String {
+        self.unit_comments() + &self.unit_sections()
+    }
+
+    /// The comments that open the unit: where it came from, the binaries, the run length and
+    /// why there is no scheduling policy.
+    fn unit_comments(&self) -> String {
+        let mut u = String::new();
+        u += &format!(
+            "# Written by `stack deploy` from {}; edit the config and deploy again.\n",
+            self.config_abs.display()
+        );
+        u += "# Process binaries, resolved now (the launcher finds them the same way through PATH):\n";
+        for (name, b) in &self.bins {
+            u += &format!("#   {name} = {}\n", b.display());
+        }
+        if let Some(d) = self.common.graph.duration_s {
+            u += &format!(
+                "# graph.duration_s = {d}: the service ends (exit 0, not restarted) after {d} s;\n# remove it from the config for a graph that runs until stopped.\n"
+            );
+        }
+        u += "# No CPUSchedulingPolicy: every process applies its own [processes.NAME.realtime] to its\n";
+        u += "# loop thread; the launcher and the other processes stay SCHED_OTHER (children would\n";
+        u += "# inherit the launcher's policy).\n\n";
+        u
+    }
+
+    /// The `[Unit]`, `[Service]` and `[Install]` sections.
+    fn unit_sections(&self) -> String {
+        let (instance, root) = (&self.instance, &self.root);
+        let run_dir = root
+            .trim_end_matches('/')
+            .strip_prefix("/run/")
+            .map(str::to_string);
+        let mut u = String::new();
+        u += "[Unit]\n";
+        u += &format!(
+            "Description=stack control graph {} (instance {instance})\n",
+            self.common.graph.name.replace(['%', '\n'], " ")
+        );
+        u += &format!(
+            "Documentation=file://{}/README.md\n",
+            self.dir_abs.display()
+        );
+        u += "After=local-fs.target\n";
+        u += "StartLimitIntervalSec=60\nStartLimitBurst=5\n\n";
+        u += "[Service]\n";
+        u += "Type=exec\n";
+        u += &format!("Environment=STACK_INSTANCE={instance}\n");
+        u += &format!("Environment=STACK_IPC_ROOT={root}\n");
+        u += &format!("Environment=PATH={}\n", self.path_dirs().join(":"));
+        if let Some(rd) = &run_dir {
+            // systemd creates the root (0700) before the start and removes it after the stop.
+            u += &format!("RuntimeDirectory={rd}\nRuntimeDirectoryMode=0700\n");
+        }
+        u += &format!("WorkingDirectory={}\n", self.workdir.display());
+        u += "UMask=0077\n";
+        u += &format!(
+            "ExecStartPre={} check {}\n",
+            self.stack.display(),
+            self.config_abs.display()
+        );
+        u += &format!(
+            "ExecStart={} launch {} --instance ${{STACK_INSTANCE}} --ipc-root ${{STACK_IPC_ROOT}}\n",
+            self.stack.display(),
+            self.config_abs.display()
+        );
+        u += "KillMode=mixed\nKillSignal=SIGTERM\nTimeoutStopSec=15\n";
+        u += "Restart=on-failure\nRestartSec=2\n";
+        u += "# Exit 2 is bad input (config, arguments, a required real-time setting refused).\n";
+        u += "RestartPreventExitStatus=2\n";
+        u += &format!(
+            "LimitRTPRIO={}\nLimitMEMLOCK=infinity\n\n",
+            self.max_priority()
+        );
+        u += "[Install]\nWantedBy=multi-user.target\n";
+        u
+    }
 }
 
 fn dir_or_create(dir: &Path) -> Result<&Path, String> {
