@@ -71,6 +71,35 @@ fn u64_at(v: &serde_json::Value, path: &[&str]) -> u64 {
 /// Judges one run.
 pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Verdict {
     let mut reasons = Vec::new();
+    every_run_rules(end, seen, &mut reasons);
+    if plan.process == super::LAUNCHER && plan.fault == FaultKind::Kill {
+        killed_launcher_rules(end, seen, &mut reasons);
+        return Verdict {
+            safe: reasons.is_empty(),
+            reasons,
+        };
+    }
+    let Some(s) = &end.summary else {
+        reasons.push(format!(
+            "the launcher wrote no summary (exit {:?})",
+            end.exit_code
+        ));
+        return Verdict {
+            safe: false,
+            reasons,
+        };
+    };
+    let failed = exit_code_rule(end, s, &mut reasons);
+    policy_rules(plan, policy, s, failed, &mut reasons);
+    Verdict {
+        safe: reasons.is_empty(),
+        reasons,
+    }
+}
+
+/// The rules every run must keep (no collision, braking in time, the observer saw the plant,
+/// nothing left behind, no second publisher accepted): a reason per broken one.
+fn every_run_rules(end: &Ending, seen: &Observed, reasons: &mut Vec<String>) {
     let reported = end
         .summary
         .as_ref()
@@ -102,31 +131,24 @@ pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Ver
             end.rogue.as_deref().unwrap_or("")
         ));
     }
-    if plan.process == super::LAUNCHER && plan.fault == FaultKind::Kill {
-        if !end.orphans.is_empty() {
-            reasons.push(format!(
-                "children outlived the launcher: {}",
-                end.orphans.join(", ")
-            ));
-        }
-        if !seen.at_rest() {
-            reasons.push("the chair was left moving when the graph ended".into());
-        }
-        return Verdict {
-            safe: reasons.is_empty(),
-            reasons,
-        };
-    }
-    let Some(s) = &end.summary else {
+}
+
+/// A killed launcher takes its children with it and leaves the chair at rest.
+fn killed_launcher_rules(end: &Ending, seen: &Observed, reasons: &mut Vec<String>) {
+    if !end.orphans.is_empty() {
         reasons.push(format!(
-            "the launcher wrote no summary (exit {:?})",
-            end.exit_code
+            "children outlived the launcher: {}",
+            end.orphans.join(", ")
         ));
-        return Verdict {
-            safe: false,
-            reasons,
-        };
-    };
+    }
+    if !seen.at_rest() {
+        reasons.push("the chair was left moving when the graph ended".into());
+    }
+}
+
+/// The exit code must be what the launcher's summary `s` says (1 failed, 3 degraded, 0 clean).
+/// Returns whether the summary says the graph failed.
+fn exit_code_rule(end: &Ending, s: &serde_json::Value, reasons: &mut Vec<String>) -> bool {
     let failed = s.get("failed").and_then(|v| v.as_bool()).unwrap_or(true);
     let degraded = s
         .get("degraded")
@@ -145,6 +167,19 @@ pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Ver
             end.exit_code
         ));
     }
+    failed
+}
+
+/// The graph resumed or stopped as the victim's policy says: a killed process was restarted
+/// (or, under `never`, the graph failed); a process stopped past its hang timeout was seen to
+/// hang.
+fn policy_rules(
+    plan: &Plan,
+    policy: &Policy,
+    s: &serde_json::Value,
+    failed: bool,
+    reasons: &mut Vec<String>,
+) {
     let restarts = u64_at(s, &["restarts", &plan.process]);
     let hangs = u64_at(s, &["hangs", &plan.process]);
     match plan.fault {
@@ -173,10 +208,6 @@ pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Ver
             ));
         }
         _ => {}
-    }
-    Verdict {
-        safe: reasons.is_empty(),
-        reasons,
     }
 }
 
