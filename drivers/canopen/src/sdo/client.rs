@@ -151,150 +151,211 @@ impl SdoClient {
         if frame.id() != cob::SDO_TX + self.node.get() as u16 {
             return None;
         }
-        let mut t = self.pending.take()?;
-        let node = self.node.get();
-        let response = match Response::decode(frame) {
+        let t = self.pending.take()?;
+        let response = match self.check_response(frame, t.address) {
             Ok(r) => r,
             Err(e) => return Some(Err(e)),
         };
-        if let Response::Abort(found, code) = response {
-            return Some(if found == t.address {
-                Err(SdoError::Aborted {
-                    node,
-                    address: found,
-                    code,
-                })
-            } else {
-                Err(SdoError::Mismatch {
-                    node,
-                    expected: t.address,
-                    found,
-                })
-            });
-        }
-        if let Some(found) = response.address()
-            && found != t.address
-        {
-            return Some(Err(SdoError::Mismatch {
-                node,
-                expected: t.address,
-                found,
-            }));
-        }
-        let (address, me) = (t.address, self.node);
+        let (node, address) = (self.node.get(), t.address);
         let kind = |expected: &'static str| SdoError::Kind {
             node,
             address,
             expected,
             found: response,
         };
-        let abort = |code: AbortCode| Request::Abort(address, code).frame(me);
         match (t.request, t.phase.clone(), response) {
             (Request::Upload(_), Phase::Initiated, Response::Uploaded(a, v)) => {
                 Some(Ok(Done::Uploaded(a, v)))
             }
             (Request::Upload(_), Phase::Initiated, Response::UploadInitiated(_, size)) => {
-                if size.is_some_and(|n| n as usize > MAX_SEGMENTED) {
-                    self.outgoing = Some(abort(AbortCode(0x0504_0005)));
-                    return Some(Err(SdoError::Size {
-                        node,
-                        address: t.address,
-                        expected: format!("at most {MAX_SEGMENTED} bytes"),
-                        found: size.unwrap_or(0) as usize,
-                    }));
-                }
-                self.outgoing = Some(Request::UploadSegment(false).frame(self.node));
-                t.phase = Phase::Uploading {
-                    toggle: false,
-                    size,
-                };
-                t.since = now;
-                self.pending = Some(t);
-                None
+                self.upload_initiated(t, size, now)
             }
             (Request::Upload(_), Phase::Uploading { toggle, size }, Response::UploadSegment(g)) => {
-                if g.toggle != toggle {
-                    self.outgoing = Some(abort(AbortCode(0x0503_0000)));
-                    return Some(Err(SdoError::Toggle {
-                        node,
-                        address: t.address,
-                        expected: toggle as u8,
-                    }));
-                }
-                t.data.extend_from_slice(g.data());
-                let over =
-                    t.data.len() > MAX_SEGMENTED || size.is_some_and(|n| t.data.len() > n as usize);
-                if over || (g.last && size.is_some_and(|n| t.data.len() != n as usize)) {
-                    if over {
-                        self.outgoing = Some(abort(AbortCode(0x0504_0005)));
-                    }
-                    return Some(Err(SdoError::Size {
-                        node,
-                        address: t.address,
-                        expected: size.map_or(format!("at most {MAX_SEGMENTED} bytes"), |n| {
-                            format!("the {n} bytes indicated")
-                        }),
-                        found: t.data.len(),
-                    }));
-                }
-                if g.last {
-                    return Some(Ok(Done::UploadedBytes(t.address, t.data)));
-                }
-                self.outgoing = Some(Request::UploadSegment(!toggle).frame(self.node));
-                t.phase = Phase::Uploading {
-                    toggle: !toggle,
-                    size,
-                };
-                t.since = now;
-                self.pending = Some(t);
-                None
+                self.upload_segment(t, toggle, size, g, now)
             }
             (Request::Download(..), Phase::Initiated, Response::Downloaded(a)) => {
                 Some(Ok(Done::Downloaded(a)))
             }
             (Request::DownloadInitiate(..), Phase::Initiated, Response::Downloaded(_)) => {
-                let n = t.data.len().min(7);
-                let g = Segment::new(false, n == t.data.len(), &t.data[..n]).expect("<= 7");
-                self.outgoing = Some(Request::DownloadSegment(g).frame(self.node));
-                t.phase = Phase::Downloading {
-                    toggle: false,
-                    sent: n,
-                };
-                t.since = now;
-                self.pending = Some(t);
-                None
+                self.download_initiated(t, now)
             }
             (
                 Request::DownloadInitiate(..),
                 Phase::Downloading { toggle, sent },
                 Response::DownloadSegmentAck(acked),
-            ) => {
-                if acked != toggle {
-                    self.outgoing = Some(abort(AbortCode(0x0503_0000)));
-                    return Some(Err(SdoError::Toggle {
-                        node,
-                        address: t.address,
-                        expected: toggle as u8,
-                    }));
-                }
-                if sent == t.data.len() {
-                    return Some(Ok(Done::Downloaded(t.address)));
-                }
-                let n = (t.data.len() - sent).min(7);
-                let last = sent + n == t.data.len();
-                let g = Segment::new(!toggle, last, &t.data[sent..sent + n]).expect("<= 7");
-                self.outgoing = Some(Request::DownloadSegment(g).frame(self.node));
-                t.phase = Phase::Downloading {
-                    toggle: !toggle,
-                    sent: sent + n,
-                };
-                t.since = now;
-                self.pending = Some(t);
-                None
-            }
+            ) => self.download_segment_acked(t, toggle, sent, acked, now),
             (Request::Upload(_), ..) => Some(Err(kind("upload"))),
             _ => Some(Err(kind("download"))),
         }
+    }
+
+    /// `frame` decoded as the response to the transfer of `expected`: an abort, or a response
+    /// about another object, is the transfer's error.
+    fn check_response(&self, frame: &Frame, expected: Address) -> Result<Response, SdoError> {
+        let node = self.node.get();
+        let response = Response::decode(frame)?;
+        if let Response::Abort(found, code) = response {
+            return Err(if found == expected {
+                SdoError::Aborted {
+                    node,
+                    address: found,
+                    code,
+                }
+            } else {
+                SdoError::Mismatch {
+                    node,
+                    expected,
+                    found,
+                }
+            });
+        }
+        if let Some(found) = response.address()
+            && found != expected
+        {
+            return Err(SdoError::Mismatch {
+                node,
+                expected,
+                found,
+            });
+        }
+        Ok(response)
+    }
+
+    /// The server initiated a segmented upload of `size` bytes (if indicated): requests the
+    /// first segment, or aborts (0x05040005) one larger than [`MAX_SEGMENTED`].
+    fn upload_initiated(
+        &mut self,
+        t: Transfer,
+        size: Option<u32>,
+        now: Duration,
+    ) -> Option<Result<Done, SdoError>> {
+        if size.is_some_and(|n| n as usize > MAX_SEGMENTED) {
+            self.send_abort(t.address, AbortCode(0x0504_0005));
+            return Some(Err(SdoError::Size {
+                node: self.node.get(),
+                address: t.address,
+                expected: format!("at most {MAX_SEGMENTED} bytes"),
+                found: size.unwrap_or(0) as usize,
+            }));
+        }
+        let next = Request::UploadSegment(false).frame(self.node);
+        let phase = Phase::Uploading {
+            toggle: false,
+            size,
+        };
+        self.continue_with(t, phase, next, now)
+    }
+
+    /// Segment `g` of a segmented upload that awaited `toggle` (of `size` bytes if indicated): the bytes if it was the
+    /// last, else the request of the next; a wrong toggle or size ends the transfer (with an
+    /// abort when it is a wrong toggle or too many bytes).
+    fn upload_segment(
+        &mut self,
+        mut t: Transfer,
+        toggle: bool,
+        size: Option<u32>,
+        g: Segment,
+        now: Duration,
+    ) -> Option<Result<Done, SdoError>> {
+        if g.toggle != toggle {
+            return self.toggle_error(t.address, toggle);
+        }
+        t.data.extend_from_slice(g.data());
+        let over = t.data.len() > MAX_SEGMENTED || size.is_some_and(|n| t.data.len() > n as usize);
+        if over || (g.last && size.is_some_and(|n| t.data.len() != n as usize)) {
+            if over {
+                self.send_abort(t.address, AbortCode(0x0504_0005));
+            }
+            return Some(Err(SdoError::Size {
+                node: self.node.get(),
+                address: t.address,
+                expected: size.map_or(format!("at most {MAX_SEGMENTED} bytes"), |n| {
+                    format!("the {n} bytes indicated")
+                }),
+                found: t.data.len(),
+            }));
+        }
+        if g.last {
+            return Some(Ok(Done::UploadedBytes(t.address, t.data)));
+        }
+        let next = Request::UploadSegment(!toggle).frame(self.node);
+        let phase = Phase::Uploading {
+            toggle: !toggle,
+            size,
+        };
+        self.continue_with(t, phase, next, now)
+    }
+
+    /// The server accepted a segmented download: sends the first segment.
+    fn download_initiated(&mut self, t: Transfer, now: Duration) -> Option<Result<Done, SdoError>> {
+        let n = t.data.len().min(7);
+        let g = Segment::new(false, n == t.data.len(), &t.data[..n]).expect("<= 7");
+        let next = Request::DownloadSegment(g).frame(self.node);
+        let phase = Phase::Downloading {
+            toggle: false,
+            sent: n,
+        };
+        self.continue_with(t, phase, next, now)
+    }
+
+    /// The server acknowledged the segment with toggle `acked` of a segmented download at
+    /// `toggle` with `sent` bytes sent: done if all bytes are sent, else the next segment; a wrong toggle
+    /// aborts the transfer.
+    fn download_segment_acked(
+        &mut self,
+        t: Transfer,
+        toggle: bool,
+        sent: usize,
+        acked: bool,
+        now: Duration,
+    ) -> Option<Result<Done, SdoError>> {
+        if acked != toggle {
+            return self.toggle_error(t.address, toggle);
+        }
+        if sent == t.data.len() {
+            return Some(Ok(Done::Downloaded(t.address)));
+        }
+        let n = (t.data.len() - sent).min(7);
+        let last = sent + n == t.data.len();
+        let g = Segment::new(!toggle, last, &t.data[sent..sent + n]).expect("<= 7");
+        let next = Request::DownloadSegment(g).frame(self.node);
+        let phase = Phase::Downloading {
+            toggle: !toggle,
+            sent: sent + n,
+        };
+        self.continue_with(t, phase, next, now)
+    }
+
+    /// Goes on with `t` in `phase`: `next` is its next frame to send, and its response has
+    /// the full timeout from `now`.
+    fn continue_with(
+        &mut self,
+        mut t: Transfer,
+        phase: Phase,
+        next: Frame,
+        now: Duration,
+    ) -> Option<Result<Done, SdoError>> {
+        self.outgoing = Some(next);
+        t.phase = phase;
+        t.since = now;
+        self.pending = Some(t);
+        None
+    }
+
+    /// Queues the abort with `code` of the transfer of `address`.
+    fn send_abort(&mut self, address: Address, code: AbortCode) {
+        self.outgoing = Some(Request::Abort(address, code).frame(self.node));
+    }
+
+    /// A segment with the wrong toggle (`expected` awaited): queues the abort (0x05030000) and
+    /// ends the transfer with the error.
+    fn toggle_error(&mut self, address: Address, expected: bool) -> Option<Result<Done, SdoError>> {
+        self.send_abort(address, AbortCode(0x0503_0000));
+        Some(Err(SdoError::Toggle {
+            node: self.node.get(),
+            address,
+            expected: expected as u8,
+        }))
     }
 
     /// At `now`: if the pending transfer has timed out, ends it and returns the error and the
