@@ -8,14 +8,15 @@ use std::time::Duration;
 
 use clap::Parser;
 use stack_arm_cia402::transport::{BusArgs, BusLink};
+use stack_canopen::bus::Bus;
 use stack_canopen::cia402::QuickStopOption;
 use stack_canopen::cia402::State;
 use stack_canopen::drive::{AxisConfig, ERROR_RPDO_TIMEOUT, SimDrive};
-use stack_canopen::frame::NodeId;
+use stack_canopen::frame::{Frame, NodeId};
 use stack_canopen::plant::{Arm, Plant};
-use stack_config::AnyConfig;
+use stack_config::{AnyConfig, ArmConfig};
 use stack_ipc::PlantCounters;
-use stack_shell::{Loop, ProcessArgs, join_with};
+use stack_shell::{Joined, Loop, ProcessArgs, Tick, join_with};
 
 /// One line to stderr in one write (lines of the graph's processes share the launcher's
 /// stderr and must not interleave mid-line).
@@ -90,6 +91,36 @@ fn main() {
         .link
         .resolve(&j.graph.root, &j.graph.instance)
         .unwrap_or_else(|e| j.fail(&e));
+    check_args(&j, &a);
+    let drive = sim_drive(&j, cfg, &a, nodes, counts_per_rad);
+    let bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
+    let mut lp = Loop::new(&j, cfg.plant.rate_hz);
+    let mut sim = Sim {
+        drive,
+        bus,
+        dt: lp.period_ns() as f64 * 1e-9,
+        period_ns: lp.period_ns(),
+        start_ns: None,
+        sim_ns: None,
+        bus_errors: 0,
+        watch: Watch::new([nodes[0], nodes[1]]),
+    };
+    let report = lp.run(|tick, _| sim.tick(&j, tick));
+    let (drive, watch) = (&sim.drive, &sim.watch);
+    say!(
+        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {} bus errors; RPDO timeouts {}, longest unfed torque {} ms; {report}",
+        drive.state(0).map(|s| s.name()),
+        drive.state(1).map(|s| s.name()),
+        drive.error_code(0).unwrap_or(0),
+        drive.error_code(1).unwrap_or(0),
+        sim.bus_errors,
+        watch.trips,
+        watch.unfed_max.as_millis(),
+    );
+}
+
+/// Ends the process when `--rpdo-timeout-ms` or `--rated-torque-nm` is out of range.
+fn check_args(j: &Joined, a: &Args) {
     if !(a.rpdo_timeout_ms.is_finite() && (1.0..=60_000.0).contains(&a.rpdo_timeout_ms)) {
         j.fail(&format!(
             "--rpdo-timeout-ms: expected 1..=60000, found {}",
@@ -102,6 +133,16 @@ fn main() {
             a.rated_torque_nm
         ));
     }
+}
+
+/// The two drives of `nodes` over the loaded arm of the config, as the options set them up.
+fn sim_drive(
+    j: &Joined,
+    cfg: &ArmConfig,
+    a: &Args,
+    nodes: [u8; 2],
+    counts_per_rad: f64,
+) -> SimDrive<Loaded> {
     let params = cfg.arm.scaled(cfg.plant.k_factor, cfg.plant.jm_factor);
     let plant = Loaded {
         arm: Arm::at_rest(params, cfg.arm.operating_point_rad),
@@ -119,23 +160,47 @@ fn main() {
         holding_brake: true,
         ..AxisConfig::new(NodeId::new(id).unwrap_or_else(|| j.fail("--nodes: expected 1..=127")))
     };
-    let mut drive = SimDrive::new(plant, vec![axis(nodes[0]), axis(nodes[1])]);
-    let mut bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
-    let mut lp = Loop::new(&j, cfg.plant.rate_hz);
-    let dt = lp.period_ns() as f64 * 1e-9;
-    let period_ns = lp.period_ns();
-    let (mut start_ns, mut sim_ns) = (None::<u64>, None::<u64>);
-    let mut bus_errors = 0u64;
-    let mut watch = Watch::new([nodes[0], nodes[1]]);
-    let report = lp.run(|tick, _| {
+    SimDrive::new(plant, vec![axis(nodes[0]), axis(nodes[1])])
+}
+
+/// The drives on their bus, stepped on the loop's deadlines.
+struct Sim {
+    drive: SimDrive<Loaded>,
+    bus: Box<dyn Bus>,
+    /// The loop's period, s and ns.
+    dt: f64,
+    period_ns: u64,
+    /// The first tick's deadline, ns: the drives' time zero.
+    start_ns: Option<u64>,
+    /// The deadline the next step simulates, ns.
+    sim_ns: Option<u64>,
+    bus_errors: u64,
+    watch: Watch,
+}
+
+impl Sim {
+    /// One tick of the loop: the frames that arrived, the steps up to `tick`'s deadline; the
+    /// counters.
+    fn tick(&mut self, j: &Joined, tick: Tick) -> PlantCounters {
+        let inbox = self.receive();
+        self.catch_up(j, tick.deadline_ns, &inbox);
+        PlantCounters {
+            unfed_torque_max_ms: self.watch.unfed_max.as_millis() as u64,
+            drive_watchdog_trips: self.watch.trips,
+            ..PlantCounters::default()
+        }
+    }
+
+    /// The frames on the bus now; the first bus error is logged, all are counted.
+    fn receive(&mut self) -> Vec<Frame> {
         let mut inbox = Vec::new();
         loop {
-            match bus.recv(Duration::ZERO) {
+            match self.bus.recv(Duration::ZERO) {
                 Ok(Some(f)) => inbox.push(f),
                 Ok(None) => break,
                 Err(e) => {
-                    bus_errors += 1;
-                    if bus_errors == 1 {
+                    self.bus_errors += 1;
+                    if self.bus_errors == 1 {
                         say!("{BIN}: {e}");
                     }
                     if inbox.len() > 4096 {
@@ -144,43 +209,35 @@ fn main() {
                 }
             }
         }
-        // One step per tick in nominal periods; after an overrun, catch up to this deadline
-        // first (with the torques held) and answer the frames at the last step, so a TPDO
-        // reports the newest state.
-        let start = *start_ns.get_or_insert(tick.deadline_ns);
-        let mut at = sim_ns.unwrap_or(start);
+        inbox
+    }
+
+    /// Steps the drives up to `deadline_ns` and sends their frames: one step per tick in
+    /// nominal periods; after an overrun, catch up to this deadline first (with the torques
+    /// held) and answer `inbox` at the last step, so a TPDO reports the newest state.
+    fn catch_up(&mut self, j: &Joined, deadline_ns: u64, inbox: &[Frame]) {
+        let start = *self.start_ns.get_or_insert(deadline_ns);
+        let mut at = self.sim_ns.unwrap_or(start);
         loop {
-            let last = at + period_ns > tick.deadline_ns;
-            drive.plant_mut().t = j.scenario_time(at);
+            let last = at + self.period_ns > deadline_ns;
+            self.drive.plant_mut().t = j.scenario_time(at);
             let now = Duration::from_nanos(at - start);
-            let frames = drive.step(now, dt, if last { &inbox } else { &[] });
-            watch.observe(&drive, now);
+            let frames = self
+                .drive
+                .step(now, self.dt, if last { inbox } else { &[] });
+            self.watch.observe(&self.drive, now);
             for f in frames {
-                if bus.send(&f).is_err() {
-                    bus_errors += 1;
+                if self.bus.send(&f).is_err() {
+                    self.bus_errors += 1;
                 }
             }
-            at += period_ns;
+            at += self.period_ns;
             if last {
                 break;
             }
         }
-        sim_ns = Some(at);
-        PlantCounters {
-            unfed_torque_max_ms: watch.unfed_max.as_millis() as u64,
-            drive_watchdog_trips: watch.trips,
-            ..PlantCounters::default()
-        }
-    });
-    say!(
-        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {bus_errors} bus errors; RPDO timeouts {}, longest unfed torque {} ms; {report}",
-        drive.state(0).map(|s| s.name()),
-        drive.state(1).map(|s| s.name()),
-        drive.error_code(0).unwrap_or(0),
-        drive.error_code(1).unwrap_or(0),
-        watch.trips,
-        watch.unfed_max.as_millis(),
-    );
+        self.sim_ns = Some(at);
+    }
 }
 
 /// What the drives did, seen from outside them: every state change as a log line, the RPDO
