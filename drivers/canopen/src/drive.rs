@@ -158,6 +158,8 @@ pub const DEVICE_NAME: &str = "stack-sim-cia402 torque drive";
 pub const SOFTWARE_VERSION: &str = concat!("stack-canopen ", env!("CARGO_PKG_VERSION"));
 /// The axis label 0x2001, manufacturer-specific: a VISIBLE_STRING of up to this many bytes.
 pub const LABEL_MAX: usize = 64;
+/// SDO abort code: toggle bit not alternated.
+const TOGGLE_ERROR: AbortCode = AbortCode(0x0503_0000);
 
 fn slot(cob: u32, direction: pdo::Direction, transmission: u8, entries: &[u32]) -> PdoSlot {
     let mut e = [0u32; 8];
@@ -369,31 +371,12 @@ impl Node {
         Ok(())
     }
 
-    /// Answers one SDO request (`None`: no answer, for an abort), expedited or segmented.
+    /// Answers one SDO request (`None`: no answer, for an abort), expedited or segmented. A
+    /// request other than the next segment ends the segmented transfer in progress.
     fn serve(&mut self, r: Request, k: Kinematics) -> Option<Response> {
-        let toggle_error = AbortCode(0x0503_0000);
         Some(match (r, self.server.take()) {
             (Request::Abort(..), _) => return None,
-            (Request::Upload(a), _) => match self.string_object(a) {
-                Some(Ok(bytes)) => match Value::new(&bytes) {
-                    Some(v) => Response::Uploaded(a, v),
-                    None => {
-                        let size = bytes.len() as u32;
-                        self.server = Some(ServerTransfer::Up {
-                            address: a,
-                            data: bytes,
-                            sent: 0,
-                            toggle: false,
-                        });
-                        Response::UploadInitiated(a, Some(size))
-                    }
-                },
-                Some(Err(code)) => Response::Abort(a, code),
-                None => match self.read(a, k) {
-                    Ok(v) => Response::Uploaded(a, v),
-                    Err(code) => Response::Abort(a, code),
-                },
-            },
+            (Request::Upload(a), _) => self.serve_upload(a, k),
             (Request::Download(a, v), _) => {
                 let written = if self.string_object(a).is_some() {
                     self.write_string(a, v.bytes())
@@ -405,29 +388,7 @@ impl Node {
                     Err(code) => Response::Abort(a, code),
                 }
             }
-            (Request::DownloadInitiate(a, size), _) => {
-                let check = match self.string_object(a) {
-                    Some(Err(code)) => Err(code),
-                    Some(Ok(_)) if a.index != 0x2001 => Err(AbortCode::READ_ONLY),
-                    Some(Ok(_)) if size as usize > LABEL_MAX => Err(AbortCode(0x0607_0012)),
-                    Some(Ok(_)) => Ok(()),
-                    // Every other object is at most 4 bytes: a segmented download to it has
-                    // the wrong length.
-                    None => self.read(a, k).and(Err(AbortCode::LENGTH_MISMATCH)),
-                };
-                match check {
-                    Ok(()) => {
-                        self.server = Some(ServerTransfer::Down {
-                            address: a,
-                            size: size as usize,
-                            data: Vec::new(),
-                            toggle: false,
-                        });
-                        Response::Downloaded(a)
-                    }
-                    Err(code) => Response::Abort(a, code),
-                }
-            }
+            (Request::DownloadInitiate(a, size), _) => self.serve_download_initiate(a, size, k),
             (
                 Request::UploadSegment(t),
                 Some(ServerTransfer::Up {
@@ -436,53 +397,16 @@ impl Node {
                     sent,
                     toggle,
                 }),
-            ) => {
-                if t != toggle {
-                    return Some(Response::Abort(address, toggle_error));
-                }
-                let n = (data.len() - sent).min(7);
-                let last = sent + n == data.len();
-                let g = Segment::new(t, last, &data[sent..sent + n]).expect("<= 7 bytes");
-                if !last {
-                    self.server = Some(ServerTransfer::Up {
-                        address,
-                        data,
-                        sent: sent + n,
-                        toggle: !t,
-                    });
-                }
-                Response::UploadSegment(g)
-            }
+            ) => self.serve_upload_segment(t, address, data, sent, toggle),
             (
                 Request::DownloadSegment(g),
                 Some(ServerTransfer::Down {
                     address,
                     size,
-                    mut data,
+                    data,
                     toggle,
                 }),
-            ) => {
-                if g.toggle != toggle {
-                    return Some(Response::Abort(address, toggle_error));
-                }
-                data.extend_from_slice(g.data());
-                if data.len() > size || (g.last && data.len() != size) {
-                    return Some(Response::Abort(address, AbortCode::LENGTH_MISMATCH));
-                }
-                if g.last {
-                    if let Err(code) = self.write_string(address, &data) {
-                        return Some(Response::Abort(address, code));
-                    }
-                } else {
-                    self.server = Some(ServerTransfer::Down {
-                        address,
-                        size,
-                        data,
-                        toggle: !toggle,
-                    });
-                }
-                Response::DownloadSegmentAck(g.toggle)
-            }
+            ) => self.serve_download_segment(g, address, size, data, toggle),
             // A segment outside its transfer.
             (Request::UploadSegment(_) | Request::DownloadSegment(_), other) => {
                 let a = match other {
@@ -494,6 +418,114 @@ impl Node {
                 Response::Abort(a, AbortCode::INVALID_COMMAND)
             }
         })
+    }
+
+    /// An upload of `a`: expedited for up to 4 bytes, else the initiate of a segmented upload.
+    fn serve_upload(&mut self, a: Address, k: Kinematics) -> Response {
+        match self.string_object(a) {
+            Some(Ok(bytes)) => match Value::new(&bytes) {
+                Some(v) => Response::Uploaded(a, v),
+                None => {
+                    let size = bytes.len() as u32;
+                    self.server = Some(ServerTransfer::Up {
+                        address: a,
+                        data: bytes,
+                        sent: 0,
+                        toggle: false,
+                    });
+                    Response::UploadInitiated(a, Some(size))
+                }
+            },
+            Some(Err(code)) => Response::Abort(a, code),
+            None => match self.read(a, k) {
+                Ok(v) => Response::Uploaded(a, v),
+                Err(code) => Response::Abort(a, code),
+            },
+        }
+    }
+
+    /// The initiate of a segmented download of `size` bytes to `a`: accepted for the label.
+    fn serve_download_initiate(&mut self, a: Address, size: u32, k: Kinematics) -> Response {
+        let check = match self.string_object(a) {
+            Some(Err(code)) => Err(code),
+            Some(Ok(_)) if a.index != 0x2001 => Err(AbortCode::READ_ONLY),
+            Some(Ok(_)) if size as usize > LABEL_MAX => Err(AbortCode(0x0607_0012)),
+            Some(Ok(_)) => Ok(()),
+            // Every other object is at most 4 bytes: a segmented download to it has
+            // the wrong length.
+            None => self.read(a, k).and(Err(AbortCode::LENGTH_MISMATCH)),
+        };
+        match check {
+            Ok(()) => {
+                self.server = Some(ServerTransfer::Down {
+                    address: a,
+                    size: size as usize,
+                    data: Vec::new(),
+                    toggle: false,
+                });
+                Response::Downloaded(a)
+            }
+            Err(code) => Response::Abort(a, code),
+        }
+    }
+
+    /// The request with toggle `t` of the next segment of the upload of `data` from
+    /// `address`, `sent` bytes so far, that awaits `toggle`.
+    fn serve_upload_segment(
+        &mut self,
+        t: bool,
+        address: Address,
+        data: Vec<u8>,
+        sent: usize,
+        toggle: bool,
+    ) -> Response {
+        if t != toggle {
+            return Response::Abort(address, TOGGLE_ERROR);
+        }
+        let n = (data.len() - sent).min(7);
+        let last = sent + n == data.len();
+        let g = Segment::new(t, last, &data[sent..sent + n]).expect("<= 7 bytes");
+        if !last {
+            self.server = Some(ServerTransfer::Up {
+                address,
+                data,
+                sent: sent + n,
+                toggle: !t,
+            });
+        }
+        Response::UploadSegment(g)
+    }
+
+    /// Segment `g` of the download of `size` bytes to `address`, `data` so far, that awaits
+    /// `toggle`: the last one writes the object.
+    fn serve_download_segment(
+        &mut self,
+        g: Segment,
+        address: Address,
+        size: usize,
+        mut data: Vec<u8>,
+        toggle: bool,
+    ) -> Response {
+        if g.toggle != toggle {
+            return Response::Abort(address, TOGGLE_ERROR);
+        }
+        data.extend_from_slice(g.data());
+        if data.len() > size || (g.last && data.len() != size) {
+            return Response::Abort(address, AbortCode::LENGTH_MISMATCH);
+        }
+        if g.last {
+            if let Err(code) = self.write_string(address, &data) {
+                return Response::Abort(address, code);
+            }
+        } else {
+            self.server = Some(ServerTransfer::Down {
+                address,
+                size,
+                data,
+                toggle: !toggle,
+            });
+        }
+        Response::DownloadSegmentAck(g.toggle)
     }
 
     fn apply_controlword(&mut self, cw: u16) {
