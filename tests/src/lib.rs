@@ -82,23 +82,55 @@ pub fn stack() -> PathBuf {
     bin_dir().join("stack")
 }
 
+/// The machine's load, between the tests of one binary: an ordinary graph test shares it, a
+/// test that loads every core (CPU stress, the parallel fault matrix) holds it alone, so its
+/// load never lands on another test's timing (the integration tests are a few binaries, each
+/// running its tests on parallel threads).
+static LOAD: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+/// A test's hold on [`LOAD`].
+enum Load {
+    /// Shared with the other ordinary tests.
+    Shared(#[allow(dead_code)] std::sync::RwLockReadGuard<'static, ()>),
+    /// The machine to itself.
+    Alone(#[allow(dead_code)] std::sync::RwLockWriteGuard<'static, ()>),
+}
+
 /// One test's isolated graph instance.
 pub struct TestGraph {
     /// Instance prefix.
     pub instance: String,
     /// iceoryx2 root and scratch directory.
     pub root: PathBuf,
+    _load: Load,
 }
 
 impl TestGraph {
-    /// A fresh instance named after `tag` and this process.
+    /// A fresh instance named after `tag` and this process (tags are unique within a test
+    /// binary); it shares the machine with the binary's other ordinary tests.
     pub fn new(tag: &str) -> Self {
+        let load = Load::Shared(LOAD.read().unwrap_or_else(|e| e.into_inner()));
+        Self::with_load(tag, load)
+    }
+
+    /// [`TestGraph::new`] for a test that loads every core: it waits until no other graph
+    /// test of this binary runs, and none starts until it ends.
+    pub fn alone(tag: &str) -> Self {
+        let load = Load::Alone(LOAD.write().unwrap_or_else(|e| e.into_inner()));
+        Self::with_load(tag, load)
+    }
+
+    fn with_load(tag: &str, load: Load) -> Self {
         let instance = format!("t{}_{}", tag, std::process::id() % 100_000);
         assert!(instance.len() <= 24, "instance {instance} too long");
         let root = std::env::temp_dir().join("stack-tests").join(&instance);
         let _ = std::fs::remove_dir_all(&root);
         std::fs::create_dir_all(&root).expect("test root");
-        Self { instance, root }
+        Self {
+            instance,
+            root,
+            _load: load,
+        }
     }
 
     /// The graph id.

@@ -21,7 +21,7 @@ fn runs(json: &serde_json::Value) -> Vec<serde_json::Value> {
 
 #[test]
 fn every_process_under_every_fault_stays_safe() {
-    let g = TestGraph::new("fmx");
+    let g = TestGraph::alone("fmx");
     let seeds = if std::env::var("STACK_FULL_MATRIX").is_ok() {
         "3"
     } else {
@@ -87,7 +87,7 @@ fn unguarded(g: &TestGraph) -> std::path::PathBuf {
 
 #[test]
 fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
-    let g = TestGraph::new("fneg");
+    let g = TestGraph::alone("fneg");
     let cfg = unguarded(&g);
     let json = g.root.join("neg.json");
     let args = fault_args(

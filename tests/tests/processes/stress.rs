@@ -47,7 +47,7 @@ impl Drop for Load {
 
 #[test]
 fn under_load_on_every_core_the_chair_stays_safe_and_lateness_is_reported() {
-    let g = TestGraph::new("stress");
+    let g = TestGraph::alone("stress");
     let (args, json) = g.launch_args(None, Some("14"));
     let out = {
         let _load = Load::every_core();
