@@ -83,8 +83,8 @@ pub fn stack() -> PathBuf {
 }
 
 /// The machine's load, between the tests of one binary: an ordinary graph test shares it, a
-/// test that loads every core (CPU stress, the parallel fault matrix) holds it alone, so its
-/// load never lands on another test's timing (the integration tests are a few binaries, each
+/// test that loads every core (CPU stress, the parallel fault matrix) or checks rates and
+/// accuracy against time holds it alone, so no test's load lands on another's timing (the integration tests are a few binaries, each
 /// running its tests on parallel threads).
 static LOAD: std::sync::RwLock<()> = std::sync::RwLock::new(());
 

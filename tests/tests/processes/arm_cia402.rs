@@ -41,7 +41,8 @@ fn arm402_config(g: &TestGraph, edits: &[(&str, &str)]) -> std::path::PathBuf {
 
 #[test]
 fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
-    let g = TestGraph::new("arm402");
+    // Alone: it checks the control accuracy, which another graph's load bends.
+    let g = TestGraph::alone("arm402");
     let cfg = arm402_config(&g, &[]);
     let (args, json) = g.launch_args(Some(&cfg), Some("4"));
     let out = run_stack(&args, Duration::from_secs(120));

@@ -65,7 +65,9 @@ fn rate_within(report: &serde_json::Value, topic: &str, hz: f64, rel: f64) {
 
 #[test]
 fn a_recorded_run_reads_back_with_an_independent_reader() {
-    let g = TestGraph::new("rec");
+    // Alone: it checks the recorded rates against the graph's, which another graph on the
+    // two cores would bend.
+    let g = TestGraph::alone("rec");
     let file = g.root.join("run.mcap");
     let args = launch_recorded(&g, None, "6", &file);
     let out = run_stack(&args, Duration::from_secs(90));
