@@ -76,11 +76,7 @@ struct Problem {
     cones: Vec<SupportedConeT<f64>>,
     /// b-entries of the LMI's e(v) column: (index in b, svec factor) per residual row.
     e_column: Vec<(usize, f64)>,
-    mbar_index: Vec<(usize, usize)>,
-    iv: usize,
-    im: usize,
-    it: usize,
-    ig: usize,
+    layout: Layout,
 }
 
 /// Extra outputs.
@@ -102,12 +98,220 @@ struct Triplets {
 }
 
 impl Triplets {
+    /// No entries.
+    fn new() -> Self {
+        Self {
+            rows: vec![],
+            cols: vec![],
+            vals: vec![],
+        }
+    }
+
     fn push(&mut self, r: usize, c: usize, v: f64) {
         if v != 0.0 {
             self.rows.push(r);
             self.cols.push(c);
             self.vals.push(v);
         }
+    }
+}
+
+/// Where the variables of the conic problem sit, v (2N) | Mbar free entries | tau (2N) | gamma |
+/// t (robust input aux), and the blocks of its LMI (identity, scalar, diag(tau_b I)).
+struct Layout {
+    /// The horizon N.
+    n: usize,
+    /// Residual entries (4N): the side of the LMI's identity block.
+    nr: usize,
+    /// Disturbance entries (4N): the side of its diag(tau_b I) block.
+    nd: usize,
+    /// The LMI's side.
+    side: usize,
+    /// The LMI's scalar row (gamma - sum tau).
+    scalar: usize,
+    /// The first row of the LMI's diag(tau_b I) block.
+    dblock: usize,
+    /// (row a, col c) of Mbar of each free entry, in the order of the variables.
+    mbar_index: Vec<(usize, usize)>,
+    /// The first variable of v.
+    iv: usize,
+    /// The first free entry of Mbar.
+    im: usize,
+    /// The first multiplier tau.
+    it: usize,
+    /// gamma.
+    ig: usize,
+    /// The first aux variable t_ab.
+    ia: usize,
+    /// The input rows a with feedback (j >= 1), each with a t_ab per disturbance block b.
+    aux_rows: Vec<usize>,
+    /// The number of variables.
+    nvar: usize,
+}
+
+impl Layout {
+    /// The layout of horizon `n`.
+    fn new(n: usize) -> Self {
+        let nd = 4 * n; // disturbance entries
+        let nr = 4 * n; // residual entries
+        let side = nr + 1 + nd;
+        let scalar = nr;
+        let dblock = nr + 1;
+        // Variables: v (2N) | Mbar free entries | tau (2N) | gamma | t (robust input aux).
+        let mut mbar_index = Vec::new(); // (row a, col c)
+        for j in 1..n {
+            for i in 0..2 {
+                for k in 1..=j {
+                    for l in 0..2 {
+                        mbar_index.push((2 * j + i, 2 * (k - 1) + l));
+                    }
+                }
+            }
+        }
+        let iv = 0;
+        let im = 2 * n;
+        let it = im + mbar_index.len();
+        let ig = it + 2 * n;
+        let ia = ig + 1; // t_ab for rows a with j >= 1, blocks b
+        let aux_rows: Vec<usize> = (2..2 * n).collect();
+        let n_aux = aux_rows.len() * 2 * n;
+        let nvar = ia + n_aux;
+        Self {
+            n,
+            nr,
+            nd,
+            side,
+            scalar,
+            dblock,
+            mbar_index,
+            iv,
+            im,
+            it,
+            ig,
+            ia,
+            aux_rows,
+            nvar,
+        }
+    }
+
+    /// The variable t_ab of input row `a` and disturbance block `bi`, if row a has feedback.
+    fn aux_of(&self, a: usize, bi: usize) -> Option<usize> {
+        self.aux_rows
+            .iter()
+            .position(|&x| x == a)
+            .map(|p| self.ia + p * 2 * self.n + bi)
+    }
+
+    /// The PSD cone's rows, s = svec(Z0) - A x with A = -svec(Z_k): pushes A into `tri` and
+    /// returns svec(Z0) with a zero e(v) column.
+    fn psd_rows(
+        &self,
+        g0s: &DMatrix<f64>,
+        gzs: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+        tri: &mut Triplets,
+    ) -> Vec<f64> {
+        let (n, nr, nd, scalar, dblock) = (self.n, self.nr, self.nd, self.scalar, self.dblock);
+        let (iv, im, it, ig) = (self.iv, self.im, self.it, self.ig);
+        let e0 = DVector::<f64>::zeros(nr);
+        let n_svec = self.side * (self.side + 1) / 2;
+        let mut b_psd = vec![0.0; n_svec];
+        for i in 0..nr {
+            b_psd[svec(i, i).0] = 1.0;
+            let (idx, f) = svec(i, scalar);
+            b_psd[idx] = f * e0[i];
+            for c in 0..nd {
+                let (idx, f) = svec(i, dblock + c);
+                b_psd[idx] = f * g0s[(i, c)];
+            }
+        }
+        for k in 0..2 * n {
+            for i in 0..nr {
+                let (idx, f) = svec(i, scalar);
+                tri.push(idx, iv + k, -f * h[(i, k)]);
+            }
+        }
+        for (m, &(a, c)) in self.mbar_index.iter().enumerate() {
+            // F S += H[:, a] (Gz S)[c, :]
+            for i in 0..nr {
+                let hi = h[(i, a)];
+                if hi == 0.0 {
+                    continue;
+                }
+                for col in 0..nd {
+                    let g = gzs[(c, col)];
+                    if g != 0.0 {
+                        let (idx, f) = svec(i, dblock + col);
+                        tri.push(idx, im + m, -f * hi * g);
+                    }
+                }
+            }
+        }
+        for bi in 0..2 * n {
+            for l in 0..2 {
+                let d = dblock + 2 * bi + l;
+                tri.push(svec(d, d).0, it + bi, -1.0);
+            }
+            tri.push(svec(scalar, scalar).0, it + bi, 1.0);
+        }
+        tri.push(svec(scalar, scalar).0, ig, -1.0);
+        b_psd
+    }
+
+    /// The robust input box's rows from `row` on: +-v_a + sum_b t_ab <= u_max (rows a = 0, 1
+    /// have no feedback). Returns the next row.
+    fn input_box_rows(
+        &self,
+        u_max: f64,
+        tri: &mut Triplets,
+        bvec: &mut Vec<f64>,
+        mut row: usize,
+    ) -> usize {
+        let (n, iv) = (self.n, self.iv);
+        for a in 0..2 * n {
+            for sign in [1.0, -1.0] {
+                tri.push(row, iv + a, sign);
+                for bi in 0..2 * n {
+                    if let Some(t) = self.aux_of(a, bi) {
+                        tri.push(row, t, 1.0);
+                    }
+                }
+                bvec.push(u_max);
+                row += 1;
+            }
+        }
+        row
+    }
+
+    /// The SOCs' rows from `row` on, (t_ab, S_b' (Gz row ...)) : t_ab >= |sum_c Mbar[a, c] (Gz
+    /// S)[c, block b]|. Returns the next row and the number of cones.
+    fn soc_rows(
+        &self,
+        gzs: &DMatrix<f64>,
+        tri: &mut Triplets,
+        bvec: &mut Vec<f64>,
+        mut row: usize,
+    ) -> (usize, usize) {
+        let (n, im, ia) = (self.n, self.im, self.ia);
+        let mut socs = 0;
+        for &a in &self.aux_rows {
+            for bi in 0..2 * n {
+                let t = self.aux_of(a, bi).unwrap_or(ia);
+                tri.push(row, t, -1.0);
+                bvec.push(0.0);
+                for l in 0..2 {
+                    for (m, &(ma, c)) in self.mbar_index.iter().enumerate() {
+                        if ma == a {
+                            tri.push(row + 1 + l, im + m, -gzs[(c, 2 * bi + l)]);
+                        }
+                    }
+                    bvec.push(0.0);
+                }
+                row += 3;
+                socs += 1;
+            }
+        }
+        (row, socs)
     }
 }
 
@@ -158,129 +362,49 @@ impl MinimaxExact {
     /// The conic problem with a zero e(v) column (the only part that depends on x0 and r).
     fn build(&self) -> Problem {
         let n = self.n;
-        let nd = 4 * n; // disturbance entries
-        let nr = 4 * n; // residual entries
-        let side = nr + 1 + nd;
-        let scalar = nr;
-        let dblock = nr + 1;
+        let lay = Layout::new(n);
         // Scaled maps: G0 S and Gz S.
         let s_mat = block_diagonal(&self.s_blocks);
         let g0s = &self.pred.g * &s_mat;
         let gzs = &self.gz * &s_mat;
         let h = &self.pred.ev; // 4N x 2N
-        let e0 = DVector::<f64>::zeros(nr);
 
-        // Variables: v (2N) | Mbar free entries | tau (2N) | gamma | t (robust input aux).
-        let mut mbar_index = Vec::new(); // (row a, col c)
-        for j in 1..n {
-            for i in 0..2 {
-                for k in 1..=j {
-                    for l in 0..2 {
-                        mbar_index.push((2 * j + i, 2 * (k - 1) + l));
-                    }
-                }
-            }
-        }
-        let iv = 0;
-        let im = 2 * n;
-        let it = im + mbar_index.len();
-        let ig = it + 2 * n;
-        let ia = ig + 1; // t_ab for rows a with j >= 1, blocks b
-        let aux_rows: Vec<usize> = (2..2 * n).collect();
-        let n_aux = aux_rows.len() * 2 * n;
-        let nvar = ia + n_aux;
-
-        let mut tri = Triplets {
-            rows: vec![],
-            cols: vec![],
-            vals: vec![],
-        };
-        let mut bvec = Vec::new();
-        // PSD cone: s = svec(Z0) - A x with A = -svec(Z_k).
-        let n_svec = side * (side + 1) / 2;
-        let mut b_psd = vec![0.0; n_svec];
-        for i in 0..nr {
-            b_psd[svec(i, i).0] = 1.0;
-            let (idx, f) = svec(i, scalar);
-            b_psd[idx] = f * e0[i];
-            for c in 0..nd {
-                let (idx, f) = svec(i, dblock + c);
-                b_psd[idx] = f * g0s[(i, c)];
-            }
-        }
-        for k in 0..2 * n {
-            for i in 0..nr {
-                let (idx, f) = svec(i, scalar);
-                tri.push(idx, iv + k, -f * h[(i, k)]);
-            }
-        }
-        for (m, &(a, c)) in mbar_index.iter().enumerate() {
-            // F S += H[:, a] (Gz S)[c, :]
-            for i in 0..nr {
-                let hi = h[(i, a)];
-                if hi == 0.0 {
-                    continue;
-                }
-                for col in 0..nd {
-                    let g = gzs[(c, col)];
-                    if g != 0.0 {
-                        let (idx, f) = svec(i, dblock + col);
-                        tri.push(idx, im + m, -f * hi * g);
-                    }
-                }
-            }
-        }
-        for bi in 0..2 * n {
-            for l in 0..2 {
-                let d = dblock + 2 * bi + l;
-                tri.push(svec(d, d).0, it + bi, -1.0);
-            }
-            tri.push(svec(scalar, scalar).0, it + bi, 1.0);
-        }
-        tri.push(svec(scalar, scalar).0, ig, -1.0);
-        bvec.extend_from_slice(&b_psd);
-        let mut row = n_svec;
-
-        // Robust input box: +-v_a + sum_b t_ab <= u_max (rows a = 0, 1 have no feedback).
-        let aux_of = |a: usize, bi: usize| {
-            aux_rows
-                .iter()
-                .position(|&x| x == a)
-                .map(|p| ia + p * 2 * n + bi)
-        };
-        for a in 0..2 * n {
-            for sign in [1.0, -1.0] {
-                tri.push(row, iv + a, sign);
-                for bi in 0..2 * n {
-                    if let Some(t) = aux_of(a, bi) {
-                        tri.push(row, t, 1.0);
-                    }
-                }
-                bvec.push(self.u_max);
-                row += 1;
-            }
-        }
+        let mut tri = Triplets::new();
+        // The rows: the PSD cone, the robust input box, the SOCs.
+        let mut bvec = lay.psd_rows(&g0s, &gzs, h, &mut tri);
+        let row = bvec.len();
+        let row = lay.input_box_rows(self.u_max, &mut tri, &mut bvec, row);
         let n_box = 4 * n;
-        // SOC: (t_ab, S_b' (Gz row ...)) : t_ab >= |sum_c Mbar[a, c] (Gz S)[c, block b]|.
-        let mut socs = 0;
-        for &a in &aux_rows {
-            for bi in 0..2 * n {
-                let t = aux_of(a, bi).unwrap_or(ia);
-                tri.push(row, t, -1.0);
-                bvec.push(0.0);
-                for l in 0..2 {
-                    for (m, &(ma, c)) in mbar_index.iter().enumerate() {
-                        if ma == a {
-                            tri.push(row + 1 + l, im + m, -gzs[(c, 2 * bi + l)]);
-                        }
-                    }
-                    bvec.push(0.0);
-                }
-                row += 3;
-                socs += 1;
-            }
+        let (row, socs) = lay.soc_rows(&gzs, &mut tri, &mut bvec, row);
+        let a_csc = CscMatrix::new_from_triplets(row, lay.nvar, tri.rows, tri.cols, tri.vals);
+        let (p, q) = self.objective(&lay, h, &gzs);
+        let mut cones = vec![
+            SupportedConeT::PSDTriangleConeT(lay.side),
+            SupportedConeT::NonnegativeConeT(n_box),
+        ];
+        cones.extend((0..socs).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        let e_column = (0..lay.nr).map(|i| svec(i, lay.scalar)).collect();
+        Problem {
+            a: a_csc,
+            p,
+            q,
+            b: bvec,
+            cones,
+            e_column,
+            layout: lay,
         }
-        let a_csc = CscMatrix::new_from_triplets(row, nvar, tri.rows, tri.cols, tri.vals);
+    }
+
+    /// The objective of the conic problem: gamma plus the tie-break, (P, q) with the tie-break's
+    /// step-dependent linear part left zero.
+    fn objective(
+        &self,
+        lay: &Layout,
+        h: &DMatrix<f64>,
+        gzs: &DMatrix<f64>,
+    ) -> (CscMatrix<f64>, Vec<f64>) {
+        let n = self.n;
+        let (iv, im, ig, nvar) = (lay.iv, lay.im, lay.ig, lay.nvar);
         // The tie-break eps (|e(v)|^2 + |H Mbar Gz S|_F^2) of the specialised solver, the same
         // problem: 0.5 x'Px with P_vv = 2 eps H'H, P_MM = 2 eps (H'H)_aa' (GzS GzS')_cc' (upper
         // triangle); its linear part 2 eps H'e0 depends on the step (see `q_of`).
@@ -291,19 +415,15 @@ impl MinimaxExact {
             1.0
         };
         let hth = h.transpose() * h;
-        let ggt = &gzs * gzs.transpose();
-        let mut pt = Triplets {
-            rows: vec![],
-            cols: vec![],
-            vals: vec![],
-        };
+        let ggt = gzs * gzs.transpose();
+        let mut pt = Triplets::new();
         for j in 0..2 * n {
             for i in 0..=j {
                 pt.push(iv + i, iv + j, 2.0 * eps * hth[(i, j)]);
             }
         }
-        for (m2, &(a2, c2)) in mbar_index.iter().enumerate() {
-            for (m1, &(a1, c1)) in mbar_index.iter().enumerate().take(m2 + 1) {
+        for (m2, &(a2, c2)) in lay.mbar_index.iter().enumerate() {
+            for (m1, &(a1, c1)) in lay.mbar_index.iter().enumerate().take(m2 + 1) {
                 pt.push(
                     im + m1,
                     im + m2,
@@ -314,25 +434,7 @@ impl MinimaxExact {
         let p = CscMatrix::new_from_triplets(nvar, nvar, pt.rows, pt.cols, pt.vals);
         let mut q = vec![0.0; nvar];
         q[ig] = 1.0;
-        let mut cones = vec![
-            SupportedConeT::PSDTriangleConeT(side),
-            SupportedConeT::NonnegativeConeT(n_box),
-        ];
-        cones.extend((0..socs).map(|_| SupportedConeT::SecondOrderConeT(3)));
-        let e_column = (0..nr).map(|i| svec(i, scalar)).collect();
-        Problem {
-            a: a_csc,
-            p,
-            q,
-            b: bvec,
-            cones,
-            e_column,
-            mbar_index,
-            iv,
-            im,
-            it,
-            ig,
-        }
+        (p, q)
     }
 
     /// The solver of [`MinimaxExact::solve`] and the tie-breaking weight eps of both paths (0:
@@ -467,7 +569,7 @@ impl MinimaxExact {
         let mut q = pr.q.clone();
         let hte = self.pred.ev.transpose() * self.ipm.tie_offset(&e0, plan);
         for k in 0..2 * n {
-            q[pr.iv + k] = 2.0 * self.ipm.tie_break() * hte[k];
+            q[pr.layout.iv + k] = 2.0 * self.ipm.tie_break() * hte[k];
         }
         let mut solver = DefaultSolver::new(&pr.p, &q, &pr.a, &b, &pr.cones, settings)
             .map_err(|e| MpcError::Setup(format!("{e:?}")))?;
@@ -478,12 +580,13 @@ impl MinimaxExact {
             SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
             other => return Err(MpcError::Solver(format!("{other:?}"))),
         };
-        let (iv, im, it, ig) = (pr.iv, pr.im, pr.it, pr.ig);
+        let lay = &pr.layout;
+        let (iv, im, it, ig) = (lay.iv, lay.im, lay.it, lay.ig);
         let h = &self.pred.ev;
         let x = &sol.x;
         let v = DVector::from_column_slice(&x[iv..iv + 2 * n]);
         let mut mbar = DMatrix::zeros(2 * n, 2 * n);
-        for (m, &(a, c)) in pr.mbar_index.iter().enumerate() {
+        for (m, &(a, c)) in lay.mbar_index.iter().enumerate() {
             mbar[(a, c)] = x[im + m];
         }
         let tau = DVector::from_column_slice(&x[it..it + 2 * n]);
