@@ -210,6 +210,16 @@ impl Work {
     }
 }
 
+/// The iterate of a barrier run: the point x = (tau, v), a trial buffer of its size, the barrier
+/// parameter t, f and phi_t at x, and the Newton steps so far.
+struct PathPoint {
+    x: Vec<f64>,
+    trial: Vec<f64>,
+    t: f64,
+    value: Value,
+    newton: u32,
+}
+
 /// f and the barrier function at a point.
 #[derive(Clone, Copy)]
 struct Value {
@@ -485,74 +495,24 @@ impl MinimaxRt {
     fn barrier(&self, k: &StepData, w: &mut Work, start: Start) -> Option<Run> {
         let nb = self.nb;
         let nv = start.v.len();
-        let nz = nb + nv;
         let nu = self.nu_barrier();
-        let mut x: Vec<f64> = start.tau.iter().chain(start.v.iter()).copied().collect();
-        let mut trial = x.clone();
-        let mut t = start.t;
-        let mut newton = 0u32;
-        let mut value = self.value(k, w, &x[..nb], &x[nb..], t)?;
+        let x: Vec<f64> = start.tau.iter().chain(start.v.iter()).copied().collect();
+        let trial = x.clone();
+        let t = start.t;
+        let value = self.value(k, w, &x[..nb], &x[nb..], t)?;
+        let mut p = PathPoint {
+            x,
+            trial,
+            t,
+            value,
+            newton: 0,
+        };
         let mut tight = false;
         let mut mu = self.settings.mu;
         let mut stage_start = 0u32;
         loop {
-            // Centering: damped Newton on phi_t.
-            loop {
-                self.derivatives(w, nv, t);
-                let decrement = Self::newton_step(w, nz)?;
-                newton += 1;
-                // Below this the decrement is rounding noise of phi (of size t f 1e-16).
-                let floor = 2e-10f64.max(1e-13 * t * value.f.abs());
-                if decrement
-                    < if tight {
-                        floor
-                    } else {
-                        CENTRE_LOOSE.max(floor)
-                    }
-                {
-                    break;
-                }
-                if newton >= start.budget {
-                    // Not centred: the gap bound nu / t would say nothing.
-                    return None;
-                }
-                let mut alpha = (DAMPING / (1.0 + decrement.sqrt())).min(1.0);
-                let accepted = loop {
-                    for i in 0..nz {
-                        trial[i] = x[i] + alpha * w.step[i];
-                    }
-                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t)
-                        && tv.phi <= value.phi - 0.25 * alpha * decrement
-                    {
-                        break Some(tv);
-                    }
-                    alpha *= 0.5;
-                    if alpha < 1e-6 {
-                        break None;
-                    }
-                };
-                match accepted {
-                    Some(tv) => {
-                        std::mem::swap(&mut x, &mut trial);
-                        value = tv;
-                    }
-                    None if decrement > CENTRE_LOOSE.max(floor) => {
-                        // A stall far from the central path (a start far off it): nu / t
-                        // bounds the gap only near the path, so this run has no certificate
-                        // of optimality.
-                        return None;
-                    }
-                    None => {
-                        // No progress possible at this t: numerically centred. Restore the
-                        // factorisation of the current point for the next derivatives.
-                        value = self.value(k, w, &x[..nb], &x[nb..], t)?;
-                        self.derivatives(w, nv, t);
-                        Self::newton_step(w, nz)?;
-                        break;
-                    }
-                }
-            }
-            if nu / t <= self.settings.rel_gap * value.f.abs().max(1.0) {
+            self.centre(k, w, &mut p, nv, tight, start.budget)?;
+            if nu / p.t <= self.settings.rel_gap * p.value.f.abs().max(1.0) {
                 if tight {
                     break;
                 }
@@ -561,52 +521,161 @@ impl MinimaxRt {
             }
             // Adaptive growth: a stage that centred in two Newton steps or fewer lets t grow
             // faster; a slow one slows it down again.
-            let stage = newton - stage_start;
-            stage_start = newton;
+            let stage = p.newton - stage_start;
+            stage_start = p.newton;
             if stage <= 2 {
                 mu = (mu * 4.0).min(1e4);
             } else if stage >= 6 {
                 mu = (mu / 4.0).max(self.settings.mu.min(4.0));
             }
-            let t_next = t * mu;
-            // Predictor along the tangent; w.factor holds H at x from the last Newton step.
-            let mut moved = false;
-            {
-                for i in 0..nz {
-                    w.tangent[i] = -w.gf[i];
-                }
-                dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
-                // phi_t is linear in t: its value at x for t_next needs no new factorisation.
-                let phi_here = value.phi + (t_next - t) * value.f;
-                // Along the path x(t) ~ x* + C / t, so the tangent's step to t_next is
-                // t (1 - 1 / mu), not t_next - t (which overshoots by a factor of about mu).
-                let mut s = t * (1.0 - 1.0 / mu);
-                for _ in 0..8 {
-                    for i in 0..nz {
-                        trial[i] = x[i] + s * w.tangent[i];
-                    }
-                    if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t_next)
-                        && tv.phi < phi_here
-                    {
-                        std::mem::swap(&mut x, &mut trial);
-                        value = tv;
-                        moved = true;
-                        break;
-                    }
-                    s *= 0.5;
-                }
-            }
-            t = t_next;
-            if !moved {
-                value = self.value(k, w, &x[..nb], &x[nb..], t)?;
-            }
+            self.predict(k, w, &mut p, nv, mu)?;
         }
         Some(Run {
-            tau: DVector::from_column_slice(&x[..nb]),
-            v: DVector::from_column_slice(&x[nb..]),
-            t,
-            newton,
+            tau: DVector::from_column_slice(&p.x[..nb]),
+            v: DVector::from_column_slice(&p.x[nb..]),
+            t: p.t,
+            newton: p.newton,
         })
+    }
+
+    /// Centres `p` at its t by damped Newton on phi_t: to a decrement below `CENTRE_LOOSE`, or
+    /// to rounding if `tight`. None if the Newton `budget` runs out first, a step stalls far
+    /// from the central path, or a factorisation fails.
+    fn centre(
+        &self,
+        k: &StepData,
+        w: &mut Work,
+        p: &mut PathPoint,
+        nv: usize,
+        tight: bool,
+        budget: u32,
+    ) -> Option<()> {
+        let nb = self.nb;
+        let nz = nb + nv;
+        let t = p.t;
+        loop {
+            self.derivatives(w, nv, t);
+            let decrement = Self::newton_step(w, nz)?;
+            p.newton += 1;
+            // Below this the decrement is rounding noise of phi (of size t f 1e-16).
+            let floor = 2e-10f64.max(1e-13 * t * p.value.f.abs());
+            if decrement
+                < if tight {
+                    floor
+                } else {
+                    CENTRE_LOOSE.max(floor)
+                }
+            {
+                break;
+            }
+            if p.newton >= budget {
+                // Not centred: the gap bound nu / t would say nothing.
+                return None;
+            }
+            match self.line_search(k, w, p, decrement) {
+                Some(tv) => {
+                    std::mem::swap(&mut p.x, &mut p.trial);
+                    p.value = tv;
+                }
+                None if decrement > CENTRE_LOOSE.max(floor) => {
+                    // A stall far from the central path (a start far off it): nu / t
+                    // bounds the gap only near the path, so this run has no certificate
+                    // of optimality.
+                    return None;
+                }
+                None => {
+                    // No progress possible at this t: numerically centred. Restore the
+                    // factorisation of the current point for the next derivatives.
+                    p.value = self.value(k, w, &p.x[..nb], &p.x[nb..], t)?;
+                    self.derivatives(w, nv, t);
+                    Self::newton_step(w, nz)?;
+                    break;
+                }
+            }
+        }
+        Some(())
+    }
+
+    /// The damped Newton step's backtracking search from `p.x` along `w.step` with Newton
+    /// decrement `decrement`: f and phi_t at the first trial point (left in `p.trial`) where
+    /// phi_t falls enough, or None once the step is below 1e-6.
+    fn line_search(
+        &self,
+        k: &StepData,
+        w: &mut Work,
+        p: &mut PathPoint,
+        decrement: f64,
+    ) -> Option<Value> {
+        let nb = self.nb;
+        let nz = p.x.len();
+        let PathPoint {
+            x, trial, t, value, ..
+        } = p;
+        let (t, value) = (*t, *value);
+        let mut alpha = (DAMPING / (1.0 + decrement.sqrt())).min(1.0);
+        loop {
+            for i in 0..nz {
+                trial[i] = x[i] + alpha * w.step[i];
+            }
+            if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t)
+                && tv.phi <= value.phi - 0.25 * alpha * decrement
+            {
+                break Some(tv);
+            }
+            alpha *= 0.5;
+            if alpha < 1e-6 {
+                break None;
+            }
+        }
+    }
+
+    /// Raises t to t `mu` and moves `p` along the central path's tangent as far as it stays
+    /// feasible and lowers phi at the new t (`w.factor` holds H at `p` from the last Newton
+    /// step). None if phi is undefined at `p` for the new t.
+    fn predict(
+        &self,
+        k: &StepData,
+        w: &mut Work,
+        p: &mut PathPoint,
+        nv: usize,
+        mu: f64,
+    ) -> Option<()> {
+        let nb = self.nb;
+        let nz = nb + nv;
+        let PathPoint {
+            x, trial, t, value, ..
+        } = p;
+        let t_next = *t * mu;
+        // Predictor along the tangent; w.factor holds H at x from the last Newton step.
+        let mut moved = false;
+        for i in 0..nz {
+            w.tangent[i] = -w.gf[i];
+        }
+        dense::solve_cholesky(&w.factor, nz, &mut w.tangent);
+        // phi_t is linear in t: its value at x for t_next needs no new factorisation.
+        let phi_here = value.phi + (t_next - *t) * value.f;
+        // Along the path x(t) ~ x* + C / t, so the tangent's step to t_next is
+        // t (1 - 1 / mu), not t_next - t (which overshoots by a factor of about mu).
+        let mut s = *t * (1.0 - 1.0 / mu);
+        for _ in 0..8 {
+            for i in 0..nz {
+                trial[i] = x[i] + s * w.tangent[i];
+            }
+            if let Some(tv) = self.value(k, w, &trial[..nb], &trial[nb..], t_next)
+                && tv.phi < phi_here
+            {
+                std::mem::swap(x, trial);
+                *value = tv;
+                moved = true;
+                break;
+            }
+            s *= 0.5;
+        }
+        *t = t_next;
+        if !moved {
+            *value = self.value(k, w, &x[..nb], &x[nb..], *t)?;
+        }
+        Some(())
     }
 
     /// The cold start: multipliers 2 lambda_max(G~'G~) + 1 (S > (lambda + 1) I), v with
