@@ -259,30 +259,18 @@ pub enum Formulation {
     Reduced,
 }
 
-/// The SDP of youla.md for these split data (Θ' = Θ / s_u with B1, D1 scaled by s_u).
-fn program(
-    splits: &[Split],
-    nq: usize,
-    objectives: &[Objective],
-    margin: f64,
-    direct_solver: &'static str,
-    formulation: Formulation,
-) -> (Sdp, Block, Vec<Unknowns>) {
-    let mut vars = Variables::default();
-    let theta = vars.full(NU, NY * (nq + 1));
-    let th = theta.expr();
-    let mut lmis = Vec::new();
-    let mut unknowns = Vec::new();
-    for sp in splits {
-        let (n1, n2, nw, nz) = (sp.a1.nrows(), sp.a2.nrows(), sp.bw2.ncols(), sp.c1.nrows());
-        let (x1, s, z, gamma) = (
-            vars.symmetric(n1),
-            vars.symmetric(n2),
-            vars.full(n1, n2),
-            vars.full(1, 1),
-        );
-        unknowns.push(Unknowns { x1, s, gamma });
-        let (x1e, se, ze) = (x1.expr(), s.expr(), z.expr());
+/// The blocks of one objective's LMI that are affine in Θ and Z: Ã12, B̃1, C̃2 and D̃ of
+/// youla.md.
+struct ThetaBlocks {
+    a12t: Affine,
+    b1t: Affine,
+    c2t: Affine,
+    dt: Affine,
+}
+
+impl ThetaBlocks {
+    /// The blocks for split data `sp`, Θ as `th` and Z as `ze`.
+    fn new(sp: &Split, th: &Affine, ze: &Affine) -> Self {
         let b1_th = th.left(&sp.b1);
         let d1_th = th.left(&sp.d1);
         let a12t = ze
@@ -298,60 +286,100 @@ fn program(
             .plus(&d1_th.right(&sp.c2))
             .minus(&ze.left(&sp.c1));
         let dt = Affine::constant(&sp.d0).plus(&d1_th.right(&sp.d2));
+        Self { a12t, b1t, c2t, dt }
+    }
+}
+
+/// The LMI of youla.md as written ([`Formulation::Full`]) for split data `sp`.
+fn full_lmi(sp: &Split, u: &Unknowns, tb: ThetaBlocks) -> BlockLmi {
+    let (n1, n2, nw, nz) = (sp.a1.nrows(), sp.a2.nrows(), sp.bw2.ncols(), sp.c1.nrows());
+    let (x1e, se, gamma) = (u.x1.expr(), u.s.expr(), u.gamma);
+    let ThetaBlocks { a12t, b1t, c2t, dt } = tb;
+    let mut m = BlockLmi::new(vec![n1, n2, n1, n2, nw, nz]);
+    m.set(0, 0, x1e.clone());
+    m.set(0, 2, x1e.left(&sp.a1));
+    m.set(0, 3, a12t);
+    m.set(0, 4, b1t);
+    m.set(1, 1, se.clone());
+    m.set(1, 3, se.right(&sp.a2));
+    m.set(1, 4, se.right(&sp.bw2));
+    m.set(2, 2, x1e.clone());
+    m.set(2, 5, x1e.right(&sp.c1.transpose()));
+    m.set(3, 3, se);
+    m.set(3, 5, c2t.transpose());
+    m.set(4, 4, gamma.times_identity(nw));
+    m.set(4, 5, dt.transpose());
+    m.set(5, 5, gamma.times_identity(nz));
+    m
+}
+
+/// The LMIs of [`Formulation::Reduced`] for split data `sp`: the Schur-reduced LMI, X1 ≻ 0 and
+/// S ≻ 0.
+fn reduced_lmis(sp: &Split, u: &Unknowns, tb: ThetaBlocks) -> [BlockLmi; 3] {
+    let (n1, n2, nw, nz) = (sp.a1.nrows(), sp.a2.nrows(), sp.bw2.ncols(), sp.c1.nrows());
+    let (x1e, se, gamma) = (u.x1.expr(), u.s.expr(), u.gamma);
+    let ThetaBlocks { a12t, b1t, c2t, dt } = tb;
+    let a1x1 = x1e.left(&sp.a1);
+    let a2s = se.left(&sp.a2.transpose());
+    let mut m = BlockLmi::new(vec![n1, n2, nw, nz]);
+    m.set(0, 0, x1e.minus(&a1x1.right(&sp.a1.transpose())));
+    m.set(0, 1, a12t);
+    m.set(0, 2, b1t);
+    m.set(0, 3, a1x1.right(&sp.c1.transpose()).scaled(-1.0));
+    m.set(1, 1, se.minus(&a2s.right(&sp.a2)));
+    m.set(1, 2, a2s.right(&sp.bw2).scaled(-1.0));
+    m.set(1, 3, c2t.transpose());
+    m.set(
+        2,
+        2,
+        gamma
+            .times_identity(nw)
+            .minus(&se.left(&sp.bw2.transpose()).right(&sp.bw2)),
+    );
+    m.set(2, 3, dt.transpose());
+    m.set(
+        3,
+        3,
+        gamma
+            .times_identity(nz)
+            .minus(&x1e.left(&sp.c1).right(&sp.c1.transpose())),
+    );
+    let mut mx = BlockLmi::new(vec![n1]);
+    mx.set(0, 0, x1e);
+    let mut ms = BlockLmi::new(vec![n2]);
+    ms.set(0, 0, se);
+    [m, mx, ms]
+}
+
+/// The SDP of youla.md for these split data (Θ' = Θ / s_u with B1, D1 scaled by s_u).
+fn program(
+    splits: &[Split],
+    nq: usize,
+    objectives: &[Objective],
+    margin: f64,
+    direct_solver: &'static str,
+    formulation: Formulation,
+) -> (Sdp, Block, Vec<Unknowns>) {
+    let mut vars = Variables::default();
+    let theta = vars.full(NU, NY * (nq + 1));
+    let th = theta.expr();
+    let mut lmis = Vec::new();
+    let mut unknowns = Vec::new();
+    for sp in splits {
+        let (n1, n2) = (sp.a1.nrows(), sp.a2.nrows());
+        let (x1, s, z, gamma) = (
+            vars.symmetric(n1),
+            vars.symmetric(n2),
+            vars.full(n1, n2),
+            vars.full(1, 1),
+        );
+        let u = Unknowns { x1, s, gamma };
+        let tb = ThetaBlocks::new(sp, &th, &z.expr());
         match formulation {
-            Formulation::Full => {
-                let mut m = BlockLmi::new(vec![n1, n2, n1, n2, nw, nz]);
-                m.set(0, 0, x1e.clone());
-                m.set(0, 2, x1e.left(&sp.a1));
-                m.set(0, 3, a12t);
-                m.set(0, 4, b1t);
-                m.set(1, 1, se.clone());
-                m.set(1, 3, se.right(&sp.a2));
-                m.set(1, 4, se.right(&sp.bw2));
-                m.set(2, 2, x1e.clone());
-                m.set(2, 5, x1e.right(&sp.c1.transpose()));
-                m.set(3, 3, se);
-                m.set(3, 5, c2t.transpose());
-                m.set(4, 4, gamma.times_identity(nw));
-                m.set(4, 5, dt.transpose());
-                m.set(5, 5, gamma.times_identity(nz));
-                lmis.push(m);
-            }
-            Formulation::Reduced => {
-                let a1x1 = x1e.left(&sp.a1);
-                let a2s = se.left(&sp.a2.transpose());
-                let mut m = BlockLmi::new(vec![n1, n2, nw, nz]);
-                m.set(0, 0, x1e.minus(&a1x1.right(&sp.a1.transpose())));
-                m.set(0, 1, a12t);
-                m.set(0, 2, b1t);
-                m.set(0, 3, a1x1.right(&sp.c1.transpose()).scaled(-1.0));
-                m.set(1, 1, se.minus(&a2s.right(&sp.a2)));
-                m.set(1, 2, a2s.right(&sp.bw2).scaled(-1.0));
-                m.set(1, 3, c2t.transpose());
-                m.set(
-                    2,
-                    2,
-                    gamma
-                        .times_identity(nw)
-                        .minus(&se.left(&sp.bw2.transpose()).right(&sp.bw2)),
-                );
-                m.set(2, 3, dt.transpose());
-                m.set(
-                    3,
-                    3,
-                    gamma
-                        .times_identity(nz)
-                        .minus(&x1e.left(&sp.c1).right(&sp.c1.transpose())),
-                );
-                lmis.push(m);
-                let mut mx = BlockLmi::new(vec![n1]);
-                mx.set(0, 0, x1e);
-                lmis.push(mx);
-                let mut ms = BlockLmi::new(vec![n2]);
-                ms.set(0, 0, se);
-                lmis.push(ms);
-            }
+            Formulation::Full => lmis.push(full_lmi(sp, &u, tb)),
+            Formulation::Reduced => lmis.extend(reduced_lmis(sp, &u, tb)),
         }
+        unknowns.push(u);
     }
     let mut cost = vec![0.0; vars.count()];
     for (u, obj) in unknowns.iter().zip(objectives) {
