@@ -8,13 +8,13 @@
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use stack_config::AnyConfig;
 use stack_ipc::node::{Node, Tick};
-use stack_ipc::{BmiCommand, Manoeuvre, MpcPlan, PlantState, clock};
+use stack_ipc::{BmiCommand, Manoeuvre, MpcPlan, PlantState, Publisher, Subscriber, clock};
 use stack_mpc::arm::{ArmPlanning, load_controllers};
 use stack_mpc::control::{Done, Job, NoPlan, Planning, SolverFactory};
 use stack_mpc::node::{MpcInputs, MpcNode};
 use stack_mpc::planner::PlannerSpec;
 use stack_mpc::wheelchair::WheelchairPlanning;
-use stack_shell::{Joined, Loop, for_each_valid, join, newest_valid};
+use stack_shell::{Joined, Loop, StatsReporter, for_each_valid, join, newest_valid};
 use std::time::Duration;
 
 const BIN: &str = "stack-mpc";
@@ -86,17 +86,7 @@ fn ms(v: f64) -> u64 {
 /// Runs the controller; plant states older than `max_ages.0` and BMI commands older than
 /// `max_ages.1` (or from the future) are refused and counted.
 fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64)) {
-    // A restarted mpc continues the manoeuvre the launcher retained from its predecessor.
-    if let Some(r) = j.retained(200)
-        && core.restore(&r)
-    {
-        let m = r.manoeuvre;
-        eprintln!(
-            "{BIN}: continues the retained manoeuvre (evasion {}, {} started so far)",
-            if m.active == 1 { "in progress" } else { "none" },
-            m.evasions_started
-        );
-    }
+    restore_retained(j, &mut core);
     let states = j.subscriber::<PlantState>();
     let bmis = P::USES_BMI.then(|| j.subscriber::<BmiCommand>());
     let mut plans = j.publisher::<MpcPlan>();
@@ -110,27 +100,7 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
     let mut overruns = 0u64;
     let report = lp.run(|tick, stats| {
         let now = tick.now_ns;
-        let mut inputs = MpcInputs {
-            state: newest_valid(&states, stats, |s| {
-                s.header.check_stamp("PlantState", now, max_ages.0)?;
-                P::parse_state(s).map(|v| (v, s.header.stamp_ns))
-            }),
-            commands: Vec::new(),
-            busy: in_flight,
-        };
-        if let Some(b) = &bmis {
-            for_each_valid(
-                b,
-                stats,
-                |c| {
-                    c.check()?;
-                    c.header
-                        .check_stamp("BmiCommand", now, max_ages.1)
-                        .map(|_| *c)
-                },
-                |c| inputs.commands.push(c),
-            );
-        }
+        let inputs = read_inputs::<P>(&states, bmis.as_ref(), stats, now, max_ages, in_flight);
         let node_tick = Tick {
             now_ns: now,
             deadline_ns: tick.deadline_ns,
@@ -158,34 +128,12 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
             let _ = p.publish(m);
         }
         // Wait for the solve, but never past the next tick.
-        while in_flight && !stack_ipc::signals::stop_requested() {
-            let left = tick.next_ns.saturating_sub(clock::monotonic_ns());
-            match done.recv_timeout(Duration::from_nanos(left.min(5_000_000))) {
-                Ok(d) => {
-                    in_flight = false;
-                    let start = d.job.start_ns;
-                    match node.finish(d) {
-                        Ok(mut plan) => {
-                            plan.header.stamp_ns = clock::monotonic_ns();
-                            if let Err(e) = plans.publish(plan) {
-                                eprintln!("{BIN}: {e}");
-                            }
-                        }
-                        Err(NoPlan::Failed(e)) => {
-                            stats.miss();
-                            eprintln!(
-                                "{BIN}: solve failed at t = {:.2} s: {e}",
-                                j.scenario_time(start)
-                            );
-                        }
-                        Err(NoPlan::Late { .. }) => stats.miss(),
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) if left > 5_000_000 => continue,
-                Err(RecvTimeoutError::Timeout) => break,
-                Err(RecvTimeoutError::Disconnected) => j.fail("solver thread died"),
-            }
-        }
+        let waiting = Waiting {
+            done: &done,
+            plans: &mut plans,
+            next_ns: tick.next_ns,
+        };
+        await_solve(j, &mut node, waiting, stats, &mut in_flight);
         let mut c = node.core.counters();
         c.overrun_ticks = overruns;
         c
@@ -195,4 +143,105 @@ fn run<P: Planning>(j: &Joined, mut core: P, rate_hz: f64, max_ages: (u64, u64))
         "{BIN}: {} plans, {} failed, {} late, {} periods without a fresh state, {overruns} overruns; {report}",
         c.plans, c.solves_failed, c.solves_late, c.stale_state_ticks
     );
+}
+
+/// Continues the manoeuvre the launcher retained from a predecessor, if any (a restarted mpc).
+fn restore_retained<P: Planning>(j: &Joined, core: &mut P) {
+    if let Some(r) = j.retained(200)
+        && core.restore(&r)
+    {
+        let m = r.manoeuvre;
+        eprintln!(
+            "{BIN}: continues the retained manoeuvre (evasion {}, {} started so far)",
+            if m.active == 1 { "in progress" } else { "none" },
+            m.evasions_started
+        );
+    }
+}
+
+/// The period's inputs at `now`: the newest valid plant state and every valid BMI command (if
+/// the robot uses them), too old ones (see [`run`]) refused and counted in `stats`.
+fn read_inputs<P: Planning>(
+    states: &Subscriber<PlantState>,
+    bmis: Option<&Subscriber<BmiCommand>>,
+    stats: &mut StatsReporter,
+    now: u64,
+    max_ages: (u64, u64),
+    in_flight: bool,
+) -> MpcInputs<P::State> {
+    let mut inputs = MpcInputs {
+        state: newest_valid(states, stats, |s| {
+            s.header.check_stamp("PlantState", now, max_ages.0)?;
+            P::parse_state(s).map(|v| (v, s.header.stamp_ns))
+        }),
+        commands: Vec::new(),
+        busy: in_flight,
+    };
+    if let Some(b) = bmis {
+        for_each_valid(
+            b,
+            stats,
+            |c| {
+                c.check()?;
+                c.header
+                    .check_stamp("BmiCommand", now, max_ages.1)
+                    .map(|_| *c)
+            },
+            |c| inputs.commands.push(c),
+        );
+    }
+    inputs
+}
+
+/// Where [`await_solve`] waits for the solve, where it publishes the plan and until when.
+struct Waiting<'a> {
+    done: &'a Receiver<Done>,
+    plans: &'a mut Publisher<MpcPlan>,
+    /// The next tick, ns: the wait never goes past it.
+    next_ns: u64,
+}
+
+/// While a solve is in flight, waits for it (in slices of at most 5 ms, until the next tick or
+/// a stop request) and publishes its plan, stamped now; a failed or late solve publishes
+/// nothing and is counted as a miss.
+fn await_solve<P: Planning>(
+    j: &Joined,
+    node: &mut MpcNode<P>,
+    waiting: Waiting,
+    stats: &mut StatsReporter,
+    in_flight: &mut bool,
+) {
+    let Waiting {
+        done,
+        plans,
+        next_ns,
+    } = waiting;
+    while *in_flight && !stack_ipc::signals::stop_requested() {
+        let left = next_ns.saturating_sub(clock::monotonic_ns());
+        match done.recv_timeout(Duration::from_nanos(left.min(5_000_000))) {
+            Ok(d) => {
+                *in_flight = false;
+                let start = d.job.start_ns;
+                match node.finish(d) {
+                    Ok(mut plan) => {
+                        plan.header.stamp_ns = clock::monotonic_ns();
+                        if let Err(e) = plans.publish(plan) {
+                            eprintln!("{BIN}: {e}");
+                        }
+                    }
+                    Err(NoPlan::Failed(e)) => {
+                        stats.miss();
+                        eprintln!(
+                            "{BIN}: solve failed at t = {:.2} s: {e}",
+                            j.scenario_time(start)
+                        );
+                    }
+                    Err(NoPlan::Late { .. }) => stats.miss(),
+                }
+            }
+            Err(RecvTimeoutError::Timeout) if left > 5_000_000 => continue,
+            Err(RecvTimeoutError::Timeout) => break,
+            Err(RecvTimeoutError::Disconnected) => j.fail("solver thread died"),
+        }
+    }
 }
