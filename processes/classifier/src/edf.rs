@@ -150,177 +150,12 @@ impl EdfFile {
     /// Parses the bytes of an EDF file; `file` names it in errors.
     pub fn parse(bytes: &[u8], file: &str) -> Result<Self, EdfError> {
         let mut c = Cursor { bytes, at: 0, file };
-        let version = c.field(8, "version")?;
-        let patient = c.field(80, "patient")?;
-        let recording = c.field(80, "recording")?;
-        let start_date = c.field(8, "startdate")?;
-        let start_time = c.field(8, "starttime")?;
-        let header_bytes: usize = c.number(8, "number of header bytes")?;
-        let reserved = c.field(44, "reserved")?;
-        let n_records: i64 = c.number(8, "number of data records")?;
-        let record_duration_s: f64 = c.number(8, "duration of a data record")?;
-        let ns: usize = c.number(4, "number of signals")?;
-        if ns == 0 || ns > 4096 {
-            return Err(c.err(format!(
-                "field `number of signals`: expected 1..=4096, found {ns}"
-            )));
-        }
-        if header_bytes != 256 * (ns + 1) {
-            return Err(c.err(format!("field `number of header bytes`: expected {} for {ns} signals, found {header_bytes}", 256 * (ns + 1))));
-        }
-        if n_records < 0 {
-            return Err(c.err("field `number of data records`: -1 (unknown) is not supported"));
-        }
-        if n_records > MAX_RECORDS {
-            return Err(c.err(format!(
-                "field `number of data records`: expected at most {MAX_RECORDS}, found {n_records}"
-            )));
-        }
-        if !(record_duration_s.is_finite()
-            && record_duration_s > 0.0
-            && record_duration_s <= 3600.0)
-        {
-            return Err(c.err(format!(
-                "field `duration of a data record`: expected (0, 3600] s, found {record_duration_s}"
-            )));
-        }
-        let mut per = |len: usize, name: &str| -> Result<Vec<String>, EdfError> {
-            (0..ns).map(|_| c.field(len, name)).collect()
-        };
-        let labels = per(16, "label")?;
-        let transducers = per(80, "transducer type")?;
-        let dims = per(8, "physical dimension")?;
-        let pmin = per(8, "physical minimum")?;
-        let pmax = per(8, "physical maximum")?;
-        let dmin = per(8, "digital minimum")?;
-        let dmax = per(8, "digital maximum")?;
-        let prefilters = per(80, "prefiltering")?;
-        let spr = per(8, "number of samples in each data record")?;
-        let _reserved = per(32, "signal reserved")?;
-        let bad = |i: usize, name: &str, expected: &str, v: &str| EdfError {
-            file: file.to_string(),
-            what: format!(
-                "signal {i} ({}): field `{name}`: expected {expected}, found {v:?}",
-                labels[i]
-            ),
-        };
-        // An 8-character field holds at most 1e8 in magnitude as written by any EDF writer.
-        let num = |v: &str, name: &str, i: usize| -> Result<f64, EdfError> {
-            v.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite() && x.abs() <= 1e8)
-                .ok_or_else(|| bad(i, name, "a number in [-1e8, 1e8]", v))
-        };
-        let int = |v: &str, name: &str, i: usize, lo: i64, hi: i64| -> Result<i64, EdfError> {
-            v.trim()
-                .parse::<i64>()
-                .ok()
-                .filter(|x| (lo..=hi).contains(x))
-                .ok_or_else(|| bad(i, name, &format!("an integer in {lo}..={hi}"), v))
-        };
-        let mut signals = Vec::with_capacity(ns);
-        for i in 0..ns {
-            let s = SignalHeader {
-                label: labels[i].clone(),
-                transducer: transducers[i].clone(),
-                physical_dimension: dims[i].clone(),
-                physical_min: num(&pmin[i], "physical minimum", i)?,
-                physical_max: num(&pmax[i], "physical maximum", i)?,
-                digital_min: int(&dmin[i], "digital minimum", i, -32768, 32767)? as i32,
-                digital_max: int(&dmax[i], "digital maximum", i, -32768, 32767)? as i32,
-                prefilter: prefilters[i].clone(),
-                samples_per_record: int(
-                    &spr[i],
-                    "number of samples in each data record",
-                    i,
-                    1,
-                    MAX_SAMPLES_PER_RECORD as i64,
-                )? as usize,
-            };
-            if s.digital_max <= s.digital_min
-                || s.physical_max == s.physical_min
-                || s.samples_per_record == 0
-            {
-                return Err(EdfError {
-                    file: file.to_string(),
-                    what: format!(
-                        "signal {i} ({}): expected digital max > min, physical max != min and samples per record > 0",
-                        s.label
-                    ),
-                });
-            }
-            let fs = s.samples_per_record as f64 / record_duration_s;
-            if fs > MAX_SAMPLE_RATE_HZ {
-                return Err(bad(
-                    i,
-                    "number of samples in each data record",
-                    &format!(
-                        "a sampling rate (samples per record / record duration {record_duration_s:e} s) of at most {MAX_SAMPLE_RATE_HZ} Hz"
-                    ),
-                    &format!("{fs:e} Hz"),
-                ));
-            }
-            signals.push(s);
-        }
-        let record_samples: usize = signals.iter().map(|s| s.samples_per_record).sum();
-        let n_records = n_records as usize;
-        let expected = n_records
-            .checked_mul(record_samples)
-            .and_then(|x| x.checked_mul(2))
-            .and_then(|x| x.checked_add(header_bytes))
-            .unwrap_or(usize::MAX);
-        if bytes.len() < expected {
-            return Err(EdfError {
-                file: file.to_string(),
-                what: format!(
-                    "truncated: the header declares {n_records} records ({expected} bytes), the file has {} bytes",
-                    bytes.len()
-                ),
-            });
-        }
-        let mut digital: Vec<Vec<i16>> = signals
-            .iter()
-            .map(|s| {
-                if s.is_annotation() {
-                    vec![]
-                } else {
-                    Vec::with_capacity(s.samples_per_record * n_records)
-                }
-            })
-            .collect();
-        let mut annotations = Vec::new();
-        let mut at = header_bytes;
-        for rec in 0..n_records {
-            for (i, s) in signals.iter().enumerate() {
-                let raw = &bytes[at..at + 2 * s.samples_per_record];
-                at += 2 * s.samples_per_record;
-                if s.is_annotation() {
-                    let total_s = n_records as f64 * record_duration_s;
-                    parse_tals(raw, total_s, &mut annotations).map_err(|what| EdfError {
-                        file: file.to_string(),
-                        what: format!("record {rec}: annotation signal: {what}"),
-                    })?;
-                } else {
-                    digital[i].extend(
-                        raw.chunks_exact(2)
-                            .map(|b| i16::from_le_bytes([b[0], b[1]])),
-                    );
-                }
-            }
-        }
-        let header = Header {
-            version,
-            patient,
-            recording,
-            start_date,
-            start_time,
-            header_bytes,
-            reserved,
-            n_records,
-            record_duration_s,
-            signals,
-        };
+        let (mut header, ns) = read_fixed_header(&mut c)?;
+        let fields = SignalFields::read(&mut c, ns)?;
+        header.signals = (0..ns)
+            .map(|i| fields.signal(i, header.record_duration_s, file))
+            .collect::<Result<_, _>>()?;
+        let (digital, annotations) = read_records(bytes, file, &header)?;
         Ok(Self {
             header,
             digital,
@@ -353,6 +188,237 @@ impl EdfFile {
             .get(index)
             .map(|s| s.samples_per_record as f64 / self.header.record_duration_s)
     }
+}
+
+/// Reads and checks the fixed 256-byte part of the header; returns it without its signals, and
+/// the number of signals.
+fn read_fixed_header(c: &mut Cursor) -> Result<(Header, usize), EdfError> {
+    let version = c.field(8, "version")?;
+    let patient = c.field(80, "patient")?;
+    let recording = c.field(80, "recording")?;
+    let start_date = c.field(8, "startdate")?;
+    let start_time = c.field(8, "starttime")?;
+    let header_bytes: usize = c.number(8, "number of header bytes")?;
+    let reserved = c.field(44, "reserved")?;
+    let n_records: i64 = c.number(8, "number of data records")?;
+    let record_duration_s: f64 = c.number(8, "duration of a data record")?;
+    let ns: usize = c.number(4, "number of signals")?;
+    if ns == 0 || ns > 4096 {
+        return Err(c.err(format!(
+            "field `number of signals`: expected 1..=4096, found {ns}"
+        )));
+    }
+    if header_bytes != 256 * (ns + 1) {
+        return Err(c.err(format!(
+            "field `number of header bytes`: expected {} for {ns} signals, found {header_bytes}",
+            256 * (ns + 1)
+        )));
+    }
+    if n_records < 0 {
+        return Err(c.err("field `number of data records`: -1 (unknown) is not supported"));
+    }
+    if n_records > MAX_RECORDS {
+        return Err(c.err(format!(
+            "field `number of data records`: expected at most {MAX_RECORDS}, found {n_records}"
+        )));
+    }
+    if !(record_duration_s.is_finite() && record_duration_s > 0.0 && record_duration_s <= 3600.0) {
+        return Err(c.err(format!(
+            "field `duration of a data record`: expected (0, 3600] s, found {record_duration_s}"
+        )));
+    }
+    let header = Header {
+        version,
+        patient,
+        recording,
+        start_date,
+        start_time,
+        header_bytes,
+        reserved,
+        n_records: n_records as usize,
+        record_duration_s,
+        signals: Vec::new(),
+    };
+    Ok((header, ns))
+}
+
+/// The per-signal header fields as written (one entry per signal, field by field as the file
+/// stores them), before they are parsed and checked.
+struct SignalFields {
+    labels: Vec<String>,
+    transducers: Vec<String>,
+    dims: Vec<String>,
+    pmin: Vec<String>,
+    pmax: Vec<String>,
+    dmin: Vec<String>,
+    dmax: Vec<String>,
+    prefilters: Vec<String>,
+    spr: Vec<String>,
+}
+
+impl SignalFields {
+    /// Reads the `ns` signals' header fields.
+    fn read(c: &mut Cursor, ns: usize) -> Result<Self, EdfError> {
+        let mut per = |len: usize, name: &str| -> Result<Vec<String>, EdfError> {
+            (0..ns).map(|_| c.field(len, name)).collect()
+        };
+        let labels = per(16, "label")?;
+        let transducers = per(80, "transducer type")?;
+        let dims = per(8, "physical dimension")?;
+        let pmin = per(8, "physical minimum")?;
+        let pmax = per(8, "physical maximum")?;
+        let dmin = per(8, "digital minimum")?;
+        let dmax = per(8, "digital maximum")?;
+        let prefilters = per(80, "prefiltering")?;
+        let spr = per(8, "number of samples in each data record")?;
+        let _reserved = per(32, "signal reserved")?;
+        Ok(Self {
+            labels,
+            transducers,
+            dims,
+            pmin,
+            pmax,
+            dmin,
+            dmax,
+            prefilters,
+            spr,
+        })
+    }
+
+    /// Signal `i`'s header, its numbers parsed and checked (ranges, and a sampling rate of at
+    /// most [`MAX_SAMPLE_RATE_HZ`] for records of `record_duration_s`).
+    fn signal(
+        &self,
+        i: usize,
+        record_duration_s: f64,
+        file: &str,
+    ) -> Result<SignalHeader, EdfError> {
+        let bad = |i: usize, name: &str, expected: &str, v: &str| EdfError {
+            file: file.to_string(),
+            what: format!(
+                "signal {i} ({}): field `{name}`: expected {expected}, found {v:?}",
+                self.labels[i]
+            ),
+        };
+        // An 8-character field holds at most 1e8 in magnitude as written by any EDF writer.
+        let num = |v: &str, name: &str, i: usize| -> Result<f64, EdfError> {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && x.abs() <= 1e8)
+                .ok_or_else(|| bad(i, name, "a number in [-1e8, 1e8]", v))
+        };
+        let int = |v: &str, name: &str, i: usize, lo: i64, hi: i64| -> Result<i64, EdfError> {
+            v.trim()
+                .parse::<i64>()
+                .ok()
+                .filter(|x| (lo..=hi).contains(x))
+                .ok_or_else(|| bad(i, name, &format!("an integer in {lo}..={hi}"), v))
+        };
+        let s = SignalHeader {
+            label: self.labels[i].clone(),
+            transducer: self.transducers[i].clone(),
+            physical_dimension: self.dims[i].clone(),
+            physical_min: num(&self.pmin[i], "physical minimum", i)?,
+            physical_max: num(&self.pmax[i], "physical maximum", i)?,
+            digital_min: int(&self.dmin[i], "digital minimum", i, -32768, 32767)? as i32,
+            digital_max: int(&self.dmax[i], "digital maximum", i, -32768, 32767)? as i32,
+            prefilter: self.prefilters[i].clone(),
+            samples_per_record: int(
+                &self.spr[i],
+                "number of samples in each data record",
+                i,
+                1,
+                MAX_SAMPLES_PER_RECORD as i64,
+            )? as usize,
+        };
+        if s.digital_max <= s.digital_min
+            || s.physical_max == s.physical_min
+            || s.samples_per_record == 0
+        {
+            return Err(EdfError {
+                file: file.to_string(),
+                what: format!(
+                    "signal {i} ({}): expected digital max > min, physical max != min and samples per record > 0",
+                    s.label
+                ),
+            });
+        }
+        let fs = s.samples_per_record as f64 / record_duration_s;
+        if fs > MAX_SAMPLE_RATE_HZ {
+            return Err(bad(
+                i,
+                "number of samples in each data record",
+                &format!(
+                    "a sampling rate (samples per record / record duration {record_duration_s:e} s) of at most {MAX_SAMPLE_RATE_HZ} Hz"
+                ),
+                &format!("{fs:e} Hz"),
+            ));
+        }
+        Ok(s)
+    }
+}
+
+/// Reads the data records `header` declares from `bytes`: the digital samples per signal, and
+/// the annotations of the EDF+ annotation signals. A file shorter than declared is an error.
+fn read_records(
+    bytes: &[u8],
+    file: &str,
+    header: &Header,
+) -> Result<(Vec<Vec<i16>>, Vec<Annotation>), EdfError> {
+    let Header {
+        header_bytes,
+        n_records,
+        record_duration_s,
+        ref signals,
+        ..
+    } = *header;
+    let record_samples: usize = signals.iter().map(|s| s.samples_per_record).sum();
+    let expected = n_records
+        .checked_mul(record_samples)
+        .and_then(|x| x.checked_mul(2))
+        .and_then(|x| x.checked_add(header_bytes))
+        .unwrap_or(usize::MAX);
+    if bytes.len() < expected {
+        return Err(EdfError {
+            file: file.to_string(),
+            what: format!(
+                "truncated: the header declares {n_records} records ({expected} bytes), the file has {} bytes",
+                bytes.len()
+            ),
+        });
+    }
+    let mut digital: Vec<Vec<i16>> = signals
+        .iter()
+        .map(|s| {
+            if s.is_annotation() {
+                vec![]
+            } else {
+                Vec::with_capacity(s.samples_per_record * n_records)
+            }
+        })
+        .collect();
+    let mut annotations = Vec::new();
+    let mut at = header_bytes;
+    for rec in 0..n_records {
+        for (i, s) in signals.iter().enumerate() {
+            let raw = &bytes[at..at + 2 * s.samples_per_record];
+            at += 2 * s.samples_per_record;
+            if s.is_annotation() {
+                let total_s = n_records as f64 * record_duration_s;
+                parse_tals(raw, total_s, &mut annotations).map_err(|what| EdfError {
+                    file: file.to_string(),
+                    what: format!("record {rec}: annotation signal: {what}"),
+                })?;
+            } else {
+                digital[i].extend(
+                    raw.chunks_exact(2)
+                        .map(|b| i16::from_le_bytes([b[0], b[1]])),
+                );
+            }
+        }
+    }
+    Ok((digital, annotations))
 }
 
 /// Writes an EDF+C file: `signals` (label, physical samples at `fs`, 1 count = 1 unit, range of
