@@ -80,20 +80,70 @@ fn smo(
     max_iter: usize,
 ) -> (Vec<f64>, f64) {
     let n = idx.len();
-    let kk = |a: usize, b: usize| k[idx[a]][idx[b]];
+    let p = Problem::new(k, idx, y, c);
     let mut alpha = vec![0.0; n];
     let mut g = vec![-1.0; n];
-    let qd: Vec<f64> = (0..n).map(|i| kk(i, i)).collect();
-    let upper = |a: f64| a >= c;
-    let lower = |a: f64| a <= 0.0;
     for _ in 0..max_iter {
-        // Select i: maximal violation among I_up.
+        let (gmax, i) = p.select_i(&alpha, &g);
+        if i == usize::MAX {
+            break;
+        }
+        let (gmax2, j) = p.select_j(&alpha, &g, i, gmax);
+        if gmax + gmax2 < eps || j == usize::MAX {
+            break;
+        }
+        let (ai, aj) = (alpha[i], alpha[j]);
+        p.update_pair(&mut alpha, &g, i, j);
+        let (di, dj) = (alpha[i] - ai, alpha[j] - aj);
+        p.update_gradient(&mut g, i, j, di, dj);
+    }
+    let rho = p.rho(&alpha, &g);
+    (alpha, rho)
+}
+
+/// The fixed data of one SMO problem, with the steps of LIBSVM's solver over a state (alpha and
+/// the gradient g) that [`smo`] owns.
+struct Problem<'a> {
+    k: &'a [Vec<f64>],
+    idx: &'a [usize],
+    y: &'a [f64],
+    c: f64,
+    /// The kernel's diagonal over the rows of `idx`.
+    qd: Vec<f64>,
+}
+
+impl<'a> Problem<'a> {
+    /// The problem on the rows `idx` of `k`, labels `y`, bound `c`.
+    fn new(k: &'a [Vec<f64>], idx: &'a [usize], y: &'a [f64], c: f64) -> Self {
+        let qd = (0..idx.len()).map(|i| k[idx[i]][idx[i]]).collect();
+        Self { k, idx, y, c, qd }
+    }
+
+    /// The kernel between rows `a` and `b` of `idx`.
+    fn kk(&self, a: usize, b: usize) -> f64 {
+        self.k[self.idx[a]][self.idx[b]]
+    }
+
+    /// Alpha at its upper bound C.
+    fn upper(&self, a: f64) -> bool {
+        a >= self.c
+    }
+
+    /// Alpha at its lower bound 0.
+    fn lower(&self, a: f64) -> bool {
+        a <= 0.0
+    }
+
+    /// Selects i: maximal violation among I_up; returns (that violation, i), i = usize::MAX when
+    /// I_up is empty.
+    fn select_i(&self, alpha: &[f64], g: &[f64]) -> (f64, usize) {
+        let y = self.y;
         let (mut gmax, mut i) = (f64::NEG_INFINITY, usize::MAX);
-        for t in 0..n {
+        for t in 0..alpha.len() {
             let v = if y[t] > 0.0 {
-                (!upper(alpha[t])).then(|| -g[t])
+                (!self.upper(alpha[t])).then(|| -g[t])
             } else {
-                (!lower(alpha[t])).then(|| g[t])
+                (!self.lower(alpha[t])).then(|| g[t])
             };
             if let Some(v) = v
                 && v >= gmax
@@ -102,15 +152,18 @@ fn smo(
                 i = t;
             }
         }
-        if i == usize::MAX {
-            break;
-        }
-        // Select j by the second-order gain.
+        (gmax, i)
+    }
+
+    /// Selects j by the second-order gain for `i` of violation `gmax`; returns (the maximal
+    /// violation among I_low, j), j = usize::MAX when no pair gains.
+    fn select_j(&self, alpha: &[f64], g: &[f64], i: usize, gmax: f64) -> (f64, usize) {
+        let (y, qd) = (self.y, &self.qd);
         let (mut gmax2, mut j, mut best) = (f64::NEG_INFINITY, usize::MAX, f64::INFINITY);
-        for t in 0..n {
-            let qit = y[i] * y[t] * kk(i, t);
+        for t in 0..alpha.len() {
+            let qit = y[i] * y[t] * self.kk(i, t);
             if y[t] > 0.0 {
-                if !lower(alpha[t]) {
+                if !self.lower(alpha[t]) {
                     let diff = gmax + g[t];
                     gmax2 = gmax2.max(g[t]);
                     if diff > 0.0 {
@@ -122,7 +175,7 @@ fn smo(
                         }
                     }
                 }
-            } else if !upper(alpha[t]) {
+            } else if !self.upper(alpha[t]) {
                 let diff = gmax - g[t];
                 gmax2 = gmax2.max(-g[t]);
                 if diff > 0.0 {
@@ -135,11 +188,13 @@ fn smo(
                 }
             }
         }
-        if gmax + gmax2 < eps || j == usize::MAX {
-            break;
-        }
-        let (ai, aj) = (alpha[i], alpha[j]);
-        let qij = y[i] * y[j] * kk(i, j);
+        (gmax2, j)
+    }
+
+    /// Optimises the pair (i, j) analytically, clipping alpha to the box [0, C].
+    fn update_pair(&self, alpha: &mut [f64], g: &[f64], i: usize, j: usize) {
+        let (y, qd, c) = (self.y, &self.qd, self.c);
+        let qij = y[i] * y[j] * self.kk(i, j);
         if y[i] != y[j] {
             let quad = (qd[i] + qd[j] + 2.0 * qij).max(TAU);
             let delta = (-g[i] - g[j]) / quad;
@@ -189,38 +244,45 @@ fn smo(
                 alpha[j] = sum;
             }
         }
-        let (di, dj) = (alpha[i] - ai, alpha[j] - aj);
-        for t in 0..n {
-            g[t] += y[t] * (y[i] * kk(i, t) * di + y[j] * kk(j, t) * dj);
+    }
+
+    /// Updates the gradient `g` for the changes `di`, `dj` of alpha i and j.
+    fn update_gradient(&self, g: &mut [f64], i: usize, j: usize, di: f64, dj: f64) {
+        let y = self.y;
+        for t in 0..g.len() {
+            g[t] += y[t] * (y[i] * self.kk(i, t) * di + y[j] * self.kk(j, t) * dj);
         }
     }
-    // rho (LIBSVM calculate_rho).
-    let (mut ub, mut lb, mut sum, mut free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
-    for t in 0..n {
-        let yg = y[t] * g[t];
-        if upper(alpha[t]) {
-            if y[t] < 0.0 {
-                ub = ub.min(yg)
+
+    /// rho (LIBSVM calculate_rho).
+    fn rho(&self, alpha: &[f64], g: &[f64]) -> f64 {
+        let y = self.y;
+        let (mut ub, mut lb, mut sum, mut free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        for t in 0..alpha.len() {
+            let yg = y[t] * g[t];
+            if self.upper(alpha[t]) {
+                if y[t] < 0.0 {
+                    ub = ub.min(yg)
+                } else {
+                    lb = lb.max(yg)
+                }
+            } else if self.lower(alpha[t]) {
+                if y[t] > 0.0 {
+                    ub = ub.min(yg)
+                } else {
+                    lb = lb.max(yg)
+                }
             } else {
-                lb = lb.max(yg)
+                free += 1;
+                sum += yg;
             }
-        } else if lower(alpha[t]) {
-            if y[t] > 0.0 {
-                ub = ub.min(yg)
-            } else {
-                lb = lb.max(yg)
-            }
+        }
+        if free > 0 {
+            sum / free as f64
         } else {
-            free += 1;
-            sum += yg;
+            (ub + lb) / 2.0
         }
     }
-    let rho = if free > 0 {
-        sum / free as f64
-    } else {
-        (ub + lb) / 2.0
-    };
-    (alpha, rho)
 }
 
 /// A multi-class RBF C-SVC (one-vs-one).
