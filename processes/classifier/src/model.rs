@@ -176,43 +176,7 @@ impl Model {
     /// and the machines fit together, every number is finite and in its range.
     pub fn validate(&self) -> Result<(), FieldError> {
         let sp = &self.spec;
-        let bad = |field: &str, expected: &str, found: String| {
-            Err(FieldError::new(field, expected, found))
-        };
-        if !(sp.fs.is_finite() && (1.0..=100_000.0).contains(&sp.fs)) {
-            return bad("spec.fs", "1..=100000 Hz", sp.fs.to_string());
-        }
-        if !(2..=1_000_000).contains(&sp.window) || !(1..=sp.window).contains(&sp.step) {
-            return bad(
-                "spec.window",
-                "2..=1000000 samples and a step in 1..=window",
-                format!("window {}, step {}", sp.window, sp.step),
-            );
-        }
-        if !(2..=sp.window).contains(&sp.nperseg) || sp.noverlap >= sp.nperseg {
-            return bad(
-                "spec.nperseg",
-                "2..=window with noverlap < nperseg",
-                format!("nperseg {}, noverlap {}", sp.nperseg, sp.noverlap),
-            );
-        }
-        let top = sp.band_lo_hz + sp.width_hz * sp.components as f64;
-        if !(sp.band_lo_hz.is_finite()
-            && sp.band_lo_hz >= 0.0
-            && sp.width_hz.is_finite()
-            && sp.width_hz > 0.0
-            && (1..=256).contains(&sp.components)
-            && top <= sp.fs / 2.0)
-        {
-            return bad(
-                "spec.components",
-                "1..=256 components of a positive width from a band edge >= 0, below Nyquist",
-                format!(
-                    "{} x {} Hz from {} Hz",
-                    sp.components, sp.width_hz, sp.band_lo_hz
-                ),
-            );
-        }
+        validate_spec_shape(sp)?;
         if self.electrodes.is_empty() || self.electrodes.len() > 64 {
             return bad(
                 "electrodes",
@@ -223,7 +187,15 @@ impl Model {
         if let Err(e) = sp.prefilter() {
             return bad("spec.family", "a family this rate supports", e.to_string());
         }
-        let n_features = sp.n_features(self.electrodes.len());
+        self.validate_selection(sp.n_features(self.electrodes.len()))?;
+        let n = self.selected.len();
+        self.validate_adaptation(n)?;
+        self.svc.validate(n)
+    }
+
+    /// Checks the selection against the `n_features` the spec computes, and the scaler against
+    /// the selection.
+    fn validate_selection(&self, n_features: usize) -> Result<(), FieldError> {
         let sorted = self.selected.windows(2).all(|w| w[0] < w[1]);
         if self.selected.is_empty() || !sorted || self.selected.iter().any(|&k| k >= n_features) {
             return bad(
@@ -255,6 +227,12 @@ impl Model {
                 format!("entry {i}: {}", sc.scale[i]),
             );
         }
+        Ok(())
+    }
+
+    /// Checks a per-run model's time constant and starting statistics (for `n` selected
+    /// features); a global model has none.
+    fn validate_adaptation(&self, n: usize) -> Result<(), FieldError> {
         if let Adaptation::PerRun { tau_s } = self.adaptation {
             // The same range `stack bmi train --adapt-tau-s` accepts.
             if !(tau_s.is_finite() && (1.0..=3600.0).contains(&tau_s)) {
@@ -284,8 +262,53 @@ impl Model {
                 );
             }
         }
-        self.svc.validate(n)
+        Ok(())
     }
+}
+
+/// The error of a field that is not as `expected`.
+fn bad(field: &str, expected: &str, found: String) -> Result<(), FieldError> {
+    Err(FieldError::new(field, expected, found))
+}
+
+/// Checks the spec's rate, window, Welch segments and frequency components (before the
+/// electrodes and the family's filter).
+fn validate_spec_shape(sp: &FeatureSpec) -> Result<(), FieldError> {
+    if !(sp.fs.is_finite() && (1.0..=100_000.0).contains(&sp.fs)) {
+        return bad("spec.fs", "1..=100000 Hz", sp.fs.to_string());
+    }
+    if !(2..=1_000_000).contains(&sp.window) || !(1..=sp.window).contains(&sp.step) {
+        return bad(
+            "spec.window",
+            "2..=1000000 samples and a step in 1..=window",
+            format!("window {}, step {}", sp.window, sp.step),
+        );
+    }
+    if !(2..=sp.window).contains(&sp.nperseg) || sp.noverlap >= sp.nperseg {
+        return bad(
+            "spec.nperseg",
+            "2..=window with noverlap < nperseg",
+            format!("nperseg {}, noverlap {}", sp.nperseg, sp.noverlap),
+        );
+    }
+    let top = sp.band_lo_hz + sp.width_hz * sp.components as f64;
+    if !(sp.band_lo_hz.is_finite()
+        && sp.band_lo_hz >= 0.0
+        && sp.width_hz.is_finite()
+        && sp.width_hz > 0.0
+        && (1..=256).contains(&sp.components)
+        && top <= sp.fs / 2.0)
+    {
+        return bad(
+            "spec.components",
+            "1..=256 components of a positive width from a band edge >= 0, below Nyquist",
+            format!(
+                "{} x {} Hz from {} Hz",
+                sp.components, sp.width_hz, sp.band_lo_hz
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// Evaluates `model` on `files`: the three tasks derived from the 3-class predictions (left/right
