@@ -298,8 +298,7 @@ mod tests {
     }
 
     fn online_equals_the_evaluation(family: crate::features::Family) {
-        use crate::features::Family;
-        use crate::model::{TrainOptions, load, train_opts};
+        use crate::model::load;
         let dir = std::env::temp_dir().join(format!(
             "stack-online-{}-{}",
             family.name(),
@@ -323,6 +322,25 @@ mod tests {
             family,
             ..FeatureSpec::default()
         };
+        let model = train_and_reload(&f_train, &dir, spec);
+        let d = load(&[f_test.as_path()], &spec).unwrap();
+        // The stream: the recording's samples as the EDF+ file holds them.
+        let edf = crate::edf::EdfFile::read(&f_test).unwrap();
+        let rec_channels = crate::features::channels(&edf).unwrap();
+        assert_stream_equals_evaluation(&model, &d, &rec_channels);
+        assert_negative_controls(&model, &d, &rec_channels);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Trains on `f_train` with `spec`'s family (selection asked for), saves the model in `dir`
+    /// and loads it back; checks the file keeps the family and that a version 1 file claiming
+    /// it is refused.
+    fn train_and_reload(
+        f_train: &std::path::Path,
+        dir: &std::path::Path,
+        spec: FeatureSpec,
+    ) -> Model {
+        use crate::model::{TrainOptions, train_opts};
         let o = TrainOptions {
             spec: FeatureSpec { step: 64, ..spec },
             c_grid: vec![1.0],
@@ -330,13 +348,13 @@ mod tests {
             ..TrainOptions::default()
         };
         // Selection asked for: the tangent features keep every electrode.
-        let (model, report) = train_opts(&[f_train.as_path()], &o, &mut |_| {}).unwrap();
+        let (model, report) = train_opts(&[f_train], &o, &mut |_| {}).unwrap();
         assert_eq!(report.selected_electrodes.len(), 13);
         assert_eq!(model.selected.len(), 91);
         let file = dir.join("m.json");
         model.save(&file).unwrap();
         let model = Model::load(&file).unwrap();
-        assert_eq!(model.spec.family, family);
+        assert_eq!(model.spec.family, spec.family);
         let text = std::fs::read_to_string(&file).unwrap();
         let v1 = text.replacen("\"version\":2", "\"version\":1", 1);
         assert!(
@@ -345,10 +363,17 @@ mod tests {
                 .to_string()
                 .contains("spec.family")
         );
-        let d = load(&[f_test.as_path()], &spec).unwrap();
-        // The stream: the recording's samples as the EDF+ file holds them.
-        let edf = crate::edf::EdfFile::read(&f_test).unwrap();
-        let rec_channels = crate::features::channels(&edf).unwrap();
+        model
+    }
+
+    /// Streams `rec_channels` through an online classifier of `model` in 16-sample chunks; every
+    /// window it shares with the evaluation's `d` gets the same vote and probabilities, more
+    /// than half of `d`'s windows are shared and the votes differ between windows.
+    fn assert_stream_equals_evaluation(
+        model: &Model,
+        d: &crate::model::Dataset,
+        rec_channels: &[Vec<f64>],
+    ) {
         let mut o = OnlineClassifier::new(model.clone(), DebounceSettings::default(), 1.0).unwrap();
         let n = rec_channels[0].len();
         let (mut k, mut shared) = (0, 0);
@@ -383,17 +408,27 @@ mod tests {
         // The model tells the windows apart (equal decisions of a one-class model would say
         // nothing about the features).
         assert!(votes.len() >= 2, "{votes:?}");
+    }
+
+    /// Negative controls on the middle window of `d`: unfiltered it gives other features; for
+    /// the riemann family, filtered but not re-centred it does too.
+    fn assert_negative_controls(
+        model: &Model,
+        d: &crate::model::Dataset,
+        rec_channels: &[Vec<f64>],
+    ) {
+        use crate::features::Family;
         // Negative control: the unfiltered window.
         let i = d.x.len() / 2;
-        let raw = crate::tangent::features(&rec_channels, d.start[i], 320).unwrap();
+        let raw = crate::tangent::features(rec_channels, d.start[i], 320).unwrap();
         let diff = raw
             .iter()
             .zip(&d.x[i])
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(diff > 0.1, "{diff}");
-        if family == Family::Riemann {
-            let filtered = model.spec.prefiltered(&rec_channels).unwrap();
+        if model.spec.family == Family::Riemann {
+            let filtered = model.spec.prefiltered(rec_channels).unwrap();
             let plain = crate::tangent::features(&filtered, d.start[i], 320).unwrap();
             let diff = plain
                 .iter()
@@ -402,6 +437,5 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(diff > 0.1, "not re-centred: {diff}");
         }
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
