@@ -7,6 +7,7 @@
 //! `stack plot` build their charts from their own data.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
@@ -362,24 +363,16 @@ impl Figure {
     }
 }
 
+/// The cartesian chart a panel draws into.
+type Ctx<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws one panel into `area`: its mesh, circles, lines and markers, and a legend when any
+/// series is labelled.
 fn draw_chart<DB: DrawingBackend>(
     chart: &Chart,
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let ((x0, x1), (mut y0, mut y1)) = chart.bounds();
-    let (w, h) = area.dim_in_pixel();
-    if chart.equal_axes {
-        // Plot area is roughly the cell less the label margins: widen y to x's scale.
-        let (pw, ph) = (
-            w.saturating_sub(80).max(1) as f64,
-            h.saturating_sub(90).max(1) as f64,
-        );
-        let want = (x1 - x0) * ph / pw;
-        if want > y1 - y0 {
-            let mid = 0.5 * (y0 + y1);
-            (y0, y1) = (mid - 0.5 * want, mid + 0.5 * want);
-        }
-    }
+    let ((x0, x1), (y0, y1)) = plot_ranges(chart, area.dim_in_pixel());
     let mut ctx = ChartBuilder::on(area)
         .caption(&chart.title, (FAMILY, 17))
         .margin(8)
@@ -396,97 +389,13 @@ fn draw_chart<DB: DrawingBackend>(
         .draw()?;
     let mut legend = false;
     for c in &chart.circles {
-        let col = c.colour.rgb();
-        // A polygon, so the circle keeps its data radius on both axes.
-        let pts: Vec<(f64, f64)> = (0..=64)
-            .map(|k| {
-                let a = k as f64 / 64.0 * std::f64::consts::TAU;
-                (
-                    c.centre.0 + c.radius * a.cos(),
-                    c.centre.1 + c.radius * a.sin(),
-                )
-            })
-            .collect();
-        let outline = ctx.draw_series(std::iter::once(PathElement::new(
-            pts.clone(),
-            col.stroke_width(1),
-        )))?;
-        if c.filled {
-            let s = ctx.draw_series(std::iter::once(Polygon::new(pts, col.mix(0.35).filled())))?;
-            if !c.label.is_empty() {
-                legend = true;
-                s.label(c.label.as_str()).legend(move |(x, y)| {
-                    plotters::element::Circle::new((x + 10, y), 5, col.mix(0.35).filled())
-                });
-            }
-        } else if !c.label.is_empty() {
-            legend = true;
-            outline.label(c.label.as_str()).legend(move |(x, y)| {
-                plotters::element::Circle::new((x + 10, y), 5, col.stroke_width(1))
-            });
-        }
+        legend |= draw_circle(&mut ctx, c)?;
     }
     for l in &chart.lines {
-        let col = l.colour.rgb();
-        let style = col.stroke_width(l.width);
-        // Split at non-finite points (gaps), so a NaN never draws across the panel.
-        let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-        for &(x, y) in &l.points {
-            if x.is_finite() && y.is_finite() {
-                if let Some(s) = segments.last_mut() {
-                    s.push((x, y));
-                }
-            } else if segments.last().is_some_and(|s| !s.is_empty()) {
-                segments.push(Vec::new());
-            }
-        }
-        let s = ctx.draw_series(
-            segments
-                .into_iter()
-                .filter(|s| !s.is_empty())
-                .map(|s| PathElement::new(s, style)),
-        )?;
-        if !l.label.is_empty() {
-            legend = true;
-            s.label(l.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-        }
+        legend |= draw_line(&mut ctx, l)?;
     }
     for m in &chart.markers {
-        let col = m.colour.rgb();
-        let size = m.size as i32;
-        let pts = m
-            .points
-            .iter()
-            .copied()
-            .filter(|(x, y)| x.is_finite() && y.is_finite());
-        let s = match m.shape {
-            Shape::Dot => ctx.draw_series(
-                pts.map(|p| plotters::element::Circle::new(p, size / 2 + 1, col.filled())),
-            )?,
-            Shape::Cross => {
-                ctx.draw_series(pts.map(|p| Cross::new(p, size, col.stroke_width(2))))?
-            }
-            Shape::Triangle => {
-                ctx.draw_series(pts.map(|p| TriangleMarker::new(p, size, col.stroke_width(2))))?
-            }
-        };
-        if !m.label.is_empty() {
-            legend = true;
-            let shape = m.shape;
-            s.label(m.label.as_str()).legend(move |(x, y)| {
-                let e: DynElement<'static, DB, (i32, i32)> = match shape {
-                    Shape::Dot => {
-                        plotters::element::Circle::new((x + 10, y), 4, col.filled()).into_dyn()
-                    }
-                    Shape::Cross => Cross::new((x + 10, y), 5, col.stroke_width(2)).into_dyn(),
-                    Shape::Triangle => {
-                        TriangleMarker::new((x + 10, y), 5, col.stroke_width(2)).into_dyn()
-                    }
-                };
-                e
-            });
-        }
+        legend |= draw_markers(&mut ctx, m)?;
     }
     if legend {
         ctx.configure_series_labels()
@@ -497,6 +406,137 @@ fn draw_chart<DB: DrawingBackend>(
             .draw()?;
     }
     Ok(())
+}
+
+/// The x and y ranges of `chart` in a cell of `(w, h)` px: its bounds, with y widened to x's
+/// scale for equal axes.
+fn plot_ranges(chart: &Chart, (w, h): (u32, u32)) -> ((f64, f64), (f64, f64)) {
+    let ((x0, x1), (mut y0, mut y1)) = chart.bounds();
+    if chart.equal_axes {
+        // Plot area is roughly the cell less the label margins: widen y to x's scale.
+        let (pw, ph) = (
+            w.saturating_sub(80).max(1) as f64,
+            h.saturating_sub(90).max(1) as f64,
+        );
+        let want = (x1 - x0) * ph / pw;
+        if want > y1 - y0 {
+            let mid = 0.5 * (y0 + y1);
+            (y0, y1) = (mid - 0.5 * want, mid + 0.5 * want);
+        }
+    }
+    ((x0, x1), (y0, y1))
+}
+
+/// Draws circle `c` (a polygon outline, filled if asked); true when it has a legend entry.
+fn draw_circle<DB: DrawingBackend>(
+    ctx: &mut Ctx<'_, DB>,
+    c: &Circle,
+) -> Result<bool, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut legend = false;
+    let col = c.colour.rgb();
+    // A polygon, so the circle keeps its data radius on both axes.
+    let pts: Vec<(f64, f64)> = (0..=64)
+        .map(|k| {
+            let a = k as f64 / 64.0 * std::f64::consts::TAU;
+            (
+                c.centre.0 + c.radius * a.cos(),
+                c.centre.1 + c.radius * a.sin(),
+            )
+        })
+        .collect();
+    let outline = ctx.draw_series(std::iter::once(PathElement::new(
+        pts.clone(),
+        col.stroke_width(1),
+    )))?;
+    if c.filled {
+        let s = ctx.draw_series(std::iter::once(Polygon::new(pts, col.mix(0.35).filled())))?;
+        if !c.label.is_empty() {
+            legend = true;
+            s.label(c.label.as_str()).legend(move |(x, y)| {
+                plotters::element::Circle::new((x + 10, y), 5, col.mix(0.35).filled())
+            });
+        }
+    } else if !c.label.is_empty() {
+        legend = true;
+        outline.label(c.label.as_str()).legend(move |(x, y)| {
+            plotters::element::Circle::new((x + 10, y), 5, col.stroke_width(1))
+        });
+    }
+    Ok(legend)
+}
+
+/// Draws line `l`, split at its non-finite points; true when it has a legend entry.
+fn draw_line<DB: DrawingBackend>(
+    ctx: &mut Ctx<'_, DB>,
+    l: &Line,
+) -> Result<bool, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut legend = false;
+    let col = l.colour.rgb();
+    let style = col.stroke_width(l.width);
+    // Split at non-finite points (gaps), so a NaN never draws across the panel.
+    let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for &(x, y) in &l.points {
+        if x.is_finite() && y.is_finite() {
+            if let Some(s) = segments.last_mut() {
+                s.push((x, y));
+            }
+        } else if segments.last().is_some_and(|s| !s.is_empty()) {
+            segments.push(Vec::new());
+        }
+    }
+    let s = ctx.draw_series(
+        segments
+            .into_iter()
+            .filter(|s| !s.is_empty())
+            .map(|s| PathElement::new(s, style)),
+    )?;
+    if !l.label.is_empty() {
+        legend = true;
+        s.label(l.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    Ok(legend)
+}
+
+/// Draws the marker set `m` (its finite points); true when it has a legend entry.
+fn draw_markers<'a, DB: DrawingBackend + 'a>(
+    ctx: &mut Ctx<'a, DB>,
+    m: &Markers,
+) -> Result<bool, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut legend = false;
+    let col = m.colour.rgb();
+    let size = m.size as i32;
+    let pts = m
+        .points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    let s = match m.shape {
+        Shape::Dot => ctx.draw_series(
+            pts.map(|p| plotters::element::Circle::new(p, size / 2 + 1, col.filled())),
+        )?,
+        Shape::Cross => ctx.draw_series(pts.map(|p| Cross::new(p, size, col.stroke_width(2))))?,
+        Shape::Triangle => {
+            ctx.draw_series(pts.map(|p| TriangleMarker::new(p, size, col.stroke_width(2))))?
+        }
+    };
+    if !m.label.is_empty() {
+        legend = true;
+        let shape = m.shape;
+        s.label(m.label.as_str()).legend(move |(x, y)| {
+            let e: DynElement<'static, DB, (i32, i32)> = match shape {
+                Shape::Dot => {
+                    plotters::element::Circle::new((x + 10, y), 4, col.filled()).into_dyn()
+                }
+                Shape::Cross => Cross::new((x + 10, y), 5, col.stroke_width(2)).into_dyn(),
+                Shape::Triangle => {
+                    TriangleMarker::new((x + 10, y), 5, col.stroke_width(2)).into_dyn()
+                }
+            };
+            e
+        });
+    }
+    Ok(legend)
 }
 
 #[cfg(test)]
