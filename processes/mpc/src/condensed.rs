@@ -1,6 +1,6 @@
 //! Condensed prediction of a linear model over the horizon: X = Φ x0 + Γ U with
 //! X = [x(k+1|k); ..; x(k+N|k)], U = [u(k|k); ..; u(k+N-1|k)] (seed 000 §4, the recursion of
-//! eqs. 5-7 without disturbances).
+//! eqs. 5-7 without disturbances: eq. (11) with W = 0, Φ = Ã, Γ = B̃).
 
 use nalgebra::DMatrix;
 use stack_model::linear::DiscreteModel;

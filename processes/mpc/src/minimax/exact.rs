@@ -5,7 +5,8 @@
 //! is the open-loop output innovation, computable online from the measurements. zeta = Gz d, so
 //! the residuals are e(v) + (G0 + H Mbar Gz) d, affine in the decision (v, Mbar): the problem is
 //! exactly convex. The fixed-gain policy of `minimax-rt` lies inside this family. S-procedure and
-//! Schur complement (seed 000 eqs. 13-25) give the LMI
+//! Schur complement (seed 000 eqs. 13-25) give the LMI of eq. (26) with the policy in place of
+//! the seed's feedback F:
 //!
 //! ```text
 //! [[ I,      e(v),            F(Mbar) S ],

@@ -2,6 +2,8 @@
 //!
 //! Model (eqs. 3-7): x(k+1) = A x + B u + w, y = x + eta, with the model error w = L Delta z
 //! treated as a bounded disturbance (w' P_w w <= 1, eq. 6 ff.), eta' P_eta eta <= 1; cost (8).
+//! The problem is eq. (9): min over the inputs of the max of J over every admissible (w, eta),
+//! which eqs. (13)-(26) turn into one SDP in gamma: both controllers below solve that SDP.
 //! x(k) is measured, so it sits in the constant column of the problem, not among the free
 //! variables. [`prediction`] builds the affine maps from (x0, v, d) to the cost residuals and the
 //! inputs; [`rt`] solves the S-procedure SDP with a pre-stabilising output feedback

@@ -1,4 +1,7 @@
-//! Affine prediction under the pre-stabilising output feedback u_j = -K y_j + v_j (y_0 = x_0).
+//! Affine prediction under the pre-stabilising output feedback u_j = -K y_j + v_j (y_0 = x_0):
+//! seed 000 eq. (10) with F = K fixed, and the stacked predictions of eqs. (11)-(12),
+//! X = Ã x(k) + B̃ U + L̃ W and Y = C X + Λ (here `xx` is Ã, `xv` is B̃ under the feedback, `xd`
+//! is L̃ together with the noise's path through the feedback).
 //!
 //! With the disturbance vector d = (w_0 .. w_{N-1}, eta_1 .. eta_N), the scaled cost residuals
 //! E = [Q^(1/2)(y_j - r_j), j = 1..N; R^(1/2) u_j, j = 0..N-1] are e(v) + G d with

@@ -1,7 +1,8 @@
 //! `minimax-rt`: the S-procedure SDP of seed 000 §4 under a fixed pre-stabilising output feedback
 //! u_j = -K y_j + v_j, solved by a barrier Newton method specialised to its single LMI.
 //!
-//! The worst-case cost over admissible d is certified by (Schur complement / S-procedure, eqs. 13-25)
+//! The worst-case cost over admissible d is certified by the LMI of seed 000 eq. (26) (S-procedure,
+//! eqs. 13-25, then the Schur complement), here with the fixed gain K in place of the seed's F:
 //!
 //! ```text
 //! [[ D(tau) - G'G,  -G'e(v)                ],
