@@ -112,8 +112,7 @@ impl Model {
         ))
     }
 
-    /// Writes the model as JSON.
-    /// Writes the model to `path`, making its folder if needed (the shipped EEG configs read
+    /// Writes the model as JSON to `path`, making its folder if needed (the shipped EEG configs read
     /// `target/models/`), through a temporary file and a rename: never half a model.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
         let text = serde_json::to_string(self).map_err(ModelError::Serialize)?;

@@ -110,6 +110,39 @@ fn trains_saves_loads_and_evaluates() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The shipped EEG configs read their model from `target/models/`, which a fresh checkout
+/// does not have: saving makes the missing folders, leaves no temporary file beside the
+/// model, and the model loads back.
+#[test]
+fn saves_into_a_folder_that_does_not_exist() {
+    let files = crate::synthetic::write_runs("model-fresh-dir", 1, 6, 51);
+    let root = files[0].parent().expect("the run's folder").to_path_buf();
+    let dir = root.join("target").join("models");
+    assert!(!dir.exists());
+    let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
+    let o = TrainOptions {
+        spec: FeatureSpec {
+            step: 64,
+            ..FeatureSpec::default()
+        },
+        c_grid: vec![1.0],
+        select: false,
+        nested: false,
+        adaptation: Adaptation::Global,
+        grouping: None,
+    };
+    let (m, _) = train_opts(&paths, &o, &mut |_| {}).unwrap();
+    let f = dir.join("m.json");
+    m.save(&f).unwrap();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["m.json"], "only the model, no temporary file");
+    assert_eq!(Model::load(&f).unwrap().selected, m.selected);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn grouped_folds_keep_trials_together_and_balance() {
     let trial: Vec<usize> = (0..100).map(|i| i / 7).collect();
