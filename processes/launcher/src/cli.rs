@@ -239,6 +239,8 @@ pub enum BmiCommand {
 #[derive(Subcommand)]
 pub enum Command {
     /// Start every process of the graph, supervise it, stop it cleanly and print a summary.
+    /// Exit 0 clean, 1 when the graph failed, 3 when it ran but ended degraded, 2 on an error
+    /// (a bad config or argument, a required real-time setting refused).
     Launch(LaunchArgs),
     /// Run the scenario in-process on a simulated clock (no IPC) and print its report as JSON.
     Simulate(SimulateArgs),
@@ -256,10 +258,12 @@ pub enum Command {
     /// Seed 001 §5 on this model: frequency analysis (Fig. 6-8, 11), nonlinear step and
     /// disturbance responses (Fig. 9-10), structured robustness (Table 1); SVG figures and tables.
     ArmStudy(ArmStudyArgs),
-    /// The BMI classifier: train a model from EDF files, or evaluate one.
+    /// The BMI classifier: train a model from EDF files, evaluate it or the training methods,
+    /// replay a recording through the online path, run the real EEG in the closed loop.
     Bmi(BmiArgs),
     /// Run the graph with one injected fault and judge it SAFE or UNSAFE; with --matrix, every
-    /// process x every fault x --seeds random times inside the evasion manoeuvre.
+    /// process x every fault x --seeds random times inside the evasion manoeuvre. Exit 0 when
+    /// SAFE (with --matrix: every run), 1 otherwise, 2 on an error (a bad config or argument).
     Fault(FaultArgs),
     /// The running graph, live: processes from their heartbeats, topics with rate, newest
     /// sample's age and stamp-to-receipt latency.
@@ -324,7 +328,8 @@ pub struct SimulateArgs {
     /// Simulated seconds (default: graph.duration_s, else 20).
     #[arg(long, value_parser = seconds)]
     pub duration: Option<f64>,
-    /// Include the trajectory (one sample per MPC period).
+    /// Include the trajectory, one sample per MPC period (wheelchair configs; a flexible-arm
+    /// report has none).
     #[arg(long)]
     pub trace: bool,
 }
@@ -372,7 +377,8 @@ pub struct RobustStudyArgs {
 pub struct MpcStepArgs {
     /// Graph config (default: the built-in config/wheelchair.toml).
     pub config: Option<PathBuf>,
-    /// Measured state "v,omega" (default 0,0); the chair is at its initial pose on the path.
+    /// Measured state "v,omega", m/s and rad/s (default 0,0); the chair is at its initial pose
+    /// on the path.
     #[arg(long)]
     pub state: Option<String>,
     /// Controller (default: the config's).
