@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Seed 000 Figs. 7-10 on this model, and the geometry search that chose them (README, "Seed 000
-# Figs. 7-10"). Every run is the scenario runner (deterministic); the guard is off, as the seed's
+# Seed 000 Figs. 7-10 on this model, and the geometry search that chose them
+# (docs/studies/figures.md). Every run is the scenario runner (deterministic); the guard is off, as the seed's
 # system has none, so the comparison is of the two MPCs alone. About 10 min on 2 busy cores with
 # a debug build; `cargo build --release -p stack-launcher` and STACK=target/release/stack is faster.
 set -euo pipefail

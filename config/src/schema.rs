@@ -249,13 +249,15 @@ pub struct ReferenceSection {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Controller {
-    /// Nominal MPC: a QP on the nominal linear model.
+    /// Nominal MPC: a box-constrained QP on the nominal linear model, solved by a warm-started
+    /// active-set method (Clarabel when that fails).
     Nominal,
     /// Minimax robust MPC (seed 000 §3-4) under a pre-stabilising output feedback, solved by the
     /// specialised barrier method: meets the 100 ms loop.
     MinimaxRt,
-    /// Minimax robust MPC with a free causal disturbance-feedback policy on Clarabel's PSD cone:
-    /// the reference formulation (slow beyond small horizons).
+    /// Minimax robust MPC with a free causal disturbance-feedback policy: the reference
+    /// formulation (slow beyond small horizons), solved by a barrier method specialised to its
+    /// LMI, on Clarabel's PSD cone when that does not converge.
     MinimaxExact,
 }
 
@@ -283,7 +285,7 @@ pub struct MinimaxSection {
     /// minimax-exact's guide weight eps in the loop's objective gamma + eps (|H (v - v_rt)|^2 +
     /// 1e-3 |H Mbar Gz S|^2), v_rt minimax-rt's plan of the step. Absent: 1e-6, a tie-break (the
     /// exact problem's worst-case-optimal plan). Near 1000 the plan is minimax-rt's, certified by
-    /// the exact problem's smaller gamma (README, "minimax-exact tracking"). 1e-9..=1e3.
+    /// the exact problem's smaller gamma (docs/studies/minimax.md). 1e-9..=1e3.
     #[serde(default)]
     pub exact_guide_weight: Option<f64>,
 }
@@ -426,8 +428,8 @@ pub struct BmiSection {
     pub decisions_outlet: Option<LslOutletSection>,
 }
 
-/// `[bmi.lsl]`: the Lab Streaming Layer stream the EEG source reads (README "EEG over the Lab
-/// Streaming Layer"). The stream is found by name, by type, or both.
+/// `[bmi.lsl]`: the Lab Streaming Layer stream the EEG source reads (docs/operating/lsl.md).
+/// The stream is found by name, by type, or both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LslInletSection {
@@ -476,7 +478,7 @@ pub struct ScriptedCommand {
 }
 
 /// `[recorder]`: the launcher adds the process `recorder` (binary `stack-recorder`), which
-/// writes every topic of the run to one MCAP file (README "Recording a run").
+/// writes every topic of the run to one MCAP file (docs/operating/recording.md).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecorderSection {

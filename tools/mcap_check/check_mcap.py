@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Reads a stack-recorder MCAP file with the Python `mcap` package, independently of the Rust
-writer, and checks it against the format in README "Recording a run".
+writer, and checks it against the format in docs/operating/recording.md.
 
 Strict mode (a recorder that stopped normally): the summary section, statistics and metadata are
 present; every chunk CRC and the data-section CRC are valid; every schema is a valid JSON Schema

@@ -21,14 +21,14 @@ metric="riemann") = upper(log C). Methods, for every run held out and trained on
 Per task ("per_task"), each method's features (standardised per run as above for the adaptive
 ones) also feed held_out_runs.py's SVC trained for left/right or rest/task alone.
 
-The running Riemannian mean, from its definition (README "Held-out runs"): it follows every
+The running Riemannian mean, from its definition (docs/studies/eeg.md): it follows every
 window of the run on the decision period's grid (100 ms: starts 0, 16, 32, ... samples at
 160 Hz, one per online decision, labelled or not, whatever --step-ms); grid window k (dt
 seconds after the previous one) moves it along the geodesic, M <- M^1/2 (M^-1/2 C M^-1/2)^a
 M^1/2 with a = max(min(dt / 30 s, 1), 1 / (k + 1)) (the first window: M = C); a labelled window
 is re-centred at the mean of the grid windows that start before it.
 
-The running statistics are written out here from their definition (README "Held-out runs"):
+The running statistics are written out here from their definition (docs/studies/eeg.md):
 for a window dt seconds after the previous one of its run, a = min(dt / tau, 1),
 d = x - m, m += a d, v = max((1 - a)(v + a d^2), 1e-12), z = (x - m) / sqrt(v).
 Nothing is read from the Rust code. Versions pinned in tools/reference/requirements.txt.

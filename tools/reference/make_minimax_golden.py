@@ -9,7 +9,7 @@ from the Rust code.  The script is deterministic (fixed RNG seed, no timing
 information in the JSON) and self-checking: it aborts with an AssertionError
 if any cross-check fails.
 
-Problem (see README.md for the full definition):
+Problem (see tools/reference/README.md, "Robust minimax MPC step", for the full definition):
   x_{j+1} = A x_j + B u_j + w_j,  y_0 = x_0,  y_j = x_j + eta_j (j>=1),
   u_j = -K y_j + v_j,   d = (w_0..w_{N-1}, eta_1..eta_N),
   w_j' Pw w_j <= 1,  eta_j' Peta eta_j <= 1,

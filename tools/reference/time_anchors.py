@@ -22,8 +22,8 @@ Nothing here feeds a golden file: it only measures. The problems are the referen
 
 Reported: the median over the repetitions of the solver's own solve time and of the wall time
 (cvxpy's canonicalisation included), in ms, as one Markdown table on stdout. The Rust side's
-figures come from `cargo bench -p stack-mpc --bench minimax` in the same session; the README
-reports the ratios.
+figures come from `cargo bench -p stack-mpc --bench minimax` on the same machine;
+docs/studies/minimax.md reports the ratios.
 
 Usage:  python3 tools/reference/time_anchors.py [--reps 5] [--quick] [--youla [--youla-nq 10]]
 """

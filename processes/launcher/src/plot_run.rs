@@ -1,5 +1,5 @@
-//! `stack plot RUN.mcap --out DIR`: the figures of a recording (the recorder's format, README
-//! "Recording a run": one JSON message per sample, channel `/plant/state` etc., NaN as the string
+//! `stack plot RUN.mcap --out DIR`: the figures of a recording (the recorder's format,
+//! docs/operating/recording.md: one JSON message per sample, channel `/plant/state` etc., NaN as the string
 //! "NaN", publish time = the sample's stamp, metadata `stack.run` with `epoch_ns` and `config`).
 //! Wheelchair: the C.G. trajectory with the obstacles, the reference path and the guard's stops;
 //! v, ω and both torques over time with the DAC's order and mode; the BMI decisions with their

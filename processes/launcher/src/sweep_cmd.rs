@@ -133,7 +133,7 @@ pub struct Geometry {
 
 /// Seed 000 Figs. 7-10 on this model. The seed's system has no guard, so the guard is off in
 /// all four (the comparison is of the controllers alone); the geometries are the ones the
-/// sweep of obstacle size, lateral offset and decision time found (README, "Seed 000 Figs. 7-10").
+/// sweep of obstacle size, lateral offset and decision time found (docs/studies/figures.md).
 pub const GEOMETRIES: [Geometry; 4] = [
     Geometry {
         stem: "fig7",

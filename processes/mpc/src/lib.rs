@@ -4,8 +4,8 @@
 //! job, its solve on the worker thread, the plan sample built from a solution). The wheelchair's
 //! core ([`wheelchair`]) is the BMI [`latch`], the reference stage of [`reference`] (the path,
 //! the half-oval evasion, pure pursuit; seed 000 §6) and the controller of [`planner`]: the
-//! nominal MPC ([`nominal`], cost 8 of seed 000, a QP on Clarabel over the [`condensed`]
-//! prediction) or the minimax robust MPC ([`minimax`], seed 000 §3-4). The flexible arm's core
+//! nominal MPC ([`nominal`], cost 8 of seed 000, a box-constrained QP over the [`condensed`]
+//! prediction by the warm-started active set of [`box_qp`], Clarabel its fallback) or the minimax robust MPC ([`minimax`], seed 000 §3-4). The flexible arm's core
 //! ([`arm`], seed 001) is the set-point schedule and the fixed linear system `stack synth`
 //! computes (observer + gain + Youla parameter), run from the controller file of
 //! `stack_synth::controller`. The `stack-mpc` process and the scenario runner drive the same

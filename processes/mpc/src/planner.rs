@@ -215,7 +215,7 @@ impl ControllerImpl {
                     60.0,
                 )?
                 // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
-                // interpolates (README, "minimax-exact in closed loop").
+                // interpolates (docs/studies/minimax.md).
                 .with_guide(minimax_rt(mpc, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
                 // The guide's weight: a tie-break by default, a trade-off when configured.
                 let c = match mpc.minimax.and_then(|m| m.exact_guide_weight) {
@@ -316,8 +316,8 @@ mod tests {
 
     /// `mpc.minimax.exact_guide_weight` reaches minimax-exact: at 1000 its u(k|k) in cruise is
     /// minimax-rt's (to 0.05 N m) and its gamma still below minimax-rt's; by default (the
-    /// negative control) the exact problem's own plan, over 0.3 N m away (README, "minimax-exact
-    /// tracking").
+    /// negative control) the exact problem's own plan, over 0.3 N m away
+    /// (docs/studies/minimax.md).
     #[test]
     fn the_guide_weight_trades_the_exact_plan_for_the_fixed_gain_one() {
         let mut cfg = stack_config::default_wheelchair();

@@ -1,4 +1,4 @@
-//! A sample as a JSON message and its JSON Schema (the format in README "Recording a run").
+//! A sample as a JSON message and its JSON Schema (the format in docs/operating/recording.md).
 //!
 //! Every field of a sample type is a [`Field`]: integers as JSON integers, floats as numbers
 //! with the non-finite ones as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (serde_json

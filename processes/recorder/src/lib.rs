@@ -1,5 +1,5 @@
 //! The recorder and the replay of a graph: every topic of an instance written to one MCAP file
-//! (the format is README "Recording a run"), and a recording's topics published again.
+//! (the format is docs/operating/recording.md), and a recording's topics published again.
 //!
 //! The core is pure: a sample's JSON message and schema (`json`, `topics`), the drop
 //! accounting from sequence numbers (`accounting`), the chunk policy (`chunks`), the MCAP

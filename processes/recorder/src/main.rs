@@ -1,5 +1,5 @@
 //! `stack-recorder`: subscribes to every topic of a graph instance with deep buffers and writes
-//! one MCAP file (README "Recording a run"). Thin shell over `stack_recorder`: join the graph,
+//! one MCAP file (docs/operating/recording.md). Thin shell over `stack_recorder`: join the graph,
 //! drain every subscriber every 2 ms, close a chunk about once a second, report drops in its
 //! stats, and on SIGTERM / SIGINT write the drop metadata and the summary section.
 

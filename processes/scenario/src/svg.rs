@@ -1,4 +1,4 @@
-//! A minimal SVG line plot (no dependencies): enough for the figures the README quotes.
+//! A minimal SVG line plot (no dependencies): enough for the studies' figures (docs/studies/).
 
 /// One line of a plot.
 pub struct Series {

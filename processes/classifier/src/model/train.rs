@@ -211,7 +211,7 @@ pub fn predict(m: &Model, d: &Dataset) -> Vec<i8> {
 /// Left/right and rest/task on the run `test` of `d`, each by an SVM trained for that task
 /// alone on the other runs of `d` (left/right on the task windows only, rest/task as rest
 /// against either hand), with the features, C and standardisation of `m`; the baseline the
-/// 3-class decision's per-task scores are measured against (README "Held-out runs").
+/// 3-class decision's per-task scores are measured against (docs/studies/eeg.md).
 pub fn held_out_tasks(
     d: &Dataset,
     m: &Model,

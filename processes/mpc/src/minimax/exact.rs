@@ -453,7 +453,7 @@ impl MinimaxExact {
     /// the fixed-gain policy is itself optimal (the input bound inactive: it lies inside the
     /// disturbance-feedback family), that is its plan; where the bound is active the plan departs
     /// from it only as far as the lower gamma needs. This is what makes the predicted inputs good
-    /// virtual samples for the interpolating DAC (README, "minimax-exact in closed loop"): the
+    /// virtual samples for the interpolating DAC (docs/studies/minimax.md): the
     /// nominal-cost tie-break's tails do not match the next step's first input. Without a guide
     /// the tie-break is the plan's nominal cost; when the guide fails (or does not fit the
     /// horizon), the plan's nominal cost with the guide's feedback weight, on both paths.
@@ -502,8 +502,8 @@ impl MinimaxExact {
         };
         let r = match ipm_result {
             Ok(r) => r,
-            // The IPM does not converge on every problem yet (an active input bound at N = 10
-            // stalls in its damped phase): the reference path answers, and says so in its status.
+            // The IPM does not converge on every problem (an active input bound at N = 10 can
+            // stall in its damped phase): the reference path answers, and says so in its status.
             Err(_) => {
                 let (mut sol, det) = self.clarabel_step(x0, refs, plan.as_ref())?;
                 sol.status = SolveStatus::AlmostSolved;

@@ -24,7 +24,7 @@
 //!
 //! The objective is gamma plus a tie-breaking term eps (|e(v)|^2 + |H Mbar Gz S|_F^2): the
 //! nominal cost of the plan and the size of the feedback's effect on the residuals. Without it
-//! the policy beyond v_0 is not unique (the README's old note); with it the minimiser is unique
+//! the policy beyond v_0 is not unique; with it the minimiser is unique
 //! (H has full column rank, Gz S full row rank), and gamma moves by at most eps (1 + 2) gamma*:
 //! |e(v)|^2 <= gamma (d = 0 is admissible), |F S|_F^2 <= 2 sum tau <= 2 gamma (each block
 //! tau_b I >= S_b F_b' F_b S_b). The default eps = 1e-6 moves gamma by less than 3e-6 of itself

@@ -7,8 +7,8 @@
 //! inputs; [`rt`] solves the S-procedure SDP with a pre-stabilising output feedback
 //! (`minimax-rt`) by a barrier Newton method specialised to its one LMI; [`exact`] states the
 //! free causal disturbance-feedback policy (`minimax-exact`) and solves it by [`exact_ipm`], a
-//! barrier method specialised to its LMI, with Clarabel's PSD cone as the reference path; [`uncertainty`] derives
-//! P_w from the parameter box of l and c.
+//! barrier method specialised to its LMI, with Clarabel's PSD cone as the reference path and
+//! fallback; [`uncertainty`] derives P_w from the parameter box of l and c.
 
 pub mod dare;
 pub mod exact;
