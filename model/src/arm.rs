@@ -49,7 +49,7 @@ pub struct ArmParams {
 }
 
 impl ArmParams {
-    /// The assumed set of the issue (flexible modes near 12 and 13 Hz).
+    /// The assumed parameter set (flexible modes near 12 and 13 Hz).
     pub const ASSUMED: ArmParams = ArmParams {
         jm: [32.0, 32.0],
         fv: [160.0, 160.0],

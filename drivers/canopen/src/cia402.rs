@@ -292,7 +292,7 @@ mod tests {
         ] {
             assert_eq!(Command::from_controlword(c.controlword()), c);
         }
-        // Don't-care bits: shutdown is 0xxx x110, quick stop 0xxx x01x.
+        // Don't-care bits: shutdown is 0xxx x110, quick-stop: 0xxx x01x.
         assert_eq!(Command::from_controlword(0x0E), Command::Shutdown);
         assert_eq!(Command::from_controlword(0x0B), Command::QuickStop);
         assert_eq!(Command::from_controlword(0x0D), Command::DisableVoltage);

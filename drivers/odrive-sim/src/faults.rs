@@ -35,7 +35,7 @@ impl ReplyFaults {
         let mut bytes = reply.into_bytes();
         let every = |n: u32| n > 0 && self.count.is_multiple_of(n as u64);
         if every(self.garble_every) {
-            // Flip bits in the middle of the line: still a line, no longer a valid reply.
+            // Flip bits in the middle of the line: still a line, but not a valid reply.
             let mid = bytes.len() / 2;
             for b in bytes.iter_mut().take(mid + 2).skip(mid.saturating_sub(2)) {
                 if *b != b'\r' && *b != b'\n' {

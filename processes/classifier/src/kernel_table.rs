@@ -133,7 +133,7 @@ mod tests {
     }
 
     /// Negative control: a table that dropped the sharing (a row per listed vector, with one
-    /// machine's coefficient moved to the wrong row) no longer agrees, so the comparison above
+    /// machine's coefficient moved to the wrong row) does not agree, so the comparison above
     /// can fail.
     #[test]
     fn a_table_with_a_term_on_the_wrong_row_disagrees() {

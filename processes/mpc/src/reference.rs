@@ -274,10 +274,10 @@ mod tests {
         assert!(g.evasion.unwrap().offset(10.0 + a) < 0.0);
     }
 
-    /// The cause of a confirmed evasion "not taken up" (the EEG graph: a decision at 3.7 s
-    /// started an evasion far before the obstacle, the decision at 6.8 s came while it was in
-    /// progress and was dropped, and the first evasion brought the chair back to the path right
-    /// at the obstacle): a same-side command during an evasion now renews it, continuously.
+    /// A same-side command during an evasion renews it, continuously. Dropping it leaves a
+    /// confirmed evasion "not taken up" (in the EEG graph: a decision at 3.7 s starts an evasion
+    /// far before the obstacle, the decision at 6.8 s comes while it is in progress, and the
+    /// first evasion brings the chair back to the path right at the obstacle).
     #[test]
     fn a_same_side_command_during_an_evasion_renews_it_without_a_jump() {
         let cfg = stack_config::default_wheelchair().reference;

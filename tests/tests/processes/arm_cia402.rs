@@ -111,9 +111,9 @@ fn the_arm_runs_over_cia402_between_a_driver_and_simulated_drives() {
 }
 
 /// The driver restarts after 2 s, so a torque left on by the drive would stay on that long. (On a
-/// loaded 2-core machine the restarted driver once sent its first heartbeat over 1 s after its
-/// start; the launcher, which then counted the hang timeout from the spawn, killed it as hung.
-/// The first heartbeat now has `startup_timeout_ms`, 10 s by default.)
+/// loaded 2-core machine a restarted driver can send its first heartbeat over 1 s after its
+/// start; the launcher gives the first heartbeat `startup_timeout_ms`, 10 s by default, not the
+/// hang timeout.)
 const RESTART_LATER: (&str, &str) = (
     "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"never\"",
     "binary = \"stack-arm-drive\"\nargs = [\"--nodes\", \"1,2\"]\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 2000.0",

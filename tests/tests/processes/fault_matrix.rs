@@ -125,8 +125,8 @@ fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
 
 /// One run: the launcher itself killed. Its children go with it, the chair is left at rest, and
 /// what it left the next launch removes; the JSON says what was done when. The plant's shutdown
-/// brakes whether or not its watchdog is on (it used to take a command still in flight from the
-/// dying DAC and, without the watchdog, hold it until it ended: found by the negative control).
+/// brakes whether or not its watchdog is on: a command still in flight from the dying DAC is not
+/// held until the plant ends, even without the watchdog.
 #[test]
 fn a_killed_launcher_takes_the_graph_down_safely() {
     let g = TestGraph::new("fkl");

@@ -111,7 +111,7 @@ fn svm_matches_sklearn_on_one_fold() {
 }
 
 /// The three tasks with the reference's trial-grouped folds: accuracy and balanced accuracy within
-/// 0.03 of scikit-learn's (the tolerance, the noise of this protocol).
+/// 0.03 of scikit-learn's (the noise of this protocol).
 #[test]
 fn cross_validation_matches_sklearn_figures() {
     let (g, d) = (golden(), data());

@@ -34,11 +34,11 @@
 //! rounding. Damped Newton steps start at twice the self-concordant step 1 / (1 + lambda).
 //! The kernels accumulate register tiles of two or four vectors by four columns and run the widest
 //! build the CPU has: AVX-512, AVX2 + FMA or portable ([`crate::dense`]). Loads and stores, not
-//! arithmetic, bound the earlier 4 x 4 blocks and column axpys (an AVX2 copy of the axpy
-//! kernels gained nothing); the tiles halve the loads per multiply-add.
+//! arithmetic, bound 4 x 4 blocks and column axpys (an AVX2 form of the axpy kernels
+//! gains nothing); the tiles halve the loads per multiply-add.
 //!
-//! Warm starts from the previous step's shifted (tau, v) were tried and left out: along the
-//! default scenario's closed loop they needed as many Newton steps as a cold start (the shifted
+//! Warm starts from the previous step's shifted (tau, v) are not used: along the default
+//! scenario's closed loop they need as many Newton steps as a cold start (the shifted
 //! point is far from the new problem's central path in the barrier's metric).
 
 use super::dare::lqr;

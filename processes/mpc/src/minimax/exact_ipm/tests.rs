@@ -59,8 +59,8 @@ fn the_guide_picks_the_fixed_gain_plan_where_it_is_optimal() {
     }
     // Within the optimal face the tie-break's value changes by eps |H d|^2 only, ~1e-7 for a
     // plan 0.05 N m away: below Clarabel's stopping gap (1e-9 of gamma ~ 5e-7), so its plan is
-    // resolved more loosely (0.054 N m here; 0.056 after a rounding-level change of the guide's
-    // own solve) than the barrier's (0.025 N m), and gets twice the tolerance.
+    // resolved more loosely (0.054-0.056 N m here, with rounding in the guide's own solve) than
+    // the barrier's (0.025 N m), and gets twice the tolerance.
     let scale = plan_rt.amax();
     for (name, sol, tol) in [("barrier", &a, 5e-3), ("clarabel", &c, 1e-2)] {
         let d = (flat(&sol.u) - &plan_rt).amax();
