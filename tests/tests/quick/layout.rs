@@ -159,10 +159,10 @@ fn the_dependency_rules_hold() {
     assert!(v.is_empty(), "{}", v.join("\n"));
 }
 
-/// Negative control: the same checks on the real graph with the edges the old layout had
-/// (controllers on the simulator, the synthesis on the mpc) report them.
+/// Negative control: the same checks on the real graph with forbidden edges added (controllers
+/// on the simulator, the synthesis on the mpc, the models on the config) report them.
 #[test]
-fn the_rules_catch_the_old_layout() {
+fn the_rules_catch_a_forbidden_layout() {
     let mut g = metadata_graph();
     for (from, to) in [
         ("stack-mpc", "stack-plant"),
