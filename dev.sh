@@ -4,6 +4,8 @@
 #   ./dev.sh arm    seed 001: synthesise the flexible arm's controllers, analyse them, launch the graph
 #   ./dev.sh test   run the whole test suite (what CI runs)
 #   ./dev.sh test --quick   the edit loop: every crate's unit tests and the fast integration tests
+#   ./dev.sh docs   build the book (docs/, mdBook pinned below) into target/book/, failing on any warning
+#   ./dev.sh docs --serve   the book on http://localhost:3000, rebuilt on every edit
 # Each installs what is missing first (Debian's libopenblas-dev, which clarabel's SDP support links).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -52,6 +54,35 @@ need_lsl_python() {
     need_python_venv target/py-lsl tools/lsl/requirements.txt "the LSL tests"
 }
 
+# The pinned mdBook, installed once into target/tools/ (cargo install from crates.io, its own
+# temporary build folder rather than the workspace's target dir).
+MDBOOK_VERSION=0.5.4
+MDBOOK=target/tools/bin/mdbook
+need_mdbook() {
+    if [ "$("$MDBOOK" --version 2>/dev/null)" = "mdbook v$MDBOOK_VERSION" ]; then return 0; fi
+    command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
+    echo "dev.sh: installing mdbook $MDBOOK_VERSION into target/tools/ (once; minutes)" >&2
+    env -u CARGO_TARGET_DIR cargo install mdbook --locked --quiet --version "$MDBOOK_VERSION" \
+        --root target/tools
+}
+
+# `mdbook build docs` into target/book/; any WARN or ERROR line of its log fails the build (mdbook
+# itself exits 0 on, e.g., a broken link or a page missing from SUMMARY.md).
+build_book() {
+    need_mdbook
+    local log status=0
+    log=$(mktemp)
+    NO_COLOR=1 RUST_LOG=info MDBOOK_LOG=info "$MDBOOK" build docs >"$log" 2>&1 || status=$?
+    if [ "$status" -ne 0 ] || grep -qE '(^|[^A-Za-z])(WARN|ERROR)([^A-Za-z]|$)' "$log"; then
+        cat "$log" >&2
+        rm -f "$log"
+        echo "dev.sh: the book has warnings or errors (above)" >&2
+        exit 1
+    fi
+    rm -f "$log"
+    echo "dev.sh: the book is target/book/index.html" >&2
+}
+
 case "${1:-}" in
     demo)
         need_deps
@@ -78,11 +109,19 @@ case "${1:-}" in
             cargo test --workspace --lib --bins
             cargo test -p stack-tests --test quick
         else
+            build_book
             cargo test --workspace --all-targets
         fi
         ;;
+    docs)
+        if [ "${2:-}" = "--serve" ]; then
+            need_mdbook
+            exec "$MDBOOK" serve docs "${@:3}"
+        fi
+        build_book
+        ;;
     *)
-        echo "usage: ./dev.sh demo | arm | test [--quick]" >&2
+        echo "usage: ./dev.sh demo | arm | test [--quick] | docs [--serve]" >&2
         exit 2
         ;;
 esac
