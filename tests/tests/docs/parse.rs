@@ -177,7 +177,7 @@ fn shell_block(file: &str, fence: &Fence, ex: &mut Examples) {
     }
 }
 
-/// A directive line of a console block: `# timeout: S`, `# exit: N`, `# no-run: ...`.
+/// A directive line of a console block that runs: `# timeout: S` or `# exit: N`.
 enum Directive {
     Timeout(Duration),
     Exit(i32),
@@ -210,7 +210,7 @@ fn directive(line: &str) -> Option<Result<Directive, String>> {
 fn console_block(file: &str, fence: &Fence, ex: &mut Examples) {
     let (mut timeout, mut exit) = (DEFAULT_TIMEOUT, 0);
     let first = ex.commands.len();
-    let mut lines = fence.body.iter().peekable();
+    let mut lines = fence.body.iter();
     while let Some((n, line)) = lines.next() {
         let in_command = ex.commands.len() > first;
         match directive(line) {
@@ -228,7 +228,7 @@ fn console_block(file: &str, fence: &Fence, ex: &mut Examples) {
                 let mut script = line[1..].trim().to_string();
                 while script.ends_with('\\') {
                     let Some((_, next)) = lines.next() else { break };
-                    let next = next.trim_start();
+                    let next = next.trim();
                     script.push('\n');
                     script.push_str(next.strip_prefix("> ").unwrap_or(next));
                 }
