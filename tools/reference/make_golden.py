@@ -13,8 +13,6 @@ AssertionError if any cross-check fails.
 Usage:  python3 tools/reference/make_golden.py [--out DIR]
 """
 
-import argparse
-import json
 import math
 import os
 import sys
@@ -22,10 +20,16 @@ import sys
 import numpy as np
 import scipy
 import scipy.linalg
-import scipy.signal
 import cvxpy as cp
 
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402  (paths, JSON writer, wheelchair model, ZOH)
+from common import (out_dir_parser, tolist, wheelchair_continuous,  # noqa: E402
+                    write_json, zoh)
+
 SCHEMA_VERSION = 1
+MAX_BYTES = 200_000
 
 # --------------------------------------------------------------------------
 # 1) Wheelchair model
@@ -35,32 +39,6 @@ M, IW, IV, R_WHEEL = 100.0, 0.05, 10.0, 0.2
 LC_CASES = [(0.10, 0.05), (0.08, 0.03), (0.12, 0.07), (0.08, 0.07), (0.12, 0.03)]
 DT_CASES = [0.1, 0.02, 0.001]
 NOMINAL_L, NOMINAL_C, NOMINAL_DT = 0.10, 0.05, 0.1
-
-
-def wheelchair_coeffs(M, Iw, Iv, r, l, c):
-    """a1, a2, b1, b2 exactly as in the paper's formulas."""
-    d1 = M * r**2 + 2.0 * Iw
-    d2 = Iv * r**2 + 2.0 * Iw * l**2
-    a1 = -2.0 * c / d1
-    a2 = -2.0 * c * l**2 / d2
-    b1 = r / d1
-    b2 = r * l / d2
-    return a1, a2, b1, b2
-
-
-def wheelchair_continuous(M, Iw, Iv, r, l, c):
-    a1, a2, b1, b2 = wheelchair_coeffs(M, Iw, Iv, r, l, c)
-    Ac = np.array([[a1, 0.0], [0.0, a2]])
-    Bc = np.array([[b1, b1], [b2, -b2]])
-    return (a1, a2, b1, b2), Ac, Bc
-
-
-def zoh(Ac, Bc, dt):
-    """ZOH discretisation via scipy.signal.cont2discrete (the recorded value)."""
-    n, m = Bc.shape
-    Ad, Bd, _, _, _ = scipy.signal.cont2discrete(
-        (Ac, Bc, np.eye(n), np.zeros((n, m))), dt, method="zoh")
-    return np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
 
 
 def zoh_expm(Ac, Bc, dt):
@@ -80,10 +58,6 @@ def zoh_diag_closed_form(a, Bc, dt):
     g = np.array([math.expm1(ai * dt) / ai if ai != 0.0 else dt for ai in a])
     Bd = g[:, None] * Bc
     return Ad, Bd
-
-
-def tolist(A):
-    return np.asarray(A, dtype=float).tolist()
 
 
 def make_wheelchair_json():
@@ -367,43 +341,20 @@ def make_mpc_json():
 # --------------------------------------------------------------------------
 
 def generator_info():
-    import clarabel
-    import osqp
-    return {
-        "script": "tools/reference/make_golden.py",
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "cvxpy": cp.__version__,
-        "clarabel": getattr(clarabel, "__version__", "unknown"),
-        "osqp": getattr(osqp, "__version__", "unknown"),
-    }
-
-
-def write_json(path, obj):
-    with open(path, "w") as f:
-        json.dump(obj, f, indent=1, allow_nan=False)
-        f.write("\n")
-    size = os.path.getsize(path)
-    assert size < 200_000, (path, size)
-    return size
+    return common.generator_info("tools/reference/make_golden.py", "cvxpy", "clarabel", "osqp")
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    default_out = os.path.normpath(os.path.join(here, "..", "..", "tests", "golden"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=default_out)
-    args = ap.parse_args()
+    args = out_dir_parser(__doc__).parse_args()
     os.makedirs(args.out, exist_ok=True)
 
     wz = make_wheelchair_json()
     p1 = os.path.join(args.out, "wheelchair_zoh.json")
-    s1 = write_json(p1, wz)
+    s1 = write_json(p1, wz, MAX_BYTES)
 
     mq = make_mpc_json()
     p2 = os.path.join(args.out, "nominal_mpc_qp.json")
-    s2 = write_json(p2, mq)
+    s2 = write_json(p2, mq, MAX_BYTES)
 
     print(f"wrote {p1} ({s1} bytes, {len(wz['cases'])} cases)")
     for cs in wz["cases"]:

@@ -25,9 +25,9 @@ Deterministic and self-checking (AssertionError if a check fails).
 Usage:  python3 tools/reference/make_youla_golden.py [--out DIR] [--design FILE] [--no-scs]
 """
 
-import argparse
 import json
 import os
+import sys
 import time
 
 import numpy as np
@@ -38,6 +38,10 @@ import clarabel
 import scs
 import control
 import slycot
+
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402  (paths, --out, JSON writer)
 
 SCHEMA_VERSION = 1
 NQ = 3
@@ -383,11 +387,8 @@ def make_youla(design_path, use_scs):
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    golden = os.path.normpath(os.path.join(here, "..", "..", "tests", "golden"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=golden)
-    ap.add_argument("--design", default=os.path.join(golden, "arm_design.json"))
+    ap = common.out_dir_parser(__doc__)
+    ap.add_argument("--design", default=os.path.join(common.GOLDEN_DIR, "arm_design.json"))
     ap.add_argument("--no-scs", action="store_true", help="skip the SCS cross-check")
     args = ap.parse_args()
     res = make_youla(args.design, not args.no_scs)
@@ -397,10 +398,8 @@ def main():
                         "control": control.__version__, "slycot": slycot.__version__}
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "arm_youla.json")
-    with open(path, "w") as f:
-        json.dump(res, f, indent=1, allow_nan=False)
-        f.write("\n")
-    log(f"wrote {path} ({os.path.getsize(path)} bytes)")
+    size = common.write_json(path, res)
+    log(f"wrote {path} ({size} bytes)")
     log("all cross-checks passed")
 
 
