@@ -1,7 +1,7 @@
 """Pieces shared by the reference-vector scripts in this directory.
 
-Nothing here computes a golden value on its own: paths, the JSON writer and
-the wheelchair model / ZOH used by several scripts.
+Nothing here computes a golden value on its own: paths, the JSON writer, the
+SHA256SUMS reader and the wheelchair model / ZOH used by several scripts.
 Imported as `import common` (the scripts' own directory is on sys.path).
 """
 
@@ -40,6 +40,18 @@ def write_json(path, obj, max_bytes=None):
     return size
 
 
+def read_sha256sums(data_dir):
+    """{path as listed: sha256} from data_dir/SHA256SUMS ({} if absent)."""
+    sums = {}
+    sp = os.path.join(data_dir, "SHA256SUMS")
+    if os.path.exists(sp):
+        for line in open(sp):
+            if line.strip():
+                hsh, p = line.split()
+                sums[p] = hsh
+    return sums
+
+
 def wheelchair_coeffs(M, Iw, Iv, r, l, c):
     """a1, a2, b1, b2 exactly as in the paper's formulas."""
     d1 = M * r**2 + 2.0 * Iw
@@ -64,6 +76,26 @@ def zoh(Ac, Bc, dt):
     Ad, Bd, _, _, _ = scipy.signal.cont2discrete(
         (Ac, Bc, np.eye(n), np.zeros((n, m))), dt, method="zoh")
     return np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
+
+
+def eeg_parser(doc, out_name):
+    """argparse parser of the EEGMMIDB scripts: positional data_dir (default
+    data/eegmmidb) and `--out FILE` (default tests/golden/out_name)."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("data_dir", nargs="?",
+                    default=os.path.join(REPO_ROOT, "data", "eegmmidb"))
+    ap.add_argument("--out", default=os.path.join(GOLDEN_DIR, out_name))
+    return ap
+
+
+def write_json_utf8(path, obj):
+    """Write obj as UTF-8 JSON (indent 1, non-ASCII kept, no NaN, final
+    newline), creating the folder; return the length of the text."""
+    text = json.dumps(obj, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return len(text)
 
 
 def generator_info(script, *packages):

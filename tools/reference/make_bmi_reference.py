@@ -30,7 +30,6 @@ Usage:
 DATA_DIR defaults to data/eegmmidb of the repository.
 """
 
-import argparse
 import hashlib
 import json
 import os
@@ -46,9 +45,13 @@ from sklearn.model_selection import GroupKFold
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402  (paths, SHA256SUMS, JSON writer)
+
 SCHEMA_VERSION = 1
 
-REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+REPO_ROOT = common.REPO_ROOT   # also imported by held_out_runs.py
 
 RUNS = [(4, "S001/S001R04.edf"), (8, "S001/S001R08.edf")]
 ELECTRODES = ["Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..",
@@ -270,19 +273,9 @@ def run_task(name, X, y, groups, win_idx, trial_labels_ok, record_fold0=False):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("data_dir", nargs="?",
-                    default=os.path.join(REPO_ROOT, "data", "eegmmidb"))
-    ap.add_argument("--out", default=os.path.join(REPO_ROOT, "tests", "golden", "bmi_reference.json"))
-    args = ap.parse_args()
+    args = common.eeg_parser(__doc__, "bmi_reference.json").parse_args()
 
-    sums = {}
-    sp = os.path.join(args.data_dir, "SHA256SUMS")
-    if os.path.exists(sp):
-        for line in open(sp):
-            if line.strip():
-                hsh, p = line.split()
-                sums[p] = hsh
+    sums = common.read_sha256sums(args.data_dir)
 
     trials = []
     win_run, win_trial, win_label, win_start = [], [], [], []
@@ -416,11 +409,8 @@ def main():
             "an independent SVM solver.",
         ],
     }
-    text = json.dumps(out, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    print(f"wrote {args.out} ({len(text)} bytes)", file=sys.stderr)
+    size = common.write_json_utf8(args.out, out)
+    print(f"wrote {args.out} ({size} bytes)", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -21,9 +21,7 @@ DATA_DIR defaults to data/eegmmidb of the repository
 and must contain S001/S001R0{3,4,7,8}.edf.
 """
 
-import argparse
 import hashlib
-import json
 import math
 import os
 import sys
@@ -31,6 +29,10 @@ import sys
 import numpy as np
 import pyedflib
 import mne
+
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402  (paths, SHA256SUMS, JSON writer)
 
 SCHEMA_VERSION = 1
 
@@ -43,8 +45,6 @@ ELECTRODES = ["Fz..", "Fcz.", "Fc1.", "Fc2.", "Cz..", "C1..", "C2..", "C3..",
 # sample indices; "last" (= n_samples - 1) is appended per file
 FIXED_INDICES = [0, 1, 2, 159, 160, 1600, 1601, 10000]
 ANNOT_LABEL = "EDF Annotations"
-
-REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 
 
 # --------------------------------------------------------------------------
@@ -329,19 +329,10 @@ def process(path, name):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("data_dir", nargs="?",
-                    default=os.path.join(REPO_ROOT, "data", "eegmmidb"))
-    ap.add_argument("--out", default=os.path.join(REPO_ROOT, "tests", "golden", "eegmmidb_s001.json"))
-    args = ap.parse_args()
+    args = common.eeg_parser(__doc__, "eegmmidb_s001.json").parse_args()
 
-    sums = {}
-    sp = os.path.join(args.data_dir, "SHA256SUMS")
-    if os.path.exists(sp):
-        for line in open(sp):
-            if line.strip():
-                hsh, p = line.split()
-                sums[os.path.basename(p)] = hsh
+    sums = {os.path.basename(p): hsh
+            for p, hsh in common.read_sha256sums(args.data_dir).items()}
 
     files = {}
     for fn in FILES:
@@ -371,11 +362,8 @@ def main():
         "electrodes": ELECTRODES,
         "files": files,
     }
-    text = json.dumps(out, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    print(f"wrote {args.out} ({len(text)} bytes)", file=sys.stderr)
+    size = common.write_json_utf8(args.out, out)
+    print(f"wrote {args.out} ({size} bytes)", file=sys.stderr)
 
 
 if __name__ == "__main__":
