@@ -23,7 +23,6 @@ Problem (see tools/reference/README.md, "Robust minimax MPC step", for the full 
 Usage:  python3 tools/reference/make_minimax_golden.py [--out DIR]
 """
 
-import argparse
 import json
 import math
 import os
@@ -33,8 +32,12 @@ import time
 import numpy as np
 import scipy
 import scipy.linalg
-import scipy.signal
 import cvxpy as cp
+
+sys.dont_write_bytecode = True   # no __pycache__ next to the scripts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402  (paths, JSON writer, wheelchair model, ZOH)
+from common import tolist  # noqa: E402,F401  (also used as rt.tolist)
 
 SCHEMA_VERSION = 1
 
@@ -66,30 +69,21 @@ MAX_BYTES = 1_500_000
 CLARABEL_TOLS = (1e-9, 3e-9, 1e-8)   # first one reported 'optimal' is used
 CLARABEL_OPTS = dict(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9,
                      tol_ktratio=1e-8, max_iter=500)
+CLARABEL_RAW_TOLS = (1e-8, 3e-8, 1e-7)
 CLARABEL_RAW_OPTS = dict(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8,
                          tol_ktratio=1e-7, max_iter=500)
 SCS_OPTS = dict(eps_abs=1e-10, eps_rel=1e-10, max_iters=2_000_000,
                 acceleration_lookback=0)
+CVXOPT_TOLS = (1e-9, 1e-8, 1e-7)
 CVXOPT_OPTS = dict(abstol=1e-9, reltol=1e-9, feastol=1e-9, max_iters=200)
 
 
 def wheelchair_continuous():
-    d1 = M * R_WHEEL**2 + 2.0 * IW
-    d2 = IV * R_WHEEL**2 + 2.0 * IW * L_AXLE**2
-    a1 = -2.0 * C_FRICTION / d1
-    a2 = -2.0 * C_FRICTION * L_AXLE**2 / d2
-    b1 = R_WHEEL / d1
-    b2 = R_WHEEL * L_AXLE / d2
-    Ac = np.array([[a1, 0.0], [0.0, a2]])
-    Bc = np.array([[b1, b1], [b2, -b2]])
-    return (a1, a2, b1, b2), Ac, Bc
+    return common.wheelchair_continuous(M, IW, IV, R_WHEEL, L_AXLE, C_FRICTION)
 
 
 def zoh(Ac, Bc, dt):
-    n, m = Bc.shape
-    Ad, Bd, _, _, _ = scipy.signal.cont2discrete(
-        (Ac, Bc, np.eye(n), np.zeros((n, m))), dt, method="zoh")
-    Ad, Bd = np.asarray(Ad, float), np.asarray(Bd, float)
+    Ad, Bd = common.zoh(Ac, Bc, dt)
     # cross-check with the closed form for diagonal Ac
     a = np.diag(Ac)
     g = np.array([math.expm1(ai * dt) / ai for ai in a])
@@ -120,15 +114,27 @@ def eta_block(N, j):     # eta_j, j = 1..N
     return slice(2 * N + 2 * (j - 1), 2 * N + 2 * j)
 
 
-def build_affine(A, B, K, N, x0, refs):
-    """Propagate (const, v-part, d-part) of every quantity exactly."""
-    nv, nd = 2 * N, 4 * N
+def e_block(N):          # e (initial-state estimation error), last block (xest only)
+    return slice(4 * N, 4 * N + 2)
+
+
+def build_affine(A, B, K, N, x0, refs, uncertain_x0=False):
+    """Propagate (const, v-part, d-part) of every quantity exactly.
+    uncertain_x0=True (make_minimax_xest_golden.py): x0 is only the estimate,
+    the true x_0 = x0 + e with e the last d block (d has 4N+2 entries), and
+    y_0 = x0 = x_0 - e."""
+    nv, nd = 2 * N, 4 * N + (2 if uncertain_x0 else 0)
     xc, xV, xD = np.array(x0, float), np.zeros((2, nv)), np.zeros((2, nd))
+    if uncertain_x0:
+        xD[:, e_block(N)] += np.eye(2)            # x_0 = xhat_0 + e
     trk, inp = [], []                 # (c, V, D) triples
     u_aff = []
     for j in range(N):
         yc, yV, yD = xc.copy(), xV.copy(), xD.copy()
-        if j >= 1:
+        if j == 0:
+            if uncertain_x0:
+                yD[:, e_block(N)] -= np.eye(2)    # y_0 = xhat_0 = x_0 - e
+        else:
             yD[:, eta_block(N, j)] += np.eye(2)
         uc, uV, uD = -K @ yc, -K @ yV, -K @ yD
         uV[:, 2 * j:2 * j + 2] += np.eye(2)
@@ -148,20 +154,24 @@ def build_affine(A, B, K, N, x0, refs):
     return e0, Ev, G, u_aff
 
 
-def simulate_E(A, B, K, N, x0, refs, v, d):
-    """Direct simulation of the stated recurrences (cross-check of G, e)."""
+def simulate_E(A, B, K, N, x0, refs, v, d, uncertain_x0=False, inputs=False):
+    """Direct simulation of the stated recurrences (cross-check of G, e);
+    uncertain_x0 as for build_affine; inputs=True: also return the inputs u_j."""
     v = v.reshape(N, 2)
     w = [d[w_block(j)] for j in range(N)]
     eta = {j: d[eta_block(N, j)] for j in range(1, N + 1)}
-    x = np.array(x0, float)
-    trk, inp = [], []
+    x0 = np.array(x0, float)
+    x = x0 + d[e_block(N)] if uncertain_x0 else x0
+    trk, inp, us = [], [], []
     for j in range(N):
-        y = x if j == 0 else x + eta[j]
+        y = x0 if j == 0 else x + eta[j]
         u = -K @ y + v[j]
+        us.append(u)
         inp.append(R_HALF @ u)
         x = A @ x + B @ u + w[j]
         trk.append(Q_HALF @ (x + eta[j + 1] - np.asarray(refs[j], float)))
-    return np.concatenate(trk + inp)
+    E = np.concatenate(trk + inp)
+    return (E, np.array(us)) if inputs else E
 
 
 def block_P(N, Pw, Peta):
@@ -191,8 +201,30 @@ def tightening(u_aff, Pblocks):
 # SDP formulations
 # --------------------------------------------------------------------------
 
+def input_cons(v, u_aff, t, umax):
+    """The robust input bounds |unom_j(v)| <= umax - t_j (unom_j = uc_j + uV_j v)."""
+    cons = []
+    for j, (uc, uV, _) in enumerate(u_aff):
+        unom = uc + uV @ v
+        cons += [unom <= umax - t[j], -unom <= umax - t[j]]
+    return cons
+
+
+def minimize_gamma(gamma, cons, solver, opts):
+    """Solve min gamma s.t. cons, assert 'optimal', return the solver
+    statistics dict(wall, solve_time, iters)."""
+    prob = cp.Problem(cp.Minimize(gamma), cons)
+    t0 = time.perf_counter()
+    prob.solve(solver=solver, **opts)
+    wall = time.perf_counter() - t0
+    assert prob.status == cp.OPTIMAL, (solver, prob.status)
+    return dict(wall=wall, solve_time=prob.solver_stats.solve_time,
+                iters=prob.solver_stats.num_iters)
+
+
 def solve_literal(e0, Ev, G, Pblocks, u_aff, t, umax, solver, opts, scaled=False):
-    """The SDP exactly as specified (variables v, tau, gamma, s).
+    """The SDP exactly as specified (variables v, tau, gamma, s); one tau per
+    2x2 block of Pblocks (make_minimax_xest_golden.py adds a block).
 
     scaled=True applies the congruence blkdiag(S, 1), S = blkdiag(P_b^{-1/2}),
     to the LMI, i.e. P_b -> I and G -> G S.  This is the *same* problem (same
@@ -203,7 +235,9 @@ def solve_literal(e0, Ev, G, Pblocks, u_aff, t, umax, solver, opts, scaled=False
         S = scipy.linalg.block_diag(*[inv_sqrt_psd(P) for P in Pblocks])
         G = G @ S
         Pblocks = [np.eye(2)] * len(Pblocks)
-    nv, nd, nb = 2 * N, 4 * N, 2 * N
+    nb = len(Pblocks)
+    nv, nd = 2 * N, 2 * nb
+    assert G.shape[1] == nd
     v = cp.Variable(nv)
     tau = cp.Variable(nb, nonneg=True)
     gamma = cp.Variable()
@@ -218,19 +252,10 @@ def solve_literal(e0, Ev, G, Pblocks, u_aff, t, umax, solver, opts, scaled=False
     Gte = cp.reshape(G.T @ e, (nd, 1), order="F")
     corner = cp.reshape(gamma - cp.sum(tau) - s, (1, 1), order="F")
     LMI = cp.bmat([[T - GtG, -Gte], [-Gte.T, corner]])
-    cons = [LMI >> 0, cp.sum_squares(e) <= s]
-    for j, (uc, uV, _) in enumerate(u_aff):
-        unom = uc + uV @ v
-        cons += [unom <= umax - t[j], -unom <= umax - t[j]]
-    prob = cp.Problem(cp.Minimize(gamma), cons)
-    t0 = time.perf_counter()
-    prob.solve(solver=solver, **opts)
-    wall = time.perf_counter() - t0
-    assert prob.status == cp.OPTIMAL, (solver, prob.status)
+    cons = [LMI >> 0, cp.sum_squares(e) <= s] + input_cons(v, u_aff, t, umax)
+    stats = minimize_gamma(gamma, cons, solver, opts)
     return dict(gamma=float(gamma.value), v=np.asarray(v.value, float),
-                tau=np.asarray(tau.value, float), s=float(s.value),
-                wall=wall, solve_time=prob.solver_stats.solve_time,
-                iters=prob.solver_stats.num_iters)
+                tau=np.asarray(tau.value, float), s=float(s.value), **stats)
 
 
 def solve_schur_scaled(e0, Ev, G, Pblocks, u_aff, t, umax, solver, opts):
@@ -240,32 +265,24 @@ def solve_schur_scaled(e0, Ev, G, Pblocks, u_aff, t, umax, solver, opts):
       [[diag(tau_b I2), 0, Gt'], [0, gamma - sum tau, e'], [Gt, e, I]] >> 0.
     """
     N = len(u_aff)
-    nv, nd, nb = 2 * N, 4 * N, 2 * N
+    nb = len(Pblocks)
+    nv, nd, ne = 2 * N, 2 * nb, len(e0)
     S = scipy.linalg.block_diag(*[inv_sqrt_psd(P) for P in Pblocks])
     Gt = G @ S
     v = cp.Variable(nv)
     tau = cp.Variable(nb, nonneg=True)
     gamma = cp.Variable()
-    e = cp.reshape(e0 + Ev @ v, (nd, 1), order="F")
+    e = cp.reshape(e0 + Ev @ v, (ne, 1), order="F")
     Dt = cp.diag(cp.vec(cp.vstack([tau, tau]), order="F"))
     corner = cp.reshape(gamma - cp.sum(tau), (1, 1), order="F")
     LMI = cp.bmat([
         [Dt, np.zeros((nd, 1)), Gt.T],
         [np.zeros((1, nd)), corner, e.T],
-        [Gt, e, np.eye(nd)]])
-    cons = [LMI >> 0]
-    for j, (uc, uV, _) in enumerate(u_aff):
-        unom = uc + uV @ v
-        cons += [unom <= umax - t[j], -unom <= umax - t[j]]
-    prob = cp.Problem(cp.Minimize(gamma), cons)
-    t0 = time.perf_counter()
-    prob.solve(solver=solver, **opts)
-    wall = time.perf_counter() - t0
-    assert prob.status == cp.OPTIMAL, (solver, prob.status)
+        [Gt, e, np.eye(ne)]])
+    cons = [LMI >> 0] + input_cons(v, u_aff, t, umax)
+    stats = minimize_gamma(gamma, cons, solver, opts)
     return dict(gamma=float(gamma.value), v=np.asarray(v.value, float),
-                tau=np.asarray(tau.value, float), wall=wall,
-                solve_time=prob.solver_stats.solve_time,
-                iters=prob.solver_stats.num_iters)
+                tau=np.asarray(tau.value, float), **stats)
 
 
 def solve_cvxopt_ladder(e0, Ev, G, Pblocks, u_aff, t, umax):
@@ -273,7 +290,7 @@ def solve_cvxopt_ladder(e0, Ev, G, Pblocks, u_aff, t, umax):
     tolerances; try a deterministic ladder of tolerances and record which
     one succeeded."""
     last = None
-    for tol in (1e-9, 1e-8, 1e-7):
+    for tol in CVXOPT_TOLS:
         opts = dict(CVXOPT_OPTS, abstol=tol, reltol=tol, feastol=tol)
         try:
             r = solve_schur_scaled(e0, Ev, G, Pblocks, u_aff, t, umax, cp.CVXOPT, opts)
@@ -282,6 +299,22 @@ def solve_cvxopt_ladder(e0, Ev, G, Pblocks, u_aff, t, umax):
         except (cp.error.SolverError, AssertionError) as ex:
             last = ex
     raise AssertionError(("CVXOPT failed at all tolerances", last))
+
+
+def solve_clarabel_ladder(e0, Ev, G, Pblocks, u_aff, t, umax, tols, base_opts,
+                          scaled, errors=(AssertionError,)):
+    """solve_literal with CLARABEL at the first tolerance of tols (gap and
+    feasibility) that reports 'optimal' (recorded under "tol"); None if none does."""
+    for tol in tols:
+        opts = dict(base_opts, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol)
+        try:
+            sol = solve_literal(e0, Ev, G, Pblocks, u_aff, t, umax, cp.CLARABEL, opts,
+                                scaled=scaled)
+            sol["tol"] = tol
+            return sol
+        except errors:
+            pass
+    return None
 
 
 # --------------------------------------------------------------------------
@@ -295,9 +328,10 @@ def polish(e0, Ev, G, Pblocks, u_aff, t, umax, v_init, tau_init, active):
     min f s.t. the linear robust input bounds.  With the active set taken from
     the SDP solution (all tau_b > 0 checked) this is an equality-constrained
     smooth convex problem: solve its KKT system by damped Newton to ~1e-12.
-    Works in unit-ball coordinates (P_b -> I, G -> G S), tau is invariant."""
+    Works in unit-ball coordinates (P_b -> I, G -> G S), tau is invariant.
+    One tau per 2x2 block of Pblocks."""
     N = len(u_aff)
-    nv, nb = 2 * N, 2 * N
+    nv, nb = 2 * N, len(Pblocks)
     S = scipy.linalg.block_diag(*[inv_sqrt_psd(P) for P in Pblocks])
     Gt = G @ S
     GtG = Gt.T @ Gt
@@ -369,6 +403,73 @@ def polish(e0, Ev, G, Pblocks, u_aff, t, umax, v_init, tau_init, active):
                 iters=it + 1)
 
 
+def polish_active_set(e0, Ev, G, Pb, u_aff, t, umax, v, tau, act0, label):
+    """Primal active-set loop on top of the Newton polish, started from the
+    flags act0 (CLARABEL's, loose tolerance: an IPM leaves active slacks
+    ~1e-6): add the most violated bound, drop one with a negative multiplier.
+    Returns (polish result, exact active set)."""
+    N = len(u_aff)
+    act_p = act0.copy()
+    for _ in range(4 * N):
+        pol = polish(e0, Ev, G, Pb, u_aff, t, umax, v, tau, act_p)
+        unom_p = np.array([uc + uV @ pol["v"] for (uc, uV, _) in u_aff])
+        slack_p = (umax - t) - np.abs(unom_p)
+        viol = np.where(~act_p & (slack_p < -1e-12))
+        lam_full = np.zeros((N, 2))
+        lam_full[act_p] = pol["lam"]
+        if len(viol[0]):
+            k = np.argmin(slack_p[viol])
+            act_p[viol[0][k], viol[1][k]] = True
+        elif np.any(lam_full[act_p] < 0):
+            jj, ii = np.unravel_index(np.argmin(np.where(act_p, lam_full, np.inf)),
+                                      act_p.shape)
+            act_p[jj, ii] = False
+        else:
+            return pol, act_p
+    raise AssertionError((label, "polish active-set loop"))
+
+
+def check_polished(label, pol, act_p, slack, gam, v, vscale, e0, Ev, G, Pb, u_aff, t,
+                   umax):
+    """Checks of the polished optimum against CLARABEL's (gamma, v, slack):
+    same active set (loose flags), gamma to 1e-7, v to V_ATOL, KKT, strictly
+    positive tau and multipliers, active bounds exact, inactive ones not
+    borderline, its certificate exact.  Returns (pol_rel, slack_p, ep):
+    the relative gamma difference, the polished slacks and residual."""
+    # the exact active set must match CLARABEL's flags (loose tolerance)
+    assert np.array_equal(act_p, slack <= ACTIVE_TOL_LOOSE), (label, act_p, slack)
+    pol_rel = abs(pol["gamma"] - gam) / gam
+    pol_dv = float(np.max(np.abs(pol["v"] - v)))
+    assert pol_rel <= 1e-7, (label, "polish gamma", pol_rel)
+    assert pol_dv <= V_ATOL * vscale, (label, "polish v", pol_dv)
+    assert pol["kkt_res"] <= 1e-8 * max(1.0, gam), (label, pol["kkt_res"])
+    assert np.all(pol["tau"] > 0), label
+    assert np.all(pol["lam"] > 1e-6), (label, "degenerate active bound", pol["lam"])
+    unom_p = np.array([uc + uV @ pol["v"] for (uc, uV, _) in u_aff])
+    slack_p = (umax - t) - np.abs(unom_p)
+    assert np.all(np.abs(slack_p[act_p]) <= 1e-12 * umax), label
+    assert np.all(slack_p[~act_p] > 1e-4), (label, "borderline inactive (polished)")
+    ep = e0 + Ev @ pol["v"]
+    gc_p, _, dl_p = certified_gamma(ep, G, Pb, pol["tau"])
+    assert dl_p == 0.0 and abs(gc_p - pol["gamma"]) <= 1e-12 * pol["gamma"], label
+    return pol_rel, slack_p, ep
+
+
+def check_worst_case(label, d_worst, ep, G, Pb, pol, scs_v, vscale):
+    """The worst case d_worst of the polished optimum has every block on its
+    ellipsoid boundary and ||ep + G d_worst||^2 = gamma (the S-procedure is
+    lossless); SCS's v agrees with the polished one.
+    Returns (block values, cost at d_worst, max |v_SCS - v_polished|)."""
+    blk = np.array([d_worst[2 * b_:2 * b_ + 2] @ P @ d_worst[2 * b_:2 * b_ + 2]
+                    for b_, P in enumerate(Pb)])
+    assert np.all(np.abs(blk - 1.0) <= 1e-8), (label, blk)
+    f_worst = float(np.sum((ep + G @ d_worst) ** 2))
+    assert abs(f_worst - pol["gamma"]) <= 1e-9 * pol["gamma"], (label, f_worst)
+    dv_scs = float(np.max(np.abs(scs_v - pol["v"])))
+    assert dv_scs <= V_POLISH_SCS_ATOL * vscale, (label, "SCS vs polished", dv_scs)
+    return blk, f_worst, dv_scs
+
+
 # --------------------------------------------------------------------------
 # Certificate checks
 # --------------------------------------------------------------------------
@@ -438,6 +539,27 @@ def ascent_worst(rng, e, G, Pblocks, n_starts, iters=300):
     return best, best_d
 
 
+def certificate_checks(label, rng, e, G, Pblocks, tau, gam, n_samples=N_SAMPLES,
+                       n_ascent=N_ASCENT, cert_rtol=CERT_RTOL):
+    """The checks of a recorded solution (residual e, disturbance map G, tau)
+    against its gamma: the exact certificate within 1e-6 relative, n_samples
+    admissible d (sample_d) with ||e+Gd||^2 <= gamma (1 + cert_rtol), local
+    ascent (n_ascent starts) <= gamma (1 + 1e-6): CLARABEL's gamma is up to
+    ~1e-7 below the exact optimum and the ascent finds the exact worst case.
+    Returns (gamma_cert, lambda_min, tau_delta, D, vals, max_ratio, asc_ratio)."""
+    gcert, lam_min, cdelta = certified_gamma(e, G, Pblocks, np.maximum(tau, 0.0))
+    assert lam_min > -1e-7 * max(1.0, np.max(tau)), (label, lam_min)
+    assert abs(gcert - gam) <= 1e-6 * gam, (label, gcert, gam)
+    D = sample_d(rng, Pblocks, n_samples)
+    vals = np.sum((e[None, :] + D @ G.T) ** 2, axis=1)
+    max_ratio = float(np.max(vals) / gam)
+    assert max_ratio <= 1 + cert_rtol, (label, max_ratio)
+    asc, _ = ascent_worst(rng, e, G, Pblocks, n_ascent)
+    asc_ratio = asc / gam
+    assert asc_ratio <= 1 + 1e-6, (label, asc_ratio)
+    return gcert, lam_min, cdelta, D, vals, max_ratio, asc_ratio
+
+
 # --------------------------------------------------------------------------
 # Cases
 # --------------------------------------------------------------------------
@@ -445,20 +567,21 @@ def ascent_worst(rng, e, G, Pblocks, n_starts, iters=300):
 SW_NOMINAL = (0.01, 0.03)
 SW_TIGHT = (0.003, 0.01)
 SETA = (0.02, 0.02)
+# (name, x0, r(j) for y_j, umax, expect_active); also make_minimax_exact_golden.py's
+BASE_CASES = [
+    ("inactive_x0_0_r_1_0", (0.0, 0.0), lambda j: (1.0, 0.0), 30.0, False),
+    ("inactive_x0_08_01_r_1_m03", (0.8, 0.1), lambda j: (1.0, -0.3), 30.0, False),
+    ("active_x0_0_r_1_0_umax4", (0.0, 0.0), lambda j: (1.0, 0.0), 4.0, True),
+    ("active_x0_1_0_r_1_08_umax3", (1.0, 0.0), lambda j: (1.0, 0.8), 3.0, True),
+    ("inactive_timevarying_sin", (0.0, 0.0),
+     lambda j: (1.0, 0.4 * math.sin(0.3 * j)), 30.0, False),
+]
 
 
 def cases():
-    base = [
-        ("inactive_x0_0_r_1_0", (0.0, 0.0), lambda j: (1.0, 0.0), 30.0, False),
-        ("inactive_x0_08_01_r_1_m03", (0.8, 0.1), lambda j: (1.0, -0.3), 30.0, False),
-        ("active_x0_0_r_1_0_umax4", (0.0, 0.0), lambda j: (1.0, 0.0), 4.0, True),
-        ("active_x0_1_0_r_1_08_umax3", (1.0, 0.0), lambda j: (1.0, 0.8), 3.0, True),
-        ("inactive_timevarying_sin", (0.0, 0.0),
-         lambda j: (1.0, 0.4 * math.sin(0.3 * j)), 30.0, False),
-    ]
     out = []
     for N in (5, 10):
-        for name, x0, rf, umax, act in base:
+        for name, x0, rf, umax, act in BASE_CASES:
             refs = [rf(j) for j in range(1, N + 1)]
             out.append((f"{name}_N{N}", N, x0, refs, umax, SW_NOMINAL, act))
     # tighter process-noise bound
@@ -470,8 +593,55 @@ def cases():
     return out
 
 
-def tolist(A):
-    return np.asarray(A, dtype=float).tolist()
+def case_head(label, N, umax, x0, refs, sw, Pw, Peta):
+    """The first entries of a JSON case (minimax-rt and minimax-exact)."""
+    return {
+        "label": label,
+        "N": N,
+        "umax": umax,
+        "x0": x0.tolist(),
+        "r": [list(r) for r in refs],
+        "sw": list(sw),
+        "seta": list(SETA),
+        "Pw": tolist(Pw),
+        "Peta": tolist(Peta),
+    }
+
+
+def solve_all(label, e0, Ev, G, Pb, u_aff, t, umax, raw_errors=(AssertionError,)):
+    """The recorded solution and its three cross-checks: (CLARABEL on the
+    congruence-scaled LMI, SCS (same formulation), CVXOPT (Schur-complement
+    reformulation, no s, no SOC), CLARABEL on the unscaled LMI or None)."""
+    sol = solve_clarabel_ladder(e0, Ev, G, Pb, u_aff, t, umax, CLARABEL_TOLS,
+                                CLARABEL_OPTS, scaled=True)
+    assert sol is not None, (label, "CLARABEL not optimal at any tolerance")
+    scs = solve_literal(e0, Ev, G, Pb, u_aff, t, umax, cp.SCS, SCS_OPTS, scaled=True)
+    cvo = solve_cvxopt_ladder(e0, Ev, G, Pb, u_aff, t, umax)
+    raw = solve_clarabel_ladder(e0, Ev, G, Pb, u_aff, t, umax, CLARABEL_RAW_TOLS,
+                                CLARABEL_RAW_OPTS, scaled=False, errors=raw_errors)
+    return sol, scs, cvo, raw
+
+
+def polished_record(pol, K, x0, e0, Ev, d_worst, f_worst, blk=None):
+    """The JSON "polished" entry for a Newton polish result pol (u0 from the
+    state the controller knows, x0); with blk also the block values
+    d_b' P_b d_b of d_worst."""
+    Vp = pol["v"].reshape(-1, 2)
+    rec = {
+        "gamma": pol["gamma"],
+        "v": tolist(Vp),
+        "u0": (-K @ x0 + Vp[0]).tolist(),
+        "tau": pol["tau"].tolist(),
+        "nominal_cost": float(np.sum((e0 + Ev @ pol["v"]) ** 2)),
+        "kkt_residual": pol["kkt_res"],
+        "multipliers_active": pol["lam"].tolist(),
+        "newton_iters": pol["iters"],
+        "d_worst": d_worst.tolist(),
+    }
+    if blk is not None:
+        rec["d_worst_block_values"] = blk.tolist()
+    rec["d_worst_cost"] = f_worst
+    return rec
 
 
 def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
@@ -495,32 +665,10 @@ def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
     assert np.all(t[0] == 0.0), label           # u_0 does not see d
     assert np.all(t < umax), (label, "tightening >= umax", t.max(), umax)
 
-    # recorded: CLARABEL, literal formulation (congruence-scaled, same problem)
-    sol = None
-    for tol in CLARABEL_TOLS:
-        opts = dict(CLARABEL_OPTS, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol)
-        try:
-            sol = solve_literal(e0, Ev, G, Pb, u_aff, t, umax, cp.CLARABEL, opts,
-                                scaled=True)
-            sol["tol"] = tol
-            break
-        except AssertionError:
-            pass
-    assert sol is not None, (label, "CLARABEL not optimal at any tolerance")
-    # cross-check 1: SCS (high accuracy), same formulation
-    scs = solve_literal(e0, Ev, G, Pb, u_aff, t, umax, cp.SCS, SCS_OPTS, scaled=True)
-    # cross-check 2: CVXOPT, Schur-complement reformulation (no s, no SOC)
-    cvo = solve_cvxopt_ladder(e0, Ev, G, Pb, u_aff, t, umax)
-    # cross-check 3: CLARABEL on the literal, unscaled LMI (P_b entries ~1e4)
-    raw = None
-    for tol in (1e-8, 3e-8, 1e-7):
-        opts = dict(CLARABEL_RAW_OPTS, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol)
-        try:
-            raw = solve_literal(e0, Ev, G, Pb, u_aff, t, umax, cp.CLARABEL, opts)
-            raw["tol"] = tol
-            break
-        except AssertionError:
-            pass
+    # recorded: CLARABEL, literal formulation (congruence-scaled, same problem);
+    # cross-checks SCS (high accuracy), CVXOPT (Schur complement), CLARABEL on
+    # the literal, unscaled LMI (P_b entries ~1e4)
+    sol, scs, cvo, raw = solve_all(label, e0, Ev, G, Pb, u_aff, t, umax)
     assert raw is not None, (label, "unscaled CLARABEL not optimal")
 
     gam, v = sol["gamma"], sol["v"]
@@ -548,53 +696,17 @@ def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
     if lam_min_sc > 1e-6 * max(1.0, np.max(sol["tau"])) and np.all(sol["tau"] > 1e-6):
         # primal active-set loop on top of Newton (start: CLARABEL's flags
         # with a looser tolerance; an IPM leaves active slacks ~1e-6)
-        act_p = slack <= ACTIVE_TOL_LOOSE
-        for _ in range(4 * N):
-            pol = polish(e0, Ev, G, Pb, u_aff, t, umax, v, sol["tau"], act_p)
-            unom_p = np.array([uc + uV @ pol["v"] for (uc, uV, _) in u_aff])
-            slack_p = (umax - t) - np.abs(unom_p)
-            viol = np.where(~act_p & (slack_p < -1e-12))
-            lam_full = np.zeros((N, 2))
-            lam_full[act_p] = pol["lam"]
-            if len(viol[0]):
-                k = np.argmin(slack_p[viol])
-                act_p[viol[0][k], viol[1][k]] = True
-            elif np.any(lam_full[act_p] < 0):
-                jj, ii = np.unravel_index(np.argmin(np.where(act_p, lam_full, np.inf)), act_p.shape)
-                act_p[jj, ii] = False
-            else:
-                break
-        else:
-            raise AssertionError((label, "polish active-set loop"))
-        # the exact active set must match CLARABEL's flags (loose tolerance)
-        assert np.array_equal(act_p, slack <= ACTIVE_TOL_LOOSE), (label, act_p, slack)
+        pol, act_p = polish_active_set(e0, Ev, G, Pb, u_aff, t, umax, v, sol["tau"],
+                                       slack <= ACTIVE_TOL_LOOSE, label)
+        _, _, ep = check_polished(label, pol, act_p, slack, gam, v, vscale, e0, Ev, G, Pb,
+                                  u_aff, t, umax)
         active = act_p
-        pol_rel = abs(pol["gamma"] - gam) / gam
-        pol_dv = float(np.max(np.abs(pol["v"] - v)))
-        assert pol_rel <= 1e-7, (label, "polish gamma", pol_rel)
-        assert pol_dv <= V_ATOL * vscale, (label, "polish v", pol_dv)
-        assert pol["kkt_res"] <= 1e-8 * max(1.0, gam), (label, pol["kkt_res"])
-        assert np.all(pol["tau"] > 0), label
-        assert np.all(pol["lam"] > 1e-6), (label, "degenerate active bound", pol["lam"])
-        unom_p = np.array([uc + uV @ pol["v"] for (uc, uV, _) in u_aff])
-        slack_p = (umax - t) - np.abs(unom_p)
-        assert np.all(np.abs(slack_p[active]) <= 1e-12 * umax), label
-        assert np.all(slack_p[~active] > 1e-4), (label, "borderline inactive (polished)")
-        ep = e0 + Ev @ pol["v"]
-        gc_p, lm_p, dl_p = certified_gamma(ep, G, Pb, pol["tau"])
-        assert dl_p == 0.0 and abs(gc_p - pol["gamma"]) <= 1e-12 * pol["gamma"], label
         # explicit worst case: d* = M^{-1} G'e.  At the optimum d/dtau_b = 0
         # gives d*_b'P_b d*_b = 1 for every block, hence ||e+G d*||^2 = gamma:
         # the S-procedure is lossless and gamma is the exact minimax value.
         Mp = scipy.linalg.block_diag(*[tb * P for tb, P in zip(pol["tau"], Pb)]) - G.T @ G
         d_worst = np.linalg.solve(Mp, G.T @ ep)
-        blk = np.array([d_worst[2 * b_:2 * b_ + 2] @ P @ d_worst[2 * b_:2 * b_ + 2]
-                        for b_, P in enumerate(Pb)])
-        assert np.all(np.abs(blk - 1.0) <= 1e-8), (label, blk)
-        f_worst = float(np.sum((ep + G @ d_worst) ** 2))
-        assert abs(f_worst - pol["gamma"]) <= 1e-9 * pol["gamma"], (label, f_worst)
-        dv_scs = float(np.max(np.abs(scs["v"] - pol["v"])))
-        assert dv_scs <= V_POLISH_SCS_ATOL * vscale, (label, "SCS vs polished", dv_scs)
+        _, f_worst, _ = check_worst_case(label, d_worst, ep, G, Pb, pol, scs["v"], vscale)
     else:
         # hard case: flags straight from CLARABEL; they must not be borderline
         assert np.array_equal(active, slack <= ACTIVE_TOL_LOOSE), (label, slack)
@@ -611,21 +723,10 @@ def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
     assert abs(sol["s"] - nominal_cost) <= 1e-6 * max(1.0, nominal_cost), label
     assert np.all(sol["tau"] >= -1e-9), label
 
-    # certificate: exact gamma for (v*, tau*) must match the solver's gamma
-    gcert, lam_min, cdelta = certified_gamma(e, G, Pb, np.maximum(sol["tau"], 0.0))
-    assert lam_min > -1e-7 * max(1.0, np.max(sol["tau"])), (label, lam_min)
-    assert abs(gcert - gam) <= 1e-6 * gam, (label, gcert, gam)
-
-    # random admissible disturbances
-    D = sample_d(rng, Pb, N_SAMPLES)
-    vals = np.sum((e[None, :] + D @ G.T) ** 2, axis=1)
-    max_ratio = float(np.max(vals) / gam)
-    assert max_ratio <= 1 + CERT_RTOL, (label, max_ratio)
-    asc, _ = ascent_worst(rng, e, G, Pb, N_ASCENT)
-    asc_ratio = asc / gam
-    # (CLARABEL's gamma is up to ~1e-7 below the exact optimum, and the ascent
-    # finds the exact worst case, so this one gets a 1e-6 margin)
-    assert asc_ratio <= 1 + 1e-6, (label, asc_ratio)
+    # certificate: exact gamma for (v*, tau*) must match the solver's gamma;
+    # random admissible disturbances and local ascent
+    gcert, lam_min, cdelta, _, _, max_ratio, asc_ratio = certificate_checks(
+        label, rng, e, G, Pb, sol["tau"], gam)
     assert max(max_ratio, asc_ratio) >= nominal_cost / gam - 1e-12
 
     # input bounds
@@ -644,32 +745,9 @@ def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
     scs_g, scs_rel, scs_dv, _, scs_dvp = checks["SCS"]
     cvo_g, cvo_rel, cvo_dv, _, cvo_dvp = checks["CVXOPT"]
     raw_g, raw_rel, raw_dv, _, raw_dvp = checks["CLARABEL_raw"]
-    if pol is not None:
-        Vp = pol["v"].reshape(N, 2)
-        polished = {
-            "gamma": pol["gamma"],
-            "v": tolist(Vp),
-            "u0": (-K @ x0 + Vp[0]).tolist(),
-            "tau": pol["tau"].tolist(),
-            "nominal_cost": float(np.sum((e0 + Ev @ pol["v"]) ** 2)),
-            "kkt_residual": pol["kkt_res"],
-            "multipliers_active": pol["lam"].tolist(),
-            "newton_iters": pol["iters"],
-            "d_worst": d_worst.tolist(),
-            "d_worst_cost": f_worst,
-        }
-    else:
-        polished = None
+    polished = None if pol is None else polished_record(pol, K, x0, e0, Ev, d_worst, f_worst)
     case = {
-        "label": label,
-        "N": N,
-        "umax": umax,
-        "x0": x0.tolist(),
-        "r": [list(r) for r in refs],
-        "sw": list(sw),
-        "seta": list(SETA),
-        "Pw": tolist(Pw),
-        "Peta": tolist(Peta),
+        **case_head(label, N, umax, x0, refs, sw, Pw, Peta),
         "A": tolist(A), "B": tolist(B), "K": tolist(K),
         "G": tolist(G),
         "e0": e0.tolist(),
@@ -724,20 +802,8 @@ def run_case(A, B, K, label, N, x0, refs, umax, sw, expect_active, rng):
     return case, timing
 
 
-def generator_info():
-    import clarabel
-    import scs
-    import cvxopt
-    return {
-        "script": "tools/reference/make_minimax_golden.py",
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "cvxpy": cp.__version__,
-        "clarabel": getattr(clarabel, "__version__", "unknown"),
-        "scs": getattr(scs, "__version__", "unknown"),
-        "cvxopt": getattr(cvxopt, "__version__", "unknown"),
-    }
+def generator_info(script="tools/reference/make_minimax_golden.py"):
+    return common.generator_info(script, "cvxpy", "clarabel", "scs", "cvxopt")
 
 
 DESCRIPTION = (
@@ -766,19 +832,85 @@ DESCRIPTION = (
     "unscaled LMI. Matrices row-major nested lists.")
 
 
-def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    default_out = os.path.normpath(os.path.join(here, "..", "..", "tests", "golden"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=default_out)
+# --------------------------------------------------------------------------
+# Command line and output (also used by the xest and exact scripts)
+# --------------------------------------------------------------------------
+
+def selected(case_list, only):
+    """The cases whose label (first field) contains the --only substring (all if None)."""
+    return [c for c in case_list if not only or only in c[0]]
+
+
+def parse_args(doc, only=False):
+    """`--out DIR` (default tests/golden), with only=True also `--only SUBSTR`;
+    creates DIR and checks that the three solvers are installed."""
+    ap = common.out_dir_parser(doc)
+    if only:
+        ap.add_argument("--only", default=None, help="substring filter on case labels (debug)")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     for s in ("CLARABEL", "SCS", "CVXOPT"):
         assert s in cp.installed_solvers(), f"{s} solver is required"
+    return args
 
-    (a1, a2, b1, b2), Ac, Bc = wheelchair_continuous()
+
+def model():
+    """The model of this file: ((a1, a2, b1, b2), A, B, K, P) (ZOH, LQR gain, DARE)."""
+    coeffs, Ac, Bc = wheelchair_continuous()
     A, B = zoh(Ac, Bc, DT)
     K, P = lqr_gain(A, B, Q, R)
+    return coeffs, A, B, K, P
+
+
+def model_record(coeffs, A, B, K, P=None, k_key="K"):
+    """The JSON "model" entry; P (the DARE solution) only if given."""
+    a1, a2, b1, b2 = coeffs
+    rec = {"M": M, "Iw": IW, "Iv": IV, "r": R_WHEEL, "l": L_AXLE,
+           "c": C_FRICTION, "dt": DT, "a1": a1, "a2": a2, "b1": b1, "b2": b2,
+           "A": tolist(A), "B": tolist(B), "Q": tolist(Q), "R": tolist(R),
+           k_key: tolist(K)}
+    if P is not None:
+        rec["P_dare"] = tolist(P)
+    return rec
+
+
+def load_golden_gammas():
+    """{label: gamma} of the committed tests/golden/minimax_rt.json ({} if absent)."""
+    rt_path = os.path.join(common.GOLDEN_DIR, "minimax_rt.json")
+    if not os.path.exists(rt_path):
+        return {}
+    with open(rt_path) as f:
+        return {c["label"]: c["gamma"] for c in json.load(f)["cases"]}
+
+
+def write_golden(out_dir, name, schema_version, description, generator, model_rec,
+                 tolerances, out_cases, max_bytes):
+    """Write out_dir/name (schema_version, description, generator, model,
+    tolerances, cases) and say so; return its path."""
+    obj = {
+        "schema_version": schema_version,
+        "description": description,
+        "generator": generator,
+        "model": model_rec,
+        "tolerances": tolerances,
+        "cases": out_cases,
+    }
+    path = os.path.join(out_dir, name)
+    size = common.write_json(path, obj, max_bytes)
+    print(f"wrote {path} ({size} bytes, {len(out_cases)} cases)")
+    return path
+
+
+def setup(doc, seed):
+    """The start of the xest and exact scripts' main(): (args with --only,
+    model(), the committed minimax-rt gammas, the seeded RNG)."""
+    args = parse_args(doc, only=True)
+    return args, model(), load_golden_gammas(), np.random.default_rng(seed)
+
+
+def main():
+    args = parse_args(__doc__)
+    coeffs, A, B, K, P = model()
 
     rng = np.random.default_rng(SEED)
     out_cases, timings = [], []
@@ -787,26 +919,11 @@ def main():
         out_cases.append(c)
         timings.append((label, tm))
 
-    obj = {
-        "schema_version": SCHEMA_VERSION,
-        "description": DESCRIPTION,
-        "generator": generator_info(),
-        "model": {"M": M, "Iw": IW, "Iv": IV, "r": R_WHEEL, "l": L_AXLE,
-                  "c": C_FRICTION, "dt": DT, "a1": a1, "a2": a2, "b1": b1, "b2": b2,
-                  "A": tolist(A), "B": tolist(B), "Q": tolist(Q), "R": tolist(R),
-                  "K": tolist(K), "P_dare": tolist(P)},
-        "tolerances": {"active": ACTIVE_TOL, "gamma_rtol": GAMMA_RTOL,
-                       "v_atol": V_ATOL, "cert_rtol": CERT_RTOL},
-        "cases": out_cases,
-    }
-    path = os.path.join(args.out, "minimax_rt.json")
-    with open(path, "w") as f:
-        json.dump(obj, f, indent=1, allow_nan=False)
-        f.write("\n")
-    size = os.path.getsize(path)
-    assert size < MAX_BYTES, (path, size)
-
-    print(f"wrote {path} ({size} bytes, {len(out_cases)} cases)")
+    write_golden(args.out, "minimax_rt.json", SCHEMA_VERSION, DESCRIPTION, generator_info(),
+                 model_record(coeffs, A, B, K, P),
+                 {"active": ACTIVE_TOL, "gamma_rtol": GAMMA_RTOL,
+                  "v_atol": V_ATOL, "cert_rtol": CERT_RTOL},
+                 out_cases, MAX_BYTES)
     print(f"K = {K.tolist()}")
     for c, (label, tm) in zip(out_cases, timings):
         cc = c["crosscheck"]
