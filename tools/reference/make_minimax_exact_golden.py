@@ -32,9 +32,6 @@ cases[*].timing.
 Usage:  python3 tools/reference/make_minimax_exact_golden.py [--out DIR]
 """
 
-import argparse
-import json
-import math
 import os
 import sys
 import time
@@ -64,16 +61,14 @@ SEED = 20240612
 MAX_BYTES = 2_000_000
 N10_TIME_BUDGET = 60.0   # s, CLARABEL wall time allowed for an N=10 case
 
-CLARABEL_TOLS = (1e-9, 3e-9, 1e-8)   # first one reported 'optimal' is used
-CLARABEL_OPTS = dict(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9,
-                     tol_ktratio=1e-8, max_iter=500)
-CLARABEL_RAW_TOLS = (1e-8, 3e-8, 1e-7)
-CLARABEL_RAW_OPTS = dict(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8,
-                         tol_ktratio=1e-7, max_iter=500)
-SCS_OPTS = dict(eps_abs=1e-10, eps_rel=1e-10, max_iters=2_000_000,
-                acceleration_lookback=0)
+# solver options as for minimax-rt (first tolerance reported 'optimal' is used)
+CLARABEL_TOLS = rt.CLARABEL_TOLS
+CLARABEL_OPTS = rt.CLARABEL_OPTS
+CLARABEL_RAW_TOLS = rt.CLARABEL_RAW_TOLS
+CLARABEL_RAW_OPTS = rt.CLARABEL_RAW_OPTS
+SCS_OPTS = rt.SCS_OPTS
 CVXOPT_TOLS = (1e-9, 1e-8, 1e-7, 1e-6)   # CVXOPT "fails" at tight tols for N=10
-CVXOPT_OPTS = dict(abstol=1e-9, reltol=1e-9, feastol=1e-9, max_iters=200)
+CVXOPT_OPTS = rt.CVXOPT_OPTS
 
 
 # --------------------------------------------------------------------------
@@ -229,18 +224,12 @@ def solve_sdp(e0, Ev, G0, H, Gzeta, Pblocks, umax, solver, opts, scaled=True,
         for k, b in enumerate(blocks[r_]):
             cons.append(cp.SOC(tb[k], Hd[r_, 2 * b:2 * b + 2]))
         cons += [v[r_] + cp.sum(tb) <= umax, -v[r_] + cp.sum(tb) <= umax]
-    prob = cp.Problem(cp.Minimize(gamma), cons)
-    t0 = time.perf_counter()
-    prob.solve(solver=solver, **opts)
-    wall = time.perf_counter() - t0
-    assert prob.status == cp.OPTIMAL, (solver, prob.status)
+    stats = rt.minimize_gamma(gamma, cons, solver, opts)
     Mbar = np.zeros(4 * N * N)
     Mbar[idx] = m.value
     Mbar = Mbar.reshape((nu, nu), order="F")
     return dict(gamma=float(gamma.value), v=np.asarray(v.value, float), Mbar=Mbar,
-                tau=np.asarray(tau.value, float), wall=wall,
-                solve_time=prob.solver_stats.solve_time,
-                iters=prob.solver_stats.num_iters, lmi_size=LMI.shape[0],
+                tau=np.asarray(tau.value, float), **stats, lmi_size=LMI.shape[0],
                 n_vars=nu + nm + nb + 1 + sum(t.size for t in tvars.values()))
 
 
@@ -292,16 +281,9 @@ def tightening(Mbar, Gzeta, Pblocks):
 # Cases
 # --------------------------------------------------------------------------
 
-SW = (0.01, 0.03)
-SETA = (0.02, 0.02)
-BASE = [
-    ("inactive_x0_0_r_1_0", (0.0, 0.0), lambda j: (1.0, 0.0), 30.0, False),
-    ("inactive_x0_08_01_r_1_m03", (0.8, 0.1), lambda j: (1.0, -0.3), 30.0, False),
-    ("active_x0_0_r_1_0_umax4", (0.0, 0.0), lambda j: (1.0, 0.0), 4.0, True),
-    ("active_x0_1_0_r_1_08_umax3", (1.0, 0.0), lambda j: (1.0, 0.8), 3.0, True),
-    ("inactive_timevarying_sin", (0.0, 0.0),
-     lambda j: (1.0, 0.4 * math.sin(0.3 * j)), 30.0, False),
-]
+SW = rt.SW_NOMINAL          # (0.01, 0.03)
+SETA = rt.SETA              # (0.02, 0.02)
+BASE = rt.BASE_CASES        # the 5 base cases of minimax_rt.json
 N10_CASES = ("inactive_x0_0_r_1_0", "active_x0_0_r_1_0_umax4")
 
 
@@ -425,33 +407,19 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
     Es, _ = simulate_policy(A, B, N, x0, refs, v, Mbar, np.zeros(nd))
     assert abs(float(Es @ Es) - nominal_cost) <= 1e-10 * max(1.0, nominal_cost)
     assert np.all(tau >= -1e-9), label
-    gcert, lam_min, cdelta = rt.certified_gamma(e, F, Pb, np.maximum(tau, 0.0))
-    assert lam_min > -1e-7 * max(1.0, np.max(tau)), (label, lam_min)
-    assert abs(gcert - gam) <= 1e-6 * gam, (label, gcert, gam)
-    D = rt.sample_d(rng, Pb, N_SAMPLES)
-    vals = np.sum((e[None, :] + D @ F.T) ** 2, axis=1)
-    max_ratio = float(np.max(vals) / gam)
-    assert max_ratio <= 1 + CERT_RTOL, (label, max_ratio)
+    gcert, lam_min, cdelta, D, vals, max_ratio, asc_ratio = rt.certificate_checks(
+        label, rng, e, F, Pb, tau, gam, N_SAMPLES, N_ASCENT, CERT_RTOL)
     # realised cost by simulation of the policy for a few of the samples
     for k in range(0, N_SAMPLES, 400):
         Ek, _ = simulate_policy(A, B, N, x0, refs, v, Mbar, D[k])
         assert abs(float(Ek @ Ek) - vals[k]) <= 1e-9 * max(1.0, vals[k]), label
-    asc, _ = rt.ascent_worst(rng, e, F, Pb, N_ASCENT)
-    asc_ratio = asc / gam
-    assert asc_ratio <= 1 + 1e-6, (label, asc_ratio)
 
     # comparison with minimax-rt (reported only, not asserted)
     t_rt = rt.tightening(u_aff, Pb)
     rtsol = None
     if np.all(t_rt < umax):
-        for tol in rt.CLARABEL_TOLS:
-            opts = dict(rt.CLARABEL_OPTS, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol)
-            try:
-                rtsol = rt.solve_literal(e0_rt, Ev_rt, G_rt, Pb, u_aff, t_rt, umax,
-                                         cp.CLARABEL, opts, scaled=True)
-                break
-            except AssertionError:
-                pass
+        rtsol = rt.solve_clarabel_ladder(e0_rt, Ev_rt, G_rt, Pb, u_aff, t_rt, umax,
+                                         rt.CLARABEL_TOLS, rt.CLARABEL_OPTS, scaled=True)
     g_rt = None if rtsol is None else rtsol["gamma"]
     g_rt_golden = rt_golden.get(label)
     # rt's optimum mapped into this family: exactly the same E(d), so the same
@@ -471,15 +439,7 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
     }
 
     case = {
-        "label": label,
-        "N": N,
-        "umax": umax,
-        "x0": x0.tolist(),
-        "r": [list(r) for r in refs],
-        "sw": list(SW),
-        "seta": list(SETA),
-        "Pw": tolist(Pw),
-        "Peta": tolist(Peta),
+        **rt.case_head(label, N, umax, x0, refs, SW, Pw, Peta),
         "A": tolist(A), "B": tolist(B),
         "G0": tolist(G0),
         "H": tolist(H),
@@ -525,12 +485,6 @@ def run_case(A, B, K, label, N, x0, refs, umax, expect_active, rng, rt_golden):
     return case
 
 
-def generator_info():
-    info = rt.generator_info()
-    info["script"] = "tools/reference/make_minimax_exact_golden.py"
-    return info
-
-
 DESCRIPTION = (
     "Robust minimax MPC step ('minimax-exact') with causal affine disturbance "
     "feedback, S-procedure SDP. Model/weights/disturbance sets as minimax_rt.json: "
@@ -559,31 +513,9 @@ DESCRIPTION = (
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    default_out = os.path.normpath(os.path.join(here, "..", "..", "tests", "golden"))
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=default_out)
-    ap.add_argument("--only", default=None, help="substring filter on case labels (debug)")
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-    for s in ("CLARABEL", "SCS", "CVXOPT"):
-        assert s in cp.installed_solvers(), f"{s} solver is required"
-
-    (a1, a2, b1, b2), Ac, Bc = rt.wheelchair_continuous()
-    A, B = rt.zoh(Ac, Bc, rt.DT)
-    K, P = rt.lqr_gain(A, B, Q, R)
-
-    rt_golden = {}
-    rt_path = os.path.join(default_out, "minimax_rt.json")
-    if os.path.exists(rt_path):
-        with open(rt_path) as f:
-            rt_golden = {c["label"]: c["gamma"] for c in json.load(f)["cases"]}
-
-    rng = np.random.default_rng(SEED)
+    args, (coeffs, A, B, K, _), rt_golden, rng = rt.setup(__doc__, SEED)
     out_cases = []
-    for (label, N, x0, refs, umax, act) in cases():
-        if args.only and args.only not in label:
-            continue
+    for (label, N, x0, refs, umax, act) in rt.selected(cases(), args.only):
         t0 = time.perf_counter()
         c = run_case(A, B, K, label, N, x0, refs, umax, act, rng, rt_golden)
         out_cases.append(c)
@@ -610,25 +542,12 @@ def main():
             f"/{d_['iters']}" for k, d_ in tm.items())
             + f"; case total {time.perf_counter() - t0:.1f}", flush=True)
 
-    obj = {
-        "schema_version": SCHEMA_VERSION,
-        "description": DESCRIPTION,
-        "generator": generator_info(),
-        "model": {"M": rt.M, "Iw": rt.IW, "Iv": rt.IV, "r": rt.R_WHEEL, "l": rt.L_AXLE,
-                  "c": rt.C_FRICTION, "dt": rt.DT, "a1": a1, "a2": a2, "b1": b1, "b2": b2,
-                  "A": tolist(A), "B": tolist(B), "Q": tolist(Q), "R": tolist(R),
-                  "K_rt": tolist(K)},
-        "tolerances": {"active": ACTIVE_TOL, "inactive_margin": INACTIVE_MARGIN,
-                       "gamma_rtol": GAMMA_RTOL, "cert_rtol": CERT_RTOL},
-        "cases": out_cases,
-    }
-    path = os.path.join(args.out, "minimax_exact.json")
-    with open(path, "w") as f:
-        json.dump(obj, f, indent=1, allow_nan=False)
-        f.write("\n")
-    size = os.path.getsize(path)
-    assert size < MAX_BYTES, (path, size)
-    print(f"wrote {path} ({size} bytes, {len(out_cases)} cases)")
+    rt.write_golden(args.out, "minimax_exact.json", SCHEMA_VERSION, DESCRIPTION,
+                    rt.generator_info("tools/reference/make_minimax_exact_golden.py"),
+                    rt.model_record(coeffs, A, B, K, k_key="K_rt"),
+                    {"active": ACTIVE_TOL, "inactive_margin": INACTIVE_MARGIN,
+                     "gamma_rtol": GAMMA_RTOL, "cert_rtol": CERT_RTOL},
+                    out_cases, MAX_BYTES)
     print("all cross-checks passed")
 
 
