@@ -5,7 +5,7 @@
 #   ./dev.sh test   run the whole test suite (what CI runs)
 #   ./dev.sh test --quick   the edit loop: every crate's unit tests and the fast integration tests
 #   ./dev.sh docs   build the book (docs/, mdBook pinned below) into target/book/, failing on any warning
-#   ./dev.sh docs --serve   the book on http://localhost:3000, rebuilt on every edit
+#   ./dev.sh docs --serve   build the book, then serve it on http://localhost:3000
 # Each installs what is missing first (Debian's libopenblas-dev, which clarabel's SDP support links).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -55,7 +55,9 @@ need_lsl_python() {
 }
 
 # The pinned mdBook, installed once into target/tools/ (cargo install from crates.io, its own
-# temporary build folder rather than the workspace's target dir).
+# temporary build folder rather than the workspace's target dir). Only its `search` feature: the
+# default `serve` and `watch` pull in an async web stack that doubles the install time, and
+# `--serve` below serves the built book with Python's http.server instead.
 MDBOOK_VERSION=0.5.4
 MDBOOK=target/tools/bin/mdbook
 need_mdbook() {
@@ -63,7 +65,7 @@ need_mdbook() {
     command -v cargo >/dev/null || { echo "dev.sh: cargo not found: install Rust (rustup) first" >&2; exit 1; }
     echo "dev.sh: installing mdbook $MDBOOK_VERSION into target/tools/ (once; minutes)" >&2
     env -u CARGO_TARGET_DIR cargo install mdbook --locked --quiet --version "$MDBOOK_VERSION" \
-        --root target/tools
+        --no-default-features --features search --root target/tools
 }
 
 # `mdbook build docs` into target/book/; any WARN or ERROR line of its log fails the build (mdbook
@@ -114,11 +116,11 @@ case "${1:-}" in
         fi
         ;;
     docs)
-        if [ "${2:-}" = "--serve" ]; then
-            need_mdbook
-            exec "$MDBOOK" serve docs "${@:3}"
-        fi
         build_book
+        if [ "${2:-}" = "--serve" ]; then
+            echo "dev.sh: serving target/book/ on http://localhost:3000 (Ctrl-C ends it)" >&2
+            exec python3 -m http.server 3000 --bind 127.0.0.1 --directory target/book
+        fi
         ;;
     *)
         echo "usage: ./dev.sh demo | arm | test [--quick] | docs [--serve]" >&2

@@ -3,6 +3,7 @@
 
 use crate::parse::{self, Command};
 use crate::run;
+use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -20,6 +21,8 @@ pub struct Report {
     pub ran: usize,
     /// Commands skipped (`./dev.sh demo|test|docs`).
     pub skipped: usize,
+    /// Commands judged against the output of the same command run earlier ([`reusable`]).
+    pub reused: usize,
     /// Problems of the files themselves (a hidden command, a bad directive).
     pub problems: Vec<String>,
     /// How many problems are commands hidden in shell blocks.
@@ -34,12 +37,13 @@ impl Report {
     /// Everything wrong, ready for a panic message.
     pub fn summary(&self) -> String {
         let mut s = format!(
-            "{} files, {} console blocks ({} no-run), {} commands run, {} skipped, {:.1} s; \
-             {} problems, {} failures\n",
+            "{} files, {} console blocks ({} no-run), {} commands run, {} reused, {} skipped, \
+             {:.1} s; {} problems, {} failures\n",
             self.files,
             self.blocks,
             self.no_run,
             self.ran,
+            self.reused,
             self.skipped,
             self.elapsed.as_secs_f64(),
             self.problems.len(),
@@ -132,15 +136,25 @@ pub fn run_files(
         return report;
     }
     let t0 = Instant::now();
+    let mut done = HashMap::new();
     for (i, cmd) in commands.iter().enumerate() {
         let out = scratch.join(format!("out-{i}.txt"));
-        run_one(root, bin, &out, cmd, progress, &mut report);
+        run_one(root, bin, &out, cmd, progress, &mut report, &mut done);
     }
     report.elapsed = t0.elapsed();
     report
 }
 
-/// Runs (or skips) one command and records the outcome in `report`.
+/// Whether a command may be judged against an earlier run of the same text instead of running
+/// again: a plain command (no redirection, pipe, background job or list), so running it twice
+/// from the same state does the same thing. The book repeats a few slow ones on purpose (each
+/// page names the `stack synth` or `stack bmi train` it needs); they run once per harness run.
+pub fn reusable(script: &str) -> bool {
+    !script.contains(['>', '<', '|', '&', ';', '$', '`'])
+}
+
+/// Runs (or skips, or reuses: [`reusable`]) one command and records the outcome in `report`;
+/// `done` holds the successful outcomes of reusable commands by their text.
 fn run_one(
     root: &Path,
     bin: &Path,
@@ -148,11 +162,29 @@ fn run_one(
     cmd: &Command,
     progress: bool,
     report: &mut Report,
+    done: &mut HashMap<String, run::Outcome>,
 ) {
     let one_line = cmd.script.replace("\\\n", " ");
     if let Some(why) = &cmd.skip {
         report.skipped += 1;
         progress.then(|| note(&format!("{}:{}: skipped: {why}", cmd.file, cmd.line)));
+        return;
+    }
+    if let Some(o) = done.get(&cmd.script) {
+        report.reused += 1;
+        let verdict = match run::judge(cmd, o) {
+            Some(f) => {
+                report.failures.push(f);
+                "FAILED"
+            }
+            None => "ok",
+        };
+        progress.then(|| {
+            note(&format!(
+                "{}:{}: {verdict}, the output of its earlier run: $ {one_line}",
+                cmd.file, cmd.line
+            ))
+        });
         return;
     }
     report.ran += 1;
@@ -172,6 +204,9 @@ fn run_one(
                     cmd.file, cmd.line
                 ))
             });
+            if verdict == "ok" && reusable(&cmd.script) {
+                done.insert(cmd.script.clone(), o);
+            }
         }
         Err(e) => report.failures.push(format!(
             "{}:{}: $ {one_line}\n    could not run it: {e}\n",
