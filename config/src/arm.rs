@@ -287,9 +287,7 @@ impl ArmConfig {
             m.reference_time_constant_s,
         )?;
         let q = &y.youla;
-        if !(1..=30).contains(&q.nq) {
-            return Err(ConfigError::invalid(file, "synth.youla.nq", "1..=30", q.nq));
-        }
+        c.require("synth.youla.nq", (1..=30).contains(&q.nq), "1..=30", q.nq)?;
         if !(1..=2 * q.nq).contains(&q.reduced_order) {
             return Err(ConfigError::invalid(
                 file,

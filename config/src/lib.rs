@@ -173,6 +173,15 @@ pub fn parse_any(text: &str, file: &str) -> Result<AnyConfig, ConfigError> {
     }
 }
 
+/// What validating `text` (either scenario, an overlay resolved as [`parse_any`] does) checks:
+/// for every key a range check covers, in check order, the key as errors name it
+/// (`plant.rate_hz`, `plant.initial_pose[0]`, `processes.mpc.backoff_ms`) and what the check
+/// expects ("a number in [1, 10000]"). The reference pages are generated from it, so a range is
+/// written once, in the check. An invalid `text` gives its error.
+pub fn checked_ranges(text: &str, file: &str) -> Result<Vec<(String, String)>, ConfigError> {
+    validate::recording(|| parse_any(text, file).map(|_| ()))
+}
+
 /// The compiled-in default scenario, parsed and validated.
 pub fn default_wheelchair() -> WheelchairConfig {
     match parse(DEFAULT_WHEELCHAIR, DEFAULT_NAME) {

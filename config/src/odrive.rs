@@ -183,22 +183,18 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
             format!("{:?}", o.port),
         ));
     }
-    if !(1200..=4_000_000).contains(&o.baud) {
-        return Err(ConfigError::invalid(
-            file,
-            "odrive.baud",
-            "a baud rate in [1200, 4000000]",
-            o.baud,
-        ));
-    }
+    c.require(
+        "odrive.baud",
+        (1200..=4_000_000).contains(&o.baud),
+        "a baud rate in [1200, 4000000]",
+        o.baud,
+    )?;
     c.in_range("odrive.rate_hz", o.rate_hz, 1.0, 2000.0)?;
     for (key, axis) in [
         ("odrive.right_axis", o.right_axis),
         ("odrive.left_axis", o.left_axis),
     ] {
-        if axis > 1 {
-            return Err(ConfigError::invalid(file, key, "0 or 1", axis));
-        }
+        c.require(key, axis <= 1, "0 or 1", axis)?;
     }
     if o.right_axis == o.left_axis {
         return Err(ConfigError::invalid(
@@ -212,9 +208,7 @@ pub(crate) fn validate(file: &str, o: &OdriveSection) -> Result<(), ConfigError>
         ("odrive.right_sign", o.right_sign),
         ("odrive.left_sign", o.left_sign),
     ] {
-        if s != 1 && s != -1 {
-            return Err(ConfigError::invalid(file, key, "1 or -1", s));
-        }
+        c.require(key, s == 1 || s == -1, "1 or -1", s)?;
     }
     c.in_range("odrive.gear_ratio", o.gear_ratio, 0.01, 1000.0)?;
     c.in_range("odrive.half_track_m", o.half_track_m, 0.01, 5.0)?;

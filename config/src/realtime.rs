@@ -81,14 +81,12 @@ impl RealtimeSpec {
             }
             _ => {}
         }
-        if self.spin_us > 500 {
-            return Err(ConfigError::invalid(
-                file,
-                format!("{key}.spin_us"),
-                "an integer in 0..=500",
-                self.spin_us,
-            ));
-        }
+        crate::validate::Checker { file }.int_in_range(
+            &format!("{key}.spin_us"),
+            self.spin_us.into(),
+            0,
+            500,
+        )?;
         if self.cpus.len() > 64 {
             return Err(ConfigError::invalid(
                 file,

@@ -649,3 +649,38 @@ fn every_shipped_variant_is_an_overlay() {
     }
     assert_eq!(variants, 6);
 }
+
+#[test]
+fn checked_ranges_name_each_key_and_its_expectation() {
+    let seen = crate::checked_ranges(DEFAULT_WHEELCHAIR, DEFAULT_NAME).unwrap();
+    let find = |k: &str| {
+        seen.iter()
+            .find(|(key, _)| key == k)
+            .map(|(_, e)| e.as_str())
+    };
+    assert_eq!(find("dac.rate_hz"), Some("a number in [1, 10000]"));
+    assert_eq!(find("mpc.horizon"), Some("an integer in 1..=64"));
+    assert_eq!(
+        find("mpc.q"),
+        Some("a symmetric positive definite 2x2 matrix")
+    );
+    assert_eq!(
+        find("plant.initial_pose[2]"),
+        Some("a number in [-1000000, 1000000]")
+    );
+    // A matrix entry's finiteness is part of the matrix check, not a key of its own.
+    assert_eq!(find("mpc.q[0][0]"), None);
+    // The recording ends with the validation: the normal path records nothing.
+    assert!(crate::validate::recording(|| Ok(())).unwrap().is_empty());
+    parse(DEFAULT_WHEELCHAIR, DEFAULT_NAME).unwrap();
+    assert!(crate::validate::recording(|| Ok(())).unwrap().is_empty());
+}
+
+#[test]
+fn checked_ranges_of_an_invalid_file_is_its_error_and_the_recording_ends() {
+    let bad = DEFAULT_WHEELCHAIR.replacen("rate_hz = 1000.0", "rate_hz = -1.0", 1);
+    assert_ne!(bad, DEFAULT_WHEELCHAIR);
+    let e = crate::checked_ranges(&bad, "bad.toml").unwrap_err();
+    assert!(e.to_string().contains("rate_hz"), "{e}");
+    assert!(crate::validate::recording(|| Ok(())).unwrap().is_empty());
+}

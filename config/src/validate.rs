@@ -13,14 +13,80 @@ fn num(v: f64) -> String {
 
 /// The largest magnitude any config number may have.
 const SANE_MAX: f64 = 1e12;
+/// What [`Checker::finite`] expects.
+const FINITE: &str = "a number in [-1e12, 1e12]";
+
+thread_local! {
+    /// The expectations of a recording validation ([`recording`]), key by key; None on the
+    /// normal path, where a check only tests a flag.
+    static RECORD: std::cell::RefCell<Option<Vec<(String, String)>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `validate` with every [`Checker`] check recording its key and what it expects (passed
+/// or not), and returns them in check order. The recording ends with `validate`, also on an
+/// error, so a later validation on this thread takes the normal path.
+pub(crate) fn recording(
+    validate: impl FnOnce() -> Result<(), ConfigError>,
+) -> Result<Vec<(String, String)>, ConfigError> {
+    RECORD.with(|r| *r.borrow_mut() = Some(Vec::new()));
+    let result = validate();
+    let seen = RECORD.with(|r| r.borrow_mut().take()).unwrap_or_default();
+    result.map(|()| seen)
+}
 
 pub(crate) struct Checker<'a> {
     pub(crate) file: &'a str,
 }
 
 impl Checker<'_> {
+    /// Records that `key` is checked against `expected` when recording (the text is built only
+    /// then).
+    fn note(&self, key: &str, expected: impl FnOnce() -> String) {
+        RECORD.with(|r| {
+            if let Some(seen) = r.borrow_mut().as_mut() {
+                seen.push((key.to_string(), expected()));
+            }
+        });
+    }
+
+    /// `ok`, or the error that `key` should be `expected`; a check written out where it is made
+    /// (a set of values, an integer range) that records like the others.
+    pub(crate) fn require(
+        &self,
+        key: &str,
+        ok: bool,
+        expected: &str,
+        found: impl std::fmt::Display,
+    ) -> Result<(), ConfigError> {
+        self.note(key, || expected.to_string());
+        if ok {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, expected, found))
+        }
+    }
+
+    /// An integer in lo..=hi.
+    pub(crate) fn int_in_range(
+        &self,
+        key: &str,
+        v: u64,
+        lo: u64,
+        hi: u64,
+    ) -> Result<(), ConfigError> {
+        let expected = || format!("an integer in {lo}..={hi}");
+        self.note(key, expected);
+        if (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(ConfigError::invalid(self.file, key, expected(), v))
+        }
+    }
+
     /// A list of exactly `n` entries.
     pub(crate) fn lengths(&self, key: &str, v: &[f64], n: usize) -> Result<(), ConfigError> {
+        self.note(key, || format!("{n} entries"));
         if v.len() == n {
             Ok(())
         } else {
@@ -36,61 +102,57 @@ impl Checker<'_> {
     /// A number in (0, 1e12] (a weight or a tolerance without a natural scale; a physical
     /// quantity takes the range a real chair or arm can have through [`Checker::in_range`]).
     pub(crate) fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        const WHAT: &str = "a number > 0 and <= 1e12";
+        self.note(key, || WHAT.to_string());
         if v.is_finite() && v > 0.0 && v <= SANE_MAX {
             Ok(())
         } else {
-            Err(ConfigError::invalid(
-                self.file,
-                key,
-                "a number > 0 and <= 1e12",
-                num(v),
-            ))
+            Err(ConfigError::invalid(self.file, key, WHAT, num(v)))
         }
     }
 
     /// A number in [0, 1e12].
     pub(crate) fn non_negative(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        const WHAT: &str = "a number >= 0 and <= 1e12";
+        self.note(key, || WHAT.to_string());
         if v.is_finite() && (0.0..=SANE_MAX).contains(&v) {
             Ok(())
         } else {
-            Err(ConfigError::invalid(
-                self.file,
-                key,
-                "a number >= 0 and <= 1e12",
-                num(v),
-            ))
+            Err(ConfigError::invalid(self.file, key, WHAT, num(v)))
         }
     }
 
     /// A number in [-1e12, 1e12].
     pub(crate) fn finite(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        self.note(key, || FINITE.to_string());
+        self.finite_unrecorded(key, v)
+    }
+
+    /// [`Checker::finite`] without a record (an entry of a checked matrix).
+    fn finite_unrecorded(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v.abs() <= SANE_MAX {
             Ok(())
         } else {
-            Err(ConfigError::invalid(
-                self.file,
-                key,
-                "a number in [-1e12, 1e12]",
-                num(v),
-            ))
+            Err(ConfigError::invalid(self.file, key, FINITE, num(v)))
         }
     }
 
+    /// A number in [lo, hi].
     pub(crate) fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        let expected = || format!("a number in [{lo}, {hi}]");
+        self.note(key, expected);
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
         } else {
-            Err(ConfigError::invalid(
-                self.file,
-                key,
-                format!("a number in [{lo}, {hi}]"),
-                num(v),
-            ))
+            Err(ConfigError::invalid(self.file, key, expected(), num(v)))
         }
     }
 
     /// A symmetric positive definite n x n matrix (Cholesky succeeds).
     fn spd(&self, key: &str, m: &[Vec<f64>], n: usize) -> Result<(), ConfigError> {
+        self.note(key, || {
+            format!("a symmetric positive definite {n}x{n} matrix")
+        });
         if m.len() != n || m.iter().any(|row| row.len() != n) {
             let shape = format!("{}x{}", m.len(), m.first().map(|r| r.len()).unwrap_or(0));
             return Err(ConfigError::invalid(
@@ -102,7 +164,7 @@ impl Checker<'_> {
         }
         for (i, row) in m.iter().enumerate() {
             for (j, &v) in row.iter().enumerate() {
-                self.finite(&format!("{key}[{i}][{j}]"), v)?;
+                self.finite_unrecorded(&format!("{key}[{i}][{j}]"), v)?;
                 if (v - m[j][i]).abs() > 1e-12 * (1.0 + v.abs()) {
                     return Err(ConfigError::invalid(
                         self.file,
@@ -289,14 +351,12 @@ fn processes(
             50.0,
             3_600_000.0,
         )?;
-        if spec.max_restarts > 1000 {
-            return Err(ConfigError::invalid(
-                file,
-                format!("processes.{name}.max_restarts"),
-                "an integer in 0..=1000",
-                spec.max_restarts,
-            ));
-        }
+        c.int_in_range(
+            &format!("processes.{name}.max_restarts"),
+            spec.max_restarts.into(),
+            0,
+            1000,
+        )?;
         if let Some(rt) = &spec.realtime {
             rt.validate(file, &format!("processes.{name}.realtime"))?;
         }
@@ -363,14 +423,12 @@ fn plant(file: &str, p: &crate::PlantSection) -> Result<(), ConfigError> {
 fn range_sensor(file: &str, r: &crate::RangeSensorSection) -> Result<(), ConfigError> {
     let c = Checker { file };
     c.in_range("plant.range_sensor.rate_hz", r.rate_hz, 1.0, 1000.0)?;
-    if !(1..=stack_max_beams()).contains(&r.beams) {
-        return Err(ConfigError::invalid(
-            file,
-            "plant.range_sensor.beams",
-            format!("an integer in 1..={}", stack_max_beams()),
-            r.beams,
-        ));
-    }
+    c.int_in_range(
+        "plant.range_sensor.beams",
+        r.beams as u64,
+        1,
+        stack_max_beams() as u64,
+    )?;
     c.in_range("plant.range_sensor.fov_deg", r.fov_deg, 1.0, 360.0)?;
     c.in_range("plant.range_sensor.max_range_m", r.max_range_m, 0.1, 1000.0)?;
     c.in_range("plant.range_sensor.noise_m", r.noise_m, 0.0, 1.0)?;
@@ -487,14 +545,7 @@ fn mpc(
 ) -> Result<(), ConfigError> {
     let c = Checker { file };
     c.in_range("mpc.rate_hz", mpc.rate_hz, 0.1, 1000.0)?;
-    if mpc.horizon == 0 || mpc.horizon > 64 {
-        return Err(ConfigError::invalid(
-            file,
-            "mpc.horizon",
-            "an integer in 1..=64",
-            mpc.horizon,
-        ));
-    }
+    c.int_in_range("mpc.horizon", mpc.horizon as u64, 1, 64)?;
     c.spd("mpc.q", &mpc.q, 2)?;
     c.spd("mpc.r", &mpc.r, 2)?;
     c.in_range("mpc.u_max_nm", mpc.u_max_nm, 0.01, 10_000.0)?;
@@ -593,22 +644,13 @@ fn dac(file: &str, dac: &crate::DacSection, mpc: &crate::MpcSection) -> Result<(
             dac.rate_hz,
         ));
     }
-    if dac.orders.is_empty() || dac.orders.iter().any(|&o| o > 2) {
-        return Err(ConfigError::invalid(
-            file,
-            "dac.orders",
-            "a non-empty subset of [0, 1, 2]",
-            format!("{:?}", dac.orders),
-        ));
-    }
-    if dac.sections == 0 || dac.sections > 100 {
-        return Err(ConfigError::invalid(
-            file,
-            "dac.sections",
-            "an integer in 1..=100",
-            dac.sections,
-        ));
-    }
+    c.require(
+        "dac.orders",
+        !dac.orders.is_empty() && dac.orders.iter().all(|&o| o <= 2),
+        "a non-empty subset of [0, 1, 2]",
+        format_args!("{:?}", dac.orders),
+    )?;
+    c.int_in_range("dac.sections", dac.sections as u64, 1, 100)?;
     c.in_range("dac.state_stale_ms", dac.state_stale_ms, 1.0, 60000.0)?;
     c.positive("dac.safe_stop_decel_mps2", dac.safe_stop_decel_mps2)?;
     c.positive(
@@ -661,14 +703,12 @@ fn bmi(file: &str, b: &crate::BmiSection) -> Result<(), ConfigError> {
     lsl(file, b)?;
     for (i, s) in b.script.iter().enumerate() {
         c.in_range(&format!("bmi.script[{i}].at_s"), s.at_s, 0.0, 86_400.0)?;
-        if !matches!(s.class, -1..=1) {
-            return Err(ConfigError::invalid(
-                file,
-                format!("bmi.script[{i}].class"),
-                "-1, 0 or 1",
-                s.class,
-            ));
-        }
+        c.require(
+            &format!("bmi.script[{i}].class"),
+            matches!(s.class, -1..=1),
+            "-1, 0 or 1",
+            s.class,
+        )?;
         c.in_range(&format!("bmi.script[{i}].value"), s.value, 0.0, 1.0)?;
         c.in_range(
             &format!("bmi.script[{i}].hold_s"),
