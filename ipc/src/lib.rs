@@ -35,7 +35,7 @@ pub mod stats;
 
 pub use names::GraphId;
 pub use node::{Node, Tick, Wiring};
-pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic};
+pub use ports::{GraphNode, IpcError, Publisher, Subscriber, Topic, TopicInfo, topics};
 pub use rt_report::RealtimeGot;
 pub use safety::*;
 pub use samples::*;

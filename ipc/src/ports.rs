@@ -114,6 +114,63 @@ impl Topic for ProcessStats {
     const MAX_PUBLISHERS: usize = 16;
 }
 
+/// One topic's binding as [`Topic`] states it: what a reference page or a tool lists about it
+/// without naming the sample types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicInfo {
+    /// [`Topic::NAME`].
+    pub name: &'static str,
+    /// The sample type's name without its module path (`PlantState`).
+    pub sample: &'static str,
+    /// The sample's size, bytes (what one publish copies into shared memory).
+    pub size_bytes: usize,
+    /// [`Topic::BUFFER`].
+    pub buffer: usize,
+    /// [`Topic::RECORD_BUFFER`].
+    pub record_buffer: usize,
+    /// [`Topic::HISTORY`].
+    pub history: usize,
+    /// [`Topic::MAX_PUBLISHERS`].
+    pub max_publishers: usize,
+    /// [`Topic::INJECTABLE`].
+    pub injectable: bool,
+}
+
+impl TopicInfo {
+    /// The binding of `T`.
+    pub fn of<T: Topic>() -> Self {
+        let full = std::any::type_name::<T>();
+        Self {
+            name: T::NAME,
+            sample: full.rsplit("::").next().unwrap_or(full),
+            size_bytes: std::mem::size_of::<T>(),
+            buffer: T::BUFFER,
+            record_buffer: T::RECORD_BUFFER,
+            history: T::HISTORY,
+            max_publishers: T::MAX_PUBLISHERS,
+            injectable: T::INJECTABLE,
+        }
+    }
+}
+
+/// Every topic of the wire contract, one per `impl Topic` above, in that order (a unit test
+/// holds the list to the impls).
+pub fn topics() -> Vec<TopicInfo> {
+    vec![
+        TopicInfo::of::<PlantState>(),
+        TopicInfo::of::<ActuatorCommand>(),
+        TopicInfo::of::<MpcPlan>(),
+        TopicInfo::of::<BmiCommand>(),
+        TopicInfo::of::<CollisionEvent>(),
+        TopicInfo::of::<EegChunk>(),
+        TopicInfo::of::<RangeScan>(),
+        TopicInfo::of::<GuardEvent>(),
+        TopicInfo::of::<Manoeuvre>(),
+        TopicInfo::of::<Retained>(),
+        TopicInfo::of::<ProcessStats>(),
+    ]
+}
+
 const MAX_SUBSCRIBERS: usize = 16;
 const MAX_NODES: usize = 32;
 
@@ -343,5 +400,76 @@ impl<T: Topic> Subscriber<T> {
     /// The full service name.
     pub fn service(&self) -> &str {
         &self.service
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sample types of the `impl Topic for` blocks of `source` (up to its tests) that
+    /// `list` misses, and the entries of `list` with no impl.
+    fn mismatches(source: &str, list: &[TopicInfo]) -> Vec<String> {
+        let code = source.split("#[cfg(test)]").next().unwrap_or(source);
+        let marker = concat!("impl ", "Topic for ");
+        let impls: Vec<&str> = code
+            .match_indices(marker)
+            .filter_map(|(i, _)| code[i + marker.len()..].split_whitespace().next())
+            .collect();
+        let mut out: Vec<String> = impls
+            .iter()
+            .filter(|t| !list.iter().any(|i| i.sample == **t))
+            .map(|t| format!("impl Topic for {t} is not in topics()"))
+            .collect();
+        out.extend(
+            list.iter()
+                .filter(|i| !impls.contains(&i.sample))
+                .map(|i| format!("topics() lists {} without an impl", i.sample)),
+        );
+        out
+    }
+
+    #[test]
+    fn the_list_covers_every_topic_impl() {
+        let list = topics();
+        assert_eq!(
+            mismatches(include_str!("ports.rs"), &list),
+            Vec::<String>::new()
+        );
+        let mut names: Vec<&str> = list.iter().map(|t| t.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), list.len(), "a topic name twice");
+        let stats = list.iter().find(|t| t.name == topic::STATS).unwrap();
+        assert_eq!(stats.sample, "ProcessStats");
+        assert_eq!(stats.max_publishers, 16);
+        assert_eq!(stats.size_bytes, std::mem::size_of::<ProcessStats>());
+    }
+
+    /// Negative control: an impl the list lacks, and an entry without an impl, are reported.
+    #[test]
+    fn a_topic_missing_from_the_list_is_reported() {
+        let list = topics();
+        let source = format!(
+            "{}\n{} Extra {{}}\n",
+            include_str!("ports.rs")
+                .split("#[cfg(test)]")
+                .next()
+                .unwrap(),
+            concat!("impl ", "Topic for")
+        );
+        assert_eq!(
+            mismatches(&source, &list),
+            ["impl Topic for Extra is not in topics()"]
+        );
+        let short = &list[1..];
+        assert_eq!(
+            mismatches(include_str!("ports.rs"), short),
+            ["impl Topic for PlantState is not in topics()"]
+        );
+        assert_eq!(
+            mismatches("", &list[..1]),
+            ["topics() lists PlantState without an impl"]
+        );
     }
 }
