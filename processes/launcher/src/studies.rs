@@ -19,6 +19,26 @@ fn duration_of(cfg: &WheelchairConfig, d: Option<f64>) -> Result<f64, String> {
     }
 }
 
+/// `stack simulate`'s report for a flexible-arm config (a wheelchair config reports
+/// `stack_scenario::ScenarioReport`). Keys in alphabetical order, as the JSON has them.
+#[derive(Debug, serde::Serialize)]
+pub struct ArmSimulateReport {
+    /// The controller of the controller file that ran (`controller.name`).
+    pub controller: String,
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// The plant's last state in the graph's view: `{q_m, qdd, truth}`.
+    pub final_state: stack_ipc::ArmState,
+    /// Overshoot per axis (pivot, C-arc), fraction of the step.
+    pub overshoot: [f64; 2],
+    /// Controller samples simulated.
+    pub plans: usize,
+    /// 10-90 % rise time per axis (pivot, C-arc), s (null if never reached).
+    pub rise_s: [f64; 2],
+    /// State bounded and the motor angles within 2 % of the step at the end.
+    pub stable: bool,
+}
+
 /// `stack simulate`: the scenario on the runner (the graph's cores on a simulated clock), its
 /// report as JSON; the keys it shares with `stack launch --summary-json` mean the same.
 pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, String> {
@@ -40,15 +60,16 @@ pub fn simulate(cfg: &AnyConfig, d: Option<f64>, trace: bool) -> Result<i32, Str
             let name = &c.controller.name;
             let r = stack_scenario::arm_study::simulate(c, &file, name, 1.0, 1.0, d)
                 .map_err(|e| e.to_string())?;
-            serde_json::json!({
-                "duration_s": d,
-                "controller": name,
-                "plans": r.t.len(),
-                "stable": r.stable,
-                "rise_s": r.rise_s,
-                "overshoot": r.overshoot,
-                "final_state": r.final_state,
-            })
+            let report = ArmSimulateReport {
+                controller: name.clone(),
+                duration_s: d,
+                final_state: r.final_state,
+                overshoot: r.overshoot,
+                plans: r.t.len(),
+                rise_s: r.rise_s,
+                stable: r.stable,
+            };
+            serde_json::to_value(&report).map_err(|e| e.to_string())?
         }
     };
     eprintln!(

@@ -9,6 +9,7 @@ pub mod dac_study;
 pub mod parallel;
 pub mod robust_study;
 mod runner;
+pub use runner::wheelchair_wiring;
 pub mod svg;
 pub mod sweep;
 pub mod sweep_figures;

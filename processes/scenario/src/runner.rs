@@ -3,7 +3,7 @@
 //! with latest-value buffers between them, as the graph's subscribers hold samples.
 
 use crate::{BmiFeed, EvasionStart, NS, Phases, ScenarioReport, Stopwatch, TraceSample, quad};
-use stack_classifier::node::ClassifierNode;
+use stack_classifier::node::{ClassifierNode, EegSourceNode};
 use stack_config::WheelchairConfig;
 use stack_dac::converter::PlanContract;
 use stack_dac::guarded::Guarded;
@@ -33,9 +33,9 @@ pub(crate) enum Stage {
     Plant,
 }
 
-/// The runner's nodes with their wiring, and the order the wiring gives.
-pub(crate) fn stages() -> Vec<Stage> {
-    let nodes = [
+/// The runner's nodes with their wiring.
+fn runner_nodes() -> [(Stage, Wiring); 4] {
+    [
         (
             Stage::Bmi,
             Wiring::of::<ClassifierNode>("classifier", false),
@@ -49,7 +49,22 @@ pub(crate) fn stages() -> Vec<Stage> {
             Stage::Plant,
             Wiring::of::<PlantNode<PlantSim>>("plant", true),
         ),
-    ];
+    ]
+}
+
+/// The wheelchair graph's nodes as the wiring sees them, named after their processes: the
+/// runner's four and the EEG source that feeds the classifier when the BMI reads EEG (the
+/// runner holds it inside its BMI feed). The topics' reference page lists who reads and
+/// writes what from it.
+pub fn wheelchair_wiring() -> Vec<Wiring> {
+    let mut w: Vec<Wiring> = runner_nodes().iter().map(|n| n.1).collect();
+    w.insert(0, Wiring::of::<EegSourceNode>("eeg_source", false));
+    w
+}
+
+/// The runner's nodes in the order the wiring gives.
+pub(crate) fn stages() -> Vec<Stage> {
+    let nodes = runner_nodes();
     let wiring: Vec<Wiring> = nodes.iter().map(|n| n.1).collect();
     // The wiring is the nodes' own constants: a cycle is a bug of this crate, not an input.
     let order = schedule(&wiring).expect("the wheelchair graph's wiring orders its nodes");

@@ -131,3 +131,14 @@ fn profiling_does_not_change_the_run() {
     assert!(ph.solve > 0.0 && ph.dac > 0.0 && ph.plant > 0.0, "{ph:?}");
     assert!(ph.total() > ph.solve);
 }
+
+#[test]
+fn the_public_wiring_is_the_runners_nodes_and_the_eeg_source() {
+    let w = crate::wheelchair_wiring();
+    let names: Vec<&str> = w.iter().map(|n| n.name).collect();
+    assert_eq!(names, ["eeg_source", "classifier", "mpc", "dac", "plant"]);
+    assert!(w[0].writes.contains(&stack_ipc::names::topic::BMI_EEG));
+    assert!(w[1].reads.contains(&stack_ipc::names::topic::BMI_EEG));
+    // The EEG source feeds the classifier, so the whole list orders too.
+    assert!(stack_ipc::node::schedule(&w).is_ok());
+}
