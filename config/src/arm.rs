@@ -196,7 +196,8 @@ impl ArmConfig {
         c.in_range("arm.a00_sin2", a.a00_sin2, 0.0, 1e6)?;
         c.in_range("arm.a01_cos", a.a01_cos, -1e6, 1e6)?;
         c.in_range("arm.a11", a.a11, 1e-4, 1e6)?;
-        if !(a.a00 * a.a11 > a.a01_cos * a.a01_cos) {
+        // The three are range-checked above, so finite: `<=` also refuses what `!(>)` did.
+        if a.a00 * a.a11 <= a.a01_cos * a.a01_cos {
             return Err(ConfigError::invalid(
                 file,
                 "arm.a01_cos",

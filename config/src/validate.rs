@@ -575,16 +575,16 @@ fn mpc(
                 ("mpc.minimax.half_track_range_m", mm.half_track_range_m),
                 ("mpc.minimax.friction_range", mm.friction_range),
             ] {
-                if !(r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] <= r[1])
-                    || r[1] > SANE_MAX
-                {
-                    return Err(ConfigError::invalid(
-                        file,
-                        key,
-                        "[lo, hi] with 0 < lo <= hi <= 1e12",
-                        format!("{r:?}"),
-                    ));
-                }
+                c.require(
+                    key,
+                    r[0].is_finite()
+                        && r[1].is_finite()
+                        && 0.0 < r[0]
+                        && r[0] <= r[1]
+                        && r[1] <= SANE_MAX,
+                    "[lo, hi] with 0 < lo <= hi <= 1e12",
+                    format_args!("{r:?}"),
+                )?;
             }
             if !(mm.half_track_range_m[0]..=mm.half_track_range_m[1]).contains(&model.half_track) {
                 return Err(ConfigError::invalid(
