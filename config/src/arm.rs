@@ -266,13 +266,16 @@ impl ArmConfig {
         c.non_negative("synth.lqg.v_alpha", l.v_alpha)?;
         c.positive("synth.lqg.v_eps", l.v_eps)?;
         let m = &y.mpc;
-        if !(1 <= m.n1 && m.n1 <= m.n2 && m.n2 <= 500 && 1 <= m.nu && m.nu <= m.n2) {
-            return Err(ConfigError::invalid(
-                file,
-                "synth.mpc.n1",
+        // One condition over the three horizons, recorded under each of their keys; a
+        // violation is reported on `synth.mpc.n1`, the first.
+        let horizons = 1 <= m.n1 && m.n1 <= m.n2 && m.n2 <= 500 && 1 <= m.nu && m.nu <= m.n2;
+        for key in ["synth.mpc.n1", "synth.mpc.n2", "synth.mpc.nu"] {
+            c.require(
+                key,
+                horizons,
                 "1 <= n1 <= n2 <= 500 and 1 <= nu <= n2",
                 format!("n1 = {}, n2 = {}, nu = {}", m.n1, m.n2, m.nu),
-            ));
+            )?;
         }
         c.lengths("synth.mpc.q", &m.q, 8)?;
         c.lengths("synth.mpc.r", &m.r, 2)?;
@@ -289,14 +292,12 @@ impl ArmConfig {
         )?;
         let q = &y.youla;
         c.require("synth.youla.nq", (1..=30).contains(&q.nq), "1..=30", q.nq)?;
-        if !(1..=2 * q.nq).contains(&q.reduced_order) {
-            return Err(ConfigError::invalid(
-                file,
-                "synth.youla.reduced_order",
-                format!("1..={}", 2 * q.nq),
-                q.reduced_order,
-            ));
-        }
+        c.require(
+            "synth.youla.reduced_order",
+            (1..=2 * q.nq).contains(&q.reduced_order),
+            &format!("1..={}", 2 * q.nq),
+            q.reduced_order,
+        )?;
         c.non_negative("synth.youla.c0", q.c0)?;
         c.non_negative("synth.youla.c_cs", q.c_cs)?;
         for (key, w) in [("synth.youla.w_u", q.w_u), ("synth.youla.w_y", q.w_y)] {
@@ -304,14 +305,12 @@ impl ArmConfig {
             c.positive(&format!("{key}[1]"), w[1])?;
         }
         let k = &self.controller;
-        if !ARM_CONTROLLERS.contains(&k.name.as_str()) {
-            return Err(ConfigError::invalid(
-                file,
-                "controller.name",
-                format!("one of {ARM_CONTROLLERS:?}"),
-                format!("{:?}", k.name),
-            ));
-        }
+        c.require(
+            "controller.name",
+            ARM_CONTROLLERS.contains(&k.name.as_str()),
+            &format!("one of {ARM_CONTROLLERS:?}"),
+            format!("{:?}", k.name),
+        )?;
         c.in_range("controller.rate_hz", k.rate_hz, 1.0, 10000.0)?;
         if (k.rate_hz * y.ts_s - 1.0).abs() > 1e-9 {
             return Err(ConfigError::invalid(

@@ -59,59 +59,46 @@ pub const MAX_CPU: u32 = 1023;
 impl RealtimeSpec {
     /// Checks the ranges; `key` is `processes.NAME.realtime`.
     pub fn validate(&self, file: &str, key: &str) -> Result<(), ConfigError> {
+        let check = crate::validate::Checker { file };
+        let priority = format!("{key}.priority");
         match self.policy {
-            RtPolicy::Fifo | RtPolicy::Rr if !(1..=99).contains(&self.priority) => {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("{key}.priority"),
-                    format!(
-                        "an integer in 1..=99 for policy \"{}\"",
-                        policy_word(self.policy)
-                    ),
-                    self.priority,
-                ));
-            }
-            RtPolicy::Other if self.priority != 0 => {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("{key}.priority"),
-                    "0 (or no priority) for policy \"other\"",
-                    self.priority,
-                ));
-            }
-            _ => {}
+            RtPolicy::Fifo | RtPolicy::Rr => check.require(
+                &priority,
+                (1..=99).contains(&self.priority),
+                &format!(
+                    "an integer in 1..=99 for policy \"{}\"",
+                    policy_word(self.policy)
+                ),
+                self.priority,
+            )?,
+            RtPolicy::Other => check.require(
+                &priority,
+                self.priority == 0,
+                "0 (or no priority) for policy \"other\"",
+                self.priority,
+            )?,
         }
-        crate::validate::Checker { file }.int_in_range(
-            &format!("{key}.spin_us"),
-            self.spin_us.into(),
-            0,
-            500,
+        check.int_in_range(&format!("{key}.spin_us"), self.spin_us.into(), 0, 500)?;
+        let cpus = format!("{key}.cpus");
+        check.require(
+            &cpus,
+            self.cpus.len() <= 64,
+            "at most 64 CPU indices",
+            format!("{} indices", self.cpus.len()),
         )?;
-        if self.cpus.len() > 64 {
-            return Err(ConfigError::invalid(
-                file,
-                format!("{key}.cpus"),
-                "at most 64 CPU indices",
-                format!("{} indices", self.cpus.len()),
-            ));
-        }
         for (i, &c) in self.cpus.iter().enumerate() {
-            if c > MAX_CPU {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("{key}.cpus"),
-                    format!("CPU indices in 0..={MAX_CPU}"),
-                    c,
-                ));
-            }
-            if self.cpus[..i].contains(&c) {
-                return Err(ConfigError::invalid(
-                    file,
-                    format!("{key}.cpus"),
-                    "distinct CPU indices",
-                    format!("{c} twice"),
-                ));
-            }
+            check.require(
+                &cpus,
+                c <= MAX_CPU,
+                &format!("CPU indices in 0..={MAX_CPU}"),
+                c,
+            )?;
+            check.require(
+                &cpus,
+                !self.cpus[..i].contains(&c),
+                "distinct CPU indices",
+                format!("{c} twice"),
+            )?;
         }
         Ok(())
     }

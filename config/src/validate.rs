@@ -257,29 +257,25 @@ fn graph(file: &str, g: &crate::GraphSection) -> Result<(), ConfigError> {
 
 /// `[ipc]`: instance name and root directory.
 fn ipc(file: &str, ipc: &crate::IpcSection) -> Result<(), ConfigError> {
+    let c = Checker { file };
     let inst = &ipc.instance;
-    if inst.is_empty()
-        || inst.len() > 24
-        || !inst
-            .bytes()
-            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
-    {
-        return Err(ConfigError::invalid(
-            file,
-            "ipc.instance",
-            "1..=24 characters of [a-z0-9_]",
-            format!("{inst:?}"),
-        ));
-    }
-    if let Some(root) = &ipc.root
-        && (!root.starts_with('/') || root.contains(' ') || root.len() > 200)
-    {
-        return Err(ConfigError::invalid(
-            file,
+    c.require(
+        "ipc.instance",
+        !inst.is_empty()
+            && inst.len() <= 24
+            && inst
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_'),
+        "1..=24 characters of [a-z0-9_]",
+        format!("{inst:?}"),
+    )?;
+    if let Some(root) = &ipc.root {
+        c.require(
             "ipc.root",
+            root.starts_with('/') && !root.contains(' ') && root.len() <= 200,
             "an absolute directory path without spaces (at most 200 bytes)",
             format!("{root:?}"),
-        ));
+        )?;
     }
     Ok(())
 }

@@ -45,7 +45,8 @@ pub fn config_page(root: &Path) -> Result<String, DocError> {
         "Every key of a graph config, one table per section. **Type**: the TOML value (a list \
          with its length when fixed). **Unit**: from the key's suffix or its doc comment. \
          **Range**: what the validation checks (recorded from `stack_config::checked_ranges` over \
-         every shipped config; a check across keys, such as `mpc.u_max_nm <= \
+         every shipped config and the probes of `tools/docgen/probes/`, which set the optional keys \
+         no shipped config sets; a check across keys, such as `mpc.u_max_nm <= \
          plant.torque_limit_nm`, is not listed); \"any\" when no check covers the key. \
          **Default**: what serde fills in when the key is absent; \"required\" keys must be in \
          their table, shown with the value the base config ships.\n\n",
@@ -72,7 +73,12 @@ fn graphs(root: &Path) -> Result<(Graph, Graph), DocError> {
         shipped: Vec::new(),
         ranges: Ranges::new(),
     };
-    for s in defaults::shipped(root)? {
+    let probes = defaults::probes(root)?;
+    for (s, probe) in defaults::shipped(root)?
+        .into_iter()
+        .map(|s| (s, false))
+        .chain(probes.into_iter().map(|s| (s, true)))
+    {
         let g = if s.arm { &mut arm } else { &mut wheelchair };
         for (key, expected) in &s.checks {
             let (base, index) = normalise(key);
@@ -81,7 +87,9 @@ fn graphs(root: &Path) -> Result<(Graph, Graph), DocError> {
                 seen.push((index, expected.clone()));
             }
         }
-        g.shipped.push(s);
+        if !probe {
+            g.shipped.push(s);
+        }
     }
     // The base first: defaults and shipped values are read from it when it has the key.
     for g in [&mut wheelchair, &mut arm] {

@@ -21,9 +21,22 @@ pub(super) struct Shipped {
 
 /// Every `config/*.toml`, sorted by name.
 pub(super) fn shipped(root: &Path) -> Result<Vec<Shipped>, DocError> {
-    let dir = root.join("config");
+    configs(root, "config")
+}
+
+/// The probes: overlays of shipped configs that set the optional keys no shipped config sets
+/// (`tools/docgen/probes/*.toml`), so that their checks run and record what they expect. They
+/// count for the ranges only, never for defaults or shipped values.
+pub(super) fn probes(root: &Path) -> Result<Vec<Shipped>, DocError> {
+    configs(root, "tools/docgen/probes")
+}
+
+/// Every `*.toml` of `folder` (relative to `root`) but `Cargo.toml`, sorted by name, resolved
+/// and validated with its checks recorded.
+fn configs(root: &Path, folder: &str) -> Result<Vec<Shipped>, DocError> {
+    let dir = root.join(folder);
     let read_err = |e: std::io::Error| DocError::Read {
-        file: "config/".into(),
+        file: format!("{folder}/"),
         reason: e.to_string(),
     };
     let mut paths: Vec<_> = std::fs::read_dir(&dir)
@@ -41,11 +54,11 @@ pub(super) fn shipped(root: &Path) -> Result<Vec<Shipped>, DocError> {
             .unwrap_or_default();
         let file = path.display().to_string();
         let err = |e: stack_config::ConfigError| DocError::Config {
-            file: format!("config/{name}"),
+            file: format!("{folder}/{name}"),
             reason: e.to_string(),
         };
         let text = std::fs::read_to_string(&path).map_err(|e| DocError::Read {
-            file: format!("config/{name}"),
+            file: format!("{folder}/{name}"),
             reason: e.to_string(),
         })?;
         let arm = matches!(
