@@ -341,17 +341,23 @@ impl Extractor {
                 out.extend(std::iter::repeat_n(f64::NAN, self.spec.components));
                 continue;
             }
-            let seg = ch.get(start..start + self.spec.window)?;
-            let psd = self.welch.psd(seg)?;
-            out.extend(log_components(
-                &self.freqs,
-                &psd,
-                self.spec.band_lo_hz,
-                self.spec.width_hz,
-                self.spec.components,
-            )?);
+            out.extend(self.welch_channel(ch, start)?);
         }
         Some(out)
+    }
+
+    /// The Welch features of one channel's window starting at `start`: `components` log band
+    /// powers, or None where the window runs past the channel or cannot be estimated.
+    fn welch_channel(&self, ch: &[f64], start: usize) -> Option<Vec<f64>> {
+        let seg = ch.get(start..start + self.spec.window)?;
+        let psd = self.welch.psd(seg)?;
+        log_components(
+            &self.freqs,
+            &psd,
+            self.spec.band_lo_hz,
+            self.spec.width_hz,
+            self.spec.components,
+        )
     }
 
     /// Features of the window starting at `start` of `channels`: Welch: channel-major,
@@ -366,15 +372,7 @@ impl Extractor {
         }
         let mut out = Vec::with_capacity(channels.len() * self.spec.components);
         for ch in channels {
-            let seg = ch.get(start..start + self.spec.window)?;
-            let psd = self.welch.psd(seg)?;
-            out.extend(log_components(
-                &self.freqs,
-                &psd,
-                self.spec.band_lo_hz,
-                self.spec.width_hz,
-                self.spec.components,
-            )?);
+            out.extend(self.welch_channel(ch, start)?);
         }
         Some(out)
     }
