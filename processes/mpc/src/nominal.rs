@@ -282,7 +282,17 @@ impl NominalMpc {
 mod tests {
     use super::*;
     use stack_golden::matrix as mat;
-    use stack_golden::nominal_qp::Golden;
+    use stack_golden::nominal_qp::{Case, Golden};
+
+    /// The controller of one golden case (dt = 0.1 s, a 1 s time limit).
+    fn golden_mpc(c: &Case) -> NominalMpc {
+        let model = DiscreteModel {
+            a: mat(&c.A),
+            b: mat(&c.B),
+            dt: 0.1,
+        };
+        NominalMpc::new(&model, &mat(&c.Q), &mat(&c.R), c.N, c.umax, 1.0).unwrap()
+    }
 
     /// Against cvxpy (Clarabel, cross-checked in the script with OSQP and an exact active-set
     /// solve): tests/golden/nominal_mpc_qp.json from tools/reference/make_golden.py.
@@ -291,13 +301,7 @@ mod tests {
         let golden: Golden = stack_golden::load("nominal_mpc_qp.json");
         let mut active = 0;
         for c in &golden.cases {
-            let model = DiscreteModel {
-                a: mat(&c.A),
-                b: mat(&c.B),
-                dt: 0.1,
-            };
-            let mut mpc =
-                NominalMpc::new(&model, &mat(&c.Q), &mat(&c.R), c.N, c.umax, 1.0).unwrap();
+            let mut mpc = golden_mpc(c);
             let s = mpc.solve(&c.x0, &c.r).unwrap();
             let scale = c.U.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
             for (j, (got, want)) in s.u.iter().zip(&c.U).enumerate() {
@@ -390,13 +394,7 @@ mod tests {
     fn warm_start_on_golden_cases_keeps_the_answer() {
         let golden: Golden = stack_golden::load("nominal_mpc_qp.json");
         for c in &golden.cases {
-            let model = DiscreteModel {
-                a: mat(&c.A),
-                b: mat(&c.B),
-                dt: 0.1,
-            };
-            let mut mpc =
-                NominalMpc::new(&model, &mat(&c.Q), &mat(&c.R), c.N, c.umax, 1.0).unwrap();
+            let mut mpc = golden_mpc(c);
             let x_near: Vec<f64> = c.x0.iter().map(|v| 0.9 * v + 0.05).collect();
             mpc.solve(&x_near, &c.r).unwrap();
             let s = mpc.solve(&c.x0, &c.r).unwrap();
