@@ -247,7 +247,7 @@ fn minimax_rt(
     p_w: &DMatrix<f64>,
     p_eta: &DMatrix<f64>,
 ) -> Result<MinimaxRt, MpcError> {
-    MinimaxRt::with_state_estimate(
+    MinimaxRt::new(
         a,
         b,
         q,

@@ -331,7 +331,7 @@ impl MinimaxExact {
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
         // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
-        let pred = FeedbackPrediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n);
+        let pred = FeedbackPrediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n, false);
         let mut gz = pred.xd.clone();
         for k in 0..n {
             for l in 0..2 {

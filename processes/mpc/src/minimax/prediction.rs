@@ -38,22 +38,11 @@ pub struct FeedbackPrediction {
 
 impl FeedbackPrediction {
     /// Builds the maps for model (A, B), gain K, weights Q, R (diagonal square roots are taken
-    /// entry-wise from the Cholesky factor) and horizon N.
+    /// entry-wise from the Cholesky factor) and horizon N. With `state_error` the measured x0 is
+    /// only an estimate (seed 000 §7): the true initial state is x0 + e with e one more
+    /// disturbance block at the end of d, and the feedback at j = 0 acts on the estimate,
+    /// u_0 = -K x0 + v_0.
     pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        k: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        n: usize,
-    ) -> Self {
-        Self::with_state_error(a, b, k, q, r, n, false)
-    }
-
-    /// As [`Self::new`]; with `state_error` the measured x0 is only an estimate (seed 000 §7):
-    /// the true initial state is x0 + e with e one more disturbance block at the end of d, and
-    /// the feedback at j = 0 acts on the estimate, u_0 = -K x0 + v_0.
-    pub fn with_state_error(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
         k: &DMatrix<f64>,

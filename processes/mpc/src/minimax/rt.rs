@@ -229,27 +229,12 @@ struct Value {
 }
 
 impl MinimaxRt {
-    /// Builds the controller: LQR gain, prediction maps, Gram matrices, tightening.
+    /// Builds the controller: LQR gain, prediction maps, Gram matrices, tightening; optionally
+    /// with the state-estimate ellipsoid `p_e` of seed 000 §7: the measured x(k) is an estimate
+    /// and the true state lies in x(k) + {e : e' P_e e <= 1}; e becomes one more disturbance
+    /// block with its own multiplier.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        n: usize,
-        p_w: &DMatrix<f64>,
-        p_eta: &DMatrix<f64>,
-        u_max: f64,
-        settings: Settings,
-    ) -> Result<Self, MpcError> {
-        Self::with_state_estimate(a, b, q, r, n, p_w, p_eta, None, u_max, settings)
-    }
-
-    /// As [`Self::new`], optionally with the state-estimate ellipsoid of seed 000 §7: the measured
-    /// x(k) is an estimate and the true state lies in x(k) + {e : e' P_e e <= 1}; e becomes one
-    /// more disturbance block with its own multiplier.
-    #[allow(clippy::too_many_arguments)]
-    pub fn with_state_estimate(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
         q: &DMatrix<f64>,
@@ -264,7 +249,7 @@ impl MinimaxRt {
         let (_, k) = lqr(a, b, q, r).ok_or_else(|| {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;
-        let pred = FeedbackPrediction::with_state_error(a, b, &k, q, r, n, p_e.is_some());
+        let pred = FeedbackPrediction::new(a, b, &k, q, r, n, p_e.is_some());
         let mut blocks = disturbance_blocks(n, p_w, p_eta);
         if let Some(pe) = p_e {
             blocks.push(pe.clone());

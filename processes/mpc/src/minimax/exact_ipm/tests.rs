@@ -13,7 +13,7 @@ fn controller(n: usize, u_max: f64) -> MinimaxExact {
 /// The fixed-gain controller of the same problem (the guide of `MinimaxExact::with_guide`).
 fn fixed_gain(n: usize, u_max: f64) -> MinimaxRt {
     let [a, b, q, r, p_w, p_eta] = problem();
-    MinimaxRt::with_state_estimate(
+    MinimaxRt::new(
         &a,
         &b,
         &q,

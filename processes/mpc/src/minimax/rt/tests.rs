@@ -9,15 +9,29 @@ fn golden() -> Golden {
 }
 
 fn controller(g: &GoldenModel, c: &Case) -> MinimaxRt {
+    built(g, c.N, &c.Pw, &c.Peta, None, c.umax)
+}
+
+/// The controller of the golden model `g` with horizon `n`, bounds P_w, P_eta (nested rows), the
+/// optional state-estimate ellipsoid P_e and input bound `u_max`.
+fn built(
+    g: &GoldenModel,
+    n: usize,
+    p_w: &[Vec<f64>],
+    p_eta: &[Vec<f64>],
+    p_e: Option<&DMatrix<f64>>,
+    u_max: f64,
+) -> MinimaxRt {
     MinimaxRt::new(
         &mat(&g.A),
         &mat(&g.B),
         &mat(&g.Q),
         &mat(&g.R),
-        c.N,
-        &mat(&c.Pw),
-        &mat(&c.Peta),
-        c.umax,
+        n,
+        &mat(p_w),
+        &mat(p_eta),
+        p_e,
+        u_max,
         Settings::default(),
     )
     .unwrap()
@@ -172,25 +186,7 @@ fn state_estimate_ellipsoid_matches_cvxpy() {
     let g: XestGolden = stack_golden::load("minimax_rt_xest.json");
     let (mut active, mut n10) = (0, 0);
     for c in &g.cases {
-        let (a, b, q, r) = (
-            mat(&g.model.A),
-            mat(&g.model.B),
-            mat(&g.model.Q),
-            mat(&g.model.R),
-        );
-        let ctl = MinimaxRt::with_state_estimate(
-            &a,
-            &b,
-            &q,
-            &r,
-            c.N,
-            &mat(&c.Pw),
-            &mat(&c.Peta),
-            Some(&mat(&c.Pe)),
-            c.umax,
-            Settings::default(),
-        )
-        .unwrap();
+        let ctl = built(&g.model, c.N, &c.Pw, &c.Peta, Some(&mat(&c.Pe)), c.umax);
         let p = ctl.prediction();
         assert_eq!(p.g.ncols(), 4 * c.N + 2);
         assert!(
@@ -224,20 +220,9 @@ fn state_estimate_ellipsoid_matches_cvxpy() {
                 c.polished.u0[i]
             );
         }
-        let plain = MinimaxRt::new(
-            &a,
-            &b,
-            &q,
-            &r,
-            c.N,
-            &mat(&c.Pw),
-            &mat(&c.Peta),
-            c.umax,
-            Settings::default(),
-        )
-        .unwrap()
-        .solve(&c.x0hat, &c.r)
-        .unwrap();
+        let plain = built(&g.model, c.N, &c.Pw, &c.Peta, None, c.umax)
+            .solve(&c.x0hat, &c.r)
+            .unwrap();
         assert!(
             s.gamma >= plain.gamma * (1.0 - 1e-7),
             "{}: the ellipsoid cannot lower gamma",
