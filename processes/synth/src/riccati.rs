@@ -15,6 +15,16 @@ fn inverse(m: &DMatrix<f64>, what: &str) -> Result<DMatrix<f64>, SynthError> {
         .ok_or_else(|| SynthError::Numerics(format!("{what}: singular matrix")))
 }
 
+/// The solution `x` of the Riccati equation `what` if its relative residual `res` is below 1e-8.
+fn converged(what: &str, res: f64, x: DMatrix<f64>) -> Result<DMatrix<f64>, SynthError> {
+    if !(res < 1e-8) {
+        return Err(SynthError::Numerics(format!(
+            "{what}: relative residual {res:e}"
+        )));
+    }
+    Ok(x)
+}
+
 /// X solving the continuous ARE A'X + XA − XBR⁻¹B'X + Q = 0 with A − BR⁻¹B'X stable
 /// (seed 001 eq. 4 for the LQR; eq. 8 for the Kalman filter through its dual).
 pub fn care(
@@ -80,12 +90,7 @@ pub fn care(
         }
     }
     let res = care_residual(a, &g, q, &x);
-    if !(res < 1e-8) {
-        return Err(SynthError::Numerics(format!(
-            "CARE: relative residual {res:e}"
-        )));
-    }
-    Ok(x)
+    converged("CARE", res, x)
 }
 
 /// ‖A'X + XA − XGX + Q‖ / max(‖X‖, ‖Q‖).
@@ -126,12 +131,7 @@ pub fn dare(
         }
     }
     let res = dare_residual(a, b, q, r, &hk)?;
-    if !(res < 1e-8) {
-        return Err(SynthError::Numerics(format!(
-            "DARE: relative residual {res:e}"
-        )));
-    }
-    Ok(hk)
+    converged("DARE", res, hk)
 }
 
 /// The DARE's relative residual.
