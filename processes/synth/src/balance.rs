@@ -13,6 +13,21 @@ fn sqrt_factor(x: &DMatrix<f64>) -> DMatrix<f64> {
     &e.eigenvectors * DMatrix::from_diagonal(&d)
 }
 
+/// The SVD of L_Q' L_P: singular values, U and V'.
+fn balancing_svd(
+    lp: &DMatrix<f64>,
+    lq: &DMatrix<f64>,
+) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>), SynthError> {
+    let svd = (lq.transpose() * lp).svd(true, true);
+    let (u, vt) = (
+        svd.u
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+        svd.v_t
+            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
+    );
+    Ok((svd.singular_values, u, vt))
+}
+
 /// Reachability and observability gramians P = APA' + BB', Q = A'QA + C'C.
 pub fn gramians(g: &Ss) -> Result<(DMatrix<f64>, DMatrix<f64>), SynthError> {
     let p = stein(&g.a, &(&g.b * g.b.transpose()))?;
@@ -35,17 +50,11 @@ fn hankel(
 > {
     let (p, q) = gramians(g)?;
     let (lp, lq) = (sqrt_factor(&p), sqrt_factor(&q));
-    let svd = (lq.transpose() * &lp).svd(true, true);
-    let (u, vt) = (
-        svd.u
-            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-        svd.v_t
-            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-    );
+    let (sv, u, vt) = balancing_svd(&lp, &lq)?;
     // nalgebra sorts singular values in descending order.
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-    let s = DVector::from_iterator(order.len(), order.iter().map(|&i| svd.singular_values[i]));
+    let mut order: Vec<usize> = (0..sv.len()).collect();
+    order.sort_by(|&i, &j| sv[j].total_cmp(&sv[i]));
+    let s = DVector::from_iterator(order.len(), order.iter().map(|&i| sv[i]));
     let u = DMatrix::from_columns(
         &order
             .iter()
@@ -99,14 +108,8 @@ pub fn balancing_transform(g: &Ss) -> Result<(DMatrix<f64>, DMatrix<f64>), Synth
     let reg =
         |x: &DMatrix<f64>| x + DMatrix::identity(n, n) * (1e-10 * x.trace() / n as f64).max(1e-300);
     let (lp, lq) = (sqrt_factor(&reg(&p)), sqrt_factor(&reg(&q)));
-    let svd = (lq.transpose() * &lp).svd(true, true);
-    let (u, vt) = (
-        svd.u
-            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-        svd.v_t
-            .ok_or_else(|| SynthError::Numerics("balancing SVD".into()))?,
-    );
-    let isq = DMatrix::from_diagonal(&svd.singular_values.map(|x| 1.0 / x.sqrt()));
+    let (sv, u, vt) = balancing_svd(&lp, &lq)?;
+    let isq = DMatrix::from_diagonal(&sv.map(|x| 1.0 / x.sqrt()));
     let t = &lp * vt.transpose() * &isq;
     let tinv = &isq * u.transpose() * lq.transpose();
     Ok((t, tinv))
