@@ -29,6 +29,11 @@ pub struct Weight {
 }
 
 impl Weight {
+    /// The weight of a config pair [a, k].
+    pub fn from_pair([a, k]: [f64; 2]) -> Self {
+        Self { a, k }
+    }
+
     /// State space of W on `channels` channels: (0, I, −(a/k) I, (1/k) I).
     pub fn ss(&self, channels: usize, dt: f64) -> Ss {
         let i = DMatrix::<f64>::identity(channels, channels);

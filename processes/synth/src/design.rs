@@ -77,19 +77,13 @@ pub fn objectives(cfg: &ArmConfig) -> [Objective; 2] {
     [
         Objective {
             transfer: Transfer::Ub,
-            weight: Weight {
-                a: y.w_u[0],
-                k: y.w_u[1],
-            },
+            weight: Weight::from_pair(y.w_u),
             coefficient: y.c0,
             scale: 1.0 / (g * g),
         },
         Objective {
             transfer: Transfer::Yb,
-            weight: Weight {
-                a: y.w_y[0],
-                k: y.w_y[1],
-            },
+            weight: Weight::from_pair(y.w_y),
             coefficient: y.c_cs,
             scale: 1.0,
         },
