@@ -7,6 +7,8 @@ use std::path::PathBuf;
 use stack_canopen::bus::{Bus, BusError};
 use stack_canopen::datagram::DatagramBus;
 use stack_canopen::socketcan::SocketCanBus;
+use stack_config::{AnyConfig, ArmConfig};
+use stack_shell::Joined;
 
 /// A bus option that cannot be used; the message names the option and what it expects.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -114,6 +116,18 @@ impl BusArgs {
             counts_per_rad: self.counts_per_rev as f64 / std::f64::consts::TAU,
         })
     }
+}
+
+/// The arm config of the graph `j` joined and what `link` resolves to in it; ends the process in
+/// a wheelchair graph or on a bus option that cannot be used.
+pub fn arm_link<'j>(j: &'j Joined, link: &BusArgs) -> (&'j ArmConfig, BusLink) {
+    let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
+        j.not_in("wheelchair")
+    };
+    let resolved = link
+        .resolve(&j.graph.root, &j.graph.instance)
+        .unwrap_or_else(|e| j.fail(&e.to_string()));
+    (cfg, resolved)
 }
 
 /// Parses `--nodes 1,2`: two distinct node ids in 1..=127.

@@ -8,11 +8,11 @@ use std::time::Duration;
 
 use clap::Parser;
 use stack_arm_cia402::driver::{ArmDriver, DriverSetup};
-use stack_arm_cia402::transport::{BusArgs, BusLink};
+use stack_arm_cia402::transport::{BusArgs, arm_link};
 use stack_canopen::bus::Bus;
 use stack_canopen::frame::NodeId;
 use stack_canopen::master::Timing;
-use stack_config::{AnyConfig, ArmConfig};
+use stack_config::ArmConfig;
 use stack_ipc::{
     ActuatorCommand, ArmState, CanDriverCounters, PlantState, Publisher, SampleError, clock,
     signals,
@@ -44,19 +44,12 @@ struct Args {
 fn main() {
     let a = Args::parse();
     let j = join_with(BIN, &a.process);
-    let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
-        j.not_in("wheelchair")
-    };
-    let BusLink {
-        spec,
-        nodes,
-        counts_per_rad,
-    } = a
-        .link
-        .resolve(&j.graph.root, &j.graph.instance)
+    let (cfg, bus_link) = arm_link(&j, &a.link);
+    let setup = driver_setup(&j, cfg, bus_link.nodes, bus_link.counts_per_rad);
+    let bus = bus_link
+        .spec
+        .open()
         .unwrap_or_else(|e| j.fail(&e.to_string()));
-    let setup = driver_setup(&j, cfg, nodes, counts_per_rad);
-    let bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
     let actuator = j.subscriber::<ActuatorCommand>();
     let state_out = j.publisher::<PlantState>();
     let mut lp = Loop::new(&j, cfg.plant.rate_hz);
@@ -94,7 +87,8 @@ fn main() {
     });
     let (s, bus_errors) = (link.driver.stats, link.errors.count);
     say!(
-        "{BIN}: bus {spec}: {} frames sent, {} received, {bus_errors} bus errors; {} enables, {} drops, {} failed bring-ups, {} watchdog stops; {report}",
+        "{BIN}: bus {}: {} frames sent, {} received, {bus_errors} bus errors; {} enables, {} drops, {} failed bring-ups, {} watchdog stops; {report}",
+        bus_link.spec,
         s.sent,
         s.received,
         s.enables,

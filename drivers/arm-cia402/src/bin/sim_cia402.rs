@@ -7,14 +7,14 @@
 use std::time::Duration;
 
 use clap::Parser;
-use stack_arm_cia402::transport::{BusArgs, BusLink};
+use stack_arm_cia402::transport::{BusArgs, arm_link};
 use stack_canopen::bus::Bus;
 use stack_canopen::cia402::QuickStopOption;
 use stack_canopen::cia402::State;
 use stack_canopen::drive::{AxisConfig, ERROR_RPDO_TIMEOUT, SimDrive};
 use stack_canopen::frame::{Frame, NodeId};
 use stack_canopen::plant::{Arm, Plant};
-use stack_config::{AnyConfig, ArmConfig};
+use stack_config::ArmConfig;
 use stack_ipc::PlantCounters;
 use stack_shell::{Joined, Loop, ProcessArgs, Tick, join_with};
 
@@ -80,20 +80,13 @@ impl Plant for Loaded {
 fn main() {
     let a = Args::parse();
     let j = join_with(BIN, &a.process);
-    let AnyConfig::FlexibleArm(cfg) = &j.scenario else {
-        j.not_in("wheelchair")
-    };
-    let BusLink {
-        spec,
-        nodes,
-        counts_per_rad,
-    } = a
-        .link
-        .resolve(&j.graph.root, &j.graph.instance)
-        .unwrap_or_else(|e| j.fail(&e.to_string()));
+    let (cfg, bus_link) = arm_link(&j, &a.link);
     check_args(&j, &a);
-    let drive = sim_drive(&j, cfg, &a, nodes, counts_per_rad);
-    let bus = spec.open().unwrap_or_else(|e| j.fail(&e.to_string()));
+    let drive = sim_drive(&j, cfg, &a, bus_link.nodes, bus_link.counts_per_rad);
+    let bus = bus_link
+        .spec
+        .open()
+        .unwrap_or_else(|e| j.fail(&e.to_string()));
     let mut lp = Loop::new(&j, cfg.plant.rate_hz);
     let mut sim = Sim {
         drive,
@@ -103,12 +96,13 @@ fn main() {
         start_ns: None,
         sim_ns: None,
         bus_errors: 0,
-        watch: Watch::new([nodes[0], nodes[1]]),
+        watch: Watch::new([bus_link.nodes[0], bus_link.nodes[1]]),
     };
     let report = lp.run(|tick, _| sim.tick(&j, tick));
     let (drive, watch) = (&sim.drive, &sim.watch);
     say!(
-        "{BIN}: bus {spec}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {} bus errors; RPDO timeouts {}, longest unfed torque {} ms; {report}",
+        "{BIN}: bus {}: states {:?} / {:?}, error codes {:#06x} / {:#06x}, {} bus errors; RPDO timeouts {}, longest unfed torque {} ms; {report}",
+        bus_link.spec,
         drive.state(0).map(|s| s.name()),
         drive.state(1).map(|s| s.name()),
         drive.error_code(0).unwrap_or(0),
