@@ -151,16 +151,25 @@ fn model(g: &TestGraph) -> PathBuf {
     model
 }
 
+/// What every LSL test starts from, or None without python: the python, the graph named `tag`,
+/// the trained model, unique names of the EEG stream and the decision outlet, and the config.
+fn lsl_graph(tag: &str) -> Option<(PathBuf, TestGraph, PathBuf, String, String, PathBuf)> {
+    let py = python()?;
+    let g = TestGraph::new(tag);
+    let model = model(&g);
+    let (stream, outlet) = (unique("eeg"), unique("dec"));
+    let cfg = lsl_config(&g, &model, &stream, &outlet);
+    Some((py, g, model, stream, outlet, cfg))
+}
+
 /// The graph's decisions over LSL equal `stack bmi replay --decisions`'s on the same file, window
 /// by window (compared on the window's end sample index, not on wall time), and the pylsl inlet
 /// reads the decision outlet as a string marker stream.
 #[test]
 fn lsl_decisions_equal_the_offline_replay_and_reach_a_pylsl_inlet() {
-    let Some(py) = python() else { return };
-    let g = TestGraph::new("lsl");
-    let model = model(&g);
-    let (stream, outlet) = (unique("eeg"), unique("dec"));
-    let cfg = lsl_config(&g, &model, &stream, &outlet);
+    let Some((py, g, model, stream, outlet, cfg)) = lsl_graph("lsl") else {
+        return;
+    };
     let marks = g.root.join("markers.jsonl");
     let mut reader = Py::start(
         &py,
@@ -287,11 +296,9 @@ fn lsl_decisions_equal_the_offline_replay_and_reach_a_pylsl_inlet() {
 /// decisions resume, on a window that starts after the gap.
 #[test]
 fn a_dropout_says_no_signal_in_time_and_the_source_recovers() {
-    let Some(py) = python() else { return };
-    let g = TestGraph::new("lsldrop");
-    let model = model(&g);
-    let (stream, outlet) = (unique("eeg"), unique("dec"));
-    let cfg = lsl_config(&g, &model, &stream, &outlet);
+    let Some((py, g, _, stream, outlet, cfg)) = lsl_graph("lsldrop") else {
+        return;
+    };
     let stale_ms = 300.0;
     let marks = g.root.join("markers.jsonl");
     let mut reader = Py::start(
@@ -405,11 +412,9 @@ fn a_dropout_says_no_signal_in_time_and_the_source_recovers() {
 /// rates, and the classifier never decides on it (every decision "no signal").
 #[test]
 fn a_stream_at_another_rate_is_refused() {
-    let Some(py) = python() else { return };
-    let g = TestGraph::new("lslrate");
-    let model = model(&g);
-    let (stream, outlet) = (unique("eeg"), unique("dec"));
-    let cfg = lsl_config(&g, &model, &stream, &outlet);
+    let Some((py, g, _, stream, _, cfg)) = lsl_graph("lslrate") else {
+        return;
+    };
     let _streamer = Py::start(
         &py,
         "stream_edf.py",
