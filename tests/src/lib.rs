@@ -217,10 +217,21 @@ impl TestGraph {
     /// Starts `stack` with `args` (a launch of this graph), waits up to 30 s for its DAC to be
     /// up, then lets the graph settle for `settle`; panics with "graph did not start" otherwise.
     pub fn start_running(&self, args: &[String], settle: Duration) -> Running {
+        self.start_running_all(args, &["stack-dac"], settle)
+    }
+
+    /// As [`Self::start_running`], waiting for one process of each of `binaries`.
+    pub fn start_running_all(
+        &self,
+        args: &[String],
+        binaries: &[&str],
+        settle: Duration,
+    ) -> Running {
         let run = Running::start(args);
         assert!(
-            wait_for(Duration::from_secs(30), || self.pids_of("stack-dac").len()
-                == 1),
+            wait_for(Duration::from_secs(30), || binaries
+                .iter()
+                .all(|b| self.pids_of(b).len() == 1)),
             "graph did not start"
         );
         std::thread::sleep(settle);

@@ -3,6 +3,9 @@
 use stack_tests::*;
 use std::time::Duration;
 
+/// The processes of the default graph that a crash test waits for and kills.
+const GRAPH: [&str; 4] = ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier"];
+
 fn kill9(pid: i32) {
     // SAFETY: signalling a process of this test's graph.
     unsafe { libc::kill(pid, libc::SIGKILL) };
@@ -99,21 +102,9 @@ fn a_new_launch_right_after_a_crash_works() {
     let g = TestGraph::new("crash");
     let mut args = vec!["launch".to_string(), "--duration".into(), "30".into()];
     args.extend(g.ipc_args());
-    let run = Running::start(&args);
-    assert!(
-        wait_for(Duration::from_secs(30), || [
-            "stack-plant",
-            "stack-dac",
-            "stack-mpc",
-            "stack-classifier"
-        ]
-        .iter()
-        .all(|b| g.pids_of(b).len() == 1)),
-        "graph did not start"
-    );
-    std::thread::sleep(Duration::from_secs(1));
+    let run = g.start_running_all(&args, &GRAPH, Duration::from_secs(1));
     // Crash the whole graph: every child and the launcher, with SIGKILL, nobody cleans up.
-    for b in ["stack-plant", "stack-dac", "stack-mpc", "stack-classifier"] {
+    for b in GRAPH {
         for pid in g.pids_of(b) {
             kill9(pid);
         }
@@ -144,19 +135,7 @@ fn a_second_publisher_on_the_graphs_topics_is_refused() {
     use stack_ipc::{ActuatorCommand, BmiCommand, GraphNode, MpcPlan, PlantState};
     let g = TestGraph::new("rogue");
     let (args, json) = g.launch_args(None, Some("6"));
-    let run = Running::start(&args);
-    assert!(
-        wait_for(Duration::from_secs(30), || [
-            "stack-plant",
-            "stack-dac",
-            "stack-mpc",
-            "stack-classifier"
-        ]
-        .iter()
-        .all(|b| g.pids_of(b).len() == 1)),
-        "graph did not start"
-    );
-    std::thread::sleep(Duration::from_secs(2));
+    let run = g.start_running_all(&args, &GRAPH, Duration::from_secs(2));
     {
         let node = GraphNode::new(&g.id(), &format!("{}_intruder", g.instance))
             .expect("join the test graph");
