@@ -15,6 +15,13 @@ fn fault_args(g: &TestGraph, extra: &[&str]) -> Vec<String> {
     a
 }
 
+/// The arguments of a 12 s matrix on two jobs: `extra`, then the JSON report to `json`.
+fn matrix_args(g: &TestGraph, extra: &[&str], json: &std::path::Path) -> Vec<String> {
+    let json = json.display().to_string();
+    let tail = ["--jobs", "2", "--duration", "12", "--json", &json];
+    fault_args(g, &[extra, &tail[..]].concat())
+}
+
 fn runs(json: &serde_json::Value) -> Vec<serde_json::Value> {
     json["runs"].as_array().cloned().unwrap_or_default()
 }
@@ -28,20 +35,7 @@ fn every_process_under_every_fault_stays_safe() {
         "1"
     };
     let json = g.root.join("matrix.json");
-    let args = fault_args(
-        &g,
-        &[
-            "--matrix",
-            "--seeds",
-            seeds,
-            "--jobs",
-            "2",
-            "--duration",
-            "12",
-            "--json",
-            &json.display().to_string(),
-        ],
-    );
+    let args = matrix_args(&g, &["--matrix", "--seeds", seeds], &json);
     let out = run_stack(&args, Duration::from_secs(3600));
     let t = text(&out);
     let m = summary(&json);
@@ -90,20 +84,15 @@ fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
     let g = TestGraph::alone("fneg");
     let cfg = unguarded(&g);
     let json = g.root.join("neg.json");
-    let args = fault_args(
+    let args = matrix_args(
         &g,
         &[
             &cfg.display().to_string(),
             "--matrix",
             "--only",
             "dac:nan,dac:stop:3000",
-            "--jobs",
-            "2",
-            "--duration",
-            "12",
-            "--json",
-            &json.display().to_string(),
         ],
+        &json,
     );
     let out = run_stack(&args, Duration::from_secs(600));
     let t = text(&out);
