@@ -3,32 +3,44 @@
 //! publishing makes the classifier say "no signal", never an evasion.
 
 use stack_tests::*;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-#[test]
-fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
-    let g = TestGraph::new("eeg");
+/// A model trained on a synthetic recording of `train` = (trials, seed) and a synthetic recording
+/// of `replay` = (trials, seed) to replay.
+fn trained(g: &TestGraph, train: (usize, u64), replay: (usize, u64)) -> (PathBuf, PathBuf) {
     let (train, replay) = (
-        g.synthetic_edf("train.edf", 16, 51),
-        g.synthetic_edf("replay.edf", 12, 52),
+        g.synthetic_edf("train.edf", train.0, train.1),
+        g.synthetic_edf("replay.edf", replay.0, replay.1),
     );
     let (out, model) = g.train_model(&train);
     assert!(out.status.success(), "{}", text(&out));
-    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
-    let cfg = g.root.join("eeg.toml");
-    let eeg_cfg = eeg_cfg
+    (model, replay)
+}
+
+/// The shipped EEG config with `model` and its recording line replaced by `recording`.
+fn eeg_config(model: &Path, recording: &str) -> String {
+    shipped_config("wheelchair-eeg.toml")
         .replace(
             "model = \"target/models/s001r04.json\"",
             &format!("model = \"{}\"", model.display()),
         )
-        .replace(
-            "recording = \"data/eegmmidb/S001/S001R08.edf\"",
-            &format!(
-                "recording = \"{}\"\nsource_stops_after_s = 7.0",
-                replay.display()
-            ),
-        )
-        .replace("replay = \"cued\"", "replay = \"loop\"");
+        .replace("recording = \"data/eegmmidb/S001/S001R08.edf\"", recording)
+}
+
+#[test]
+fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
+    let g = TestGraph::new("eeg");
+    let (model, replay) = trained(&g, (16, 51), (12, 52));
+    let cfg = g.root.join("eeg.toml");
+    let eeg_cfg = eeg_config(
+        &model,
+        &format!(
+            "recording = \"{}\"\nsource_stops_after_s = 7.0",
+            replay.display()
+        ),
+    )
+    .replace("replay = \"cued\"", "replay = \"loop\"");
     std::fs::write(&cfg, eeg_cfg).unwrap();
     let (args, json) = g.launch_args(Some(&cfg), Some("11"));
     let out = run_stack(&args, Duration::from_secs(90));
@@ -64,12 +76,7 @@ fn eeg_pipeline_runs_in_the_graph_and_goes_silent_when_the_stream_stops() {
 #[test]
 fn cued_closed_loop_agrees_between_graph_and_runner() {
     let g = TestGraph::new("eegcl");
-    let (train, replay) = (
-        g.synthetic_edf("train.edf", 16, 71),
-        g.synthetic_edf("replay.edf", 10, 72),
-    );
-    let (out, model) = g.train_model(&train);
-    assert!(out.status.success(), "{}", text(&out));
+    let (model, replay) = trained(&g, (16, 71), (10, 72));
     let args: Vec<String> = [
         "bmi",
         "closed-loop",
@@ -88,20 +95,11 @@ fn cued_closed_loop_agrees_between_graph_and_runner() {
     let out = run_stack(&args, Duration::from_secs(300));
     let runner: serde_json::Value =
         serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
-    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
     for k in 0..2u32 {
         let trial = &runner["report"]["per_trial"][k as usize];
         let side = if k == 0 { "left" } else { "right" };
         let cfg = g.root.join(format!("eeg{k}.toml"));
-        let text_cfg = eeg_cfg
-            .replace(
-                "model = \"target/models/s001r04.json\"",
-                &format!("model = \"{}\"", model.display()),
-            )
-            .replace(
-                "recording = \"data/eegmmidb/S001/S001R08.edf\"",
-                &format!("recording = \"{}\"", replay.display()),
-            )
+        let text_cfg = eeg_config(&model, &format!("recording = \"{}\"", replay.display()))
             .replace("intent = \"left\"", &format!("intent = \"{side}\""))
             .replace("trial = 0", &format!("trial = {k}"));
         std::fs::write(&cfg, text_cfg).unwrap();
@@ -139,28 +137,17 @@ fn cued_closed_loop_agrees_between_graph_and_runner() {
 #[test]
 fn a_silent_eeg_source_stops_the_chair_before_the_obstacle() {
     let g = TestGraph::new("eegsil");
-    let (train, replay) = (
-        g.synthetic_edf("train.edf", 16, 81),
-        g.synthetic_edf("replay.edf", 10, 82),
-    );
-    let (out, model) = g.train_model(&train);
-    assert!(out.status.success(), "{}", text(&out));
-    let eeg_cfg = shipped_config("wheelchair-eeg.toml");
+    let (model, replay) = trained(&g, (16, 81), (10, 82));
     let cfg = g.root.join("silent.toml");
-    let text_cfg = eeg_cfg
-        .replace(
-            "model = \"target/models/s001r04.json\"",
-            &format!("model = \"{}\"", model.display()),
-        )
-        .replace(
-            "recording = \"data/eegmmidb/S001/S001R08.edf\"",
-            &format!(
-                "recording = \"{}\"\nsource_stops_after_s = 3.5",
-                replay.display()
-            ),
-        )
-        // Rest EEG only: the cue comes after the source went silent.
-        .replace("appear_at_s = 2.5", "appear_at_s = 4.0");
+    let text_cfg = eeg_config(
+        &model,
+        &format!(
+            "recording = \"{}\"\nsource_stops_after_s = 3.5",
+            replay.display()
+        ),
+    )
+    // Rest EEG only: the cue comes after the source went silent.
+    .replace("appear_at_s = 2.5", "appear_at_s = 4.0");
     std::fs::write(&cfg, text_cfg).unwrap();
     let (args, json) = g.launch_args(Some(&cfg), Some("9"));
     let out = run_stack(&args, Duration::from_secs(120));
