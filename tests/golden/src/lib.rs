@@ -160,14 +160,16 @@ pub mod minimax {
         /// u(k|k).
         pub u0: Vec<f64>,
     }
-    /// `minimax_rt.json`.
+    /// A minimax golden file: the model its cases share, and the cases.
     #[derive(Deserialize)]
-    pub struct Rt {
+    pub struct Cases<C> {
         /// Model.
         pub model: Model,
         /// Cases.
-        pub cases: Vec<RtCase>,
+        pub cases: Vec<C>,
     }
+    /// `minimax_rt.json`.
+    pub type Rt = Cases<RtCase>;
     /// What every minimax case states: the problem's size, references and disturbance bounds.
     #[derive(Deserialize)]
     pub struct Problem {
@@ -223,13 +225,7 @@ pub mod minimax {
         pub polished: Option<Polished>,
     }
     /// `minimax_rt_xest.json`.
-    #[derive(Deserialize)]
-    pub struct Xest {
-        /// Model.
-        pub model: Model,
-        /// Cases.
-        pub cases: Vec<XestCase>,
-    }
+    pub type Xest = Cases<XestCase>;
     /// One case with the state-estimate ellipsoid.
     #[derive(Deserialize)]
     pub struct XestCase {
@@ -256,13 +252,7 @@ pub mod minimax {
         pub gamma_rt_polished: f64,
     }
     /// `minimax_exact.json`.
-    #[derive(Deserialize)]
-    pub struct Exact {
-        /// Model.
-        pub model: Model,
-        /// Cases.
-        pub cases: Vec<ExactCase>,
-    }
+    pub type Exact = Cases<ExactCase>;
     /// One minimax-exact case.
     #[derive(Deserialize)]
     pub struct ExactCase {
