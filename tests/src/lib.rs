@@ -361,6 +361,43 @@ pub fn run_stack(args: &[String], timeout: Duration) -> Output {
     Running::start(args).wait(timeout)
 }
 
+/// `stack bmi eval --model <model> --edf <edf> --json` (120 s at most): its JSON report.
+pub fn bmi_eval_json(model: &Path, edf: &str) -> serde_json::Value {
+    let args = [
+        "bmi",
+        "eval",
+        "--model",
+        &model.display().to_string(),
+        "--edf",
+        edf,
+        "--json",
+    ];
+    let out = run_stack(&args.map(String::from), Duration::from_secs(120));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)))
+}
+
+/// `stack bmi replay --model <model> --edf <edf> --decisions <decisions>` (120 s at most), which
+/// must succeed: the decisions it wrote, one JSON value a line.
+pub fn bmi_replay_decisions(model: &Path, edf: &str, decisions: &Path) -> Vec<serde_json::Value> {
+    let args = [
+        "bmi",
+        "replay",
+        "--model",
+        &model.display().to_string(),
+        "--edf",
+        edf,
+        "--decisions",
+        &decisions.display().to_string(),
+    ];
+    let out = run_stack(&args.map(String::from), Duration::from_secs(120));
+    assert!(out.status.success(), "{}", text(&out));
+    std::fs::read_to_string(decisions)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
 /// Polls `cond` every 20 ms until it holds or `timeout` passes.
 pub fn wait_for(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     let t0 = Instant::now();

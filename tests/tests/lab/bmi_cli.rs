@@ -29,20 +29,7 @@ fn train_then_eval_as_json() {
         String::from_utf8_lossy(&out.stderr).contains("stack bmi:"),
         "progress on stderr: {t}"
     );
-    let out = run_stack(
-        &[
-            "bmi".into(),
-            "eval".into(),
-            "--model".into(),
-            model.display().to_string(),
-            "--edf".into(),
-            test.display().to_string(),
-            "--json".into(),
-        ],
-        Duration::from_secs(120),
-    );
-    let j: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    let j = bmi_eval_json(&model, &test.display().to_string());
     for key in ["accuracy", "balanced_accuracy", "confusion", "n_windows"] {
         assert!(!j[key].is_null(), "{key}: {j}");
     }
@@ -277,25 +264,7 @@ fn held_out_eval_and_replay_decisions() {
     }
     let (_, model) = g.train_model(&a);
     let decisions = g.root.join("decisions.jsonl");
-    let out = run_stack(
-        &[
-            "bmi".into(),
-            "replay".into(),
-            "--model".into(),
-            model.display().to_string(),
-            "--edf".into(),
-            sb.clone(),
-            "--decisions".into(),
-            decisions.display().to_string(),
-        ],
-        Duration::from_secs(120),
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&decisions)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = bmi_replay_decisions(&model, &sb, &decisions);
     assert!(lines.len() > 100, "{}", lines.len());
     let ends: Vec<u64> = lines
         .iter()

@@ -28,21 +28,14 @@ fn covariance_features_train_eval_and_replay(family: &str) {
         test.display().to_string(),
         model.display().to_string(),
     );
-    let out = run_stack(
-        &s(&[
-            "bmi",
-            "train",
-            "--edf",
-            &train_s,
-            "--out",
-            &model_s,
-            "--step-ms",
-            "400",
-            "--features",
-            family,
-        ]),
-        Duration::from_secs(300),
-    );
+    let train = |extra: &[&str], timeout_s: u64| {
+        let head = ["bmi", "train", "--edf", &train_s, "--out", &model_s];
+        run_stack(
+            &s(&[&head[..], extra].concat()),
+            Duration::from_secs(timeout_s),
+        )
+    };
+    let out = train(&["--step-ms", "400", "--features", family], 300);
     let t = text(&out);
     assert!(out.status.success(), "{t}");
     assert!(t.contains(&format!("all 91 {family} features")), "{t}");
@@ -51,14 +44,7 @@ fn covariance_features_train_eval_and_replay(family: &str) {
     assert_eq!(m["version"], 2, "{}", m["version"]);
     assert_eq!(m["spec"]["family"], family);
     assert_eq!(m["selected"].as_array().unwrap().len(), 91);
-    let out = run_stack(
-        &s(&[
-            "bmi", "eval", "--model", &model_s, "--edf", &test_s, "--json",
-        ]),
-        Duration::from_secs(120),
-    );
-    let j: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)));
+    let j = bmi_eval_json(&model, &test_s);
     // Above chance (the synthetic ERD is a power change the covariance sees; 12 training
     // trials, windows every 400 ms: 0.63 against a chance of 0.51 here).
     assert!(
@@ -66,25 +52,7 @@ fn covariance_features_train_eval_and_replay(family: &str) {
         "{j}"
     );
     let decisions = g.root.join("decisions.jsonl");
-    let out = run_stack(
-        &s(&[
-            "bmi",
-            "replay",
-            "--model",
-            &model_s,
-            "--edf",
-            &test_s,
-            "--decisions",
-            &decisions.display().to_string(),
-        ]),
-        Duration::from_secs(120),
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&decisions)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = bmi_replay_decisions(&model, &test_s, &decisions);
     assert!(lines.len() > 100, "{}", lines.len());
     // Imagery in the synthetic recording is strong: the tangent model's raw votes are not all
     // one class.
@@ -93,19 +61,7 @@ fn covariance_features_train_eval_and_replay(family: &str) {
         .filter_map(|l| l["raw_class"].as_i64())
         .collect();
     assert!(classes.len() >= 2, "{classes:?}");
-    let out = run_stack(
-        &s(&[
-            "bmi",
-            "train",
-            "--edf",
-            &train_s,
-            "--out",
-            &model_s,
-            "--features",
-            "csp",
-        ]),
-        Duration::from_secs(60),
-    );
+    let out = train(&["--features", "csp"], 60);
     let e = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(
