@@ -2,7 +2,8 @@
 //! and the comparison of their reports.
 
 use stack_classifier::cv::Report;
-use stack_classifier::held_out::Split;
+use stack_classifier::features::FeatureSpec;
+use stack_classifier::held_out::{Method, Split, held_out};
 use stack_golden::held_out::Report as Want;
 use std::path::{Path, PathBuf};
 
@@ -10,6 +11,14 @@ use std::path::{Path, PathBuf};
 pub fn eeg_files(runs: &[&str]) -> Vec<PathBuf> {
     let dir = stack_golden::eeg_dir();
     runs.iter().map(|r| dir.join(r)).collect()
+}
+
+/// The held-out splits, with the per-task decisions, of the EEG files `runs` by `methods` on
+/// features `spec`.
+pub fn held_out_splits(runs: &[&str], methods: &[Method], spec: FeatureSpec) -> Vec<Split> {
+    let files = eeg_files(runs);
+    let paths: Vec<&Path> = files.iter().map(|p| p.as_path()).collect();
+    held_out(&paths, methods, spec, true, &mut |_| {}).unwrap()
 }
 
 /// A path's file stem, as the goldens name runs.

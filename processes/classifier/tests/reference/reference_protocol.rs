@@ -164,18 +164,9 @@ fn plain_held_out_runs_match_scikit_learn() {
 }
 
 fn plain_held_out_matches(golden: &str, runs: &[&str]) {
-    use stack_classifier::held_out::{Method, held_out};
+    use stack_classifier::held_out::Method;
     let g: stack_golden::held_out::Golden = stack_golden::load(golden);
-    let files = crate::common::eeg_files(runs);
-    let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
-    let splits = held_out(
-        &paths,
-        &[Method::Plain],
-        FeatureSpec::default(),
-        true,
-        &mut |_| {},
-    )
-    .unwrap();
+    let splits = crate::common::held_out_splits(runs, &[Method::Plain], FeatureSpec::default());
     assert_eq!(splits.len(), g.splits.len());
     for want in &g.splits {
         let got = splits

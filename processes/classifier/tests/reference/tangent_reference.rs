@@ -6,7 +6,7 @@
 
 use stack_classifier::bandpass::{TAPS, firwin_bandpass};
 use stack_classifier::features::{Family, FeatureSpec};
-use stack_classifier::held_out::{Method, held_out};
+use stack_classifier::held_out::Method;
 use stack_classifier::model::load;
 
 fn golden() -> stack_golden::tangent::Golden {
@@ -137,10 +137,8 @@ fn tangent_held_out_runs_match_pyriemann_and_scikit_learn() {
 }
 
 fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
-    let files = crate::common::eeg_files(runs);
-    let paths: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
-    let splits = held_out(
-        &paths,
+    let splits = crate::common::held_out_splits(
+        runs,
         &[
             Method::Tangent,
             Method::TangentAdaptive,
@@ -148,10 +146,7 @@ fn tangent_held_out_matches(g: stack_golden::tangent::Golden, runs: &[&str]) {
             Method::RiemannAdaptive,
         ],
         spec(&g),
-        true,
-        &mut |_| {},
-    )
-    .unwrap();
+    );
     assert_eq!(splits.len(), g.splits.len());
     for want in &g.splits {
         let got = splits
