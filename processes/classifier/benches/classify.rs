@@ -8,7 +8,7 @@
 //! table is built once, not per window.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use stack_classifier::features::{Extractor, FeatureSpec};
+use stack_classifier::features::{Extractor, FeatureSpec, Recording};
 use stack_classifier::kernel_table::KernelTable;
 use stack_classifier::model::train_with;
 use stack_classifier::synthetic::{Settings, generate, write_edf};
@@ -87,6 +87,15 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
     // eigendecomposition of the two), and a per-run model's statistics follow the same clock.
     let span = ch[0].len() - 400;
     let mut sample = 0u64;
+    // The next window, 16 samples on: its features in the stream `rec` and its sample count.
+    let mut next = |rec: &mut Recording| {
+        sample += 16;
+        let start = sample as usize % span;
+        let x = ex
+            .features_in(rec, black_box(&ch), start, sample, &needed)
+            .unwrap();
+        (x, sample)
+    };
     // The online path's standardisation state (updated with every window for a per-run model).
     let mut session = m.session();
     // The stream's feature state (a riemann model's running mean, updated with every window).
@@ -100,11 +109,7 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
         ),
         |b| {
             b.iter(|| {
-                sample += 16;
-                let start = sample as usize % span;
-                let x = ex
-                    .features_in(&mut rec, black_box(&ch), start, sample, &needed)
-                    .unwrap();
+                let (x, sample) = next(&mut rec);
                 m.classify_in(&mut session, &x, sample).unwrap()
             })
         },
@@ -117,11 +122,7 @@ fn real_model(c: &mut Criterion, path: &std::path::Path) {
         "bmi online decision, same model, baseline: each machine's own support vectors",
         |b| {
             b.iter(|| {
-                sample += 16;
-                let start = sample as usize % span;
-                let x = ex
-                    .features_in(&mut rec, black_box(&ch), start, sample, &needed)
-                    .unwrap();
+                let (x, sample) = next(&mut rec);
                 let mut row: Vec<f64> = m.selected.iter().map(|&k| x[k]).collect();
                 session.prepare(&mut row, sample);
                 let d = m.svc.decisions(&m.scaler.apply(&row));
