@@ -77,20 +77,18 @@ mod tests {
                 None => (mat(&c.Ac), mat(&c.Bc)),
             };
             let d = zoh(&ac, &bc, c.dt);
-            assert!(
-                rel_err(&d.a, &mat(&c.Ad)) < 1e-12,
-                "{}: Ad {} vs {:?}",
-                c.label,
-                d.a,
-                c.Ad
-            );
-            assert!(
-                rel_err(&d.b, &mat(&c.Bd)) < 1e-12,
-                "{}: Bd {} vs {:?}",
-                c.label,
-                d.b,
-                c.Bd
-            );
+            // `got` against the golden `want`, named `what` in the failure.
+            let close = |got: &DMatrix<f64>, want: &[Vec<f64>], what: &str| {
+                assert!(
+                    rel_err(got, &mat(want)) < 1e-12,
+                    "{}: {what} {} vs {:?}",
+                    c.label,
+                    got,
+                    want
+                );
+            };
+            close(&d.a, &c.Ad, "Ad");
+            close(&d.b, &c.Bd, "Bd");
         }
     }
 }
