@@ -162,6 +162,26 @@ fn lsl_graph(tag: &str) -> Option<(PathBuf, TestGraph, PathBuf, String, String, 
     Some((py, g, model, stream, outlet, cfg))
 }
 
+/// A pylsl inlet on the decision outlet `outlet` for at most `seconds` (ending after 2 s without
+/// a marker), writing the markers it reads to `<root>/markers.jsonl`: that path and the reader.
+fn marker_reader(py: &Path, g: &TestGraph, outlet: &str, seconds: &str) -> (PathBuf, Py) {
+    let marks = g.root.join("markers.jsonl");
+    let reader = Py::start(
+        py,
+        "read_markers.py",
+        &[
+            outlet.to_string(),
+            marks.display().to_string(),
+            "--seconds".into(),
+            seconds.into(),
+            "--idle".into(),
+            "2".into(),
+        ],
+        &g.root.join("reader.log"),
+    );
+    (marks, reader)
+}
+
 /// The graph's decisions over LSL equal `stack bmi replay --decisions`'s on the same file, window
 /// by window (compared on the window's end sample index, not on wall time), and the pylsl inlet
 /// reads the decision outlet as a string marker stream.
@@ -170,20 +190,7 @@ fn lsl_decisions_equal_the_offline_replay_and_reach_a_pylsl_inlet() {
     let Some((py, g, model, stream, outlet, cfg)) = lsl_graph("lsl") else {
         return;
     };
-    let marks = g.root.join("markers.jsonl");
-    let mut reader = Py::start(
-        &py,
-        "read_markers.py",
-        &[
-            outlet.clone(),
-            marks.display().to_string(),
-            "--seconds".into(),
-            "60".into(),
-            "--idle".into(),
-            "2".into(),
-        ],
-        &g.root.join("reader.log"),
-    );
+    let (marks, mut reader) = marker_reader(&py, &g, &outlet, "60");
     // 8 s of R04 from its first sample; the outlet waits for the source's inlet, so the source's
     // sample 0 is the file's sample 0.
     let mut streamer = Py::start(
@@ -300,20 +307,7 @@ fn a_dropout_says_no_signal_in_time_and_the_source_recovers() {
         return;
     };
     let stale_ms = 300.0;
-    let marks = g.root.join("markers.jsonl");
-    let mut reader = Py::start(
-        &py,
-        "read_markers.py",
-        &[
-            outlet.clone(),
-            marks.display().to_string(),
-            "--seconds".into(),
-            "90".into(),
-            "--idle".into(),
-            "2".into(),
-        ],
-        &g.root.join("reader.log"),
-    );
+    let (marks, mut reader) = marker_reader(&py, &g, &outlet, "90");
     let streamer = |log: &str, start: &str| {
         Py::start(
             &py,
