@@ -13,11 +13,11 @@ fn sqrt_factor(x: &DMatrix<f64>) -> DMatrix<f64> {
     &e.eigenvectors * DMatrix::from_diagonal(&d)
 }
 
-/// The SVD of L_Q' L_P: singular values, U and V'.
-fn balancing_svd(
-    lp: &DMatrix<f64>,
-    lq: &DMatrix<f64>,
-) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>), SynthError> {
+/// An SVD's singular values, U and V'.
+type Svd = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// The SVD of L_Q' L_P.
+fn balancing_svd(lp: &DMatrix<f64>, lq: &DMatrix<f64>) -> Result<Svd, SynthError> {
     let svd = (lq.transpose() * lp).svd(true, true);
     let (u, vt) = (
         svd.u
