@@ -217,10 +217,21 @@ impl TestGraph {
     /// Starts `stack` with `args` (a launch of this graph), waits up to 30 s for its DAC to be
     /// up, then lets the graph settle for `settle`; panics with "graph did not start" otherwise.
     pub fn start_running(&self, args: &[String], settle: Duration) -> Running {
+        self.start_running_all(args, &["stack-dac"], settle)
+    }
+
+    /// As [`Self::start_running`], waiting for one process of each of `binaries`.
+    pub fn start_running_all(
+        &self,
+        args: &[String],
+        binaries: &[&str],
+        settle: Duration,
+    ) -> Running {
         let run = Running::start(args);
         assert!(
-            wait_for(Duration::from_secs(30), || self.pids_of("stack-dac").len()
-                == 1),
+            wait_for(Duration::from_secs(30), || binaries
+                .iter()
+                .all(|b| self.pids_of(b).len() == 1)),
             "graph did not start"
         );
         std::thread::sleep(settle);
@@ -348,6 +359,43 @@ impl Drop for Running {
 /// Runs `stack args...` to completion with a watchdog.
 pub fn run_stack(args: &[String], timeout: Duration) -> Output {
     Running::start(args).wait(timeout)
+}
+
+/// `stack bmi eval --model <model> --edf <edf> --json` (120 s at most): its JSON report.
+pub fn bmi_eval_json(model: &Path, edf: &str) -> serde_json::Value {
+    let args = [
+        "bmi",
+        "eval",
+        "--model",
+        &model.display().to_string(),
+        "--edf",
+        edf,
+        "--json",
+    ];
+    let out = run_stack(&args.map(String::from), Duration::from_secs(120));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", text(&out)))
+}
+
+/// `stack bmi replay --model <model> --edf <edf> --decisions <decisions>` (120 s at most), which
+/// must succeed: the decisions it wrote, one JSON value a line.
+pub fn bmi_replay_decisions(model: &Path, edf: &str, decisions: &Path) -> Vec<serde_json::Value> {
+    let args = [
+        "bmi",
+        "replay",
+        "--model",
+        &model.display().to_string(),
+        "--edf",
+        edf,
+        "--decisions",
+        &decisions.display().to_string(),
+    ];
+    let out = run_stack(&args.map(String::from), Duration::from_secs(120));
+    assert!(out.status.success(), "{}", text(&out));
+    std::fs::read_to_string(decisions)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 /// Polls `cond` every 20 ms until it holds or `timeout` passes.
