@@ -4,6 +4,18 @@ use crate::parse::{DEFAULT_TIMEOUT, examples, fences};
 use crate::run::{Outcome, first_missing, judge, line_matches};
 use std::time::Duration;
 
+/// The examples of a page of `lines`, which must have no problems.
+fn parsed(lines: &[&str]) -> crate::parse::Examples {
+    let ex = examples("f.md", &md(lines));
+    assert!(ex.problems.is_empty(), "{:?}", ex.problems);
+    ex
+}
+
+/// The problems of a page `file` of `lines`.
+fn problems(file: &str, lines: &[&str]) -> Vec<String> {
+    examples(file, &md(lines)).problems
+}
+
 fn md(blocks: &[&str]) -> String {
     blocks.join("\n")
 }
@@ -22,7 +34,7 @@ fn fences_keep_line_numbers_and_strip_the_list_indentation() {
 
 #[test]
 fn a_command_with_continuation_and_its_expected_lines() {
-    let text = md(&[
+    let ex = parsed(&[
         "```console",
         "$ stack bmi eval --edf a.edf \\",
         "  --json",
@@ -32,8 +44,6 @@ fn a_command_with_continuation_and_its_expected_lines() {
         "$ echo next",
         "```",
     ]);
-    let ex = examples("f.md", &text);
-    assert!(ex.problems.is_empty(), "{:?}", ex.problems);
     assert_eq!(ex.commands.len(), 2);
     let c = &ex.commands[0];
     assert_eq!((c.line, c.exit, c.timeout), (2, 0, DEFAULT_TIMEOUT));
@@ -46,7 +56,7 @@ fn a_command_with_continuation_and_its_expected_lines() {
 
 #[test]
 fn exit_and_timeout_apply_to_their_command_or_above_the_first_to_all() {
-    let text = md(&[
+    let ex = parsed(&[
         "```console",
         "# timeout: 600",
         "$ a",
@@ -55,8 +65,6 @@ fn exit_and_timeout_apply_to_their_command_or_above_the_first_to_all() {
         "# timeout: 5",
         "```",
     ]);
-    let ex = examples("f.md", &text);
-    assert!(ex.problems.is_empty(), "{:?}", ex.problems);
     let c = &ex.commands;
     assert_eq!((c[0].exit, c[0].timeout), (2, Duration::from_secs(600)));
     assert_eq!((c[1].exit, c[1].timeout), (0, Duration::from_secs(5)));
@@ -64,22 +72,24 @@ fn exit_and_timeout_apply_to_their_command_or_above_the_first_to_all() {
 
 #[test]
 fn bad_directives_and_blocks_are_problems() {
-    let text = md(&[
-        "```console",
-        "stray output",
-        "$ a",
-        "# exit: many",
-        "# timeout: 0",
-        "# no-run: but it runs",
-        "```",
-        "```console",
-        "just output",
-        "```",
-        "```console,no-run",
-        "# no-run:",
-        "```",
-    ]);
-    let p = examples("f.md", &text).problems;
+    let p = problems(
+        "f.md",
+        &[
+            "```console",
+            "stray output",
+            "$ a",
+            "# exit: many",
+            "# timeout: 0",
+            "# no-run: but it runs",
+            "```",
+            "```console",
+            "just output",
+            "```",
+            "```console,no-run",
+            "# no-run:",
+            "```",
+        ],
+    );
     assert_eq!(p.len(), 7, "{p:#?}");
     for (i, want) in [
         "f.md:2: output before",
@@ -99,22 +109,24 @@ fn bad_directives_and_blocks_are_problems() {
 
 #[test]
 fn a_stack_command_in_a_sh_block_is_an_error_and_other_sh_is_not() {
-    let text = md(&[
-        "```sh",
-        "D=data",
-        "stack launch --duration 10",
-        "  ./dev.sh arm",
-        "$ stack top",
-        "cargo test  # stack is fine mid-line",
-        "```",
-        "```bash",
-        "stackless",
-        "```",
-        "```",
-        "stack launch",
-        "```",
-    ]);
-    let p = examples("R.md", &text).problems;
+    let p = problems(
+        "R.md",
+        &[
+            "```sh",
+            "D=data",
+            "stack launch --duration 10",
+            "  ./dev.sh arm",
+            "$ stack top",
+            "cargo test  # stack is fine mid-line",
+            "```",
+            "```bash",
+            "stackless",
+            "```",
+            "```",
+            "stack launch",
+            "```",
+        ],
+    );
     assert_eq!(p.len(), 3, "{p:#?}");
     assert!(p[0].starts_with("R.md:3: `stack launch --duration 10` in the ```sh block of line 1"));
     assert!(p[1].starts_with("R.md:4: `./dev.sh arm`"), "{}", p[1]);
