@@ -4,6 +4,7 @@
 //! loop thread, the solve on the worker); [`Planner`] ties both for one-shot use (`stack
 //! mpc-step`, benchmarks).
 
+use crate::minimax::Problem;
 use crate::minimax::exact::{ExactPath, MinimaxExact};
 use crate::minimax::rt::{MinimaxRt, Settings};
 use crate::minimax::uncertainty::derive;
@@ -12,7 +13,7 @@ use crate::reference::{Pose, ReferenceGenerator};
 use crate::{MpcError, Solution};
 use nalgebra::DMatrix;
 use stack_config::{Controller, MpcSection, ReferenceSection, WheelchairConfig};
-use stack_model::linear::wheelchair_zoh;
+use stack_model::linear::{DiscreteModel, wheelchair_zoh};
 use stack_model::wheelchair;
 use stack_model::wheelchair::WheelchairParams;
 
@@ -198,25 +199,17 @@ impl ControllerImpl {
             )?)),
             Controller::MinimaxRt => {
                 let (p_w, p_eta) = uncertainty(mpc, nominal)?;
-                let c = minimax_rt(mpc, &model.a, &model.b, &q, &r, &p_w, &p_eta)?;
+                let problem = minimax_problem(mpc, &model, &q, &r, &p_w, &p_eta);
+                let c = minimax_rt(mpc, &problem)?;
                 Ok(Self::MinimaxRt(Box::new(c)))
             }
             Controller::MinimaxExact => {
                 let (p_w, p_eta) = uncertainty(mpc, nominal)?;
-                let c = MinimaxExact::new(
-                    &model.a,
-                    &model.b,
-                    &q,
-                    &r,
-                    mpc.horizon,
-                    &p_w,
-                    &p_eta,
-                    mpc.u_max_nm,
-                    60.0,
-                )?
-                // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
-                // interpolates (docs/studies/minimax.md).
-                .with_guide(minimax_rt(mpc, &model.a, &model.b, &q, &r, &p_w, &p_eta)?);
+                let problem = minimax_problem(mpc, &model, &q, &r, &p_w, &p_eta);
+                let c = MinimaxExact::new(&problem, mpc.u_max_nm, 60.0)?
+                    // The tie-break toward the fixed-gain plan: the predicted inputs the DAC
+                    // interpolates (docs/studies/minimax.md).
+                    .with_guide(minimax_rt(mpc, &problem)?);
                 // The guide's weight: a tie-break by default, a trade-off when configured.
                 let c = match mpc.minimax.and_then(|m| m.exact_guide_weight) {
                     Some(eps) => c.with_path(ExactPath::Barrier, eps),
@@ -237,24 +230,30 @@ impl ControllerImpl {
     }
 }
 
-/// The fixed-gain minimax controller of `[mpc]` (also `minimax-exact`'s tie-break guide).
-fn minimax_rt(
+/// The minimax problem of `[mpc]` over the discretised nominal model.
+fn minimax_problem<'a>(
     mpc: &MpcSection,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    p_w: &DMatrix<f64>,
-    p_eta: &DMatrix<f64>,
-) -> Result<MinimaxRt, MpcError> {
-    MinimaxRt::new(
-        a,
-        b,
+    model: &'a DiscreteModel,
+    q: &'a DMatrix<f64>,
+    r: &'a DMatrix<f64>,
+    p_w: &'a DMatrix<f64>,
+    p_eta: &'a DMatrix<f64>,
+) -> Problem<'a> {
+    Problem {
+        a: &model.a,
+        b: &model.b,
         q,
         r,
-        mpc.horizon,
+        n: mpc.horizon,
         p_w,
         p_eta,
+    }
+}
+
+/// The fixed-gain minimax controller of `[mpc]` (also `minimax-exact`'s tie-break guide).
+fn minimax_rt(mpc: &MpcSection, problem: &Problem<'_>) -> Result<MinimaxRt, MpcError> {
+    MinimaxRt::new(
+        problem,
         state_estimate_bound(mpc).as_ref(),
         mpc.u_max_nm,
         Settings::default(),

@@ -18,6 +18,7 @@
 //! admissible d exactly: |v_a| + sum_b |P_b^{-1/2} h_ab| <= u_max with h_a the row of Mbar Gz, as
 //! second-order cones. The problem data are built directly in Clarabel's sparse form.
 
+use super::Problem as MinimaxProblem;
 use super::exact_ipm::{self, ExactIpm, Settings as IpmSettings};
 use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks};
 use super::rt::MinimaxRt;
@@ -317,19 +318,21 @@ impl Layout {
 }
 
 impl MinimaxExact {
-    /// Builds the controller for model (A, B), weights, horizon, bounds P_w, P_eta, input bound.
-    #[allow(clippy::too_many_arguments)]
+    /// Builds the controller of `problem` with the input bound and Clarabel's time limit.
     pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        n: usize,
-        p_w: &DMatrix<f64>,
-        p_eta: &DMatrix<f64>,
+        problem: &MinimaxProblem<'_>,
         u_max: f64,
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
+        let MinimaxProblem {
+            a,
+            b,
+            q,
+            r,
+            n,
+            p_w,
+            p_eta,
+        } = *problem;
         // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
         let pred = FeedbackPrediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n, false);
         let mut gz = pred.xd.clone();
@@ -667,18 +670,23 @@ mod tests {
         let g: Golden = stack_golden::load("minimax_exact.json");
         let (mut small, mut active, mut ipm_converged) = (0, 0, 0);
         for c in &g.cases {
-            let mut ctl = MinimaxExact::new(
-                &mat(&g.model.A),
-                &mat(&g.model.B),
-                &mat(&g.model.Q),
-                &mat(&g.model.R),
-                c.N,
-                &mat(&c.Pw),
-                &mat(&c.Peta),
-                c.umax,
-                120.0,
-            )
-            .unwrap();
+            let (a, b, q, r) = (
+                mat(&g.model.A),
+                mat(&g.model.B),
+                mat(&g.model.Q),
+                mat(&g.model.R),
+            );
+            let (p_w, p_eta) = (mat(&c.Pw), mat(&c.Peta));
+            let problem = MinimaxProblem {
+                a: &a,
+                b: &b,
+                q: &q,
+                r: &r,
+                n: c.N,
+                p_w: &p_w,
+                p_eta: &p_eta,
+            };
+            let mut ctl = MinimaxExact::new(&problem, c.umax, 120.0).unwrap();
             let (g0, h, gz) = ctl.maps();
             assert!(
                 (g0 - mat(&c.G0)).amax() < 1e-9 * mat(&c.G0).amax(),
@@ -733,7 +741,16 @@ mod tests {
     #[test]
     fn reused_solver_equals_fresh_solves() {
         let [a, b, q, r, p_w, p_eta] = default_problem();
-        let make = || MinimaxExact::new(&a, &b, &q, &r, 4, &p_w, &p_eta, 30.0, 60.0).unwrap();
+        let problem = MinimaxProblem {
+            a: &a,
+            b: &b,
+            q: &q,
+            r: &r,
+            n: 4,
+            p_w: &p_w,
+            p_eta: &p_eta,
+        };
+        let make = || MinimaxExact::new(&problem, 30.0, 60.0).unwrap();
         let mut reused = make();
         for (x0, rf) in [
             ([0.0, 0.0], [1.0, 0.0]),

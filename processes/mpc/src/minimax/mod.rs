@@ -19,6 +19,27 @@ pub mod prediction;
 pub mod rt;
 pub mod uncertainty;
 
+/// What both minimax controllers are built from: the discrete model (A, B) (eq. 5), the weights
+/// Q, R of the cost (8), the horizon N, and the ellipsoids P_w, P_eta bounding the model error
+/// and the measurement noise.
+#[derive(Debug, Clone, Copy)]
+pub struct Problem<'a> {
+    /// A.
+    pub a: &'a nalgebra::DMatrix<f64>,
+    /// B.
+    pub b: &'a nalgebra::DMatrix<f64>,
+    /// Q.
+    pub q: &'a nalgebra::DMatrix<f64>,
+    /// R.
+    pub r: &'a nalgebra::DMatrix<f64>,
+    /// Horizon N.
+    pub n: usize,
+    /// P_w.
+    pub p_w: &'a nalgebra::DMatrix<f64>,
+    /// P_eta.
+    pub p_eta: &'a nalgebra::DMatrix<f64>,
+}
+
 /// Checks one step's inputs: x0 = (v, omega) and N references of two, all finite.
 pub(crate) fn check_step_inputs(
     x0: &[f64],

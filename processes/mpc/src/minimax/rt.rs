@@ -42,6 +42,7 @@
 //! scenario's closed loop they need as many Newton steps as a cold start (the shifted
 //! point is far from the new problem's central path in the barrier's metric).
 
+use super::Problem;
 use super::dare::lqr;
 use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
 use crate::dense;
@@ -233,19 +234,21 @@ impl MinimaxRt {
     /// with the state-estimate ellipsoid `p_e` of seed 000 §7: the measured x(k) is an estimate
     /// and the true state lies in x(k) + {e : e' P_e e <= 1}; e becomes one more disturbance
     /// block with its own multiplier.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        n: usize,
-        p_w: &DMatrix<f64>,
-        p_eta: &DMatrix<f64>,
+        problem: &Problem<'_>,
         p_e: Option<&DMatrix<f64>>,
         u_max: f64,
         settings: Settings,
     ) -> Result<Self, MpcError> {
+        let Problem {
+            a,
+            b,
+            q,
+            r,
+            n,
+            p_w,
+            p_eta,
+        } = *problem;
         let (_, k) = lqr(a, b, q, r).ok_or_else(|| {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;

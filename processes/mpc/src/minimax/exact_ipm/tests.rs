@@ -2,30 +2,37 @@
 //! checked by sampling the disturbance set.
 
 use super::*;
+use crate::minimax::Problem;
 use crate::minimax::exact::{ExactPath, MinimaxExact, default_problem as problem};
 use crate::minimax::rt::{self, MinimaxRt};
 
 fn controller(n: usize, u_max: f64) -> MinimaxExact {
     let [a, b, q, r, p_w, p_eta] = problem();
-    MinimaxExact::new(&a, &b, &q, &r, n, &p_w, &p_eta, u_max, 60.0).unwrap()
+    let p = Problem {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
+        n,
+        p_w: &p_w,
+        p_eta: &p_eta,
+    };
+    MinimaxExact::new(&p, u_max, 60.0).unwrap()
 }
 
 /// The fixed-gain controller of the same problem (the guide of `MinimaxExact::with_guide`).
 fn fixed_gain(n: usize, u_max: f64) -> MinimaxRt {
     let [a, b, q, r, p_w, p_eta] = problem();
-    MinimaxRt::new(
-        &a,
-        &b,
-        &q,
-        &r,
+    let p = Problem {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
         n,
-        &p_w,
-        &p_eta,
-        None,
-        u_max,
-        rt::Settings::default(),
-    )
-    .unwrap()
+        p_w: &p_w,
+        p_eta: &p_eta,
+    };
+    MinimaxRt::new(&p, None, u_max, rt::Settings::default()).unwrap()
 }
 
 fn flat(u: &[Vec<f64>]) -> DVector<f64> {

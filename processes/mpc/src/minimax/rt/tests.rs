@@ -22,19 +22,18 @@ fn built(
     p_e: Option<&DMatrix<f64>>,
     u_max: f64,
 ) -> MinimaxRt {
-    MinimaxRt::new(
-        &mat(&g.A),
-        &mat(&g.B),
-        &mat(&g.Q),
-        &mat(&g.R),
+    let (a, b, q, r) = (mat(&g.A), mat(&g.B), mat(&g.Q), mat(&g.R));
+    let (p_w, p_eta) = (mat(p_w), mat(p_eta));
+    let problem = Problem {
+        a: &a,
+        b: &b,
+        q: &q,
+        r: &r,
         n,
-        &mat(p_w),
-        &mat(p_eta),
-        p_e,
-        u_max,
-        Settings::default(),
-    )
-    .unwrap()
+        p_w: &p_w,
+        p_eta: &p_eta,
+    };
+    MinimaxRt::new(&problem, p_e, u_max, Settings::default()).unwrap()
 }
 
 /// The prediction maps equal the reference script's (built independently in numpy).
