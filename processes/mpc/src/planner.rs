@@ -239,15 +239,7 @@ fn minimax_problem<'a>(
     p_w: &'a DMatrix<f64>,
     p_eta: &'a DMatrix<f64>,
 ) -> Problem<'a> {
-    Problem {
-        a: &model.a,
-        b: &model.b,
-        q,
-        r,
-        n: mpc.horizon,
-        p_w,
-        p_eta,
-    }
+    Problem::new(&model.a, &model.b, q, r, mpc.horizon, p_w, p_eta)
 }
 
 /// The fixed-gain minimax controller of `[mpc]` (also `minimax-exact`'s tie-break guide).

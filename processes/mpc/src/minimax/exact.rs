@@ -20,7 +20,7 @@
 
 use super::Problem as MinimaxProblem;
 use super::exact_ipm::{self, ExactIpm, Settings as IpmSettings};
-use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks};
+use super::prediction::{FeedbackPrediction, inverse_sqrt_blocks};
 use super::rt::MinimaxRt;
 use crate::{MpcError, Solution};
 use clarabel::algebra::CscMatrix;
@@ -324,24 +324,16 @@ impl MinimaxExact {
         u_max: f64,
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
-        let MinimaxProblem {
-            a,
-            b,
-            q,
-            r,
-            n,
-            p_w,
-            p_eta,
-        } = *problem;
+        let n = problem.n;
         // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
-        let pred = FeedbackPrediction::new(a, b, &DMatrix::zeros(2, 2), q, r, n, false);
+        let pred = problem.prediction(&DMatrix::zeros(2, 2), false);
         let mut gz = pred.xd.clone();
         for k in 0..n {
             for l in 0..2 {
                 gz[(2 * k + l, 2 * n + 2 * k + l)] += 1.0;
             }
         }
-        let s_blocks = inverse_sqrt_blocks(&disturbance_blocks(n, p_w, p_eta))?;
+        let s_blocks = inverse_sqrt_blocks(&problem.disturbance_blocks())?;
         let ipm = ExactIpm::new(
             &pred,
             &block_diagonal(&s_blocks),
@@ -677,15 +669,7 @@ mod tests {
                 mat(&g.model.R),
             );
             let (p_w, p_eta) = (mat(&c.Pw), mat(&c.Peta));
-            let problem = MinimaxProblem {
-                a: &a,
-                b: &b,
-                q: &q,
-                r: &r,
-                n: c.N,
-                p_w: &p_w,
-                p_eta: &p_eta,
-            };
+            let problem = MinimaxProblem::new(&a, &b, &q, &r, c.N, &p_w, &p_eta);
             let mut ctl = MinimaxExact::new(&problem, c.umax, 120.0).unwrap();
             let (g0, h, gz) = ctl.maps();
             assert!(
@@ -741,15 +725,7 @@ mod tests {
     #[test]
     fn reused_solver_equals_fresh_solves() {
         let [a, b, q, r, p_w, p_eta] = default_problem();
-        let problem = MinimaxProblem {
-            a: &a,
-            b: &b,
-            q: &q,
-            r: &r,
-            n: 4,
-            p_w: &p_w,
-            p_eta: &p_eta,
-        };
+        let problem = MinimaxProblem::new(&a, &b, &q, &r, 4, &p_w, &p_eta);
         let make = || MinimaxExact::new(&problem, 30.0, 60.0).unwrap();
         let mut reused = make();
         for (x0, rf) in [

@@ -40,6 +40,44 @@ pub struct Problem<'a> {
     pub p_eta: &'a nalgebra::DMatrix<f64>,
 }
 
+impl<'a> Problem<'a> {
+    /// The problem of model (A, B), weights Q, R, horizon N and bounds P_w, P_eta.
+    pub fn new(
+        a: &'a nalgebra::DMatrix<f64>,
+        b: &'a nalgebra::DMatrix<f64>,
+        q: &'a nalgebra::DMatrix<f64>,
+        r: &'a nalgebra::DMatrix<f64>,
+        n: usize,
+        p_w: &'a nalgebra::DMatrix<f64>,
+        p_eta: &'a nalgebra::DMatrix<f64>,
+    ) -> Self {
+        Self {
+            a,
+            b,
+            q,
+            r,
+            n,
+            p_w,
+            p_eta,
+        }
+    }
+
+    /// The prediction maps under the pre-stabilising feedback `k` ([`prediction`]), with the
+    /// state-estimate error as one more disturbance block when `uncertain_x0`.
+    pub fn prediction(
+        &self,
+        k: &nalgebra::DMatrix<f64>,
+        uncertain_x0: bool,
+    ) -> prediction::FeedbackPrediction {
+        prediction::FeedbackPrediction::new(self.a, self.b, k, self.q, self.r, self.n, uncertain_x0)
+    }
+
+    /// The disturbance ellipsoids of the horizon, block by block ([`prediction::disturbance_blocks`]).
+    pub fn disturbance_blocks(&self) -> Vec<nalgebra::DMatrix<f64>> {
+        prediction::disturbance_blocks(self.n, self.p_w, self.p_eta)
+    }
+}
+
 /// Checks one step's inputs: x0 = (v, omega) and N references of two, all finite.
 pub(crate) fn check_step_inputs(
     x0: &[f64],

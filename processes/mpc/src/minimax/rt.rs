@@ -44,7 +44,7 @@
 
 use super::Problem;
 use super::dare::lqr;
-use super::prediction::{FeedbackPrediction, disturbance_blocks, inverse_sqrt_blocks, worst_case};
+use super::prediction::{FeedbackPrediction, inverse_sqrt_blocks, worst_case};
 use crate::dense;
 use crate::{MpcError, Solution};
 use nalgebra::{DMatrix, DVector};
@@ -240,20 +240,12 @@ impl MinimaxRt {
         u_max: f64,
         settings: Settings,
     ) -> Result<Self, MpcError> {
-        let Problem {
-            a,
-            b,
-            q,
-            r,
-            n,
-            p_w,
-            p_eta,
-        } = *problem;
-        let (_, k) = lqr(a, b, q, r).ok_or_else(|| {
+        let n = problem.n;
+        let (_, k) = lqr(problem.a, problem.b, problem.q, problem.r).ok_or_else(|| {
             MpcError::Setup("LQR gain: Riccati iteration did not converge".into())
         })?;
-        let pred = FeedbackPrediction::new(a, b, &k, q, r, n, p_e.is_some());
-        let mut blocks = disturbance_blocks(n, p_w, p_eta);
+        let pred = problem.prediction(&k, p_e.is_some());
+        let mut blocks = problem.disturbance_blocks();
         if let Some(pe) = p_e {
             blocks.push(pe.clone());
         }

@@ -8,30 +8,14 @@ use crate::minimax::rt::{self, MinimaxRt};
 
 fn controller(n: usize, u_max: f64) -> MinimaxExact {
     let [a, b, q, r, p_w, p_eta] = problem();
-    let p = Problem {
-        a: &a,
-        b: &b,
-        q: &q,
-        r: &r,
-        n,
-        p_w: &p_w,
-        p_eta: &p_eta,
-    };
+    let p = Problem::new(&a, &b, &q, &r, n, &p_w, &p_eta);
     MinimaxExact::new(&p, u_max, 60.0).unwrap()
 }
 
 /// The fixed-gain controller of the same problem (the guide of `MinimaxExact::with_guide`).
 fn fixed_gain(n: usize, u_max: f64) -> MinimaxRt {
     let [a, b, q, r, p_w, p_eta] = problem();
-    let p = Problem {
-        a: &a,
-        b: &b,
-        q: &q,
-        r: &r,
-        n,
-        p_w: &p_w,
-        p_eta: &p_eta,
-    };
+    let p = Problem::new(&a, &b, &q, &r, n, &p_w, &p_eta);
     MinimaxRt::new(&p, None, u_max, rt::Settings::default()).unwrap()
 }
 

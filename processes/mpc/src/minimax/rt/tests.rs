@@ -24,15 +24,7 @@ fn built(
 ) -> MinimaxRt {
     let (a, b, q, r) = (mat(&g.A), mat(&g.B), mat(&g.Q), mat(&g.R));
     let (p_w, p_eta) = (mat(p_w), mat(p_eta));
-    let problem = Problem {
-        a: &a,
-        b: &b,
-        q: &q,
-        r: &r,
-        n,
-        p_w: &p_w,
-        p_eta: &p_eta,
-    };
+    let problem = Problem::new(&a, &b, &q, &r, n, &p_w, &p_eta);
     MinimaxRt::new(&problem, p_e, u_max, Settings::default()).unwrap()
 }
 
