@@ -30,6 +30,11 @@ impl Tick {
             period_s,
         }
     }
+
+    /// [`Tick::at`] `ms` milliseconds after the clock's zero (the scale tests and examples use).
+    pub fn at_ms(ms: u64, period_s: f64) -> Self {
+        Self::at(ms * 1_000_000, period_s)
+    }
 }
 
 /// A process core: its ports and its step.

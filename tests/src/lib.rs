@@ -240,32 +240,11 @@ impl TestGraph {
 
     /// PIDs of processes whose command line has `--instance <this>` (children of the graph).
     pub fn pids_of(&self, binary: &str) -> Vec<i32> {
-        let mut out = Vec::new();
-        let Ok(entries) = std::fs::read_dir("/proc") else {
-            return out;
-        };
-        for e in entries.flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-                continue;
-            };
-            let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
-                continue;
-            };
-            let args: Vec<String> = cmd
-                .split(|&b| b == 0)
-                .map(|a| String::from_utf8_lossy(a).into_owned())
-                .collect();
-            let is_bin = args
-                .first()
-                .is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
-            let mine = args
-                .windows(2)
-                .any(|w| w[0] == "--instance" && w[1] == self.instance);
-            if is_bin && mine {
-                out.push(pid);
-            }
-        }
-        out
+        stack_shell::procs::list()
+            .into_iter()
+            .filter(|p| p.is(binary) && p.value("--instance") == Some(self.instance.as_str()))
+            .map(|p| p.pid)
+            .collect()
     }
 }
 

@@ -91,17 +91,13 @@ mod tests {
 
     const MS: u64 = 1_000_000;
 
-    fn tick(ms: u64) -> Tick {
-        Tick::at(ms * MS, 1e-3)
-    }
-
     /// A plan offered in a step is what that same step's command follows (offer before output),
     /// a refused plan is reported and the previous one kept, and a step without inputs keeps
     /// the converter's own course.
     #[test]
     fn one_step_offers_then_outputs() {
         let mut node = DacNode::new(Hold::new(&crate::hold::shipped_arm().dac));
-        let none = node.step(DacInputs::default(), tick(0));
+        let none = node.step(DacInputs::default(), Tick::at_ms(0, 1e-3));
         assert!(none.command.is_none() && none.refused.is_none());
         let mut p = MpcPlan {
             horizon: 1,
@@ -116,7 +112,7 @@ mod tests {
                 plan: Some(p),
                 ..DacInputs::default()
             },
-            tick(10),
+            Tick::at_ms(10, 1e-3),
         );
         assert_eq!(out.command.unwrap().inputs(), &[100.0, -50.0][..]);
         let mut bad = p;
@@ -126,7 +122,7 @@ mod tests {
                 plan: Some(bad),
                 ..DacInputs::default()
             },
-            tick(11),
+            Tick::at_ms(11, 1e-3),
         );
         assert!(out.refused.is_some(), "a NaN plan is refused");
         assert_eq!(out.command.unwrap().inputs(), &[100.0, -50.0][..]);

@@ -18,24 +18,18 @@ const BIN: &str = "stack-plant";
 fn main() {
     let j = join(BIN);
     match &j.scenario {
-        AnyConfig::Wheelchair(c) => {
-            let max_age = ms(c.plant.watchdog_ms);
-            run(
-                &j,
-                PlantSim::from_sections(&c.model, &c.plant, &c.world),
-                c.plant.rate_hz,
-                max_age,
-            )
-        }
-        AnyConfig::FlexibleArm(c) => {
-            let max_age = ms(c.plant.watchdog_ms);
-            run(
-                &j,
-                ArmSim::new(&c.arm, &c.plant, &c.scenario),
-                c.plant.rate_hz,
-                max_age,
-            )
-        }
+        AnyConfig::Wheelchair(c) => run(
+            &j,
+            PlantSim::from_sections(&c.model, &c.plant, &c.world),
+            c.plant.rate_hz,
+            c.plant.watchdog_ms,
+        ),
+        AnyConfig::FlexibleArm(c) => run(
+            &j,
+            ArmSim::new(&c.arm, &c.plant, &c.scenario),
+            c.plant.rate_hz,
+            c.plant.watchdog_ms,
+        ),
     }
 }
 
@@ -46,13 +40,10 @@ fn lp_period_s(rate_hz: f64) -> f64 {
     clock::period_ns(rate_hz) as f64 * 1e-9
 }
 
-fn ms(v: f64) -> u64 {
-    (v * 1e6) as u64
-}
-
-/// Runs the plant; an actuator command older than `command_max_age_ns` (the watchdog) or from
-/// the future is refused and counted.
-fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, command_max_age_ns: u64) {
+/// Runs the plant; an actuator command older than `watchdog_ms` or from the future is refused
+/// and counted.
+fn run<P: SimulatedPlant>(j: &Joined, mut plant: P, rate_hz: f64, watchdog_ms: f64) {
+    let command_max_age_ns = (watchdog_ms * 1e6) as u64;
     if let Some(r) = j.retained(200).filter(|r| r.has_state == 1)
         && plant.resume(&r.state)
     {

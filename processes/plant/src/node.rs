@@ -111,10 +111,6 @@ mod tests {
 
     const MS: u64 = 1_000_000;
 
-    fn tick(ms: u64) -> Tick {
-        Tick::at(ms * MS, 1e-3)
-    }
-
     fn node() -> PlantNode<PlantSim> {
         let cfg = stack_config::default_wheelchair();
         PlantNode::new(
@@ -130,28 +126,28 @@ mod tests {
     fn steps_integrate_to_the_deadline_under_the_newest_command() {
         let mut n = node();
         let start = n.plant.state;
-        let out = n.step(PlantInputs::default(), tick(5));
+        let out = n.step(PlantInputs::default(), Tick::at_ms(5, 1e-3));
         assert_eq!(n.plant.state, start, "the first step only samples");
         assert_eq!(out.state.header.stamp_ns, 5 * MS);
         assert!(out.scan.is_some(), "a scan is due at the start");
         let push = PlantInputs {
             command: Some(([5.0, 5.0], 5 * MS)),
         };
-        n.step(push, tick(6));
+        n.step(push, Tick::at_ms(6, 1e-3));
         assert_eq!(n.plant.applied, [5.0, 5.0]);
         // 20 ms late: twenty periods, all under the same command (the watchdog is 100 ms).
-        n.step(PlantInputs::default(), tick(26));
+        n.step(PlantInputs::default(), Tick::at_ms(26, 1e-3));
         assert!(n.plant.state[0] > 0.0, "driven forward");
         assert_eq!((n.plant.applied, n.plant.watchdog_ticks), ([5.0, 5.0], 0));
         // Past the watchdog's 100 ms from the command's arrival: the brakes.
-        n.step(PlantInputs::default(), tick(120));
+        n.step(PlantInputs::default(), Tick::at_ms(120, 1e-3));
         assert!(n.plant.watchdog_ticks > 0 && n.plant.braking);
         // A stop drops the command for good.
         let mut m = node();
-        m.step(PlantInputs::default(), tick(0));
-        m.step(push, tick(1));
+        m.step(PlantInputs::default(), Tick::at_ms(0, 1e-3));
+        m.step(push, Tick::at_ms(1, 1e-3));
         m.stop();
-        m.step(PlantInputs::default(), tick(2));
+        m.step(PlantInputs::default(), Tick::at_ms(2, 1e-3));
         assert!(m.plant.braking, "stopping brakes at once");
     }
 }

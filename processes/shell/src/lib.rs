@@ -10,6 +10,7 @@
 //! driver) on its own.
 
 pub mod memory;
+pub mod procs;
 pub mod realtime;
 
 use clap::Parser;
