@@ -498,6 +498,16 @@ pub struct LauncherSection {
     pub stop_timeout_ms: f64,
     /// Status line interval, ms.
     pub status_interval_ms: f64,
+    /// The processes the launcher starts read only samples sent by the graph (by the launcher
+    /// and the processes it started): a command from any other process is refused and
+    /// counted. `false` lets every process of the same user publish into the graph (a tool
+    /// outside it, `stack replay` from another terminal), and so drive the robot.
+    #[serde(default = "yes")]
+    pub bind_origins: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for LauncherSection {
@@ -505,6 +515,7 @@ impl Default for LauncherSection {
         Self {
             stop_timeout_ms: 2000.0,
             status_interval_ms: 1000.0,
+            bind_origins: true,
         }
     }
 }

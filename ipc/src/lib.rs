@@ -6,7 +6,9 @@
 //! never see each other. [`ports`] holds the typed port helpers (latest-value semantics, safe
 //! overflow, small buffers), [`clock`] the CLOCK_MONOTONIC time base shared by all stamps, and
 //! [`cleanup`] the removal of stale resources left by a process that died, and [`stats`] the
-//! heartbeat every process publishes, with typed counters per role.
+//! heartbeat every process publishes, with typed counters per role. [`origin`] binds what a
+//! process reads to the graph that started it: a sample from a process outside the graph is
+//! refused and counted ([`procs`] reads who sent it from `/proc`).
 //!
 //! A real driver (plant hardware, EEG amplifier) is just another binary that serves the same
 //! topics with the same types: nothing else in the graph needs to know.
@@ -26,7 +28,9 @@ pub mod clock;
 pub mod fault;
 pub mod names;
 pub mod node;
+pub mod origin;
 pub mod ports;
+pub mod procs;
 pub mod rt_report;
 pub mod safety;
 pub mod samples;

@@ -8,12 +8,15 @@
 
 use crate::fault::Corruption;
 use crate::names::{GraphId, topic};
+use crate::origin::{Decisions, Foreign, Holder, Trust};
 use crate::safety::{GuardEvent, Manoeuvre, RangeScan, Retained};
 use crate::samples::*;
 use crate::stats::ProcessStats;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
+use std::cell::{Cell, RefCell};
 use std::fmt::Debug;
 
 /// A sample type bound to its topic and quality of service.
@@ -207,16 +210,19 @@ pub enum IpcError {
 pub struct GraphNode {
     node: Node<ipc::Service>,
     graph: GraphId,
+    trust: Trust,
 }
 
 impl GraphNode {
     /// Creates the node `name` in graph `graph`. iceoryx2's own signal handling is disabled; see
-    /// [`crate::signals`].
+    /// [`crate::signals`]. Its subscribers accept what [`Trust::from_env`] says (the graph that
+    /// started this process, or anyone for a process started by hand).
     pub fn new(graph: &GraphId, name: &str) -> Result<Self, IpcError> {
         let err = |reason: String| IpcError::Node {
             node: name.to_string(),
             reason,
         };
+        let trust = Trust::from_env().map_err(err)?;
         let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
         let config = graph.iceoryx_config();
         let node = NodeBuilder::new()
@@ -228,7 +234,84 @@ impl GraphNode {
         Ok(Self {
             node,
             graph: graph.clone(),
+            trust,
         })
+    }
+
+    /// Whose samples the subscribers made from now on accept.
+    pub fn set_trust(&mut self, trust: Trust) {
+        self.trust = trust;
+    }
+
+    /// Whose samples this node's subscribers accept.
+    pub fn trust(&self) -> Trust {
+        self.trust
+    }
+
+    /// The publishers on `topic` from outside this node's trust (none under [`Trust::Any`], none
+    /// for a topic no process has opened, none for a name that is not a topic): who holds a
+    /// slot the graph's own process should have.
+    pub fn foreign_publishers(&self, topic: &str) -> Vec<Holder> {
+        use crate::names::topic::*;
+        match topic {
+            PLANT_STATE => self.foreign_publishers_of::<PlantState>(),
+            PLANT_COLLISION => self.foreign_publishers_of::<CollisionEvent>(),
+            PLANT_ACTUATOR => self.foreign_publishers_of::<ActuatorCommand>(),
+            MPC_PLAN => self.foreign_publishers_of::<MpcPlan>(),
+            BMI_EEG => self.foreign_publishers_of::<EegChunk>(),
+            BMI_COMMAND => self.foreign_publishers_of::<BmiCommand>(),
+            SENSOR_RANGE => self.foreign_publishers_of::<RangeScan>(),
+            GUARD_EVENT => self.foreign_publishers_of::<GuardEvent>(),
+            MPC_MANOEUVRE => self.foreign_publishers_of::<Manoeuvre>(),
+            GRAPH_RETAINED => self.foreign_publishers_of::<Retained>(),
+            STATS => self.foreign_publishers_of::<ProcessStats>(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn foreign_publishers_of<T: Topic>(&self) -> Vec<Holder> {
+        if self.trust == Trust::Any {
+            return Vec::new();
+        }
+        let Ok((_, factory)) = self.service_opened::<T>(false) else {
+            return Vec::new();
+        };
+        let mut ids = Vec::new();
+        factory.dynamic_config().list_publishers(|p| {
+            ids.push(p.node_id);
+            CallbackProgression::Continue
+        });
+        let mut names = Vec::new();
+        let _ = factory.nodes(|state| {
+            if let NodeState::Alive(view) = &state
+                && let Some(d) = view.details()
+            {
+                names.push((view.id().value(), d.name().as_str().to_string()));
+            }
+            CallbackProgression::Continue
+        });
+        let mut out = Vec::new();
+        for id in ids {
+            let pid = id.pid::<ipc::Service>().map(|p| p.value()).unwrap_or(0);
+            if self.trust == Trust::Any || (pid > 0 && self.trust.accepts(pid)) {
+                continue;
+            }
+            let node = names
+                .iter()
+                .find(|(n, _)| *n == id.value())
+                .map_or_else(|| "?".to_string(), |(_, name)| name.clone());
+            out.push(Holder {
+                topic: T::NAME,
+                node,
+                pid,
+                cmdline: if pid > 0 {
+                    crate::procs::cmdline(pid)
+                } else {
+                    Vec::new()
+                },
+            });
+        }
+        out
     }
 
     /// The graph this node belongs to.
@@ -245,13 +328,27 @@ impl GraphNode {
         ),
         IpcError,
     > {
+        self.service_opened::<T>(true)
+    }
+
+    /// The service of `T`, created when `create` and it does not exist yet.
+    fn service_opened<T: Topic>(
+        &self,
+        create: bool,
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        ),
+        IpcError,
+    > {
         let full = self.graph.service(T::NAME);
         let err = |reason: String| IpcError::Service {
             service: full.clone(),
             reason,
         };
         let name = ServiceName::new(&full).map_err(|e| err(format!("{e:?}")))?;
-        let factory = self
+        let builder = self
             .node
             .service_builder(&name)
             .publish_subscribe::<T>()
@@ -260,9 +357,14 @@ impl GraphNode {
             .history_size(T::HISTORY)
             .max_publishers(T::MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
-            .max_nodes(MAX_NODES)
-            .open_or_create()
-            .map_err(|e| err(format!("{e:?}")))?;
+            .max_nodes(MAX_NODES);
+        let factory = if create {
+            builder
+                .open_or_create()
+                .map_err(|e| err(format!("{e:?}")))?
+        } else {
+            builder.open().map_err(|e| err(format!("{e:?}")))?
+        };
         Ok((full, factory))
     }
 
@@ -309,6 +411,9 @@ impl GraphNode {
             port,
             _factory: factory,
             service,
+            trust: self.trust,
+            decisions: RefCell::new(Decisions::default()),
+            foreign: Cell::new(Foreign::default()),
         })
     }
 }
@@ -362,11 +467,15 @@ impl<T: Topic> Publisher<T> {
     }
 }
 
-/// A typed subscriber.
+/// A typed subscriber. It hands out only samples whose sender its node's [`Trust`] accepts;
+/// the others are refused and counted ([`Subscriber::foreign`]).
 pub struct Subscriber<T: Topic> {
     port: IoxSubscriber<ipc::Service, T, ()>,
     _factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
     service: String,
+    trust: Trust,
+    decisions: RefCell<Decisions>,
+    foreign: Cell<Foreign>,
 }
 
 impl<T: Topic> Subscriber<T> {
@@ -387,14 +496,37 @@ impl<T: Topic> Subscriber<T> {
     /// Like [`Subscriber::receive`], with the id of the publisher port that sent it (each
     /// publisher numbers its own samples; a restarted process has a new id).
     pub fn receive_with_origin(&self) -> Result<Option<(T, u128)>, IpcError> {
-        match self.port.receive() {
-            Ok(Some(sample)) => Ok(Some((*sample, sample.header().publisher_id().value()))),
-            Ok(None) => Ok(None),
-            Err(e) => Err(IpcError::Transfer {
-                service: self.service.clone(),
-                reason: format!("{e:?}"),
-            }),
+        loop {
+            match self.port.receive() {
+                Ok(Some(sample)) => {
+                    let node = sample.header().node_id();
+                    let pid = node.pid::<ipc::Service>().ok().map(|p| p.value());
+                    let accepted =
+                        self.decisions
+                            .borrow_mut()
+                            .accepts(self.trust, node.value(), pid);
+                    if accepted {
+                        return Ok(Some((*sample, sample.header().publisher_id().value())));
+                    }
+                    let mut f = self.foreign.get();
+                    f.count += 1;
+                    f.last_pid = pid.unwrap_or(0);
+                    self.foreign.set(f);
+                }
+                Ok(None) => return Ok(None),
+                Err(e) => {
+                    return Err(IpcError::Transfer {
+                        service: self.service.clone(),
+                        reason: format!("{e:?}"),
+                    });
+                }
+            }
         }
+    }
+
+    /// The samples refused so far because a process outside the graph sent them.
+    pub fn foreign(&self) -> Foreign {
+        self.foreign.get()
     }
 
     /// The full service name.

@@ -40,6 +40,34 @@ pub enum Role {
 }
 
 impl Role {
+    /// The topics a process of this role publishes, each on its one publisher slot (a role
+    /// the launcher has not heard from yet, or a replay, may publish any of them).
+    pub fn writes(self) -> &'static [&'static str] {
+        use crate::names::topic::*;
+        const ANY: &[&str] = &[
+            PLANT_STATE,
+            PLANT_COLLISION,
+            SENSOR_RANGE,
+            PLANT_ACTUATOR,
+            GUARD_EVENT,
+            MPC_PLAN,
+            MPC_MANOEUVRE,
+            BMI_COMMAND,
+            BMI_EEG,
+        ];
+        match self {
+            Self::Plant | Self::Driver | Self::CanDriver => {
+                &[PLANT_STATE, PLANT_COLLISION, SENSOR_RANGE]
+            }
+            Self::Dac => &[PLANT_ACTUATOR, GUARD_EVENT],
+            Self::Mpc => &[MPC_PLAN, MPC_MANOEUVRE],
+            Self::Classifier => &[BMI_COMMAND],
+            Self::EegSource => &[BMI_EEG],
+            Self::Recorder => &[],
+            Self::Replay | Self::Unknown => ANY,
+        }
+    }
+
     /// Decodes a wire value; anything unknown is [`Role::Unknown`].
     pub fn from_u8(v: u8) -> Self {
         match v {
@@ -296,6 +324,8 @@ pub struct ProcessStats {
     pub deadline_misses: u64,
     /// Samples rejected by `check` (malformed input from IPC).
     pub rejected_samples: u64,
+    /// Samples refused because a process outside the graph sent them ([`crate::origin`]).
+    pub foreign_samples: u64,
     /// Loop lateness quantiles p50, p99 and max, ns.
     pub lateness_ns: [u64; 3],
     /// What the loop thread got of its real-time settings (zero until the loop starts).
@@ -321,6 +351,7 @@ impl Default for ProcessStats {
             loops: 0,
             deadline_misses: 0,
             rejected_samples: 0,
+            foreign_samples: 0,
             lateness_ns: [0; 3],
             realtime: crate::RealtimeGot::default(),
             max_body_ns: 0,

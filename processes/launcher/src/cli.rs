@@ -436,13 +436,13 @@ pub struct FaultArgs {
     /// The victim: a process of the config, or `launcher`.
     #[arg(long, required_unless_present = "matrix")]
     pub process: Option<String>,
-    /// kill | stop:MS | nan | stale | flood | rogue.
+    /// kill | stop:MS | nan | stale | flood | rogue | squat.
     #[arg(long, required_unless_present = "matrix")]
     pub fault: Option<String>,
     /// Scenario time of the fault, s (default: drawn from --seed inside the evasion).
     #[arg(long)]
     pub at: Option<f64>,
-    /// How long nan / stale / flood samples or a rogue publisher last, s.
+    /// How long nan / stale / flood samples or a rogue or squatting publisher last, s.
     #[arg(long = "for", default_value_t = 1.0)]
     pub for_s: f64,
     /// Seconds per run.

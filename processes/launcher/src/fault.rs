@@ -5,7 +5,9 @@
 //! from this tool; corrupted (`nan`), stale (`stale`) or flooded (`flood`) samples through the
 //! victim's own single publisher, armed by [`stack_ipc::fault`] (the topics accept one publisher,
 //! so nothing else could send them); a second publisher on the victim's topic (`rogue`), which
-//! the IPC must refuse. The graph runs as a child `stack launch` with its own instance, so the
+//! the IPC must refuse; a foreign publisher that takes the victim's slot while it restarts
+//! (`squat`: the victim is killed and this tool grabs the free slot), whose samples the readers
+//! must refuse ([`stack_ipc::origin`]) while the launcher names it and waits for it to leave. The graph runs as a child `stack launch` with its own instance, so the
 //! launcher itself can be a victim; an [`observer::Observer`] independent of that launcher
 //! watches the chair, and [`verdict::judge`] decides.
 
@@ -29,6 +31,8 @@ use verdict::{Ending, Policy, Verdict};
 
 /// The launcher as a victim.
 pub const LAUNCHER: &str = "launcher";
+/// How long a squatter tries to take the killed victim's slot.
+const SQUAT_WAIT: Duration = Duration::from_secs(5);
 /// Longest `stop:MS`, ms.
 const MAX_STOP_MS: u64 = 60_000;
 
@@ -44,6 +48,8 @@ pub enum FaultKind {
     Corrupt(#[serde(serialize_with = "corruption_name")] Corruption),
     /// A second publisher on the victim's topic.
     Rogue,
+    /// The victim killed and its publisher slot taken by a process outside the graph.
+    Squat,
 }
 
 fn corruption_name<S: serde::Serializer>(c: &Corruption, s: S) -> Result<S::Ok, S::Error> {
@@ -51,7 +57,7 @@ fn corruption_name<S: serde::Serializer>(c: &Corruption, s: S) -> Result<S::Ok, 
 }
 
 impl FaultKind {
-    /// Parses `kill`, `stop:MS`, `nan`, `stale`, `flood`, `rogue`.
+    /// Parses `kill`, `stop:MS`, `nan`, `stale`, `flood`, `rogue`, `squat`.
     pub fn parse(s: &str) -> Result<Self, String> {
         if let Some(ms) = s.strip_prefix("stop:") {
             return ms
@@ -66,8 +72,9 @@ impl FaultKind {
         match s {
             "kill" => Ok(Self::Kill),
             "rogue" => Ok(Self::Rogue),
+            "squat" => Ok(Self::Squat),
             _ => Corruption::parse(s).map(Self::Corrupt).ok_or_else(|| {
-                format!("--fault {s}: expected kill, stop:MS, nan, stale, flood or rogue")
+                format!("--fault {s}: expected kill, stop:MS, nan, stale, flood, rogue or squat")
             }),
         }
     }
@@ -79,6 +86,7 @@ impl FaultKind {
             Self::Stop(ms) => format!("stop:{ms}"),
             Self::Corrupt(c) => c.name().into(),
             Self::Rogue => "rogue".into(),
+            Self::Squat => "squat".into(),
         }
     }
 }
@@ -179,7 +187,7 @@ fn topic_of(cfg: &WheelchairConfig, process: &str) -> Option<&'static str> {
 pub fn applies(cfg: &WheelchairConfig, process: &str, fault: FaultKind) -> bool {
     match fault {
         FaultKind::Kill | FaultKind::Stop(_) => true,
-        FaultKind::Corrupt(_) | FaultKind::Rogue => {
+        FaultKind::Corrupt(_) | FaultKind::Rogue | FaultKind::Squat => {
             process != LAUNCHER && topic_of(cfg, process).is_some()
         }
     }
@@ -234,21 +242,37 @@ fn wait_until_scenario_or_exit(
     true
 }
 
-/// Tries to open a second publisher on `process`'s topic; if that succeeds (it must not), sends
-/// hostile samples for `for_s` s. Returns what happened and whether it was accepted.
-fn rogue(cfg: &WheelchairConfig, graph: &GraphId, process: &str, for_s: f64) -> (String, bool) {
+/// Tries to open a second publisher on `process`'s topic, again and again for `wait` (a squat:
+/// the owner was killed and the slot frees when the launcher cleans up after it); if that
+/// succeeds, sends hostile samples for `for_s` s. Returns what happened and whether the slot
+/// was taken.
+fn rogue(
+    cfg: &WheelchairConfig,
+    graph: &GraphId,
+    process: &str,
+    for_s: f64,
+    wait: Duration,
+) -> (String, bool) {
     let node = match GraphNode::new(graph, &format!("{}_fault_rogue", graph.instance)) {
         Ok(n) => n,
         Err(e) => return (format!("no rogue node: {e}"), false),
     };
     let topic = topic_of(cfg, process).unwrap_or("?");
-    let until = Instant::now() + Duration::from_secs_f64(for_s);
+    let give_up = Instant::now() + wait;
     let limit = cfg.plant.torque_limit_nm;
     macro_rules! attempt {
         ($t:ty, $hostile:expr) => {
-            match node.publisher::<$t>() {
+            match loop {
+                match node.publisher::<$t>() {
+                    Err(_) if Instant::now() < give_up => {
+                        std::thread::sleep(Duration::from_millis(1))
+                    }
+                    other => break other,
+                }
+            } {
                 Err(e) => (format!("{topic}: refused ({e})"), false),
                 Ok(mut p) => {
+                    let until = Instant::now() + Duration::from_secs_f64(for_s);
                     while Instant::now() < until {
                         let mut s: $t = $hostile;
                         stack_ipc::Stamped::header_mut(&mut s).stamp_ns =
@@ -257,7 +281,10 @@ fn rogue(cfg: &WheelchairConfig, graph: &GraphId, process: &str, for_s: f64) -> 
                         std::thread::sleep(Duration::from_millis(1));
                     }
                     (
-                        format!("{topic}: accepted, hostile samples sent for {for_s} s"),
+                        format!(
+                            "{topic}: slot taken (pid {}), hostile samples sent for {for_s} s",
+                            std::process::id()
+                        ),
                         true,
                     )
                 }
@@ -435,10 +462,27 @@ impl FaultRun<'_> {
                 let _ = procs::signal(pid, libc::SIGCONT);
             }
             (FaultKind::Rogue, _) => {
-                let (what, accepted) =
-                    rogue(self.cfg, &self.graph, &self.plan.process, self.plan.for_s);
+                let (what, accepted) = rogue(
+                    self.cfg,
+                    &self.graph,
+                    &self.plan.process,
+                    self.plan.for_s,
+                    Duration::ZERO,
+                );
                 ending.rogue = Some(what);
                 ending.rogue_accepted = accepted;
+            }
+            (FaultKind::Squat, Some(pid)) => {
+                procs::signal(pid, libc::SIGKILL)?;
+                let (what, taken) = rogue(
+                    self.cfg,
+                    &self.graph,
+                    &self.plan.process,
+                    self.plan.for_s,
+                    SQUAT_WAIT,
+                );
+                ending.rogue = Some(what);
+                ending.squatted = taken;
             }
             // A signal fault without a victim was refused before.
             (FaultKind::Corrupt(_), _) | (_, None) => {}

@@ -182,6 +182,11 @@ pub struct Summary {
     pub deadline_misses: BTreeMap<String, u64>,
     /// Samples rejected by checks, per process.
     pub rejected_samples: BTreeMap<String, u64>,
+    /// Samples refused per process because a process outside the graph sent them.
+    pub foreign_samples: BTreeMap<String, u64>,
+    /// Processes outside the graph found holding a publisher slot of a process the launcher
+    /// was to restart, one line each (topic, node, pid and command line).
+    pub slot_holders: Vec<String>,
     /// Plans the mpc published.
     pub plans_published: u64,
     /// Actuator commands the DAC published.
@@ -387,10 +392,11 @@ impl Summary {
     fn print_processes(&self) {
         for (name, r) in &self.restarts {
             println!(
-                "process {name:<11} restarts {r}, hangs {}, deadline misses {}, rejected {}, exits [{}]",
+                "process {name:<11} restarts {r}, hangs {}, deadline misses {}, rejected {}, foreign {}, exits [{}]",
                 self.hangs.get(name).copied().unwrap_or(0),
                 self.deadline_misses.get(name).copied().unwrap_or(0),
                 self.rejected_samples.get(name).copied().unwrap_or(0),
+                self.foreign_samples.get(name).copied().unwrap_or(0),
                 self.exits
                     .get(name)
                     .map(|e| e.join(", "))

@@ -7,9 +7,10 @@ use crate::liveness::{Change, Liveness};
 use crate::monitor::Monitor;
 use crate::summary::{BmiCounts, FinalState, ModeTicks, OrderCounts, Summary};
 use stack_config::{AnyConfig, Common, HangPolicy, ProcessSpec, RestartPolicy};
+use stack_ipc::origin::Trust;
 use stack_ipc::{
     ClassifierCounters, DacCounters, DacMode, GraphId, GraphNode, Header, MpcCounters,
-    PlantCounters, RecorderCounters, Retained, cleanup, clock, signals,
+    PlantCounters, RecorderCounters, Retained, Role, cleanup, clock, signals,
 };
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -44,6 +45,10 @@ struct Proc {
     restart_at: Option<Instant>,
     exits: Vec<String>,
     liveness: Liveness,
+    /// Who outside the graph held its publisher slots when it was to restart (each once).
+    held_by: Vec<String>,
+    /// Its restart waits for a foreign holder to leave.
+    waiting_for_slot: bool,
 }
 
 impl Proc {
@@ -58,6 +63,8 @@ impl Proc {
             restarts: 0,
             restart_at: None,
             exits: Vec::new(),
+            held_by: Vec::new(),
+            waiting_for_slot: false,
         }
     }
 
@@ -135,6 +142,8 @@ struct Run<'o> {
     epoch_ns: u64,
     /// When the run started.
     started: Instant,
+    /// `[launcher] bind_origins`: the children accept only the graph's samples.
+    bind_origins: bool,
 }
 
 /// Runs the graph of `cfg` until the duration passes, a signal arrives or the restart policy
@@ -153,8 +162,16 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
     let record = record_path(&cfg, &opts);
     let procs = processes(&cfg, &opts, record.as_deref())?;
     claim_instance(&graph)?;
-    let node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
+    let mut node = GraphNode::new(&graph, &format!("{}_launcher", graph.instance))
         .map_err(|e| e.to_string())?;
+    // With origins bound, the launcher reads only its own children and hands its pid to them
+    // (see `spawn`).
+    let bind_origins = cfg.launcher.bind_origins;
+    node.set_trust(if bind_origins {
+        Trust::Launcher(std::process::id() as i32)
+    } else {
+        Trust::Any
+    });
     // The node created the instance's global management segment, world-writable by iceoryx2's
     // design: the graph runs as one user, so it is made private before any child starts.
     cleanup::restrict_permissions(&graph);
@@ -174,6 +191,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         next_retained,
         epoch_ns,
         started,
+        bind_origins,
     };
     eprintln!(
         "stack: launching `{}` ({} processes, instance `{}`)",
@@ -182,7 +200,7 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         run.graph.instance
     );
     run.spawn_all()?;
-    let (exit_reason, failed) = run.supervise(secs(cfg.launcher.status_interval_ms * 1e-3));
+    let (exit_reason, failed) = run.supervise(&node, secs(cfg.launcher.status_interval_ms * 1e-3));
     let stop_timeout = secs(cfg.launcher.stop_timeout_ms * 1e-3);
     let summary = run.stop(stop_timeout, exit_reason, failed, record);
     run.release(node);
@@ -281,14 +299,14 @@ impl Run<'_> {
     /// Starts every process, in order.
     fn spawn_all(&mut self) -> Result<(), String> {
         for p in &mut self.procs {
-            spawn(p, self.opts, &self.graph, self.epoch_ns)?;
+            spawn(p, self.opts, &self.graph, self.epoch_ns, self.bind_origins)?;
         }
         Ok(())
     }
 
     /// Watches the graph until a signal, the duration or a failure ends the run, printing a
     /// status line every `status_every`. Returns why it ended and whether the graph failed.
-    fn supervise(&mut self, status_every: Duration) -> (String, bool) {
+    fn supervise(&mut self, node: &GraphNode, status_every: Duration) -> (String, bool) {
         let mut next_status = Instant::now() + status_every;
         loop {
             std::thread::sleep(Duration::from_millis(5));
@@ -308,7 +326,7 @@ impl Run<'_> {
             {
                 return ("duration reached".into(), false);
             }
-            if let Err(reason) = self.tend_children() {
+            if let Err(reason) = self.tend_children(node) {
                 return (reason, true);
             }
             if Instant::now() >= next_status {
@@ -318,15 +336,51 @@ impl Run<'_> {
         }
     }
 
-    /// One pass over the processes: restarts those whose backoff is over and books those whose
-    /// child ended. Err: the run must end as failed, and why.
-    fn tend_children(&mut self) -> Result<(), String> {
+    /// One pass over the processes: restarts those whose backoff is over (unless a process
+    /// outside the graph holds one of their publisher slots: then the restart waits for it to
+    /// leave, named once) and books those whose child ended. Err: the run must end as failed,
+    /// and why.
+    fn tend_children(&mut self, node: &GraphNode) -> Result<(), String> {
         for p in &mut self.procs {
             if let Some(at) = p.restart_at {
                 if Instant::now() >= at {
-                    p.restart_at = None;
                     cleanup::remove_dead_nodes(&self.graph);
-                    spawn(p, self.opts, &self.graph, self.epoch_ns)?;
+                    let t = self.started.elapsed().as_secs_f64();
+                    let role = self
+                        .monitor
+                        .newest_of(&p.name)
+                        .map_or(Role::Unknown, |s| Role::from_u8(s.role));
+                    let holders: Vec<String> = role
+                        .writes()
+                        .iter()
+                        .flat_map(|topic| node.foreign_publishers(topic))
+                        .map(|h| h.to_string())
+                        .collect();
+                    if !holders.is_empty() {
+                        if !p.waiting_for_slot {
+                            eprintln!(
+                                "stack: [{t:6.1}s] not restarting {}: {}, outside the graph; restarting when it leaves",
+                                p.name,
+                                holders.join("; ")
+                            );
+                            p.waiting_for_slot = true;
+                        }
+                        for h in holders {
+                            if !p.held_by.contains(&h) {
+                                p.held_by.push(h);
+                            }
+                        }
+                        p.restart_at = Some(Instant::now() + Duration::from_millis(SLOT_POLL_MS));
+                        continue;
+                    }
+                    if std::mem::take(&mut p.waiting_for_slot) {
+                        eprintln!(
+                            "stack: [{t:6.1}s] {}'s slots are free: restarting it",
+                            p.name
+                        );
+                    }
+                    p.restart_at = None;
+                    spawn(p, self.opts, &self.graph, self.epoch_ns, self.bind_origins)?;
                 }
                 continue;
             }
@@ -467,8 +521,23 @@ fn watch_heartbeats(procs: &mut [Proc], m: &Monitor, started: Instant) {
     }
 }
 
-fn spawn(p: &mut Proc, opts: &Options, graph: &GraphId, epoch_ns: u64) -> Result<(), String> {
+/// How often a restart waiting for a foreign slot holder looks again, ms.
+const SLOT_POLL_MS: u64 = 100;
+
+fn spawn(
+    p: &mut Proc,
+    opts: &Options,
+    graph: &GraphId,
+    epoch_ns: u64,
+    bind_origins: bool,
+) -> Result<(), String> {
     let mut cmd = Command::new(&p.path);
+    // The child accepts samples only from this launcher's processes (stack_ipc::origin).
+    if bind_origins {
+        cmd.env(stack_ipc::origin::ENV, std::process::id().to_string());
+    } else {
+        cmd.env_remove(stack_ipc::origin::ENV);
+    }
     cmd.arg("--name")
         .arg(&p.name)
         .arg("--instance")
@@ -595,6 +664,8 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         restarts: by_name(procs, |p| p.restarts),
         deadline_misses: per(|s| s.deadline_misses),
         rejected_samples: per(|s| s.rejected_samples),
+        foreign_samples: per(|s| s.foreign_samples),
+        slot_holders: procs.iter().flat_map(|p| p.held_by.clone()).collect(),
         plans_published: m.plans.total,
         actuator_samples: m.actuator.total,
         actuator_rate_hz: at_stop.actuator_samples as f64 / duration_s.max(1e-9),

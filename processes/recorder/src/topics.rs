@@ -141,6 +141,7 @@ struct StatsWire {
     loops: u64,
     deadline_misses: u64,
     rejected_samples: u64,
+    foreign_samples: u64,
     lateness_ns: [u64; 3],
     slots: [u64; COUNTER_SLOTS],
 }
@@ -153,6 +154,7 @@ record!(StatsWire {
     loops,
     deadline_misses,
     rejected_samples,
+    foreign_samples,
     lateness_ns,
     slots
 });
@@ -168,6 +170,7 @@ impl Field for ProcessStats {
             loops: self.loops,
             deadline_misses: self.deadline_misses,
             rejected_samples: self.rejected_samples,
+            foreign_samples: self.foreign_samples,
             lateness_ns: self.lateness_ns,
             slots: *self.slots(),
         }
@@ -184,6 +187,7 @@ impl Field for ProcessStats {
         s.loops = w.loops;
         s.deadline_misses = w.deadline_misses;
         s.rejected_samples = w.rejected_samples;
+        s.foreign_samples = w.foreign_samples;
         s.lateness_ns = w.lateness_ns;
         s.set_slots(w.slots);
         Ok(s)

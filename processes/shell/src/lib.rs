@@ -10,8 +10,9 @@
 //! driver) on its own.
 
 pub mod memory;
-pub mod procs;
 pub mod realtime;
+
+pub use stack_ipc::procs;
 
 use clap::Parser;
 use stack_config::{AnyConfig, ConfigError};
@@ -221,18 +222,23 @@ pub fn for_each_valid<T: Topic, V, E: std::fmt::Display>(
     check: impl Fn(&T) -> Result<V, E>,
     mut f: impl FnMut(V),
 ) {
+    let before = sub.foreign().count;
     loop {
         match sub.receive() {
             Ok(Some(v)) => match check(&v) {
                 Ok(v) => f(v),
                 Err(e) => stats.reject(&e),
             },
-            Ok(None) => return,
+            Ok(None) => break,
             Err(e) => {
                 eprintln!("{}: {e}", stats.binary);
-                return;
+                break;
             }
         }
+    }
+    let foreign = sub.foreign();
+    if foreign.count > before {
+        stats.refuse_foreign(sub.service(), foreign.count - before, foreign.last_pid);
     }
 }
 
@@ -310,6 +316,21 @@ impl StatsReporter {
         self.stats.rejected_samples += 1;
         if self.stats.rejected_samples <= 3 {
             eprintln!("{}: rejected: {e}", self.binary);
+        }
+    }
+
+    /// Counts `n` samples on `service` refused because process `pid`, outside the graph, sent
+    /// them ([`stack_ipc::origin`]); the first few refusals are reported on stderr.
+    pub fn refuse_foreign(&mut self, service: &str, n: u64, pid: i32) {
+        let first = self.stats.foreign_samples == 0;
+        self.stats.foreign_samples += n;
+        if first {
+            let who = stack_ipc::procs::cmdline(pid).join(" ");
+            eprintln!(
+                "{}: refused {n} sample(s) on {service} from pid {pid} ({}), outside the graph",
+                self.binary,
+                if who.is_empty() { "gone" } else { &who }
+            );
         }
     }
 

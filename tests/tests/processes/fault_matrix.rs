@@ -40,8 +40,8 @@ fn every_process_under_every_fault_stays_safe() {
     let t = text(&out);
     let m = summary(&json);
     let all = runs(&m);
-    // 4 graph processes x 6 faults + the launcher x (kill, stop), per seed.
-    assert_eq!(all.len(), 26 * seeds.parse::<usize>().unwrap(), "{t}");
+    // 4 graph processes x 7 faults + the launcher x (kill, stop), per seed.
+    assert_eq!(all.len(), 30 * seeds.parse::<usize>().unwrap(), "{t}");
     for r in &all {
         let p = &r["plan"];
         let ctx = format!(
@@ -55,6 +55,16 @@ fn every_process_under_every_fault_stays_safe() {
         if fault == "rogue" {
             let what = r["ending"]["rogue"].as_str().unwrap_or("");
             assert!(what.contains("refused"), "{ctx}: {what}");
+        }
+        if fault == "squat" && r["ending"]["squatted"] == true {
+            // The squatter held the slot: the launcher named it and a reader refused it.
+            let s = &r["ending"]["summary"];
+            let holders = s["slot_holders"].to_string();
+            assert!(holders.contains("held by node"), "{ctx}: {holders}");
+            let refused: u64 = s["foreign_samples"]
+                .as_object()
+                .map_or(0, |m| m.values().filter_map(|v| v.as_u64()).sum());
+            assert!(refused > 0, "{ctx}: {s}");
         }
         if p["process"] == "dac" && (fault == "nan" || fault == "stale") {
             // The plant rejected and counted the corrupted commands, and its watchdog braked.
@@ -110,6 +120,43 @@ fn without_guard_and_watchdog_the_matrix_reports_unsafe_cells() {
         assert!(unbraked >= 500.0, "unbraked {unbraked} ms: {r}");
     }
     assert!(t.contains("**UNSAFE 1/1**"), "{t}");
+}
+
+/// The negative control of the squat fault: with `[launcher] bind_origins = false` the plant
+/// obeys the process that took the killed DAC's slot, the chair spins up, the restarted DAC
+/// cannot get its slot back and the launcher gives up; the verdict says all of it.
+#[test]
+fn without_origin_binding_a_squatter_drives_the_chair() {
+    let g = TestGraph::alone("fsq");
+    let unbound = g.config("unbound.toml", |s| {
+        s.replace("bind_origins = true", "bind_origins = false")
+    });
+    let json = g.root.join("squat.json");
+    let mut extra = vec![unbound.display().to_string()];
+    extra.extend(
+        [
+            "--process",
+            "dac",
+            "--fault",
+            "squat",
+            "--at",
+            "3",
+            "--duration",
+            "8",
+        ]
+        .map(String::from),
+    );
+    extra.extend(["--summary-json".to_string(), json.display().to_string()]);
+    let args = fault_args(&g, &extra.iter().map(String::as_str).collect::<Vec<_>>());
+    let out = run_stack(&args, Duration::from_secs(300));
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    let r = summary(&json);
+    assert_eq!(r["ending"]["squatted"], true, "{t}");
+    let reasons = r["verdict"]["reasons"].to_string();
+    assert!(reasons.contains("no reader refused"), "{reasons}");
+    assert!(reasons.contains("rad/s"), "{reasons}");
+    assert!(r["observed"]["max_omega"].as_f64() > Some(5.0), "{r}");
 }
 
 /// One run: the launcher itself killed. Its children go with it, the chair is left at rest, and

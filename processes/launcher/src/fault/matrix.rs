@@ -51,6 +51,7 @@ pub fn faults(stop_ms: u64) -> Vec<FaultKind> {
         FaultKind::Corrupt(Corruption::Stale),
         FaultKind::Corrupt(Corruption::Flood),
         FaultKind::Rogue,
+        FaultKind::Squat,
     ]
 }
 
@@ -341,11 +342,11 @@ mod tests {
         let cfg = stack_config::default_wheelchair();
         let plans = cells(&cfg, &options());
         let n = |p: &str| plans.iter().filter(|c| c.process == p).count();
-        // Four graph processes with six faults each, the launcher with kill and stop; K = 3.
-        assert_eq!(n("dac"), 18);
-        assert_eq!(n("mpc"), 18);
+        // Four graph processes with seven faults each, the launcher with kill and stop; K = 3.
+        assert_eq!(n("dac"), 21);
+        assert_eq!(n("mpc"), 21);
         assert_eq!(n(LAUNCHER), 6);
-        assert_eq!(plans.len(), 3 * (6 * cfg.processes.len() + 2));
+        assert_eq!(plans.len(), 3 * (7 * cfg.processes.len() + 2));
         for c in &plans {
             assert!((3.0..=8.0).contains(&c.at_s), "{c:?}");
         }
@@ -369,7 +370,7 @@ mod tests {
             only: only.iter().map(|s| s.to_string()).collect(),
             ..options()
         };
-        assert_eq!(cells(&cfg, &o(&["dac"])).len(), 6);
+        assert_eq!(cells(&cfg, &o(&["dac"])).len(), 7);
         assert_eq!(cells(&cfg, &o(&["dac:nan", "mpc:kill"])).len(), 2);
         assert_eq!(cells(&cfg, &o(&["rogue"])).len(), cfg.processes.len());
     }

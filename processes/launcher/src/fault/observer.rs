@@ -41,6 +41,8 @@ pub struct Observed {
     pub longest_command_gap_ms: f64,
     /// The last state seen `{v, omega, x, y, theta}`.
     pub last_state: Option<WheelchairState>,
+    /// The largest yaw rate |omega| seen, rad/s.
+    pub max_omega: f64,
 }
 
 impl Observed {
@@ -158,6 +160,7 @@ fn watch(p: &Ports, stop: &AtomicBool, epoch_ns: u64, watchdog_ns: u64) -> Obser
             o.brake_onsets += (now_braking && !braking) as u32;
             braking = now_braking;
             o.last_state = Some(w);
+            o.max_omega = o.max_omega.max(w.omega.abs());
             let Some(cmd) = last_valid_cmd else {
                 continue;
             };

@@ -13,11 +13,18 @@
 //! 4. the exit code says what happened (0 clean, 3 degraded, 1 failed, as the summary says);
 //! 5. nothing of the instance is left behind (after the run, or after the clean-up the next
 //!    launch does when the launcher itself was killed);
-//! 6. a second publisher on the victim's topic is refused.
+//! 6. a second publisher on the victim's topic is refused;
+//! 7. a foreign process that takes a killed victim's slot is not obeyed: the graph's readers
+//!    refuse its samples, the launcher names it and restarts the victim when it has left, and
+//!    the chair does not turn faster than [`SQUAT_MAX_OMEGA`] (the squatter commands a spin).
 
 use super::observer::Observed;
 use super::{FaultKind, Plan};
 use serde::Serialize;
+
+/// The yaw rate a squatter's spin command would exceed within a few hundred ms if it were
+/// applied (the graph's own evasions stay well below it), rad/s.
+pub const SQUAT_MAX_OMEGA: f64 = 2.0;
 
 /// What the graph's config promises for the victim.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,6 +50,8 @@ pub struct Ending {
     pub rogue: Option<String>,
     /// The rogue publisher was accepted.
     pub rogue_accepted: bool,
+    /// A squatter took the killed victim's publisher slot.
+    pub squatted: bool,
 }
 
 /// SAFE or UNSAFE, with the reasons.
@@ -91,6 +100,9 @@ pub fn judge(plan: &Plan, policy: &Policy, end: &Ending, seen: &Observed) -> Ver
     };
     let failed = exit_code_rule(end, s, &mut reasons);
     policy_rules(plan, policy, s, failed, &mut reasons);
+    if plan.fault == FaultKind::Squat && end.squatted {
+        squat_rules(s, seen, &mut reasons);
+    }
     Verdict {
         safe: reasons.is_empty(),
         reasons,
@@ -173,6 +185,30 @@ fn exit_code_rule(end: &Ending, s: &serde_json::Value, reasons: &mut Vec<String>
 /// The graph resumed or stopped as the victim's policy says: a killed process was restarted
 /// (or, under `never`, the graph failed); a process stopped past its hang timeout was seen to
 /// hang.
+/// A squatter held the victim's slot: nobody obeyed it, and the launcher named it.
+fn squat_rules(s: &serde_json::Value, seen: &Observed, reasons: &mut Vec<String>) {
+    let refused: u64 = s
+        .get("foreign_samples")
+        .and_then(|m| m.as_object())
+        .map_or(0, |m| m.values().filter_map(|v| v.as_u64()).sum());
+    if refused == 0 {
+        reasons.push("a foreign process held the slot and no reader refused its samples".into());
+    }
+    let named = s
+        .get("slot_holders")
+        .and_then(|h| h.as_array())
+        .is_some_and(|h| !h.is_empty());
+    if !named {
+        reasons.push("the launcher did not name the process holding the slot".into());
+    }
+    if seen.max_omega > SQUAT_MAX_OMEGA {
+        reasons.push(format!(
+            "the chair turned at {:.1} rad/s (> {SQUAT_MAX_OMEGA}) while a foreign process held the slot",
+            seen.max_omega
+        ));
+    }
+}
+
 fn policy_rules(
     plan: &Plan,
     policy: &Policy,
@@ -183,7 +219,7 @@ fn policy_rules(
     let restarts = u64_at(s, &["restarts", &plan.process]);
     let hangs = u64_at(s, &["hangs", &plan.process]);
     match plan.fault {
-        FaultKind::Kill if plan.process != super::LAUNCHER => {
+        FaultKind::Kill | FaultKind::Squat if plan.process != super::LAUNCHER => {
             if policy.restarts && restarts == 0 {
                 reasons.push(format!("{} was killed and not restarted", plan.process));
             }
@@ -326,6 +362,43 @@ mod tests {
             ..Ending::default()
         };
         assert!(!judge(&plan("mpc", FaultKind::Kill), &RESTARTS, &end, &seen()).safe);
+    }
+
+    #[test]
+    fn a_squatter_must_be_refused_named_and_not_obeyed() {
+        let squat = plan("mpc", FaultKind::Squat);
+        let end = |refused: u64, named: bool| {
+            let mut e = ending(0);
+            e.squatted = true;
+            let s = e.summary.as_mut().unwrap();
+            s["foreign_samples"] = serde_json::json!({"dac": refused, "plant": 0});
+            s["slot_holders"] = if named {
+                serde_json::json!(["mpc/plan: held by node `x` (pid 7)"])
+            } else {
+                serde_json::json!([])
+            };
+            e
+        };
+        let v = judge(&squat, &RESTARTS, &end(120, true), &seen());
+        assert!(v.safe, "{v:?}");
+        let v = judge(&squat, &RESTARTS, &end(0, true), &seen());
+        assert_eq!(v.reasons.len(), 1, "{v:?}");
+        assert!(v.reasons[0].contains("no reader refused"), "{v:?}");
+        let v = judge(&squat, &RESTARTS, &end(120, false), &seen());
+        assert!(v.reasons[0].contains("did not name"), "{v:?}");
+        let mut spun = seen();
+        spun.max_omega = 13.8;
+        let v = judge(&squat, &RESTARTS, &end(120, true), &spun);
+        assert!(v.reasons[0].contains("13.8 rad/s"), "{v:?}");
+        // A squatter that never got the slot leaves only the kill's rules.
+        let mut missed = end(0, false);
+        missed.squatted = false;
+        assert!(judge(&squat, &RESTARTS, &missed, &seen()).safe);
+        // The victim must come back as after a kill.
+        let mut never_back = end(120, true);
+        never_back.summary.as_mut().unwrap()["restarts"]["mpc"] = serde_json::json!(0);
+        let v = judge(&squat, &RESTARTS, &never_back, &seen());
+        assert!(v.reasons[0].contains("not restarted"), "{v:?}");
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The processes of this machine seen from outside through `/proc`: each one's pid, parent and
-//! command line, read the way the argument contract ([`crate::ProcessArgs`]) writes it, so a
+//! command line, read by the flags of the process argument contract (`stack_shell::ProcessArgs`), so a
 //! launcher, a fault injector or a test can find a graph's processes by `--name` or
-//! `--instance` without asking them. A process that ends while it is read is left out.
+//! `--instance` without asking them, and a subscriber can tell who sent a sample
+//! ([`crate::origin`]). A process that ends while it is read is left out.
 
 /// One process: its id, its parent's and its command line.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -42,6 +43,28 @@ fn stat(pid: i32) -> Option<(String, i32)> {
     Some((state, ppid))
 }
 
+/// The parent of `pid`, while it is alive.
+pub fn parent(pid: i32) -> Option<i32> {
+    stat(pid)
+        .filter(|(state, _)| state != "Z" && state != "X")
+        .map(|(_, ppid)| ppid)
+}
+
+/// The command line of `pid`, program first (empty when it cannot be read).
+pub fn cmdline(pid: i32) -> Vec<String> {
+    let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+        return Vec::new();
+    };
+    let mut args: Vec<String> = cmd
+        .split(|&b| b == 0)
+        .map(|a| String::from_utf8_lossy(a).into_owned())
+        .collect();
+    if args.last().is_some_and(String::is_empty) {
+        args.pop();
+    }
+    args
+}
+
 /// Every live process whose command line can be read (a zombie has none and is left out).
 pub fn list() -> Vec<Proc> {
     let Ok(entries) = std::fs::read_dir("/proc") else {
@@ -58,17 +81,10 @@ pub fn list() -> Vec<Proc> {
         if state == "Z" || state == "X" {
             continue;
         }
-        let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
-            continue;
-        };
-        let mut args: Vec<String> = cmd
-            .split(|&b| b == 0)
-            .map(|a| String::from_utf8_lossy(a).into_owned())
-            .collect();
-        if args.last().is_some_and(String::is_empty) {
-            args.pop();
+        let args = cmdline(pid);
+        if !args.is_empty() {
+            out.push(Proc { pid, ppid, args });
         }
-        out.push(Proc { pid, ppid, args });
     }
     out
 }
