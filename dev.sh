@@ -54,6 +54,12 @@ need_lsl_python() {
     need_python_venv target/py-lsl tools/lsl/requirements.txt "the LSL tests"
 }
 
+# The independent iceoryx2 publisher of tests/tests/processes/origin.rs (the PyPI bindings,
+# tools/iox2_client/requirements.txt).
+need_iox2_python() {
+    need_python_venv target/py-iox2 tools/iox2_client/requirements.txt "the independent-publisher checks"
+}
+
 # The pinned mdBook, installed once into target/tools/ (cargo install from crates.io, its own
 # temporary build folder rather than the workspace's target dir). Only its `search` feature: the
 # default `serve` and `watch` pull in an async web stack that doubles the install time, and
@@ -102,6 +108,7 @@ case "${1:-}" in
         need_deps
         need_mcap_python
         need_lsl_python
+        need_iox2_python
         # Every platform's crate files: tests/tests/quick/layout.rs runs `cargo metadata --offline`.
         cargo fetch
         cargo build --workspace --bins

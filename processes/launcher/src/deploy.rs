@@ -4,7 +4,9 @@
 //! stops the graph in its order (the plant brakes to rest) before the rest of the group is
 //! killed. The unit carries the real-time limits the config's `[processes.NAME.realtime]` need
 //! (`LimitRTPRIO`, `LimitMEMLOCK`), absolute paths of the config, of `stack` and of every
-//! process binary, and the graph's instance and iceoryx2 root as its environment.
+//! process binary, and the graph's instance and iceoryx2 root as its environment. The graph runs
+//! as a user of its own (`DynamicUser=yes`) with a private IPC root, so no other user's process
+//! can reach it (the trust boundary: docs/operating/faults.md).
 
 use crate::binaries;
 use stack_config::{AnyConfig, Common};
@@ -62,6 +64,9 @@ pub fn systemd(
     instance: Option<&str>,
 ) -> Result<Written, String> {
     let d = Deployment::resolve(cfg.common(), config, dir, instance)?;
+    for w in d.unreadable() {
+        eprintln!("{w}");
+    }
     let unit_name = format!("stack-{}.service", d.instance);
     let unit = dir.join(&unit_name);
     std::fs::write(&unit, d.unit_text())
@@ -218,6 +223,13 @@ impl<'a> Deployment<'a> {
         }
         u += &format!("WorkingDirectory={}\n", self.workdir.display());
         u += "UMask=0077\n";
+        u += "# The graph runs as a user of its own, made for the service: its processes and its files\n";
+        u += "# (the IPC root, /dev/shm) are out of every other user's reach, and RemoveIPC removes\n";
+        u += "# what it leaves. It reads the binaries and the config and writes only where it must.\n";
+        u += "DynamicUser=yes\nNoNewPrivileges=yes\nProtectSystem=strict\nProtectHome=read-only\nPrivateTmp=yes\n";
+        for dir in self.writable_dirs(run_dir.is_some()) {
+            u += &format!("ReadWritePaths={}\n", dir.display());
+        }
         u += &format!(
             "ExecStartPre={} check {}\n",
             self.stack.display(),
@@ -241,6 +253,58 @@ impl<'a> Deployment<'a> {
     }
 }
 
+impl Deployment<'_> {
+    /// The folders the service writes besides its runtime directory: the IPC root when it is
+    /// not under /run (systemd makes that one), and the folder of the run's recording.
+    fn writable_dirs(&self, root_is_runtime_dir: bool) -> Vec<PathBuf> {
+        let mut dirs = Vec::new();
+        if !root_is_runtime_dir {
+            dirs.push(PathBuf::from(self.root.trim_end_matches('/')));
+        }
+        if self.common.recorder.enabled
+            && let Some(path) = &self.common.recorder.path
+        {
+            let file = self.workdir.join(path);
+            if let Some(parent) = file.parent() {
+                dirs.push(parent.to_path_buf());
+            }
+        }
+        dirs
+    }
+
+    /// The paths the service user must read that another user cannot: a warning each (the
+    /// unit is still written: the operator may install elsewhere or use `User=` instead).
+    fn unreadable(&self) -> Vec<String> {
+        let mut paths: Vec<&Path> = vec![&self.stack, &self.config_abs, &self.workdir];
+        paths.extend(self.bins.iter().map(|(_, b)| b.as_path()));
+        paths
+            .into_iter()
+            .filter(|p| !readable_by_others(p))
+            .map(|p| {
+                format!(
+                    "stack deploy: warning: {} is not readable by other users, so the unit's DynamicUser cannot read it: install it where every user can, or replace DynamicUser=yes with User=",
+                    p.display()
+                )
+            })
+            .collect()
+    }
+}
+
+/// Whether a user other than the owner (and not in its group) can read `p`: every folder above
+/// it searchable by others, the path itself readable by them.
+fn readable_by_others(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |q: &Path| {
+        std::fs::metadata(q)
+            .map(|m| m.permissions().mode())
+            .unwrap_or(0)
+    };
+    p.ancestors()
+        .skip(1)
+        .all(|d| d.as_os_str().is_empty() || mode(d) & 0o001 != 0)
+        && mode(p) & 0o004 != 0
+}
+
 fn dir_or_create(dir: &Path) -> Result<&Path, String> {
     std::fs::create_dir_all(dir)
         .map_err(|e| format!("--systemd {}: cannot create: {e}", dir.display()))?;
@@ -257,7 +321,7 @@ fn readme_text(unit: &str, instance: &str, root: &str, config: &Path) -> String 
          sudo systemctl daemon-reload\n\
          sudo systemctl enable --now {unit}\n\
          journalctl -u {unit} -f                 # the launcher's and every process's output\n\
-         stack top {config} --instance {instance} --ipc-root {root}\n\
+         sudo stack top {config} --instance {instance} --ipc-root {root}\n\
          sudo systemctl stop {unit}              # SIGTERM to the launcher: the graph stops in order\n\
          ```\n\n\
          - The launcher owns the graph: every process is its child in the unit's control group and\n  \
@@ -266,8 +330,13 @@ fn readme_text(unit: &str, instance: &str, root: &str, config: &Path) -> String 
            is killed.\n\
          - `Restart=on-failure`: a graph that failed (exit 1) or ended degraded (exit 3) starts\n  \
            again; exit 2 (bad config, a required real-time setting refused) does not.\n\
+         - `DynamicUser=yes`: the graph runs as a user systemd makes for the service, so its\n  \
+           processes and its files (the IPC root, /dev/shm, mode 0600) are out of every other\n  \
+           user's reach; `stack top` needs root (`sudo stack top ...`) to read them. The binaries\n  \
+           and the config must be readable by every user (`stack deploy` warns when they are\n  \
+           not); a serial drive needs `SupplementaryGroups=dialout`.\n\
          - `LimitRTPRIO` is the highest `priority` of the config's `[processes.NAME.realtime]` and\n  \
-           `LimitMEMLOCK=infinity` lets `mlockall = true` succeed, also under a `User=` you add.\n\
+           `LimitMEMLOCK=infinity` lets `mlockall = true` succeed under that user.\n\
            No `CPUSchedulingPolicy`: each process sets its own loop thread; the rest stays\n  \
            SCHED_OTHER.\n\
          - `ExecStartPre` runs `stack check`, so a broken config or a missing binary fails the start\n  \

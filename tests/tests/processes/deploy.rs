@@ -58,6 +58,12 @@ fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
         // The highest priority of config/wheelchair-rt.toml (the dac's).
         "LimitRTPRIO=80".into(),
         "LimitMEMLOCK=infinity".into(),
+        // Its own user, and only its own folders writable.
+        "DynamicUser=yes".into(),
+        "NoNewPrivileges=yes".into(),
+        "ProtectSystem=strict".into(),
+        "ProtectHome=read-only".into(),
+        "PrivateTmp=yes".into(),
     ] {
         assert!(unit.lines().any(|l| l == line), "no `{line}` in\n{unit}");
     }
@@ -66,6 +72,8 @@ fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
         unit.contains(&format!("#   dac = {bin_dir}/stack-dac")),
         "{unit}"
     );
+    // The IPC root is the runtime directory systemd makes; nothing else is written.
+    assert!(!unit.contains("ReadWritePaths="), "{unit}");
 
     match verify(&unit_path) {
         None => eprintln!("skipped systemd-analyze verify: not installed (./dev.sh installs it)"),
@@ -85,6 +93,69 @@ fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
             );
         }
     }
+}
+
+/// A recording and a root outside /run are the only other folders the service may write; a
+/// config its user cannot read is warned about (the unit is still written).
+#[test]
+fn the_service_writes_only_its_root_and_recording_and_must_read_its_files() {
+    use std::os::unix::fs::PermissionsExt;
+    let g = TestGraph::new("deployrw");
+    let private = g.root.join("private");
+    std::fs::create_dir_all(&private).unwrap();
+    std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o700)).unwrap();
+    let config = private.join("rec.toml");
+    std::fs::write(
+        &config,
+        "extends = \"WHEEL\"\n\n[recorder]\nenabled = true\npath = \"runs/last.mcap\"\n\n[ipc]\nroot = \"/var/tmp/stack-rw/\"\n"
+            .replace("WHEEL", &workspace().join("config/wheelchair.toml").display().to_string()),
+    )
+    .unwrap();
+    let dir = g.root.join("units");
+    let args: Vec<String> = vec![
+        "deploy".into(),
+        config.display().to_string(),
+        "--systemd".into(),
+        dir.display().to_string(),
+        "--instance".into(),
+        g.instance.clone(),
+    ];
+    let out = run_stack(&args, Duration::from_secs(60));
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    let unit = std::fs::read_to_string(dir.join(format!("stack-{}.service", g.instance))).unwrap();
+    // The recording's path is from the working directory (the one `stack deploy` ran in).
+    let cwd = std::env::current_dir().unwrap().canonicalize().unwrap();
+    for line in [
+        "ReadWritePaths=/var/tmp/stack-rw".to_string(),
+        format!("ReadWritePaths={}/runs", cwd.display()),
+    ] {
+        assert!(unit.lines().any(|l| l == line), "no `{line}` in\n{unit}");
+    }
+    assert!(!unit.contains("RuntimeDirectory="), "{unit}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    let warned = format!(
+        "{} is not readable by other users",
+        config.canonicalize().unwrap().display()
+    );
+    assert!(err.contains(&warned), "{err}");
+    // Negative control: the shipped config, readable by all, is not warned about.
+    let shipped = [
+        "deploy".to_string(),
+        workspace()
+            .join("config/wheelchair-rt.toml")
+            .display()
+            .to_string(),
+        "--systemd".into(),
+        g.root.join("units2").display().to_string(),
+    ];
+    let out = run_stack(&shipped, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("not readable"),
+        "{}",
+        text(&out)
+    );
 }
 
 #[test]

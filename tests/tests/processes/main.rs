@@ -12,6 +12,7 @@ mod faults;
 mod isolation;
 mod lsl_graph;
 mod odrive_hil;
+mod origin;
 mod realtime;
 mod recorder;
 mod safety;
