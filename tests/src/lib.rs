@@ -335,6 +335,33 @@ impl Drop for Running {
     }
 }
 
+/// The Python of one of the tests' independent clients: `$ENV` or `target/<venv>/bin/python`
+/// (where `./dev.sh test` installs `tools/<tool>/requirements.txt`), if it runs `check` (a
+/// line of Python importing what the client needs); else None, and `what` is said to skip.
+pub fn client_python(
+    env: &str,
+    venv: &str,
+    check: &str,
+    tool: &str,
+    what: &str,
+) -> Option<PathBuf> {
+    let p = std::env::var_os(env)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("target").join(venv).join("bin/python"));
+    let ok = Command::new(&p)
+        .args(["-c", check])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!(
+            "SKIPPED {what}: no {} that runs `{check}` \
+             (./dev.sh test installs tools/{tool}/requirements.txt there)",
+            p.display()
+        );
+    }
+    ok.then_some(p)
+}
+
 /// Runs `stack args...` to completion with a watchdog.
 pub fn run_stack(args: &[String], timeout: Duration) -> Output {
     Running::start(args).wait(timeout)

@@ -26,17 +26,7 @@ fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
     let g = TestGraph::new("deploy");
     let dir = g.root.join("units");
     let config = workspace().join("config/wheelchair-rt.toml");
-    let args: Vec<String> = [
-        "deploy",
-        &config.display().to_string(),
-        "--systemd",
-        &dir.display().to_string(),
-        "--instance",
-        &g.instance,
-    ]
-    .map(String::from)
-    .to_vec();
-    let out = run_stack(&args, Duration::from_secs(60));
+    let out = deploy(&config, &dir, Some(&g.instance));
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     let unit_path = dir.join(format!("stack-{}.service", g.instance));
     let unit = std::fs::read_to_string(&unit_path).expect("the unit");
@@ -95,6 +85,20 @@ fn the_unit_names_absolute_paths_and_real_time_limits_and_systemd_accepts_it() {
     }
 }
 
+/// `stack deploy CONFIG --systemd DIR [--instance I]`, run to its end.
+fn deploy(config: &Path, dir: &Path, instance: Option<&str>) -> std::process::Output {
+    let mut args = vec![
+        "deploy".to_string(),
+        config.display().to_string(),
+        "--systemd".into(),
+        dir.display().to_string(),
+    ];
+    if let Some(i) = instance {
+        args.extend(["--instance".to_string(), i.to_string()]);
+    }
+    run_stack(&args, Duration::from_secs(60))
+}
+
 /// A recording and a root outside /run are the only other folders the service may write; a
 /// config its user cannot read is warned about (the unit is still written).
 #[test]
@@ -112,15 +116,7 @@ fn the_service_writes_only_its_root_and_recording_and_must_read_its_files() {
     )
     .unwrap();
     let dir = g.root.join("units");
-    let args: Vec<String> = vec![
-        "deploy".into(),
-        config.display().to_string(),
-        "--systemd".into(),
-        dir.display().to_string(),
-        "--instance".into(),
-        g.instance.clone(),
-    ];
-    let out = run_stack(&args, Duration::from_secs(60));
+    let out = deploy(&config, &dir, Some(&g.instance));
     let t = text(&out);
     assert_eq!(out.status.code(), Some(0), "{t}");
     let unit = std::fs::read_to_string(dir.join(format!("stack-{}.service", g.instance))).unwrap();
@@ -166,13 +162,7 @@ fn a_path_systemd_would_split_is_refused_with_one_line() {
     let config = spaced.join("rt.toml");
     std::fs::write(&config, shipped_config("wheelchair-rt.toml")).unwrap();
     let dir = g.root.join("units");
-    let args: Vec<String> = vec![
-        "deploy".into(),
-        config.display().to_string(),
-        "--systemd".into(),
-        dir.display().to_string(),
-    ];
-    let out = run_stack(&args, Duration::from_secs(60));
+    let out = deploy(&config, &dir, None);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");

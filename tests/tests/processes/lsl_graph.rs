@@ -17,21 +17,13 @@ const R04: &str = "data/eegmmidb/S001/S001R04.edf";
 
 /// The Python with pylsl and pyedflib: $STACK_LSL_PYTHON or target/py-lsl/bin/python.
 fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("STACK_LSL_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target/py-lsl/bin/python"));
-    let ok = Command::new(&p)
-        .args(["-c", "import pylsl, pyedflib; pylsl.local_clock()"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!(
-            "SKIPPED the LSL tests: no {} with pylsl (liblsl) and pyedflib \
-             (./dev.sh test installs tools/lsl/requirements.txt there)",
-            p.display()
-        );
-    }
-    ok.then_some(p)
+    client_python(
+        "STACK_LSL_PYTHON",
+        "py-lsl",
+        "import pylsl, pyedflib; pylsl.local_clock()",
+        "lsl",
+        "the LSL tests",
+    )
 }
 
 /// A Python child, killed and reaped when dropped.

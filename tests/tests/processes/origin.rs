@@ -19,21 +19,13 @@ use std::time::Duration;
 
 /// The Python with iceoryx2: $STACK_IOX2_PYTHON or target/py-iox2/bin/python.
 fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("STACK_IOX2_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target/py-iox2/bin/python"));
-    let ok = Command::new(&p)
-        .args(["-c", "import iceoryx2"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!(
-            "SKIPPED the independent-publisher checks: no {} with iceoryx2 \
-             (./dev.sh test installs tools/iox2_client/requirements.txt there)",
-            p.display()
-        );
-    }
-    ok.then_some(p)
+    client_python(
+        "STACK_IOX2_PYTHON",
+        "py-iox2",
+        "import iceoryx2",
+        "iox2_client",
+        "the independent-publisher checks",
+    )
 }
 
 /// The rogue's command: `python rogue_publisher.py --instance I --ipc-root R ...`.

@@ -13,21 +13,13 @@ use std::time::Duration;
 
 /// The Python with `mcap` and `jsonschema`: $STACK_MCAP_PYTHON or target/py-mcap/bin/python.
 fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("STACK_MCAP_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target/py-mcap/bin/python"));
-    let ok = Command::new(&p)
-        .args(["-c", "import mcap, jsonschema"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!(
-            "SKIPPED the Python mcap reader checks: no {} with mcap and jsonschema \
-             (./dev.sh test installs tools/mcap_check/requirements.txt there)",
-            p.display()
-        );
-    }
-    ok.then_some(p)
+    client_python(
+        "STACK_MCAP_PYTHON",
+        "py-mcap",
+        "import mcap, jsonschema",
+        "mcap_check",
+        "the Python mcap reader checks",
+    )
 }
 
 /// Runs check_mcap.py; Ok(report) or Err(its failure line).
