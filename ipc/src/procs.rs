@@ -65,6 +65,54 @@ pub fn cmdline(pid: i32) -> Vec<String> {
     args
 }
 
+/// What a process has used of the CPU since it started: the user and system time of all its
+/// threads (those that ended included) and the context switches of the threads it has now.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CpuUse {
+    /// User + system time, s (the kernel counts it in clock ticks, 10 ms here).
+    pub cpu_s: f64,
+    /// Voluntary context switches: the thread slept or waited (a loop's wake-ups).
+    pub voluntary: u64,
+    /// Involuntary context switches: the scheduler preempted the thread.
+    pub involuntary: u64,
+}
+
+/// The CPU use of `pid`, while it is alive (None for a zombie or a process that is gone).
+pub fn cpu_use(pid: i32) -> Option<CpuUse> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let fields: Vec<&str> = stat[stat.rfind(')')? + 1..].split_whitespace().collect();
+    if matches!(fields.first(), Some(&"Z") | Some(&"X") | None) {
+        return None;
+    }
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<u64>().ok());
+    // After the comm: state, ppid, pgrp, session, tty_nr, tpgid, flags, minflt, cminflt,
+    // majflt, cmajflt, utime, stime (proc(5)).
+    let (utime, stime) = (ticks(11)?, ticks(12)?);
+    // SAFETY: sysconf takes a constant and returns a number.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+    let mut cpu = CpuUse {
+        cpu_s: (utime + stime) as f64 / hz,
+        ..CpuUse::default()
+    };
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for t in tasks.flatten() {
+            let Ok(status) = std::fs::read_to_string(t.path().join("status")) else {
+                continue;
+            };
+            for line in status.lines() {
+                let count = |key: &str| {
+                    line.strip_prefix(key)
+                        .and_then(|v| v.trim().parse::<u64>().ok())
+                        .unwrap_or(0)
+                };
+                cpu.voluntary += count("voluntary_ctxt_switches:");
+                cpu.involuntary += count("nonvoluntary_ctxt_switches:");
+            }
+        }
+    }
+    Some(cpu)
+}
+
 /// Every live process whose command line can be read (a zombie has none and is left out).
 pub fn list() -> Vec<Proc> {
     let Ok(entries) = std::fs::read_dir("/proc") else {
@@ -111,6 +159,32 @@ pub fn signal(pid: i32, sig: i32) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_busy_child_uses_cpu_and_a_sleeping_one_wakes_up() {
+        let mut busy = std::process::Command::new("sh")
+            .args(["-c", "while :; do :; done"])
+            .spawn()
+            .unwrap();
+        let mut sleeper = std::process::Command::new("sh")
+            .args(["-c", "while :; do sleep 0.01; done"])
+            .spawn()
+            .unwrap();
+        let (b, s) = (busy.id() as i32, sleeper.id() as i32);
+        let (b0, s0) = (cpu_use(b).unwrap(), cpu_use(s).unwrap());
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let (b1, s1) = (cpu_use(b).unwrap(), cpu_use(s).unwrap());
+        for c in [&mut busy, &mut sleeper] {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+        // The spinning shell used most of a core on a machine that may be busy; the sleeping
+        // one almost none, but it woke up (its shell waits for each `sleep` child).
+        assert!(b1.cpu_s - b0.cpu_s > 0.3, "{b0:?} {b1:?}");
+        assert!(s1.cpu_s - s0.cpu_s < b1.cpu_s - b0.cpu_s, "{s0:?} {s1:?}");
+        assert!(s1.voluntary > s0.voluntary, "{s0:?} {s1:?}");
+        assert!(cpu_use(b).is_none(), "a reaped process has no CPU use");
+    }
 
     #[test]
     fn a_child_is_listed_with_its_flags_until_it_ends() {

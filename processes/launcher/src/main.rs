@@ -8,6 +8,7 @@ mod arm;
 mod binaries;
 mod bmi;
 mod cli;
+mod cpu;
 mod deploy;
 mod fault;
 mod fault_cmd;

@@ -184,6 +184,9 @@ pub struct Summary {
     pub rejected_samples: BTreeMap<String, u64>,
     /// Samples refused per process because a process outside the graph sent them.
     pub foreign_samples: BTreeMap<String, u64>,
+    /// The CPU bill: per process (and `launcher`), CPU seconds per second of operation and
+    /// wake-ups per second, from `/proc`.
+    pub cpu: BTreeMap<String, crate::cpu::CpuShare>,
     /// Processes outside the graph found holding a publisher slot of a process the launcher
     /// was to restart, one line each (topic, node, pid and command line).
     pub slot_holders: Vec<String>,
@@ -402,6 +405,19 @@ impl Summary {
                     .map(|e| e.join(", "))
                     .unwrap_or_default()
             );
+        }
+        let mut total = 0.0;
+        for (name, c) in &self.cpu {
+            total += c.cpu_per_s;
+            println!(
+                "cpu {name:<11} {:5.1} % of one core, {:6.0} wake-ups/s, {:5.0} preemptions/s",
+                c.cpu_per_s * 100.0,
+                c.wakeups_per_s,
+                c.preemptions_per_s
+            );
+        }
+        if !self.cpu.is_empty() {
+            println!("cpu total       {:5.1} % of one core", total * 100.0);
         }
         for (name, r) in &self.realtime {
             println!(

@@ -144,6 +144,10 @@ struct Run<'o> {
     started: Instant,
     /// `[launcher] bind_origins`: the children accept only the graph's samples.
     bind_origins: bool,
+    /// The processes' CPU use, looked at every [`CPU_LOOK_MS`].
+    cpu: crate::cpu::Bill,
+    /// When the CPU use is looked at next.
+    next_cpu_look: Instant,
 }
 
 /// Runs the graph of `cfg` until the duration passes, a signal arrives or the restart policy
@@ -192,6 +196,9 @@ pub fn launch(any: AnyConfig, opts: Options) -> Result<i32, String> {
         epoch_ns,
         started,
         bind_origins,
+        cpu: crate::cpu::Bill::default(),
+        // Not in the first second: the processes' start-up is not what the graph costs to run.
+        next_cpu_look: started + Duration::from_secs(1),
     };
     eprintln!(
         "stack: launching `{}` ({} processes, instance `{}`)",
@@ -316,6 +323,10 @@ impl Run<'_> {
                 publish_retained(&mut self.retained, &self.monitor);
             }
             watch_heartbeats(&mut self.procs, &self.monitor, self.started);
+            if Instant::now() >= self.next_cpu_look {
+                self.next_cpu_look += Duration::from_millis(CPU_LOOK_MS);
+                self.look_at_cpu();
+            }
             if signals::stop_requested() {
                 return ("stopped by signal".into(), false);
             }
@@ -334,6 +345,17 @@ impl Run<'_> {
                 status_line(&self.monitor, self.started);
             }
         }
+    }
+
+    /// Looks at the CPU use of every running process and of the launcher itself.
+    fn look_at_cpu(&mut self) {
+        let now = Instant::now();
+        for p in &self.procs {
+            if let Some(c) = &p.child {
+                self.cpu.look(&p.name, c.id() as i32, now);
+            }
+        }
+        self.cpu.look("launcher", std::process::id() as i32, now);
     }
 
     /// One pass over the processes: restarts those whose backoff is over (unless a process
@@ -407,6 +429,9 @@ impl Run<'_> {
         record: Option<PathBuf>,
     ) -> Summary {
         eprintln!("stack: stopping ({exit_reason})");
+        if self.started.elapsed() >= Duration::from_secs(1) {
+            self.look_at_cpu();
+        }
         let run_s = self.started.elapsed().as_secs_f64();
         self.monitor.poll();
         let at_stop = self.monitor.at_stop();
@@ -421,6 +446,7 @@ impl Run<'_> {
             at_stop,
         };
         let mut summary = summarize(&self.graph, &self.procs, &self.monitor, ended);
+        summary.cpu = self.cpu.shares();
         let m = &self.monitor;
         summary.recorder = record.map(|file| crate::summary::RecorderCounts {
             file: file.display().to_string(),
@@ -520,6 +546,9 @@ fn watch_heartbeats(procs: &mut [Proc], m: &Monitor, started: Instant) {
         }
     }
 }
+
+/// How often the launcher looks at its processes' CPU use, ms.
+const CPU_LOOK_MS: u64 = 500;
 
 /// How often a restart waiting for a foreign slot holder looks again, ms.
 const SLOT_POLL_MS: u64 = 100;
@@ -666,6 +695,7 @@ fn summarize(graph: &GraphId, procs: &[Proc], m: &Monitor, end: End) -> Summary 
         rejected_samples: per(|s| s.rejected_samples),
         foreign_samples: per(|s| s.foreign_samples),
         slot_holders: procs.iter().flat_map(|p| p.held_by.clone()).collect(),
+        cpu: BTreeMap::new(),
         plans_published: m.plans.total,
         actuator_samples: m.actuator.total,
         actuator_rate_hz: at_stop.actuator_samples as f64 / duration_s.max(1e-9),

@@ -34,6 +34,11 @@ pub struct ProcessView {
     pub rejected_samples: u64,
     /// Loop lateness p50, p99, max, µs.
     pub lateness_us: [f64; 3],
+    /// Its CPU use over the window, % of one core (None: not readable from /proc, or seen for
+    /// too short a time).
+    pub cpu_percent: Option<f64>,
+    /// Its threads' wake-ups (voluntary context switches) per second over the window.
+    pub wakeups_per_s: Option<f64>,
 }
 
 /// One topic over the watch window.
@@ -148,12 +153,19 @@ fn watch(
     window_s: f64,
 ) -> View {
     let end = Instant::now() + Duration::from_secs_f64(window_s);
+    // The CPU use of each pid when this window first heard of it.
+    let mut first_cpu = std::collections::HashMap::new();
     while Instant::now() < end && !stack_ipc::signals::stop_requested() {
         let now = monotonic_ns();
         for p in probes.iter_mut() {
             p.poll(now);
         }
         while let Ok(Some(s)) = stats.receive() {
+            if let std::collections::hash_map::Entry::Vacant(v) = first_cpu.entry(s.pid)
+                && let Some(c) = stack_ipc::procs::cpu_use(s.pid as i32)
+            {
+                v.insert((Instant::now(), c));
+            }
             let e = seen
                 .entry(s.process_name())
                 .or_insert_with(|| (s, now, Vec::new()));
@@ -166,10 +178,21 @@ fn watch(
         std::thread::sleep(Duration::from_millis(1));
     }
     let now = monotonic_ns();
+    let at = Instant::now();
     let processes = seen
         .iter()
         .map(|(name, (s, rx, pids))| {
             let age_ms = now.saturating_sub(*rx) as f64 * 1e-6;
+            let cpu = first_cpu.get(&s.pid).and_then(|(t0, c0)| {
+                let c1 = stack_ipc::procs::cpu_use(s.pid as i32)?;
+                let dt = at.duration_since(*t0).as_secs_f64();
+                (dt >= 0.2).then(|| {
+                    (
+                        (c1.cpu_s - c0.cpu_s) / dt * 100.0,
+                        c1.voluntary.saturating_sub(c0.voluntary) as f64 / dt,
+                    )
+                })
+            });
             ProcessView {
                 name: name.clone(),
                 pid: s.pid,
@@ -187,6 +210,8 @@ fn watch(
                 deadline_misses: s.deadline_misses,
                 rejected_samples: s.rejected_samples,
                 lateness_us: s.lateness_ns.map(|v| v as f64 * 1e-3),
+                cpu_percent: cpu.map(|c| c.0),
+                wakeups_per_s: cpu.map(|c| c.1),
             }
         })
         .collect();
@@ -205,12 +230,22 @@ fn print(v: &View) {
         v.instance, v.window_s
     );
     println!(
-        "{:<12} {:>8} {:<10} {:<8} {:>6} {:>10} {:>8} {:>8} {:>10}",
-        "process", "pid", "role", "state", "runs", "beat ms", "misses", "rejected", "p99 us"
+        "{:<12} {:>8} {:<10} {:<8} {:>6} {:>10} {:>8} {:>8} {:>10} {:>7} {:>8}",
+        "process",
+        "pid",
+        "role",
+        "state",
+        "runs",
+        "beat ms",
+        "misses",
+        "rejected",
+        "p99 us",
+        "cpu %",
+        "wake/s"
     );
     for p in &v.processes {
         println!(
-            "{:<12} {:>8} {:<10} {:<8} {:>6} {:>10.0} {:>8} {:>8} {:>10.1}",
+            "{:<12} {:>8} {:<10} {:<8} {:>6} {:>10.0} {:>8} {:>8} {:>10.1} {:>7} {:>8}",
             p.name,
             p.pid,
             p.role,
@@ -219,7 +254,9 @@ fn print(v: &View) {
             p.heartbeat_age_ms,
             p.deadline_misses,
             p.rejected_samples,
-            p.lateness_us[1]
+            p.lateness_us[1],
+            f(p.cpu_percent, 1),
+            f(p.wakeups_per_s, 0)
         );
     }
     println!(

@@ -4,6 +4,7 @@
 
 mod arm_cia402;
 mod arm_graph;
+mod cpu_bill;
 mod deploy;
 mod eeg_graph;
 mod examples;
