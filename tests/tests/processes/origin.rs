@@ -219,6 +219,32 @@ fn another_users_process_cannot_reach_the_graph() {
         cmd
     };
     let root_arg = format!("{}/", root.display());
+    // The owner must be able to run the graph, and both users the client, or the check below
+    // proves nothing.
+    if !as_user(owner, &stack())
+        .arg("--help")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        eprintln!(
+            "SKIPPED the other-user check: uid {owner} cannot run {}",
+            stack().display()
+        );
+        return;
+    }
+    for uid in [owner, other] {
+        let ran = as_user(uid, &py)
+            .args(["-c", "import iceoryx2"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if !ran {
+            eprintln!(
+                "SKIPPED the other-user check: uid {uid} cannot run {}",
+                py.display()
+            );
+            return;
+        }
+    }
     let mut launch = as_user(owner, &stack());
     launch
         .args(["launch", "--duration", "10", "--instance", &g.instance])
@@ -260,9 +286,7 @@ fn another_users_process_cannot_reach_the_graph() {
         "uid {other} joined the graph: {err}"
     );
     assert!(
-        err.contains("NodeCreationFailure")
-            || err.contains("ServiceOpenError")
-            || err.contains("Permission"),
-        "{err}"
+        err.contains("NodeCreationFailure") || err.contains("OpenError"),
+        "iceoryx2 itself refused uid {other}: {err}"
     );
 }
