@@ -2,7 +2,7 @@
 //! disturbance, RK4 of eq. (2) with the plant's *true* parameters, and the measurement
 //! z = [q_m; q̈] a real driver would report.
 
-use crate::simulated::SimulatedPlant;
+use crate::simulated::{LatestCommand, SimulatedPlant};
 use stack_config::{ArmPlantSection, ArmScenarioSection};
 use stack_ipc::{ArmState, CollisionEvent, PlantCounters, PlantState, RangeScan};
 use stack_model::arm::{ArmParams, NU, NX, measure, rk4_step};
@@ -107,12 +107,7 @@ impl ArmSim {
 }
 
 impl SimulatedPlant for ArmSim {
-    fn advance(
-        &mut self,
-        t: f64,
-        dt: f64,
-        command: Option<(&[f64; 2], f64)>,
-    ) -> Vec<CollisionEvent> {
+    fn advance(&mut self, t: f64, dt: f64, command: LatestCommand) -> Vec<CollisionEvent> {
         self.tick(t, dt, command);
         Vec::new()
     }

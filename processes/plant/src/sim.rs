@@ -2,7 +2,7 @@
 //! plant's *true* parameters, world update.
 
 use crate::sensor::RangeSensor;
-use crate::simulated::SimulatedPlant;
+use crate::simulated::{LatestCommand, SimulatedPlant};
 use crate::world::{Contact, World};
 use stack_config::{PlantSection, WorldSection};
 use stack_ipc::{CollisionEvent, PlantCounters, PlantState, RangeScan, WheelchairState};
@@ -103,7 +103,7 @@ impl PlantSim {
     /// Advances by `dt` at scenario time `t` (the start of the step). `command` is the latest
     /// actuator command and its age in s (`None` if none ever arrived): older than the watchdog
     /// limit means braking to standstill.
-    pub fn tick(&mut self, t: f64, dt: f64, command: Option<(&[f64; 2], f64)>) -> TickOutput {
+    pub fn tick(&mut self, t: f64, dt: f64, command: LatestCommand) -> TickOutput {
         let fresh = command.filter(|(_, age)| *age <= self.watchdog_s);
         let applied = match fresh {
             Some((u, _)) => {
@@ -147,12 +147,7 @@ impl PlantSim {
 }
 
 impl SimulatedPlant for PlantSim {
-    fn advance(
-        &mut self,
-        t: f64,
-        dt: f64,
-        command: Option<(&[f64; 2], f64)>,
-    ) -> Vec<CollisionEvent> {
+    fn advance(&mut self, t: f64, dt: f64, command: LatestCommand) -> Vec<CollisionEvent> {
         let out = self.tick(t, dt, command);
         out.contacts
             .iter()

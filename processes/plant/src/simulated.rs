@@ -3,17 +3,15 @@
 
 use stack_ipc::{CollisionEvent, PlantCounters, PlantState, RangeScan};
 
+/// The latest actuator command and its age, s (None if none ever arrived).
+pub type LatestCommand<'a> = Option<(&'a [f64; 2], f64)>;
+
 /// What the plant process's loop needs of a simulated robot.
 pub trait SimulatedPlant {
     /// Advances by `dt` s at scenario time `t` under the latest command and its age in s (None
     /// if none ever arrived; a command older than the watchdog limit brakes). Returns the
     /// collisions that began in this step (their stamps are the loop's).
-    fn advance(
-        &mut self,
-        t: f64,
-        dt: f64,
-        command: Option<(&[f64; 2], f64)>,
-    ) -> Vec<CollisionEvent>;
+    fn advance(&mut self, t: f64, dt: f64, command: LatestCommand) -> Vec<CollisionEvent>;
     /// The state sample to publish now (the loop stamps it).
     fn sample(&mut self) -> PlantState;
     /// Continues from the last state an earlier run published (a restarted plant resumes where

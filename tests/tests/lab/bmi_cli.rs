@@ -49,49 +49,29 @@ fn bad_bmi_inputs_are_one_line_errors() {
     std::fs::write(&junk, b"0       not an edf").unwrap();
     let edf = g.synthetic_edf("small.edf", 4, 3);
     let edf = edf.to_str().unwrap();
+    // `bmi train --edf EDF ... --out /tmp/x.json`.
+    let train = |edf: &str, extra: &[&'static str]| {
+        let mut a = vec![
+            "bmi".to_string(),
+            "train".into(),
+            "--edf".into(),
+            edf.to_string(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(["--out".to_string(), "/tmp/x.json".into()]);
+        a
+    };
+    let junk = junk.to_str().unwrap();
     for args in [
-        vec![
-            "bmi",
-            "train",
-            "--edf",
-            "/nonexistent.edf",
-            "--out",
-            "/tmp/x.json",
-        ],
-        vec![
-            "bmi",
-            "train",
-            "--edf",
-            junk.to_str().unwrap(),
-            "--out",
-            "/tmp/x.json",
-        ],
+        train("/nonexistent.edf", &[]),
+        train(junk, &[]),
         // The tangent family's band is fixed: a Welch band edge with it is refused, not ignored.
-        vec![
-            "bmi",
-            "train",
-            "--edf",
-            edf,
-            "--features",
-            "tangent",
-            "--band-lo-hz",
-            "6",
-            "--out",
-            "/tmp/x.json",
-        ],
-        vec![
-            "bmi",
-            "eval",
-            "--model",
-            "/nonexistent.json",
-            "--edf",
-            junk.to_str().unwrap(),
-        ],
+        train(edf, &["--features", "tangent", "--band-lo-hz", "6"]),
+        ["bmi", "eval", "--model", "/nonexistent.json", "--edf", junk]
+            .map(String::from)
+            .to_vec(),
     ] {
-        let out = run_stack(
-            &args.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
-            Duration::from_secs(60),
-        );
+        let out = run_stack(&args, Duration::from_secs(60));
         let e = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out));
         // Progress lines may precede it; the error itself is one line naming the file.
