@@ -87,6 +87,17 @@ pub struct BusArgs {
     pub counts_per_rev: u32,
 }
 
+/// The command line both arm processes share: the process's and the bus's.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DriveArgs {
+    /// The process's arguments (the launcher's contract).
+    #[command(flatten)]
+    pub process: stack_shell::ProcessArgs,
+    /// The bus's.
+    #[command(flatten)]
+    pub link: BusArgs,
+}
+
 /// What [`BusArgs`] resolve to for one graph.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BusLink {

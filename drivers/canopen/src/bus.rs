@@ -37,6 +37,30 @@ pub trait Bus {
     fn recv(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError>;
 }
 
+/// What [`drain`] read: the frames, and the errors met between them.
+#[derive(Debug, Default)]
+pub struct Drained {
+    /// The frames received, oldest first.
+    pub frames: Vec<Frame>,
+    /// The receive errors met (a foreign frame, a failing read), in order.
+    pub errors: Vec<BusError>,
+}
+
+/// Everything `bus` has received now, without waiting: reads until it reports nothing, or
+/// `max_reads` reads at most, so neither a flood of frames nor an error that repeats on every
+/// read holds the caller's loop (the next call goes on).
+pub fn drain(bus: &mut (impl Bus + ?Sized), max_reads: usize) -> Drained {
+    let mut out = Drained::default();
+    for _ in 0..max_reads {
+        match bus.recv(Duration::ZERO) {
+            Ok(Some(f)) => out.frames.push(f),
+            Ok(None) => break,
+            Err(e) => out.errors.push(e),
+        }
+    }
+    out
+}
+
 #[derive(Default)]
 struct Shared {
     queues: Vec<VecDeque<Frame>>,
@@ -126,5 +150,42 @@ mod tests {
         assert_eq!(a.recv(Duration::ZERO).unwrap(), None);
         assert_eq!(b.recv(Duration::from_millis(5)).unwrap(), None);
         assert_eq!(bus.frames_sent(), 1);
+    }
+
+    /// A bus that fails every read after `frames` good ones.
+    struct Failing {
+        frames: usize,
+    }
+
+    impl Bus for Failing {
+        fn send(&mut self, _: &Frame) -> Result<(), BusError> {
+            Ok(())
+        }
+        fn recv(&mut self, _: Duration) -> Result<Option<Frame>, BusError> {
+            if self.frames == 0 {
+                return Err(BusError::Io {
+                    interface: "test".into(),
+                    what: "read",
+                    reason: "down".into(),
+                });
+            }
+            self.frames -= 1;
+            Ok(Some(Frame::new(0x181, &[1]).unwrap()))
+        }
+    }
+
+    #[test]
+    fn draining_ends_on_an_empty_bus_and_on_an_error_that_repeats() {
+        let bus = LoopbackBus::new();
+        let (mut a, mut b) = (bus.endpoint(), bus.endpoint());
+        for i in 0..3u8 {
+            a.send(&Frame::new(0x181, &[i]).unwrap()).unwrap();
+        }
+        let d = drain(&mut b, 100);
+        assert_eq!((d.frames.len(), d.errors.len()), (3, 0));
+        assert_eq!(d.frames[2].data(), &[2]);
+        // A read that fails for ever does not hold the caller: the reads are bounded.
+        let d = drain(&mut Failing { frames: 2 }, 50);
+        assert_eq!((d.frames.len(), d.errors.len()), (2, 48));
     }
 }

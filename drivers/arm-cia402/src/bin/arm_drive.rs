@@ -8,8 +8,9 @@ use std::time::Duration;
 
 use clap::Parser;
 use stack_arm_cia402::driver::{ArmDriver, DriverSetup};
-use stack_arm_cia402::transport::{BusArgs, arm_link};
-use stack_canopen::bus::Bus;
+use stack_arm_cia402::say;
+use stack_arm_cia402::transport::{DriveArgs, arm_link};
+use stack_canopen::bus::{Bus, drain};
 use stack_canopen::frame::NodeId;
 use stack_canopen::master::Timing;
 use stack_config::ArmConfig;
@@ -17,32 +18,25 @@ use stack_ipc::{
     ActuatorCommand, ArmState, CanDriverCounters, PlantState, Publisher, SampleError, clock,
     signals,
 };
-use stack_shell::{Joined, Loop, ProcessArgs, join_with, newest_valid};
-
-/// One line to stderr in one write (lines of the graph's processes share the launcher's
-/// stderr and must not interleave mid-line).
-macro_rules! say {
-    ($($a:tt)*) => {{
-        use std::io::Write as _;
-        let _ = std::io::stderr().write_all(format!("{}\n", format_args!($($a)*)).as_bytes());
-    }};
-}
+use stack_shell::{Joined, Loop, join_with, newest_valid};
 
 const BIN: &str = "stack-arm-drive";
+
+/// Bus reads per tick at the most (a 1 Mbit/s bus carries about 8 frames per ms).
+const MAX_READS: usize = 4096;
 
 /// How long the driver keeps quick-stopping after a stop request before it ends.
 const SHUTDOWN: Duration = Duration::from_millis(50);
 
+/// The flexible arm's driver over CANopen CiA 402, in the plant's place in the graph.
 #[derive(Debug, Parser)]
 struct Args {
     #[command(flatten)]
-    process: ProcessArgs,
-    #[command(flatten)]
-    link: BusArgs,
+    drive: DriveArgs,
 }
 
 fn main() {
-    let a = Args::parse();
+    let a = Args::parse().drive;
     let j = join_with(BIN, &a.process);
     let (cfg, bus_link) = arm_link(&j, &a.link);
     let setup = driver_setup(&j, cfg, bus_link.nodes, bus_link.counts_per_rad);
@@ -153,20 +147,11 @@ impl Link {
     /// At `now`: drains the bus, steps the driver on what arrived, sends its frames and logs
     /// its events.
     fn exchange(&mut self, now: Duration) {
-        let mut inbox = Vec::new();
-        loop {
-            match self.bus.recv(Duration::ZERO) {
-                Ok(Some(f)) => inbox.push(f),
-                Ok(None) => break,
-                Err(e) => {
-                    self.errors.note(e);
-                    if inbox.len() > 4096 {
-                        break;
-                    }
-                }
-            }
+        let inbox = drain(&mut *self.bus, MAX_READS);
+        for e in inbox.errors {
+            self.errors.note(e);
         }
-        for f in self.driver.step(now, &inbox) {
+        for f in self.driver.step(now, &inbox.frames) {
             if let Err(e) = self.bus.send(&f) {
                 self.errors.note(e);
             }

@@ -7,8 +7,9 @@
 use std::time::Duration;
 
 use clap::Parser;
-use stack_arm_cia402::transport::{BusArgs, arm_link};
-use stack_canopen::bus::Bus;
+use stack_arm_cia402::say;
+use stack_arm_cia402::transport::{DriveArgs, arm_link};
+use stack_canopen::bus::{Bus, drain};
 use stack_canopen::cia402::QuickStopOption;
 use stack_canopen::cia402::State;
 use stack_canopen::drive::{AxisConfig, ERROR_RPDO_TIMEOUT, SimDrive};
@@ -16,25 +17,18 @@ use stack_canopen::frame::{Frame, NodeId};
 use stack_canopen::plant::{Arm, Plant};
 use stack_config::ArmConfig;
 use stack_ipc::PlantCounters;
-use stack_shell::{Joined, Loop, ProcessArgs, Tick, join_with};
-
-/// One line to stderr in one write (lines of the graph's processes share the launcher's
-/// stderr and must not interleave mid-line).
-macro_rules! say {
-    ($($a:tt)*) => {{
-        use std::io::Write as _;
-        let _ = std::io::stderr().write_all(format!("{}\n", format_args!($($a)*)).as_bytes());
-    }};
-}
+use stack_shell::{Joined, Loop, Tick, join_with};
 
 const BIN: &str = "stack-sim-cia402";
 
+/// Bus reads per tick at the most (a 1 Mbit/s bus carries about 8 frames per ms).
+const MAX_READS: usize = 4096;
+
+/// The flexible arm's two CiA 402 drives, simulated, on the graph's bus.
 #[derive(Debug, Parser)]
 struct Args {
     #[command(flatten)]
-    process: ProcessArgs,
-    #[command(flatten)]
-    link: BusArgs,
+    drive: DriveArgs,
     /// Fault when no RPDO arrives for this long in Operation enabled, ms.
     #[arg(long, default_value_t = 200.0)]
     rpdo_timeout_ms: f64,
@@ -79,8 +73,8 @@ impl Plant for Loaded {
 
 fn main() {
     let a = Args::parse();
-    let j = join_with(BIN, &a.process);
-    let (cfg, bus_link) = arm_link(&j, &a.link);
+    let j = join_with(BIN, &a.drive.process);
+    let (cfg, bus_link) = arm_link(&j, &a.drive.link);
     check_args(&j, &a);
     let drive = sim_drive(&j, cfg, &a, bus_link.nodes, bus_link.counts_per_rad);
     let bus = bus_link
@@ -187,23 +181,14 @@ impl Sim {
 
     /// The frames on the bus now; the first bus error is logged, all are counted.
     fn receive(&mut self) -> Vec<Frame> {
-        let mut inbox = Vec::new();
-        loop {
-            match self.bus.recv(Duration::ZERO) {
-                Ok(Some(f)) => inbox.push(f),
-                Ok(None) => break,
-                Err(e) => {
-                    self.bus_errors += 1;
-                    if self.bus_errors == 1 {
-                        say!("{BIN}: {e}");
-                    }
-                    if inbox.len() > 4096 {
-                        break;
-                    }
-                }
-            }
+        let inbox = drain(&mut *self.bus, MAX_READS);
+        if let Some(e) = inbox.errors.first()
+            && self.bus_errors == 0
+        {
+            say!("{BIN}: {e}");
         }
-        inbox
+        self.bus_errors += inbox.errors.len() as u64;
+        inbox.frames
     }
 
     /// Steps the drives up to `deadline_ns` and sends their frames: one step per tick in
