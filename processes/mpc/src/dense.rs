@@ -100,12 +100,130 @@ pub fn cap(b: Build) {
     CAP.store(b as u8, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// The floating-point operations this thread's solvers do, counted as they run: each kernel of
+/// this module adds its textbook count from its dimensions (a product of m x k by k x p: 2 m k
+/// p; a Cholesky factorisation of side n: n^3 / 3 + n^2 / 2 + n / 6, as LAPACK's dpotrf; the
+/// inverse from it: 2 n^3 / 3 + n^2 / 2 + n / 6, as dpotri; the two triangular solves: 2 n^2),
+/// and the solvers add their own loops and nalgebra products at their sites ([`add`] with
+/// [`Kernel::Other`]). Divisions, square roots and logarithms count as one operation each where
+/// they are counted at all; the O(n) scalar loops of the barriers are not. The counts are what
+/// the algorithm needs, not what a kernel's tiles touch (a kernel skipping a zero still counts
+/// it). For the benchmarks' flop rates (`bench scaling`); a per-thread add costs the kernels
+/// nothing they can measure.
+pub mod flops {
+    use std::cell::Cell;
+
+    /// Where an operation was counted.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum Kernel {
+        /// [`super::gemm`] and [`super::gemm_symmetric`].
+        Gemm = 0,
+        /// [`super::cholesky`].
+        Cholesky = 1,
+        /// [`super::inverse_cholesky`].
+        Inverse = 2,
+        /// [`super::solve_cholesky`].
+        Solve = 3,
+        /// [`super::gemv`] and [`super::gemv_t`].
+        Gemv = 4,
+        /// [`super::dot`] and [`super::axpy`].
+        Vector = 5,
+        /// A solver's own loops and nalgebra products, counted where they run.
+        Other = 6,
+    }
+
+    /// Every kind, in the order of [`Counts`]' arrays.
+    pub const KINDS: [Kernel; 7] = [
+        Kernel::Gemm,
+        Kernel::Cholesky,
+        Kernel::Inverse,
+        Kernel::Solve,
+        Kernel::Gemv,
+        Kernel::Vector,
+        Kernel::Other,
+    ];
+
+    impl Kernel {
+        /// The kind's name, as the benchmark prints it.
+        pub fn name(self) -> &'static str {
+            match self {
+                Kernel::Gemm => "gemm",
+                Kernel::Cholesky => "cholesky",
+                Kernel::Inverse => "inverse",
+                Kernel::Solve => "solve",
+                Kernel::Gemv => "gemv",
+                Kernel::Vector => "dot/axpy",
+                Kernel::Other => "other",
+            }
+        }
+    }
+
+    /// Operations and calls per kind since the last [`take`].
+    #[derive(Debug, Clone, Copy, Default, PartialEq)]
+    pub struct Counts {
+        pub flops: [f64; 7],
+        pub calls: [u64; 7],
+    }
+
+    impl Counts {
+        /// Every kind's operations together.
+        pub fn total(&self) -> f64 {
+            self.flops.iter().sum()
+        }
+    }
+
+    thread_local! {
+        static COUNTS: Cell<Counts> = const {
+            Cell::new(Counts {
+                flops: [0.0; 7],
+                calls: [0; 7],
+            })
+        };
+    }
+
+    /// Adds `flops` operations (one call) of kind `kind` to this thread's counts.
+    #[inline]
+    pub fn add(kind: Kernel, flops: f64) {
+        COUNTS.with(|c| {
+            let mut v = c.get();
+            v.flops[kind as usize] += flops;
+            v.calls[kind as usize] += 1;
+            c.set(v);
+        });
+    }
+
+    /// This thread's counts since the last call, which resets them.
+    pub fn take() -> Counts {
+        COUNTS.with(|c| c.replace(Counts::default()))
+    }
+
+    /// A Cholesky factorisation of side n (dpotrf's count).
+    pub fn cholesky(n: usize) -> f64 {
+        let n = n as f64;
+        n * n * n / 3.0 + n * n / 2.0 + n / 6.0
+    }
+
+    /// The inverse of a matrix from its Cholesky factor, side n (dpotri's count).
+    pub fn inverse_cholesky(n: usize) -> f64 {
+        let n = n as f64;
+        2.0 * n * n * n / 3.0 + n * n / 2.0 + n / 6.0
+    }
+
+    /// A product of an m x k matrix by a k x p one.
+    pub fn product(m: usize, k: usize, p: usize) -> f64 {
+        2.0 * m as f64 * k as f64 * p as f64
+    }
+}
+
 /// A public kernel that runs its generic body `$body::<multiply-add, lanes>` as the widest
 /// build the CPU has ([`build`]): AVX-512 (vectors of eight), AVX2 (four), else portable (two).
+/// Each call first adds its floating-point operations, `$flops` from its arguments, to
+/// [`flops`] under the kernel kind `$kind`.
 macro_rules! dispatched {
-    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:ident;) => {
+    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:ident, $kind:ident: $flops:expr;) => {
         $(#[$doc])*
         pub fn $name($($arg: $ty),*) $(-> $ret)? {
+            flops::add(flops::Kernel::$kind, $flops);
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
@@ -133,6 +251,7 @@ macro_rules! dispatched {
 /// of the callers).
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    flops::add(flops::Kernel::Vector, 2.0 * a.len().min(b.len()) as f64);
     dot_in::<Plain>(a, b)
 }
 
@@ -158,6 +277,7 @@ fn dot_in<A: MulAdd>(a: &[f64], b: &[f64]) -> f64 {
 /// y += alpha x (portable, for the short loops of the callers).
 #[inline]
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    flops::add(flops::Kernel::Vector, 2.0 * x.len().min(y.len()) as f64);
     axpy_in::<Plain>(alpha, x, y)
 }
 
@@ -178,7 +298,7 @@ dispatched! {
     /// (left-looking within each), then the trailing lower triangle takes the panel's rank-32
     /// update by register tiles of four columns (`tile`), which read and write each trailing
     /// entry once per panel.
-    pub fn cholesky(a: &mut [f64], n: usize) -> bool = cholesky_in;
+    pub fn cholesky(a: &mut [f64], n: usize) -> bool = cholesky_in, Cholesky: flops::cholesky(n);
 }
 
 #[inline(always)]
@@ -334,7 +454,7 @@ fn solve_lower_transposed_in<A: MulAdd, const V: usize>(l: &[f64], n: usize, b: 
 
 dispatched! {
     /// Solves (L L') x = b in place.
-    pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) = solve_cholesky_in;
+    pub fn solve_cholesky(l: &[f64], n: usize, b: &mut [f64]) = solve_cholesky_in, Solve: 2.0 * (n * n) as f64;
 }
 
 #[inline(always)]
@@ -355,7 +475,7 @@ dispatched! {
     /// Column i of U is row i of L^{-1}: U e_i = (e_i - sum_{k<i} L_ik U e_k) / L_ii, four
     /// columns at a time (the finished columns' part by register tiles); then (L L')^{-1} = U U', its upper triangle by register
     /// tiles (`tile`) over the columns where both rows of U can be nonzero, mirrored.
-    pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) = inverse_cholesky_in;
+    pub fn inverse_cholesky(l: &[f64], n: usize, tmp: &mut [f64], out: &mut [f64]) = inverse_cholesky_in, Inverse: flops::inverse_cholesky(n);
 }
 
 #[inline(always)]
@@ -452,7 +572,7 @@ fn inverse_cholesky_in<A: MulAdd, const V: usize>(
 
 dispatched! {
     /// y = A x for A of `rows` x `cols` (column-major).
-    pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) = gemv_in;
+    pub fn gemv(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) = gemv_in, Gemv: 2.0 * (rows * cols) as f64;
 }
 
 #[inline(always)]
@@ -473,8 +593,9 @@ fn gemv_in<A: MulAdd, const V: usize>(
 
 /// y = A' x for A of `rows` x `cols` (column-major).
 pub fn gemv_t(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    flops::add(flops::Kernel::Gemv, 2.0 * (rows * cols) as f64);
     for (j, yj) in y.iter_mut().enumerate().take(cols) {
-        *yj = dot(&a[j * rows..(j + 1) * rows], &x[..rows]);
+        *yj = dot_in::<Plain>(&a[j * rows..(j + 1) * rows], &x[..rows]);
     }
 }
 
@@ -642,7 +763,7 @@ dispatched! {
     /// C = A B for A (m x k), B (k x p), C (m x p), all column-major. Tiles of two (or four)
     /// vectors by four columns of C are accumulated in registers over the whole inner dimension
     /// (`tile`); the rows and columns beyond the tiles one by one.
-    pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in;
+    pub fn gemm(a: &[f64], m: usize, k: usize, b: &[f64], p: usize, c: &mut [f64]) = gemm_in, Gemm: 2.0 * (m * k) as f64 * p as f64;
 }
 
 #[inline(always)]
@@ -661,7 +782,7 @@ dispatched! {
     /// C = A B for A (m x k) and B (k x m) where A B is known to be symmetric (A = X', B = S X
     /// with S symmetric): the tiles that reach the upper triangle, then the lower triangle
     /// mirrored from the upper (about half the work of [`gemm`]).
-    pub fn gemm_symmetric(a: &[f64], m: usize, k: usize, b: &[f64], c: &mut [f64]) = gemm_symmetric_in;
+    pub fn gemm_symmetric(a: &[f64], m: usize, k: usize, b: &[f64], c: &mut [f64]) = gemm_symmetric_in, Gemm: (m * (m + 1)) as f64 * k as f64;
 }
 
 #[inline(always)]
@@ -885,5 +1006,38 @@ mod tests {
         assert!(!cholesky(&mut a, 2));
         let mut a = vec![1.0, 0.0, 0.0, f64::NAN];
         assert!(!cholesky(&mut a, 2));
+    }
+
+    /// Each kernel adds its count under its kind, once per call (gemv_t does not count its
+    /// inner dots again), `take` resets, and another thread's work is not counted here.
+    #[test]
+    fn kernels_count_their_operations_per_thread() {
+        flops::take();
+        let (a, b) = (vec![1.0; 3 * 4], vec![1.0; 4 * 5]);
+        let mut c = vec![0.0; 3 * 5];
+        gemm(&a, 3, 4, &b, 5, &mut c);
+        let mut l = spd(17, 3).as_slice().to_vec();
+        assert!(cholesky(&mut l, 17));
+        let mut y = vec![0.0; 4];
+        gemv_t(&a, 3, 4, &[1.0; 3], &mut y);
+        std::thread::spawn(|| {
+            let mut c = vec![0.0; 9];
+            gemm(&[1.0; 9], 3, 3, &[1.0; 9], 3, &mut c);
+        })
+        .join()
+        .unwrap();
+        let got = flops::take();
+        let of = |k: flops::Kernel| (got.flops[k as usize], got.calls[k as usize]);
+        assert_eq!(of(flops::Kernel::Gemm), (120.0, 1));
+        // dpotrf at n = 17: 17^3 / 3 + 17^2 / 2 + 17 / 6 = 1785.
+        let (chol, calls) = of(flops::Kernel::Cholesky);
+        assert!(
+            (chol - 1785.0).abs() < 1e-9 && calls == 1,
+            "{chol} in {calls} calls"
+        );
+        assert_eq!(of(flops::Kernel::Gemv), (24.0, 1));
+        assert_eq!(of(flops::Kernel::Vector), (0.0, 0));
+        assert!((got.total() - (120.0 + 1785.0 + 24.0)).abs() < 1e-9);
+        assert_eq!(flops::take().total(), 0.0);
     }
 }

@@ -159,6 +159,14 @@ impl NominalMpc {
         let free = &self.prediction.phi * &x0v - &rf;
         let q = &self.lin * &free;
         let constant = (free.transpose() * &self.q_bar * &free)[(0, 0)];
+        let nf = free.len();
+        crate::dense::flops::add(
+            crate::dense::flops::Kernel::Other,
+            crate::dense::flops::product(nf, self.nx, 1)
+                + crate::dense::flops::product(q.len(), nf, 1)
+                + crate::dense::flops::product(1, nf, nf)
+                + 2.0 * nf as f64,
+        );
         Ok((q, constant))
     }
 

@@ -50,8 +50,10 @@
 
 use super::prediction::FeedbackPrediction;
 use crate::dense;
+use crate::dense::flops::product;
 use crate::{MpcError, Solution};
 use nalgebra::{DMatrix, DVector};
+
 use stack_ipc::SolveStatus;
 use std::time::Instant;
 
@@ -369,6 +371,15 @@ impl ExactIpm {
         let mbar = self.mbar(&x.y);
         let mg = &mbar * &self.gzs;
         let hmg = &self.h * &mg;
+        // These three products and the cones' loop below (the LMI's Cholesky and inverse
+        // count themselves), for the benchmark's flop rate.
+        dense::flops::add(
+            dense::flops::Kernel::Other,
+            product(nr, n2, 1)
+                + product(n2, n2, nr)
+                + product(nr, n2, nr)
+                + (6 * (n2 - 2) * n2) as f64,
+        );
         // Box and cones first (cheap rejections).
         let mut sp = vec![0.0; n2];
         let mut sm = vec![0.0; n2];
@@ -464,6 +475,10 @@ impl ExactIpm {
         let eps = self.settings.tie_break;
         let hdv = &self.h * step.y.rows(0, n2);
         let hdmg = &self.h * self.mbar(&step.y) * &self.gzs;
+        dense::flops::add(
+            dense::flops::Kernel::Other,
+            product(2 * n2, n2, 1) + product(2 * n2, n2, n2) + product(2 * n2, n2, 2 * n2),
+        );
         let lin = step.y[self.n_pairs() + n2]
             + eps * 2.0 * (ev.etb.dot(&hdv) + ev.kappa * ev.hmg.dot(&hdmg));
         let quad = eps * (hdv.norm_squared() + ev.kappa * hdmg.norm_squared());
@@ -529,6 +544,14 @@ impl ExactIpm {
         q.rows_mut(0, n2)
             .copy_from(&(&self.gzs * wy.rows(dblock, nr)));
         q.row_mut(n2).copy_from(&wy.row(s));
+        // The five products above, the pairs' loop and the diagonal patterns' loop below.
+        dense::flops::add(
+            dense::flops::Kernel::Other,
+            2.0 * product(w.nrows(), nr, n2)
+                + product(n2, nr, n2)
+                + 2.0 * product(n2, nr, n2 + 1)
+                + (4 * np * (np + 1) / 2 + 4 * (3 * n2 + 1) * np) as f64,
+        );
 
         // Pairs against pairs: the lower triangle column by column (column j of `hess` is
         // contiguous), on the column-major slices of R (n2 rows), P (n2) and Q (n2 + 1).
@@ -603,6 +626,15 @@ impl ExactIpm {
         grad[np + n2] += tb;
         let hte = self.h.transpose() * &ev.etb;
         let hthmg = self.h.transpose() * &ev.hmg * self.gzs.transpose(); // H'H Mbar GG'
+        let nr = 2 * n2;
+        // The three products above and the Hessian's pairs' loop below.
+        dense::flops::add(
+            dense::flops::Kernel::Other,
+            product(n2, nr, 1)
+                + product(n2, nr, nr)
+                + product(n2, nr, n2)
+                + (3 * np * (np + 1) / 2) as f64,
+        );
         for (i, &(a, c)) in self.pairs.iter().enumerate() {
             let gi = if c == n2 {
                 hte[a]
@@ -696,6 +728,16 @@ impl ExactIpm {
                 }
             }
             let block = &dmat * dmat.transpose() + &emat * emat.transpose();
+            // The cones' loop above, these two products, and the elimination below.
+            dense::flops::add(
+                dense::flops::Kernel::Other,
+                (12 * n2 * nc) as f64
+                    + product(nc, n2, nc)
+                    + product(nc, 2 * n2, nc)
+                    + (4 * n2 * (nc + 2)) as f64
+                    + product(nc + 1, n2, nc + 1)
+                    + product(nc + 1, n2, 1),
+            );
             for (k, &pi) in rp.iter().enumerate() {
                 grad[pi] -= dmat.row(k).sum();
                 for (k2, &pj) in rp.iter().enumerate().take(k + 1) {

@@ -425,6 +425,12 @@ impl MinimaxRt {
             }
         }
         // Cross terms: -2t M' S^{-1}[:, block j] g_j = -2t (Y rows of block j)' g_j.
+        // This function's own loops (the tau block, Uv' diag Uv's scaling, the v block, the
+        // cross terms), for the benchmark's flop rate.
+        dense::flops::add(
+            dense::flops::Kernel::Other,
+            (9 * nb * m + nv * nv + 2 * nv * (nv + 1) + 5 * nv * nb) as f64,
+        );
         for i in 0..nv {
             let yi = &w.y[i * m..(i + 1) * m];
             for j in 0..nb {
