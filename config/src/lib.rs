@@ -23,6 +23,13 @@ pub use schema::*;
 pub use validate::RECORDER_PROCESS;
 
 /// The default scenario (`config/wheelchair.toml`), compiled into the binary.
+/// The longest horizon `mpc.controller = "minimax-exact"` takes. Its Newton matrix is over the
+/// disturbance-feedback pairs, side about 2 N^2 (841 at N = 20), so a step costs about N^6: at
+/// N = 20 one solve takes about 2 s and 25 MB (`cargo bench -p stack-mpc --bench scaling`); at
+/// N = 30 one solve ran 45 s and then failed to allocate 549 MB under a 6 GB address-space limit,
+/// and at N = 40 the solver filled a 24 GiB machine until the kernel killed it.
+pub const MAX_EXACT_HORIZON: usize = 20;
+
 pub const DEFAULT_WHEELCHAIR: &str = include_str!("../wheelchair.toml");
 /// Name under which the compiled-in default is reported in errors.
 pub const DEFAULT_NAME: &str = "<built-in config/wheelchair.toml>";

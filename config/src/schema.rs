@@ -298,7 +298,8 @@ pub struct MpcSection {
     pub controller: Controller,
     /// Control rate, Hz (the plan period is 1 / rate).
     pub rate_hz: f64,
-    /// Horizon N.
+    /// Horizon N, in MPC periods (at most 20 with `controller = "minimax-exact"`, whose Newton
+    /// matrix has side about 2 N^2).
     pub horizon: usize,
     /// Q: weight on the (v, omega) tracking error, 2x2 symmetric positive definite.
     pub q: Vec<Vec<f64>>,

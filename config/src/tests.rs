@@ -684,3 +684,30 @@ fn checked_ranges_of_an_invalid_file_is_its_error_and_the_recording_ends() {
     assert!(e.to_string().contains("rate_hz"), "{e}");
     assert!(crate::validate::recording(|| Ok(())).unwrap().is_empty());
 }
+
+/// minimax-exact is refused past its longest horizon, naming the key and the bound; at the
+/// bound, and minimax-rt past it, the config passes (the negative controls).
+#[test]
+fn minimax_exact_horizon_is_bounded() {
+    let exact = |n: usize| {
+        with(move |s| {
+            s.replace("horizon = 10", &format!("horizon = {n}"))
+                .replace(
+                    "controller = \"minimax-rt\"",
+                    "controller = \"minimax-exact\"",
+                )
+        })
+    };
+    let e = exact(MAX_EXACT_HORIZON + 1).unwrap_err();
+    assert_eq!(e.key(), "mpc.horizon", "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("1..=20 with mpc.controller = \"minimax-exact\""),
+        "{msg}"
+    );
+    assert!(msg.contains("found 21"), "{msg}");
+    let ok = exact(MAX_EXACT_HORIZON).expect("at the bound");
+    assert_eq!(ok.mpc.controller, Controller::MinimaxExact);
+    let rt = with(|s| s.replace("horizon = 10", "horizon = 40")).expect("minimax-rt at 40");
+    assert_eq!(rt.mpc.controller, Controller::MinimaxRt);
+}

@@ -542,6 +542,15 @@ fn mpc(
     let c = Checker { file };
     c.in_range("mpc.rate_hz", mpc.rate_hz, 0.1, 1000.0)?;
     c.int_in_range("mpc.horizon", mpc.horizon as u64, 1, 64)?;
+    c.require(
+        "mpc.horizon",
+        mpc.controller != crate::Controller::MinimaxExact || mpc.horizon <= crate::MAX_EXACT_HORIZON,
+        &format!(
+            "1..={} with mpc.controller = \"minimax-exact\" (its Newton matrix has side about 2 N^2)",
+            crate::MAX_EXACT_HORIZON
+        ),
+        mpc.horizon,
+    )?;
     c.spd("mpc.q", &mpc.q, 2)?;
     c.spd("mpc.r", &mpc.r, 2)?;
     c.in_range("mpc.u_max_nm", mpc.u_max_nm, 0.01, 10_000.0)?;

@@ -325,6 +325,12 @@ impl MinimaxExact {
         time_limit_s: f64,
     ) -> Result<Self, MpcError> {
         let n = problem.n;
+        if n > stack_config::MAX_EXACT_HORIZON {
+            return Err(MpcError::Setup(format!(
+                "minimax-exact: horizon {n}: expected 1..={} (its Newton matrix has side about 2 N^2)",
+                stack_config::MAX_EXACT_HORIZON
+            )));
+        }
         // Open loop (K = 0): u = v, so the residual maps are G0, H = Ev, and e0.
         let pred = problem.prediction(&DMatrix::zeros(2, 2), false);
         let mut gz = pred.xd.clone();
