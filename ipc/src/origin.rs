@@ -19,6 +19,17 @@
 /// The environment variable in which the launcher hands its pid to the processes it starts.
 pub const ENV: &str = "STACK_LAUNCHER_PID";
 
+/// Why [`ENV`] does not name a launcher.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TrustError {
+    /// The value is not text.
+    #[error("{ENV}: expected the launcher's process id, found {0:?}")]
+    NotText(std::ffi::OsString),
+    /// The value is not a positive integer.
+    #[error("{ENV}: expected the launcher's process id (a positive integer), found {0:?}")]
+    NotAPid(String),
+}
+
 /// Whose samples a process accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Trust {
@@ -32,24 +43,20 @@ impl Trust {
     /// The trust of this process: [`Trust::Launcher`] with the pid in [`ENV`] when it is set
     /// (a process the launcher started), [`Trust::Any`] when it is not. A value that is not a
     /// pid is an error naming the variable.
-    pub fn from_env() -> Result<Self, String> {
+    pub fn from_env() -> Result<Self, TrustError> {
         Self::parse(std::env::var_os(ENV))
     }
 
     /// [`Trust::from_env`] of the variable's value (None: not set).
-    pub fn parse(value: Option<std::ffi::OsString>) -> Result<Self, String> {
+    pub fn parse(value: Option<std::ffi::OsString>) -> Result<Self, TrustError> {
         let Some(value) = value else {
             return Ok(Self::Any);
         };
         match value.into_string() {
-            Err(v) => Err(format!(
-                "{ENV}: expected the launcher's process id, found {v:?}"
-            )),
+            Err(v) => Err(TrustError::NotText(v)),
             Ok(v) => match v.trim().parse::<i32>() {
                 Ok(pid) if pid > 0 => Ok(Self::Launcher(pid)),
-                _ => Err(format!(
-                    "{ENV}: expected the launcher's process id (a positive integer), found {v:?}"
-                )),
+                _ => Err(TrustError::NotAPid(v)),
             },
         }
     }
@@ -182,7 +189,7 @@ mod tests {
         assert_eq!(Trust::parse(None), Ok(Trust::Any));
         assert_eq!(Trust::parse(Some("1234".into())), Ok(Trust::Launcher(1234)));
         for bad in ["x", "-3", "0", "", "12 34"] {
-            let e = Trust::parse(Some(bad.into())).unwrap_err();
+            let e = Trust::parse(Some(bad.into())).unwrap_err().to_string();
             assert!(e.starts_with(ENV) && e.contains("process id"), "{e}");
         }
     }

@@ -222,7 +222,7 @@ impl GraphNode {
             node: name.to_string(),
             reason,
         };
-        let trust = Trust::from_env().map_err(err)?;
+        let trust = Trust::from_env().map_err(|e| err(e.to_string()))?;
         let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
         let config = graph.iceoryx_config();
         let node = NodeBuilder::new()

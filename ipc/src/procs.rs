@@ -142,17 +142,28 @@ pub fn alive(pid: i32) -> bool {
     stat(pid).is_some_and(|(state, _)| state != "Z" && state != "X")
 }
 
+/// A signal [`signal`] could not send.
+#[derive(Debug, thiserror::Error)]
+#[error("signal {sig} to pid {pid}: {source}")]
+pub struct SignalError {
+    pub sig: i32,
+    pub pid: i32,
+    #[source]
+    pub source: std::io::Error,
+}
+
 /// Sends `sig` to `pid`; the error names both.
-pub fn signal(pid: i32, sig: i32) -> Result<(), String> {
+pub fn signal(pid: i32, sig: i32) -> Result<(), SignalError> {
     // SAFETY: kill(2) takes plain integers; a wrong pid is an error return, not undefined
     // behaviour.
     if unsafe { libc::kill(pid, sig) } == 0 {
         Ok(())
     } else {
-        Err(format!(
-            "signal {sig} to pid {pid}: {}",
-            std::io::Error::last_os_error()
-        ))
+        Err(SignalError {
+            sig,
+            pid,
+            source: std::io::Error::last_os_error(),
+        })
     }
 }
 

@@ -454,9 +454,11 @@ impl FaultRun<'_> {
     /// goes into `ending`. A corruption was armed at the launch and needs nothing here.
     fn inject(&self, victim: Option<i32>, ending: &mut Ending) -> Result<(), String> {
         match (self.plan.fault, victim) {
-            (FaultKind::Kill, Some(pid)) => procs::signal(pid, libc::SIGKILL)?,
+            (FaultKind::Kill, Some(pid)) => {
+                procs::signal(pid, libc::SIGKILL).map_err(|e| e.to_string())?
+            }
             (FaultKind::Stop(ms), Some(pid)) => {
-                procs::signal(pid, libc::SIGSTOP)?;
+                procs::signal(pid, libc::SIGSTOP).map_err(|e| e.to_string())?;
                 std::thread::sleep(Duration::from_millis(ms));
                 // The launcher may have killed it as hung meanwhile (policy `on_hang = restart`).
                 let _ = procs::signal(pid, libc::SIGCONT);
@@ -473,7 +475,7 @@ impl FaultRun<'_> {
                 ending.rogue_accepted = accepted;
             }
             (FaultKind::Squat, Some(pid)) => {
-                procs::signal(pid, libc::SIGKILL)?;
+                procs::signal(pid, libc::SIGKILL).map_err(|e| e.to_string())?;
                 let (what, taken) = rogue(
                     self.cfg,
                     &self.graph,
