@@ -173,28 +173,25 @@ pub mod flops {
     }
 
     thread_local! {
-        static COUNTS: Cell<Counts> = const {
-            Cell::new(Counts {
-                flops: [0.0; 7],
-                calls: [0; 7],
-            })
-        };
+        /// Operations and calls per kind: one cell each, so a kernel's add touches two words.
+        static FLOPS: [Cell<f64>; 7] = const { [const { Cell::new(0.0) }; 7] };
+        static CALLS: [Cell<u64>; 7] = const { [const { Cell::new(0) }; 7] };
     }
 
     /// Adds `flops` operations (one call) of kind `kind` to this thread's counts.
     #[inline]
     pub fn add(kind: Kernel, flops: f64) {
-        COUNTS.with(|c| {
-            let mut v = c.get();
-            v.flops[kind as usize] += flops;
-            v.calls[kind as usize] += 1;
-            c.set(v);
-        });
+        let k = kind as usize;
+        FLOPS.with(|f| f[k].set(f[k].get() + flops));
+        CALLS.with(|c| c[k].set(c[k].get() + 1));
     }
 
     /// This thread's counts since the last call, which resets them.
     pub fn take() -> Counts {
-        COUNTS.with(|c| c.replace(Counts::default()))
+        Counts {
+            flops: FLOPS.with(|f| std::array::from_fn(|k| f[k].replace(0.0))),
+            calls: CALLS.with(|c| std::array::from_fn(|k| c[k].replace(0))),
+        }
     }
 
     /// A Cholesky factorisation of side n (dpotrf's count).
